@@ -1,0 +1,1 @@
+"""Pieces shared by every dic process: wire protocol, keys, configuration, robots, bus."""

@@ -1,0 +1,172 @@
+"""Resolved system configuration: defaults live here, in one frozen dataclass.
+
+The orchestrator owns the resolved configuration and serves it on
+``dic/<arm>/config``; the plant and the agents fetch it at start, so every
+process runs with the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+from dic_common.errors import ConfigError
+from dic_common.robots import get_robot
+
+MODES = ("lockstep",)
+
+
+@dataclass(frozen=True)
+class SystemConfig:
+    """Every number the processes share.
+
+    Attributes:
+        robot: Catalogue name of the robot.
+        arm: Arm id; all keys live under ``dic/<arm>/``.
+        stiffness: Diagonal of K_x in task order, [N/m] or [N m/rad].
+        damping: Diagonal of B_x in task order, [N s/m] or [N m s/rad].
+        q0: Start posture and equilibrium in [rad], shape (n,).
+        decoupler: Whether agents add the off-diagonal terms (eq. 8, second term).
+        mode: Stepping mode; only ``"lockstep"`` so far.
+        rate_hz: Control rate of the agents' PD and torque loops, [Hz].
+        physics_rate_hz: MuJoCo integration rate, an integer multiple of rate_hz.
+        decoupler_rate_hz: Rate at which agents publish their angle and refresh the
+            decoupler; rate_hz must be an integer multiple of it.
+        schedule_rate_hz: Rate at which the orchestrator recomputes Z_theta from the
+            posture (gain scheduling); decoupler_rate_hz must be a multiple of it.
+        peer_latency_steps: Control steps between a peer publishing its angle and
+            the decoupler using it (>= 1: a separate process cannot do better).
+        state_rate_hz: Rate of ``plant/state`` and ``plant/ee`` in simulation time.
+        duration_s: Simulation seconds to run; None runs until stopped.
+        torque_kp: Proportional gain of the inner torque loop [-].
+        torque_ki_per_s: Integral gain of the inner torque loop [1/s].
+        max_force_n: Bound on each external force component accepted, [N].
+        max_torque_nm: Bound on each external torque component accepted, [N m].
+    """
+
+    robot: str
+    stiffness: tuple[float, ...]
+    damping: tuple[float, ...]
+    q0: tuple[float, ...]
+    arm: str = "arm"
+    decoupler: bool = True
+    mode: str = "lockstep"
+    rate_hz: float = 1000.0
+    physics_rate_hz: float = 2000.0
+    decoupler_rate_hz: float = 100.0
+    schedule_rate_hz: float = 10.0
+    peer_latency_steps: int = 1
+    state_rate_hz: float = 200.0
+    duration_s: float | None = None
+    torque_kp: float = 1.0
+    torque_ki_per_s: float = 150.0
+    max_force_n: float = 500.0
+    max_torque_nm: float = 100.0
+
+    def __post_init__(self) -> None:
+        spec = get_robot(self.robot)
+        n, m = spec.joints, len(spec.task)
+        _check_list("stiffness", self.stiffness, m, spec.task, positive=True)
+        _check_list("damping", self.damping, m, spec.task, positive=True)
+        _check_list("q0", self.q0, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
+        if self.mode not in MODES:
+            raise ConfigError(f"mode {self.mode!r} is not available; valid modes: {', '.join(MODES)}")
+        if not self.arm or "/" in self.arm or "*" in self.arm:
+            raise ConfigError(f"arm id {self.arm!r} must be non-empty without '/' or '*'")
+        for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
+                     "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{name} must be a positive number, got {value!r}")
+        if not (math.isfinite(self.torque_kp) and self.torque_kp >= 0):
+            raise ConfigError(f"torque_kp must be >= 0, got {self.torque_kp!r}")
+        _check_multiple("physics_rate_hz", self.physics_rate_hz, "rate_hz", self.rate_hz)
+        _check_multiple("rate_hz", self.rate_hz, "decoupler_rate_hz", self.decoupler_rate_hz)
+        _check_multiple("decoupler_rate_hz", self.decoupler_rate_hz, "schedule_rate_hz",
+                        self.schedule_rate_hz)
+        if self.state_rate_hz > self.rate_hz:
+            raise ConfigError(f"state_rate_hz {self.state_rate_hz} exceeds rate_hz {self.rate_hz}")
+        if not (isinstance(self.peer_latency_steps, int) and 1 <= self.peer_latency_steps):
+            raise ConfigError(f"peer_latency_steps must be an integer >= 1, got {self.peer_latency_steps!r}")
+        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
+
+    # Derived step counts: everything in lockstep is counted in control steps k.
+    @property
+    def dt(self) -> float:
+        """Control period in [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        return round(self.physics_rate_hz / self.rate_hz)
+
+    @property
+    def decoupler_period_steps(self) -> int:
+        """Control steps between two angle publications / decoupler refreshes."""
+        return round(self.rate_hz / self.decoupler_rate_hz)
+
+    @property
+    def schedule_period_steps(self) -> int:
+        """Control steps between two gain rows (k_apply is a multiple of this)."""
+        return round(self.rate_hz / self.schedule_rate_hz)
+
+    @property
+    def state_period_steps(self) -> int:
+        """Control steps between two ``plant/state`` messages."""
+        return max(1, int(self.rate_hz // self.state_rate_hz))
+
+    @property
+    def total_steps(self) -> int | None:
+        """Number of control steps to run, or None for no limit."""
+        return None if self.duration_s is None else round(self.duration_s * self.rate_hz)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict for msgpack/JSON (tuples become lists)."""
+        d = asdict(self)
+        for key in ("stiffness", "damping", "q0"):
+            d[key] = list(d[key])
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Any) -> SystemConfig:
+        """Rebuild from ``to_dict`` output; raise ConfigError on unknown or bad fields."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"configuration must be a map, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ConfigError(f"unknown configuration fields {sorted(unknown)}; valid: {sorted(known)}")
+        values = dict(data)
+        try:
+            for key in ("stiffness", "damping", "q0"):
+                if key in values:
+                    values[key] = tuple(float(v) for v in values[key])
+            return cls(**values)
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            raise ConfigError(f"bad configuration: {exc}") from exc
+
+
+def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple[str, ...],
+                positive: bool) -> None:
+    if len(values) != length:
+        raise ConfigError(
+            f"{name} needs {length} values ({', '.join(labels)}), got {len(values)}: {list(values)}"
+        )
+    for label, v in zip(labels, values):
+        if not isinstance(v, float | int) or not math.isfinite(v):
+            raise ConfigError(f"{name} for {label} must be a finite number, got {v!r}")
+        if positive and v <= 0:
+            raise ConfigError(f"{name} for {label} must be > 0, got {v}")
+
+
+def _check_multiple(big_name: str, big: float, small_name: str, small: float) -> None:
+    ratio = big / small
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+        raise ConfigError(
+            f"{big_name} ({big:g}) must be an integer multiple of {small_name} ({small:g})"
+        )

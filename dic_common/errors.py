@@ -1,0 +1,17 @@
+"""The one small exception tree of dic. Each error names the bad value and what is valid."""
+
+
+class DicError(Exception):
+    """Base of every error raised on purpose by dic."""
+
+
+class ConfigError(DicError, ValueError):
+    """A configuration or command-line value is invalid (wrong length, range, name)."""
+
+
+class WireError(DicError, ValueError):
+    """A message received on the bus is malformed or out of range; it is never applied."""
+
+
+class BusTimeout(DicError, TimeoutError):
+    """A wait across processes ran out; the message says what to check."""

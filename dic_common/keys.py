@@ -1,0 +1,66 @@
+"""Zenoh key expressions, all under ``dic/<arm>/``. See docs/wire.md."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Keys:
+    """Every key of one arm. Public: plant/state, plant/ee, plant/wrench."""
+
+    arm: str = "arm"
+
+    @property
+    def prefix(self) -> str:
+        return f"dic/{self.arm}"
+
+    # Public interface (fields fixed, outside tools rely on them).
+    @property
+    def plant_state(self) -> str:
+        return f"{self.prefix}/plant/state"
+
+    @property
+    def plant_ee(self) -> str:
+        return f"{self.prefix}/plant/ee"
+
+    @property
+    def plant_wrench(self) -> str:
+        return f"{self.prefix}/plant/wrench"
+
+    # Internal keys.
+    @property
+    def plant_status(self) -> str:
+        return f"{self.prefix}/plant/status"
+
+    @property
+    def config(self) -> str:
+        return f"{self.prefix}/config"
+
+    @property
+    def set_request(self) -> str:
+        return f"{self.prefix}/orchestrator/set"
+
+    def sense(self, joint: int) -> str:
+        """Plant -> agent ``joint``: its own angle, velocity, measured torque."""
+        return f"{self.prefix}/joint/{joint}/sense"
+
+    def cmd(self, joint: int) -> str:
+        """Agent ``joint`` -> plant: actuator command for one step."""
+        return f"{self.prefix}/joint/{joint}/cmd"
+
+    def angle(self, joint: int) -> str:
+        """Agent ``joint`` -> peers and orchestrator, at the decoupler rate."""
+        return f"{self.prefix}/joint/{joint}/angle"
+
+    def gains(self, joint: int) -> str:
+        """Orchestrator -> agent ``joint``: its row of Z_theta (also a queryable)."""
+        return f"{self.prefix}/joint/{joint}/gains"
+
+    def stats(self, part: str) -> str:
+        """Queryable of one process's counters (rejected messages and reasons)."""
+        return f"{self.prefix}/stats/{part}"
+
+    @property
+    def stats_all(self) -> str:
+        return f"{self.prefix}/stats/**"

@@ -1,0 +1,1 @@
+"""One process per joint: local PD loop, decoupler row, inner torque loop."""

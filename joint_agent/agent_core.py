@@ -1,0 +1,134 @@
+"""One joint agent's logic with no I/O: what it needs at step k, and its command.
+
+Lockstep semantics, all counted in control steps k (see docs/design.md):
+- the agent publishes its own angle at every k with k % R == 0 (R = decoupler period);
+- at a step k with (k - L) % R == 0 and k >= L (L = peer latency) it refreshes its
+  held copy of every peer's angle with the sample published at step k - L, and
+  holds it until the next refresh; before the first refresh it holds q0 at rest;
+- the orchestrator's row with k_apply = k is required at every k % S == 0, k > 0
+  (S = schedule period); rows with k_apply <= k are applied in order.
+So the data each step uses are fixed by k alone, whatever the wall clock does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from dic_common.config import SystemConfig
+from dic_common.wire import Angle, Command, GainRow, Sense
+from joint_agent.control_law import impedance_torque, torque_loop
+
+
+@dataclass(frozen=True)
+class Need:
+    """Something the agent must receive before it can compute step k."""
+
+    kind: str  # "gains" or "angle"
+    step: int  # k_apply for gains, the sample step for angles
+    joint: int  # whose (own index for gains)
+
+    def describe(self) -> str:
+        if self.kind == "gains":
+            return f"gain row for step {self.step}"
+        return f"angle of joint {self.joint} from step {self.step}"
+
+
+class AgentCore:
+    """State of agent ``joint``: held peer angles, gain rows, torque-loop integral."""
+
+    def __init__(
+        self,
+        cfg: SystemConfig,
+        joint: int,
+        gravity: Callable[[Sequence[float]], float],
+        u_max: float,
+    ) -> None:
+        self.cfg = cfg
+        self.joint = joint
+        self.n = len(cfg.q0)
+        self.gravity = gravity
+        self.u_max = u_max
+        self.R = cfg.decoupler_period_steps
+        self.S = cfg.schedule_period_steps
+        self.L = cfg.peer_latency_steps
+        self.q = list(cfg.q0)
+        self.dq = [0.0] * self.n
+        self.row: GainRow | None = None
+        self.pending: list[GainRow] = []
+        self.samples: dict[int, dict[int, Angle]] = {j: {} for j in range(self.n) if j != joint}
+        self.integral = 0.0
+        self.stale_peer_steps = 0
+
+    # --- inputs ------------------------------------------------------------------
+
+    def offer_row(self, row: GainRow) -> None:
+        """File a gain row; older versions than the one in force are ignored."""
+        if self.row is not None and row.version <= self.row.version:
+            return
+        if any(p.version == row.version for p in self.pending):
+            return
+        self.pending.append(row)
+        self.pending.sort(key=lambda r: (r.k_apply, r.version))
+
+    def offer_angle(self, peer: int, angle: Angle) -> None:
+        """File a peer's angle sample (peer != own joint)."""
+        buf = self.samples.get(peer)
+        if buf is not None:
+            buf[angle.k] = angle
+
+    # --- what step k needs -----------------------------------------------------------
+
+    def peer_sample_step(self, k: int) -> int | None:
+        """Step of the peer samples refreshed at k, or None if k is no refresh step."""
+        s = k - self.L
+        return s if s >= 0 and s % self.R == 0 else None
+
+    def needs(self, k: int) -> list[Need]:
+        """What is still missing to compute step k (empty when ready)."""
+        missing: list[Need] = []
+        has_apply_k = any(r.k_apply == k for r in self.pending) or (
+            self.row is not None and self.row.k_apply == k)
+        if self.row is None and not any(r.k_apply <= k for r in self.pending):
+            missing.append(Need("gains", k, self.joint))
+        elif k > 0 and k % self.S == 0 and not has_apply_k:
+            missing.append(Need("gains", k, self.joint))
+        s = self.peer_sample_step(k)
+        if s is not None:
+            missing.extend(Need("angle", s, j) for j, buf in self.samples.items() if s not in buf)
+        return missing
+
+    # --- one control step ------------------------------------------------------------
+
+    def step(self, sense: Sense, allow_missing: bool = False) -> tuple[Command, Angle | None]:
+        """Compute step ``sense.k``: the command, and the angle to publish if it is due.
+
+        ``allow_missing`` proceeds with held values when a need was not met in
+        time (counted in ``stale_peer_steps``); the row must be there regardless.
+        """
+        k = sense.k
+        while self.pending and self.pending[0].k_apply <= k:
+            self.row = self.pending.pop(0)
+        row = self.row
+        if row is None:
+            raise RuntimeError(f"joint {self.joint} has no gain row at step {k}")
+        s = self.peer_sample_step(k)
+        if s is not None:
+            for j, buf in self.samples.items():
+                sample = buf.get(s)
+                if sample is None:
+                    if not allow_missing:
+                        raise RuntimeError(f"joint {self.joint}: angle of joint {j} from step {s} missing")
+                    self.stale_peer_steps += 1
+                    continue
+                self.q[j], self.dq[j] = sample.q, sample.dq
+                for old in [old for old in buf if old <= s]:
+                    del buf[old]
+        i = self.joint
+        self.q[i], self.dq[i] = sense.q, sense.dq
+        tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, row.q_d, self.q, self.dq,
+                                   row.decoupler) + self.gravity(self.q)
+        u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
+                                       self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
+        angle = Angle(k, sense.t, sense.q, sense.dq) if k % self.R == 0 else None
+        return Command(k, u), angle

@@ -1,0 +1,85 @@
+"""The per-joint control law, as pure functions (paper eqs. 8, 10, 25).
+
+Sign convention: Z_theta maps a joint displacement to a restoring torque,
+tau = K_theta (theta_d - theta) - B_theta theta_dot (a spring pulling back to
+theta_d and a damper on velocity, the desired velocity being zero). The paper
+writes tau = Z theta for the deflection theta = theta_d - theta of eq. 10;
+both say the same thing. Joint i's share is its row of Z_theta: the diagonal
+term is its PD loop, the off-diagonal terms the decoupler (eq. 25).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Sequence
+
+
+def impedance_torque(
+    joint: int,
+    stiffness_row: Sequence[float],
+    damping_row: Sequence[float],
+    q_d: Sequence[float],
+    q: Sequence[float],
+    dq: Sequence[float],
+    decoupler: bool,
+) -> float:
+    """Torque [N m] of joint ``joint`` from its row of Z_theta.
+
+    Args:
+        joint: Index i of this joint.
+        stiffness_row: Row i of K_theta [N m/rad], shape (n,).
+        damping_row: Row i of B_theta [N m s/rad], shape (n,).
+        q_d: Equilibrium posture [rad], shape (n,).
+        q: Posture [rad], shape (n,): own joint fresh, peers as last received.
+        dq: Joint velocities [rad/s], shape (n,), likewise.
+        decoupler: If False only the diagonal (PD) term is applied.
+
+    Returns:
+        sum_j K_ij (q_d,j - q_j) - B_ij dq_j over j = i, or over all j with the decoupler.
+    """
+    tau = stiffness_row[joint] * (q_d[joint] - q[joint]) - damping_row[joint] * dq[joint]
+    if decoupler:
+        for j in range(len(q)):
+            if j != joint:
+                tau += stiffness_row[j] * (q_d[j] - q[j]) - damping_row[j] * dq[j]
+    return tau
+
+
+class TorqueLoopOutput(NamedTuple):
+    """Result of one inner-loop step: actuator input u [N m] and the new integral [N m s]."""
+
+    u: float
+    integral: float
+
+
+def torque_loop(
+    tau_cmd: float,
+    tau_meas: float,
+    integral: float,
+    dt: float,
+    kp: float,
+    ki_per_s: float,
+    u_max: float,
+) -> TorqueLoopOutput:
+    """Inner torque loop on the co-located torque sensor (the paper's minor loop).
+
+    u = tau_cmd + kp e + ki integral(e), e = tau_cmd - tau_meas. The feedforward
+    makes it exact for an ideal actuator; the integral removes friction and gain
+    errors in steady state. The integral is frozen while u saturates (anti-windup).
+
+    Args:
+        tau_cmd: Torque the impedance law asks of the joint [N m].
+        tau_meas: Torque measured by the joint's sensor [N m].
+        integral: Integral of the error so far [N m s].
+        dt: Control period [s].
+        kp: Proportional gain [-].
+        ki_per_s: Integral gain [1/s].
+        u_max: Actuator torque limit [N m].
+    """
+    error = tau_cmd - tau_meas
+    new_integral = integral + error * dt
+    u = tau_cmd + kp * error + ki_per_s * new_integral
+    if abs(u) > u_max:
+        new_integral = integral
+        u = tau_cmd + kp * error + ki_per_s * integral
+        u = max(-u_max, min(u_max, u))
+    return TorqueLoopOutput(u, new_integral)

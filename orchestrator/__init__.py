@@ -1,0 +1,1 @@
+"""Gain scheduling with Pinocchio, the `dic` command line, launching and experiments."""

@@ -1,0 +1,1 @@
+"""The simulated arm: MuJoCo, actuators with lag and limits, friction, torque sensors."""

@@ -1,0 +1,83 @@
+"""MuJoCo arm with per-joint actuators, friction and co-located torque sensors.
+
+The model file supplies everything physical: link inertias, armature (rotor
+inertia), joint damping and frictionloss (gearbox viscous and Coulomb
+friction), and per joint a torque actuator with a first-order lag
+(dyntype="filter") and a torque limit (forcerange).
+
+The torque sensor sits between gearbox and link: it measures the torque the
+joint transmits to the link, actuator torque minus friction,
+tau_s = qfrc_actuator + qfrc_passive + qfrc_constraint (no contacts or limits
+are modelled, so the constraint force is the Coulomb friction alone).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from dic_common.config import SystemConfig
+from dic_common.robots import get_robot
+
+
+class ArmSimulation:
+    """Steps the arm one control period at a time, holding each command."""
+
+    def __init__(self, cfg: SystemConfig) -> None:
+        spec = get_robot(cfg.robot)
+        self.model = mujoco.MjModel.from_xml_path(str(spec.model_path))
+        self.model.opt.timestep = 1.0 / cfg.physics_rate_hz
+        self.data = mujoco.MjData(self.model)
+        n = self.model.nv
+        if n != spec.joints or self.model.nu != n:
+            raise ValueError(f"{spec.model_path}: expected {spec.joints} joints and actuators, "
+                             f"got nv={n}, nu={self.model.nu}")
+        self.n = n
+        self.substeps = cfg.substeps
+        self.dt = cfg.dt
+        self.site = self.model.site(spec.ee_site).id
+        self.body = int(self.model.site_bodyid[self.site])
+        self.torque_limits = np.abs(self.model.actuator_forcerange[:, 1]).copy()
+        self.wrench = np.zeros(6)
+        self.k = 0
+        self.data.qpos[:] = cfg.q0
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def t(self) -> float:
+        """Simulation time of step k [s]."""
+        return self.k * self.dt
+
+    def sense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-joint sensing at step k: q [rad], dq [rad/s], transmitted torque [N m]."""
+        d = self.data
+        tau = d.qfrc_actuator + d.qfrc_passive + d.qfrc_constraint
+        return d.qpos.copy(), d.qvel.copy(), tau.copy()
+
+    def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
+        """Hold an external wrench (world frame) at the end-effector site from now on."""
+        self.wrench[:3] = force
+        self.wrench[3:] = torque
+
+    def _apply_wrench(self) -> None:
+        d = self.data
+        f = self.wrench[:3]
+        arm = d.site_xpos[self.site] - d.xipos[self.body]
+        d.xfrc_applied[self.body, :3] = f
+        d.xfrc_applied[self.body, 3:] = self.wrench[3:] + np.cross(arm, f)
+
+    def step(self, u: np.ndarray) -> None:
+        """Integrate one control period with actuator inputs u [N m], shape (n,)."""
+        self.data.ctrl[:] = u
+        for _ in range(self.substeps):
+            self._apply_wrench()
+            mujoco.mj_step(self.model, self.data)
+        # Recompute forces at the new state so the sensors read step k+1 exactly.
+        mujoco.mj_forward(self.model, self.data)
+        self.k += 1
+
+    def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector site position [m] and orientation quaternion [w, x, y, z], world frame."""
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, self.data.site_xmat[self.site])
+        return self.data.site_xpos[self.site].copy(), quat
