@@ -83,3 +83,20 @@ def get_robot(name: str) -> RobotSpec:
         raise ConfigError(
             f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}"
         ) from None
+
+
+def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
+    """Actuator torque limit of each joint [N m], from the model's actuator forcerange."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(spec.model_path).getroot()
+    joint_names = [j.get("name") for j in root.find("worldbody").iter("joint")]  # type: ignore[union-attr]
+    limits: dict[str, float] = {}
+    for act in root.iter("actuator"):
+        for a in act:
+            lo, hi = (float(v) for v in (a.get("forcerange") or "").split())
+            limits[str(a.get("joint"))] = max(abs(lo), abs(hi))
+    missing = [j for j in joint_names if j not in limits]
+    if missing:
+        raise ValueError(f"{spec.model_path}: joints {missing} have no actuator with a forcerange")
+    return tuple(limits[str(j)] for j in joint_names)

@@ -1,0 +1,177 @@
+"""The joint agent process: its AgentCore behind Zenoh.
+
+It reads only its own joint's sensing from the plant, its peers' angles from
+the peers, and its gain row from the orchestrator; it publishes its command
+every step and its angle at the decoupler rate.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+import zenoh
+
+from dic_common.arm_model import ArmModel
+from dic_common.bus import BusOptions, Inbox, Rejections, open_session, query_one, serve_stats
+from dic_common.config import SystemConfig
+from dic_common.errors import ConfigError, WireError
+from dic_common.keys import Keys
+from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers
+from dic_common.robots import get_robot, torque_limits
+from dic_common.wire import (
+    Command,
+    Sense,
+    decode_angle,
+    decode_gains,
+    decode_sense,
+    encode_angle,
+    encode_command,
+)
+from joint_agent.agent_core import AgentCore
+from joint_agent.gravity import make_gravity
+
+log = logging.getLogger("dic.agent")
+
+PEER_WAIT_S = 2.0  # after this, a missing peer sample is replaced by the held value
+NOTE_EVERY_S = 5.0
+
+
+class AgentProcess:
+    """Main loop of agent ``joint``: take inbox items in order, answer each sense."""
+
+    def __init__(self, session: zenoh.Session, cfg: SystemConfig, joint: int) -> None:
+        spec = get_robot(cfg.robot)
+        if not 0 <= joint < spec.joints:
+            raise ConfigError(f"joint {joint} does not exist on {cfg.robot}; valid: 0..{spec.joints - 1}")
+        self.session, self.cfg, self.joint = session, cfg, joint
+        self.keys = Keys(cfg.arm)
+        self.n = spec.joints
+        u_max = torque_limits(spec)[joint]
+        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), u_max)
+        self.rejections = Rejections(f"agent{joint}")
+        self.inbox = Inbox()
+        self.last_cmd: Command | None = None
+        self.steps = 0
+        self.subs = [
+            session.declare_subscriber(self.keys.sense(joint), self.inbox.callback("sense")),
+            session.declare_subscriber(self.keys.gains(joint), self.inbox.callback("gains")),
+        ]
+        for j in range(self.n):
+            if j != joint:
+                self.subs.append(session.declare_subscriber(self.keys.angle(j), self.inbox.callback(f"angle:{j}")))
+        self.pub_cmd = session.declare_publisher(self.keys.cmd(joint), express=True,
+                                                 congestion_control=zenoh.CongestionControl.BLOCK)
+        self.pub_angle = session.declare_publisher(self.keys.angle(joint), express=True,
+                                                   congestion_control=zenoh.CongestionControl.BLOCK)
+        self.stats = serve_stats(session, self.keys.stats(f"agent{joint}"), self.snapshot)
+
+    def snapshot(self) -> dict[str, Any]:
+        snap = self.rejections.snapshot()
+        snap.update(steps=self.steps, stale_peer_steps=self.core.stale_peer_steps,
+                    gains_version=None if self.core.row is None else self.core.row.version,
+                    decoupler=None if self.core.row is None else self.core.row.decoupler)
+        return snap
+
+    def close(self) -> None:
+        self.stats.undeclare()
+        for sub in self.subs:
+            sub.undeclare()
+        self.pub_cmd.undeclare()
+        self.pub_angle.undeclare()
+
+    # --- message handling ------------------------------------------------------------
+
+    def _file(self, tag: str, payload: bytes) -> Sense | None:
+        """Decode and file one inbox item; return it if it is a sense message."""
+        try:
+            if tag == "sense":
+                return decode_sense(payload)
+            if tag == "gains":
+                self.core.offer_row(decode_gains(payload, self.n, self.joint))
+            else:
+                peer = int(tag.split(":")[1])
+                self.core.offer_angle(peer, decode_angle(payload))
+        except WireError as exc:
+            key = self.keys.sense(self.joint) if tag == "sense" else (
+                self.keys.gains(self.joint) if tag == "gains" else self.keys.angle(int(tag.split(":")[1])))
+            self.rejections.reject(key, str(exc))
+        return None
+
+    def fetch_current_row(self) -> None:
+        """A late or restarted agent asks the orchestrator for its current row at once."""
+        payload = query_one(self.session, self.keys.gains(self.joint), timeout_s=1.0)
+        if payload is not None:
+            self._file("gains", payload)
+
+    def run(self) -> None:
+        self.fetch_current_row()
+        next_note = time.monotonic() + NOTE_EVERY_S
+        while True:
+            item = self.inbox.get(timeout_s=1.0)
+            if item is None:
+                if time.monotonic() > next_note:
+                    log.info("agent %d: no sensing on %s for %.0f s: is `dic plant` running?",
+                             self.joint, self.keys.sense(self.joint), NOTE_EVERY_S)
+                    next_note = time.monotonic() + NOTE_EVERY_S
+                continue
+            sense = self._file(*item)
+            if sense is None:
+                continue
+            next_note = time.monotonic() + NOTE_EVERY_S
+            last = self.last_cmd
+            if last is not None and sense.k <= last.k:
+                if sense.k == last.k:  # the plant resent: our command was lost or late
+                    self.pub_cmd.put(encode_command(last))
+                continue
+            self._answer(sense)
+
+    def _answer(self, sense: Sense) -> None:
+        k = sense.k
+        needs = self.core.needs(k)
+        deadline = time.monotonic() + PEER_WAIT_S
+        while needs:
+            # A sense arriving meanwhile is a resend of step k (lockstep): dropping it is safe.
+            item = self.inbox.get(timeout_s=0.5)
+            if item is not None:
+                self._file(*item)
+            elif time.monotonic() > deadline:
+                if any(n.kind == "gains" for n in needs):
+                    log.warning("agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` "
+                                "running?", self.joint, k, needs[0].describe(), self.keys.gains(self.joint))
+                    deadline = time.monotonic() + NOTE_EVERY_S
+                else:
+                    log.warning("agent %d: step %d proceeds without %s (held values used; the run is "
+                                "no longer reproducible)", self.joint, k, ", ".join(n.describe() for n in needs))
+                    break
+            needs = self.core.needs(k)
+        cmd, angle = self.core.step(sense, allow_missing=True)
+        if angle is not None:
+            self.pub_angle.put(encode_angle(angle))
+        self.pub_cmd.put(encode_command(cmd))
+        self.last_cmd = cmd
+        self.steps += 1
+
+
+def main(bus: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0) -> int:
+    """Run agent ``joint`` until SIGINT/SIGTERM. Returns the process exit code."""
+    install_signal_handlers()
+    part = f"agent{joint}"
+    session = open_session(bus)
+    agent: AgentProcess | None = None
+    try:
+        cfg = fetch_config(session, Keys(arm), config_timeout_s, part)
+        agent = AgentProcess(session, cfg, joint)
+        log.info("agent %d up: robot %s, %g Hz control, %g Hz decoupler", joint, cfg.robot, cfg.rate_hz,
+                 cfg.decoupler_rate_hz)
+        agent.run()
+    except Shutdown:
+        pass
+    finally:
+        if agent is not None:
+            log.info("agent %d down after %d steps; rejected %s", joint, agent.steps,
+                     dict(agent.rejections.counts) or "nothing")
+            agent.close()
+        session.close()
+    return 0

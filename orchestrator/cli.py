@@ -1,0 +1,266 @@
+"""The `dic` command line: launch, run single parts, steer, measure."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+from dic_common.bus import DEFAULT_ENDPOINT, BusOptions, setup_logging
+from dic_common.config import MODES, SystemConfig
+from dic_common.errors import DicError
+from dic_common.robots import ROBOTS
+
+log = logging.getLogger("dic")
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"values must be finite, got {text!r}")
+    return values
+
+
+def _add_bus(p: argparse.ArgumentParser, listen: bool = False) -> None:
+    p.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help=f"router endpoint to connect to (default {DEFAULT_ENDPOINT})")
+    if listen:
+        p.add_argument("--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
+    p.add_argument("--arm", default="arm", help="arm id: keys live under dic/<arm>/ (default arm)")
+
+
+def _bus(args: argparse.Namespace) -> BusOptions:
+    return BusOptions(connect=tuple(args.connect or [DEFAULT_ENDPOINT]),
+                      listen=tuple(getattr(args, "listen", None) or []))
+
+
+def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
+    p.add_argument("--robot", required=True, help=f"one of: {', '.join(sorted(ROBOTS))}")
+    p.add_argument("--stiffness", type=_floats, help="diagonal K_x in task order, SI (N/m, N m/rad)")
+    p.add_argument("--damping", type=_floats, help="diagonal B_x in task order (default: critical)")
+    p.add_argument("--q0", type=_floats, help="start posture and equilibrium, rad")
+    p.add_argument("--no-decoupler", action="store_true", help="PD only: no off-diagonal terms")
+    p.add_argument("--mode", default="lockstep", choices=MODES)
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (default 1000)")
+    p.add_argument("--physics-rate", type=float, default=2000.0, help="physics rate, Hz (default 2000)")
+    p.add_argument("--decoupler-rate", type=float, default=100.0, help="decoupler rate, Hz (default 100)")
+    p.add_argument("--schedule-rate", type=float, default=10.0, help="gain scheduling rate, Hz (default 10)")
+    if duration:
+        p.add_argument("--duration", type=float, help="simulation seconds to run (default: until stopped)")
+
+
+def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
+    from orchestrator.resolve import resolve_config
+
+    return resolve_config(
+        args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm,
+        decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
+        decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
+        duration_s=getattr(args, "duration", None), **extra)
+
+
+# --- commands ------------------------------------------------------------------------
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    robots = [spec.to_json() for _, spec in sorted(ROBOTS.items())]
+    if args.json:
+        print(json.dumps({"robots": robots}, indent=2))
+    else:
+        for r in robots:
+            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(r['task'])}  ({r['model']})")
+    return 0
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from orchestrator.router import main
+
+    return main(tuple(args.listen or [DEFAULT_ENDPOINT]))
+
+
+def cmd_plant(args: argparse.Namespace) -> int:
+    from plant.process import main
+
+    return main(_bus(args), args.arm, record=args.record)
+
+
+def cmd_agent(args: argparse.Namespace) -> int:
+    from joint_agent.process import main
+
+    return main(_bus(args), args.arm, args.joint)
+
+
+def cmd_orchestrator(args: argparse.Namespace) -> int:
+    from orchestrator.process import main
+
+    if args.config_json:
+        cfg = SystemConfig.from_dict(json.loads(args.config_json))
+    else:
+        if not args.robot:
+            raise DicError("dic orchestrator needs --robot (or --config-json)")
+        cfg = _config(args)
+    return main(_bus(args), cfg)
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from orchestrator.launcher import launch
+    from dic_common.lifecycle import Shutdown, install_signal_handlers
+
+    cfg = _config(args)
+    endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
+    install_signal_handlers()
+    system = launch(cfg, endpoint, record=args.record)
+    log.info("up: %s on %s, %d agents; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0))
+    interrupted = False
+    try:
+        while True:
+            time.sleep(0.2)
+            exited = system.exited()
+            if exited:
+                break
+    except Shutdown:
+        interrupted = True
+    exited = system.exited()
+    finished = exited.get("plant") == 0 and not interrupted
+    early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}
+    codes = system.stop()
+    bad = {n: c for n, c in codes.items() if c != 0}
+    if early and not interrupted:
+        log.error("parts exited on their own: %s; everything was stopped", early)
+        return 1
+    if bad:
+        log.error("parts failed: %s", bad)
+        return 1
+    log.info("down: %s", "duration reached" if finished else "stopped")
+    return 0
+
+
+def cmd_set(args: argparse.Namespace) -> int:
+    from orchestrator.client import SystemClient
+
+    request: dict[str, Any] = {}
+    for name in ("stiffness", "damping", "q0"):
+        if getattr(args, name) is not None:
+            request[name] = list(getattr(args, name))
+    if args.decoupler is not None:
+        request["decoupler"] = args.decoupler == "on"
+    if not request:
+        raise DicError("dic set needs at least one of --stiffness, --damping, --q0, --decoupler")
+    with SystemClient(_bus(args), args.arm) as client:
+        reply = client.set(**request)
+    print(json.dumps(reply))
+    return 0
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from orchestrator.experiments.static_stiffness import run_static_stiffness
+
+    cfg = _config(args)
+    result = run_static_stiffness(cfg, Path(args.out))
+    return 0 if result["passed"] else 3
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from orchestrator.bench import run_bench
+
+    cfg = _config(args)
+    result = run_bench(cfg, args.steps, args.json)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="dic", description="Decentralized impedance control over Zenoh.")
+    parser.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("robots", help="list the robots")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_robots)
+
+    p = sub.add_parser("up", help="start router, orchestrator, plant and one agent per joint")
+    _add_system(p)
+    p.add_argument("--listen", action="append", metavar="ENDPOINT",
+                   help=f"router endpoint (default {DEFAULT_ENDPOINT})")
+    p.add_argument("--arm", default="arm")
+    p.add_argument("--record", type=Path, help="plant writes k, q, dq, tau per step to this .npy file")
+    p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("router", help="run a Zenoh router")
+    p.add_argument("--listen", action="append", metavar="ENDPOINT")
+    p.set_defaults(func=cmd_router)
+
+    p = sub.add_parser("plant", help="run the simulated arm")
+    _add_bus(p, listen=True)
+    p.add_argument("--record", type=Path, help="write k, q, dq, tau per step to this .npy file")
+    p.set_defaults(func=cmd_plant)
+
+    p = sub.add_parser("agent", help="run the agent of one joint")
+    _add_bus(p, listen=True)
+    p.add_argument("--joint", type=int, required=True, help="joint index, from 0")
+    p.set_defaults(func=cmd_agent)
+
+    p = sub.add_parser("orchestrator", help="serve the configuration and schedule the gains")
+    _add_bus(p, listen=True)
+    p.add_argument("--robot", help=f"one of: {', '.join(sorted(ROBOTS))}")
+    p.add_argument("--config-json", help="a resolved configuration (as `dic up` passes it)")
+    for action in _system_actions():
+        p._add_action(action)
+    p.set_defaults(func=cmd_orchestrator)
+
+    p = sub.add_parser("set", help="change stiffness, damping, equilibrium or decoupler of a running arm")
+    _add_bus(p)
+    p.add_argument("--stiffness", type=_floats)
+    p.add_argument("--damping", type=_floats)
+    p.add_argument("--q0", type=_floats, help="new equilibrium posture, rad")
+    p.add_argument("--decoupler", choices=["on", "off"])
+    p.set_defaults(func=cmd_set)
+
+    p = sub.add_parser("experiment", help="run an experiment on the distributed system")
+    esub = p.add_subparsers(dest="experiment", required=True)
+    e = esub.add_parser("static-stiffness", help="effective stiffness with and without decoupler (figs. 4-5)")
+    _add_system(e, duration=False)
+    e.add_argument("--arm", default="arm")
+    e.add_argument("--out", default="out/static-stiffness", help="output directory")
+    e.set_defaults(func=cmd_experiment)
+
+    p = sub.add_parser("bench", help="measure the distributed lockstep loop rate")
+    _add_system(p, duration=False)
+    p.add_argument("--arm", default="arm")
+    p.add_argument("--steps", type=int, default=5000)
+    p.add_argument("--json", type=Path, help="also write the result to this file")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def _system_actions() -> list[argparse.Action]:
+    tmp = argparse.ArgumentParser(add_help=False)
+    _add_system(tmp)
+    return [a for a in tmp._actions if a.dest != "robot"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    part = args.command if args.command != "agent" else f"agent{args.joint}"
+    setup_logging(part, args.log_level)
+    try:
+        return int(args.func(args))
+    except DicError as exc:
+        print(f"dic {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except ConnectionError as exc:
+        print(f"dic {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+"""Start router, orchestrator, plant and one agent per joint, each its own OS process.
+
+Used by `dic up`, the experiments and the benchmark. Every child runs the
+`dic` command line (``python -m orchestrator.cli``); the resolved
+configuration goes to the orchestrator, which serves it to the others.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+from dic_common.config import SystemConfig
+from dic_common.errors import BusTimeout
+
+log = logging.getLogger("dic.launcher")
+
+STOP_GRACE_S = 5.0
+
+
+def free_tcp_endpoint() -> str:
+    """A tcp/127.0.0.1:PORT endpoint on a port free right now (for tests and parallel runs)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def wait_for_tcp(endpoint: str, timeout_s: float) -> None:
+    """Wait until something accepts TCP connections at ``tcp/HOST:PORT``."""
+    host, port = endpoint.split("/", 1)[1].rsplit(":", 1)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.5):
+                return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise BusTimeout(f"the router did not start listening on {endpoint} within {timeout_s:.0f} s")
+            time.sleep(0.05)
+
+
+def _dic(*args: str) -> list[str]:
+    return [sys.executable, "-m", "orchestrator.cli", *args]
+
+
+@dataclass
+class System:
+    """The running processes of one arm, by name."""
+
+    endpoint: str
+    procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+    log_file: IO[bytes] | None = None
+
+    def failed(self) -> dict[str, int]:
+        """Parts that have exited with a non-zero code."""
+        return {name: p.returncode for name, p in self.procs.items()
+                if p.poll() is not None and p.returncode != 0}
+
+    def exited(self) -> dict[str, int]:
+        return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
+
+    def stop(self) -> dict[str, int]:
+        """SIGTERM every part (router last), SIGKILL what has not exited after a grace period."""
+        order = [n for n in self.procs if n != "router"] + (["router"] if "router" in self.procs else [])
+        for group in (order[:-1], order[-1:]) if "router" in self.procs else (order,):
+            for name in group:
+                if self.procs[name].poll() is None:
+                    self.procs[name].send_signal(signal.SIGTERM)
+            deadline = time.monotonic() + STOP_GRACE_S
+            for name in group:
+                p = self.procs[name]
+                try:
+                    p.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    log.warning("%s did not stop within %.0f s of SIGTERM; killing it", name, STOP_GRACE_S)
+                    p.kill()
+                    p.wait()
+        if self.log_file is not None:
+            self.log_file.close()
+        return {name: p.returncode for name, p in self.procs.items()}
+
+
+def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
+           start_router: bool = True) -> System:
+    """Start every part of the system for ``cfg``; the router listens on ``endpoint``."""
+    out: IO[bytes] | None = open(log_path, "ab") if log_path is not None else None
+    system = System(endpoint, log_file=out)
+    env = dict(os.environ)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+
+    def spawn(name: str, argv: list[str]) -> None:
+        system.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                              env=env, stdin=subprocess.DEVNULL)
+
+    try:
+        if start_router:
+            spawn("router", _dic("router", "--listen", endpoint))
+            wait_for_tcp(endpoint, timeout_s=15.0)
+        common = ["--connect", endpoint, "--arm", cfg.arm]
+        spawn("orchestrator", _dic("orchestrator", *common, "--config-json", json.dumps(cfg.to_dict())))
+        plant_args = ["plant", *common] + (["--record", str(record)] if record is not None else [])
+        spawn("plant", _dic(*plant_args))
+        for i in range(len(cfg.q0)):
+            spawn(f"agent{i}", _dic("agent", "--joint", str(i), *common))
+    except BaseException:
+        system.stop()
+        raise
+    return system

@@ -1,0 +1,43 @@
+"""Resolve a configuration: robot defaults, then user values, then derived damping."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from coupler.impedance import cartesian_inertia, critical_damping
+from dic_common.arm_model import ArmModel
+from dic_common.config import SystemConfig
+from dic_common.errors import ConfigError
+from dic_common.robots import get_robot
+
+DEFAULT_DAMPING_RATIO = 1.0
+
+
+def default_damping(robot: str, stiffness: tuple[float, ...], q0: tuple[float, ...],
+                    ratio: float = DEFAULT_DAMPING_RATIO) -> tuple[float, ...]:
+    """Damping per task axis for damping ratio ``ratio`` given the arm's own task inertia at q0."""
+    spec = get_robot(robot)
+    model = ArmModel(spec)
+    q = np.array(q0, dtype=float)
+    J = model.task_jacobian(q)
+    if np.linalg.matrix_rank(J) < J.shape[0]:
+        raise ConfigError(f"q0 {list(q0)} is a singular posture of {robot}: choose another")
+    lam = cartesian_inertia(J, model.mass_matrix(q))
+    return tuple(float(b) for b in critical_damping(np.array(stiffness), lam, ratio))
+
+
+def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
+                   damping: tuple[float, ...] | None = None, q0: tuple[float, ...] | None = None,
+                   **overrides: Any) -> SystemConfig:
+    """Build a SystemConfig; missing stiffness/q0 come from the robot, damping near critical."""
+    spec = get_robot(robot)
+    q0 = tuple(spec.q0) if q0 is None else tuple(q0)
+    stiffness = tuple(spec.stiffness) if stiffness is None else tuple(stiffness)
+    # Validate lengths and signs before using them to compute the damping.
+    probe = SystemConfig(robot=robot, stiffness=stiffness, damping=stiffness, q0=q0, **overrides)
+    if damping is None:
+        damping = default_damping(robot, stiffness, q0)
+    return replace(probe, damping=tuple(damping))

@@ -1,0 +1,26 @@
+"""`dic router`: a Zenoh router in its own process, for every part to connect to."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from dic_common.bus import BusOptions, open_session
+from dic_common.lifecycle import Shutdown, install_signal_handlers
+
+log = logging.getLogger("dic.router")
+
+
+def main(listen: tuple[str, ...]) -> int:
+    install_signal_handlers()
+    session = open_session(BusOptions(connect=(), listen=listen, mode="router"))
+    log.info("router listening on %s", ", ".join(listen))
+    try:
+        stop = threading.Event()
+        while not stop.wait(timeout=1.0):
+            pass
+    except Shutdown:
+        pass
+    finally:
+        session.close()
+    return 0
