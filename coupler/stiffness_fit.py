@@ -5,12 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 
-def fit_stiffness(displacements: np.ndarray, forces: np.ndarray) -> np.ndarray:
-    """Least-squares K such that F = K dx for every sample (no intercept).
+def fit_stiffness(displacements: np.ndarray, forces: np.ndarray, intercept: bool = False) -> np.ndarray:
+    """Least-squares K such that F = K dx (+ c) for every sample.
 
     Args:
         displacements: Task displacements from the unloaded rest pose, shape (N, m).
         forces: Task forces (wrench components in task order) applied, shape (N, m).
+        intercept: Also fit a constant force offset c, which absorbs an error in the
+            measured rest pose (the slope K is then independent of it).
 
     Returns:
         K_eff, shape (m, m); not symmetrized, so any asymmetry stays visible.
@@ -19,10 +21,13 @@ def fit_stiffness(displacements: np.ndarray, forces: np.ndarray) -> np.ndarray:
     F = np.asarray(forces, dtype=float)
     if D.shape != F.shape or D.ndim != 2:
         raise ValueError(f"displacements {D.shape} and forces {F.shape} must both be (N, m)")
-    if D.shape[0] < D.shape[1]:
-        raise ValueError(f"need at least {D.shape[1]} samples, got {D.shape[0]}")
-    K_t, *_ = np.linalg.lstsq(D, F, rcond=None)
-    return K_t.T
+    m = D.shape[1]
+    need = m + 1 if intercept else m
+    if D.shape[0] < need:
+        raise ValueError(f"need at least {need} samples, got {D.shape[0]}")
+    A = np.hstack([D, np.ones((D.shape[0], 1))]) if intercept else D
+    K_t, *_ = np.linalg.lstsq(A, F, rcond=None)
+    return K_t[:m].T
 
 
 def relative_error(K_eff: np.ndarray, K_ref: np.ndarray) -> float:

@@ -61,6 +61,10 @@ class Keys:
         """Queryable of one process's counters (rejected messages and reasons)."""
         return f"{self.prefix}/stats/{part}"
 
+    def alive(self, part: str) -> str:
+        """Liveliness token of one process, declared once its subscriptions are in place."""
+        return f"{self.prefix}/alive/{part}"
+
     @property
     def stats_all(self) -> str:
         return f"{self.prefix}/stats/**"

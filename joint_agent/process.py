@@ -66,6 +66,8 @@ class AgentProcess:
         self.pub_angle = session.declare_publisher(self.keys.angle(joint), express=True,
                                                    congestion_control=zenoh.CongestionControl.BLOCK)
         self.stats = serve_stats(session, self.keys.stats(f"agent{joint}"), self.snapshot)
+        # Declared after every subscription: a peer seeing it knows our subscriptions exist.
+        self.token = session.liveliness().declare_token(self.keys.alive(f"agent{joint}"))
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
@@ -75,6 +77,7 @@ class AgentProcess:
         return snap
 
     def close(self) -> None:
+        self.token.undeclare()
         self.stats.undeclare()
         for sub in self.subs:
             sub.undeclare()
@@ -105,8 +108,29 @@ class AgentProcess:
         if payload is not None:
             self._file("gains", payload)
 
+    def wait_for_peers(self, timeout_s: float) -> None:
+        """Before the first step, wait until every peer has subscribed (its liveliness token is up).
+
+        Otherwise a peer could publish its step-0 angle before we listen, and the
+        run would not be reproducible. A restarted agent finds its peers at once.
+        """
+        want = {self.keys.alive(f"agent{j}") for j in range(self.n)}
+        deadline = time.monotonic() + timeout_s
+        while True:
+            seen = {str(r.ok.key_expr) for r in self.session.liveliness().get(self.keys.alive("*"), timeout=1.0)
+                    if r.ok is not None}
+            missing = sorted(want - seen)
+            if not missing:
+                return
+            if time.monotonic() > deadline:
+                log.warning("agent %d: peers %s not up after %.0f s; starting anyway", self.joint, missing,
+                            timeout_s)
+                return
+            time.sleep(0.05)
+
     def run(self) -> None:
         self.fetch_current_row()
+        self.wait_for_peers(timeout_s=60.0)
         next_note = time.monotonic() + NOTE_EVERY_S
         while True:
             item = self.inbox.get(timeout_s=1.0)
@@ -136,7 +160,7 @@ class AgentProcess:
             item = self.inbox.get(timeout_s=0.5)
             if item is not None:
                 self._file(*item)
-            elif time.monotonic() > deadline:
+            if time.monotonic() > deadline:
                 if any(n.kind == "gains" for n in needs):
                     log.warning("agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` "
                                 "running?", self.joint, k, needs[0].describe(), self.keys.gains(self.joint))

@@ -1,0 +1,152 @@
+"""A Zenoh client of a running arm: watch the public keys, apply wrenches, `dic set`."""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from dic_common.bus import BusOptions, open_session, query_one
+from dic_common.errors import BusTimeout, DicError, WireError
+from dic_common.keys import Keys
+from dic_common.wire import (
+    EePose,
+    PlantState,
+    Wrench,
+    decode_ee,
+    decode_map,
+    decode_state,
+    encode_map,
+    encode_wrench,
+)
+
+
+class SystemClient:
+    """Latest plant/state and plant/ee, a wrench publisher and the set request.
+
+    Attributes:
+        history: (PlantState, EePose) pairs of the same step, in arrival order,
+            while ``recording`` is True.
+    """
+
+    def __init__(self, bus: BusOptions, arm: str, joints: int | None = None) -> None:
+        self.keys = Keys(arm)
+        self.joints = joints
+        self.session = open_session(bus)
+        self.cond = threading.Condition()
+        self.state: PlantState | None = None
+        self.ee: EePose | None = None
+        self.status: dict[str, Any] | None = None
+        self.pairs: list[tuple[PlantState, EePose]] = []
+        self._pending_state: dict[int, PlantState] = {}
+        self.subs = [
+            self.session.declare_subscriber(self.keys.plant_state, self._on_state),
+            self.session.declare_subscriber(self.keys.plant_ee, self._on_ee),
+            self.session.declare_subscriber(self.keys.plant_status, self._on_status),
+        ]
+        self.pub_wrench = self.session.declare_publisher(self.keys.plant_wrench)
+
+    def __enter__(self) -> SystemClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        for s in self.subs:
+            s.undeclare()
+        self.pub_wrench.undeclare()
+        self.session.close()
+
+    # --- callbacks (Zenoh threads) ------------------------------------------------------
+
+    def _on_state(self, sample: Any) -> None:
+        payload = sample.payload.to_bytes()
+        try:
+            joints = self.joints if self.joints is not None else len(decode_map(payload, "state")["q"])
+            st = decode_state(payload, joints)
+        except (WireError, KeyError, TypeError):
+            return
+        with self.cond:
+            self.state = st
+            self._pending_state[st.k] = st
+            self.cond.notify_all()
+
+    def _on_ee(self, sample: Any) -> None:
+        try:
+            ee = decode_ee(sample.payload.to_bytes())
+        except WireError:
+            return
+        with self.cond:
+            self.ee = ee
+            st = self._pending_state.pop(ee.k, None)
+            for k in [k for k in self._pending_state if k < ee.k]:
+                del self._pending_state[k]
+            if st is not None:
+                self.pairs.append((st, ee))
+                if len(self.pairs) > 20000:
+                    del self.pairs[:10000]
+            self.cond.notify_all()
+
+    def _on_status(self, sample: Any) -> None:
+        try:
+            status = decode_map(sample.payload.to_bytes(), "status")
+        except WireError:
+            return
+        with self.cond:
+            self.status = status
+            self.cond.notify_all()
+
+    # --- waiting ------------------------------------------------------------------
+
+    def wait_pair(self, min_k: int, timeout_s: float) -> tuple[PlantState, EePose]:
+        """Wait for a state/ee pair at step >= min_k."""
+        deadline = time.monotonic() + timeout_s
+        with self.cond:
+            while not (self.pairs and self.pairs[-1][0].k >= min_k):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise BusTimeout(
+                        f"no plant/state at step >= {min_k} on {self.keys.plant_state} for {timeout_s:.0f} s: "
+                        "is `dic plant` running and connected to the router?")
+                self.cond.wait(left)
+            return self.pairs[-1]
+
+    def pairs_since(self, k: int) -> list[tuple[PlantState, EePose]]:
+        with self.cond:
+            return [p for p in self.pairs if p[0].k >= k]
+
+    def wait_finished(self, timeout_s: float) -> dict[str, Any]:
+        deadline = time.monotonic() + timeout_s
+        with self.cond:
+            while self.status is None:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise BusTimeout(f"the plant did not report on {self.keys.plant_status} within {timeout_s:.0f} s")
+                self.cond.wait(left)
+            return self.status
+
+    # --- commands -----------------------------------------------------------------
+
+    def set_wrench(self, force: np.ndarray | list[float], torque: np.ndarray | list[float]) -> None:
+        f = [float(v) for v in force]
+        t = [float(v) for v in torque]
+        self.pub_wrench.put(encode_wrench(Wrench((f[0], f[1], f[2]), (t[0], t[1], t[2]))))
+
+    def set(self, **request: Any) -> dict[str, Any]:
+        """Send a `dic set` request; return the reply, raise DicError if it was refused."""
+        payload = query_one(self.session, self.keys.set_request, timeout_s=5.0, payload=encode_map(request))
+        if payload is None:
+            raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running?")
+        reply = decode_map(payload, "set reply")
+        if not reply.get("ok"):
+            raise DicError(f"the orchestrator refused the change: {reply.get('error')}")
+        return reply
+
+    def stats(self, part: str, timeout_s: float = 2.0) -> dict[str, Any]:
+        payload = query_one(self.session, self.keys.stats(part), timeout_s=timeout_s)
+        if payload is None:
+            raise BusTimeout(f"no reply on {self.keys.stats(part)} within {timeout_s:.0f} s")
+        return decode_map(payload, "stats")

@@ -1,0 +1,45 @@
+"""Figures of the experiments (matplotlib, offscreen)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
+    """Force against displacement per task axis, with and without decoupler (paper figs. 4-5)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    task = result["task"]
+    m = len(task)
+    K_x = np.array(result["K_desired"])
+    K_pd = np.array(result["K_pd_only_prediction"])
+    fig, axes = plt.subplots(1, m, figsize=(4.2 * m, 4), squeeze=False)
+    unit = {"phi": ("rad", "N m")}
+    for i, name in enumerate(task):
+        ax = axes[0, i]
+        du, fu = unit.get(name, ("m", "N"))
+        for decoupler, color, label in ((True, "tab:blue", "with decoupler"), (False, "tab:red", "no decoupler")):
+            pts = [(s["displacement"][i], s["force"][i]) for s in result["samples"]
+                   if s["decoupler"] == decoupler and abs(s["force"][i]) > 0]
+            if pts:
+                d, f = np.array(pts).T
+                ax.scatter(d * 1e3, f, color=color, label=label, zorder=3)
+        fmax = max((abs(s["force"][i]) for s in result["samples"]), default=1.0)
+        f_line = np.linspace(-fmax, fmax, 2)
+        ax.plot(f_line / K_x[i, i] * 1e3, f_line, "k--", lw=1, label=f"desired k={K_x[i, i]:g}")
+        ax.plot(f_line / K_pd[i, i] * 1e3, f_line, ":", color="tab:red", lw=1,
+                label=f"PD-only diag k={K_pd[i, i]:.0f}")
+        ax.set_xlabel(f"displacement {name} [1e-3 {du}]")
+        ax.set_ylabel(f"force {name} [{fu}]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{result['robot']}: force against displacement (cf. Doyon et al. figs. 4-5)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,217 @@
+"""`dic experiment static-stiffness`: the paper's figures 4 and 5 on the distributed system.
+
+For each decoupler setting (on, then off) the arm is loaded at the end
+effector with a set of task forces, one at a time and released in between;
+each settled displacement from the unloaded pose is recorded, and the
+effective Cartesian stiffness is fitted by least squares (slope of an affine
+fit, so a small error in the unloaded pose does not bias it). With the
+decoupler it should equal K_x; without it, the PD-only prediction
+J^-T diag(Z_theta) J^-1.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
+from coupler.stiffness_fit import fit_stiffness, relative_error
+from coupler.task_space import pose_to_task, task_to_wrench
+from dic_common.arm_model import ArmModel
+from dic_common.bus import BusOptions
+from dic_common.config import SystemConfig
+from dic_common.errors import DicError
+from dic_common.robots import get_robot
+from orchestrator.client import SystemClient
+from orchestrator.experiments.settle import is_settled
+from orchestrator.launcher import free_tcp_endpoint, launch
+
+log = logging.getLogger("dic.experiment")
+
+PROBE_DISPLACEMENT = 3e-3  # target displacement per probe along its axis [m] or [rad]
+TOL_DECOUPLED = 0.01  # acceptance: ||K_eff - K_x|| / ||K_x||
+TOL_PD_ONLY = 0.02  # acceptance: ||K_eff - K_pd|| / ||K_pd||
+
+
+def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPLACEMENT) -> np.ndarray:
+    """Task forces to apply, shape (N, m): each axis at +1, -1, +0.5, then all axes at once.
+
+    Each is scaled so that the desired stiffness gives ``displacement`` along its axis.
+    """
+    k = np.asarray(stiffness, dtype=float)
+    m = len(k)
+    probes = []
+    for i in range(m):
+        for mag in (1.0, -1.0, 0.5):
+            f = np.zeros(m)
+            f[i] = mag * k[i] * displacement
+            probes.append(f)
+    probes.append(-0.7 * k * displacement)
+    return np.array(probes)
+
+
+class Run:
+    """Drives one experiment through a SystemClient; all times in simulation seconds."""
+
+    def __init__(self, client: SystemClient, cfg: SystemConfig, timeout_s: float = 120.0) -> None:
+        self.client, self.cfg = client, cfg
+        self.task = get_robot(cfg.robot).task
+        self.timeout_s = timeout_s
+
+    def pose_of(self, pair: Any) -> np.ndarray:
+        return pose_to_task(self.task, np.array(pair[1].pos), np.array(pair[1].quat))
+
+    def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
+               max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
+        """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
+        start = self.client.wait_pair(0, self.timeout_s)[0].k
+        dt = self.cfg.dt
+        while True:
+            latest = self.client.wait_pair(start + 1, self.timeout_s)[0]
+            elapsed = (latest.k - start) * dt
+            pairs = self.client.pairs_since(start)
+            times = np.array([p[0].t for p in pairs])
+            poses = np.array([self.pose_of(p) for p in pairs])
+            if elapsed >= min_s and is_settled(times, poses, reference, scale, 0.3, rel_tol):
+                break
+            if elapsed > max_s:
+                return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, False
+            time.sleep(0.02)
+        return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, True
+
+
+def _progress(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
+                         modes: tuple[bool, ...] = (True, False)) -> dict[str, Any]:
+    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    spec = get_robot(cfg.robot)
+    model = ArmModel(spec)
+    q0 = np.array(cfg.q0)
+    J = model.task_jacobian(q0)
+    K_x = np.diag(cfg.stiffness)
+    K_theta, _ = joint_impedance(J, K_x, np.diag(cfg.damping))
+    K_pd = pd_only_cartesian_stiffness(J, K_theta)
+    probes = probe_forces(cfg.stiffness, displacement)
+    endpoint = free_tcp_endpoint()
+    log_path = out_dir / "system.log"
+    log_path.write_bytes(b"")
+    _progress(f"static-stiffness on {cfg.robot}: launching router, orchestrator, plant and "
+              f"{spec.joints} agents on {endpoint} (log: {log_path})")
+    system = launch(cfg, endpoint, log_path=log_path)
+    samples: list[dict[str, Any]] = []
+    fits: dict[str, Any] = {}
+    wall0 = time.monotonic()
+    try:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, spec.joints) as client:
+            run = Run(client, cfg)
+            client.wait_pair(0, 60.0)
+            total = len(probes) * len(modes)
+            done = 0
+            for decoupler in modes:
+                label = "with decoupler" if decoupler else "without decoupler"
+                reply = client.set(decoupler=decoupler)
+                client.wait_pair(int(reply["effective_k"]), run.timeout_s)
+                zero = np.zeros(3)
+                client.set_wrench(zero, zero)
+                base, _, ok = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=0.5)
+                disp, forces = [], []
+                for f in probes:
+                    failed = system.failed()
+                    if failed:
+                        raise DicError(f"parts of the system died: {failed}; see {log_path}")
+                    w = task_to_wrench(spec.task, f)
+                    client.set_wrench(w[:3], w[3:])
+                    pose, took, settled = run.settle(base, displacement, 1e-3)
+                    client.set_wrench(zero, zero)
+                    d = pose - base
+                    disp.append(d)
+                    forces.append(f)
+                    done += 1
+                    samples.append({"decoupler": decoupler, "force": f.tolist(), "displacement": d.tolist(),
+                                    "settle_s": took, "settled": settled})
+                    _progress(f"[{done:2d}/{total}] {label}: F={np.round(f, 3).tolist()} -> "
+                              f"dx={np.round(d * 1e3, 3).tolist()} (x1e-3) "
+                              f"{'settled' if settled else 'NOT settled'} in {took:.2f} s sim")
+                    run.settle(base, displacement, 1e-2, min_s=0.2)
+                K_eff = fit_stiffness(np.array(disp), np.array(forces), intercept=True)
+                ref = K_x if decoupler else K_pd
+                fits["with_decoupler" if decoupler else "without_decoupler"] = {
+                    "K_eff": K_eff.tolist(),
+                    "error_vs_desired": relative_error(K_eff, K_x),
+                    "error_vs_pd_only_prediction": relative_error(K_eff, K_pd),
+                    "error_vs_reference": relative_error(K_eff, ref),
+                    "reference": "desired" if decoupler else "pd_only_prediction",
+                    "baseline_settled": ok,
+                }
+    finally:
+        codes = system.stop()
+    result = _results(cfg, K_x, K_pd, fits, samples, codes, time.monotonic() - wall0)
+    _write(out_dir, cfg, result)
+    _print_summary(result)
+    return result
+
+
+def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[str, Any],
+             samples: list[dict[str, Any]], codes: dict[str, int], wall_s: float) -> dict[str, Any]:
+    checks = []
+    if "with_decoupler" in fits:
+        checks.append(fits["with_decoupler"]["error_vs_desired"] < TOL_DECOUPLED)
+    if "without_decoupler" in fits:
+        checks.append(fits["without_decoupler"]["error_vs_pd_only_prediction"] < TOL_PD_ONLY)
+    return {
+        "experiment": "static-stiffness",
+        "robot": cfg.robot,
+        "task": list(get_robot(cfg.robot).task),
+        "q0": list(cfg.q0),
+        "K_desired": K_x.tolist(),
+        "K_pd_only_prediction": K_pd.tolist(),
+        **fits,
+        "tolerances": {"with_decoupler_vs_desired": TOL_DECOUPLED, "without_decoupler_vs_pd_only": TOL_PD_ONLY},
+        "passed": bool(checks) and all(checks) and all(s["settled"] for s in samples),
+        "all_settled": all(s["settled"] for s in samples),
+        "samples": samples,
+        "exit_codes": codes,
+        "wall_s": wall_s,
+        "config": cfg.to_dict(),
+    }
+
+
+def _write(out_dir: Path, cfg: SystemConfig, result: dict[str, Any]) -> None:
+    from orchestrator.experiments.figures import plot_force_displacement
+
+    (out_dir / "results.json").write_text(json.dumps(result, indent=2))
+    task = result["task"]
+    with open(out_dir / "samples.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["decoupler", *[f"F_{c}" for c in task], *[f"d_{c}" for c in task], "settle_s", "settled"])
+        for s in result["samples"]:
+            w.writerow([int(s["decoupler"]), *s["force"], *s["displacement"], f"{s['settle_s']:.3f}",
+                        int(s["settled"])])
+    plot_force_displacement(result, out_dir / "force_displacement.png")
+
+
+def _print_summary(result: dict[str, Any]) -> None:
+    task = result["task"]
+    print(f"\nstatic stiffness, {result['robot']} at q0={result['q0']} (task {', '.join(task)}; SI units)")
+    print(f"  desired K_x diag:          {np.round(np.diag(result['K_desired']), 2).tolist()}")
+    for key, label in (("with_decoupler", "with decoupler"), ("without_decoupler", "without decoupler")):
+        if key in result:
+            K = np.array(result[key]["K_eff"])
+            print(f"  {label:18s} K_eff:\n{np.array2string(K, precision=2, suppress_small=True, prefix='    ')}")
+            print(f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
+                  f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} %")
+    print(f"  PD-only prediction J^-T diag(Z) J^-1:\n"
+          f"{np.array2string(np.array(result['K_pd_only_prediction']), precision=2, suppress_small=True)}")
+    print(f"  acceptance (<{100 * TOL_DECOUPLED:.0f} % with, <{100 * TOL_PD_ONLY:.0f} % without): "
+          f"{'PASS' if result['passed'] else 'FAIL'}")
