@@ -1,8 +1,11 @@
 """The bus seam: opening a Zenoh session, a thread-safe inbox, counted rejections.
 
-Zenoh callbacks run on Zenoh threads and must never block, so they only put
-raw payloads into an ``Inbox``; each process's main thread takes them out in
-order with a timeout. The same ``Inbox`` is fed by hand in unit tests.
+Low-rate traffic (gain rows, peer angles, wrenches) arrives through Zenoh
+callbacks, which run on Zenoh threads and must never block: they only put raw
+payloads into an ``Inbox`` that the main thread drains. The per-step hot path
+(sense, cmd) uses a Zenoh FIFO channel read with a blocking ``recv()`` in the
+main thread instead, which measured about 1.5x faster here than a callback
+handing over to the main thread (see docs/design.md).
 """
 
 from __future__ import annotations
@@ -81,6 +84,14 @@ class Inbox:
 
     def put(self, tag: str, payload: bytes) -> None:
         self._q.put((tag, payload))
+
+    def drain(self) -> list[tuple[str, bytes]]:
+        """Everything queued right now, without blocking."""
+        items = []
+        q = self._q
+        while not q.empty():
+            items.append(q.get_nowait())
+        return items
 
     def get(self, timeout_s: float) -> tuple[str, bytes] | None:
         """Next item, or None after ``timeout_s`` seconds."""

@@ -26,7 +26,8 @@ class SystemConfig:
         arm: Arm id; all keys live under ``dic/<arm>/``.
         stiffness: Diagonal of K_x in task order, [N/m] or [N m/rad].
         damping: Diagonal of B_x in task order, [N s/m] or [N m s/rad].
-        q0: Start posture and equilibrium in [rad], shape (n,).
+        q0: Equilibrium in [rad], shape (n,); also the start posture unless q_start is set.
+        q_start: Posture the plant starts in [rad], shape (n,); None means q0.
         decoupler: Whether agents add the off-diagonal terms (eq. 8, second term).
         mode: Stepping mode; only ``"lockstep"`` so far.
         rate_hz: Control rate of the agents' PD and torque loops, [Hz].
@@ -50,6 +51,7 @@ class SystemConfig:
     damping: tuple[float, ...]
     q0: tuple[float, ...]
     arm: str = "arm"
+    q_start: tuple[float, ...] | None = None
     decoupler: bool = True
     mode: str = "lockstep"
     rate_hz: float = 1000.0
@@ -70,6 +72,8 @@ class SystemConfig:
         _check_list("stiffness", self.stiffness, m, spec.task, positive=True)
         _check_list("damping", self.damping, m, spec.task, positive=True)
         _check_list("q0", self.q0, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
+        if self.q_start is not None:
+            _check_list("q_start", self.q_start, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
         if self.mode not in MODES:
             raise ConfigError(f"mode {self.mode!r} is not available; valid modes: {', '.join(MODES)}")
         if not self.arm or "/" in self.arm or "*" in self.arm:
@@ -93,6 +97,11 @@ class SystemConfig:
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
 
     # Derived step counts: everything in lockstep is counted in control steps k.
+    @property
+    def start_posture(self) -> tuple[float, ...]:
+        """Where the plant starts, at rest [rad]."""
+        return self.q0 if self.q_start is None else self.q_start
+
     @property
     def dt(self) -> float:
         """Control period in [s]."""
@@ -126,8 +135,9 @@ class SystemConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for msgpack/JSON (tuples become lists)."""
         d = asdict(self)
-        for key in ("stiffness", "damping", "q0"):
-            d[key] = list(d[key])
+        for key in ("stiffness", "damping", "q0", "q_start"):
+            if d[key] is not None:
+                d[key] = list(d[key])
         return d
 
     @classmethod
@@ -141,8 +151,8 @@ class SystemConfig:
             raise ConfigError(f"unknown configuration fields {sorted(unknown)}; valid: {sorted(known)}")
         values = dict(data)
         try:
-            for key in ("stiffness", "damping", "q0"):
-                if key in values:
+            for key in ("stiffness", "damping", "q0", "q_start"):
+                if values.get(key) is not None:
                     values[key] = tuple(float(v) for v in values[key])
             return cls(**values)
         except (TypeError, ValueError) as exc:

@@ -45,7 +45,7 @@ class Keys:
         """Plant -> agent ``joint``: its own angle, velocity, measured torque."""
         return f"{self.prefix}/joint/{joint}/sense"
 
-    def cmd(self, joint: int) -> str:
+    def cmd(self, joint: int | str) -> str:
         """Agent ``joint`` -> plant: actuator command for one step."""
         return f"{self.prefix}/joint/{joint}/cmd"
 

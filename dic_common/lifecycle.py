@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import logging
 import signal
+import threading
 import time
 from types import FrameType
+from typing import Callable
 
 import zenoh
 
@@ -51,3 +53,29 @@ def fetch_config(session: zenoh.Session, keys: Keys, timeout_s: float, part: str
             log.info("%s: waiting for the orchestrator on %s", part, keys.config)
             next_note = now + 5.0
         time.sleep(0.1)
+
+
+class Watchdog:
+    """A daemon thread calling ``check()`` every ``period_s`` while the main thread blocks.
+
+    The main thread waits in Zenoh's blocking ``recv()``, which has no timeout;
+    notes ("no sensing for 5 s") and resends are made from here instead.
+    """
+
+    def __init__(self, period_s: float, check: Callable[[], None]) -> None:
+        self._stop = threading.Event()
+        self._period_s = period_s
+        self._check = check
+        self._thread = threading.Thread(target=self._run, daemon=True, name="dic-watchdog")
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._period_s):
+            try:
+                self._check()
+            except Exception:  # a watchdog must never die silently mid-run
+                log.exception("watchdog check failed")
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)

@@ -4,7 +4,7 @@ Lockstep semantics, all counted in control steps k (see docs/design.md):
 - the agent publishes its own angle at every k with k % R == 0 (R = decoupler period);
 - at a step k with (k - L) % R == 0 and k >= L (L = peer latency) it refreshes its
   held copy of every peer's angle with the sample published at step k - L, and
-  holds it until the next refresh; before the first refresh it holds q0 at rest;
+  holds it until the next refresh; before the first refresh it holds the start posture at rest;
 - the orchestrator's row with k_apply = k is required at every k % S == 0, k > 0
   (S = schedule period); rows with k_apply <= k are applied in order.
 So the data each step uses are fixed by k alone, whatever the wall clock does.
@@ -52,7 +52,7 @@ class AgentCore:
         self.R = cfg.decoupler_period_steps
         self.S = cfg.schedule_period_steps
         self.L = cfg.peer_latency_steps
-        self.q = list(cfg.q0)
+        self.q = list(cfg.start_posture)
         self.dq = [0.0] * self.n
         self.row: GainRow | None = None
         self.pending: list[GainRow] = []

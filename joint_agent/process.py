@@ -18,7 +18,7 @@ from dic_common.bus import BusOptions, Inbox, Rejections, open_session, query_on
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, WireError
 from dic_common.keys import Keys
-from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers
+from dic_common.lifecycle import Shutdown, Watchdog, fetch_config, install_signal_handlers
 from dic_common.robots import get_robot, torque_limits
 from dic_common.wire import (
     Command,
@@ -53,9 +53,11 @@ class AgentProcess:
         self.rejections = Rejections(f"agent{joint}")
         self.inbox = Inbox()
         self.last_cmd: Command | None = None
+        self.last_sense_at = time.monotonic()
         self.steps = 0
+        self.sense_sub = session.declare_subscriber(self.keys.sense(joint), zenoh.handlers.FifoChannel(1024))
         self.subs = [
-            session.declare_subscriber(self.keys.sense(joint), self.inbox.callback("sense")),
+            self.sense_sub,
             session.declare_subscriber(self.keys.gains(joint), self.inbox.callback("gains")),
         ]
         for j in range(self.n):
@@ -128,22 +130,32 @@ class AgentProcess:
                 return
             time.sleep(0.05)
 
+    def _note_if_idle(self) -> None:
+        if time.monotonic() - self.last_sense_at > NOTE_EVERY_S:
+            log.info("agent %d: no sensing on %s for %.0f s: is `dic plant` running?",
+                     self.joint, self.keys.sense(self.joint), NOTE_EVERY_S)
+            self.last_sense_at = time.monotonic()
+
     def run(self) -> None:
         self.fetch_current_row()
         self.wait_for_peers(timeout_s=60.0)
-        next_note = time.monotonic() + NOTE_EVERY_S
+        self.last_sense_at = time.monotonic()
+        watchdog = Watchdog(1.0, self._note_if_idle)
+        try:
+            self._loop()
+        finally:
+            watchdog.stop()
+
+    def _loop(self) -> None:
+        recv = self.sense_sub.recv
         while True:
-            item = self.inbox.get(timeout_s=1.0)
-            if item is None:
-                if time.monotonic() > next_note:
-                    log.info("agent %d: no sensing on %s for %.0f s: is `dic plant` running?",
-                             self.joint, self.keys.sense(self.joint), NOTE_EVERY_S)
-                    next_note = time.monotonic() + NOTE_EVERY_S
-                continue
-            sense = self._file(*item)
+            payload = recv().payload.to_bytes()
+            self.last_sense_at = time.monotonic()
+            for item in self.inbox.drain():
+                self._file(*item)
+            sense = self._file("sense", payload)
             if sense is None:
                 continue
-            next_note = time.monotonic() + NOTE_EVERY_S
             last = self.last_cmd
             if last is not None and sense.k <= last.k:
                 if sense.k == last.k:  # the plant resent: our command was lost or late
@@ -156,7 +168,6 @@ class AgentProcess:
         needs = self.core.needs(k)
         deadline = time.monotonic() + PEER_WAIT_S
         while needs:
-            # A sense arriving meanwhile is a resend of step k (lockstep): dropping it is safe.
             item = self.inbox.get(timeout_s=0.5)
             if item is not None:
                 self._file(*item)

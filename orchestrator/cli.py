@@ -47,6 +47,7 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--stiffness", type=_floats, help="diagonal K_x in task order, SI (N/m, N m/rad)")
     p.add_argument("--damping", type=_floats, help="diagonal B_x in task order (default: critical)")
     p.add_argument("--q0", type=_floats, help="start posture and equilibrium, rad")
+    p.add_argument("--q-start", type=_floats, help="posture the arm starts in, rad (default: q0)")
     p.add_argument("--no-decoupler", action="store_true", help="PD only: no off-diagonal terms")
     p.add_argument("--mode", default="lockstep", choices=MODES)
     p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (default 1000)")
@@ -61,7 +62,7 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
     from orchestrator.resolve import resolve_config
 
     return resolve_config(
-        args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm,
+        args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm, q_start=args.q_start,
         decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
         duration_s=getattr(args, "duration", None), **extra)

@@ -35,7 +35,7 @@ class LocalSystem:
             for i in range(spec.joints)
         ]
         self.version = 1
-        for row in gain_rows(self.model, self.desired, np.array(cfg.q0), self.version, 0):
+        for row in gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0):
             self.agents[row.joint].offer_row(row)
 
     def step(self) -> None:

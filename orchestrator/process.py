@@ -44,7 +44,7 @@ class Orchestrator:
         self.inbox = Inbox()
         self.samples: dict[int, dict[int, float]] = {}
         self.version = 1
-        self.rows = gain_rows(self.model, self.desired, np.array(cfg.q0), self.version, 0)
+        self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0)
         self.distributions = 1
         self.pubs = [session.declare_publisher(self.keys.gains(i)) for i in range(self.n)]
         self.decls: list[Any] = [

@@ -3,13 +3,15 @@
 Step k: publish each joint's sensing on that joint's key (and, every
 state period, the ground truth on plant/state and plant/ee), wait until every
 agent's command for step k has arrived, integrate one control period. A step
-whose commands do not all arrive within RESEND_S is sensed again, so a
-message lost at start-up or a restarted agent never stalls the arm for good.
+whose commands do not all arrive within RESEND_S is sensed again (by a
+watchdog thread, since the main thread blocks in Zenoh's recv), so a message
+lost at start-up or a restarted agent never stalls the arm for good.
 """
 
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -21,7 +23,7 @@ from dic_common.bus import BusOptions, Inbox, Rejections, open_session, serve_st
 from dic_common.config import SystemConfig
 from dic_common.errors import WireError
 from dic_common.keys import Keys
-from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers
+from dic_common.lifecycle import Shutdown, Watchdog, fetch_config, install_signal_handlers
 from dic_common.wire import (
     Sense,
     decode_command,
@@ -48,9 +50,10 @@ class PlantProcess:
         self.u_bound = 10.0 * self.sim.torque_limits  # commands beyond are nonsense, not saturation
         self.rejections = Rejections("plant")
         self.inbox = Inbox()
-        self.subs = [session.declare_subscriber(self.keys.cmd(i), self.inbox.callback(str(i)))
-                     for i in range(self.n)]
-        self.subs.append(session.declare_subscriber(self.keys.plant_wrench, self.inbox.callback("wrench")))
+        self.cmd_index = {self.keys.cmd(i): i for i in range(self.n)}
+        self.cmd_sub = session.declare_subscriber(self.keys.cmd("*"), zenoh.handlers.FifoChannel(4096))  # type: ignore[arg-type]
+        self.subs = [self.cmd_sub,
+                     session.declare_subscriber(self.keys.plant_wrench, self.inbox.callback("wrench"))]
         opts: dict[str, Any] = dict(express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.pub_sense = [session.declare_publisher(self.keys.sense(i), **opts) for i in range(self.n)]
         self.pub_state = session.declare_publisher(self.keys.plant_state, **opts)
@@ -61,6 +64,11 @@ class PlantProcess:
         self.step_wall_s: list[float] = []
         self.resends = 0
         self.wrench_applied = np.zeros(6)  # wrench that acted over the step just integrated
+        self.resend_lock = threading.Lock()
+        self.current_sense: list[bytes] = []
+        self.sense_sent_at = time.monotonic()
+        self.got = [False] * self.n
+        self.next_wait_note = time.monotonic() + NOTE_EVERY_S
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
@@ -78,8 +86,12 @@ class PlantProcess:
         sim = self.sim
         q, dq, tau = sim.sense()
         k, t = sim.k, sim.t
-        for i, pub in enumerate(self.pub_sense):
-            pub.put(encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]))))
+        payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]))) for i in range(self.n)]
+        with self.resend_lock:
+            self.current_sense = payloads
+            self.sense_sent_at = time.monotonic()
+        for pub, payload in zip(self.pub_sense, payloads):
+            pub.put(payload)
         if k % self.cfg.state_period_steps == 0:
             self.pub_state.put(encode_state(k, t, q.tolist(), dq.tolist(), self.wrench_applied.tolist()))
             pos, quat = sim.ee_pose()
@@ -87,16 +99,36 @@ class PlantProcess:
         if self.record is not None:
             self.trace.append(np.concatenate([[k], q, dq, tau]))
 
-    def _handle(self, tag: str, payload: bytes, u: np.ndarray, got: list[bool]) -> None:
-        if tag == "wrench":
+    def _apply_wrenches(self) -> None:
+        for _, payload in self.inbox.drain():
             try:
                 w = decode_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
             except WireError as exc:
                 self.rejections.reject(self.keys.plant_wrench, str(exc))
-                return
+                continue
             self.sim.set_wrench(np.array(w.force), np.array(w.torque))
+
+    def _resend_if_stuck(self) -> None:
+        """Watchdog: sense the current step again if its commands are overdue."""
+        with self.resend_lock:
+            payloads, sent = self.current_sense, self.sense_sent_at
+            if not payloads or time.monotonic() - sent < RESEND_S:
+                return
+            self.sense_sent_at = time.monotonic()
+        self.resends += 1
+        missing = [i for i in range(self.n) if not self.got[i]]
+        if time.monotonic() > self.next_wait_note:
+            log.info("plant: step %d waits for agents %s on %s: are `dic agent --joint I` running?",
+                     self.sim.k, missing, self.keys.cmd(missing[0] if missing else 0))
+            self.next_wait_note = time.monotonic() + NOTE_EVERY_S
+        for i in missing:
+            self.pub_sense[i].put(payloads[i])
+
+    def _handle(self, key: str, payload: bytes, u: np.ndarray, got: list[bool]) -> None:
+        i = self.cmd_index.get(key)
+        if i is None:
+            self.rejections.reject(key, "not a command key of this arm")
             return
-        i = int(tag)
         try:
             cmd = decode_command(payload, float(self.u_bound[i]))
         except WireError as exc:
@@ -109,28 +141,25 @@ class PlantProcess:
 
     def run(self) -> dict[str, Any]:
         """Step until the configured duration (or forever); return the run's statistics."""
+        watchdog = Watchdog(RESEND_S / 2, self._resend_if_stuck)
+        try:
+            return self._loop()
+        finally:
+            watchdog.stop()
+
+    def _loop(self) -> dict[str, Any]:
         total = self.cfg.total_steps
         u = np.zeros(self.n)
         t_prev = time.perf_counter()
-        first_wait_note = time.monotonic() + NOTE_EVERY_S
         wall_start: float | None = None
+        recv = self.cmd_sub.recv
         while total is None or self.sim.k < total:
-            got = [False] * self.n
+            got = self.got = [False] * self.n
+            self._apply_wrenches()
             self._publish_sensing()
-            sent = time.monotonic()
             while not all(got):
-                item = self.inbox.get(timeout_s=RESEND_S)
-                if item is not None:
-                    self._handle(*item, u, got)
-                elif time.monotonic() - sent > RESEND_S:
-                    self.resends += 1
-                    missing = [i for i in range(self.n) if not got[i]]
-                    if time.monotonic() > first_wait_note:
-                        log.info("plant: step %d waits for agents %s on %s: are `dic agent --joint I` "
-                                 "running?", self.sim.k, missing, self.keys.cmd(missing[0]))
-                        first_wait_note = time.monotonic() + NOTE_EVERY_S
-                    self._publish_sensing()
-                    sent = time.monotonic()
+                sample = recv()
+                self._handle(str(sample.key_expr), sample.payload.to_bytes(), u, got)
             if wall_start is None:
                 wall_start = time.perf_counter()  # timing starts once every agent answered
             self.wrench_applied = self.sim.wrench.copy()

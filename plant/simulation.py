@@ -40,7 +40,7 @@ class ArmSimulation:
         self.torque_limits = np.abs(self.model.actuator_forcerange[:, 1]).copy()
         self.wrench = np.zeros(6)
         self.k = 0
-        self.data.qpos[:] = cfg.q0
+        self.data.qpos[:] = cfg.start_posture
         mujoco.mj_forward(self.model, self.data)
 
     @property
@@ -60,11 +60,17 @@ class ArmSimulation:
         self.wrench[3:] = torque
 
     def _apply_wrench(self) -> None:
+        # xfrc_applied acts at the body's centre of mass: shift the torque to the site.
         d = self.data
+        if not self.wrench.any():
+            d.xfrc_applied[self.body] = 0.0
+            return
         f = self.wrench[:3]
         arm = d.site_xpos[self.site] - d.xipos[self.body]
+        moment = np.zeros(3)
+        mujoco.mju_cross(moment, arm, f)  # np.cross costs ~15 us here, this ~1 us
         d.xfrc_applied[self.body, :3] = f
-        d.xfrc_applied[self.body, 3:] = self.wrench[3:] + np.cross(arm, f)
+        d.xfrc_applied[self.body, 3:] = self.wrench[3:] + moment
 
     def step(self, u: np.ndarray) -> None:
         """Integrate one control period with actuator inputs u [N m], shape (n,)."""

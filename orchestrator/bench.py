@@ -1,0 +1,42 @@
+"""`dic bench`: rate of the distributed lockstep loop (plant + one process per joint over Zenoh)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from dic_common.bus import BusOptions
+from dic_common.config import SystemConfig
+from dic_common.errors import DicError
+from orchestrator.client import SystemClient
+from orchestrator.launcher import free_tcp_endpoint, launch
+
+
+def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None) -> dict[str, Any]:
+    """Run ``steps`` lockstep steps on a fresh system; the plant times every step."""
+    if steps < 100:
+        raise DicError(f"--steps must be at least 100, got {steps}")
+    cfg = replace(cfg, duration_s=steps / cfg.rate_hz)
+    endpoint = free_tcp_endpoint()
+    log_path = Path(tempfile.mkstemp(prefix="dic-bench-", suffix=".log")[1])
+    print(f"bench: {cfg.robot}, {steps} steps, log {log_path}", file=sys.stderr, flush=True)
+    system = launch(cfg, endpoint, log_path=log_path)
+    try:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0)) as client:
+            status = client.wait_finished(timeout_s=60.0 + steps / 200.0)
+    finally:
+        codes = system.stop()
+    if any(codes.values()):
+        raise DicError(f"parts failed during the benchmark: {codes}; see {log_path}")
+    result = {
+        "robot": cfg.robot, "joints": len(cfg.q0), "mode": cfg.mode, "steps": status["steps"],
+        "steps_per_s": status["steps_per_s"], "step_p50_us": status["step_p50_us"],
+        "step_p99_us": status["step_p99_us"],
+    }
+    if json_path is not None:
+        json_path.write_text(json.dumps(result, indent=2))
+    return result
