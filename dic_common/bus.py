@@ -142,6 +142,13 @@ def query_one(session: zenoh.Session, key: str, timeout_s: float, payload: bytes
     return None
 
 
+def query_all(session: zenoh.Session, key: str, timeout_s: float) -> list[bytes]:
+    """Send one query and return every reply's payload received within ``timeout_s``."""
+    # No consolidation: several replies on one key are all wanted (Zenoh keeps only the latest by default).
+    replies = session.get(key, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE)
+    return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
+
+
 def setup_logging(part: str, level: str = "INFO") -> None:
     """One log format for every process: time, part, level, message."""
     logging.basicConfig(level=level, format=f"%(asctime)s {part} %(levelname)s %(message)s")

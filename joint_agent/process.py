@@ -14,7 +14,7 @@ from typing import Any
 import zenoh
 
 from dic_common.arm_model import ArmModel
-from dic_common.bus import BusOptions, Inbox, Rejections, open_session, query_one, serve_stats
+from dic_common.bus import BusOptions, Inbox, Rejections, open_session, query_all, serve_stats
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, WireError
 from dic_common.keys import Keys
@@ -105,9 +105,8 @@ class AgentProcess:
         return None
 
     def fetch_current_row(self) -> None:
-        """A late or restarted agent asks the orchestrator for its current row at once."""
-        payload = query_one(self.session, self.keys.gains(self.joint), timeout_s=1.0)
-        if payload is not None:
+        """A late or restarted agent asks the orchestrator for its current rows at once."""
+        for payload in query_all(self.session, self.keys.gains(self.joint), timeout_s=1.0):
             self._file("gains", payload)
 
     def wait_for_peers(self, timeout_s: float) -> None:

@@ -45,6 +45,9 @@ class Orchestrator:
         self.samples: dict[int, dict[int, float]] = {}
         self.version = 1
         self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0)
+        # The row in force may be the one before the newest (which applies in the future):
+        # a restarted agent is given both.
+        self.previous_rows: list[GainRow] = []
         self.distributions = 1
         self.pubs = [session.declare_publisher(self.keys.gains(i)) for i in range(self.n)]
         self.decls: list[Any] = [
@@ -76,8 +79,7 @@ class Orchestrator:
 
     def _on_gains_query(self, query: zenoh.Query) -> None:
         key = str(query.key_expr)
-        rows = self.rows
-        for row in rows:
+        for row in [*self.previous_rows, *self.rows]:
             if key == self.keys.gains(row.joint):
                 query.reply(key, encode_gains(row))
 
@@ -126,6 +128,7 @@ class Orchestrator:
             q = np.array([got[i] for i in range(self.n)])
             with self.lock:
                 self.version += 1
+                self.previous_rows = self.rows
                 self.rows = gain_rows(self.model, self.desired, q, self.version, a.k + self.lead)
                 self.distributions += 1
                 self._publish(self.rows)

@@ -1,0 +1,25 @@
+"""Integration tests launch the real processes and a real Zenoh router on loopback."""
+
+import pytest
+
+from dic_common.bus import BusOptions
+from orchestrator.client import SystemClient
+from orchestrator.launcher import free_tcp_endpoint, launch
+from orchestrator.resolve import resolve_config
+
+
+@pytest.fixture
+def running_system(tmp_path):
+    """A planar3r system running without a time limit, and a client connected to it."""
+    cfg = resolve_config("planar3r")
+    endpoint = free_tcp_endpoint()
+    log_path = tmp_path / "system.log"
+    system = launch(cfg, endpoint, log_path=log_path)
+    try:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, 3) as client:
+            client.wait_pair(50, 60.0)  # every agent is up and answering
+            yield cfg, system, client, endpoint
+    finally:
+        codes = system.stop()
+        print(log_path.read_text()[-3000:])
+        assert all(c == 0 for c in codes.values()), codes

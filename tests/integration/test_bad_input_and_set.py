@@ -1,0 +1,76 @@
+"""Bad messages on any key are counted and never applied; `dic set` steers a running arm."""
+
+import math
+import subprocess
+import sys
+import time
+
+import msgpack
+import pytest
+
+from dic_common.keys import Keys
+
+pytestmark = pytest.mark.integration
+
+
+def _advance(client, steps=200):
+    k = client.wait_pair(0, 30)[0].k
+    return client.wait_pair(k + steps, 60)[0].k
+
+
+def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
+    """Malformed wrench, gain row and command are refused with a reason; the arm keeps running."""
+    cfg, system, client, _ = running_system
+    keys = Keys(cfg.arm)
+    put = client.session.put
+    put(keys.plant_wrench, msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}))
+    put(keys.plant_wrench, msgpack.packb({"force": [1e6, 0, 0], "torque": [0, 0, 0]}))
+    put(keys.plant_wrench, b"not msgpack at all")
+    put(keys.cmd(0), msgpack.packb([1, 0, "x"]))
+    put(keys.gains(1), msgpack.packb({"v": 1, "version": 99, "k_apply": 0, "joint": 1,
+                                       "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],
+                                       "q_d": [0.0, 0.0], "decoupler": True}))
+    _advance(client)
+    plant = client.stats("plant")
+    assert plant["rejected"][keys.plant_wrench] == 3
+    assert plant["rejected"][keys.cmd(0)] == 1
+    assert "finite" in plant["last_reason"][keys.plant_wrench] or "msgpack" in plant["last_reason"][keys.plant_wrench]
+    assert plant["wrench"] == [0.0] * 6
+    agent = client.stats("agent1")
+    assert agent["rejected"][keys.gains(1)] == 1
+    assert agent["gains_version"] != 99
+    assert not system.failed()
+    client.set_wrench([2.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    _advance(client, 50)
+    assert client.stats("plant")["wrench"][:3] == [2.0, 0.0, 0.0]
+
+
+def test_set_switches_the_decoupler_and_refuses_bad_values(running_system):
+    """`dic set --decoupler off` reaches every agent at the announced step; a bad list is refused."""
+    cfg, system, client, endpoint = running_system
+    reply = client.set(decoupler=False)
+    client.wait_pair(reply["effective_k"] + 10, 60)
+    for i in range(3):
+        assert client.stats(f"agent{i}")["decoupler"] is False
+    res = subprocess.run([sys.executable, "-m", "orchestrator.cli", "set", "--connect", endpoint,
+                          "--stiffness", "1,2"], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert "stiffness needs 3 values (x, z, phi), got 2" in res.stderr
+    assert client.stats("orchestrator")["rejected"][Keys(cfg.arm).set_request] == 1
+
+
+def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system):
+    """SIGKILL agent 1, start it again by hand: it fetches its row and lockstep resumes."""
+    cfg, system, client, endpoint = running_system
+    _advance(client, 100)
+    system.procs["agent1"].kill()
+    system.procs["agent1"].wait()
+    stalled = client.wait_pair(0, 10)[0].k
+    time.sleep(0.5)
+    assert client.wait_pair(0, 10)[0].k - stalled < 50  # lockstep waits for the missing agent
+    system.procs["agent1"] = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", "agent", "--joint", "1", "--connect", endpoint],
+        stdout=open(system.log_file.name, "ab"), stderr=subprocess.STDOUT)
+    k = _advance(client, 500)
+    assert k >= stalled + 500
+    assert client.stats("agent1")["gains_version"] is not None

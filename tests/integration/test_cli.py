@@ -1,0 +1,62 @@
+"""The `dic` command line, run as a user would."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from orchestrator.launcher import free_tcp_endpoint
+
+DIC = [sys.executable, "-m", "orchestrator.cli"]
+
+
+def dic(*args, timeout=120):
+    return subprocess.run([*DIC, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_robots_json_lists_every_robot_with_its_model():
+    """`dic robots --json` gives name, absolute model path, ee site, joints and task."""
+    out = json.loads(dic("robots", "--json").stdout)
+    names = {r["name"]: r for r in out["robots"]}
+    assert names["planar3r"]["task"] == ["x", "z", "phi"] and names["planar3r"]["joints"] == 3
+    assert names["planar2r"]["task"] == ["x", "z"] and names["planar2r"]["ee_site"] == "ee"
+    for r in out["robots"]:
+        assert r["model"].startswith("/") and r["model"].endswith(".xml")
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--robot", "planar2r", "--stiffness", "1,2,3"], "stiffness needs 2 values (x, z), got 3"),
+    (["--robot", "puma"], "valid robots: planar2r, planar3r"),
+    (["--robot", "planar3r", "--stiffness", "400,0,15"], "stiffness for z must be > 0"),
+])
+def test_up_refuses_bad_values_with_a_clear_message(args, message):
+    """Bad command-line values exit 2 with a message naming what is valid; nothing is started."""
+    res = dic("up", *args, "--duration", "0.1")
+    assert res.returncode == 2
+    assert message in res.stderr
+
+
+@pytest.mark.integration
+def test_up_runs_for_its_duration_and_exits_cleanly(tmp_path):
+    """`dic up --duration` starts every part, runs, and shuts all down with exit code 0."""
+    res = dic("up", "--robot", "planar2r", "--duration", "0.5", "--listen", free_tcp_endpoint())
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "plant finished: 500 steps" in res.stderr
+
+
+@pytest.mark.integration
+def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
+    """Two runs of one configuration, starting away from equilibrium, record identical trajectories."""
+    traces = []
+    for i in range(2):
+        rec = tmp_path / f"run{i}.npy"
+        res = dic("up", "--robot", "planar3r", "--duration", "0.6", "--q-start", "0.6,-1.3,0.5",
+                  "--listen", free_tcp_endpoint(), "--record", str(rec))
+        assert res.returncode == 0, res.stderr[-2000:]
+        traces.append(np.load(rec))
+    a, b = traces
+    assert a.shape == b.shape == (601, 10)
+    assert np.ptp(a[:, 1:4], axis=0).max() > 0.02  # the arm really moved towards q0
+    assert np.array_equal(a, b)

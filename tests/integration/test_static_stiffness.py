@@ -1,0 +1,25 @@
+"""The paper's static experiment (figs. 4-5) on the distributed system, with the issue's bounds."""
+
+import json
+
+import pytest
+
+from orchestrator.experiments.static_stiffness import run_static_stiffness
+from orchestrator.resolve import resolve_config
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("robot", ["planar2r", "planar3r"])
+def test_static_stiffness_with_and_without_decoupler(robot, tmp_path):
+    """With the decoupler K_eff is within 1 % of K_x; without, within 2 % of J^-T diag(Z) J^-1."""
+    result = run_static_stiffness(resolve_config(robot), tmp_path)
+    assert result["all_settled"]
+    assert result["with_decoupler"]["error_vs_desired"] < 0.01
+    assert result["without_decoupler"]["error_vs_pd_only_prediction"] < 0.02
+    # The decoupler matters: without it the stiffness is far from the programmed one.
+    assert result["without_decoupler"]["error_vs_desired"] > 0.2
+    assert all(code == 0 for code in result["exit_codes"].values())
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["passed"] and len(saved["samples"]) == len(result["samples"])
+    assert (tmp_path / "samples.csv").read_text().count("\n") == len(result["samples"]) + 1
+    assert (tmp_path / "force_displacement.png").stat().st_size > 10_000

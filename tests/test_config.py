@@ -1,0 +1,38 @@
+"""Configuration values are checked, and errors name what would have been valid."""
+
+import pytest
+
+from dic_common.config import SystemConfig
+from dic_common.errors import ConfigError
+from orchestrator.resolve import resolve_config
+
+
+def test_defaults_resolve_with_positive_damping():
+    """Robot defaults plus near-critical damping give a valid configuration that survives a round trip."""
+    cfg = resolve_config("planar3r")
+    assert len(cfg.damping) == 3 and all(b > 0 for b in cfg.damping)
+    assert SystemConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize("kwargs, reason", [
+    ({"stiffness": (400.0, 250.0)}, r"stiffness needs 3 values \(x, z, phi\), got 2"),
+    ({"stiffness": (400.0, -1.0, 15.0)}, "stiffness for z must be > 0"),
+    ({"q0": (0.1, 0.2)}, "q0 needs 3 values"),
+    ({"rate_hz": 1000.0, "decoupler_rate_hz": 300.0}, "integer multiple of decoupler_rate_hz"),
+    ({"peer_latency_steps": 0}, "peer_latency_steps"),
+    ({"mode": "realtime"}, "valid modes: lockstep"),
+])
+def test_bad_values_are_refused_with_the_valid_choices(kwargs, reason):
+    with pytest.raises(ConfigError, match=reason):
+        resolve_config("planar3r", **kwargs)
+
+
+def test_singular_start_posture_is_refused():
+    """A stretched-out planar arm has a singular Jacobian: refused before anything starts."""
+    with pytest.raises(ConfigError, match="singular"):
+        resolve_config("planar2r", q0=(0.3, 0.0))
+
+
+def test_unknown_fields_are_refused():
+    with pytest.raises(ConfigError, match="unknown configuration fields"):
+        SystemConfig.from_dict({**resolve_config("planar2r").to_dict(), "bogus": 1})

@@ -1,0 +1,103 @@
+"""The per-joint control law and the agent's lockstep rules, without any bus."""
+
+import numpy as np
+import pytest
+
+from dic_common.wire import Angle, GainRow, Sense
+from joint_agent.agent_core import AgentCore
+from joint_agent.control_law import impedance_torque, torque_loop
+from orchestrator.resolve import resolve_config
+
+
+def test_impedance_torque_is_the_row_of_z_theta():
+    """With the decoupler the torque is row_i . (q_d - q) - row_i . dq; without, only the diagonal."""
+    rng = np.random.default_rng(2)
+    k, b = rng.normal(size=3), rng.normal(size=3)
+    q_d, q, dq = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    full = impedance_torque(1, k, b, q_d, q, dq, True)
+    assert full == pytest.approx(k @ (q_d - q) - b @ dq)
+    diag = impedance_torque(1, k, b, q_d, q, dq, False)
+    assert diag == pytest.approx(k[1] * (q_d[1] - q[1]) - b[1] * dq[1])
+
+
+def test_torque_loop_integrates_out_a_constant_friction():
+    """Against a 2 ms lagged actuator losing 0.4 N m, the measured torque converges to the command."""
+    integral, tau_act, tau_meas = 0.0, 0.0, 0.0
+    alpha = 1 - np.exp(-1e-3 / 2e-3)  # the plant's first-order actuator lag, sampled at 1 kHz
+    for _ in range(2000):
+        u, integral = torque_loop(5.0, tau_meas, integral, 1e-3, 1.0, 150.0, 80.0)
+        tau_act += alpha * (u - tau_act)
+        tau_meas = tau_act - 0.4
+    assert tau_meas == pytest.approx(5.0, abs=1e-6)
+
+
+def test_torque_loop_saturates_without_winding_up():
+    """A command beyond the limit gives u = limit and leaves the integral where it was."""
+    u, integral = torque_loop(100.0, 0.0, 0.01, 1e-3, 1.0, 150.0, 20.0)
+    assert u == 20.0 and integral == 0.01
+
+
+def _core(joint=0, **kw):
+    cfg = resolve_config("planar3r", **kw)
+    return cfg, AgentCore(cfg, joint, lambda q: 0.0, 80.0)
+
+
+def _row(cfg, version, k_apply, joint=0):
+    return GainRow(version, k_apply, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True)
+
+
+def test_agent_needs_its_row_and_its_peers_samples_by_step():
+    """Step 0 needs a row; step 1 needs peers' step-0 angles; step 100 needs the row applying at 100."""
+    cfg, core = _core()
+    assert [n.kind for n in core.needs(0)] == ["gains"]
+    core.offer_row(_row(cfg, 1, 0))
+    assert core.needs(0) == []
+    assert {(n.kind, n.joint, n.step) for n in core.needs(1)} == {("angle", 1, 0), ("angle", 2, 0)}
+    core.offer_angle(1, Angle(0, 0.0, -1.2, 0.0))
+    core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0))
+    assert core.needs(1) == []
+    assert core.needs(5) == []
+    assert [n.kind for n in core.needs(100)] == ["gains"]
+    core.offer_row(_row(cfg, 2, 100))
+    assert core.needs(100) == []
+
+
+def test_agent_uses_peer_values_only_from_the_refresh_step():
+    """A peer sample from a later step is not used before its refresh step (determinism)."""
+    cfg, core = _core()
+    core.offer_row(_row(cfg, 1, 0))
+    core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
+    core.offer_angle(1, Angle(0, 0.0, -1.0, 0.0))
+    core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0))
+    core.offer_angle(1, Angle(10, 0.01, -0.5, 0.0))  # early arrival for the refresh at step 11
+    core.offer_angle(2, Angle(10, 0.01, 0.6, 0.0))
+    core.step(Sense(1, 0.001, cfg.q0[0], 0.0, 0.0))
+    assert core.q[1] == -1.0
+    for k in range(2, 11):
+        core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.q[1] == -1.0
+    core.step(Sense(11, 0.011, cfg.q0[0], 0.0, 0.0))
+    assert core.q[1] == -0.5
+
+
+def test_agent_publishes_its_angle_at_the_decoupler_rate():
+    """An angle is published at k = 0, 10, 20, ... (100 Hz at 1 kHz) and not in between."""
+    cfg, core = _core()
+    core.offer_row(_row(cfg, 1, 0))
+    published = []
+    for k in range(25):
+        for j in (1, 2):
+            core.offer_angle(j, Angle(k, 0.0, cfg.q0[j], 0.0))
+        _, angle = core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
+        if angle is not None:
+            published.append(angle.k)
+    assert published == [0, 10, 20]
+
+
+def test_old_rows_are_ignored():
+    """A row with a version not newer than the one in force is dropped."""
+    cfg, core = _core()
+    core.offer_row(_row(cfg, 2, 0))
+    core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
+    core.offer_row(_row(cfg, 1, 0))
+    assert core.pending == []

@@ -1,0 +1,105 @@
+"""Codec round trips, and every malformed message is refused with a reason."""
+
+import math
+
+import msgpack
+import pytest
+
+from dic_common.errors import WireError
+from dic_common.wire import (
+    Angle,
+    Command,
+    GainRow,
+    Sense,
+    Wrench,
+    decode_angle,
+    decode_command,
+    decode_ee,
+    decode_gains,
+    decode_sense,
+    decode_set_request,
+    decode_state,
+    decode_wrench,
+    encode_angle,
+    encode_command,
+    encode_ee,
+    encode_gains,
+    encode_sense,
+    encode_state,
+    encode_wrench,
+)
+
+ROW = GainRow(3, 200, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True)
+
+
+def test_round_trips():
+    """Each message decodes to what was encoded."""
+    s = Sense(7, 0.007, 0.5, -0.1, 2.5)
+    assert decode_sense(encode_sense(s)) == s
+    c = Command(7, -3.25)
+    assert decode_command(encode_command(c), 100.0) == c
+    a = Angle(10, 0.01, 0.3, 0.0)
+    assert decode_angle(encode_angle(a)) == a
+    assert decode_gains(encode_gains(ROW), 3, 1) == ROW
+    w = Wrench((1.0, 0.0, -2.0), (0.0, 0.5, 0.0))
+    assert decode_wrench(encode_wrench(w), 100.0, 10.0) == w
+    st = decode_state(encode_state(5, 0.005, [0.1, 0.2], [0.0, 0.0], [0.0] * 6), 2)
+    assert st.k == 5 and st.q == (0.1, 0.2)
+    ee = decode_ee(encode_ee(5, 0.005, [1.0, 0.0, 2.0], [1.0, 0.0, 0.0, 0.0]))
+    assert ee.pos == (1.0, 0.0, 2.0)
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (b"\xc1garbage", "not valid msgpack"),
+    (msgpack.packb({"force": [1, 2, 3]}), "lacks fields"),
+    (msgpack.packb({"force": [1, 2], "torque": [0, 0, 0]}), "3 elements"),
+    (msgpack.packb({"force": [1, "a", 3], "torque": [0, 0, 0]}), "must be a number"),
+    (msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}), "finite"),
+    (msgpack.packb({"force": [math.inf, 0, 0], "torque": [0, 0, 0]}), "finite"),
+    (msgpack.packb({"force": [1000, 0, 0], "torque": [0, 0, 0]}), "beyond the bound"),
+    (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], "extra": 1}), "unknown fields"),
+    (msgpack.packb([1, 2, 3]), "must be a map"),
+])
+def test_bad_wrench_is_refused(payload, reason):
+    """Wrong type, length, NaN, infinity, out of bound or unknown fields: WireError with the reason."""
+    with pytest.raises(WireError, match=reason):
+        decode_wrench(payload, 500.0, 100.0)
+
+
+def test_bad_gain_rows_are_refused():
+    """A row of the wrong size, for another joint, negative diagonal or non-finite is refused."""
+    good = msgpack.unpackb(encode_gains(ROW))
+    for change, reason in [
+        ({"stiffness_row": [1.0, 2.0]}, "3 elements"),
+        ({"joint": 2}, "received by joint 1"),
+        ({"stiffness_row": [1.0, -2.0, 0.0]}, "diagonal"),
+        ({"damping_row": [0.0, math.nan, 0.0]}, "finite"),
+        ({"decoupler": 1}, "true or false"),
+        ({"v": 9}, "protocol version"),
+        ({"k_apply": -1}, "non-negative integer"),
+    ]:
+        with pytest.raises(WireError, match=reason):
+            decode_gains(msgpack.packb({**good, **change}), 3, 1)
+
+
+def test_bad_hot_path_messages_are_refused():
+    """Sense/cmd/angle with a wrong version, length, step or value are refused."""
+    with pytest.raises(WireError, match="protocol version"):
+        decode_sense(msgpack.packb([2, 0, 0.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(WireError, match="array of 6"):
+        decode_sense(msgpack.packb([1, 0, 0.0]))
+    with pytest.raises(WireError, match="non-negative integer"):
+        decode_angle(msgpack.packb([1, 1.5, 0.0, 0.0, 0.0]))
+    with pytest.raises(WireError, match="beyond the bound"):
+        decode_command(msgpack.packb([1, 3, 1e9]), 100.0)
+    with pytest.raises(WireError, match="finite"):
+        decode_command(msgpack.packb([1, 3, math.nan]), 100.0)
+
+
+def test_set_request_validation():
+    """Empty, unknown field or non-bool decoupler requests are refused."""
+    assert decode_set_request(msgpack.packb({"decoupler": False})) == {"decoupler": False}
+    for bad, reason in [({}, "empty"), ({"stiff": [1]}, "unknown fields"), ({"decoupler": "no"}, "true or false"),
+                        ({"q0": [0.1, math.nan]}, "finite")]:
+        with pytest.raises(WireError, match=reason):
+            decode_set_request(msgpack.packb(bad))
