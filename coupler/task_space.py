@@ -34,7 +34,7 @@ def pose_to_task(task: tuple[str, ...], pos: np.ndarray, quat_wxyz: np.ndarray) 
 def task_to_wrench(task: tuple[str, ...], values: np.ndarray) -> np.ndarray:
     """6-D wrench [fx, fy, fz, tx, ty, tz] with the task components set, others zero."""
     w = np.zeros(6)
-    for name, v in zip(task, values):
+    for name, v in zip(task, values, strict=False):
         w[WRENCH_INDEX[name]] = v
     return w
 

@@ -167,7 +167,7 @@ def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple
         raise ConfigError(
             f"{name} needs {length} values ({', '.join(labels)}), got {len(values)}: {list(values)}"
         )
-    for label, v in zip(labels, values):
+    for label, v in zip(labels, values, strict=False):
         if not isinstance(v, float | int) or not math.isfinite(v):
             raise ConfigError(f"{name} for {label} must be a finite number, got {v!r}")
         if positive and v <= 0:

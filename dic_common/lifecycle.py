@@ -6,8 +6,8 @@ import logging
 import signal
 import threading
 import time
+from collections.abc import Callable
 from types import FrameType
-from typing import Callable
 
 import zenoh
 

@@ -12,8 +12,8 @@ So the data each step uses are fixed by k alone, whatever the wall clock does.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 from dic_common.config import SystemConfig
 from dic_common.wire import Angle, Command, GainRow, Sense

@@ -10,7 +10,8 @@ term is its PD loop, the off-diagonal terms the decoupler (eq. 25).
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 
 def impedance_torque(

@@ -56,7 +56,7 @@ class AgentProcess:
         self.last_sense_at = time.monotonic()
         self.steps = 0
         self.sense_sub = session.declare_subscriber(self.keys.sense(joint), zenoh.handlers.FifoChannel(1024))
-        self.subs = [
+        self.subs: list[Any] = [
             self.sense_sub,
             session.declare_subscriber(self.keys.gains(joint), self.inbox.callback("gains")),
         ]

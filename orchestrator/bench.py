@@ -17,7 +17,11 @@ from orchestrator.launcher import free_tcp_endpoint, launch
 
 
 def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None) -> dict[str, Any]:
-    """Run ``steps`` lockstep steps on a fresh system; the plant times every step."""
+    """Run ``steps`` lockstep steps on a fresh system; the plant times every step.
+
+    Also runs the same configuration in one process without the bus, right
+    after, and reports the ratio of the two rates.
+    """
     if steps < 100:
         raise DicError(f"--steps must be at least 100, got {steps}")
     cfg = replace(cfg, duration_s=steps / cfg.rate_hz)
@@ -37,6 +41,20 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None) -> d
         "steps_per_s": status["steps_per_s"], "step_p50_us": status["step_p50_us"],
         "step_p99_us": status["step_p99_us"],
     }
+    result["local_steps_per_s"] = local_steps_per_s(cfg, steps)
+    result["distributed_over_local"] = result["steps_per_s"] / result["local_steps_per_s"]
     if json_path is not None:
         json_path.write_text(json.dumps(result, indent=2))
     return result
+
+
+def local_steps_per_s(cfg: SystemConfig, steps: int) -> float:
+    """The same loop in one process (LocalSystem, no bus), for the side-by-side ratio."""
+    import time
+
+    from orchestrator.local_sim import LocalSystem
+
+    system = LocalSystem(replace(cfg, duration_s=None))
+    t0 = time.perf_counter()
+    system.run(steps)
+    return steps / (time.perf_counter() - t0)

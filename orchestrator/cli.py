@@ -8,8 +8,9 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from dic_common.bus import DEFAULT_ENDPOINT, BusOptions, setup_logging
 from dic_common.config import MODES, SystemConfig
@@ -72,12 +73,12 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
-    robots = [spec.to_json() for _, spec in sorted(ROBOTS.items())]
+    robots: list[dict[str, Any]] = [spec.to_json() for _, spec in sorted(ROBOTS.items())]
     if args.json:
         print(json.dumps({"robots": robots}, indent=2))
     else:
         for r in robots:
-            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(r['task'])}  ({r['model']})")
+            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(map(str, r['task']))}  ({r['model']})")
     return 0
 
 
@@ -112,8 +113,8 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from orchestrator.launcher import launch
     from dic_common.lifecycle import Shutdown, install_signal_handlers
+    from orchestrator.launcher import launch
 
     cfg = _config(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]

@@ -44,7 +44,7 @@ def wait_for_tcp(endpoint: str, timeout_s: float) -> None:
                 return
         except OSError:
             if time.monotonic() > deadline:
-                raise BusTimeout(f"the router did not start listening on {endpoint} within {timeout_s:.0f} s")
+                raise BusTimeout(f"the router did not start listening on {endpoint} within {timeout_s:.0f} s") from None
             time.sleep(0.05)
 
 

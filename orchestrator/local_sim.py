@@ -7,7 +7,7 @@ run of one configuration must produce the same trajectory.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

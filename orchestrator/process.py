@@ -105,7 +105,7 @@ class Orchestrator:
     # --- main loop -----------------------------------------------------------------
 
     def _publish(self, rows: list[GainRow]) -> None:
-        for row, pub in zip(rows, self.pubs):
+        for row, pub in zip(rows, self.pubs, strict=False):
             pub.put(encode_gains(row))
 
     def is_basis_step(self, k: int) -> bool:

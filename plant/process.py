@@ -52,7 +52,7 @@ class PlantProcess:
         self.inbox = Inbox()
         self.cmd_index = {self.keys.cmd(i): i for i in range(self.n)}
         self.cmd_sub = session.declare_subscriber(self.keys.cmd("*"), zenoh.handlers.FifoChannel(4096))  # type: ignore[arg-type]
-        self.subs = [self.cmd_sub,
+        self.subs: list[Any] = [self.cmd_sub,
                      session.declare_subscriber(self.keys.plant_wrench, self.inbox.callback("wrench"))]
         opts: dict[str, Any] = dict(express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.pub_sense = [session.declare_publisher(self.keys.sense(i), **opts) for i in range(self.n)]
@@ -90,7 +90,7 @@ class PlantProcess:
         with self.resend_lock:
             self.current_sense = payloads
             self.sense_sent_at = time.monotonic()
-        for pub, payload in zip(self.pub_sense, payloads):
+        for pub, payload in zip(self.pub_sense, payloads, strict=False):
             pub.put(payload)
         if k % self.cfg.state_period_steps == 0:
             self.pub_state.put(encode_state(k, t, q.tolist(), dq.tolist(), self.wrench_applied.tolist()))

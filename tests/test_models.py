@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from dic_common.arm_model import ArmModel
-from dic_common.robots import ROBOTS, get_robot, torque_limits
 from dic_common.errors import ConfigError
+from dic_common.robots import ROBOTS, get_robot, torque_limits
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
