@@ -33,8 +33,12 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
         fmax = max((abs(s["force"][i]) for s in result["samples"]), default=1.0)
         f_line = np.linspace(-fmax, fmax, 2)
         ax.plot(f_line / K_x[i, i] * 1e3, f_line, "k--", lw=1, label=f"desired k={K_x[i, i]:g}")
-        ax.plot(f_line / K_pd[i, i] * 1e3, f_line, ":", color="tab:red", lw=1,
-                label=f"PD-only diag k={K_pd[i, i]:.0f}")
+        pred = [(np.linalg.solve(K_pd, s["force"])[i], s["force"][i]) for s in result["samples"]
+                if not s["decoupler"] and abs(s["force"][i]) > 0]
+        if pred:
+            d, f = np.array(pred).T
+            ax.scatter(d * 1e3, f, facecolors="none", edgecolors="tab:red", s=90,
+                       label="no decoupler, predicted J^-T diag(Z) J^-1", zorder=2)
         ax.set_xlabel(f"displacement {name} [1e-3 {du}]")
         ax.set_ylabel(f"force {name} [{fu}]")
         ax.grid(alpha=0.3)

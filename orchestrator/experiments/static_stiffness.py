@@ -15,6 +15,7 @@ import csv
 import json
 import logging
 import sys
+import textwrap
 import time
 from pathlib import Path
 from typing import Any
@@ -208,10 +209,13 @@ def _print_summary(result: dict[str, Any]) -> None:
     for key, label in (("with_decoupler", "with decoupler"), ("without_decoupler", "without decoupler")):
         if key in result:
             K = np.array(result[key]["K_eff"])
-            print(f"  {label:18s} K_eff:\n{np.array2string(K, precision=2, suppress_small=True, prefix='    ')}")
+            print(f"  {label} K_eff:\n{_indent(K)}")
             print(f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
                   f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} %")
-    print(f"  PD-only prediction J^-T diag(Z) J^-1:\n"
-          f"{np.array2string(np.array(result['K_pd_only_prediction']), precision=2, suppress_small=True)}")
+    print(f"  PD-only prediction J^-T diag(Z) J^-1:\n{_indent(np.array(result['K_pd_only_prediction']))}")
     print(f"  acceptance (<{100 * TOL_DECOUPLED:.0f} % with, <{100 * TOL_PD_ONLY:.0f} % without): "
           f"{'PASS' if result['passed'] else 'FAIL'}")
+
+
+def _indent(K: np.ndarray) -> str:
+    return textwrap.indent(np.array2string(K, precision=2, suppress_small=True), "    ")
