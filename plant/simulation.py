@@ -42,6 +42,10 @@ class ArmSimulation:
         self.k = 0
         self.data.qpos[:] = cfg.start_posture
         mujoco.mj_forward(self.model, self.data)
+        # Start in static equilibrium: the actuators' lag state already holds gravity,
+        # as on a real arm whose joints hold their load when control starts.
+        self.data.act[:] = self.data.qfrc_bias
+        mujoco.mj_forward(self.model, self.data)
 
     @property
     def t(self) -> float:

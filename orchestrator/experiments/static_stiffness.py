@@ -17,6 +17,7 @@ import logging
 import sys
 import textwrap
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -61,9 +62,11 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
 class Run:
     """Drives one experiment through a SystemClient; all times in simulation seconds."""
 
-    def __init__(self, client: SystemClient, cfg: SystemConfig, timeout_s: float = 120.0) -> None:
+    def __init__(self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None],
+                 timeout_s: float = 30.0) -> None:
         self.client, self.cfg = client, cfg
         self.task = get_robot(cfg.robot).task
+        self.check = check  # raises if a part of the system has exited
         self.timeout_s = timeout_s
 
     def pose_of(self, pair: Any) -> np.ndarray:
@@ -73,9 +76,12 @@ class Run:
                max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
         """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
         start = self.client.wait_pair(0, self.timeout_s)[0].k
+        last = start
         dt = self.cfg.dt
         while True:
-            latest = self.client.wait_pair(start + 1, self.timeout_s)[0]
+            self.check()
+            latest = self.client.wait_pair(last + 1, self.timeout_s)[0]
+            last = latest.k
             elapsed = (latest.k - start) * dt
             pairs = self.client.pairs_since(start)
             times = np.array([p[0].t for p in pairs])
@@ -115,7 +121,12 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     wall0 = time.monotonic()
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, spec.joints) as client:
-            run = Run(client, cfg)
+            def check() -> None:
+                exited = system.exited()
+                if exited:
+                    raise DicError(f"parts of the system exited during the experiment: {exited}; see {log_path}")
+
+            run = Run(client, cfg, check)
             client.wait_pair(0, 60.0)
             total = len(probes) * len(modes)
             done = 0
@@ -125,12 +136,9 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 client.wait_pair(int(reply["effective_k"]), run.timeout_s)
                 zero = np.zeros(3)
                 client.set_wrench(zero, zero)
-                base, _, ok = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=0.5)
+                base, _, ok = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
                 disp, forces = [], []
                 for f in probes:
-                    failed = system.failed()
-                    if failed:
-                        raise DicError(f"parts of the system died: {failed}; see {log_path}")
                     w = task_to_wrench(spec.task, f)
                     client.set_wrench(w[:3], w[3:])
                     pose, took, settled = run.settle(base, displacement, 1e-3)
