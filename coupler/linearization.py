@@ -1,0 +1,30 @@
+"""Stiffness error from the small-displacement linearization (paper section 4, eqs. 38-41)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def linearization_error(J: np.ndarray, dtheta: np.ndarray, dx_true: np.ndarray) -> np.ndarray:
+    """Eq. 38 per task coordinate: (J dtheta - dx_true) / dx_true.
+
+    Args:
+        J: Task Jacobian at the equilibrium, shape (m, n).
+        dtheta: Joint displacement theta - theta_d [rad], shape (n,).
+        dx_true: Task displacement Lambda(theta) - Lambda(theta_d), shape (m,), non-zero.
+    """
+    dx_true = np.asarray(dx_true, dtype=float)
+    if np.any(dx_true == 0):
+        raise ValueError("eq. 38 needs every component of the true displacement to be non-zero")
+    return (J @ dtheta - dx_true) / dx_true
+
+
+def effective_stiffness(K_desired: np.ndarray, J: np.ndarray, dtheta: np.ndarray,
+                        dx_true: np.ndarray) -> np.ndarray:
+    """Eq. 39 per task coordinate: K_desired * (J dtheta) / dx_true, shape (m,)."""
+    return np.asarray(K_desired, dtype=float) * (1.0 + linearization_error(J, dtheta, dx_true))
+
+
+def incremental_equilibrium(theta: np.ndarray, J: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    """Eq. 41: theta_d,new = theta + J^-1 dx, for a square Jacobian J at theta."""
+    return np.asarray(theta, dtype=float) + np.linalg.solve(J, dx)
