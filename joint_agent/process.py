@@ -182,6 +182,7 @@ class AgentProcess:
             needs = self.core.needs(k)
         cmd, angle = self.core.step(sense, allow_missing=True)
         if angle is not None:
+            # Before the command: peers need it at k+1, and it must not arrive after their sense(k+1).
             self.pub_angle.put(encode_angle(angle))
         self.pub_cmd.put(encode_command(cmd))
         self.last_cmd = cmd

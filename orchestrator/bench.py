@@ -16,7 +16,7 @@ from orchestrator.client import SystemClient
 from orchestrator.launcher import free_tcp_endpoint, launch
 
 
-def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None) -> dict[str, Any]:
+def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, direct: bool = True) -> dict[str, Any]:
     """Run ``steps`` lockstep steps on a fresh system; the plant times every step.
 
     Also runs the same configuration in one process without the bus, right
@@ -28,7 +28,7 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None) -> d
     endpoint = free_tcp_endpoint()
     log_path = Path(tempfile.mkstemp(prefix="dic-bench-", suffix=".log")[1])
     print(f"bench: {cfg.robot}, {steps} steps, log {log_path}", file=sys.stderr, flush=True)
-    system = launch(cfg, endpoint, log_path=log_path)
+    system = launch(cfg, endpoint, log_path=log_path, direct=direct)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0)) as client:
             status = client.wait_finished(timeout_s=60.0 + steps / 200.0)
@@ -38,6 +38,7 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None) -> d
         raise DicError(f"parts failed during the benchmark: {codes}; see {log_path}")
     result = {
         "robot": cfg.robot, "joints": len(cfg.q0), "mode": cfg.mode, "steps": status["steps"],
+        "topology": "direct" if direct else "via-router",
         "steps_per_s": status["steps_per_s"], "step_p50_us": status["step_p50_us"],
         "step_p99_us": status["step_p99_us"],
     }

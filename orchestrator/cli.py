@@ -35,12 +35,16 @@ def _add_bus(p: argparse.ArgumentParser, listen: bool = False) -> None:
                    help=f"router endpoint to connect to (default {DEFAULT_ENDPOINT})")
     if listen:
         p.add_argument("--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
+        p.add_argument("--peer", action="store_true",
+                       help="Zenoh peer mode: talk directly over the --connect/--listen links as well as "
+                            "through the router (dic up uses it for the plant-agent hot path)")
     p.add_argument("--arm", default="arm", help="arm id: keys live under dic/<arm>/ (default arm)")
 
 
 def _bus(args: argparse.Namespace) -> BusOptions:
     return BusOptions(connect=tuple(args.connect or [DEFAULT_ENDPOINT]),
-                      listen=tuple(getattr(args, "listen", None) or []))
+                      listen=tuple(getattr(args, "listen", None) or []),
+                      mode="peer" if getattr(args, "peer", False) else "client")
 
 
 def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
@@ -119,7 +123,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     cfg = _config(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
     install_signal_handlers()
-    system = launch(cfg, endpoint, record=args.record)
+    system = launch(cfg, endpoint, record=args.record, direct=not args.via_router)
     log.info("up: %s on %s, %d agents; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0))
     interrupted = False
     try:
@@ -174,7 +178,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from orchestrator.bench import run_bench
 
     cfg = _config(args)
-    result = run_bench(cfg, args.steps, args.json)
+    result = run_bench(cfg, args.steps, args.json, direct=not args.via_router)
     print(json.dumps(result, indent=2))
     return 0
 
@@ -194,6 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"router endpoint (default {DEFAULT_ENDPOINT})")
     p.add_argument("--arm", default="arm")
     p.add_argument("--record", type=Path, help="plant writes k, q, dq, tau per step to this .npy file")
+    p.add_argument("--via-router", action="store_true",
+                   help="send the per-step plant-agent traffic through the router too (slower; by default "
+                        "plant and agents are Zenoh peers with direct links)")
     p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("router", help="run a Zenoh router")
@@ -238,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_system(p, duration=False)
     p.add_argument("--arm", default="arm")
     p.add_argument("--steps", type=int, default=5000)
+    p.add_argument("--via-router", action="store_true", help="hot path through the router (as `dic up --via-router`)")
     p.add_argument("--json", type=Path, help="also write the result to this file")
     p.set_defaults(func=cmd_bench)
     return parser

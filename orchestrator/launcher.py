@@ -90,8 +90,16 @@ class System:
 
 
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
-           start_router: bool = True) -> System:
-    """Start every part of the system for ``cfg``; the router listens on ``endpoint``."""
+           start_router: bool = True, direct: bool = True) -> System:
+    """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
+
+    With ``direct`` the plant and the agents are Zenoh peers in a full mesh:
+    each listens on a loopback port of its own and connects to those started
+    before it, so the per-step sense/cmd traffic and the peers' angles skip the
+    router (two hops a step instead of four; measured about 1.8x the lockstep
+    rate with a trivial control law here). Clients (orchestrator, tools) still
+    reach everything through the router.
+    """
     out: IO[bytes] | None = open(log_path, "ab") if log_path is not None else None
     system = System(endpoint, log_file=out)
     env = dict(os.environ)
@@ -110,9 +118,25 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
         common = ["--connect", endpoint, "--arm", cfg.arm]
         spawn("orchestrator", _dic("orchestrator", *common, "--config-json", json.dumps(cfg.to_dict())))
         plant_args = ["plant", *common] + (["--record", str(record)] if record is not None else [])
+        n = len(cfg.q0)
+        agent_args: list[list[str]] = [list(common) for _ in range(n)]
+        if direct:
+            # Zenoh peers relay nothing for other peers, and the router does not relay between
+            # peers: the plant and the agents form a full mesh of direct links.
+            plant_endpoint = free_tcp_endpoint()
+            agent_endpoints = [free_tcp_endpoint() for _ in range(n)]
+            plant_args += ["--peer", "--listen", plant_endpoint]
+            for i in range(n):
+                agent_args[i] += ["--peer", "--listen", agent_endpoints[i], "--connect", plant_endpoint]
+                for j in range(i):
+                    agent_args[i] += ["--connect", agent_endpoints[j]]
         spawn("plant", _dic(*plant_args))
-        for i in range(len(cfg.q0)):
-            spawn(f"agent{i}", _dic("agent", "--joint", str(i), *common))
+        if direct:
+            wait_for_tcp(plant_endpoint, timeout_s=30.0)
+        for i in range(n):
+            spawn(f"agent{i}", _dic("agent", "--joint", str(i), *agent_args[i]))
+            if direct:
+                wait_for_tcp(agent_endpoints[i], timeout_s=30.0)
     except BaseException:
         system.stop()
         raise
