@@ -101,22 +101,23 @@ def decode_sense(payload: bytes) -> Sense:
 
 @dataclass(frozen=True, slots=True)
 class Command:
-    """Agent -> plant: actuator input u [N m] of ``joint`` for step k."""
+    """Agent -> plant: actuator input u [N m] for step k (time t [s])."""
 
     k: int
+    t: float
     u: float
 
 
 def encode_command(c: Command) -> bytes:
-    return _pack([PROTOCOL_VERSION, c.k, c.u])
+    return _pack([PROTOCOL_VERSION, c.k, c.t, c.u])
 
 
 def decode_command(payload: bytes, max_abs_u: float) -> Command:
-    a = _array(payload, 3, "cmd")
-    u = _num(a[2], "u")
+    a = _array(payload, 4, "cmd")
+    u = _num(a[3], "u")
     if abs(u) > max_abs_u:
         raise WireError(f"cmd u={u:g} N m beyond the bound {max_abs_u:g}")
-    return Command(_step(a[1]), u)
+    return Command(_step(a[1]), _num(a[2], "t"), u)
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,6 +149,7 @@ class GainRow:
     Attributes:
         version: Increases by one with every distribution.
         k_apply: First control step at which the row is used.
+        t_apply: Simulation time of that step [s].
         joint: Index of the agent the row is for.
         stiffness_row: Row ``joint`` of K_theta, [N m/rad], shape (n,).
         damping_row: Row ``joint`` of B_theta, [N m s/rad], shape (n,).
@@ -157,6 +159,7 @@ class GainRow:
 
     version: int
     k_apply: int
+    t_apply: float
     joint: int
     stiffness_row: tuple[float, ...]
     damping_row: tuple[float, ...]
@@ -166,7 +169,7 @@ class GainRow:
 
 def encode_gains(g: GainRow) -> bytes:
     return _pack({
-        "v": PROTOCOL_VERSION, "version": g.version, "k_apply": g.k_apply, "joint": g.joint,
+        "v": PROTOCOL_VERSION, "version": g.version, "k_apply": g.k_apply, "t_apply": g.t_apply, "joint": g.joint,
         "stiffness_row": list(g.stiffness_row), "damping_row": list(g.damping_row),
         "q_d": list(g.q_d), "decoupler": g.decoupler,
     })
@@ -174,7 +177,7 @@ def encode_gains(g: GainRow) -> bytes:
 
 def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = 1e6) -> GainRow:
     """Decode and check a gain row for agent ``joint`` of an arm with ``joints`` joints."""
-    m = _map(payload, ("v", "version", "k_apply", "joint", "stiffness_row", "damping_row", "q_d",
+    m = _map(payload, ("v", "version", "k_apply", "t_apply", "joint", "stiffness_row", "damping_row", "q_d",
                        "decoupler"), "gains")
     if m["v"] != PROTOCOL_VERSION:
         raise WireError(f"gains: protocol version {m['v']!r}, expected {PROTOCOL_VERSION}")
@@ -189,7 +192,8 @@ def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = 1e6)
             raise WireError(f"{name} has a gain beyond {max_gain:g}")
         if row[joint] < 0:
             raise WireError(f"{name}[{joint}] (the diagonal) must be >= 0, got {row[joint]:g}")
-    return GainRow(_step(m["version"], "version"), _step(m["k_apply"], "k_apply"), joint,
+    return GainRow(_step(m["version"], "version"), _step(m["k_apply"], "k_apply"), _num(m["t_apply"], "t_apply"),
+                   joint,
                    k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"])
 
 

@@ -131,4 +131,4 @@ class AgentCore:
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
         angle = Angle(k, sense.t, sense.q, sense.dq) if k % self.R == 0 else None
-        return Command(k, u), angle
+        return Command(k, sense.t, u), angle

@@ -26,7 +26,8 @@ class Desired:
         return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler)
 
 
-def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int) -> list[GainRow]:
+def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,
+              dt: float) -> list[GainRow]:
     """Split Z_theta = J(q)^T Z_c J(q) into one row per agent (eqs. 5, 8).
 
     Args:
@@ -35,11 +36,12 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         q: Scheduling posture [rad], shape (n,).
         version: Version number of this distribution.
         k_apply: First control step at which the rows apply.
+        dt: Control period [s], for the rows' t_apply.
     """
     J = model.task_jacobian(np.asarray(q, dtype=float))
     K_theta, B_theta = joint_impedance(J, np.diag(desired.stiffness), np.diag(desired.damping))
     return [
-        GainRow(version, k_apply, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
+        GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
                 tuple(desired.q_d), desired.decoupler)
         for i in range(model.n)
     ]

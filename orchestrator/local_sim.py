@@ -35,7 +35,7 @@ class LocalSystem:
             for i in range(spec.joints)
         ]
         self.version = 1
-        for row in gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0):
+        for row in gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt):
             self.agents[row.joint].offer_row(row)
 
     def step(self) -> None:
@@ -58,7 +58,7 @@ class LocalSystem:
         if published and k == basis_step(cfg, nxt):
             self.version += 1
             posture = np.array([a.q for _, a in sorted(published, key=lambda p: p[0])])
-            for row in gain_rows(self.model, self.desired, posture, self.version, nxt):
+            for row in gain_rows(self.model, self.desired, posture, self.version, nxt, cfg.dt):
                 self.agents[row.joint].offer_row(row)
         sim.step(u)
 

@@ -44,7 +44,7 @@ class Orchestrator:
         self.inbox = Inbox()
         self.samples: dict[int, dict[int, float]] = {}
         self.version = 1
-        self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0)
+        self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt)
         # The row in force may be the one before the newest (which applies in the future):
         # a restarted agent is given both.
         self.previous_rows: list[GainRow] = []
@@ -129,7 +129,7 @@ class Orchestrator:
             with self.lock:
                 self.version += 1
                 self.previous_rows = self.rows
-                self.rows = gain_rows(self.model, self.desired, q, self.version, a.k + self.lead)
+                self.rows = gain_rows(self.model, self.desired, q, self.version, a.k + self.lead, self.cfg.dt)
                 self.distributions += 1
                 self._publish(self.rows)
 

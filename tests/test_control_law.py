@@ -43,7 +43,7 @@ def _core(joint=0, **kw):
 
 
 def _row(cfg, version, k_apply, joint=0):
-    return GainRow(version, k_apply, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True)
+    return GainRow(version, k_apply, k_apply * cfg.dt, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True)
 
 
 def test_agent_needs_its_row_and_its_peers_samples_by_step():

@@ -29,14 +29,14 @@ from dic_common.wire import (
     encode_wrench,
 )
 
-ROW = GainRow(3, 200, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True)
+ROW = GainRow(3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True)
 
 
 def test_round_trips():
     """Each message decodes to what was encoded."""
     s = Sense(7, 0.007, 0.5, -0.1, 2.5)
     assert decode_sense(encode_sense(s)) == s
-    c = Command(7, -3.25)
+    c = Command(7, 0.007, -3.25)
     assert decode_command(encode_command(c), 100.0) == c
     a = Angle(10, 0.01, 0.3, 0.0)
     assert decode_angle(encode_angle(a)) == a
@@ -91,9 +91,9 @@ def test_bad_hot_path_messages_are_refused():
     with pytest.raises(WireError, match="non-negative integer"):
         decode_angle(msgpack.packb([1, 1.5, 0.0, 0.0, 0.0]))
     with pytest.raises(WireError, match="beyond the bound"):
-        decode_command(msgpack.packb([1, 3, 1e9]), 100.0)
+        decode_command(msgpack.packb([1, 3, 0.003, 1e9]), 100.0)
     with pytest.raises(WireError, match="finite"):
-        decode_command(msgpack.packb([1, 3, math.nan]), 100.0)
+        decode_command(msgpack.packb([1, 3, 0.003, math.nan]), 100.0)
 
 
 def test_set_request_validation():

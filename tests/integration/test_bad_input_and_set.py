@@ -26,8 +26,8 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     put(keys.plant_wrench, msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, msgpack.packb({"force": [1e6, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, b"not msgpack at all")
-    put(keys.cmd(0), msgpack.packb([1, 0, "x"]))
-    put(keys.gains(1), msgpack.packb({"v": 1, "version": 99, "k_apply": 0, "joint": 1,
+    put(keys.cmd(0), msgpack.packb([1, 0, 0.0, "x"]))
+    put(keys.gains(1), msgpack.packb({"v": 1, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
                                        "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],
                                        "q_d": [0.0, 0.0], "decoupler": True}))
     _advance(client)
