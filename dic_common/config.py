@@ -38,6 +38,8 @@ class SystemConfig:
             posture (gain scheduling); decoupler_rate_hz must be a multiple of it.
         peer_latency_steps: Control steps between a peer publishing its angle and
             the decoupler using it (>= 1: a separate process cannot do better).
+        peer_extrapolation: Carry held peer angles forward with their velocity
+            between decoupler refreshes (first-order hold) instead of holding them.
         state_rate_hz: Rate of ``plant/state`` and ``plant/ee`` in simulation time.
         duration_s: Simulation seconds to run; None runs until stopped.
         torque_kp: Proportional gain of the inner torque loop [-].
@@ -59,10 +61,13 @@ class SystemConfig:
     decoupler_rate_hz: float = 100.0
     schedule_rate_hz: float = 10.0
     peer_latency_steps: int = 1
+    peer_extrapolation: bool = False
     state_rate_hz: float = 200.0
     duration_s: float | None = None
-    torque_kp: float = 1.0
-    torque_ki_per_s: float = 150.0
+    # Inner torque loop against a 2 ms actuator lag at 1 kHz: kp = 4 is unstable, so kp = 2
+    # keeps a gain margin of 2; ki = 1000/s removes 0.4 N m of friction in about 10 ms.
+    torque_kp: float = 2.0
+    torque_ki_per_s: float = 1000.0
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
 

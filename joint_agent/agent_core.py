@@ -5,6 +5,8 @@ Lockstep semantics, all counted in control steps k (see docs/design.md):
 - at a step k with (k - L) % R == 0 and k >= L (L = peer latency) it refreshes its
   held copy of every peer's angle with the sample published at step k - L, and
   holds it until the next refresh; before the first refresh it holds the start posture at rest;
+  with ``peer_extrapolation`` a held angle is carried forward with its velocity
+  (first-order hold) to the current step;
 - the orchestrator's row with k_apply = k is required at every k % S == 0, k > 0
   (S = schedule period); rows with k_apply <= k are applied in order.
 So the data each step uses are fixed by k alone, whatever the wall clock does.
@@ -17,7 +19,7 @@ from dataclasses import dataclass
 
 from dic_common.config import SystemConfig
 from dic_common.wire import Angle, Command, GainRow, Sense
-from joint_agent.control_law import impedance_torque, torque_loop
+from joint_agent.control_law import extrapolate_peer, impedance_torque, torque_loop
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,10 @@ class AgentCore:
         self.L = cfg.peer_latency_steps
         self.q = list(cfg.start_posture)
         self.dq = [0.0] * self.n
+        # Last peer sample: angle [rad], its step; velocities are held in self.dq.
+        self.held_q = list(cfg.start_posture)
+        self.held_k = [0] * self.n
+        self.extrapolate = cfg.peer_extrapolation
         self.row: GainRow | None = None
         self.pending: list[GainRow] = []
         self.samples: dict[int, dict[int, Angle]] = {j: {} for j in range(self.n) if j != joint}
@@ -121,10 +127,15 @@ class AgentCore:
                         raise RuntimeError(f"joint {self.joint}: angle of joint {j} from step {s} missing")
                     self.stale_peer_steps += 1
                     continue
-                self.q[j], self.dq[j] = sample.q, sample.dq
+                self.held_q[j], self.dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
                 for old in [old for old in buf if old <= s]:
                     del buf[old]
         i = self.joint
+        for j in self.samples:
+            if self.extrapolate:
+                self.q[j] = extrapolate_peer(self.held_q[j], self.dq[j], (k - self.held_k[j]) * self.cfg.dt)
+            else:
+                self.q[j] = self.held_q[j]
         self.q[i], self.dq[i] = sense.q, sense.dq
         tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, row.q_d, self.q, self.dq,
                                    row.decoupler) + self.gravity(self.q)

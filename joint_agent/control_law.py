@@ -84,3 +84,14 @@ def torque_loop(
         u = tau_cmd + kp * error + ki_per_s * integral
         u = max(-u_max, min(u_max, u))
     return TorqueLoopOutput(u, new_integral)
+
+
+def extrapolate_peer(q_sample: float, dq_sample: float, age_s: float) -> float:
+    """A peer's angle [rad] carried forward from a sample ``age_s`` seconds old (first-order hold).
+
+    The decoupler refreshes peer angles only every decoupler period; holding
+    them flat (zero-order hold) delays the off-diagonal terms by about half a
+    period plus the latency. Extrapolating with the sampled velocity removes
+    most of that delay at no extra traffic.
+    """
+    return q_sample + dq_sample * age_s

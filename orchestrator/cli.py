@@ -54,6 +54,9 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--q0", type=_floats, help="start posture and equilibrium, rad")
     p.add_argument("--q-start", type=_floats, help="posture the arm starts in, rad (default: q0)")
     p.add_argument("--no-decoupler", action="store_true", help="PD only: no off-diagonal terms")
+    p.add_argument("--peer-extrapolation", action="store_true",
+                   help="decoupler carries peers' angles forward with their velocity between refreshes "
+                        "(first-order hold; default: held, as in the paper)")
     p.add_argument("--mode", default="lockstep", choices=MODES)
     p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (default 1000)")
     p.add_argument("--physics-rate", type=float, default=2000.0, help="physics rate, Hz (default 2000)")
@@ -70,7 +73,7 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm, q_start=args.q_start,
         decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
-        duration_s=getattr(args, "duration", None), **extra)
+        duration_s=getattr(args, "duration", None), peer_extrapolation=args.peer_extrapolation, **extra)
 
 
 # --- commands ------------------------------------------------------------------------
@@ -167,10 +170,15 @@ def cmd_set(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from orchestrator.experiments.static_stiffness import run_static_stiffness
-
     cfg = _config(args)
-    result = run_static_stiffness(cfg, Path(args.out))
+    if args.experiment == "step-response":
+        from orchestrator.experiments.step_response import run_step_response
+
+        result = run_step_response(cfg, Path(args.out), axis=args.axis)
+    else:
+        from orchestrator.experiments.static_stiffness import run_static_stiffness
+
+        result = run_static_stiffness(cfg, Path(args.out))
     return 0 if result["passed"] else 3
 
 
@@ -239,6 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_system(e, duration=False)
     e.add_argument("--arm", default="arm")
     e.add_argument("--out", default="out/static-stiffness", help="output directory")
+    e.set_defaults(func=cmd_experiment)
+    e = esub.add_parser("step-response", help="step force against the theory of eq. 24 (figs. 6-7)")
+    _add_system(e, duration=False)
+    e.add_argument("--arm", default="arm")
+    e.add_argument("--axis", default="x", help="task coordinate of the step (default x)")
+    e.add_argument("--out", default="out/step-response", help="output directory")
     e.set_defaults(func=cmd_experiment)
 
     p = sub.add_parser("bench", help="measure the distributed lockstep loop rate")

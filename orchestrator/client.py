@@ -41,6 +41,7 @@ class SystemClient:
         self.status: dict[str, Any] | None = None
         self.pairs: list[tuple[PlantState, EePose]] = []
         self._pending_state: dict[int, PlantState] = {}
+        self._pending_ee: dict[int, EePose] = {}
         self.subs = [
             self.session.declare_subscriber(self.keys.plant_state, self._on_state),
             self.session.declare_subscriber(self.keys.plant_ee, self._on_ee),
@@ -71,7 +72,11 @@ class SystemClient:
             return
         with self.cond:
             self.state = st
-            self._pending_state[st.k] = st
+            ee = self._pending_ee.pop(st.k, None)
+            if ee is None:
+                self._pending_state[st.k] = st
+            else:
+                self._pair(st, ee)
             self.cond.notify_all()
 
     def _on_ee(self, sample: Any) -> None:
@@ -82,13 +87,20 @@ class SystemClient:
         with self.cond:
             self.ee = ee
             st = self._pending_state.pop(ee.k, None)
-            for k in [k for k in self._pending_state if k < ee.k]:
-                del self._pending_state[k]
-            if st is not None:
-                self.pairs.append((st, ee))
-                if len(self.pairs) > 20000:
-                    del self.pairs[:10000]
+            if st is None:
+                self._pending_ee[ee.k] = ee
+            else:
+                self._pair(st, ee)
             self.cond.notify_all()
+
+    def _pair(self, st: PlantState, ee: EePose) -> None:
+        """File a matched state/ee pair (state and ee of one step may arrive in either order)."""
+        self.pairs.append((st, ee))
+        if len(self.pairs) > 200_000:
+            del self.pairs[:100_000]
+        for pending in (self._pending_state, self._pending_ee):
+            for k in [k for k in pending if k < st.k - 1000]:
+                del pending[k]
 
     def _on_status(self, sample: Any) -> None:
         try:

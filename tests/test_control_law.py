@@ -25,7 +25,7 @@ def test_torque_loop_integrates_out_a_constant_friction():
     integral, tau_act, tau_meas = 0.0, 0.0, 0.0
     alpha = 1 - np.exp(-1e-3 / 2e-3)  # the plant's first-order actuator lag, sampled at 1 kHz
     for _ in range(2000):
-        u, integral = torque_loop(5.0, tau_meas, integral, 1e-3, 1.0, 150.0, 80.0)
+        u, integral = torque_loop(5.0, tau_meas, integral, 1e-3, 2.0, 1000.0, 80.0)
         tau_act += alpha * (u - tau_act)
         tau_meas = tau_act - 0.4
     assert tau_meas == pytest.approx(5.0, abs=1e-6)

@@ -61,3 +61,22 @@ def test_linearization_error_and_the_incremental_update():
                                np.array([KX, KY]) / 1.1)
     theta = np.array([0.5, -1.3])
     np.testing.assert_allclose(J2 @ (incremental_equilibrium(theta, J2, dx) - theta), dx, atol=1e-15)
+
+
+def test_model_step_response_settles_at_k_inverse_f_and_matches_a_1dof_closed_form():
+    """x(inf) = K^-1 F; a critically damped 1-DOF case follows (1 - (1 + w t) e^-wt) F / k."""
+    from coupler.step_response import model_step_response
+
+    M, K = np.array([[2.0]]), np.array([[200.0]])
+    w = np.sqrt(200.0 / 2.0)
+    B = np.array([[2 * np.sqrt(200.0 * 2.0)]])
+    t = np.linspace(0, 1.0, 11)
+    x = model_step_response(M, B, K, np.array([3.0]), t)[:, 0]
+    np.testing.assert_allclose(x, 3.0 / 200.0 * (1 - (1 + w * t) * np.exp(-w * t)), atol=1e-12)
+    rng = np.random.default_rng(4)
+    R = rng.normal(size=(3, 3))
+    M3 = R @ R.T + np.eye(3)
+    K3, B3 = np.diag([400.0, 250.0, 15.0]), np.diag([80.0, 60.0, 5.0])
+    f = np.array([1.0, -0.5, 0.02])
+    np.testing.assert_allclose(model_step_response(M3, B3, K3, f, np.array([60.0]))[0], np.linalg.solve(K3, f),
+                               rtol=1e-6)

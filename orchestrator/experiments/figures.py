@@ -47,3 +47,31 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray,
+                       path: Path) -> None:
+    """Measured task coordinates after a step force, with eq. 24 beside them (figs. 6-7)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    task = result["task"]
+    fig, axes = plt.subplots(len(task), 1, figsize=(7, 2.3 * len(task)), sharex=True, squeeze=False)
+    for j, name in enumerate(task):
+        ax = axes[j, 0]
+        unit = "mrad" if name == "phi" else "mm"
+        ax.plot(t, measured[:, j] * 1e3, color="tab:blue", label="measured (distributed system)")
+        ax.plot(t, theory[:, j] * 1e3, "k--", lw=1, label="theory, eq. 24")
+        ax.set_ylabel(f"{name} [{unit}]")
+        ax.grid(alpha=0.3)
+        err = result["rms_error_relative"][name]
+        ax.set_title(f"{name}: RMS difference {100 * err:.2f} % of the steady state along {result['axis']}",
+                     fontsize=9)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time after the step [s]")
+    fig.suptitle(f"{result['robot']}: step force along {result['axis']} (cf. Doyon et al. figs. 6-7)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
