@@ -48,7 +48,7 @@ def test_up_runs_for_its_duration_and_exits_cleanly(tmp_path):
 
 @pytest.mark.integration
 def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
-    """Two runs of one configuration, starting away from equilibrium, record identical trajectories."""
+    """Two distributed runs starting away from equilibrium, and an in-process run, agree bit for bit."""
     traces = []
     for i in range(2):
         rec = tmp_path / f"run{i}.npy"
@@ -60,3 +60,15 @@ def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
     assert a.shape == b.shape == (601, 10)
     assert np.ptp(a[:, 1:4], axis=0).max() > 0.02  # the arm really moved towards q0
     assert np.array_equal(a, b)
+    # The same pieces stepped in one process, without any bus, give the same bits.
+    from orchestrator.local_sim import LocalSystem
+    from orchestrator.resolve import resolve_config
+
+    local = LocalSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
+    rows = []
+    for k in range(601):
+        q, dq, tau = local.sim.sense()
+        rows.append(np.concatenate([[local.sim.k], q, dq, tau]))
+        if k < 600:
+            local.step()
+    assert np.array_equal(np.array(rows), a)

@@ -24,6 +24,7 @@ def test_step_response_is_recorded_beside_eq24_and_settles_at_k_inverse_f(tmp_pa
     assert x_meas[0] == pytest.approx(0.0, abs=1e-5)  # nothing moved before the onset
     steady = result["steady_state_theory"][0]
     assert np.mean(x_meas[t > 1.8]) == pytest.approx(steady, rel=0.01)
+    assert x_theory[-1] == pytest.approx(steady, rel=0.01)  # the model has settled too
     assert result["rms_error_relative"]["x"] < 0.10
     assert json.loads((tmp_path / "results.json").read_text())["samples"] == len(t)
     assert (tmp_path / "step_response.png").stat().st_size > 10_000
