@@ -14,10 +14,8 @@ from __future__ import annotations
 import csv
 import json
 import logging
-import sys
 import textwrap
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -25,15 +23,11 @@ import numpy as np
 
 from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
 from coupler.stiffness_fit import fit_stiffness, relative_error
-from coupler.task_space import pose_to_task, task_to_wrench
+from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
-from dic_common.bus import BusOptions
 from dic_common.config import SystemConfig
-from dic_common.errors import DicError
 from dic_common.robots import get_robot
-from orchestrator.client import SystemClient
-from orchestrator.experiments.settle import is_settled
-from orchestrator.launcher import free_tcp_endpoint, launch
+from orchestrator.experiments.harness import launched, progress
 
 log = logging.getLogger("dic.experiment")
 
@@ -59,45 +53,6 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
     return np.array(probes)
 
 
-class Run:
-    """Drives one experiment through a SystemClient; all times in simulation seconds."""
-
-    def __init__(self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None],
-                 timeout_s: float = 30.0) -> None:
-        self.client, self.cfg = client, cfg
-        self.task = get_robot(cfg.robot).task
-        self.check = check  # raises if a part of the system has exited
-        self.timeout_s = timeout_s
-
-    def pose_of(self, pair: Any) -> np.ndarray:
-        return pose_to_task(self.task, np.array(pair[1].pos), np.array(pair[1].quat))
-
-    def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
-               max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
-        """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
-        start = self.client.wait_pair(0, self.timeout_s)[0].k
-        last = start
-        dt = self.cfg.dt
-        while True:
-            self.check()
-            latest = self.client.wait_pair(last + 1, self.timeout_s)[0]
-            last = latest.k
-            elapsed = (latest.k - start) * dt
-            pairs = self.client.pairs_since(start)
-            times = np.array([p[0].t for p in pairs])
-            poses = np.array([self.pose_of(p) for p in pairs])
-            if elapsed >= min_s and is_settled(times, poses, reference, scale, 0.3, rel_tol):
-                break
-            if elapsed > max_s:
-                return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, False
-            time.sleep(0.02)
-        return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, True
-
-
-def _progress(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
 def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
                          modes: tuple[bool, ...] = (True, False)) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG."""
@@ -110,62 +65,47 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     K_theta, _ = joint_impedance(J, K_x, np.diag(cfg.damping))
     K_pd = pd_only_cartesian_stiffness(J, K_theta)
     probes = probe_forces(cfg.stiffness, displacement)
-    endpoint = free_tcp_endpoint()
-    log_path = out_dir / "system.log"
-    log_path.write_bytes(b"")
-    _progress(f"static-stiffness on {cfg.robot}: launching router, orchestrator, plant and "
-              f"{spec.joints} agents on {endpoint} (log: {log_path})")
-    system = launch(cfg, endpoint, log_path=log_path)
     samples: list[dict[str, Any]] = []
     fits: dict[str, Any] = {}
     wall0 = time.monotonic()
-    try:
-        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, spec.joints) as client:
-            def check() -> None:
-                exited = system.exited()
-                if exited:
-                    raise DicError(f"parts of the system exited during the experiment: {exited}; see {log_path}")
-
-            run = Run(client, cfg, check)
-            client.wait_pair(0, 60.0)
-            total = len(probes) * len(modes)
-            done = 0
-            for decoupler in modes:
-                label = "with decoupler" if decoupler else "without decoupler"
-                reply = client.set(decoupler=decoupler)
-                client.wait_pair(int(reply["effective_k"]), run.timeout_s)
-                zero = np.zeros(3)
+    with launched(cfg, out_dir, f"static-stiffness on {cfg.robot}") as h:
+        client, run = h.client, h.run
+        total = len(probes) * len(modes)
+        done = 0
+        for decoupler in modes:
+            label = "with decoupler" if decoupler else "without decoupler"
+            reply = client.set(decoupler=decoupler)
+            client.wait_pair(int(reply["effective_k"]), run.timeout_s)
+            zero = np.zeros(3)
+            client.set_wrench(zero, zero)
+            base, _, ok = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
+            disp, forces = [], []
+            for f in probes:
+                w = task_to_wrench(spec.task, f)
+                client.set_wrench(w[:3], w[3:])
+                pose, took, settled = run.settle(base, displacement, 1e-3)
                 client.set_wrench(zero, zero)
-                base, _, ok = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
-                disp, forces = [], []
-                for f in probes:
-                    w = task_to_wrench(spec.task, f)
-                    client.set_wrench(w[:3], w[3:])
-                    pose, took, settled = run.settle(base, displacement, 1e-3)
-                    client.set_wrench(zero, zero)
-                    d = pose - base
-                    disp.append(d)
-                    forces.append(f)
-                    done += 1
-                    samples.append({"decoupler": decoupler, "force": f.tolist(), "displacement": d.tolist(),
-                                    "settle_s": took, "settled": settled})
-                    _progress(f"[{done:2d}/{total}] {label}: F={np.round(f, 3).tolist()} -> "
-                              f"dx={np.round(d * 1e3, 3).tolist()} (x1e-3) "
-                              f"{'settled' if settled else 'NOT settled'} in {took:.2f} s sim")
-                    run.settle(base, displacement, 1e-2, min_s=0.2)
-                K_eff = fit_stiffness(np.array(disp), np.array(forces), intercept=True)
-                ref = K_x if decoupler else K_pd
-                fits["with_decoupler" if decoupler else "without_decoupler"] = {
-                    "K_eff": K_eff.tolist(),
-                    "error_vs_desired": relative_error(K_eff, K_x),
-                    "error_vs_pd_only_prediction": relative_error(K_eff, K_pd),
-                    "error_vs_reference": relative_error(K_eff, ref),
-                    "reference": "desired" if decoupler else "pd_only_prediction",
-                    "baseline_settled": ok,
-                }
-    finally:
-        codes = system.stop()
-    result = _results(cfg, K_x, K_pd, fits, samples, codes, time.monotonic() - wall0)
+                d = pose - base
+                disp.append(d)
+                forces.append(f)
+                done += 1
+                samples.append({"decoupler": decoupler, "force": f.tolist(), "displacement": d.tolist(),
+                                "settle_s": took, "settled": settled})
+                progress(f"[{done:2d}/{total}] {label}: F={np.round(f, 3).tolist()} -> "
+                          f"dx={np.round(d * 1e3, 3).tolist()} (x1e-3) "
+                          f"{'settled' if settled else 'NOT settled'} in {took:.2f} s sim")
+                run.settle(base, displacement, 1e-2, min_s=0.2)
+            K_eff = fit_stiffness(np.array(disp), np.array(forces), intercept=True)
+            ref = K_x if decoupler else K_pd
+            fits["with_decoupler" if decoupler else "without_decoupler"] = {
+                "K_eff": K_eff.tolist(),
+                "error_vs_desired": relative_error(K_eff, K_x),
+                "error_vs_pd_only_prediction": relative_error(K_eff, K_pd),
+                "error_vs_reference": relative_error(K_eff, ref),
+                "reference": "desired" if decoupler else "pd_only_prediction",
+                "baseline_settled": ok,
+            }
+    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0)
     _write(out_dir, cfg, result)
     _print_summary(result)
     return result

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import json
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -23,22 +22,15 @@ from coupler.impedance import cartesian_inertia
 from coupler.step_response import model_step_response
 from coupler.task_space import pose_to_task, task_to_wrench
 from dic_common.arm_model import ArmModel
-from dic_common.bus import BusOptions
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, DicError
 from dic_common.robots import get_robot
-from orchestrator.client import SystemClient
-from orchestrator.experiments.static_stiffness import Run
-from orchestrator.launcher import free_tcp_endpoint, launch
+from orchestrator.experiments.harness import launched, progress
 
 TOL_RMS = 0.03  # acceptance: RMS(x_measured - x_theory) over the window / |x_ss|
 WINDOW_S = 2.0
 STEP_DISPLACEMENT = 0.01  # steady-state displacement of the step [m] or [rad]: large against friction,
 # small against the linearization error of section 4
-
-
-def _progress(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
 
 
 def rms_relative(measured: np.ndarray, theory: np.ndarray, steady: float) -> float:
@@ -62,42 +54,28 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     K_x, B_x = np.diag(cfg.stiffness), np.diag(cfg.damping)
     force = np.zeros(len(spec.task))
     force[i_axis] = cfg.stiffness[i_axis] * displacement
-    endpoint = free_tcp_endpoint()
-    log_path = out_dir / "system.log"
-    log_path.write_bytes(b"")
-    _progress(f"step-response on {cfg.robot}: step of {force[i_axis]:g} along {axis}; launching on {endpoint} "
-              f"(log: {log_path})")
-    system = launch(cfg, endpoint, log_path=log_path)
     wall0 = time.monotonic()
-    try:
-        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, spec.joints) as client:
-            def check() -> None:
-                exited = system.exited()
-                if exited:
-                    raise DicError(f"parts of the system exited during the experiment: {exited}; see {log_path}")
-
-            run = Run(client, cfg, check)
-            client.wait_pair(50, 60.0)
-            base, _, _ = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
-            _progress(f"  at rest; applying the step and recording {window_s + 0.5:g} s of simulation")
-            k_before = client.wait_pair(0, 30.0)[0].k
-            w = task_to_wrench(spec.task, force)
-            client.set_wrench(w[:3], w[3:])
-            last = k_before
-            horizon = int((window_s + 0.5) / cfg.dt)
-            onset: int | None = None
-            while onset is None or last < onset + horizon:
-                check()
-                last = client.wait_pair(last + 1, 30.0)[0].k
-                if onset is None:
-                    loaded = [p[0].k for p in client.pairs_since(k_before) if any(p[0].wrench)]
-                    onset = loaded[0] if loaded else None
-                if (last - k_before) * cfg.dt > 30.0:
-                    raise DicError("the step force never showed in plant/state within 30 s of simulation")
-            pairs = [p for p in client.pairs_since(onset - 1) if p[0].k <= onset - 1 + horizon]
-            client.set_wrench(np.zeros(3), np.zeros(3))
-    finally:
-        codes = system.stop()
+    with launched(cfg, out_dir, f"step-response on {cfg.robot}, step of {force[i_axis]:g} along {axis}") as h:
+        client, run, check = h.client, h.run, h.run.check
+        base, _, _ = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
+        progress(f"  at rest; applying the step and recording {window_s + 0.5:g} s of simulation")
+        k_before = client.wait_pair(0, 30.0)[0].k
+        w = task_to_wrench(spec.task, force)
+        client.set_wrench(w[:3], w[3:])
+        last = k_before
+        horizon = int((window_s + 0.5) / cfg.dt)
+        onset: int | None = None
+        while onset is None or last < onset + horizon:
+            check()
+            last = client.wait_pair(last + 1, 30.0)[0].k
+            if onset is None:
+                loaded = [p[0].k for p in client.pairs_since(k_before) if any(p[0].wrench)]
+                onset = loaded[0] if loaded else None
+            if (last - k_before) * cfg.dt > 30.0:
+                raise DicError("the step force never showed in plant/state within 30 s of simulation")
+        pairs = [p for p in client.pairs_since(onset - 1) if p[0].k <= onset - 1 + horizon]
+        client.set_wrench(np.zeros(3), np.zeros(3))
+    codes = h.exit_codes
     # The state at step `onset` is the first whose preceding step was loaded: the step began at onset - 1.
     t = np.array([(p[0].k - (onset - 1)) * cfg.dt for p in pairs])
     measured = np.array([pose_to_task(spec.task, np.array(p[1].pos), np.array(p[1].quat)) for p in pairs]) - base

@@ -1,0 +1,107 @@
+"""What every experiment does around its measurement: launch, watch, wait for rest, stop."""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from coupler.task_space import pose_to_task
+from dic_common.bus import BusOptions
+from dic_common.config import SystemConfig
+from dic_common.errors import DicError
+from dic_common.robots import get_robot
+from orchestrator.client import SystemClient
+from orchestrator.experiments.settle import is_settled
+from orchestrator.launcher import System, free_tcp_endpoint, launch
+
+
+def progress(text: str) -> None:
+    """Progress goes to stderr, so stdout keeps only the results."""
+    print(text, file=sys.stderr, flush=True)
+
+
+class Run:
+    """Drives one experiment through a SystemClient; all times in simulation seconds."""
+
+    def __init__(self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None],
+                 timeout_s: float = 30.0) -> None:
+        self.client, self.cfg = client, cfg
+        self.task = get_robot(cfg.robot).task
+        self.check = check  # raises if a part of the system has exited
+        self.timeout_s = timeout_s
+
+    def pose_of(self, pair: Any) -> np.ndarray:
+        return pose_to_task(self.task, np.array(pair[1].pos), np.array(pair[1].quat))
+
+    def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
+               max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
+        """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
+        start = self.client.wait_pair(0, self.timeout_s)[0].k
+        last = start
+        dt = self.cfg.dt
+        while True:
+            self.check()
+            latest = self.client.wait_pair(last + 1, self.timeout_s)[0]
+            last = latest.k
+            elapsed = (latest.k - start) * dt
+            pairs = self.client.pairs_since(start)
+            times = np.array([p[0].t for p in pairs])
+            poses = np.array([self.pose_of(p) for p in pairs])
+            if elapsed >= min_s and is_settled(times, poses, reference, scale, 0.3, rel_tol):
+                break
+            if elapsed > max_s:
+                return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, False
+            time.sleep(0.02)
+        return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, True
+
+
+
+@dataclass
+class Harness:
+    """A launched system and a client watching it; ``exit_codes`` is filled once it is stopped."""
+
+    cfg: SystemConfig
+    system: System
+    client: SystemClient
+    run: Run
+    log_path: Path
+    exit_codes: dict[str, int] = field(default_factory=dict)
+
+
+@contextmanager
+def launched(cfg: SystemConfig, out_dir: Path, title: str) -> Iterator[Harness]:
+    """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
+
+    The system log goes to ``out_dir/system.log``; any part exiting during the
+    experiment stops it with an error naming the part. Everything is stopped on
+    the way out, whatever happened.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    endpoint = free_tcp_endpoint()
+    log_path = out_dir / "system.log"
+    log_path.write_bytes(b"")
+    progress(f"{title}: launching router, orchestrator, plant and {len(cfg.q0)} agents on {endpoint} "
+             f"(log: {log_path})")
+    system = launch(cfg, endpoint, log_path=log_path)
+    harness: Harness | None = None
+    try:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0)) as client:
+            def check() -> None:
+                exited = system.exited()
+                if exited:
+                    raise DicError(f"parts of the system exited during the experiment: {exited}; see {log_path}")
+
+            harness = Harness(cfg, system, client, Run(client, cfg, check), log_path)
+            client.wait_pair(50, 60.0)  # every agent is up and answering
+            yield harness
+    finally:
+        codes = system.stop()
+        if harness is not None:
+            harness.exit_codes.update(codes)
