@@ -23,6 +23,16 @@ def quat_to_phi(quat_wxyz: np.ndarray) -> float:
     return math.atan2(r02, r00)
 
 
+def rotation_to_phi(R: np.ndarray) -> float:
+    """Rotation about world y [rad] of a rotation matrix, shape (3, 3), that turns about y only."""
+    return math.atan2(float(R[0, 2]), float(R[0, 0]))
+
+
+def task_from_pose_matrix(task: tuple[str, ...], pos: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Task coordinates from a position [m] and rotation matrix, shape (m,)."""
+    return np.array([rotation_to_phi(R) if name == "phi" else float(pos["xyz".index(name)]) for name in task])
+
+
 def pose_to_task(task: tuple[str, ...], pos: np.ndarray, quat_wxyz: np.ndarray) -> np.ndarray:
     """Task coordinates of a pose, shape (m,): [m] for x/y/z, [rad] for phi."""
     out = []

@@ -53,3 +53,11 @@ class ArmModel:
         """End-effector site orientation in the world frame, shape (3, 3)."""
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.ee_frame].rotation.copy()
+
+    def task_pose(self, q: np.ndarray) -> np.ndarray:
+        """Task coordinates of the end effector at q, shape (m,) (see coupler.task_space)."""
+        from coupler.task_space import task_from_pose_matrix
+
+        pin.framesForwardKinematics(self.model, self.data, q)
+        placement = self.data.oMf[self.ee_frame]
+        return task_from_pose_matrix(self.spec.task, placement.translation, placement.rotation)

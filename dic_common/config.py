@@ -40,6 +40,9 @@ class SystemConfig:
             the decoupler using it (>= 1: a separate process cannot do better).
         peer_extrapolation: Carry held peer angles forward with their velocity
             between decoupler refreshes (first-order hold) instead of holding them.
+        stiffness_correction: The orchestrator moves each row's equilibrium by eq. 41
+            (theta + J^-1 dx) from the measured posture, correcting the stiffness
+            error of large displacements (section 4).
         state_rate_hz: Rate of ``plant/state`` and ``plant/ee`` in simulation time.
         duration_s: Simulation seconds to run; None runs until stopped.
         torque_kp: Proportional gain of the inner torque loop [-].
@@ -62,6 +65,7 @@ class SystemConfig:
     schedule_rate_hz: float = 10.0
     peer_latency_steps: int = 1
     peer_extrapolation: bool = False
+    stiffness_correction: bool = False
     state_rate_hz: float = 200.0
     duration_s: float | None = None
     # Inner torque loop against a 2 ms actuator lag at 1 kHz: kp = 4 is unstable, so kp = 2

@@ -54,6 +54,8 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--q0", type=_floats, help="start posture and equilibrium, rad")
     p.add_argument("--q-start", type=_floats, help="posture the arm starts in, rad (default: q0)")
     p.add_argument("--no-decoupler", action="store_true", help="PD only: no off-diagonal terms")
+    p.add_argument("--stiffness-correction", action="store_true",
+                   help="orchestrator moves the equilibrium by eq. 41 each schedule (large displacements)")
     p.add_argument("--peer-extrapolation", action="store_true",
                    help="decoupler carries peers' angles forward with their velocity between refreshes "
                         "(first-order hold; default: held, as in the paper)")
@@ -73,7 +75,8 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm, q_start=args.q_start,
         decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
-        duration_s=getattr(args, "duration", None), peer_extrapolation=args.peer_extrapolation, **extra)
+        duration_s=getattr(args, "duration", None), peer_extrapolation=args.peer_extrapolation,
+        stiffness_correction=args.stiffness_correction, **extra)
 
 
 # --- commands ------------------------------------------------------------------------
@@ -171,6 +174,11 @@ def cmd_set(args: argparse.Namespace) -> int:
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     cfg = _config(args)
+    if args.experiment == "large-displacement":
+        from orchestrator.experiments.large_displacement import run_large_displacement
+
+        run_large_displacement(cfg, Path(args.out), axis=args.axis)
+        return 0
     if args.experiment == "step-response":
         from orchestrator.experiments.step_response import run_step_response
 
@@ -253,6 +261,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--arm", default="arm")
     e.add_argument("--axis", default="x", help="task coordinate of the step (default x)")
     e.add_argument("--out", default="out/step-response", help="output directory")
+    e.set_defaults(func=cmd_experiment)
+    e = esub.add_parser("large-displacement", help="stiffness error against displacement, with/without eq. 41")
+    _add_system(e, duration=False)
+    e.add_argument("--arm", default="arm")
+    e.add_argument("--axis", default="x", help="task coordinate of the loads (default x)")
+    e.add_argument("--out", default="out/large-displacement", help="output directory")
     e.set_defaults(func=cmd_experiment)
 
     p = sub.add_parser("bench", help="measure the distributed lockstep loop rate")

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from coupler.impedance import joint_impedance
+from coupler.linearization import incremental_equilibrium
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.wire import GainRow
@@ -14,16 +15,28 @@ from dic_common.wire import GainRow
 
 @dataclass(frozen=True)
 class Desired:
-    """What the user asked for: diagonal K_x, B_x in task order, equilibrium, decoupler."""
+    """What the user asked for: diagonal K_x, B_x in task order, equilibrium, decoupler.
+
+    With ``correction`` the equilibrium handed to the agents is updated at every
+    schedule from the measured posture by eq. 41, so that the joint spring
+    produces K_x times the true Cartesian displacement, not its linearization.
+    """
 
     stiffness: tuple[float, ...]
     damping: tuple[float, ...]
     q_d: tuple[float, ...]
     decoupler: bool
+    correction: bool = False
 
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
-        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler)
+        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction)
+
+
+def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Eq. 41: theta_d,new = theta + J(theta)^-1 (x_d - x(theta)), x_d the task pose at q_d [rad]."""
+    dx = model.task_pose(q_d) - model.task_pose(q)
+    return incremental_equilibrium(q, model.task_jacobian(q), dx)
 
 
 def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,
@@ -38,11 +51,15 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         k_apply: First control step at which the rows apply.
         dt: Control period [s], for the rows' t_apply.
     """
-    J = model.task_jacobian(np.asarray(q, dtype=float))
+    q = np.asarray(q, dtype=float)
+    J = model.task_jacobian(q)
     K_theta, B_theta = joint_impedance(J, np.diag(desired.stiffness), np.diag(desired.damping))
+    q_d = desired.q_d
+    if desired.correction:
+        q_d = tuple(corrected_equilibrium(model, np.array(desired.q_d), q).tolist())
     return [
         GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
-                tuple(desired.q_d), desired.decoupler)
+                tuple(q_d), desired.decoupler)
         for i in range(model.n)
     ]
 

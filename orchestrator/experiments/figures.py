@@ -75,3 +75,37 @@ def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarr
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_large_displacement(result: dict[str, Any], path: Path) -> None:
+    """Effective stiffness against displacement, without and with eq. 41, beside eq. 39."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    k = result["K_desired"]
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for corr, color, label in ((False, "tab:red", "without correction"), (True, "tab:blue", "with eq. 41")):
+        rows = [r for r in result["rows"] if r["correction"] == corr]
+        d = [abs(r["displacement"][result_axis(result)]) * 1e3 for r in rows]
+        ax.plot(d, [r["K_eff"] / k for r in rows], "o-", color=color, label=f"measured, {label}")
+        if not corr:
+            ax.plot(d, [r["K_eq39"] / k for r in rows], "x", color="k", ms=8, label="eq. 39 on measured dtheta")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xscale("log")
+    ax.set_xlabel(f"displacement along {result['axis']} [1e-3]")
+    ax.set_ylabel("K_eff / K_desired")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{result['robot']}: stiffness error of large displacements (section 4)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def result_axis(result: dict[str, Any]) -> int:
+    """Index of the experiment's axis in the task coordinates."""
+    from dic_common.robots import get_robot
+
+    return get_robot(result["robot"]).task.index(result["axis"])
