@@ -25,6 +25,8 @@ class RobotSpec:
         task: Task coordinate names, in the order of stiffness/damping lists.
         q0: Default start and equilibrium posture in [rad], shape (n,).
         stiffness: Default diagonal task stiffness, [N/m] for x/y/z, [N m/rad] for angles.
+        extra: The task coordinate added to make J square (end of section 4), whose
+            value redundancy leaves free; None when the arm has no redundancy.
     """
 
     name: str
@@ -33,6 +35,7 @@ class RobotSpec:
     task: tuple[str, ...]
     q0: tuple[float, ...]
     stiffness: tuple[float, ...]
+    extra: str | None = None
 
     @property
     def joints(self) -> int:
@@ -71,6 +74,7 @@ ROBOTS: dict[str, RobotSpec] = {
         task=("x", "z", "phi"),
         q0=(0.5, -1.2, 0.6),
         stiffness=(400.0, 250.0, 15.0),
+        extra="phi",
     ),
 }
 

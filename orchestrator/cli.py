@@ -199,6 +199,55 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_optimize_posture(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from dic_common.arm_model import ArmModel
+    from dic_common.robots import get_robot
+    from orchestrator.posture import optimize_posture
+
+    cfg = _config(args)
+    spec = get_robot(cfg.robot)
+    choice = optimize_posture(ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective)
+    extra = spec.extra or "extra"
+    out = {
+        "robot": cfg.robot, "stiffness": list(cfg.stiffness), "free_coordinate": extra, "objective": args.objective,
+        "before": {"q": choice.q_before.tolist(), extra: choice.extra_before, "coupling_index": choice.coupling_before,
+                   "pd_only_error": choice.pd_error_before},
+        "after": {"q": choice.q_after.tolist(), extra: choice.extra_after, "coupling_index": choice.coupling_after,
+                  "pd_only_error": choice.pd_error_after},
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{cfg.robot}: end effector held, {extra} free, minimizing {args.objective}")
+        for name, q, x, c, e in (("before", choice.q_before, choice.extra_before, choice.coupling_before,
+                                  choice.pd_error_before),
+                                 ("after", choice.q_after, choice.extra_after, choice.coupling_after,
+                                  choice.pd_error_after)):
+            print(f"  {name:6s} q = {np.round(q, 4).tolist()} ({extra} = {x:.4f}): coupling index {c:.3f}, "
+                  f"PD-only stiffness error {100 * e:.1f} %")
+        print(f"  measure it: dic experiment static-stiffness --robot {cfg.robot} --q0 "
+              f"{','.join(f'{v:.4f}' for v in choice.q_after)}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from orchestrator.experiments.report import run_report
+
+    robots = [r.strip() for r in args.robots.split(",") if r.strip()]
+    for r in robots:
+        get_robot_or_fail(r)
+    print(run_report(robots, Path(args.out)))
+    return 0
+
+
+def get_robot_or_fail(name: str) -> None:
+    from dic_common.robots import get_robot
+
+    get_robot(name)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dic", description="Decentralized impedance control over Zenoh.")
     parser.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
@@ -268,6 +317,20 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--axis", default="x", help="task coordinate of the loads (default x)")
     e.add_argument("--out", default="out/large-displacement", help="output directory")
     e.set_defaults(func=cmd_experiment)
+
+    p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
+    _add_system(p, duration=False)
+    p.add_argument("--arm", default="arm")
+    p.add_argument("--objective", default="pd-error", choices=["pd-error", "coupling"],
+                   help="pd-error: least stiffness error without decoupler (default); coupling: the paper's "
+                        "least off-diagonal K_theta")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_optimize_posture)
+
+    p = sub.add_parser("report", help="run the paper's experiments and write a Markdown report")
+    p.add_argument("--robots", default="planar3r,planar2r", help="comma-separated (default planar3r,planar2r)")
+    p.add_argument("--out", default="out/report", help="output directory")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="measure the distributed lockstep loop rate")
     _add_system(p, duration=False)

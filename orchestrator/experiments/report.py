@@ -1,0 +1,142 @@
+"""`dic report`: the paper's experiments on every robot given, as one Markdown report."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dic_common.arm_model import ArmModel
+from dic_common.robots import get_robot
+from orchestrator.experiments.harness import progress
+from orchestrator.experiments.large_displacement import run_large_displacement
+from orchestrator.experiments.static_stiffness import run_static_stiffness
+from orchestrator.experiments.step_response import run_step_response
+from orchestrator.posture import optimize_posture
+from orchestrator.resolve import resolve_config
+
+
+def run_report(robots: list[str], out_dir: Path) -> Path:
+    """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results: dict[str, dict[str, Any]] = {}
+    total = len(robots) * 5
+    counter = [0]
+    t0 = time.monotonic()
+
+    def announce(robot: str, name: str) -> None:
+        counter[0] += 1
+        progress(f"report [{counter[0]}/{total}] {robot}: {name} ({time.monotonic() - t0:.0f} s so far)")
+
+    for robot in robots:
+        cfg = resolve_config(robot)
+        base = out_dir / robot
+        r: dict[str, Any] = {}
+        announce(robot, "static-stiffness")
+        r["static"] = run_static_stiffness(cfg, base / "static-stiffness")
+        announce(robot, "step-response")
+        r["step"] = run_step_response(cfg, base / "step-response")
+        announce(robot, "step-response with peer extrapolation")
+        r["step_foh"] = run_step_response(replace(cfg, peer_extrapolation=True), base / "step-response-extrapolated")
+        announce(robot, "large-displacement")
+        r["large"] = run_large_displacement(cfg, base / "large-displacement")
+        announce(robot, "optimize-posture")
+        postures = _postures(robot, cfg.q0, cfg.stiffness)
+        if postures is not None:
+            r["posture"] = postures
+        results[robot] = r
+    (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
+    path = out_dir / "report.md"
+    path.write_text(render_report(results))
+    progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")
+    return path
+
+
+def _postures(robot: str, q0: tuple[float, ...], stiffness: tuple[float, ...]) -> dict[str, Any] | None:
+    spec = get_robot(robot)
+    if spec.extra is None:
+        return None
+    model = ArmModel(spec)
+    return {obj: optimize_posture(model, np.array(q0), stiffness, objective=obj)._asdict()
+            for obj in ("pd-error", "coupling")}
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.floating | np.bool_):
+        return obj.item()
+    raise TypeError(f"cannot write {type(obj).__name__} to JSON")
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+def render_report(results: dict[str, dict[str, Any]]) -> str:
+    """The Markdown report from the experiments' results (figures linked by relative path)."""
+    out = ["# Decentralized impedance control: the paper's experiments, measured", "",
+           "Every number below was measured on the distributed system (one process per joint over Zenoh, "
+           "MuJoCo plant) by `dic report`; theory is set beside it where the paper gives one.", "",
+           "## Summary", "",
+           "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "
+           "| step RMS vs eq. 24 (held / extrapolated) | K_eff at largest load, uncorrected / eq. 41 |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for robot, r in results.items():
+        s, st, sf, lg = r["static"], r["step"], r["step_foh"], r["large"]
+        biggest = max(row["displacement_target"] for row in lg["rows"])
+        un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
+        co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
+        out.append(f"| {robot} | {_pct(s['with_decoupler']['error_vs_desired'])} "
+                   f"| {_pct(s['without_decoupler']['error_vs_desired'])} "
+                   f"| {_pct(s['without_decoupler']['error_vs_pd_only_prediction'])} "
+                   f"| {_pct(st['rms_error_relative'][st['axis']])} / {_pct(sf['rms_error_relative'][sf['axis']])} "
+                   f"| {_pct(un['error'])} / {_pct(co['error'])} |")
+    out.append("")
+    for robot, r in results.items():
+        s = r["static"]
+        out += [f"## {robot}", "", f"q0 = {s['q0']}, task {', '.join(s['task'])}.", "",
+                "### Static stiffness (figs. 4-5)", "",
+                f"![force against displacement]({robot}/static-stiffness/force_displacement.png)", "",
+                "| | desired | with decoupler | without decoupler | PD-only prediction |",
+                "| --- | --- | --- | --- | --- |"]
+        m = len(s["task"])
+        for i in range(m):
+            for j in range(m):
+                out.append(f"| K[{s['task'][i]},{s['task'][j]}] | {s['K_desired'][i][j]:.2f} "
+                           f"| {s['with_decoupler']['K_eff'][i][j]:.2f} | {s['without_decoupler']['K_eff'][i][j]:.2f} "
+                           f"| {s['K_pd_only_prediction'][i][j]:.2f} |")
+        out += ["", "### Step response against eq. 24 (figs. 6-7)", ""]
+        for key, label, sub in (("step", "decoupler holding peer angles (the paper)", "step-response"),
+                                ("step_foh", "decoupler extrapolating peer angles", "step-response-extrapolated")):
+            st = r[key]
+            errs = ", ".join(f"{c}: {_pct(e)}" for c, e in st["rms_error_relative"].items())
+            out += [f"{label}: RMS difference over {st['window_s']:g} s relative to the steady state: {errs} "
+                    f"(bound {_pct(st['tolerance'])} along {st['axis']}: "
+                    f"{'met' if st['passed'] else 'not met'}).", "",
+                    f"![step response]({robot}/{sub}/step_response.png)", ""]
+        lg = r["large"]
+        out += ["### Large displacements (section 4)", "",
+                f"![stiffness against displacement]({robot}/large-displacement/large_displacement.png)", "",
+                "| target displacement | K_eff uncorrected | eq. 39 | K_eff with eq. 41 |", "| --- | --- | --- | --- |"]
+        for d in sorted({row["displacement_target"] for row in lg["rows"]}):
+            un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == d)
+            co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == d)
+            out.append(f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}) | {un['K_eq39']:.1f} "
+                       f"| {co['K_eff']:.1f} ({_pct(co['error'])}) |")
+        out.append("")
+        if "posture" in r:
+            out += ["### Redundancy (section 2): posture search, predicted", "",
+                    "| objective | posture | coupling index | PD-only stiffness error |", "| --- | --- | --- | --- |",
+                    f"| (start) | {np.round(r['posture']['pd-error']['q_before'], 4).tolist()} "
+                    f"| {r['posture']['pd-error']['coupling_before']:.3f} "
+                    f"| {_pct(r['posture']['pd-error']['pd_error_before'])} |"]
+            for obj, c in r["posture"].items():
+                out.append(f"| {obj} | {np.round(c['q_after'], 4).tolist()} | {c['coupling_after']:.3f} "
+                           f"| {_pct(c['pd_error_after'])} |")
+            out.append("")
+    return "\n".join(out) + "\n"

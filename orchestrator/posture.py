@@ -1,0 +1,98 @@
+"""`dic optimize-posture`: use redundancy to pick the posture with the least coupling (section 2).
+
+The arm holds its end-effector position; the extra task coordinate (the one
+added to make J square, e.g. phi on planar3r) is left free, and the
+self-motion it spans is searched for the best posture by one of two objectives:
+
+- ``coupling``: the paper's, K_theta = J^T K_x J closest to diagonal
+  (coupler.redundancy.coupling_index);
+- ``pd-error``: what the off-diagonal terms cost when the decoupler is off,
+  ||J^-T diag(K_theta) J^-1 - K_x|| / ||K_x||, the PD-only stiffness error.
+
+They need not agree: the normalized off-diagonal size can fall while the
+PD-only stiffness error grows (see the README).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
+from coupler.redundancy import coupling_index
+from coupler.stiffness_fit import relative_error
+from dic_common.arm_model import ArmModel
+from dic_common.errors import ConfigError, DicError
+
+OBJECTIVES = ("pd-error", "coupling")
+
+
+class PostureChoice(NamedTuple):
+    """Before and after: postures [rad], both objectives [-], the extra coordinate's value."""
+
+    q_before: np.ndarray
+    q_after: np.ndarray
+    extra_before: float
+    extra_after: float
+    coupling_before: float
+    coupling_after: float
+    pd_error_before: float
+    pd_error_after: float
+
+
+def posture_objectives(model: ArmModel, q: np.ndarray, K_x: np.ndarray) -> dict[str, float]:
+    """Both objectives at posture q [rad] for the task stiffness K_x, shape (m, m)."""
+    J = model.task_jacobian(q)
+    K_theta = joint_impedance(J, K_x, K_x)[0]
+    return {"coupling": coupling_index(K_theta),
+            "pd-error": relative_error(pd_only_cartesian_stiffness(J, K_theta), K_x)}
+
+
+def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, tol: float = 1e-12,
+                    max_iter: int = 50) -> np.ndarray:
+    """Newton's method on the square task Jacobian: q with task_pose(q) = target."""
+    q = np.array(q_guess, dtype=float)
+    for _ in range(max_iter):
+        err = target - model.task_pose(q)
+        if np.linalg.norm(err) < tol:
+            return q
+        q = q + np.linalg.solve(model.task_jacobian(q), err)
+    raise DicError(f"no posture reaches the task pose {target.tolist()} from {q_guess.tolist()}")
+
+
+def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ...], objective: str = "pd-error",
+                     span: float = 3.0, samples: int = 601) -> PostureChoice:
+    """Search the self-motion through q0 (extra coordinate within +-span [rad]) for the best ``objective``."""
+    if objective not in OBJECTIVES:
+        raise ConfigError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
+    spec = model.spec
+    if spec.extra is None:
+        raise ConfigError(f"{spec.name} has no redundancy to use (no extra task coordinate); robots with one: "
+                          "planar3r")
+    i_extra = spec.task.index(spec.extra)
+    K_x = np.diag(stiffness)
+
+    def index_at(q: np.ndarray) -> float:
+        return posture_objectives(model, q, K_x)[objective]
+
+    x0 = model.task_pose(q0)
+    best_q, best_index, best_extra = q0.copy(), index_at(q0), float(x0[i_extra])
+    # Continuation from q0 in both directions keeps to one branch of the inverse kinematics.
+    for direction in (1.0, -1.0):
+        q = q0.copy()
+        for value in x0[i_extra] + direction * np.linspace(0.0, span, samples // 2 + 1)[1:]:
+            target = x0.copy()
+            target[i_extra] = value
+            try:
+                q = solve_task_pose(model, target, q)
+            except (DicError, np.linalg.LinAlgError):
+                break  # the self-motion ends (singularity or out of reach)
+            if np.linalg.matrix_rank(model.task_jacobian(q)) < len(spec.task):
+                break
+            idx = index_at(q)
+            if idx < best_index:
+                best_q, best_index, best_extra = q.copy(), idx, float(value)
+    before, after = posture_objectives(model, q0, K_x), posture_objectives(model, best_q, K_x)
+    return PostureChoice(q0.copy(), best_q, float(x0[i_extra]), best_extra, before["coupling"], after["coupling"],
+                         before["pd-error"], after["pd-error"])
