@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from dic_common.config import SystemConfig
+from dic_common.errors import WireError
 from dic_common.wire import Angle, Command, GainRow, Sense
 from joint_agent.control_law import extrapolate_peer, impedance_torque, torque_loop
 
@@ -77,8 +78,15 @@ class AgentCore:
         self.pending.append(row)
         self.pending.sort(key=lambda r: (r.k_apply, r.version))
 
-    def offer_angle(self, peer: int, angle: Angle) -> None:
-        """File a peer's angle sample (peer != own joint)."""
+    def offer_angle(self, peer: int, angle: Angle, current_k: int | None = None) -> None:
+        """File a peer's angle sample (peer != own joint).
+
+        Raises WireError for a sample too far ahead of ``current_k`` (the last step
+        computed) to be real in lockstep, so a bogus one can neither be used
+        nor grow the buffer.
+        """
+        if current_k is not None and angle.k > current_k + self.R + self.L:
+            raise WireError(f"angle of joint {peer} for step {angle.k}, too far ahead of step {current_k}")
         buf = self.samples.get(peer)
         if buf is not None:
             buf[angle.k] = angle

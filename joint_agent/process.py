@@ -97,7 +97,8 @@ class AgentProcess:
                 self.core.offer_row(decode_gains(payload, self.n, self.joint))
             else:
                 peer = int(tag.split(":")[1])
-                self.core.offer_angle(peer, decode_angle(payload))
+                current = None if self.last_cmd is None else self.last_cmd.k
+                self.core.offer_angle(peer, decode_angle(payload), current)
         except WireError as exc:
             key = self.keys.sense(self.joint) if tag == "sense" else (
                 self.keys.gains(self.joint) if tag == "gains" else self.keys.angle(int(tag.split(":")[1])))
@@ -156,9 +157,14 @@ class AgentProcess:
             if sense is None:
                 continue
             last = self.last_cmd
-            if last is not None and sense.k <= last.k:
+            if last is not None and sense.k != last.k + 1:
                 if sense.k == last.k:  # the plant resent: our command was lost or late
                     self.pub_cmd.put(encode_command(last))
+                elif sense.k > last.k + 1:
+                    # Lockstep moves one step at a time: a jump is not the plant's (answering it would
+                    # make every real step look old). A late duplicate (k < last) is harmless and dropped.
+                    self.rejections.reject(self.keys.sense(self.joint),
+                                           f"sense for step {sense.k} jumps ahead of step {last.k}")
                 continue
             self._answer(sense)
 
