@@ -43,6 +43,11 @@ class SystemConfig:
         stiffness_correction: The orchestrator moves each row's equilibrium by eq. 41
             (theta + J^-1 dx) from the measured posture, correcting the stiffness
             error of large displacements (section 4).
+        path: Move the equilibrium along "line" or "circle" (in the first two task
+            coordinates), the orchestrator rescheduling as it goes; None holds q0.
+        path_amplitude_m: Length of the line / radius of the circle [m].
+        path_period_s: Duration of the path [s].
+        path_start_s: Simulation time at which the path starts [s].
         state_rate_hz: Rate of ``plant/state`` and ``plant/ee`` in simulation time.
         duration_s: Simulation seconds to run; None runs until stopped.
         torque_kp: Proportional gain of the inner torque loop [-].
@@ -66,6 +71,10 @@ class SystemConfig:
     peer_latency_steps: int = 1
     peer_extrapolation: bool = False
     stiffness_correction: bool = False
+    path: str | None = None
+    path_amplitude_m: float = 0.05
+    path_period_s: float = 4.0
+    path_start_s: float = 2.0
     state_rate_hz: float = 200.0
     duration_s: float | None = None
     # Inner torque loop against a 2 ms actuator lag at 1 kHz: kp = 4 is unstable, so kp = 2
@@ -102,6 +111,11 @@ class SystemConfig:
             raise ConfigError(f"state_rate_hz {self.state_rate_hz} exceeds rate_hz {self.rate_hz}")
         if not (isinstance(self.peer_latency_steps, int) and 1 <= self.peer_latency_steps):
             raise ConfigError(f"peer_latency_steps must be an integer >= 1, got {self.peer_latency_steps!r}")
+        if self.path is not None and self.path not in ("line", "circle"):
+            raise ConfigError(f"path {self.path!r} is not a shape; valid: line, circle")
+        for name in ("path_amplitude_m", "path_period_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ConfigError(f"{name} must be positive, got {getattr(self, name)!r}")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
 

@@ -9,6 +9,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -174,6 +175,12 @@ def cmd_set(args: argparse.Namespace) -> int:
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     cfg = _config(args)
+    if args.experiment == "path":
+        from orchestrator.experiments.path_following import run_path
+
+        run_path(replace(cfg, path_amplitude_m=args.amplitude, path_period_s=args.period), Path(args.out),
+                 shape=args.shape)
+        return 0
     if args.experiment == "large-displacement":
         from orchestrator.experiments.large_displacement import run_large_displacement
 
@@ -310,6 +317,14 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--arm", default="arm")
     e.add_argument("--axis", default="x", help="task coordinate of the step (default x)")
     e.add_argument("--out", default="out/step-response", help="output directory")
+    e.set_defaults(func=cmd_experiment)
+    e = esub.add_parser("path", help="move the equilibrium along a line or circle; tracking and stiffness")
+    _add_system(e, duration=False)
+    e.add_argument("--arm", default="arm")
+    e.add_argument("--shape", default="line", choices=["line", "circle"])
+    e.add_argument("--amplitude", type=float, default=0.05, help="line length / circle radius, m (default 0.05)")
+    e.add_argument("--period", type=float, default=4.0, help="duration of the path, s (default 4)")
+    e.add_argument("--out", default="out/path", help="output directory")
     e.set_defaults(func=cmd_experiment)
     e = esub.add_parser("large-displacement", help="stiffness error against displacement, with/without eq. 41")
     _add_system(e, duration=False)

@@ -8,6 +8,7 @@ import numpy as np
 
 from coupler.impedance import joint_impedance
 from coupler.linearization import incremental_equilibrium
+from coupler.path import path_offset
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.wire import GainRow
@@ -27,10 +28,32 @@ class Desired:
     q_d: tuple[float, ...]
     decoupler: bool
     correction: bool = False
+    path: str | None = None
+    path_amplitude_m: float = 0.0
+    path_period_s: float = 1.0
+    path_start_s: float = 0.0
 
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
-        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction)
+        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path,
+                   cfg.path_amplitude_m, cfg.path_period_s, cfg.path_start_s)
+
+
+def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
+    """Joint equilibrium [rad] at time t [s]: q_d, or the posture reaching q_d's pose moved along the path."""
+    q_d = np.array(desired.q_d, dtype=float)
+    if desired.path is None or t <= desired.path_start_s:
+        return q_d
+    target = model.task_pose(q_d)
+    target[:2] += path_offset(desired.path, t, desired.path_amplitude_m, desired.path_period_s,
+                              desired.path_start_s)
+    q = q_d
+    for _ in range(50):  # Newton on the square task Jacobian, from q_d
+        err = target - model.task_pose(q)
+        if np.linalg.norm(err) < 1e-12:
+            break
+        q = q + np.linalg.solve(model.task_jacobian(q), err)
+    return q
 
 
 def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -54,9 +77,10 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
     q = np.asarray(q, dtype=float)
     J = model.task_jacobian(q)
     K_theta, B_theta = joint_impedance(J, np.diag(desired.stiffness), np.diag(desired.damping))
-    q_d = desired.q_d
+    q_target = equilibrium_at(model, desired, k_apply * dt)
+    q_d = tuple(q_target.tolist())
     if desired.correction:
-        q_d = tuple(corrected_equilibrium(model, np.array(desired.q_d), q).tolist())
+        q_d = tuple(corrected_equilibrium(model, q_target, q).tolist())
     return [
         GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
                 tuple(q_d), desired.decoupler)

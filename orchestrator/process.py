@@ -93,7 +93,7 @@ class Orchestrator:
                 candidate = replace(self.cfg, stiffness=request.get("stiffness", d.stiffness),
                                     damping=request.get("damping", d.damping), q0=request.get("q0", d.q_d),
                                     decoupler=request.get("decoupler", d.decoupler))
-                self.desired = Desired.from_config(candidate)  # keeps cfg.stiffness_correction
+                self.desired = Desired.from_config(candidate)  # keeps the correction and path settings
                 effective_k = self.rows[0].k_apply + self.S
             log.info("set %s: effective from step %d", request, effective_k)
             reply = {"ok": True, "effective_k": effective_k}

@@ -109,3 +109,40 @@ def result_axis(result: dict[str, Any]) -> int:
     from dic_common.robots import get_robot
 
     return get_robot(result["robot"]).task.index(result["axis"])
+
+
+def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measured: np.ndarray, err: np.ndarray,
+              k_on: np.ndarray, k_pd: np.ndarray, k_pred: np.ndarray, task: tuple[str, ...], path: Path) -> None:
+    """The path in the plane, the tracking error, and the stiffness along x along the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    ax = axes[0]
+    ax.plot(desired[:, 0] * 1e3, desired[:, 1] * 1e3, "k--", lw=1, label="equilibrium (desired)")
+    ax.plot(measured[:, 0] * 1e3, measured[:, 1] * 1e3, color="tab:blue", label="measured, with decoupler")
+    ax.set_xlabel(f"{task[0]} [mm]")
+    ax.set_ylabel(f"{task[1]} [mm]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    axes[1].plot(t, err * 1e3, color="tab:blue")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("tracking error [mm]")
+    axes[1].grid(alpha=0.3)
+    ax = axes[2]
+    ax.plot(t, k_on, color="tab:blue", label="with decoupler")
+    ax.plot(t, k_pd, color="tab:red", label="without decoupler")
+    ax.plot(t, k_pred, "k:", label="PD-only prediction")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"K_eff,{task[0]} / K_{task[0]}")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.suptitle(f"{result['robot']}: equilibrium along a {result['shape']}, rescheduled at "
+                 f"{result['schedule_rate_hz']:g} Hz")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -14,6 +14,7 @@ from dic_common.arm_model import ArmModel
 from dic_common.robots import get_robot
 from orchestrator.experiments.harness import progress
 from orchestrator.experiments.large_displacement import run_large_displacement
+from orchestrator.experiments.path_following import run_path
 from orchestrator.experiments.static_stiffness import run_static_stiffness
 from orchestrator.experiments.step_response import run_step_response
 from orchestrator.posture import optimize_posture
@@ -24,7 +25,7 @@ def run_report(robots: list[str], out_dir: Path) -> Path:
     """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict[str, Any]] = {}
-    total = len(robots) * 5
+    total = len(robots) * 7
     counter = [0]
     t0 = time.monotonic()
 
@@ -44,6 +45,9 @@ def run_report(robots: list[str], out_dir: Path) -> Path:
         r["step_foh"] = run_step_response(replace(cfg, peer_extrapolation=True), base / "step-response-extrapolated")
         announce(robot, "large-displacement")
         r["large"] = run_large_displacement(cfg, base / "large-displacement")
+        for shape in ("line", "circle"):
+            announce(robot, f"path ({shape})")
+            r[f"path_{shape}"] = run_path(cfg, base / f"path-{shape}", shape=shape)
         announce(robot, "optimize-posture")
         postures = _postures(robot, cfg.q0, cfg.stiffness)
         if postures is not None:
@@ -129,6 +133,21 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
             out.append(f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}) | {un['K_eq39']:.1f} "
                        f"| {co['K_eff']:.1f} ({_pct(co['error'])}) |")
         out.append("")
+        paths = [(shape, r[f"path_{shape}"]) for shape in ("line", "circle") if f"path_{shape}" in r]
+        if paths:
+            out += ["### Gain scheduling along a motion", "",
+                    "| path | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
+                    "| without: K_x range | without vs PD-only prediction (mean / max) |",
+                    "| --- | --- | --- | --- | --- |"]
+            for shape, p in paths:
+                w, wo = p["with_decoupler_K_x_rel_error"], p["without_decoupler_vs_prediction_rel_error"]
+                lo, hi = p["without_decoupler_K_x_range"]
+                out.append(f"| {shape}, {100 * p['amplitude_m']:g} cm in {p['period_s']:g} s "
+                           f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
+                           f"| {_pct(w['mean'])} / {_pct(w['max'])} | {lo:.0f} to {hi:.0f} "
+                           f"| {_pct(wo['mean'])} / {_pct(wo['max'])} |")
+            out.append("")
+            out += [f"![{shape}]({robot}/path-{shape}/path.png)" for shape, _ in paths] + [""]
         if "posture" in r:
             out += ["### Redundancy (section 2): posture search, predicted", "",
                     "| objective | posture | coupling index | PD-only stiffness error |", "| --- | --- | --- | --- |",

@@ -1,0 +1,21 @@
+"""Gain scheduling along a motion, on the distributed system (reduced: planar2r, a 2 s line)."""
+
+from dataclasses import replace
+
+import pytest
+
+from orchestrator.experiments.path_following import run_path
+from orchestrator.resolve import resolve_config
+
+
+@pytest.mark.integration
+def test_rescheduled_stiffness_holds_along_a_line(tmp_path):
+    """With the decoupler K_x holds along the path (mean 10 %); without it follows the PD-only prediction (5 %)."""
+    cfg = replace(resolve_config("planar2r"), path_period_s=2.0, path_start_s=1.5)
+    result = run_path(cfg, tmp_path, shape="line")
+    assert result["samples"] > 300
+    assert result["tracking_max_m"] < 0.02  # the arm follows a 5 cm line within 2 cm
+    assert result["with_decoupler_K_x_rel_error"]["mean"] < 0.10
+    assert result["without_decoupler_vs_prediction_rel_error"]["mean"] < 0.05
+    assert result["without_decoupler_K_x_range"][0] > 1.2 * cfg.stiffness[0]  # and far from K_x
+    assert (tmp_path / "path.png").stat().st_size > 10_000
