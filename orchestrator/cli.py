@@ -240,19 +240,14 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from dic_common.robots import get_robot
     from orchestrator.experiments.report import run_report
 
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     for r in robots:
-        get_robot_or_fail(r)
+        get_robot(r)  # an unknown name fails here, before anything is launched
     print(run_report(robots, Path(args.out)))
     return 0
-
-
-def get_robot_or_fail(name: str) -> None:
-    from dic_common.robots import get_robot
-
-    get_robot(name)
 
 
 def build_parser() -> argparse.ArgumentParser:
