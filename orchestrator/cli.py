@@ -175,6 +175,12 @@ def cmd_set(args: argparse.Namespace) -> int:
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     cfg = _config(args)
+    if args.experiment == "decoupler-rate":
+        from orchestrator.experiments.decoupler_rate import run_decoupler_rate
+
+        rates = tuple(float(v) for v in args.rates.split(","))
+        run_decoupler_rate(cfg, Path(args.out), rates_hz=rates, axis=args.axis)
+        return 0
     if args.experiment == "path":
         from orchestrator.experiments.path_following import run_path
 
@@ -312,6 +318,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--arm", default="arm")
     e.add_argument("--axis", default="x", help="task coordinate of the step (default x)")
     e.add_argument("--out", default="out/step-response", help="output directory")
+    e.set_defaults(func=cmd_experiment)
+    e = esub.add_parser("decoupler-rate", help="step response against eq. 24 for several decoupler rates")
+    _add_system(e, duration=False)
+    e.add_argument("--arm", default="arm")
+    e.add_argument("--axis", default="x")
+    e.add_argument("--rates", default="50,100,200,500,1000", help="decoupler rates, Hz (each divides --rate)")
+    e.add_argument("--out", default="out/decoupler-rate", help="output directory")
     e.set_defaults(func=cmd_experiment)
     e = esub.add_parser("path", help="move the equilibrium along a line or circle; tracking and stiffness")
     _add_system(e, duration=False)

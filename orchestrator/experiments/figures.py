@@ -146,3 +146,30 @@ def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measur
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
+    """RMS difference from eq. 24 against the decoupler rate, held and extrapolated peer angles."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    axis = result["axis"]
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for extrapolate, color, label in ((False, "tab:red", "peer angles held (paper)"),
+                                      (True, "tab:blue", "peer angles extrapolated")):
+        rows = [r for r in result["rows"] if r["peer_extrapolation"] == extrapolate]
+        ax.plot([r["decoupler_rate_hz"] for r in rows], [100 * r["rms_error_relative"][axis] for r in rows], "o-",
+                color=color, label=label)
+    ax.axhline(100 * result["tolerance"], color="k", ls="--", lw=0.8, label="bound")
+    ax.axvline(100, color="gray", ls=":", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_xlabel("decoupler rate [Hz] (paper: 100 Hz)")
+    ax.set_ylabel(f"RMS(measured - eq. 24) along {axis} [% of steady state]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(f"{result['robot']}: how slow may the decoupler be?", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
