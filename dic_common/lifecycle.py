@@ -20,8 +20,13 @@ from dic_common.wire import decode_map
 log = logging.getLogger("dic")
 
 
-class Shutdown(Exception):
-    """Raised in the main thread by SIGINT/SIGTERM so every loop unwinds and closes."""
+class Shutdown(BaseException):
+    """Raised in the main thread by SIGINT/SIGTERM so every loop unwinds and closes.
+
+    A BaseException, like KeyboardInterrupt: a signal may land inside any
+    ``except Exception`` (a decoder turning any msgpack failure into a
+    rejection, for one), which must not swallow it.
+    """
 
 
 def install_signal_handlers() -> None:

@@ -103,3 +103,16 @@ def test_set_request_validation():
                         ({"q0": [0.1, math.nan]}, "finite")]:
         with pytest.raises(WireError, match=reason):
             decode_set_request(msgpack.packb(bad))
+
+
+def test_a_shutdown_signal_inside_a_decoder_is_not_taken_for_bad_input(monkeypatch):
+    """SIGTERM landing inside msgpack must stop the process, not be logged as a rejected message."""
+    from dic_common import wire
+    from dic_common.lifecycle import Shutdown
+
+    def interrupted(*args, **kwargs):
+        raise Shutdown("SIGTERM")
+
+    monkeypatch.setattr(wire.msgpack, "unpackb", interrupted)
+    with pytest.raises(Shutdown):
+        decode_angle(b"\x95\x01\x00\x00\x00\x00")
