@@ -15,6 +15,10 @@ from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 
 MODES = ("lockstep",)
+# Upper bounds of the task impedance, so that J^T K J stays within the gain rows' bound (wire.MAX_GAIN)
+# for arms of a few metres: |J| <= reach.
+MAX_STIFFNESS = 1e5  # [N/m] or [N m/rad]
+MAX_DAMPING = 1e4  # [N s/m] or [N m s/rad]
 
 
 @dataclass(frozen=True)
@@ -87,8 +91,8 @@ class SystemConfig:
     def __post_init__(self) -> None:
         spec = get_robot(self.robot)
         n, m = spec.joints, len(spec.task)
-        _check_list("stiffness", self.stiffness, m, spec.task, positive=True)
-        _check_list("damping", self.damping, m, spec.task, positive=True)
+        _check_list("stiffness", self.stiffness, m, spec.task, positive=True, upper=MAX_STIFFNESS)
+        _check_list("damping", self.damping, m, spec.task, positive=True, upper=MAX_DAMPING)
         _check_list("q0", self.q0, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
         if self.q_start is not None:
             _check_list("q_start", self.q_start, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
@@ -169,7 +173,7 @@ class SystemConfig:
         if not isinstance(data, dict):
             raise ConfigError(f"configuration must be a map, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
-        unknown = set(data) - known
+        unknown = {str(k) for k in data} - known
         if unknown:
             raise ConfigError(f"unknown configuration fields {sorted(unknown)}; valid: {sorted(known)}")
         values = dict(data)
@@ -185,7 +189,7 @@ class SystemConfig:
 
 
 def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple[str, ...],
-                positive: bool) -> None:
+                positive: bool, upper: float | None = None) -> None:
     if len(values) != length:
         raise ConfigError(
             f"{name} needs {length} values ({', '.join(labels)}), got {len(values)}: {list(values)}"
@@ -195,6 +199,8 @@ def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple
             raise ConfigError(f"{name} for {label} must be a finite number, got {v!r}")
         if positive and v <= 0:
             raise ConfigError(f"{name} for {label} must be > 0, got {v}")
+        if upper is not None and v > upper:
+            raise ConfigError(f"{name} for {label} must be at most {upper:g}, got {v:g}")
 
 
 def _check_multiple(big_name: str, big: float, small_name: str, small: float) -> None:

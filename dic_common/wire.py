@@ -58,15 +58,22 @@ def _array(payload: bytes, length: int, kind: str) -> list[Any]:
     obj = _unpack(payload)
     if not isinstance(obj, list) or len(obj) != length:
         raise WireError(f"{kind} must be an array of {length} elements")
-    if obj[0] != PROTOCOL_VERSION:
+    if type(obj[0]) is not int or obj[0] != PROTOCOL_VERSION:
         raise WireError(f"{kind}: protocol version {obj[0]!r}, expected {PROTOCOL_VERSION}")
     return obj
 
 
-def _map(payload: bytes, required: tuple[str, ...], kind: str, optional: tuple[str, ...] = ()) -> dict[str, Any]:
-    obj = _unpack(payload)
+def _str_keyed(obj: Any, kind: str) -> dict[str, Any]:
     if not isinstance(obj, dict):
         raise WireError(f"{kind} must be a map, got {type(obj).__name__}")
+    bad = [k for k in obj if not isinstance(k, str)]
+    if bad:
+        raise WireError(f"{kind} has keys that are not strings: {bad[:3]!r}")
+    return obj
+
+
+def _map(payload: bytes, required: tuple[str, ...], kind: str, optional: tuple[str, ...] = ()) -> dict[str, Any]:
+    obj = _str_keyed(_unpack(payload), kind)
     missing = [f for f in required if f not in obj]
     if missing:
         raise WireError(f"{kind} lacks fields {missing}")
@@ -175,13 +182,16 @@ def encode_gains(g: GainRow) -> bytes:
     })
 
 
-def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = 1e6) -> GainRow:
+MAX_GAIN = 1e6  # bound on any K_theta or B_theta entry a gain row may carry [N m/rad], [N m s/rad]
+
+
+def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_GAIN) -> GainRow:
     """Decode and check a gain row for agent ``joint`` of an arm with ``joints`` joints."""
     m = _map(payload, ("v", "version", "k_apply", "t_apply", "joint", "stiffness_row", "damping_row", "q_d",
                        "decoupler"), "gains")
-    if m["v"] != PROTOCOL_VERSION:
+    if type(m["v"]) is not int or m["v"] != PROTOCOL_VERSION:
         raise WireError(f"gains: protocol version {m['v']!r}, expected {PROTOCOL_VERSION}")
-    if m["joint"] != joint:
+    if type(m["joint"]) is not int or m["joint"] != joint:
         raise WireError(f"gains for joint {m['joint']!r} received by joint {joint}")
     if not isinstance(m["decoupler"], bool):
         raise WireError("gains: decoupler must be true or false")
@@ -275,10 +285,7 @@ def encode_map(obj: dict[str, Any]) -> bytes:
 
 def decode_map(payload: bytes, kind: str) -> dict[str, Any]:
     """Decode a control-plane map; field checks are the receiver's."""
-    obj = _unpack(payload)
-    if not isinstance(obj, dict):
-        raise WireError(f"{kind} must be a map, got {type(obj).__name__}")
-    return obj
+    return _str_keyed(_unpack(payload), kind)
 
 
 SET_FIELDS = ("stiffness", "damping", "q0", "decoupler")

@@ -70,10 +70,14 @@ class AgentCore:
     # --- inputs ------------------------------------------------------------------
 
     def offer_row(self, row: GainRow) -> None:
-        """File a gain row; older versions than the one in force are ignored."""
-        if self.row is not None and row.version <= self.row.version:
+        """File a gain row; rows for steps before the one in force, or repeats, are ignored.
+
+        Ordered by (k_apply, version), not by version alone: a restarted
+        orchestrator counts versions from 1 again, and its rows must still apply.
+        """
+        if self.row is not None and (row.k_apply, row.version) <= (self.row.k_apply, self.row.version):
             return
-        if any(p.version == row.version for p in self.pending):
+        if any((p.k_apply, p.version) == (row.k_apply, row.version) for p in self.pending):
             return
         self.pending.append(row)
         self.pending.sort(key=lambda r: (r.k_apply, r.version))

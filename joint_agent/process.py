@@ -99,10 +99,11 @@ class AgentProcess:
                 peer = int(tag.split(":")[1])
                 current = None if self.last_cmd is None else self.last_cmd.k
                 self.core.offer_angle(peer, decode_angle(payload), current)
-        except WireError as exc:
+        except Exception as exc:  # WireError, or a decoder bug: either way never applied
             key = self.keys.sense(self.joint) if tag == "sense" else (
                 self.keys.gains(self.joint) if tag == "gains" else self.keys.angle(int(tag.split(":")[1])))
-            self.rejections.reject(key, str(exc))
+            self.rejections.reject(key, str(exc) if isinstance(exc, WireError)
+                                   else f"unexpected {type(exc).__name__}: {exc}")
         return None
 
     def fetch_current_row(self) -> None:

@@ -115,7 +115,11 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
     from orchestrator.process import main
 
     if args.config_json:
-        cfg = SystemConfig.from_dict(json.loads(args.config_json))
+        try:
+            data = json.loads(args.config_json)
+        except json.JSONDecodeError as exc:
+            raise DicError(f"--config-json is not valid JSON: {exc}") from None
+        cfg = SystemConfig.from_dict(data)
     else:
         if not args.robot:
             raise DicError("dic orchestrator needs --robot (or --config-json)")
@@ -178,8 +182,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "decoupler-rate":
         from orchestrator.experiments.decoupler_rate import run_decoupler_rate
 
-        rates = tuple(float(v) for v in args.rates.split(","))
-        run_decoupler_rate(cfg, Path(args.out), rates_hz=rates, axis=args.axis)
+        run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis)
         return 0
     if args.experiment == "path":
         from orchestrator.experiments.path_following import run_path
@@ -323,7 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_system(e, duration=False)
     e.add_argument("--arm", default="arm")
     e.add_argument("--axis", default="x")
-    e.add_argument("--rates", default="50,100,200,500,1000", help="decoupler rates, Hz (each divides --rate)")
+    e.add_argument("--rates", type=_floats, default=(50.0, 100.0, 200.0, 500.0, 1000.0),
+                   help="decoupler rates, Hz, comma-separated (each must divide --rate; default 50,100,200,500,1000)")
     e.add_argument("--out", default="out/decoupler-rate", help="output directory")
     e.set_defaults(func=cmd_experiment)
     e = esub.add_parser("path", help="move the equilibrium along a line or circle; tracking and stiffness")
@@ -372,12 +376,20 @@ def _system_actions() -> list[argparse.Action]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from dic_common.lifecycle import Shutdown, install_signal_handlers
+
     parser = build_parser()
     args = parser.parse_args(argv)
     part = args.command if args.command != "agent" else f"agent{args.joint}"
     setup_logging(part, args.log_level)
+    if args.command in ("experiment", "bench", "report"):
+        # SIGTERM/SIGINT unwind through the experiments' finally blocks, which stop every child.
+        install_signal_handlers()
     try:
         return int(args.func(args))
+    except Shutdown as exc:
+        print(f"dic {args.command}: stopped by {exc}", file=sys.stderr)
+        return 130
     except DicError as exc:
         print(f"dic {args.command}: error: {exc}", file=sys.stderr)
         return 2

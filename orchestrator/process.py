@@ -97,9 +97,10 @@ class Orchestrator:
                 effective_k = self.rows[0].k_apply + self.S
             log.info("set %s: effective from step %d", request, effective_k)
             reply = {"ok": True, "effective_k": effective_k}
-        except (WireError, ConfigError) as exc:
-            self.rejections.reject(self.keys.set_request, str(exc))
-            reply = {"ok": False, "error": str(exc)}
+        except Exception as exc:  # WireError/ConfigError, or anything unforeseen: refused, with the reason
+            reason = str(exc) if isinstance(exc, WireError | ConfigError) else f"unexpected {type(exc).__name__}: {exc}"
+            self.rejections.reject(self.keys.set_request, reason)
+            reply = {"ok": False, "error": reason}
         query.reply(self.keys.set_request, encode_map(reply))
 
     # --- main loop -----------------------------------------------------------------
@@ -114,7 +115,7 @@ class Orchestrator:
     def on_angle(self, joint: int, payload: bytes) -> None:
         try:
             a = decode_angle(payload)
-        except WireError as exc:
+        except Exception as exc:  # WireError, or a decoder bug: either way never used
             self.rejections.reject(self.keys.angle(joint), str(exc))
             return
         if not self.is_basis_step(a.k) or a.k + self.lead <= self.rows[0].k_apply:

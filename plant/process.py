@@ -103,8 +103,8 @@ class PlantProcess:
         for _, payload in self.inbox.drain():
             try:
                 w = decode_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
-            except WireError as exc:
-                self.rejections.reject(self.keys.plant_wrench, str(exc))
+            except Exception as exc:  # WireError, or a decoder bug: either way never applied
+                self.rejections.reject(self.keys.plant_wrench, _reason(exc))
                 continue
             self.sim.set_wrench(np.array(w.force), np.array(w.torque))
 
@@ -131,8 +131,8 @@ class PlantProcess:
             return
         try:
             cmd = decode_command(payload, float(self.u_bound[i]))
-        except WireError as exc:
-            self.rejections.reject(self.keys.cmd(i), str(exc))
+        except Exception as exc:  # WireError, or a decoder bug: either way never applied
+            self.rejections.reject(self.keys.cmd(i), _reason(exc))
             return
         if cmd.k == self.sim.k:
             u[i] = cmd.u
@@ -181,6 +181,10 @@ class PlantProcess:
     def save_record(self) -> None:
         if self.record is not None and self.trace:
             np.save(self.record, np.array(self.trace))
+
+
+def _reason(exc: Exception) -> str:
+    return str(exc) if isinstance(exc, WireError) else f"unexpected {type(exc).__name__}: {exc}"
 
 
 def main(bus: BusOptions, arm: str, record: Path | None = None, config_timeout_s: float = 60.0) -> int:

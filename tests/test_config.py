@@ -21,6 +21,7 @@ def test_defaults_resolve_with_positive_damping():
     ({"rate_hz": 1000.0, "decoupler_rate_hz": 300.0}, "integer multiple of decoupler_rate_hz"),
     ({"peer_latency_steps": 0}, "peer_latency_steps"),
     ({"mode": "realtime"}, "valid modes: lockstep"),
+    ({"stiffness": (1e8, 250.0, 15.0)}, "stiffness for x must be at most 100000"),
 ])
 def test_bad_values_are_refused_with_the_valid_choices(kwargs, reason):
     with pytest.raises(ConfigError, match=reason):

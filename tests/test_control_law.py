@@ -94,10 +94,12 @@ def test_agent_publishes_its_angle_at_the_decoupler_rate():
     assert published == [0, 10, 20]
 
 
-def test_old_rows_are_ignored():
-    """A row with a version not newer than the one in force is dropped."""
+def test_old_rows_are_ignored_but_a_restarted_orchestrator_is_followed():
+    """A row not after the one in force is dropped; a later step's row counts even with a lower version."""
     cfg, core = _core()
-    core.offer_row(_row(cfg, 2, 0))
+    core.offer_row(_row(cfg, 5, 0))
     core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
-    core.offer_row(_row(cfg, 1, 0))
+    core.offer_row(_row(cfg, 4, 0))
     assert core.pending == []
+    core.offer_row(_row(cfg, 1, 100))  # the orchestrator restarted and counts from 1 again
+    assert [n.kind for n in core.needs(100) if n.kind == "gains"] == []

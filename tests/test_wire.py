@@ -59,6 +59,7 @@ def test_round_trips():
     (msgpack.packb({"force": [1000, 0, 0], "torque": [0, 0, 0]}), "beyond the bound"),
     (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], "extra": 1}), "unknown fields"),
     (msgpack.packb([1, 2, 3]), "must be a map"),
+    (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], b"a": 1, "b": 2}), "not strings"),
 ])
 def test_bad_wrench_is_refused(payload, reason):
     """Wrong type, length, NaN, infinity, out of bound or unknown fields: WireError with the reason."""
@@ -76,6 +77,8 @@ def test_bad_gain_rows_are_refused():
         ({"damping_row": [0.0, math.nan, 0.0]}, "finite"),
         ({"decoupler": 1}, "true or false"),
         ({"v": 9}, "protocol version"),
+        ({"v": True}, "protocol version"),
+        ({"joint": True}, "received by joint 1"),
         ({"k_apply": -1}, "non-negative integer"),
     ]:
         with pytest.raises(WireError, match=reason):
