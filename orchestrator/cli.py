@@ -177,13 +177,28 @@ def cmd_set(args: argparse.Namespace) -> int:
     return 0
 
 
+# Options an experiment sets itself, so a user's value would be ignored: refused instead.
+_OVERRIDDEN = {
+    "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
+    "path": {"no_decoupler": "it runs with and without the decoupler",
+             "schedule_rate": "it reschedules at 50 Hz"},
+    "decoupler-rate": {"decoupler_rate": "it sweeps --rates", "peer_extrapolation": "it runs held and extrapolated"},
+    "large-displacement": {"stiffness_correction": "it runs with and without the correction"},
+}
+_DEFAULTS = {"no_decoupler": False, "schedule_rate": 10.0, "decoupler_rate": 100.0, "peer_extrapolation": False,
+             "stiffness_correction": False}
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
+    for name, why in _OVERRIDDEN.get(args.experiment, {}).items():
+        if getattr(args, name) != _DEFAULTS[name]:
+            raise DicError(f"--{name.replace('_', '-')} does not apply to {args.experiment}: {why}")
     cfg = _config(args)
     if args.experiment == "decoupler-rate":
         from orchestrator.experiments.decoupler_rate import run_decoupler_rate
 
         run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis)
-        return 0
+        return 0  # a sweep has no pass/fail: it reports
     if args.experiment == "path":
         from orchestrator.experiments.path_following import run_path
 

@@ -38,6 +38,14 @@ def test_up_refuses_bad_values_with_a_clear_message(args, message):
     assert message in res.stderr
 
 
+def test_experiments_refuse_options_they_would_ignore():
+    """An option an experiment sets itself is refused with the reason, not silently dropped."""
+    res = dic("experiment", "static-stiffness", "--robot", "planar2r", "--no-decoupler")
+    assert res.returncode == 2 and "runs with and without the decoupler" in res.stderr
+    res = dic("experiment", "decoupler-rate", "--robot", "planar2r", "--decoupler-rate", "200")
+    assert res.returncode == 2 and "sweeps --rates" in res.stderr
+
+
 @pytest.mark.integration
 def test_up_runs_for_its_duration_and_exits_cleanly(tmp_path):
     """`dic up --duration` starts every part, runs, and shuts all down with exit code 0."""
