@@ -52,6 +52,8 @@ class SystemConfig:
         path_amplitude_m: Length of the line / radius of the circle [m].
         path_period_s: Duration of the path [s].
         path_start_s: Simulation time at which the path starts [s].
+        path_feedforward: Rows carry the equilibrium's velocity along the path (eq. 10's
+            theta_dot_d); agents move q_d with it between rows and damp relative to it.
         state_rate_hz: Rate of ``plant/state`` and ``plant/ee`` in simulation time.
         duration_s: Simulation seconds to run; None runs until stopped.
         torque_kp: Proportional gain of the inner torque loop [-].
@@ -79,6 +81,7 @@ class SystemConfig:
     path_amplitude_m: float = 0.05
     path_period_s: float = 4.0
     path_start_s: float = 2.0
+    path_feedforward: bool = True
     state_rate_hz: float = 200.0
     duration_s: float | None = None
     # Inner torque loop against a 2 ms actuator lag at 1 kHz: kp = 4 is unstable, so kp = 2

@@ -160,8 +160,10 @@ class GainRow:
         joint: Index of the agent the row is for.
         stiffness_row: Row ``joint`` of K_theta, [N m/rad], shape (n,).
         damping_row: Row ``joint`` of B_theta, [N m s/rad], shape (n,).
-        q_d: Equilibrium posture of all joints [rad], shape (n,).
+        q_d: Equilibrium posture of all joints at t_apply [rad], shape (n,).
         decoupler: Whether to add the off-diagonal terms.
+        dq_d: Velocity of the equilibrium [rad/s], shape (n,): zero for a fixed one;
+            along a path the agent carries q_d forward with it until the next row.
     """
 
     version: int
@@ -172,13 +174,14 @@ class GainRow:
     damping_row: tuple[float, ...]
     q_d: tuple[float, ...]
     decoupler: bool
+    dq_d: tuple[float, ...]
 
 
 def encode_gains(g: GainRow) -> bytes:
     return _pack({
         "v": PROTOCOL_VERSION, "version": g.version, "k_apply": g.k_apply, "t_apply": g.t_apply, "joint": g.joint,
         "stiffness_row": list(g.stiffness_row), "damping_row": list(g.damping_row),
-        "q_d": list(g.q_d), "decoupler": g.decoupler,
+        "q_d": list(g.q_d), "decoupler": g.decoupler, "dq_d": list(g.dq_d),
     })
 
 
@@ -188,7 +191,7 @@ MAX_GAIN = 1e6  # bound on any K_theta or B_theta entry a gain row may carry [N 
 def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_GAIN) -> GainRow:
     """Decode and check a gain row for agent ``joint`` of an arm with ``joints`` joints."""
     m = _map(payload, ("v", "version", "k_apply", "t_apply", "joint", "stiffness_row", "damping_row", "q_d",
-                       "decoupler"), "gains")
+                       "decoupler", "dq_d"), "gains")
     if type(m["v"]) is not int or m["v"] != PROTOCOL_VERSION:
         raise WireError(f"gains: protocol version {m['v']!r}, expected {PROTOCOL_VERSION}")
     if type(m["joint"]) is not int or m["joint"] != joint:
@@ -204,7 +207,7 @@ def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_
             raise WireError(f"{name}[{joint}] (the diagonal) must be >= 0, got {row[joint]:g}")
     return GainRow(_step(m["version"], "version"), _step(m["k_apply"], "k_apply"), _num(m["t_apply"], "t_apply"),
                    joint,
-                   k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"])
+                   k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"], _vec(m["dq_d"], joints, "dq_d"))
 
 
 # --- public plant keys ---------------------------------------------------------------

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from dic_common.config import SystemConfig
 from dic_common.errors import WireError
 from dic_common.wire import Angle, Command, GainRow, Sense
-from joint_agent.control_law import extrapolate_peer, impedance_torque, torque_loop
+from joint_agent.control_law import extrapolate_peer, impedance_torque, moving_equilibrium, torque_loop
 
 
 @dataclass(frozen=True)
@@ -149,8 +149,14 @@ class AgentCore:
             else:
                 self.q[j] = self.held_q[j]
         self.q[i], self.dq[i] = sense.q, sense.dq
-        tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, row.q_d, self.q, self.dq,
-                                   row.decoupler) + self.gravity(self.q)
+        q_d: Sequence[float] = row.q_d
+        dq_d: Sequence[float] | None = None
+        if any(row.dq_d):
+            age = (k - row.k_apply) * self.cfg.dt  # a moving equilibrium, carried forward until the next row
+            q_d = moving_equilibrium(row.q_d, row.dq_d, age)
+            dq_d = row.dq_d
+        tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, q_d, self.q, self.dq,
+                                   row.decoupler, dq_d) + self.gravity(self.q)
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
         angle = Angle(k, sense.t, sense.q, sense.dq) if k % self.R == 0 else None

@@ -22,6 +22,7 @@ def impedance_torque(
     q: Sequence[float],
     dq: Sequence[float],
     decoupler: bool,
+    dq_d: Sequence[float] | None = None,
 ) -> float:
     """Torque [N m] of joint ``joint`` from its row of Z_theta.
 
@@ -33,15 +34,18 @@ def impedance_torque(
         q: Posture [rad], shape (n,): own joint fresh, peers as last received.
         dq: Joint velocities [rad/s], shape (n,), likewise.
         decoupler: If False only the diagonal (PD) term is applied.
+        dq_d: Velocity of the equilibrium [rad/s], shape (n,) (eq. 10's theta_dot_d);
+            None for a fixed equilibrium.
 
     Returns:
-        sum_j K_ij (q_d,j - q_j) - B_ij dq_j over j = i, or over all j with the decoupler.
+        sum_j K_ij (q_d,j - q_j) + B_ij (dq_d,j - dq_j) over j = i, or over all j with the decoupler.
     """
-    tau = stiffness_row[joint] * (q_d[joint] - q[joint]) - damping_row[joint] * dq[joint]
+    v_d = dq_d if dq_d is not None else (0.0,) * len(q)
+    tau = stiffness_row[joint] * (q_d[joint] - q[joint]) + damping_row[joint] * (v_d[joint] - dq[joint])
     if decoupler:
         for j in range(len(q)):
             if j != joint:
-                tau += stiffness_row[j] * (q_d[j] - q[j]) - damping_row[j] * dq[j]
+                tau += stiffness_row[j] * (q_d[j] - q[j]) + damping_row[j] * (v_d[j] - dq[j])
     return tau
 
 
@@ -95,3 +99,8 @@ def extrapolate_peer(q_sample: float, dq_sample: float, age_s: float) -> float:
     most of that delay at no extra traffic.
     """
     return q_sample + dq_sample * age_s
+
+
+def moving_equilibrium(q_d: Sequence[float], dq_d: Sequence[float], age_s: float) -> list[float]:
+    """Equilibrium [rad] ``age_s`` seconds after its row applied, moving at dq_d [rad/s]."""
+    return [qd + vd * age_s for qd, vd in zip(q_d, dq_d, strict=True)]

@@ -202,8 +202,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "path":
         from orchestrator.experiments.path_following import run_path
 
-        run_path(replace(cfg, path_amplitude_m=args.amplitude, path_period_s=args.period), Path(args.out),
-                 shape=args.shape)
+        run_path(replace(cfg, path_amplitude_m=args.amplitude, path_period_s=args.period,
+                         path_feedforward=not args.no_feedforward), Path(args.out), shape=args.shape)
         return 0
     if args.experiment == "large-displacement":
         from orchestrator.experiments.large_displacement import run_large_displacement
@@ -345,6 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--shape", default="line", choices=["line", "circle"])
     e.add_argument("--amplitude", type=float, default=0.05, help="line length / circle radius, m (default 0.05)")
     e.add_argument("--period", type=float, default=4.0, help="duration of the path, s (default 4)")
+    e.add_argument("--no-feedforward", action="store_true",
+                   help="rows carry no equilibrium velocity (theta_dot_d = 0): the arm lags the path")
     experiment("large-displacement", "stiffness error against displacement, with/without eq. 41", axis=True)
 
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")

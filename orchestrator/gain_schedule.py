@@ -32,11 +32,12 @@ class Desired:
     path_amplitude_m: float = 0.0
     path_period_s: float = 1.0
     path_start_s: float = 0.0
+    path_feedforward: bool = True
 
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
         return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path,
-                   cfg.path_amplitude_m, cfg.path_period_s, cfg.path_start_s)
+                   cfg.path_amplitude_m, cfg.path_period_s, cfg.path_start_s, cfg.path_feedforward)
 
 
 def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
@@ -77,13 +78,19 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
     q = np.asarray(q, dtype=float)
     J = model.task_jacobian(q)
     K_theta, B_theta = joint_impedance(J, np.diag(desired.stiffness), np.diag(desired.damping))
-    q_target = equilibrium_at(model, desired, k_apply * dt)
+    t_apply = k_apply * dt
+    q_target = equilibrium_at(model, desired, t_apply)
     q_d = tuple(q_target.tolist())
+    dq_d = tuple(0.0 for _ in q_d)
+    if desired.path is not None and desired.path_feedforward:
+        h = 1e-3  # [s]: central difference of the path's equilibrium
+        dq_d = tuple(((equilibrium_at(model, desired, t_apply + h) - equilibrium_at(model, desired, t_apply - h))
+                      / (2 * h)).tolist())
     if desired.correction:
         q_d = tuple(corrected_equilibrium(model, q_target, q).tolist())
     return [
         GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
-                tuple(q_d), desired.decoupler)
+                tuple(q_d), desired.decoupler, dq_d)
         for i in range(model.n)
     ]
 

@@ -43,7 +43,8 @@ def _core(joint=0, **kw):
 
 
 def _row(cfg, version, k_apply, joint=0):
-    return GainRow(version, k_apply, k_apply * cfg.dt, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True)
+    return GainRow(version, k_apply, k_apply * cfg.dt, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True,
+                   (0.0, 0.0, 0.0))
 
 
 def test_agent_needs_its_row_and_its_peers_samples_by_step():
@@ -103,3 +104,14 @@ def test_old_rows_are_ignored_but_a_restarted_orchestrator_is_followed():
     assert core.pending == []
     core.offer_row(_row(cfg, 1, 100))  # the orchestrator restarted and counts from 1 again
     assert [n.kind for n in core.needs(100) if n.kind == "gains"] == []
+
+
+def test_a_moving_equilibrium_is_carried_forward_and_damped_relative_to():
+    """With dq_d the spring pulls towards q_d + dq_d t, and the damper acts on dq - dq_d."""
+    from joint_agent.control_law import moving_equilibrium
+
+    k, b = np.array([10.0, 1.0]), np.array([2.0, 0.5])
+    dq = np.array([0.3, 0.1])
+    assert impedance_torque(0, k, b, np.zeros(2), np.zeros(2), dq, True, dq) == pytest.approx(0.0)
+    assert impedance_torque(0, k, b, np.zeros(2), np.zeros(2), dq, True) == pytest.approx(-(2.0 * 0.3 + 0.5 * 0.1))
+    assert moving_equilibrium([0.5, -1.0], [0.5, 0.0], 0.02) == pytest.approx([0.51, -1.0])

@@ -29,7 +29,7 @@ from dic_common.wire import (
     encode_wrench,
 )
 
-ROW = GainRow(3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True)
+ROW = GainRow(3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True, (0.0, 0.01, 0.0))
 
 
 def test_round_trips():
@@ -75,6 +75,7 @@ def test_bad_gain_rows_are_refused():
         ({"joint": 2}, "received by joint 1"),
         ({"stiffness_row": [1.0, -2.0, 0.0]}, "diagonal"),
         ({"damping_row": [0.0, math.nan, 0.0]}, "finite"),
+        ({"dq_d": [0.0, 0.0]}, "3 elements"),
         ({"decoupler": 1}, "true or false"),
         ({"v": 9}, "protocol version"),
         ({"v": True}, "protocol version"),

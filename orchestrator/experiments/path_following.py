@@ -92,6 +92,7 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
     result: dict[str, Any] = {
         "experiment": "path", "robot": cfg.robot, "shape": shape, "amplitude_m": cfg.path_amplitude_m,
         "period_s": cfg.path_period_s, "schedule_rate_hz": cfg.schedule_rate_hz, "probe_force": force.tolist(),
+        "feedforward": cfg.path_feedforward,
         "tracking_rms_m": float(np.sqrt(np.mean(err**2))), "tracking_max_m": float(err.max()),
         "with_decoupler_K_x_rel_error": {"mean": float(np.mean(np.abs(k_on / kx - 1))),
                                          "max": float(np.max(np.abs(k_on / kx - 1)))},
@@ -108,7 +109,8 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
               out_dir / "path.png")
     progress("")
     print(f"path ({shape}, {cfg.path_amplitude_m * 100:g} cm, {cfg.path_period_s:g} s) on {cfg.robot}, "
-          f"rescheduled at {cfg.schedule_rate_hz:g} Hz")
+          f"rescheduled at {cfg.schedule_rate_hz:g} Hz, "
+          f"velocity feed-forward {'on' if cfg.path_feedforward else 'off'}")
     print(f"  tracking error (with decoupler): RMS {result['tracking_rms_m'] * 1e3:.2f} mm, "
           f"max {result['tracking_max_m'] * 1e3:.2f} mm")
     e = result["with_decoupler_K_x_rel_error"]
