@@ -14,7 +14,7 @@ def test_rescheduled_stiffness_holds_along_a_line(tmp_path):
     cfg = replace(resolve_config("planar2r"), path_period_s=2.0, path_start_s=1.5)
     result = run_path(cfg, tmp_path, shape="line")
     assert result["samples"] > 300
-    assert result["tracking_max_m"] < 0.02  # the arm follows a 5 cm line within 2 cm
+    assert result["tracking_max_m"] < 0.01  # with velocity feed-forward it follows a 5 cm line within 1 cm
     assert result["with_decoupler_K_x_rel_error"]["mean"] < 0.10
     assert result["without_decoupler_vs_prediction_rel_error"]["mean"] < 0.05
     assert result["without_decoupler_K_x_range"][0] > 1.2 * cfg.stiffness[0]  # and far from K_x
