@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,3 +30,18 @@ def path_offset(shape: str, t: float, amplitude: float, period: float, start: fl
         return np.array([amplitude * ramp, 0.0])
     angle = 2.0 * math.pi * ramp
     return np.array([amplitude * (math.cos(angle) - 1.0), amplitude * math.sin(angle)])
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """A path of the equilibrium: shape, size [m], duration [s], start time [s], velocity feed-forward."""
+
+    shape: str
+    amplitude_m: float
+    period_s: float
+    start_s: float
+    feedforward: bool = True
+
+    def offset(self, t: float) -> np.ndarray:
+        """Offset [m] of the first two task coordinates at time t [s], shape (2,)."""
+        return path_offset(self.shape, t, self.amplitude_m, self.period_s, self.start_s)

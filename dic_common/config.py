@@ -11,6 +11,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from coupler.path import PathSpec
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 
@@ -127,6 +128,14 @@ class SystemConfig:
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
 
     # Derived step counts: everything in lockstep is counted in control steps k.
+    @property
+    def path_spec(self) -> PathSpec | None:
+        """The equilibrium's path, or None when it is held at q0."""
+        if self.path is None:
+            return None
+        return PathSpec(self.path, self.path_amplitude_m, self.path_period_s, self.path_start_s,
+                        self.path_feedforward)
+
     @property
     def start_posture(self) -> tuple[float, ...]:
         """Where the plant starts, at rest [rad]."""

@@ -8,10 +8,11 @@ import numpy as np
 
 from coupler.impedance import joint_impedance
 from coupler.linearization import incremental_equilibrium
-from coupler.path import path_offset
+from coupler.path import PathSpec
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.wire import GainRow
+from orchestrator.posture import solve_task_pose
 
 
 @dataclass(frozen=True)
@@ -28,33 +29,24 @@ class Desired:
     q_d: tuple[float, ...]
     decoupler: bool
     correction: bool = False
-    path: str | None = None
-    path_amplitude_m: float = 0.0
-    path_period_s: float = 1.0
-    path_start_s: float = 0.0
-    path_feedforward: bool = True
+    path: PathSpec | None = None
 
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
-        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path,
-                   cfg.path_amplitude_m, cfg.path_period_s, cfg.path_start_s, cfg.path_feedforward)
+        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path_spec)
 
 
 def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
-    """Joint equilibrium [rad] at time t [s]: q_d, or the posture reaching q_d's pose moved along the path."""
+    """Joint equilibrium [rad] at time t [s]: q_d, or the posture reaching q_d's pose moved along the path.
+
+    Raises DicError if the path leaves the workspace (resolve_config checks this before a run).
+    """
     q_d = np.array(desired.q_d, dtype=float)
-    if desired.path is None or t <= desired.path_start_s:
+    if desired.path is None or t <= desired.path.start_s:
         return q_d
     target = model.task_pose(q_d)
-    target[:2] += path_offset(desired.path, t, desired.path_amplitude_m, desired.path_period_s,
-                              desired.path_start_s)
-    q = q_d
-    for _ in range(50):  # Newton on the square task Jacobian, from q_d
-        err = target - model.task_pose(q)
-        if np.linalg.norm(err) < 1e-12:
-            break
-        q = q + np.linalg.solve(model.task_jacobian(q), err)
-    return q
+    target[:2] += desired.path.offset(t)
+    return solve_task_pose(model, target, q_d)
 
 
 def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -82,7 +74,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
     q_target = equilibrium_at(model, desired, t_apply)
     q_d = tuple(q_target.tolist())
     dq_d = tuple(0.0 for _ in q_d)
-    if desired.path is not None and desired.path_feedforward:
+    if desired.path is not None and desired.path.feedforward:
         h = 1e-3  # [s]: central difference of the path's equilibrium
         dq_d = tuple(((equilibrium_at(model, desired, t_apply + h) - equilibrium_at(model, desired, t_apply - h))
                       / (2 * h)).tolist())

@@ -10,7 +10,7 @@ import numpy as np
 from coupler.impedance import cartesian_inertia, critical_damping
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
-from dic_common.errors import ConfigError
+from dic_common.errors import ConfigError, DicError
 from dic_common.robots import get_robot
 
 DEFAULT_DAMPING_RATIO = 1.0
@@ -40,4 +40,26 @@ def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
     probe = SystemConfig(robot=robot, stiffness=stiffness, damping=stiffness, q0=q0, **overrides)
     if damping is None:
         damping = default_damping(robot, stiffness, q0)
-    return replace(probe, damping=tuple(damping))
+    cfg = replace(probe, damping=tuple(damping))
+    check_path_reachable(cfg)
+    return cfg
+
+
+def check_path_reachable(cfg: SystemConfig, samples: int = 50) -> None:
+    """Refuse a path whose equilibrium leaves the workspace or crosses a singularity."""
+    from orchestrator.gain_schedule import Desired, equilibrium_at
+
+    path = cfg.path_spec
+    if path is None:
+        return
+    model = ArmModel(get_robot(cfg.robot))
+    desired = Desired.from_config(cfg)
+    for t in np.linspace(path.start_s, path.start_s + path.period_s, samples):
+        try:
+            q = equilibrium_at(model, desired, float(t))
+        except (DicError, np.linalg.LinAlgError):
+            raise ConfigError(f"the {path.shape} of {path.amplitude_m:g} m leaves the workspace of {cfg.robot} "
+                              f"at t = {t:.2f} s; choose a smaller --amplitude or another --q0") from None
+        if np.linalg.matrix_rank(model.task_jacobian(q)) < len(q):
+            raise ConfigError(f"the {path.shape} of {path.amplitude_m:g} m reaches a singular posture of "
+                              f"{cfg.robot} at t = {t:.2f} s")

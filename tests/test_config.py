@@ -37,3 +37,10 @@ def test_singular_start_posture_is_refused():
 def test_unknown_fields_are_refused():
     with pytest.raises(ConfigError, match="unknown configuration fields"):
         SystemConfig.from_dict({**resolve_config("planar2r").to_dict(), "bogus": 1})
+
+
+def test_a_path_out_of_reach_is_refused_before_anything_starts():
+    """A 5 m circle cannot be followed by a 1.1 m arm: refused with the time it leaves the workspace."""
+    with pytest.raises(ConfigError, match="leaves the workspace|singular"):
+        resolve_config("planar3r", path="circle", path_amplitude_m=5.0)
+    assert resolve_config("planar3r", path="line", path_amplitude_m=0.05).path_spec is not None

@@ -27,6 +27,7 @@ from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 from orchestrator.experiments.harness import launched, progress
+from orchestrator.resolve import check_path_reachable
 
 PROBE_DISPLACEMENT = 3e-3
 
@@ -54,6 +55,7 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
         raise ConfigError(f"unknown path shape {shape!r}; valid: {', '.join(SHAPES)}")
     spec = get_robot(cfg.robot)
     cfg = replace(cfg, path=shape, schedule_rate_hz=50.0)
+    check_path_reachable(cfg)
     model = ArmModel(spec)
     force = np.zeros(len(spec.task))
     force[0] = cfg.stiffness[0] * PROBE_DISPLACEMENT
