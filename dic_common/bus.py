@@ -120,6 +120,12 @@ class Rejections:
             log.warning("%s rejected a message on %s (%d so far): %s",
                         self.part, key, self.counts[key], reason)
 
+    def reject_error(self, key: str, exc: Exception) -> None:
+        """Count a message whose decoding or check raised ``exc``: its reason, or the unexpected error."""
+        from dic_common.errors import DicError
+
+        self.reject(key, str(exc) if isinstance(exc, DicError) else f"unexpected {type(exc).__name__}: {exc}")
+
     def snapshot(self) -> dict[str, Any]:
         return {"part": self.part, "rejected": dict(self.counts), "last_reason": dict(self.last_reason)}
 

@@ -16,7 +16,7 @@ import zenoh
 from dic_common.arm_model import ArmModel
 from dic_common.bus import BusOptions, Inbox, Rejections, open_session, query_all, serve_stats
 from dic_common.config import SystemConfig
-from dic_common.errors import ConfigError, WireError
+from dic_common.errors import ConfigError
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, Watchdog, fetch_config, install_signal_handlers
 from dic_common.robots import get_robot, torque_limits
@@ -102,8 +102,7 @@ class AgentProcess:
         except Exception as exc:  # WireError, or a decoder bug: either way never applied
             key = self.keys.sense(self.joint) if tag == "sense" else (
                 self.keys.gains(self.joint) if tag == "gains" else self.keys.angle(int(tag.split(":")[1])))
-            self.rejections.reject(key, str(exc) if isinstance(exc, WireError)
-                                   else f"unexpected {type(exc).__name__}: {exc}")
+            self.rejections.reject_error(key, exc)
         return None
 
     def fetch_current_row(self) -> None:

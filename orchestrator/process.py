@@ -19,7 +19,6 @@ import zenoh
 from dic_common.arm_model import ArmModel
 from dic_common.bus import BusOptions, Inbox, Rejections, open_session, serve_stats
 from dic_common.config import SystemConfig
-from dic_common.errors import ConfigError, WireError
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, install_signal_handlers
 from dic_common.robots import get_robot
@@ -98,9 +97,8 @@ class Orchestrator:
             log.info("set %s: effective from step %d", request, effective_k)
             reply = {"ok": True, "effective_k": effective_k}
         except Exception as exc:  # WireError/ConfigError, or anything unforeseen: refused, with the reason
-            reason = str(exc) if isinstance(exc, WireError | ConfigError) else f"unexpected {type(exc).__name__}: {exc}"
-            self.rejections.reject(self.keys.set_request, reason)
-            reply = {"ok": False, "error": reason}
+            self.rejections.reject_error(self.keys.set_request, exc)
+            reply = {"ok": False, "error": self.rejections.last_reason[self.keys.set_request]}
         query.reply(self.keys.set_request, encode_map(reply))
 
     # --- main loop -----------------------------------------------------------------
@@ -116,7 +114,7 @@ class Orchestrator:
         try:
             a = decode_angle(payload)
         except Exception as exc:  # WireError, or a decoder bug: either way never used
-            self.rejections.reject(self.keys.angle(joint), str(exc))
+            self.rejections.reject_error(self.keys.angle(joint), exc)
             return
         if not self.is_basis_step(a.k) or a.k + self.lead <= self.rows[0].k_apply:
             return

@@ -21,7 +21,6 @@ import zenoh
 
 from dic_common.bus import BusOptions, Inbox, Rejections, open_session, serve_stats
 from dic_common.config import SystemConfig
-from dic_common.errors import WireError
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, Watchdog, fetch_config, install_signal_handlers
 from dic_common.wire import (
@@ -104,7 +103,7 @@ class PlantProcess:
             try:
                 w = decode_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
             except Exception as exc:  # WireError, or a decoder bug: either way never applied
-                self.rejections.reject(self.keys.plant_wrench, _reason(exc))
+                self.rejections.reject_error(self.keys.plant_wrench, exc)
                 continue
             self.sim.set_wrench(np.array(w.force), np.array(w.torque))
 
@@ -132,7 +131,7 @@ class PlantProcess:
         try:
             cmd = decode_command(payload, float(self.u_bound[i]))
         except Exception as exc:  # WireError, or a decoder bug: either way never applied
-            self.rejections.reject(self.keys.cmd(i), _reason(exc))
+            self.rejections.reject_error(self.keys.cmd(i), exc)
             return
         if cmd.k == self.sim.k:
             u[i] = cmd.u
@@ -181,10 +180,6 @@ class PlantProcess:
     def save_record(self) -> None:
         if self.record is not None and self.trace:
             np.save(self.record, np.array(self.trace))
-
-
-def _reason(exc: Exception) -> str:
-    return str(exc) if isinstance(exc, WireError) else f"unexpected {type(exc).__name__}: {exc}"
 
 
 def main(bus: BusOptions, arm: str, record: Path | None = None, config_timeout_s: float = 60.0) -> int:

@@ -8,12 +8,19 @@ from typing import Any
 import numpy as np
 
 
-def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
-    """Force against displacement per task axis, with and without decoupler (paper figs. 4-5)."""
+def _pyplot() -> Any:
+    """matplotlib.pyplot on the offscreen Agg backend (no display here or in CI)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
+    """Force against displacement per task axis, with and without decoupler (paper figs. 4-5)."""
+    plt = _pyplot()
 
     task = result["task"]
     m = len(task)
@@ -52,10 +59,7 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
 def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray,
                        path: Path) -> None:
     """Measured task coordinates after a step force, with eq. 24 beside them (figs. 6-7)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     task = result["task"]
     fig, axes = plt.subplots(len(task), 1, figsize=(7, 2.3 * len(task)), sharex=True, squeeze=False)
@@ -79,10 +83,7 @@ def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarr
 
 def plot_large_displacement(result: dict[str, Any], path: Path) -> None:
     """Effective stiffness against displacement, without and with eq. 41, beside eq. 39."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     k = result["K_desired"]
     fig, ax = plt.subplots(figsize=(6.5, 4))
@@ -114,10 +115,7 @@ def result_axis(result: dict[str, Any]) -> int:
 def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measured: np.ndarray, err: np.ndarray,
               k_on: np.ndarray, k_pd: np.ndarray, k_pred: np.ndarray, task: tuple[str, ...], path: Path) -> None:
     """The path in the plane, the tracking error, and the stiffness along x along the path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     ax = axes[0]
@@ -150,10 +148,7 @@ def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measur
 
 def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
     """RMS difference from eq. 24 against the decoupler rate, held and extrapolated peer angles."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     axis = result["axis"]
     fig, ax = plt.subplots(figsize=(6.5, 4))
