@@ -61,3 +61,24 @@ def critical_damping(stiffness: np.ndarray, inertia: np.ndarray, ratio: float = 
         b_i = 2 zeta sqrt(k_i Lambda_ii), shape (m,).
     """
     return 2.0 * ratio * np.sqrt(np.asarray(stiffness) * np.diag(inertia))
+
+
+def loaded_stiffness(K: np.ndarray, loaded: tuple[int, ...]) -> np.ndarray:
+    """Stiffness seen on the coordinates ``loaded`` when the other coordinates carry no force.
+
+    With F nonzero only on ``loaded``, dx = K^-1 F, so the loaded block relates
+    F_L = ((K^-1)_LL)^-1 dx_L, the Schur complement of the unloaded block.  It
+    is K_LL itself when K is block diagonal (e.g. a diagonal K_x), which is how
+    an end-effector wrench measures the pose stiffness of an arm whose extra
+    task coordinate is a joint angle.
+
+    Args:
+        K: Task stiffness, symmetric positive definite, shape (m, m).
+        loaded: Indices of the loaded coordinates, length l <= m.
+
+    Returns:
+        Stiffness on the loaded coordinates, shape (l, l), same units as K.
+    """
+    idx = np.asarray(loaded, dtype=int)
+    C = np.linalg.inv(np.asarray(K, dtype=float))
+    return np.linalg.inv(C[np.ix_(idx, idx)])

@@ -10,7 +10,20 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from coupler.task_space import TaskSpace
 from dic_common.robots import RobotSpec
+
+
+def build_pinocchio_model(spec: RobotSpec) -> pin.Model:
+    """The robot's model file as a Pinocchio model, with ``spec.locked`` joints held at 0."""
+    full = pin.buildModelFromMJCF(str(spec.model_path))
+    if not spec.locked:
+        return full
+    missing = [j for j in spec.locked if not full.existJointName(j)]
+    if missing:
+        raise ValueError(f"{spec.model_path} has no joints {missing} to lock")
+    ids = [full.getJointId(j) for j in spec.locked]
+    return pin.buildReducedModel(full, ids, pin.neutral(full))
 
 
 class ArmModel:
@@ -18,13 +31,16 @@ class ArmModel:
 
     def __init__(self, spec: RobotSpec) -> None:
         self.spec = spec
-        self.model = pin.buildModelFromMJCF(str(spec.model_path))
+        self.model = build_pinocchio_model(spec)
         self.data = self.model.createData()
         if not self.model.existFrame(spec.ee_site):
             raise ValueError(f"{spec.model_path} has no site {spec.ee_site!r}")
         self.ee_frame = self.model.getFrameId(spec.ee_site)
-        self.rows = list(spec.task_rows)
         self.n = self.model.nv
+        if self.n != spec.joints:
+            raise ValueError(f"{spec.model_path}: {self.n} active joints, the catalogue says {spec.joints}")
+        # rx/ry/rz are measured from the home orientation, the site's at the catalogue q0.
+        self.task_space = TaskSpace(spec.task, self.ee_rotation(np.array(spec.q0, dtype=float)))
 
     def jacobian6(self, q: np.ndarray) -> np.ndarray:
         """Frame Jacobian of the end effector, world-aligned, shape (6, n): v [m/s], w [rad/s]."""
@@ -33,7 +49,7 @@ class ArmModel:
 
     def task_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Jacobian of the task coordinates, shape (m, n)."""
-        return self.jacobian6(q)[self.rows]
+        return self.task_space.jacobian(self.jacobian6(q))
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia D_theta including armature, [kg m^2], shape (n, n)."""
@@ -56,8 +72,6 @@ class ArmModel:
 
     def task_pose(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates of the end effector at q, shape (m,) (see coupler.task_space)."""
-        from coupler.task_space import task_from_pose_matrix
-
         pin.framesForwardKinematics(self.model, self.data, q)
         placement = self.data.oMf[self.ee_frame]
-        return task_from_pose_matrix(self.spec.task, placement.translation, placement.rotation)
+        return self.task_space.values(placement.translation, placement.rotation, q)

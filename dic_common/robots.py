@@ -9,9 +9,6 @@ from dic_common.errors import ConfigError
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 
-# Rows of the 6-D frame Jacobian (LOCAL_WORLD_ALIGNED: vx, vy, vz, wx, wy, wz)
-# that make up each task coordinate.
-_ROW = {"x": 0, "y": 1, "z": 2, "phi": 4}
 
 
 @dataclass(frozen=True)
@@ -22,11 +19,14 @@ class RobotSpec:
         name: Catalogue name, e.g. ``"planar3r"``.
         model_path: Absolute path of the MJCF file (the single source of truth).
         ee_site: MJCF site name of the end effector (also a Pinocchio frame).
-        task: Task coordinate names, in the order of stiffness/damping lists.
+        task: Task coordinate names (coupler.task_space), in the order of stiffness/damping lists.
         q0: Default start and equilibrium posture in [rad], shape (n,).
         stiffness: Default diagonal task stiffness, [N/m] for x/y/z, [N m/rad] for angles.
         extra: The task coordinate added to make J square (end of section 4), whose
             value redundancy leaves free; None when the arm has no redundancy.
+        locked: Joints of the model file held rigidly at angle 0 (e.g. a locked wrist);
+            both engines remove them, so ``joints`` counts the others.
+        source: Where the model's numbers come from (printed by ``dic robots``).
     """
 
     name: str
@@ -36,16 +36,22 @@ class RobotSpec:
     q0: tuple[float, ...]
     stiffness: tuple[float, ...]
     extra: str | None = None
+    locked: tuple[str, ...] = ()
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        from coupler.task_space import validate_task
+
+        validate_task(self.task, len(self.q0))
+        if len(self.task) != len(self.q0) or len(self.stiffness) != len(self.task):
+            raise ValueError(f"{self.name}: task, q0 and stiffness must have one entry per joint")
+        if self.extra is not None and self.extra not in self.task:
+            raise ValueError(f"{self.name}: extra coordinate {self.extra!r} is not in the task {self.task}")
 
     @property
     def joints(self) -> int:
         """Number of active joints (one agent each)."""
         return len(self.q0)
-
-    @property
-    def task_rows(self) -> tuple[int, ...]:
-        """Row indices of the task coordinates in the 6-D frame Jacobian."""
-        return tuple(_ROW[c] for c in self.task)
 
     def to_json(self) -> dict[str, object]:
         """The public description printed by ``dic robots --json``."""
@@ -55,6 +61,11 @@ class RobotSpec:
             "ee_site": self.ee_site,
             "joints": self.joints,
             "task": list(self.task),
+            "extra": self.extra,
+            "locked_joints": list(self.locked),
+            "q0": list(self.q0),
+            "stiffness": list(self.stiffness),
+            "source": self.source,
         }
 
 
@@ -76,6 +87,27 @@ ROBOTS: dict[str, RobotSpec] = {
         stiffness=(400.0, 250.0, 15.0),
         extra="phi",
     ),
+    "grla": RobotSpec(
+        name="grla",
+        model_path=MODELS_DIR / "grla.xml",
+        ee_site="ee",
+        task=("x", "y", "z", "q2"),
+        q0=(0.3, -0.5, 0.4, 1.2),
+        stiffness=(2000.0, 2000.0, 2000.0, 300.0),
+        extra="q2",
+        locked=("w1", "w2", "w3"),
+        source="layout after the Sarcos GRLA (paper, sec. 5), wrist locked; dimensions chosen, see the model file",
+    ),
+    "panda": RobotSpec(
+        name="panda",
+        model_path=MODELS_DIR / "panda.xml",
+        ee_site="ee",
+        task=("x", "y", "z", "rx", "ry", "rz", "q2"),
+        q0=(0.1, -0.3, 0.2, -2.2, 0.3, 2.0, 0.5),
+        stiffness=(800.0, 800.0, 800.0, 40.0, 40.0, 40.0, 20.0),
+        extra="q2",
+        source="Franka's DH table; link inertias of Gaz et al., RA-L 2019",
+    ),
 }
 
 
@@ -94,7 +126,8 @@ def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
     import xml.etree.ElementTree as ET
 
     root = ET.parse(spec.model_path).getroot()
-    joint_names = [j.get("name") for j in root.find("worldbody").iter("joint")]  # type: ignore[union-attr]
+    joint_names = [j.get("name") for j in root.find("worldbody").iter("joint")  # type: ignore[union-attr]
+                   if j.get("name") not in spec.locked]
     limits: dict[str, float] = {}
     for act in root.iter("actuator"):
         for a in act:

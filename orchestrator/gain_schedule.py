@@ -51,7 +51,7 @@ def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
 
 def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Eq. 41: theta_d,new = theta + J(theta)^-1 (x_d - x(theta)), x_d the task pose at q_d [rad]."""
-    dx = model.task_pose(q_d) - model.task_pose(q)
+    dx = model.task_space.difference(model.task_pose(q_d), model.task_pose(q))
     return incremental_equilibrium(q, model.task_jacobian(q), dx)
 
 

@@ -54,7 +54,7 @@ def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, to
     """Newton's method on the square task Jacobian: q with task_pose(q) = target."""
     q = np.array(q_guess, dtype=float)
     for _ in range(max_iter):
-        err = target - model.task_pose(q)
+        err = model.task_space.difference(target, model.task_pose(q))
         if np.linalg.norm(err) < tol:
             return q
         q = q + np.linalg.solve(model.task_jacobian(q), err)
@@ -68,8 +68,11 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
         raise ConfigError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
     spec = model.spec
     if spec.extra is None:
+        from dic_common.robots import ROBOTS
+
+        with_extra = ", ".join(sorted(r for r, sp in ROBOTS.items() if sp.extra is not None))
         raise ConfigError(f"{spec.name} has no redundancy to use (no extra task coordinate); robots with one: "
-                          "planar3r")
+                          f"{with_extra}")
     i_extra = spec.task.index(spec.extra)
     K_x = np.diag(stiffness)
 

@@ -17,7 +17,28 @@ import mujoco
 import numpy as np
 
 from dic_common.config import SystemConfig
-from dic_common.robots import get_robot
+from dic_common.robots import RobotSpec, get_robot
+
+
+def load_mujoco_model(spec: RobotSpec) -> mujoco.MjModel:
+    """The robot's model file compiled by MuJoCo, with ``spec.locked`` joints removed (held at 0).
+
+    A removed joint welds its child body to its parent at the joint's zero, as
+    Pinocchio's buildReducedModel does with the neutral configuration.
+    """
+    if not spec.locked:
+        return mujoco.MjModel.from_xml_path(str(spec.model_path))
+    mj = mujoco.MjSpec.from_file(str(spec.model_path))
+    names = {j.name for j in mj.joints}
+    missing = [j for j in spec.locked if j not in names]
+    if missing:
+        raise ValueError(f"{spec.model_path} has no joints {missing} to lock")
+    for act in list(mj.actuators):
+        if act.target in spec.locked:
+            mj.delete(act)
+    for name in spec.locked:
+        mj.delete(mj.joint(name))
+    return mj.compile()
 
 
 class ArmSimulation:
@@ -25,7 +46,7 @@ class ArmSimulation:
 
     def __init__(self, cfg: SystemConfig) -> None:
         spec = get_robot(cfg.robot)
-        self.model = mujoco.MjModel.from_xml_path(str(spec.model_path))
+        self.model = load_mujoco_model(spec)
         self.model.opt.timestep = 1.0 / cfg.physics_rate_hz
         self.data = mujoco.MjData(self.model)
         n = self.model.nv

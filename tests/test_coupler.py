@@ -11,7 +11,7 @@ from coupler import (
     pd_only_cartesian_stiffness,
     relative_error,
 )
-from coupler.task_space import pose_to_task, quat_to_phi, task_to_wrench, wrench_to_task
+from coupler.task_space import TaskSpace, quat_to_phi, task_to_wrench, wrench_to_task
 
 rng = np.random.default_rng(1)
 
@@ -78,7 +78,9 @@ def test_phi_of_a_rotation_about_y():
         quat = np.array([np.cos(phi / 2), 0.0, np.sin(phi / 2), 0.0])
         assert quat_to_phi(quat) == pytest.approx(phi, abs=1e-12)
     pos = np.array([0.1, 0.2, 0.3])
-    np.testing.assert_allclose(pose_to_task(("x", "z", "phi"), pos, np.array([1.0, 0, 0, 0])), [0.1, 0.3, 0.0])
+    identity = np.array([1.0, 0, 0, 0])
+    values = TaskSpace(("x", "z", "phi")).values_from_quat(pos, identity, np.zeros(3))
+    np.testing.assert_allclose(values, [0.1, 0.3, 0.0])
 
 
 def test_task_wrench_round_trip():

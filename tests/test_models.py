@@ -7,13 +7,14 @@ import pytest
 from dic_common.arm_model import ArmModel
 from dic_common.errors import ConfigError
 from dic_common.robots import ROBOTS, get_robot, torque_limits
+from plant.simulation import load_mujoco_model
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
 def test_mujoco_and_pinocchio_agree_at_random_postures(name):
     """Jacobian, inertia (with armature) and gravity agree to 1e-10 at 20 random postures."""
     spec = get_robot(name)
-    m = mujoco.MjModel.from_xml_path(str(spec.model_path))
+    m = load_mujoco_model(spec)
     d = mujoco.MjData(m)
     model = ArmModel(spec)
     rng = np.random.default_rng(0)
@@ -30,6 +31,8 @@ def test_mujoco_and_pinocchio_agree_at_random_postures(name):
         np.testing.assert_allclose(model.gravity(q), d.qfrc_bias, atol=1e-10)
         np.testing.assert_allclose(model.jacobian6(q), np.vstack([jp, jr]), atol=1e-10)
         np.testing.assert_allclose(model.ee_position(q), d.site_xpos[m.site(spec.ee_site).id], atol=1e-12)
+        np.testing.assert_allclose(model.ee_rotation(q), d.site_xmat[m.site(spec.ee_site).id].reshape(3, 3),
+                                   atol=1e-12)
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
@@ -38,11 +41,11 @@ def test_task_jacobian_is_square_and_torque_limits_match_mujoco(name):
     spec = get_robot(name)
     model = ArmModel(spec)
     assert model.task_jacobian(np.array(spec.q0)).shape == (spec.joints, spec.joints)
-    m = mujoco.MjModel.from_xml_path(str(spec.model_path))
+    m = load_mujoco_model(spec)
     assert torque_limits(spec) == tuple(m.actuator_forcerange[:, 1])
 
 
 def test_unknown_robot_names_the_valid_ones():
     """An unknown robot name is refused with the list of valid names."""
-    with pytest.raises(ConfigError, match="planar2r, planar3r"):
+    with pytest.raises(ConfigError, match="grla, panda, planar2r, planar3r"):
         get_robot("puma")

@@ -18,6 +18,9 @@ def _pyplot() -> Any:
     return plt
 
 
+ANGLES = ("phi", "rx", "ry", "rz")  # task coordinates that are rotations [rad]
+
+
 def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
     """Force against displacement per task axis, with and without decoupler (paper figs. 4-5)."""
     plt = _pyplot()
@@ -27,7 +30,7 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
     K_x = np.array(result["K_desired"])
     K_pd = np.array(result["K_pd_only_prediction"])
     fig, axes = plt.subplots(1, m, figsize=(4.2 * m, 4), squeeze=False)
-    unit = {"phi": ("rad", "N m")}
+    unit = {c: ("rad", "N m") for c in ANGLES}
     for i, name in enumerate(task):
         ax = axes[0, i]
         du, fu = unit.get(name, ("m", "N"))
@@ -65,7 +68,7 @@ def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarr
     fig, axes = plt.subplots(len(task), 1, figsize=(7, 2.3 * len(task)), sharex=True, squeeze=False)
     for j, name in enumerate(task):
         ax = axes[j, 0]
-        unit = "mrad" if name == "phi" else "mm"
+        unit = "mrad" if name in ANGLES or name.startswith("q") else "mm"
         ax.plot(t, measured[:, j] * 1e3, color="tab:blue", label="measured (distributed system)")
         ax.plot(t, theory[:, j] * 1e3, "k--", lw=1, label="theory, eq. 24")
         ax.set_ylabel(f"{name} [{unit}]")

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from coupler.task_space import pose_to_task
+from dic_common.arm_model import ArmModel
 from dic_common.bus import BusOptions
 from dic_common.config import SystemConfig
 from dic_common.errors import DicError
@@ -33,12 +33,14 @@ class Run:
     def __init__(self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None],
                  timeout_s: float = 30.0) -> None:
         self.client, self.cfg = client, cfg
-        self.task = get_robot(cfg.robot).task
+        self.task_space = ArmModel(get_robot(cfg.robot)).task_space
+        self.task = self.task_space.names
         self.check = check  # raises if a part of the system has exited
         self.timeout_s = timeout_s
 
     def pose_of(self, pair: Any) -> np.ndarray:
-        return pose_to_task(self.task, np.array(pair[1].pos), np.array(pair[1].quat))
+        """Task coordinates of a (PlantState, EePose) pair, shape (m,)."""
+        return self.task_space.values_from_quat(np.array(pair[1].pos), np.array(pair[1].quat), np.array(pair[0].q))
 
     def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
                max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:

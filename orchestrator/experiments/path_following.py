@@ -21,7 +21,7 @@ import numpy as np
 
 from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
 from coupler.path import SHAPES, path_offset
-from coupler.task_space import pose_to_task, task_to_wrench
+from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
@@ -74,8 +74,9 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
     t = np.array([k * cfg.dt for k in steps])
 
     def poses(key: tuple[bool, bool]) -> np.ndarray:
-        return np.array([pose_to_task(spec.task, np.array(runs[key][k][1].pos), np.array(runs[key][k][1].quat))
-                         for k in steps])
+        return np.array([model.task_space.values_from_quat(np.array(runs[key][k][1].pos),
+                                                          np.array(runs[key][k][1].quat),
+                                                          np.array(runs[key][k][0].q)) for k in steps])
 
     desired = np.array([x0[:2] + path_offset(shape, tk, cfg.path_amplitude_m, cfg.path_period_s, t0) for tk in t])
     free_on, load_on, free_pd, load_pd = (poses(k) for k in ((True, False), (True, True), (False, False),

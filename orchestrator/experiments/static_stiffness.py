@@ -7,6 +7,11 @@ effective Cartesian stiffness is fitted by least squares (slope of an affine
 fit, so a small error in the unloaded pose does not bias it). With the
 decoupler it should equal K_x; without it, the PD-only prediction
 J^-T diag(Z_theta) J^-1.
+
+Only task coordinates an end-effector wrench can load are probed and fitted; a
+joint-angle extra coordinate (``q<i>`` on grla and panda) is left free, and the
+references are the stiffness seen on the loaded coordinates with it free
+(coupler.impedance.loaded_stiffness; K_x's own block when K_x is diagonal).
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
+from coupler.impedance import joint_impedance, loaded_stiffness, pd_only_cartesian_stiffness
 from coupler.stiffness_fit import fit_stiffness, relative_error
 from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
@@ -33,18 +38,22 @@ log = logging.getLogger("dic.experiment")
 
 PROBE_DISPLACEMENT = 3e-3  # target displacement per probe along its axis [m] or [rad]
 TOL_DECOUPLED = 0.01  # acceptance: ||K_eff - K_x|| / ||K_x||
-TOL_PD_ONLY = 0.02  # acceptance: ||K_eff - K_pd|| / ||K_pd||
+TOL_PD_ONLY = 0.02  # acceptance: ||K_eff^-1 - K_pd^-1|| / ||K_pd^-1|| (compliance: see _results)
 
 
-def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPLACEMENT) -> np.ndarray:
-    """Task forces to apply, shape (N, m): each axis at +1, -1, +0.5, then all axes at once.
+def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPLACEMENT,
+                 loaded: tuple[int, ...] | None = None) -> np.ndarray:
+    """Task forces to apply, shape (N, m): each loaded axis at +1, -1, +0.5, then all of them at once.
 
-    Each is scaled so that the desired stiffness gives ``displacement`` along its axis.
+    Each is scaled so that the desired stiffness gives ``displacement`` along its
+    axis; axes not in ``loaded`` (default: all are) get no force.
     """
     k = np.asarray(stiffness, dtype=float)
     m = len(k)
+    axes = tuple(range(m)) if loaded is None else loaded
+    k = np.array([k[i] if i in axes else 0.0 for i in range(m)])
     probes = []
-    for i in range(m):
+    for i in axes:
         for mag in (1.0, -1.0, 0.5):
             f = np.zeros(m)
             f[i] = mag * k[i] * displacement
@@ -61,10 +70,12 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     model = ArmModel(spec)
     q0 = np.array(cfg.q0)
     J = model.task_jacobian(q0)
-    K_x = np.diag(cfg.stiffness)
-    K_theta, _ = joint_impedance(J, K_x, np.diag(cfg.damping))
-    K_pd = pd_only_cartesian_stiffness(J, K_theta)
-    probes = probe_forces(cfg.stiffness, displacement)
+    L = model.task_space.loadable
+    K_x_full = np.diag(cfg.stiffness)
+    K_theta, _ = joint_impedance(J, K_x_full, np.diag(cfg.damping))
+    K_x = loaded_stiffness(K_x_full, L)
+    K_pd = loaded_stiffness(pd_only_cartesian_stiffness(J, K_theta), L)
+    probes = probe_forces(cfg.stiffness, displacement, L)
     samples: list[dict[str, Any]] = []
     fits: dict[str, Any] = {}
     wall0 = time.monotonic()
@@ -86,10 +97,11 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 pose, took, settled = run.settle(base, displacement, 1e-3)
                 client.set_wrench(zero, zero)
                 d = pose - base
-                disp.append(d)
-                forces.append(f)
+                disp.append(d[list(L)])
+                forces.append(f[list(L)])
                 done += 1
-                samples.append({"decoupler": decoupler, "force": f.tolist(), "displacement": d.tolist(),
+                samples.append({"decoupler": decoupler, "force": f[list(L)].tolist(),
+                                "displacement": d[list(L)].tolist(), "displacement_all": d.tolist(),
                                 "settle_s": took, "settled": settled})
                 progress(f"[{done:2d}/{total}] {label}: F={np.round(f, 3).tolist()} -> "
                           f"dx={np.round(d * 1e3, 3).tolist()} (x1e-3) "
@@ -101,11 +113,13 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 "K_eff": K_eff.tolist(),
                 "error_vs_desired": relative_error(K_eff, K_x),
                 "error_vs_pd_only_prediction": relative_error(K_eff, K_pd),
+                "compliance_error_vs_pd_only_prediction": relative_error(np.linalg.inv(K_eff), np.linalg.inv(K_pd)),
                 "error_vs_reference": relative_error(K_eff, ref),
                 "reference": "desired" if decoupler else "pd_only_prediction",
                 "baseline_settled": ok,
             }
     result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0)
+
     _write(out_dir, cfg, result)
     _print_summary(result)
     return result
@@ -117,11 +131,15 @@ def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[st
     if "with_decoupler" in fits:
         checks.append(fits["with_decoupler"]["error_vs_desired"] < TOL_DECOUPLED)
     if "without_decoupler" in fits:
-        checks.append(fits["without_decoupler"]["error_vs_pd_only_prediction"] < TOL_PD_ONLY)
+        # The PD-only stiffness can be badly conditioned (cond 1e3 on panda): a stiffness fit then
+        # amplifies sub-percent displacement errors along its stiff directions, so the prediction
+        # is judged on what it predicts, the displacement per force (compliance).
+        checks.append(fits["without_decoupler"]["compliance_error_vs_pd_only_prediction"] < TOL_PD_ONLY)
     return {
         "experiment": "static-stiffness",
         "robot": cfg.robot,
-        "task": list(get_robot(cfg.robot).task),
+        "task": [get_robot(cfg.robot).task[i] for i in ArmModel(get_robot(cfg.robot)).task_space.loadable],
+        "task_all": list(get_robot(cfg.robot).task),
         "q0": list(cfg.q0),
         "K_desired": K_x.tolist(),
         "K_pd_only_prediction": K_pd.tolist(),
@@ -159,9 +177,12 @@ def _print_summary(result: dict[str, Any]) -> None:
             K = np.array(result[key]["K_eff"])
             print(f"  {label} K_eff:\n{_indent(K)}")
             print(f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
-                  f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} %")
+                  f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} % (compliance "
+                  f"{100 * result[key]['compliance_error_vs_pd_only_prediction']:.2f} %)")
     print(f"  PD-only prediction J^-T diag(Z) J^-1:\n{_indent(np.array(result['K_pd_only_prediction']))}")
-    print(f"  acceptance (<{100 * TOL_DECOUPLED:.0f} % with, <{100 * TOL_PD_ONLY:.0f} % without): "
+    print(f"  acceptance (stiffness <{100 * TOL_DECOUPLED:.0f} % from desired with the decoupler, compliance "
+          f"<{100 * TOL_PD_ONLY:.0f} % from the PD-only prediction without; cond(K_pd) = "
+          f"{np.linalg.cond(np.array(result['K_pd_only_prediction'])):.0f}): "
           f"{'PASS' if result['passed'] else 'FAIL'}")
 
 

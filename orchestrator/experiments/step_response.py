@@ -20,7 +20,7 @@ import numpy as np
 
 from coupler.impedance import cartesian_inertia
 from coupler.step_response import model_step_response
-from coupler.task_space import pose_to_task, task_to_wrench
+from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, DicError
@@ -45,6 +45,8 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     if axis not in spec.task:
         raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
     i_axis = spec.task.index(axis)
+    if i_axis not in ArmModel(spec).task_space.loadable:
+        raise ConfigError(f"axis {axis!r} is a joint angle of {cfg.robot}: no end-effector wrench steps it")
     cfg = replace(cfg, state_rate_hz=cfg.rate_hz)  # ground truth every step: the onset is exact
     out_dir.mkdir(parents=True, exist_ok=True)
     model = ArmModel(spec)
@@ -78,7 +80,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     codes = h.exit_codes
     # The state at step `onset` is the first whose preceding step was loaded: the step began at onset - 1.
     t = np.array([(p[0].k - (onset - 1)) * cfg.dt for p in pairs])
-    measured = np.array([pose_to_task(spec.task, np.array(p[1].pos), np.array(p[1].quat)) for p in pairs]) - base
+    measured = np.array([h.run.pose_of(p) for p in pairs]) - base
     theory = model_step_response(D_x, B_x, K_x, force, t)
     steady = np.linalg.solve(K_x, force)
     in_window = t <= window_s

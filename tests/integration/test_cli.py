@@ -28,7 +28,7 @@ def test_robots_json_lists_every_robot_with_its_model():
 
 @pytest.mark.parametrize("args, message", [
     (["--robot", "planar2r", "--stiffness", "1,2,3"], "stiffness needs 2 values (x, z), got 3"),
-    (["--robot", "puma"], "valid robots: planar2r, planar3r"),
+    (["--robot", "puma"], "valid robots: grla, panda, planar2r, planar3r"),
     (["--robot", "planar3r", "--stiffness", "400,0,15"], "stiffness for z must be > 0"),
 ])
 def test_up_refuses_bad_values_with_a_clear_message(args, message):
