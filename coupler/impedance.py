@@ -26,14 +26,32 @@ def pd_only_cartesian_stiffness(J: np.ndarray, K_theta: np.ndarray) -> np.ndarra
     """Cartesian stiffness seen at the tip when only diag(K_theta) is applied (no decoupler).
 
     Args:
-        J: Square task Jacobian, shape (n, n).
+        J: Task Jacobian of the loaded coordinates, shape (m, n), m <= n, full row rank.
         K_theta: Joint stiffness whose diagonal the PD loops apply, shape (n, n).
 
     Returns:
-        J^-T diag(K_theta) J^-1, shape (n, n), the prediction for a PD-only arm.
+        (J diag(K_theta)^-1 J^T)^-1, shape (m, m): J^-T diag(K_theta) J^-1 for a
+        square J, the prediction for a PD-only arm.
     """
-    J_inv = np.linalg.inv(J)
-    return J_inv.T @ np.diag(np.diag(K_theta)) @ J_inv
+    return tip_stiffness(J, np.diag(np.diag(np.asarray(K_theta, dtype=float))))
+
+
+def tip_stiffness(J: np.ndarray, K_theta: np.ndarray) -> np.ndarray:
+    """Static stiffness a tip wrench sees on the task coordinates of J when the joints apply K_theta.
+
+    A wrench F loads the joints with J^T F; they yield K_theta^-1 J^T F and the
+    tip moves J K_theta^-1 J^T F.
+
+    Args:
+        J: Task Jacobian of the loaded coordinates, shape (m, n), m <= n, full row rank.
+        K_theta: Joint stiffness, positive definite, shape (n, n), [N m/rad].
+
+    Returns:
+        (J K_theta^-1 J^T)^-1, shape (m, m): K_x for K_theta = J^T K_x J with J
+        square, and for the nullspace impedance of coupler.redundancy.
+    """
+    J = np.asarray(J, dtype=float)
+    return np.linalg.inv(J @ np.linalg.solve(np.asarray(K_theta, dtype=float), J.T))
 
 
 def cartesian_inertia(J: np.ndarray, D_theta: np.ndarray) -> np.ndarray:
@@ -62,23 +80,3 @@ def critical_damping(stiffness: np.ndarray, inertia: np.ndarray, ratio: float = 
     """
     return 2.0 * ratio * np.sqrt(np.asarray(stiffness) * np.diag(inertia))
 
-
-def loaded_stiffness(K: np.ndarray, loaded: tuple[int, ...]) -> np.ndarray:
-    """Stiffness seen on the coordinates ``loaded`` when the other coordinates carry no force.
-
-    With F nonzero only on ``loaded``, dx = K^-1 F, so the loaded block relates
-    F_L = ((K^-1)_LL)^-1 dx_L, the Schur complement of the unloaded block.  It
-    is K_LL itself when K is block diagonal (e.g. a diagonal K_x), which is how
-    an end-effector wrench measures the pose stiffness of an arm whose extra
-    task coordinate is a joint angle.
-
-    Args:
-        K: Task stiffness, symmetric positive definite, shape (m, m).
-        loaded: Indices of the loaded coordinates, length l <= m.
-
-    Returns:
-        Stiffness on the loaded coordinates, shape (l, l), same units as K.
-    """
-    idx = np.asarray(loaded, dtype=int)
-    C = np.linalg.inv(np.asarray(K, dtype=float))
-    return np.linalg.inv(C[np.ix_(idx, idx)])

@@ -26,5 +26,12 @@ def effective_stiffness(K_desired: np.ndarray, J: np.ndarray, dtheta: np.ndarray
 
 
 def incremental_equilibrium(theta: np.ndarray, J: np.ndarray, dx: np.ndarray) -> np.ndarray:
-    """Eq. 41: theta_d,new = theta + J^-1 dx, for a square Jacobian J at theta."""
-    return np.asarray(theta, dtype=float) + np.linalg.solve(J, dx)
+    """Eq. 41: theta_d,new = theta + J^-1 dx, J the task Jacobian at theta, shape (m, n).
+
+    For m < n (a redundant arm holding its self-motion in the nullspace) J^-1 is
+    the pseudo-inverse: the smallest joint step that makes the task move dx.
+    """
+    J = np.asarray(J, dtype=float)
+    if J.shape[0] == J.shape[1]:
+        return np.asarray(theta, dtype=float) + np.linalg.solve(J, dx)
+    return np.asarray(theta, dtype=float) + np.linalg.pinv(J) @ np.asarray(dx, dtype=float)

@@ -16,6 +16,7 @@ from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 
 MODES = ("lockstep",)
+REDUNDANCY = ("augmented", "nullspace")
 # Upper bounds of the task impedance, so that J^T K J stays within the gain rows' bound (wire.MAX_GAIN)
 # for arms of a few metres: |J| <= reach.
 MAX_STIFFNESS = 1e5  # [N/m] or [N m/rad]
@@ -48,6 +49,10 @@ class SystemConfig:
         stiffness_correction: The orchestrator moves each row's equilibrium by eq. 41
             (theta + J^-1 dx) from the measured posture, correcting the stiffness
             error of large displacements (section 4).
+        redundancy: How a redundant arm's self-motion is held: "augmented" (the
+            extra task coordinate is controlled like the others, J square) or
+            "nullspace" (the extra coordinate is dropped from the task and its
+            stiffness/damping act on the self-motion, coupler.redundancy).
         path: Move the equilibrium along "line" or "circle" (in the first two task
             coordinates), the orchestrator rescheduling as it goes; None holds q0.
         path_amplitude_m: Length of the line / radius of the circle [m].
@@ -78,6 +83,7 @@ class SystemConfig:
     peer_latency_steps: int = 1
     peer_extrapolation: bool = False
     stiffness_correction: bool = False
+    redundancy: str = "augmented"
     path: str | None = None
     path_amplitude_m: float = 0.05
     path_period_s: float = 4.0
@@ -119,6 +125,11 @@ class SystemConfig:
             raise ConfigError(f"state_rate_hz {self.state_rate_hz} exceeds rate_hz {self.rate_hz}")
         if not (isinstance(self.peer_latency_steps, int) and 1 <= self.peer_latency_steps):
             raise ConfigError(f"peer_latency_steps must be an integer >= 1, got {self.peer_latency_steps!r}")
+        if self.redundancy not in REDUNDANCY:
+            raise ConfigError(f"redundancy {self.redundancy!r} is not a way to hold the self-motion; valid: "
+                              f"{', '.join(REDUNDANCY)}")
+        if self.redundancy == "nullspace" and spec.extra is None:
+            raise ConfigError(f"redundancy 'nullspace' needs a redundant arm; {self.robot} has no extra coordinate")
         if self.path is not None and self.path not in ("line", "circle"):
             raise ConfigError(f"path {self.path!r} is not a shape; valid: line, circle")
         for name in ("path_amplitude_m", "path_period_s"):
@@ -126,6 +137,14 @@ class SystemConfig:
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)!r}")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
+
+    @property
+    def controlled_task(self) -> tuple[int, ...]:
+        """Indices of the task coordinates the impedance controls: all but the extra one under nullspace."""
+        spec = get_robot(self.robot)
+        if self.redundancy == "nullspace":
+            return tuple(i for i, c in enumerate(spec.task) if c != spec.extra)
+        return tuple(range(len(spec.task)))
 
     # Derived step counts: everything in lockstep is counted in control steps k.
     @property

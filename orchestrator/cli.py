@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from dic_common.bus import DEFAULT_ENDPOINT, BusOptions, setup_logging
-from dic_common.config import MODES, SystemConfig
+from dic_common.config import MODES, REDUNDANCY, SystemConfig
 from dic_common.errors import DicError
 from dic_common.robots import ROBOTS
 
@@ -60,6 +60,9 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--peer-extrapolation", action="store_true",
                    help="decoupler carries peers' angles forward with their velocity between refreshes "
                         "(first-order hold; default: held, as in the paper)")
+    p.add_argument("--redundancy", default="augmented", choices=REDUNDANCY,
+                   help="redundant arms: control the extra task coordinate like the others (augmented, "
+                        "default) or drop it and hold the self-motion in the nullspace with its gains")
     p.add_argument("--mode", default="lockstep", choices=MODES)
     p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (default 1000)")
     p.add_argument("--physics-rate", type=float, default=2000.0, help="physics rate, Hz (default 2000)")
@@ -77,7 +80,7 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
         duration_s=getattr(args, "duration", None), peer_extrapolation=args.peer_extrapolation,
-        stiffness_correction=args.stiffness_correction, **extra)
+        stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, **extra)
 
 
 # --- commands ------------------------------------------------------------------------
@@ -193,6 +196,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     for name, why in _OVERRIDDEN.get(args.experiment, {}).items():
         if getattr(args, name) != _DEFAULTS[name]:
             raise DicError(f"--{name.replace('_', '-')} does not apply to {args.experiment}: {why}")
+    if args.redundancy != "augmented" and args.experiment != "static-stiffness":
+        raise DicError(f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
+                       f"{args.experiment} is written for a square task Jacobian")
     cfg = _config(args)
     if args.experiment == "decoupler-rate":
         from orchestrator.experiments.decoupler_rate import run_decoupler_rate

@@ -9,6 +9,7 @@ import numpy as np
 from coupler.impedance import joint_impedance
 from coupler.linearization import incremental_equilibrium
 from coupler.path import PathSpec
+from coupler.redundancy import nullspace_impedance
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.wire import GainRow
@@ -30,10 +31,28 @@ class Desired:
     decoupler: bool
     correction: bool = False
     path: PathSpec | None = None
+    controlled: tuple[int, ...] | None = None  # task indices under nullspace redundancy; None: all
 
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
-        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path_spec)
+        controlled = cfg.controlled_task if cfg.redundancy == "nullspace" else None
+        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path_spec,
+                   controlled)
+
+
+def joint_gains(model: ArmModel, desired: Desired, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """K_theta [N m/rad] and B_theta [N m s/rad], shape (n, n), of the desired impedance at posture q [rad].
+
+    J^T Z_c J over the whole (square) task, or, under nullspace redundancy, over the
+    controlled coordinates plus the extra coordinate's gains on the self-motion.
+    """
+    J = model.task_jacobian(q)
+    K, B = np.array(desired.stiffness), np.array(desired.damping)
+    if desired.controlled is None:
+        return joint_impedance(J, np.diag(K), np.diag(B))
+    c = list(desired.controlled)
+    (free,) = [i for i in range(len(K)) if i not in desired.controlled]
+    return nullspace_impedance(J[c], np.diag(K[c]), np.diag(B[c]), float(K[free]), float(B[free]))
 
 
 def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
@@ -49,10 +68,16 @@ def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
     return solve_task_pose(model, target, q_d)
 
 
-def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Eq. 41: theta_d,new = theta + J(theta)^-1 (x_d - x(theta)), x_d the task pose at q_d [rad]."""
-    dx = model.task_space.difference(model.task_pose(q_d), model.task_pose(q))
-    return incremental_equilibrium(q, model.task_jacobian(q), dx)
+def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
+                          controlled: tuple[int, ...] | None = None) -> np.ndarray:
+    """Eq. 41: theta_d,new = theta + J(theta)^-1 (x_d - x(theta)), x_d the task pose at q_d [rad].
+
+    ``controlled`` restricts dx and J to those task coordinates (nullspace redundancy; J^-1 is then
+    the pseudo-inverse).
+    """
+    c = list(range(len(model.spec.task))) if controlled is None else list(controlled)
+    dx = model.task_space.difference(model.task_pose(q_d), model.task_pose(q))[c]
+    return incremental_equilibrium(q, model.task_jacobian(q)[c], dx)
 
 
 def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,
@@ -68,8 +93,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         dt: Control period [s], for the rows' t_apply.
     """
     q = np.asarray(q, dtype=float)
-    J = model.task_jacobian(q)
-    K_theta, B_theta = joint_impedance(J, np.diag(desired.stiffness), np.diag(desired.damping))
+    K_theta, B_theta = joint_gains(model, desired, q)
     t_apply = k_apply * dt
     q_target = equilibrium_at(model, desired, t_apply)
     q_d = tuple(q_target.tolist())
@@ -79,7 +103,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         dq_d = tuple(((equilibrium_at(model, desired, t_apply + h) - equilibrium_at(model, desired, t_apply - h))
                       / (2 * h)).tolist())
     if desired.correction:
-        q_d = tuple(corrected_equilibrium(model, q_target, q).tolist())
+        q_d = tuple(corrected_equilibrium(model, q_target, q, desired.controlled).tolist())
     return [
         GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
                 tuple(q_d), desired.decoupler, dq_d)

@@ -21,6 +21,12 @@ def _pyplot() -> Any:
 ANGLES = ("phi", "rx", "ry", "rz")  # task coordinates that are rotations [rad]
 
 
+def unit_of(coordinate: str, milli: bool = False) -> str:
+    """Unit of a task coordinate: m or rad (q<i> joint angles are rad), or mm / mrad."""
+    rad = coordinate in ANGLES or coordinate.startswith("q")
+    return ("mrad" if rad else "mm") if milli else ("rad" if rad else "m")
+
+
 def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
     """Force against displacement per task axis, with and without decoupler (paper figs. 4-5)."""
     plt = _pyplot()
@@ -68,14 +74,16 @@ def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarr
     fig, axes = plt.subplots(len(task), 1, figsize=(7, 2.3 * len(task)), sharex=True, squeeze=False)
     for j, name in enumerate(task):
         ax = axes[j, 0]
-        unit = "mrad" if name in ANGLES or name.startswith("q") else "mm"
+        unit = unit_of(name, milli=True)
         ax.plot(t, measured[:, j] * 1e3, color="tab:blue", label="measured (distributed system)")
         ax.plot(t, theory[:, j] * 1e3, "k--", lw=1, label="theory, eq. 24")
         ax.set_ylabel(f"{name} [{unit}]")
         ax.grid(alpha=0.3)
-        err = result["rms_error_relative"][name]
-        ax.set_title(f"{name}: RMS difference {100 * err:.2f} % of the steady state along {result['axis']}",
-                     fontsize=9)
+        if name == result["axis"]:
+            title = f"{name}: RMS difference {100 * result['rms_error_relative'][name]:.2f} % of the steady state"
+        else:
+            title = f"{name}: RMS difference {1e3 * result['rms_error'][name]:.3f} {unit}"
+        ax.set_title(title, fontsize=9)
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("time after the step [s]")
     fig.suptitle(f"{result['robot']}: step force along {result['axis']} (cf. Doyon et al. figs. 6-7)")

@@ -12,6 +12,7 @@ import numpy as np
 
 from dic_common.arm_model import ArmModel
 from dic_common.robots import get_robot
+from orchestrator.experiments.figures import unit_of
 from orchestrator.experiments.harness import progress
 from orchestrator.experiments.large_displacement import run_large_displacement
 from orchestrator.experiments.path_following import run_path
@@ -118,10 +119,12 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
         for key, label, sub in (("step", "decoupler holding peer angles (the paper)", "step-response"),
                                 ("step_foh", "decoupler extrapolating peer angles", "step-response-extrapolated")):
             st = r[key]
-            errs = ", ".join(f"{c}: {_pct(e)}" for c, e in st["rms_error_relative"].items())
-            out += [f"{label}: RMS difference over {st['window_s']:g} s relative to the steady state: {errs} "
-                    f"(bound {_pct(st['tolerance'])} along {st['axis']}: "
-                    f"{'met' if st['passed'] else 'not met'}).", "",
+            others = ", ".join(f"{c}: {1e3 * e:.3f} {unit_of(c, milli=True)}" for c, e in st["rms_error"].items()
+                               if c != st["axis"])
+            out += [f"{label}: RMS difference over {st['window_s']:g} s along {st['axis']} "
+                    f"{_pct(st['rms_error_relative'][st['axis']])} of the steady state "
+                    f"(bound {_pct(st['tolerance'])}: {'met' if st['passed'] else 'not met'}); "
+                    f"coupling into the other coordinates, RMS against theory: {others}.", "",
                     f"![step response]({robot}/{sub}/step_response.png)", ""]
         lg = r["large"]
         out += ["### Large displacements (section 4)", "",

@@ -8,10 +8,12 @@ fit, so a small error in the unloaded pose does not bias it). With the
 decoupler it should equal K_x; without it, the PD-only prediction
 J^-T diag(Z_theta) J^-1.
 
-Only task coordinates an end-effector wrench can load are probed and fitted; a
-joint-angle extra coordinate (``q<i>`` on grla and panda) is left free, and the
-references are the stiffness seen on the loaded coordinates with it free
-(coupler.impedance.loaded_stiffness; K_x's own block when K_x is diagonal).
+Only the controlled task coordinates an end-effector wrench can load are
+probed and fitted; a joint-angle extra coordinate (``q<i>`` on grla and panda)
+and, under nullspace redundancy, the extra coordinate are left free. The
+references are what the joint stiffness K_theta gives at the tip on those
+coordinates, (J_L K^-1 J_L^T)^-1 with K = diag(K_theta) for the PD-only
+prediction (coupler.impedance.tip_stiffness).
 """
 
 from __future__ import annotations
@@ -26,13 +28,14 @@ from typing import Any
 
 import numpy as np
 
-from coupler.impedance import joint_impedance, loaded_stiffness, pd_only_cartesian_stiffness
+from coupler.impedance import pd_only_cartesian_stiffness
 from coupler.stiffness_fit import fit_stiffness, relative_error
 from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.robots import get_robot
 from orchestrator.experiments.harness import launched, progress
+from orchestrator.gain_schedule import Desired, joint_gains
 
 log = logging.getLogger("dic.experiment")
 
@@ -62,6 +65,12 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
     return np.array(probes)
 
 
+def probed_coordinates(cfg: SystemConfig) -> tuple[int, ...]:
+    """Task indices the experiment loads and fits: controlled and loadable by an end-effector wrench."""
+    loadable = ArmModel(get_robot(cfg.robot)).task_space.loadable
+    return tuple(i for i in cfg.controlled_task if i in loadable)
+
+
 def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
                          modes: tuple[bool, ...] = (True, False)) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG."""
@@ -69,12 +78,11 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     q0 = np.array(cfg.q0)
-    J = model.task_jacobian(q0)
-    L = model.task_space.loadable
-    K_x_full = np.diag(cfg.stiffness)
-    K_theta, _ = joint_impedance(J, K_x_full, np.diag(cfg.damping))
-    K_x = loaded_stiffness(K_x_full, L)
-    K_pd = loaded_stiffness(pd_only_cartesian_stiffness(J, K_theta), L)
+    L = probed_coordinates(cfg)
+    J_L = model.task_jacobian(q0)[list(L)]
+    K_theta, _ = joint_gains(model, Desired.from_config(cfg), q0)
+    K_x = np.diag([cfg.stiffness[i] for i in L])
+    K_pd = pd_only_cartesian_stiffness(J_L, K_theta)
     probes = probe_forces(cfg.stiffness, displacement, L)
     samples: list[dict[str, Any]] = []
     fits: dict[str, Any] = {}
@@ -138,7 +146,8 @@ def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[st
     return {
         "experiment": "static-stiffness",
         "robot": cfg.robot,
-        "task": [get_robot(cfg.robot).task[i] for i in ArmModel(get_robot(cfg.robot)).task_space.loadable],
+        "task": [get_robot(cfg.robot).task[i] for i in probed_coordinates(cfg)],
+        "redundancy": cfg.redundancy,
         "task_all": list(get_robot(cfg.robot).task),
         "q0": list(cfg.q0),
         "K_desired": K_x.tolist(),

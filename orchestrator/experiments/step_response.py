@@ -25,6 +25,7 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, DicError
 from dic_common.robots import get_robot
+from orchestrator.experiments.figures import unit_of
 from orchestrator.experiments.harness import launched, progress
 
 TOL_RMS = 0.03  # acceptance: RMS(x_measured - x_theory) over the window / |x_ss|
@@ -86,11 +87,14 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     in_window = t <= window_s
     errors = {c: rms_relative(measured[in_window, j], theory[in_window, j], steady[i_axis])
               for j, c in enumerate(spec.task)}
+    # In each coordinate's own unit (m or rad): the relative figure mixes units off the step axis.
+    errors_abs = {c: float(np.sqrt(np.mean((measured[in_window, j] - theory[in_window, j]) ** 2)))
+                  for j, c in enumerate(spec.task)}
     result = {
         "experiment": "step-response", "robot": cfg.robot, "task": list(spec.task), "axis": axis,
         "q0": list(cfg.q0), "force": force.tolist(), "steady_state_theory": steady.tolist(),
         "cartesian_inertia": D_x.tolist(), "K_x": K_x.tolist(), "B_x": B_x.tolist(), "window_s": window_s,
-        "rms_error_relative": errors, "tolerance": TOL_RMS,
+        "rms_error_relative": errors, "rms_error": errors_abs, "tolerance": TOL_RMS,
         "passed": bool(errors[axis] < TOL_RMS and len(t) > 0 and t[-1] >= window_s),
         "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),
     }
@@ -105,6 +109,10 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     plot_step_response(result, t, measured, theory, out_dir / "step_response.png")
     print(f"\nstep response, {cfg.robot}, step along {axis} at q0={list(cfg.q0)}")
     for c, e in errors.items():
-        print(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {100 * e:.2f} % of the steady state")
+        if c == axis:
+            print(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {100 * e:.2f} % of the steady state")
+        else:
+            print(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {1e3 * errors_abs[c]:.3f} "
+                  f"{unit_of(c, milli=True)}")
     print(f"  acceptance (<{100 * TOL_RMS:.0f} % along {axis}): {'PASS' if result['passed'] else 'FAIL'}")
     return result
