@@ -10,7 +10,7 @@ def _results():
               "without_decoupler": {"error_vs_desired": 1.603, "error_vs_pd_only_prediction": 0.0006,
                                     "K_eff": [[995.5, 326.7], [325.2, 290.3]]}}
     step = {"axis": "x", "window_s": 2.0, "tolerance": 0.03, "passed": True,
-            "rms_error_relative": {"x": 0.0193, "z": 0.0123}}
+            "rms_error_relative": {"x": 0.0193, "z": 0.0123}, "rms_error": {"x": 1.9e-4, "z": 1.2e-4}}
     rows = [{"correction": c, "displacement_target": d, "K_eff": k, "K_eq39": k, "error": k / 400 - 1}
             for c, d, k in ((False, 0.003, 398.2), (False, 0.1, 257.7), (True, 0.003, 400.0), (True, 0.1, 400.1))]
     return {"planar2r": {"static": static, "step": step, "step_foh": {**step, "rms_error_relative": {"x": 0.0163,
@@ -28,4 +28,5 @@ def test_report_has_the_summary_row_tables_and_figure_links():
                 "planar2r/step-response-extrapolated/step_response.png",
                 "planar2r/large-displacement/large_displacement.png"):
         assert f"]({fig})" in md
+    assert "coupling into the other coordinates, RMS against theory: z: 0.120 mm." in md
     assert "Redundancy" not in md  # planar2r has none
