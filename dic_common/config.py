@@ -21,6 +21,7 @@ REDUNDANCY = ("augmented", "nullspace")
 # for arms of a few metres: |J| <= reach.
 MAX_STIFFNESS = 1e5  # [N/m] or [N m/rad]
 MAX_DAMPING = 1e4  # [N s/m] or [N m s/rad]
+MAX_INERTIA = 1e3  # added task inertia [kg] or [kg m^2]
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,9 @@ class SystemConfig:
         stiffness_correction: The orchestrator moves each row's equilibrium by eq. 41
             (theta + J^-1 dx) from the measured posture, correcting the stiffness
             error of large displacements (section 4).
+        inertia: Diagonal of the added task inertia M_x in task order, [kg] or [kg m^2]
+            (inertia shaping, eq. 18: the tip feels D + M_x, eq. 24); None adds none.
+        acceleration_filter_s: Time constant of the agents' acceleration estimate [s].
         redundancy: How a redundant arm's self-motion is held: "augmented" (the
             extra task coordinate is controlled like the others, J square) or
             "nullspace" (the extra coordinate is dropped from the task and its
@@ -84,6 +88,11 @@ class SystemConfig:
     peer_extrapolation: bool = False
     stiffness_correction: bool = False
     redundancy: str = "augmented"
+    inertia: tuple[float, ...] | None = None
+    # Low-pass of each agent's own acceleration estimate for inertia shaping. Measured on planar3r
+    # (in-process, M_x = diag of the arm's task inertia): 2 ms goes unstable at half of it, 20 ms
+    # holds at all of it (docs/theory.md, inertia shaping).
+    acceleration_filter_s: float = 0.02
     path: str | None = None
     path_amplitude_m: float = 0.05
     path_period_s: float = 4.0
@@ -104,6 +113,11 @@ class SystemConfig:
         _check_list("stiffness", self.stiffness, m, spec.task, positive=True, upper=MAX_STIFFNESS)
         _check_list("damping", self.damping, m, spec.task, positive=True, upper=MAX_DAMPING)
         _check_list("q0", self.q0, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
+        if self.inertia is not None:
+            _check_list("inertia", self.inertia, m, spec.task, positive=False, upper=MAX_INERTIA)
+            if min(self.inertia) < 0:
+                raise ConfigError(f"inertia must be >= 0 on every task coordinate (an added mass), got "
+                                  f"{list(self.inertia)}")
         if self.q_start is not None:
             _check_list("q_start", self.q_start, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
         if self.mode not in MODES:
@@ -111,7 +125,7 @@ class SystemConfig:
         if not self.arm or "/" in self.arm or "*" in self.arm:
             raise ConfigError(f"arm id {self.arm!r} must be non-empty without '/' or '*'")
         for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
-                     "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm"):
+                     "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm", "acceleration_filter_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"{name} must be a positive number, got {value!r}")
@@ -193,7 +207,7 @@ class SystemConfig:
     def to_dict(self) -> dict[str, Any]:
         """Plain dict for msgpack/JSON (tuples become lists)."""
         d = asdict(self)
-        for key in ("stiffness", "damping", "q0", "q_start"):
+        for key in ("stiffness", "damping", "q0", "q_start", "inertia"):
             if d[key] is not None:
                 d[key] = list(d[key])
         return d
@@ -209,7 +223,7 @@ class SystemConfig:
             raise ConfigError(f"unknown configuration fields {sorted(unknown)}; valid: {sorted(known)}")
         values = dict(data)
         try:
-            for key in ("stiffness", "damping", "q0", "q_start"):
+            for key in ("stiffness", "damping", "q0", "q_start", "inertia"):
                 if values.get(key) is not None:
                     values[key] = tuple(float(v) for v in values[key])
             return cls(**values)

@@ -129,21 +129,25 @@ def decode_command(payload: bytes, max_abs_u: float) -> Command:
 
 @dataclass(frozen=True, slots=True)
 class Angle:
-    """Agent -> peers: its angle [rad] and velocity [rad/s] measured at step k."""
+    """Agent -> peers: its angle [rad], velocity [rad/s] and estimated acceleration [rad/s^2] at step k.
+
+    The acceleration feeds the peers' inertia decoupler (inertia shaping, eq. 18).
+    """
 
     k: int
     t: float
     q: float
     dq: float
+    ddq: float = 0.0
 
 
 def encode_angle(a: Angle) -> bytes:
-    return _pack([PROTOCOL_VERSION, a.k, a.t, a.q, a.dq])
+    return _pack([PROTOCOL_VERSION, a.k, a.t, a.q, a.dq, a.ddq])
 
 
 def decode_angle(payload: bytes) -> Angle:
-    a = _array(payload, 5, "angle")
-    return Angle(_step(a[1]), _num(a[2], "t"), _num(a[3], "q"), _num(a[4], "dq"))
+    a = _array(payload, 6, "angle")
+    return Angle(_step(a[1]), _num(a[2], "t"), _num(a[3], "q"), _num(a[4], "dq"), _num(a[5], "ddq"))
 
 
 # --- gains -------------------------------------------------------------------------
@@ -164,6 +168,8 @@ class GainRow:
         decoupler: Whether to add the off-diagonal terms.
         dq_d: Velocity of the equilibrium [rad/s], shape (n,): zero for a fixed one;
             along a path the agent carries q_d forward with it until the next row.
+        inertia_row: Row ``joint`` of M_theta = J^T M_x J [kg m^2], shape (n,), the
+            added inertia of inertia shaping (eq. 18); empty or zeros for none.
     """
 
     version: int
@@ -175,6 +181,7 @@ class GainRow:
     q_d: tuple[float, ...]
     decoupler: bool
     dq_d: tuple[float, ...]
+    inertia_row: tuple[float, ...] = ()
 
 
 def encode_gains(g: GainRow) -> bytes:
@@ -182,6 +189,7 @@ def encode_gains(g: GainRow) -> bytes:
         "v": PROTOCOL_VERSION, "version": g.version, "k_apply": g.k_apply, "t_apply": g.t_apply, "joint": g.joint,
         "stiffness_row": list(g.stiffness_row), "damping_row": list(g.damping_row),
         "q_d": list(g.q_d), "decoupler": g.decoupler, "dq_d": list(g.dq_d),
+        "inertia_row": list(g.inertia_row) or [0.0] * len(g.q_d),
     })
 
 
@@ -191,7 +199,7 @@ MAX_GAIN = 1e6  # bound on any K_theta or B_theta entry a gain row may carry [N 
 def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_GAIN) -> GainRow:
     """Decode and check a gain row for agent ``joint`` of an arm with ``joints`` joints."""
     m = _map(payload, ("v", "version", "k_apply", "t_apply", "joint", "stiffness_row", "damping_row", "q_d",
-                       "decoupler", "dq_d"), "gains")
+                       "decoupler", "dq_d", "inertia_row"), "gains")
     if type(m["v"]) is not int or m["v"] != PROTOCOL_VERSION:
         raise WireError(f"gains: protocol version {m['v']!r}, expected {PROTOCOL_VERSION}")
     if type(m["joint"]) is not int or m["joint"] != joint:
@@ -200,14 +208,16 @@ def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_
         raise WireError("gains: decoupler must be true or false")
     k_row = _vec(m["stiffness_row"], joints, "stiffness_row")
     b_row = _vec(m["damping_row"], joints, "damping_row")
-    for name, row in (("stiffness_row", k_row), ("damping_row", b_row)):
+    m_row = _vec(m["inertia_row"], joints, "inertia_row")
+    for name, row in (("stiffness_row", k_row), ("damping_row", b_row), ("inertia_row", m_row)):
         if max(abs(v) for v in row) > max_gain:
             raise WireError(f"{name} has a gain beyond {max_gain:g}")
         if row[joint] < 0:
             raise WireError(f"{name}[{joint}] (the diagonal) must be >= 0, got {row[joint]:g}")
     return GainRow(_step(m["version"], "version"), _step(m["k_apply"], "k_apply"), _num(m["t_apply"], "t_apply"),
                    joint,
-                   k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"], _vec(m["dq_d"], joints, "dq_d"))
+                   k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"], _vec(m["dq_d"], joints, "dq_d"),
+                   m_row)
 
 
 # --- public plant keys ---------------------------------------------------------------

@@ -20,7 +20,14 @@ from dataclasses import dataclass
 from dic_common.config import SystemConfig
 from dic_common.errors import WireError
 from dic_common.wire import Angle, Command, GainRow, Sense
-from joint_agent.control_law import extrapolate_peer, impedance_torque, moving_equilibrium, torque_loop
+from joint_agent.control_law import (
+    extrapolate_peer,
+    filtered_acceleration,
+    impedance_torque,
+    inertia_torque,
+    moving_equilibrium,
+    torque_loop,
+)
 
 
 @dataclass(frozen=True)
@@ -57,6 +64,8 @@ class AgentCore:
         self.L = cfg.peer_latency_steps
         self.q = list(cfg.start_posture)
         self.dq = [0.0] * self.n
+        self.ddq = [0.0] * self.n  # own: filtered estimate; peers: as last received
+        self.last_own_dq: float | None = None
         # Last peer sample: angle [rad], its step; velocities are held in self.dq.
         self.held_q = list(cfg.start_posture)
         self.held_k = [0] * self.n
@@ -140,6 +149,7 @@ class AgentCore:
                     self.stale_peer_steps += 1
                     continue
                 self.held_q[j], self.dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
+                self.ddq[j] = sample.ddq
                 for old in [old for old in buf if old <= s]:
                     del buf[old]
         i = self.joint
@@ -149,6 +159,10 @@ class AgentCore:
             else:
                 self.q[j] = self.held_q[j]
         self.q[i], self.dq[i] = sense.q, sense.dq
+        if self.last_own_dq is not None:
+            self.ddq[i] = filtered_acceleration(self.ddq[i], sense.dq, self.last_own_dq, self.cfg.dt,
+                                                self.cfg.acceleration_filter_s)
+        self.last_own_dq = sense.dq
         q_d: Sequence[float] = row.q_d
         dq_d: Sequence[float] | None = None
         if any(row.dq_d):
@@ -157,7 +171,9 @@ class AgentCore:
             dq_d = row.dq_d
         tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, q_d, self.q, self.dq,
                                    row.decoupler, dq_d) + self.gravity(self.q)
+        if any(row.inertia_row):
+            tau_cmd += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
-        angle = Angle(k, sense.t, sense.q, sense.dq) if k % self.R == 0 else None
+        angle = Angle(k, sense.t, sense.q, sense.dq, self.ddq[i]) if k % self.R == 0 else None
         return Command(k, sense.t, u), angle

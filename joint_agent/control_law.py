@@ -104,3 +104,34 @@ def extrapolate_peer(q_sample: float, dq_sample: float, age_s: float) -> float:
 def moving_equilibrium(q_d: Sequence[float], dq_d: Sequence[float], age_s: float) -> list[float]:
     """Equilibrium [rad] ``age_s`` seconds after its row applied, moving at dq_d [rad/s]."""
     return [qd + vd * age_s for qd, vd in zip(q_d, dq_d, strict=True)]
+
+
+def inertia_torque(joint: int, inertia_row: Sequence[float], ddq: Sequence[float], decoupler: bool) -> float:
+    """Torque [N m] of joint ``joint``'s row of the added inertia M_theta = J^T M_x J (eq. 18).
+
+    Args:
+        joint: Index i of this joint.
+        inertia_row: Row i of M_theta [kg m^2], shape (n,).
+        ddq: Joint accelerations [rad/s^2], shape (n,): own estimate fresh, peers as last received.
+        decoupler: If False only the diagonal term is applied.
+
+    Returns:
+        -sum_j M_ij ddq_j over j = i, or over all j with the decoupler: the torque
+        that makes the arm feel M_x more at the tip.
+    """
+    tau = -inertia_row[joint] * ddq[joint]
+    if decoupler:
+        for j in range(len(ddq)):
+            if j != joint:
+                tau -= inertia_row[j] * ddq[j]
+    return tau
+
+
+def filtered_acceleration(previous: float, dq: float, dq_previous: float, dt: float, tau_s: float) -> float:
+    """Joint acceleration estimate [rad/s^2]: the velocity's backward difference, low-passed.
+
+    First-order filter with time constant ``tau_s`` [s] on (dq - dq_previous) / dt:
+    a_k = a_{k-1} + dt / (tau_s + dt) * ((dq - dq_previous) / dt - a_{k-1}).
+    """
+    raw = (dq - dq_previous) / dt
+    return previous + dt / (tau_s + dt) * (raw - previous)

@@ -53,6 +53,8 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--stiffness", type=_floats, help="diagonal K_x in task order, SI (N/m, N m/rad)")
     p.add_argument("--damping", type=_floats, help="diagonal B_x in task order (default: critical)")
     p.add_argument("--q0", type=_floats, help="start posture and equilibrium, rad")
+    p.add_argument("--inertia", type=_floats,
+                   help="inertia shaping: added task mass M_x in task order, kg or kg m^2 (tip feels D + M_x)")
     p.add_argument("--q-start", type=_floats, help="posture the arm starts in, rad (default: q0)")
     p.add_argument("--no-decoupler", action="store_true", help="PD only: no off-diagonal terms")
     p.add_argument("--stiffness-correction", action="store_true",
@@ -80,7 +82,8 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
         duration_s=getattr(args, "duration", None), peer_extrapolation=args.peer_extrapolation,
-        stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, **extra)
+        stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, inertia=args.inertia,
+        **extra)
 
 
 # --- commands ------------------------------------------------------------------------

@@ -32,12 +32,23 @@ class Desired:
     correction: bool = False
     path: PathSpec | None = None
     controlled: tuple[int, ...] | None = None  # task indices under nullspace redundancy; None: all
+    inertia: tuple[float, ...] | None = None  # diagonal added task inertia M_x; None: none
 
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
         controlled = cfg.controlled_task if cfg.redundancy == "nullspace" else None
         return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path_spec,
-                   controlled)
+                   controlled, cfg.inertia)
+
+
+def added_joint_inertia(model: ArmModel, desired: Desired, q: np.ndarray) -> np.ndarray:
+    """M_theta = J^T M_x J [kg m^2], shape (n, n) (eq. 18), over the controlled task coordinates."""
+    n = model.n
+    if desired.inertia is None or not any(desired.inertia):
+        return np.zeros((n, n))
+    c = list(range(len(desired.inertia))) if desired.controlled is None else list(desired.controlled)
+    J = model.task_jacobian(q)[c]
+    return J.T @ np.diag(np.array(desired.inertia)[c]) @ J
 
 
 def joint_gains(model: ArmModel, desired: Desired, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -94,6 +105,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
     """
     q = np.asarray(q, dtype=float)
     K_theta, B_theta = joint_gains(model, desired, q)
+    M_theta = added_joint_inertia(model, desired, q)
     t_apply = k_apply * dt
     q_target = equilibrium_at(model, desired, t_apply)
     q_d = tuple(q_target.tolist())
@@ -106,7 +118,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         q_d = tuple(corrected_equilibrium(model, q_target, q, desired.controlled).tolist())
     return [
         GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
-                tuple(q_d), desired.decoupler, dq_d)
+                tuple(q_d), desired.decoupler, dq_d, tuple(M_theta[i].tolist()))
         for i in range(model.n)
     ]
 

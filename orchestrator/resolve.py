@@ -17,8 +17,9 @@ DEFAULT_DAMPING_RATIO = 1.0
 
 
 def default_damping(robot: str, stiffness: tuple[float, ...], q0: tuple[float, ...],
-                    ratio: float = DEFAULT_DAMPING_RATIO) -> tuple[float, ...]:
-    """Damping per task axis for damping ratio ``ratio`` given the arm's own task inertia at q0."""
+                    ratio: float = DEFAULT_DAMPING_RATIO,
+                    inertia: tuple[float, ...] | None = None) -> tuple[float, ...]:
+    """Damping per task axis for damping ratio ``ratio`` given the task inertia at q0 (the arm's plus M_x)."""
     spec = get_robot(robot)
     model = ArmModel(spec)
     q = np.array(q0, dtype=float)
@@ -26,6 +27,8 @@ def default_damping(robot: str, stiffness: tuple[float, ...], q0: tuple[float, .
     if np.linalg.matrix_rank(J) < J.shape[0]:
         raise ConfigError(f"q0 {list(q0)} is a singular posture of {robot}: choose another")
     lam = cartesian_inertia(J, model.mass_matrix(q))
+    if inertia is not None:
+        lam = lam + np.diag(inertia)
     return tuple(float(b) for b in critical_damping(np.array(stiffness), lam, ratio))
 
 
@@ -39,7 +42,7 @@ def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
     # Validate lengths and signs before using them to compute the damping.
     probe = SystemConfig(robot=robot, stiffness=stiffness, damping=stiffness, q0=q0, **overrides)
     if damping is None:
-        damping = default_damping(robot, stiffness, q0)
+        damping = default_damping(robot, stiffness, q0, inertia=overrides.get("inertia"))
     cfg = replace(probe, damping=tuple(damping))
     check_path_reachable(cfg)
     return cfg

@@ -5,7 +5,7 @@ import pytest
 
 from dic_common.wire import Angle, GainRow, Sense
 from joint_agent.agent_core import AgentCore
-from joint_agent.control_law import impedance_torque, torque_loop
+from joint_agent.control_law import filtered_acceleration, impedance_torque, inertia_torque, torque_loop
 from orchestrator.resolve import resolve_config
 
 
@@ -115,3 +115,21 @@ def test_a_moving_equilibrium_is_carried_forward_and_damped_relative_to():
     assert impedance_torque(0, k, b, np.zeros(2), np.zeros(2), dq, True, dq) == pytest.approx(0.0)
     assert impedance_torque(0, k, b, np.zeros(2), np.zeros(2), dq, True) == pytest.approx(-(2.0 * 0.3 + 0.5 * 0.1))
     assert moving_equilibrium([0.5, -1.0], [0.5, 0.0], 0.02) == pytest.approx([0.51, -1.0])
+
+
+def test_inertia_torque_is_the_row_times_the_accelerations():
+    """-M_ii a_i alone without the decoupler; the whole row with it."""
+    row, ddq = (0.5, 2.0, -0.25), (4.0, 1.0, 2.0)
+    assert inertia_torque(1, row, ddq, decoupler=False) == -2.0
+    assert inertia_torque(1, row, ddq, decoupler=True) == pytest.approx(-(0.5 * 4.0 + 2.0 * 1.0 - 0.25 * 2.0))
+
+
+def test_acceleration_estimate_follows_a_constant_acceleration():
+    """The filtered backward difference of a velocity ramp settles on its slope, lagging by the filter."""
+    dt, a_true, est = 1e-3, 3.0, 0.0
+    trace = []
+    for k in range(1, 40):
+        est = filtered_acceleration(est, a_true * k * dt, a_true * (k - 1) * dt, dt, 0.002)
+        trace.append(est)
+    assert trace[-1] == pytest.approx(a_true, rel=1e-4)
+    assert trace[0] == pytest.approx(a_true / 3)  # dt / (tau + dt) of the first difference

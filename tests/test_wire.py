@@ -29,7 +29,8 @@ from dic_common.wire import (
     encode_wrench,
 )
 
-ROW = GainRow(3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True, (0.0, 0.01, 0.0))
+ROW = GainRow(3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True, (0.0, 0.01, 0.0),
+              (0.01, 0.3, -0.02))
 
 
 def test_round_trips():
@@ -38,7 +39,7 @@ def test_round_trips():
     assert decode_sense(encode_sense(s)) == s
     c = Command(7, 0.007, -3.25)
     assert decode_command(encode_command(c), 100.0) == c
-    a = Angle(10, 0.01, 0.3, 0.0)
+    a = Angle(10, 0.01, 0.3, 0.0, -2.5)
     assert decode_angle(encode_angle(a)) == a
     assert decode_gains(encode_gains(ROW), 3, 1) == ROW
     w = Wrench((1.0, 0.0, -2.0), (0.0, 0.5, 0.0))
@@ -76,6 +77,9 @@ def test_bad_gain_rows_are_refused():
         ({"stiffness_row": [1.0, -2.0, 0.0]}, "diagonal"),
         ({"damping_row": [0.0, math.nan, 0.0]}, "finite"),
         ({"dq_d": [0.0, 0.0]}, "3 elements"),
+        ({"inertia_row": [0.0, 0.1]}, "3 elements"),
+        ({"inertia_row": [0.0, -0.1, 0.0]}, "diagonal"),
+        ({"inertia_row": [math.inf, 0.1, 0.0]}, "finite"),
         ({"decoupler": 1}, "true or false"),
         ({"v": 9}, "protocol version"),
         ({"v": True}, "protocol version"),
@@ -93,7 +97,11 @@ def test_bad_hot_path_messages_are_refused():
     with pytest.raises(WireError, match="array of 6"):
         decode_sense(msgpack.packb([1, 0, 0.0]))
     with pytest.raises(WireError, match="non-negative integer"):
-        decode_angle(msgpack.packb([1, 1.5, 0.0, 0.0, 0.0]))
+        decode_angle(msgpack.packb([1, 1.5, 0.0, 0.0, 0.0, 0.0]))
+    with pytest.raises(WireError, match="array of 6"):
+        decode_angle(msgpack.packb([1, 1, 0.0, 0.0, 0.0]))
+    with pytest.raises(WireError, match="ddq must be finite"):
+        decode_angle(msgpack.packb([1, 1, 0.0, 0.0, 0.0, math.inf]))
     with pytest.raises(WireError, match="beyond the bound"):
         decode_command(msgpack.packb([1, 3, 0.003, 1e9]), 100.0)
     with pytest.raises(WireError, match="finite"):

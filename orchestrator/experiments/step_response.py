@@ -55,6 +55,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     J = model.task_jacobian(q0)
     D_x = cartesian_inertia(J, model.mass_matrix(q0))
     K_x, B_x = np.diag(cfg.stiffness), np.diag(cfg.damping)
+    M_x = np.diag(cfg.inertia) if cfg.inertia is not None else np.zeros_like(K_x)  # inertia shaping, eq. 18
     force = np.zeros(len(spec.task))
     force[i_axis] = cfg.stiffness[i_axis] * displacement
     wall0 = time.monotonic()
@@ -82,7 +83,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     # The state at step `onset` is the first whose preceding step was loaded: the step began at onset - 1.
     t = np.array([(p[0].k - (onset - 1)) * cfg.dt for p in pairs])
     measured = np.array([h.run.pose_of(p) for p in pairs]) - base
-    theory = model_step_response(D_x, B_x, K_x, force, t)
+    theory = model_step_response(D_x + M_x, B_x, K_x, force, t)
     steady = np.linalg.solve(K_x, force)
     in_window = t <= window_s
     errors = {c: rms_relative(measured[in_window, j], theory[in_window, j], steady[i_axis])
@@ -93,7 +94,8 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     result = {
         "experiment": "step-response", "robot": cfg.robot, "task": list(spec.task), "axis": axis,
         "q0": list(cfg.q0), "force": force.tolist(), "steady_state_theory": steady.tolist(),
-        "cartesian_inertia": D_x.tolist(), "K_x": K_x.tolist(), "B_x": B_x.tolist(), "window_s": window_s,
+        "cartesian_inertia": D_x.tolist(), "added_inertia": M_x.tolist(), "K_x": K_x.tolist(), "B_x": B_x.tolist(),
+        "window_s": window_s,
         "rms_error_relative": errors, "rms_error": errors_abs, "tolerance": TOL_RMS,
         "passed": bool(errors[axis] < TOL_RMS and len(t) > 0 and t[-1] >= window_s),
         "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),
