@@ -137,6 +137,22 @@ class TaskSpace:
                 d[i] = math.remainder(d[i], 2 * math.pi)
         return d
 
+    def error(self, target: np.ndarray, pos: np.ndarray, R: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """target - values(pos, R, q), shape (m,), with the rotation part taken along the geodesic.
+
+        With all of rx, ry, rz in the task the target is a full orientation
+        R_t = exp(r_t) R_ref, and the rotation error is the world-frame rotation
+        vector of R_t R^T: the quantity whose rate is the Jacobian's w rows, so a
+        Newton step on it converges quadratically. Otherwise components are
+        subtracted one by one (``difference``).
+        """
+        d = self.difference(target, self.values(pos, R, q))
+        rot = [self.names.index(c) for c in ("rx", "ry", "rz") if c in self.names]
+        if len(rot) == 3:
+            R_t = Rotation.from_rotvec(np.asarray(target, dtype=float)[rot]).as_matrix() @ self.R_ref
+            d[rot] = rotation_vector(R_t @ np.asarray(R).T)
+        return d
+
     def to_wrench(self, values: np.ndarray) -> np.ndarray:
         """6-D wrench [fx, fy, fz, tx, ty, tz] [N, N m] with the task components set, others zero.
 

@@ -70,6 +70,12 @@ class ArmModel:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.ee_frame].rotation.copy()
 
+    def task_error(self, target: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Task-coordinate error target - task_pose(q), shape (m,), rotations along the geodesic."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        placement = self.data.oMf[self.ee_frame]
+        return self.task_space.error(target, placement.translation, placement.rotation, q)
+
     def task_pose(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates of the end effector at q, shape (m,) (see coupler.task_space)."""
         pin.framesForwardKinematics(self.model, self.data, q)

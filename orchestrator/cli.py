@@ -368,7 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_optimize_posture)
 
     p = sub.add_parser("report", help="run the paper's experiments and write a Markdown report")
-    p.add_argument("--robots", default="planar3r,planar2r", help="comma-separated (default planar3r,planar2r)")
+    p.add_argument("--robots", default="planar3r,grla,panda", help="comma-separated (default planar3r,grla,panda)")
     p.add_argument("--out", default="out/report", help="output directory")
     p.set_defaults(func=cmd_report)
 

@@ -87,7 +87,7 @@ def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
     the pseudo-inverse).
     """
     c = list(range(len(model.spec.task))) if controlled is None else list(controlled)
-    dx = model.task_space.difference(model.task_pose(q_d), model.task_pose(q))[c]
+    dx = model.task_error(model.task_pose(q_d), q)[c]
     return incremental_equilibrium(q, model.task_jacobian(q)[c], dx)
 
 

@@ -7,7 +7,9 @@ self-motion it spans is searched for the best posture by one of two objectives:
 - ``coupling``: the paper's, K_theta = J^T K_x J closest to diagonal
   (coupler.redundancy.coupling_index);
 - ``pd-error``: what the off-diagonal terms cost when the decoupler is off,
-  ||J^-T diag(K_theta) J^-1 - K_x|| / ||K_x||, the PD-only stiffness error.
+  ||J^-T diag(K_theta) J^-1 - K_x|| / ||K_x||, the PD-only stiffness error, on
+  the coordinates a tip wrench loads (what static-stiffness measures: without
+  a joint-angle extra coordinate, (J_L diag(K_theta)^-1 J_L^T)^-1 against K_x,LL).
 
 They need not agree: the normalized off-diagonal size can fall while the
 PD-only stiffness error grows (see the README).
@@ -45,8 +47,9 @@ def posture_objectives(model: ArmModel, q: np.ndarray, K_x: np.ndarray) -> dict[
     """Both objectives at posture q [rad] for the task stiffness K_x, shape (m, m)."""
     J = model.task_jacobian(q)
     K_theta = joint_impedance(J, K_x, K_x)[0]
+    L = list(model.task_space.loadable)
     return {"coupling": coupling_index(K_theta),
-            "pd-error": relative_error(pd_only_cartesian_stiffness(J, K_theta), K_x)}
+            "pd-error": relative_error(pd_only_cartesian_stiffness(J[L], K_theta), K_x[np.ix_(L, L)])}
 
 
 def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, tol: float = 1e-12,
@@ -54,7 +57,7 @@ def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, to
     """Newton's method on the square task Jacobian: q with task_pose(q) = target."""
     q = np.array(q_guess, dtype=float)
     for _ in range(max_iter):
-        err = model.task_space.difference(target, model.task_pose(q))
+        err = model.task_error(target, q)
         if np.linalg.norm(err) < tol:
             return q
         q = q + np.linalg.solve(model.task_jacobian(q), err)

@@ -21,7 +21,7 @@ def _results():
 def test_report_has_the_summary_row_tables_and_figure_links():
     """Each measured number appears, rounded as printed, and every figure is linked by relative path."""
     md = render_report(_results())
-    assert "| planar2r | 0.09 % | 160.30 % | 0.06 % | 1.93 % / 1.63 % | -35.58 % / 0.03 % |" in md
+    assert "| planar2r | 0.09 % | 160.30 % | 0.06 % | 1.93 % / 1.63 % | - | -35.58 % / 0.03 % at 0.1 |" in md
     assert "| K[x,z] | 0.00 | -0.50 | 326.70 | 326.80 |" in md
     assert "| 0.1 | 257.7 (-35.58 %) | 257.7 | 400.1 (0.03 %) |" in md
     for fig in ("planar2r/static-stiffness/force_displacement.png", "planar2r/step-response/step_response.png",
@@ -30,3 +30,22 @@ def test_report_has_the_summary_row_tables_and_figure_links():
         assert f"]({fig})" in md
     assert "coupling into the other coordinates, RMS against theory: z: 0.120 mm." in md
     assert "Redundancy" not in md  # planar2r has none
+
+
+def test_report_gives_big_stiffness_matrices_as_blocks_and_measured_redundancy_choices():
+    """A 6-D task's matrices are code blocks; each redundancy choice measured gets its row."""
+    r = _results()["planar2r"]
+    task = ["x", "y", "z", "rx", "ry", "rz"]
+    eye = [[float(i == j) for j in range(6)] for i in range(6)]
+    static = {**r["static"], "task": task, "task_all": [*task, "q2"], "K_desired": eye, "K_pd_only_prediction": eye,
+              "with_decoupler": {"error_vs_desired": 0.0008, "K_eff": eye},
+              "without_decoupler": {"error_vs_desired": 3.386, "error_vs_pd_only_prediction": 0.0449,
+                                    "compliance_error_vs_pd_only_prediction": 0.006, "K_eff": eye}}
+    posture = {"q_before": [0.0] * 7, "q_after": [0.1] * 7, "coupling_before": 0.5, "coupling_after": 0.4,
+               "pd_error_before": 3.0, "pd_error_after": 2.0}
+    md = render_report({"panda": {**r, "static": static, "static_nullspace": static,
+                                  "posture": {"pd-error": posture, "coupling": posture}}})
+    assert "| panda | 0.08 % | 338.60 % | 0.60 % |" in md  # the PD-only column is the compliance error
+    assert "desired (order x, y, z, rx, ry, rz):" in md and "```" in md
+    assert "| start posture, self-motion held in the nullspace | 0.08 % | 338.60 % | 0.60 % |" in md
+    assert "posture found by the pd-error search" not in md  # not measured in this input

@@ -26,6 +26,15 @@ from dic_common.robots import get_robot
 from orchestrator.experiments.harness import launched, progress
 
 DISPLACEMENTS = (0.003, 0.01, 0.03, 0.06, 0.1)  # desired displacement along the axis [m] or [rad]
+TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay within this share of the limits
+
+
+def static_torque_use(model: ArmModel, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """|J6^T w + G(q)| / torque limit per joint [-]: how much of each actuator a held wrench needs at q."""
+    from dic_common.robots import torque_limits
+
+    tau = model.jacobian6(q).T @ wrench + model.gravity(q)
+    return np.abs(tau) / np.array(torque_limits(model.spec))
 
 
 def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
@@ -37,6 +46,23 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     i = spec.task.index(axis)
     model = ArmModel(spec)
     k_des = cfg.stiffness[i]
+    # Loads the actuators cannot hold would measure saturation, not stiffness: skip them, say so.
+    skipped: list[dict[str, Any]] = []
+    feasible = []
+    for d in displacements:
+        f = np.zeros(len(spec.task))
+        f[i] = k_des * d
+        use = static_torque_use(model, np.array(cfg.q0), task_to_wrench(spec.task, f))
+        if use.max() > TORQUE_MARGIN:
+            j = int(use.argmax())
+            skipped.append({"displacement_target": d, "joint": j, "torque_share": float(use[j])})
+            progress(f"large-displacement: skipping {d:g} along {axis}: joint {j} would need "
+                     f"{100 * use[j]:.0f} % of its torque limit")
+        else:
+            feasible.append(d)
+    if not feasible:
+        raise ConfigError(f"no displacement of {list(displacements)} along {axis} is within the torque limits")
+    displacements = tuple(feasible)
     rows: list[dict[str, Any]] = []
     codes: dict[str, dict[str, int]] = {}
     wall0 = time.monotonic()
@@ -70,7 +96,8 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                 h.run.settle(base, d, 1e-2, min_s=0.2)
         codes["corrected" if correction else "uncorrected"] = h.exit_codes
     result = {"experiment": "large-displacement", "robot": cfg.robot, "axis": axis, "q0": list(cfg.q0),
-              "K_desired": k_des, "rows": rows, "exit_codes": codes, "wall_s": time.monotonic() - wall0,
+              "K_desired": k_des, "rows": rows, "skipped": skipped, "exit_codes": codes,
+              "wall_s": time.monotonic() - wall0,
               "config": cfg.to_dict()}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from coupler.impedance import cartesian_inertia
 from dic_common.arm_model import ArmModel
 from dic_common.robots import get_robot
 from orchestrator.experiments.figures import unit_of
@@ -21,12 +22,25 @@ from orchestrator.experiments.step_response import run_step_response
 from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
 
+EXPERIMENTS = ("static-stiffness", "step-response", "step-response with peer extrapolation",
+               "step-response with inertia shaping", "large-displacement", "path (line)", "path (circle)",
+               "optimize-posture", "static-stiffness at the optimized posture",
+               "static-stiffness with the nullspace hold")
+
+
+def shaping_inertia(robot: str, q0: tuple[float, ...]) -> tuple[float, ...]:
+    """The report's inertia-shaping case: M_x = diag of the arm's own task inertia at q0 (doubles it)."""
+    model = ArmModel(get_robot(robot))
+    q = np.array(q0)
+    return tuple(float(v) for v in np.diag(cartesian_inertia(model.task_jacobian(q), model.mass_matrix(q))))
+
 
 def run_report(robots: list[str], out_dir: Path) -> Path:
     """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict[str, Any]] = {}
-    total = len(robots) * 7
+    redundant = [r for r in robots if get_robot(r).extra is not None]
+    total = len(robots) * (len(EXPERIMENTS) - 3) + 3 * len(redundant)
     counter = [0]
     t0 = time.monotonic()
 
@@ -44,15 +58,24 @@ def run_report(robots: list[str], out_dir: Path) -> Path:
         r["step"] = run_step_response(cfg, base / "step-response")
         announce(robot, "step-response with peer extrapolation")
         r["step_foh"] = run_step_response(replace(cfg, peer_extrapolation=True), base / "step-response-extrapolated")
+        announce(robot, "step-response with inertia shaping")
+        shaped = resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0))
+        r["step_inertia"] = run_step_response(shaped, base / "step-response-inertia")
         announce(robot, "large-displacement")
         r["large"] = run_large_displacement(cfg, base / "large-displacement")
         for shape in ("line", "circle"):
             announce(robot, f"path ({shape})")
             r[f"path_{shape}"] = run_path(cfg, base / f"path-{shape}", shape=shape)
-        announce(robot, "optimize-posture")
-        postures = _postures(robot, cfg.q0, cfg.stiffness)
-        if postures is not None:
-            r["posture"] = postures
+        if robot in redundant:
+            announce(robot, "optimize-posture")
+            r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
+            announce(robot, "static-stiffness at the optimized posture")
+            q_opt = tuple(float(v) for v in r["posture"]["pd-error"]["q_after"])
+            r["static_optimized"] = run_static_stiffness(resolve_config(robot, q0=q_opt),
+                                                         base / "static-stiffness-optimized")
+            announce(robot, "static-stiffness with the nullspace hold")
+            r["static_nullspace"] = run_static_stiffness(resolve_config(robot, redundancy="nullspace"),
+                                                         base / "static-stiffness-nullspace")
         results[robot] = r
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
     path = out_dir / "report.md"
@@ -61,11 +84,8 @@ def run_report(robots: list[str], out_dir: Path) -> Path:
     return path
 
 
-def _postures(robot: str, q0: tuple[float, ...], stiffness: tuple[float, ...]) -> dict[str, Any] | None:
-    spec = get_robot(robot)
-    if spec.extra is None:
-        return None
-    model = ArmModel(spec)
+def _postures(robot: str, q0: tuple[float, ...], stiffness: tuple[float, ...]) -> dict[str, Any]:
+    model = ArmModel(get_robot(robot))
     return {obj: optimize_posture(model, np.array(q0), stiffness, objective=obj)._asdict()
             for obj in ("pd-error", "coupling")}
 
@@ -82,83 +102,141 @@ def _pct(x: float) -> str:
     return f"{100 * x:.2f} %"
 
 
+def _pd_only(static: dict[str, Any]) -> float:
+    """The PD-only prediction's error as the static experiment judges it (compliance when recorded)."""
+    w = static["without_decoupler"]
+    return float(w.get("compliance_error_vs_pd_only_prediction", w["error_vs_pd_only_prediction"]))
+
+
+def _step_cell(st: dict[str, Any]) -> str:
+    return _pct(st["rms_error_relative"][st["axis"]])
+
+
+def _matrix(K: Any) -> str:
+    return np.array2string(np.array(K), precision=2, suppress_small=True, max_line_width=140)
+
+
 def render_report(results: dict[str, dict[str, Any]]) -> str:
     """The Markdown report from the experiments' results (figures linked by relative path)."""
     out = ["# Decentralized impedance control: the paper's experiments, measured", "",
            "Every number below was measured on the distributed system (one process per joint over Zenoh, "
-           "MuJoCo plant) by `dic report`; theory is set beside it where the paper gives one.", "",
+           "MuJoCo plant) by `dic report`; theory is set beside it where the paper gives one. Step-response "
+           "bound: RMS over 2 s below 3 % of the steady state; static bounds: 1 % with the decoupler, 2 % "
+           "(compliance) from the PD-only prediction without.", "",
            "## Summary", "",
            "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "
-           "| step RMS vs eq. 24 (held / extrapolated) | K_eff at largest load, uncorrected / eq. 41 |",
-           "| --- | --- | --- | --- | --- | --- |"]
+           "| step RMS vs eq. 24 (held / extrapolated) | with inertia shaping (held) "
+           "| K_eff at largest load, uncorrected / eq. 41 |",
+           "| --- | --- | --- | --- | --- | --- | --- |"]
     for robot, r in results.items():
         s, st, sf, lg = r["static"], r["step"], r["step_foh"], r["large"]
         biggest = max(row["displacement_target"] for row in lg["rows"])
         un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
         co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
+        shaped = _step_cell(r["step_inertia"]) if "step_inertia" in r else "-"
         out.append(f"| {robot} | {_pct(s['with_decoupler']['error_vs_desired'])} "
                    f"| {_pct(s['without_decoupler']['error_vs_desired'])} "
-                   f"| {_pct(s['without_decoupler']['error_vs_pd_only_prediction'])} "
-                   f"| {_pct(st['rms_error_relative'][st['axis']])} / {_pct(sf['rms_error_relative'][sf['axis']])} "
-                   f"| {_pct(un['error'])} / {_pct(co['error'])} |")
+                   f"| {_pct(_pd_only(s))} "
+                   f"| {_step_cell(st)} / {_step_cell(sf)} | {shaped} "
+                   f"| {_pct(un['error'])} / {_pct(co['error'])} at {biggest:g} |")
     out.append("")
     for robot, r in results.items():
-        s = r["static"]
-        out += [f"## {robot}", "", f"q0 = {s['q0']}, task {', '.join(s['task'])}.", "",
-                "### Static stiffness (figs. 4-5)", "",
-                f"![force against displacement]({robot}/static-stiffness/force_displacement.png)", "",
-                "| | desired | with decoupler | without decoupler | PD-only prediction |",
+        out += _robot_section(robot, r)
+    return "\n".join(out) + "\n"
+
+
+def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
+    s = r["static"]
+    out = [f"## {robot}", "", f"q0 = {s['q0']}, task {', '.join(s.get('task_all', s['task']))}; loaded and "
+           f"fitted: {', '.join(s['task'])}.", "",
+           "### Static stiffness (figs. 4-5)", "",
+           f"![force against displacement]({robot}/static-stiffness/force_displacement.png)", ""]
+    m = len(s["task"])
+    if m <= 3:
+        out += ["| | desired | with decoupler | without decoupler | PD-only prediction |",
                 "| --- | --- | --- | --- | --- |"]
-        m = len(s["task"])
         for i in range(m):
             for j in range(m):
                 out.append(f"| K[{s['task'][i]},{s['task'][j]}] | {s['K_desired'][i][j]:.2f} "
                            f"| {s['with_decoupler']['K_eff'][i][j]:.2f} | {s['without_decoupler']['K_eff'][i][j]:.2f} "
                            f"| {s['K_pd_only_prediction'][i][j]:.2f} |")
-        out += ["", "### Step response against eq. 24 (figs. 6-7)", ""]
-        for key, label, sub in (("step", "decoupler holding peer angles (the paper)", "step-response"),
-                                ("step_foh", "decoupler extrapolating peer angles", "step-response-extrapolated")):
-            st = r[key]
-            others = ", ".join(f"{c}: {1e3 * e:.3f} {unit_of(c, milli=True)}" for c, e in st["rms_error"].items()
-                               if c != st["axis"])
-            out += [f"{label}: RMS difference over {st['window_s']:g} s along {st['axis']} "
-                    f"{_pct(st['rms_error_relative'][st['axis']])} of the steady state "
-                    f"(bound {_pct(st['tolerance'])}: {'met' if st['passed'] else 'not met'}); "
-                    f"coupling into the other coordinates, RMS against theory: {others}.", "",
-                    f"![step response]({robot}/{sub}/step_response.png)", ""]
-        lg = r["large"]
-        out += ["### Large displacements (section 4)", "",
-                f"![stiffness against displacement]({robot}/large-displacement/large_displacement.png)", "",
-                "| target displacement | K_eff uncorrected | eq. 39 | K_eff with eq. 41 |", "| --- | --- | --- | --- |"]
-        for d in sorted({row["displacement_target"] for row in lg["rows"]}):
-            un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == d)
-            co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == d)
-            out.append(f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}) | {un['K_eq39']:.1f} "
-                       f"| {co['K_eff']:.1f} ({_pct(co['error'])}) |")
+    else:
+        for label, K in (("desired", s["K_desired"]), ("with decoupler", s["with_decoupler"]["K_eff"]),
+                         ("without decoupler", s["without_decoupler"]["K_eff"]),
+                         ("PD-only prediction", s["K_pd_only_prediction"])):
+            out += [f"{label} (order {', '.join(s['task'])}):", "", "```", _matrix(K), "```", ""]
+    out += ["", f"Errors: with decoupler {_pct(s['with_decoupler']['error_vs_desired'])} from K_x; without, "
+            f"{_pct(s['without_decoupler']['error_vs_desired'])} from K_x and {_pct(_pd_only(s))} (compliance) / "
+            f"{_pct(s['without_decoupler']['error_vs_pd_only_prediction'])} (stiffness) from the PD-only "
+            "prediction.", "",
+            "### Step response against eq. 24 (figs. 6-7)", ""]
+    cases = [("step", "decoupler holding peer angles (the paper)", "step-response"),
+             ("step_foh", "decoupler extrapolating peer angles", "step-response-extrapolated"),
+             ("step_inertia", "inertia shaping, M_x = diag of the arm's task inertia (held decoupler)",
+              "step-response-inertia")]
+    for key, label, sub in cases:
+        if key not in r:
+            continue
+        st = r[key]
+        others = ", ".join(f"{c}: {1e3 * e:.3f} {unit_of(c, milli=True)}" for c, e in st["rms_error"].items()
+                           if c != st["axis"])
+        out += [f"{label}: RMS difference over {st['window_s']:g} s along {st['axis']} "
+                f"{_pct(st['rms_error_relative'][st['axis']])} of the steady state "
+                f"(bound {_pct(st['tolerance'])}: {'met' if st['passed'] else 'not met'}); "
+                f"coupling into the other coordinates, RMS against theory: {others}.", "",
+                f"![step response]({robot}/{sub}/step_response.png)", ""]
+    lg = r["large"]
+    out += ["### Large displacements (section 4)", "",
+            f"![stiffness against displacement]({robot}/large-displacement/large_displacement.png)", "",
+            "| target displacement | K_eff uncorrected | eq. 39 | K_eff with eq. 41 |", "| --- | --- | --- | --- |"]
+    for d in sorted({row["displacement_target"] for row in lg["rows"]}):
+        un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == d)
+        co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == d)
+        out.append(f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}) | {un['K_eq39']:.1f} "
+                   f"| {co['K_eff']:.1f} ({_pct(co['error'])}) |")
+    for sk in lg.get("skipped", []):
+        out.append(f"| {sk['displacement_target']:g} | not run: joint {sk['joint']} would need "
+                   f"{100 * sk['torque_share']:.0f} % of its torque limit | | |")
+    out.append("")
+    paths = [(shape, r[f"path_{shape}"]) for shape in ("line", "circle") if f"path_{shape}" in r]
+    if paths:
+        out += ["### Gain scheduling along a motion", "",
+                "| path | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
+                "| without: K_x range | without vs PD-only prediction (mean / max) |",
+                "| --- | --- | --- | --- | --- |"]
+        for shape, p in paths:
+            w, wo = p["with_decoupler_K_x_rel_error"], p["without_decoupler_vs_prediction_rel_error"]
+            lo, hi = p["without_decoupler_K_x_range"]
+            out.append(f"| {shape}, {100 * p['amplitude_m']:g} cm in {p['period_s']:g} s "
+                       f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
+                       f"| {_pct(w['mean'])} / {_pct(w['max'])} | {lo:.0f} to {hi:.0f} "
+                       f"| {_pct(wo['mean'])} / {_pct(wo['max'])} |")
         out.append("")
-        paths = [(shape, r[f"path_{shape}"]) for shape in ("line", "circle") if f"path_{shape}" in r]
-        if paths:
-            out += ["### Gain scheduling along a motion", "",
-                    "| path | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
-                    "| without: K_x range | without vs PD-only prediction (mean / max) |",
-                    "| --- | --- | --- | --- | --- |"]
-            for shape, p in paths:
-                w, wo = p["with_decoupler_K_x_rel_error"], p["without_decoupler_vs_prediction_rel_error"]
-                lo, hi = p["without_decoupler_K_x_range"]
-                out.append(f"| {shape}, {100 * p['amplitude_m']:g} cm in {p['period_s']:g} s "
-                           f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
-                           f"| {_pct(w['mean'])} / {_pct(w['max'])} | {lo:.0f} to {hi:.0f} "
-                           f"| {_pct(wo['mean'])} / {_pct(wo['max'])} |")
-            out.append("")
-            out += [f"![{shape}]({robot}/path-{shape}/path.png)" for shape, _ in paths] + [""]
-        if "posture" in r:
-            out += ["### Redundancy (section 2): posture search, predicted", "",
-                    "| objective | posture | coupling index | PD-only stiffness error |", "| --- | --- | --- | --- |",
-                    f"| (start) | {np.round(r['posture']['pd-error']['q_before'], 4).tolist()} "
-                    f"| {r['posture']['pd-error']['coupling_before']:.3f} "
-                    f"| {_pct(r['posture']['pd-error']['pd_error_before'])} |"]
-            for obj, c in r["posture"].items():
-                out.append(f"| {obj} | {np.round(c['q_after'], 4).tolist()} | {c['coupling_after']:.3f} "
-                           f"| {_pct(c['pd_error_after'])} |")
-            out.append("")
-    return "\n".join(out) + "\n"
+        out += [f"![{shape}]({robot}/path-{shape}/path.png)" for shape, _ in paths] + [""]
+    if "posture" in r:
+        out += _redundancy_section(r)
+    return out
+
+
+def _redundancy_section(r: dict[str, Any]) -> list[str]:
+    out = ["### Redundancy (section 2)", "",
+           "Posture search along the self-motion, predicted:", "",
+           "| objective | posture | coupling index | PD-only stiffness error |", "| --- | --- | --- | --- |",
+           f"| (start) | {np.round(r['posture']['pd-error']['q_before'], 4).tolist()} "
+           f"| {r['posture']['pd-error']['coupling_before']:.3f} "
+           f"| {_pct(r['posture']['pd-error']['pd_error_before'])} |"]
+    for obj, c in r["posture"].items():
+        out.append(f"| {obj} | {np.round(c['q_after'], 4).tolist()} | {c['coupling_after']:.3f} "
+                   f"| {_pct(c['pd_error_after'])} |")
+    out += ["", "Measured with static-stiffness, the error without the decoupler for each choice:", "",
+            "| choice | with decoupler vs K_x | without, vs K_x | without, vs its PD-only prediction |",
+            "| --- | --- | --- | --- |"]
+    for key, label in (("static", "start posture, extra coordinate held (augmented J)"),
+                       ("static_optimized", "posture found by the pd-error search (augmented J)"),
+                       ("static_nullspace", "start posture, self-motion held in the nullspace")):
+        if key in r:
+            st = r[key]
+            out.append(f"| {label} | {_pct(st['with_decoupler']['error_vs_desired'])} "
+                       f"| {_pct(st['without_decoupler']['error_vs_desired'])} | {_pct(_pd_only(st))} |")
+    out.append("")
+    return out

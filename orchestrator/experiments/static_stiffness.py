@@ -188,7 +188,8 @@ def _print_summary(result: dict[str, Any]) -> None:
             print(f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
                   f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} % (compliance "
                   f"{100 * result[key]['compliance_error_vs_pd_only_prediction']:.2f} %)")
-    print(f"  PD-only prediction J^-T diag(Z) J^-1:\n{_indent(np.array(result['K_pd_only_prediction']))}")
+    print("  PD-only prediction (J diag(K_theta)^-1 J^T)^-1 (= J^-T diag(K_theta) J^-1 for a square J):")
+    print(_indent(np.array(result["K_pd_only_prediction"])))
     print(f"  acceptance (stiffness <{100 * TOL_DECOUPLED:.0f} % from desired with the decoupler, compliance "
           f"<{100 * TOL_PD_ONLY:.0f} % from the PD-only prediction without; cond(K_pd) = "
           f"{np.linalg.cond(np.array(result['K_pd_only_prediction'])):.0f}): "
