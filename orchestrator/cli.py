@@ -226,7 +226,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     else:
         from orchestrator.experiments.static_stiffness import run_static_stiffness
 
-        result = run_static_stiffness(cfg, Path(args.out))
+        result = run_static_stiffness(cfg, Path(args.out), coordinates=args.coordinates)
     return 0 if result["passed"] else 3
 
 
@@ -345,7 +345,9 @@ def build_parser() -> argparse.ArgumentParser:
         e.set_defaults(func=cmd_experiment)
         return e
 
-    experiment("static-stiffness", "effective stiffness with and without decoupler (figs. 4-5)")
+    e = experiment("static-stiffness", "effective stiffness with and without decoupler (figs. 4-5)")
+    e.add_argument("--coordinates", type=lambda s: tuple(c.strip() for c in s.split(",") if c.strip()),
+                   help="probe and fit only these task coordinates, comma-separated (default: all loadable)")
     experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True)
     e = experiment("decoupler-rate", "step response against eq. 24 for several decoupler rates", axis=True)
     e.add_argument("--rates", type=_floats, default=(50.0, 100.0, 200.0, 500.0, 1000.0),

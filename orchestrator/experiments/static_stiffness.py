@@ -33,6 +33,7 @@ from coupler.stiffness_fit import fit_stiffness, relative_error
 from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
+from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 from orchestrator.experiments.harness import launched, progress
 from orchestrator.gain_schedule import Desired, joint_gains
@@ -65,20 +66,36 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
     return np.array(probes)
 
 
-def probed_coordinates(cfg: SystemConfig) -> tuple[int, ...]:
-    """Task indices the experiment loads and fits: controlled and loadable by an end-effector wrench."""
-    loadable = ArmModel(get_robot(cfg.robot)).task_space.loadable
-    return tuple(i for i in cfg.controlled_task if i in loadable)
+def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = None) -> tuple[int, ...]:
+    """Task indices the experiment loads and fits: controlled and loadable by an end-effector wrench.
+
+    ``coordinates`` narrows them to those names (all by default); ConfigError names the valid ones
+    if a requested coordinate cannot be probed.
+    """
+    spec = get_robot(cfg.robot)
+    loadable = ArmModel(spec).task_space.loadable
+    valid = tuple(i for i in cfg.controlled_task if i in loadable)
+    if coordinates is None:
+        return valid
+    bad = [c for c in coordinates if c not in spec.task or spec.task.index(c) not in valid]
+    if bad or not coordinates:
+        raise ConfigError(f"cannot probe {bad or 'nothing'} on {cfg.robot} ({cfg.redundancy}); valid: "
+                          f"{', '.join(spec.task[i] for i in valid)}")
+    return tuple(i for i in valid if spec.task[i] in coordinates)
 
 
 def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
-                         modes: tuple[bool, ...] = (True, False)) -> dict[str, Any]:
-    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG."""
+                         modes: tuple[bool, ...] = (True, False),
+                         coordinates: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG.
+
+    ``coordinates`` probes and fits only those task coordinates (default: every one that can be).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     q0 = np.array(cfg.q0)
-    L = probed_coordinates(cfg)
+    L = probed_coordinates(cfg, coordinates)
     J_L = model.task_jacobian(q0)[list(L)]
     K_theta, _ = joint_gains(model, Desired.from_config(cfg), q0)
     K_x = np.diag([cfg.stiffness[i] for i in L])
@@ -126,7 +143,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 "reference": "desired" if decoupler else "pd_only_prediction",
                 "baseline_settled": ok,
             }
-    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0)
+    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0, coordinates)
 
     _write(out_dir, cfg, result)
     _print_summary(result)
@@ -134,7 +151,8 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
 
 
 def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[str, Any],
-             samples: list[dict[str, Any]], codes: dict[str, int], wall_s: float) -> dict[str, Any]:
+             samples: list[dict[str, Any]], codes: dict[str, int], wall_s: float,
+             coordinates: tuple[str, ...] | None = None) -> dict[str, Any]:
     checks = []
     if "with_decoupler" in fits:
         checks.append(fits["with_decoupler"]["error_vs_desired"] < TOL_DECOUPLED)
@@ -146,7 +164,7 @@ def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[st
     return {
         "experiment": "static-stiffness",
         "robot": cfg.robot,
-        "task": [get_robot(cfg.robot).task[i] for i in probed_coordinates(cfg)],
+        "task": [get_robot(cfg.robot).task[i] for i in probed_coordinates(cfg, coordinates)],
         "redundancy": cfg.redundancy,
         "task_all": list(get_robot(cfg.robot).task),
         "q0": list(cfg.q0),
