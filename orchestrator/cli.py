@@ -95,7 +95,12 @@ def cmd_robots(args: argparse.Namespace) -> int:
         print(json.dumps({"robots": robots}, indent=2))
     else:
         for r in robots:
-            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(map(str, r['task']))}  ({r['model']})")
+            extra = f", extra coordinate {r['extra']}" if r["extra"] else ""
+            locked = f", locked {', '.join(map(str, r['locked_joints']))}" if r["locked_joints"] else ""
+            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(map(str, r['task']))}{extra}{locked}  "
+                  f"({r['model']})")
+            if r["source"]:
+                print(f"{'':10s} {r['source']}")
     return 0
 
 

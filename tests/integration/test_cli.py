@@ -22,6 +22,8 @@ def test_robots_json_lists_every_robot_with_its_model():
     names = {r["name"]: r for r in out["robots"]}
     assert names["planar3r"]["task"] == ["x", "z", "phi"] and names["planar3r"]["joints"] == 3
     assert names["planar2r"]["task"] == ["x", "z"] and names["planar2r"]["ee_site"] == "ee"
+    assert names["grla"]["joints"] == 4 and names["grla"]["locked_joints"] == ["w1", "w2", "w3"]
+    assert names["panda"]["task"] == ["x", "y", "z", "rx", "ry", "rz", "q2"] and names["panda"]["extra"] == "q2"
     for r in out["robots"]:
         assert r["model"].startswith("/") and r["model"].endswith(".xml")
 
