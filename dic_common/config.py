@@ -17,6 +17,7 @@ from dic_common.robots import get_robot
 
 MODES = ("lockstep",)
 REDUNDANCY = ("augmented", "nullspace")
+PEER_HOLDS = ("zero", "first", "second")
 # Upper bounds of the task impedance, so that J^T K J stays within the gain rows' bound (wire.MAX_GAIN)
 # for arms of a few metres: |J| <= reach.
 MAX_STIFFNESS = 1e5  # [N/m] or [N m/rad]
@@ -45,8 +46,10 @@ class SystemConfig:
             posture (gain scheduling); decoupler_rate_hz must be a multiple of it.
         peer_latency_steps: Control steps between a peer publishing its angle and
             the decoupler using it (>= 1: a separate process cannot do better).
-        peer_extrapolation: Carry held peer angles forward with their velocity
-            between decoupler refreshes (first-order hold) instead of holding them.
+        peer_hold: How the decoupler fills in peer data between refreshes: "zero"
+            holds the last sample (the paper), "first" carries the angle forward with
+            the sampled velocity, "second" carries angle and velocity forward with the
+            sampled acceleration as well.
         stiffness_correction: The orchestrator moves each row's equilibrium by eq. 41
             (theta + J^-1 dx) from the measured posture, correcting the stiffness
             error of large displacements (section 4).
@@ -85,7 +88,7 @@ class SystemConfig:
     decoupler_rate_hz: float = 100.0
     schedule_rate_hz: float = 10.0
     peer_latency_steps: int = 1
-    peer_extrapolation: bool = False
+    peer_hold: str = "zero"
     stiffness_correction: bool = False
     redundancy: str = "augmented"
     inertia: tuple[float, ...] | None = None
@@ -139,6 +142,8 @@ class SystemConfig:
             raise ConfigError(f"state_rate_hz {self.state_rate_hz} exceeds rate_hz {self.rate_hz}")
         if not (isinstance(self.peer_latency_steps, int) and 1 <= self.peer_latency_steps):
             raise ConfigError(f"peer_latency_steps must be an integer >= 1, got {self.peer_latency_steps!r}")
+        if self.peer_hold not in PEER_HOLDS:
+            raise ConfigError(f"peer_hold {self.peer_hold!r} is not a hold; valid: {', '.join(PEER_HOLDS)}")
         if self.redundancy not in REDUNDANCY:
             raise ConfigError(f"redundancy {self.redundancy!r} is not a way to hold the self-motion; valid: "
                               f"{', '.join(REDUNDANCY)}")

@@ -5,8 +5,8 @@ Lockstep semantics, all counted in control steps k (see docs/design.md):
 - at a step k with (k - L) % R == 0 and k >= L (L = peer latency) it refreshes its
   held copy of every peer's angle with the sample published at step k - L, and
   holds it until the next refresh; before the first refresh it holds the start posture at rest;
-  with ``peer_extrapolation`` a held angle is carried forward with its velocity
-  (first-order hold) to the current step;
+  with ``peer_hold`` "first" a held angle is carried forward with its velocity
+  to the current step, with "second" angle and velocity with its acceleration too;
 - the orchestrator's row with k_apply = k is required at every k % S == 0, k > 0
   (S = schedule period); rows with k_apply <= k are applied in order.
 So the data each step uses are fixed by k alone, whatever the wall clock does.
@@ -22,6 +22,7 @@ from dic_common.errors import WireError
 from dic_common.wire import Angle, Command, GainRow, Sense
 from joint_agent.control_law import (
     extrapolate_peer,
+    extrapolate_peer_velocity,
     filtered_acceleration,
     impedance_torque,
     inertia_torque,
@@ -66,10 +67,11 @@ class AgentCore:
         self.dq = [0.0] * self.n
         self.ddq = [0.0] * self.n  # own: filtered estimate; peers: as last received
         self.last_own_dq: float | None = None
-        # Last peer sample: angle [rad], its step; velocities are held in self.dq.
+        # Last peer sample: angle [rad], velocity [rad/s], its step; self.q/self.dq hold what step k uses.
         self.held_q = list(cfg.start_posture)
         self.held_k = [0] * self.n
-        self.extrapolate = cfg.peer_extrapolation
+        self.hold = cfg.peer_hold
+        self.held_dq = [0.0] * self.n
         self.row: GainRow | None = None
         self.pending: list[GainRow] = []
         self.samples: dict[int, dict[int, Angle]] = {j: {} for j in range(self.n) if j != joint}
@@ -148,16 +150,21 @@ class AgentCore:
                         raise RuntimeError(f"joint {self.joint}: angle of joint {j} from step {s} missing")
                     self.stale_peer_steps += 1
                     continue
-                self.held_q[j], self.dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
+                self.held_q[j], self.held_dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
                 self.ddq[j] = sample.ddq
                 for old in [old for old in buf if old <= s]:
                     del buf[old]
         i = self.joint
         for j in self.samples:
-            if self.extrapolate:
-                self.q[j] = extrapolate_peer(self.held_q[j], self.dq[j], (k - self.held_k[j]) * self.cfg.dt)
+            age = (k - self.held_k[j]) * self.cfg.dt
+            if self.hold == "second":
+                self.q[j] = extrapolate_peer(self.held_q[j], self.held_dq[j], age, self.ddq[j])
+                self.dq[j] = extrapolate_peer_velocity(self.held_dq[j], self.ddq[j], age)
+            elif self.hold == "first":
+                self.q[j] = extrapolate_peer(self.held_q[j], self.held_dq[j], age)
+                self.dq[j] = self.held_dq[j]
             else:
-                self.q[j] = self.held_q[j]
+                self.q[j], self.dq[j] = self.held_q[j], self.held_dq[j]
         self.q[i], self.dq[i] = sense.q, sense.dq
         if self.last_own_dq is not None:
             self.ddq[i] = filtered_acceleration(self.ddq[i], sense.dq, self.last_own_dq, self.cfg.dt,

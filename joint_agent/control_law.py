@@ -90,15 +90,21 @@ def torque_loop(
     return TorqueLoopOutput(u, new_integral)
 
 
-def extrapolate_peer(q_sample: float, dq_sample: float, age_s: float) -> float:
-    """A peer's angle [rad] carried forward from a sample ``age_s`` seconds old (first-order hold).
+def extrapolate_peer(q_sample: float, dq_sample: float, age_s: float, ddq_sample: float = 0.0) -> float:
+    """A peer's angle [rad] carried forward from a sample ``age_s`` seconds old.
 
-    The decoupler refreshes peer angles only every decoupler period; holding
-    them flat (zero-order hold) delays the off-diagonal terms by about half a
-    period plus the latency. Extrapolating with the sampled velocity removes
-    most of that delay at no extra traffic.
+    q + dq age (first-order hold), + ddq age^2 / 2 when the sampled
+    acceleration [rad/s^2] is given (second order). The decoupler refreshes peer
+    angles only every decoupler period; holding them flat (zero-order hold)
+    delays the off-diagonal terms by about half a period plus the latency.
+    Extrapolating removes most of that delay at no extra traffic.
     """
-    return q_sample + dq_sample * age_s
+    return q_sample + dq_sample * age_s + 0.5 * ddq_sample * age_s * age_s
+
+
+def extrapolate_peer_velocity(dq_sample: float, ddq_sample: float, age_s: float) -> float:
+    """A peer's velocity [rad/s] carried forward with its sampled acceleration (second-order hold)."""
+    return dq_sample + ddq_sample * age_s
 
 
 def moving_equilibrium(q_d: Sequence[float], dq_d: Sequence[float], age_s: float) -> list[float]:

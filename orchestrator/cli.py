@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from dic_common.bus import DEFAULT_ENDPOINT, BusOptions, setup_logging
-from dic_common.config import MODES, REDUNDANCY, SystemConfig
+from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
 from dic_common.errors import DicError
 from dic_common.robots import ROBOTS
 
@@ -59,9 +59,10 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--no-decoupler", action="store_true", help="PD only: no off-diagonal terms")
     p.add_argument("--stiffness-correction", action="store_true",
                    help="orchestrator moves the equilibrium by eq. 41 each schedule (large displacements)")
-    p.add_argument("--peer-extrapolation", action="store_true",
-                   help="decoupler carries peers' angles forward with their velocity between refreshes "
-                        "(first-order hold; default: held, as in the paper)")
+    p.add_argument("--peer-hold", default="zero", choices=PEER_HOLDS,
+                   help="decoupler between refreshes: zero holds peers' samples (the paper, default); first "
+                        "carries their angles forward with their velocity; second also their velocities "
+                        "with their acceleration")
     p.add_argument("--redundancy", default="augmented", choices=REDUNDANCY,
                    help="redundant arms: control the extra task coordinate like the others (augmented, "
                         "default) or drop it and hold the self-motion in the nullspace with its gains")
@@ -81,7 +82,7 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm, q_start=args.q_start,
         decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
-        duration_s=getattr(args, "duration", None), peer_extrapolation=args.peer_extrapolation,
+        duration_s=getattr(args, "duration", None), peer_hold=args.peer_hold,
         stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, inertia=args.inertia,
         **extra)
 
@@ -193,10 +194,10 @@ _OVERRIDDEN = {
     "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
     "path": {"no_decoupler": "it runs with and without the decoupler",
              "schedule_rate": "it reschedules at 50 Hz"},
-    "decoupler-rate": {"decoupler_rate": "it sweeps --rates", "peer_extrapolation": "it runs held and extrapolated"},
+    "decoupler-rate": {"decoupler_rate": "it sweeps --rates", "peer_hold": "it runs every hold"},
     "large-displacement": {"stiffness_correction": "it runs with and without the correction"},
 }
-_DEFAULTS = {"no_decoupler": False, "schedule_rate": 10.0, "decoupler_rate": 100.0, "peer_extrapolation": False,
+_DEFAULTS = {"no_decoupler": False, "schedule_rate": 10.0, "decoupler_rate": 100.0, "peer_hold": "zero",
              "stiffness_correction": False}
 
 

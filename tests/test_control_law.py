@@ -133,3 +133,21 @@ def test_acceleration_estimate_follows_a_constant_acceleration():
         trace.append(est)
     assert trace[-1] == pytest.approx(a_true, rel=1e-4)
     assert trace[0] == pytest.approx(a_true / 3)  # dt / (tau + dt) of the first difference
+
+
+@pytest.mark.parametrize("hold, q_expected, dq_expected", [
+    ("zero", -1.0, 2.0),
+    ("first", -1.0 + 2.0 * 0.005, 2.0),
+    ("second", -1.0 + 2.0 * 0.005 + 0.5 * 40.0 * 0.005**2, 2.0 + 40.0 * 0.005),
+])
+def test_peer_hold_fills_in_between_refreshes(hold, q_expected, dq_expected):
+    """Five steps after the refresh of a step-0 sample (q, dq, ddq) = (-1, 2, 40), per hold."""
+    cfg, core = _core(peer_hold=hold)
+    core.offer_row(_row(cfg, 1, 0))
+    core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
+    core.offer_angle(1, Angle(0, 0.0, -1.0, 2.0, 40.0))
+    core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0, 0.0))
+    for k in range(1, 6):
+        core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.q[1] == pytest.approx(q_expected, abs=1e-12)
+    assert core.dq[1] == pytest.approx(dq_expected, abs=1e-12)

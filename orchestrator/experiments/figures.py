@@ -163,9 +163,12 @@ def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
 
     axis = result["axis"]
     fig, ax = plt.subplots(figsize=(6.5, 4))
-    for extrapolate, color, label in ((False, "tab:red", "peer angles held (paper)"),
-                                      (True, "tab:blue", "peer angles extrapolated")):
-        rows = [r for r in result["rows"] if r["peer_extrapolation"] == extrapolate]
+    for hold, color, label in (("zero", "tab:red", "peer data held (paper)"),
+                               ("first", "tab:blue", "angles extrapolated with velocity"),
+                               ("second", "tab:green", "angles and velocities extrapolated with acceleration")):
+        rows = [r for r in result["rows"] if r["peer_hold"] == hold]
+        if not rows:
+            continue
         ax.plot([r["decoupler_rate_hz"] for r in rows], [100 * r["rms_error_relative"][axis] for r in rows], "o-",
                 color=color, label=label)
     ax.axhline(100 * result["tolerance"], color="k", ls="--", lw=0.8, label="bound")

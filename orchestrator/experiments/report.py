@@ -23,6 +23,7 @@ from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
 
 EXPERIMENTS = ("static-stiffness", "step-response", "step-response with peer extrapolation",
+               "step-response with second-order peer extrapolation",
                "step-response with inertia shaping", "large-displacement", "path (line)", "path (circle)",
                "optimize-posture", "static-stiffness at the optimized posture",
                "static-stiffness with the nullspace hold")
@@ -57,7 +58,9 @@ def run_report(robots: list[str], out_dir: Path) -> Path:
         announce(robot, "step-response")
         r["step"] = run_step_response(cfg, base / "step-response")
         announce(robot, "step-response with peer extrapolation")
-        r["step_foh"] = run_step_response(replace(cfg, peer_extrapolation=True), base / "step-response-extrapolated")
+        r["step_foh"] = run_step_response(replace(cfg, peer_hold="first"), base / "step-response-extrapolated")
+        announce(robot, "step-response with second-order peer extrapolation")
+        r["step_soh"] = run_step_response(replace(cfg, peer_hold="second"), base / "step-response-second-order")
         announce(robot, "step-response with inertia shaping")
         shaped = resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0))
         r["step_inertia"] = run_step_response(shaped, base / "step-response-inertia")
@@ -125,7 +128,7 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
            "(compliance) from the PD-only prediction without.", "",
            "## Summary", "",
            "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "
-           "| step RMS vs eq. 24 (held / extrapolated) | with inertia shaping (held) "
+           "| step RMS vs eq. 24 (held / first / second-order extrapolation) | with inertia shaping (held) "
            "| K_eff at largest load, uncorrected / eq. 41 |",
            "| --- | --- | --- | --- | --- | --- | --- |"]
     for robot, r in results.items():
@@ -134,10 +137,11 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
         un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
         co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
         shaped = _step_cell(r["step_inertia"]) if "step_inertia" in r else "-"
+        second = f" / {_step_cell(r['step_soh'])}" if "step_soh" in r else ""
         out.append(f"| {robot} | {_pct(s['with_decoupler']['error_vs_desired'])} "
                    f"| {_pct(s['without_decoupler']['error_vs_desired'])} "
                    f"| {_pct(_pd_only(s))} "
-                   f"| {_step_cell(st)} / {_step_cell(sf)} | {shaped} "
+                   f"| {_step_cell(st)} / {_step_cell(sf)}{second} | {shaped} "
                    f"| {_pct(un['error'])} / {_pct(co['error'])} at {biggest:g} |")
     out.append("")
     for robot, r in results.items():
@@ -170,8 +174,10 @@ def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
             f"{_pct(s['without_decoupler']['error_vs_pd_only_prediction'])} (stiffness) from the PD-only "
             "prediction.", "",
             "### Step response against eq. 24 (figs. 6-7)", ""]
-    cases = [("step", "decoupler holding peer angles (the paper)", "step-response"),
-             ("step_foh", "decoupler extrapolating peer angles", "step-response-extrapolated"),
+    cases = [("step", "decoupler holding peer data (the paper)", "step-response"),
+             ("step_foh", "decoupler extrapolating peer angles with their velocity", "step-response-extrapolated"),
+             ("step_soh", "decoupler extrapolating peer angles and velocities with their acceleration",
+              "step-response-second-order"),
              ("step_inertia", "inertia shaping, M_x = diag of the arm's task inertia (held decoupler)",
               "step-response-inertia")]
     for key, label, sub in cases:
