@@ -54,7 +54,7 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
         if pred:
             d, f = np.array(pred).T
             ax.scatter(d * 1e3, f, facecolors="none", edgecolors="tab:red", s=90,
-                       label="no decoupler, predicted J^-T diag(Z) J^-1", zorder=2)
+                       label="no decoupler, predicted (J diag(K_theta)^-1 J^T)^-1", zorder=2)
         ax.set_xlabel(f"displacement {name} [1e-3 {du}]")
         ax.set_ylabel(f"force {name} [{fu}]")
         ax.grid(alpha=0.3)

@@ -144,7 +144,6 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 "baseline_settled": ok,
             }
     result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0, coordinates)
-
     _write(out_dir, cfg, result)
     _print_summary(result)
     return result
