@@ -17,6 +17,7 @@ from dic_common.bus import DEFAULT_ENDPOINT, BusOptions, setup_logging
 from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
 from dic_common.errors import DicError
 from dic_common.robots import ROBOTS
+from orchestrator.posture import MAX_CONDITION
 
 log = logging.getLogger("dic")
 
@@ -254,7 +255,10 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
 
     cfg = _config(args)
     spec = get_robot(cfg.robot)
-    choice = optimize_posture(ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective)
+    if not args.max_condition > 1.0:
+        raise DicError(f"--max-condition must be > 1, got {args.max_condition:g}")
+    choice = optimize_posture(ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective,
+                              max_condition=args.max_condition)
     extra = spec.extra or "extra"
     out = {
         "robot": cfg.robot, "stiffness": list(cfg.stiffness), "free_coordinate": extra, "objective": args.objective,
@@ -285,7 +289,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     for r in robots:
         get_robot(r)  # an unknown name fails here, before anything is launched
-    print(run_report(robots, Path(args.out)))
+    print(run_report(robots, Path(args.out), reuse=args.reuse))
     return 0
 
 
@@ -369,6 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
     _add_system(p, duration=False)
     p.add_argument("--arm", default="arm")
+    p.add_argument("--max-condition", type=float, default=MAX_CONDITION,
+                   help=f"search only postures where cond(J) stays below this (default {MAX_CONDITION:g})")
     p.add_argument("--objective", default="pd-error", choices=["pd-error", "coupling"],
                    help="pd-error: least stiffness error without decoupler (default); coupling: the paper's "
                         "least off-diagonal K_theta")
@@ -378,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("report", help="run the paper's experiments and write a Markdown report")
     p.add_argument("--robots", default="planar3r,grla,panda", help="comma-separated (default planar3r,grla,panda)")
     p.add_argument("--out", default="out/report", help="output directory")
+    p.add_argument("--reuse", action="store_true",
+                   help="keep the results an earlier report left in --out for the same configuration "
+                        "(finishes an interrupted report; they were measured with the code of that run)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("bench", help="measure the distributed lockstep loop rate")

@@ -64,9 +64,17 @@ def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, to
     raise DicError(f"no posture reaches the task pose {target.tolist()} from {q_guess.tolist()}")
 
 
+MAX_CONDITION = 50.0  # the search stops where cond(J) exceeds this: near a singularity the joint
+# gains J^T K J grow without bound (a panda posture at cond 130 would not settle in the experiment)
+
+
 def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ...], objective: str = "pd-error",
-                     span: float = 3.0, samples: int = 601) -> PostureChoice:
-    """Search the self-motion through q0 (extra coordinate within +-span [rad]) for the best ``objective``."""
+                     span: float = 3.0, samples: int = 601, max_condition: float = MAX_CONDITION) -> PostureChoice:
+    """Search the self-motion through q0 (extra coordinate within +-span [rad]) for the best ``objective``.
+
+    Each direction of the self-motion is followed until it leaves the workspace,
+    meets a singularity, or J's condition number exceeds ``max_condition``.
+    """
     if objective not in OBJECTIVES:
         raise ConfigError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
     spec = model.spec
@@ -94,7 +102,7 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
                 q = solve_task_pose(model, target, q)
             except (DicError, np.linalg.LinAlgError):
                 break  # the self-motion ends (singularity or out of reach)
-            if np.linalg.matrix_rank(model.task_jacobian(q)) < len(spec.task):
+            if np.linalg.cond(model.task_jacobian(q)) > max_condition:
                 break
             idx = index_at(q)
             if idx < best_index:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -12,6 +14,7 @@ import numpy as np
 
 from coupler.impedance import cartesian_inertia
 from dic_common.arm_model import ArmModel
+from dic_common.config import SystemConfig
 from dic_common.robots import get_robot
 from orchestrator.experiments.figures import unit_of
 from orchestrator.experiments.harness import progress
@@ -36,8 +39,33 @@ def shaping_inertia(robot: str, q0: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(float(v) for v in np.diag(cartesian_inertia(model.task_jacobian(q), model.mass_matrix(q))))
 
 
-def run_report(robots: list[str], out_dir: Path) -> Path:
-    """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path."""
+def _reusable(sub: Path, key: dict[str, Any], reuse: bool) -> dict[str, Any] | None:
+    """The results an earlier report left in ``sub`` for the same inputs, if ``reuse`` and they are there."""
+    marker, saved = sub / "report_input.json", sub / "results.json"
+    if reuse and marker.exists() and saved.exists() and json.loads(marker.read_text()) == key:
+        progress(f"  reusing {saved}: an earlier run with the same configuration")
+        return dict(json.loads(saved.read_text()))
+    return None
+
+
+def _run_cached(sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[[SystemConfig, Path], dict[str, Any]],
+                **kwargs: Any) -> dict[str, Any]:
+    """run(cfg, sub, **kwargs), or its saved results when ``reuse`` finds the same inputs there."""
+    key = {"config": cfg.to_dict(), "kwargs": kwargs, "experiment": run.__name__}
+    cached = _reusable(sub, key, reuse)
+    if cached is not None:
+        return cached
+    result = run(cfg, sub, **kwargs)
+    (sub / "report_input.json").write_text(json.dumps(key))
+    return result
+
+
+def run_report(robots: list[str], out_dir: Path, reuse: bool = False) -> Path:
+    """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path.
+
+    With ``reuse``, an experiment whose results an earlier report left in out_dir for the same
+    configuration is not run again (to finish an interrupted report; the code may have changed since).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     results: dict[str, dict[str, Any]] = {}
     redundant = [r for r in robots if get_robot(r).extra is not None]
@@ -50,41 +78,44 @@ def run_report(robots: list[str], out_dir: Path) -> Path:
         progress(f"report [{counter[0]}/{total}] {robot}: {name} ({time.monotonic() - t0:.0f} s so far)")
 
     for robot in robots:
-        cfg = resolve_config(robot)
-        base = out_dir / robot
-        r: dict[str, Any] = {}
-        announce(robot, "static-stiffness")
-        r["static"] = run_static_stiffness(cfg, base / "static-stiffness")
-        announce(robot, "step-response")
-        r["step"] = run_step_response(cfg, base / "step-response")
-        announce(robot, "step-response with peer extrapolation")
-        r["step_foh"] = run_step_response(replace(cfg, peer_hold="first"), base / "step-response-extrapolated")
-        announce(robot, "step-response with second-order peer extrapolation")
-        r["step_soh"] = run_step_response(replace(cfg, peer_hold="second"), base / "step-response-second-order")
-        announce(robot, "step-response with inertia shaping")
-        shaped = resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0))
-        r["step_inertia"] = run_step_response(shaped, base / "step-response-inertia")
-        announce(robot, "large-displacement")
-        r["large"] = run_large_displacement(cfg, base / "large-displacement")
-        for shape in ("line", "circle"):
-            announce(robot, f"path ({shape})")
-            r[f"path_{shape}"] = run_path(cfg, base / f"path-{shape}", shape=shape)
-        if robot in redundant:
-            announce(robot, "optimize-posture")
-            r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
-            announce(robot, "static-stiffness at the optimized posture")
-            q_opt = tuple(float(v) for v in r["posture"]["pd-error"]["q_after"])
-            r["static_optimized"] = run_static_stiffness(resolve_config(robot, q0=q_opt),
-                                                         base / "static-stiffness-optimized")
-            announce(robot, "static-stiffness with the nullspace hold")
-            r["static_nullspace"] = run_static_stiffness(resolve_config(robot, redundancy="nullspace"),
-                                                         base / "static-stiffness-nullspace")
-        results[robot] = r
+        results[robot] = _run_robot(robot, out_dir / robot, reuse, functools.partial(announce, robot))
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
     path = out_dir / "report.md"
     path.write_text(render_report(results))
     progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")
     return path
+
+
+def _run_robot(robot: str, base: Path, reuse: bool, announce: Callable[[str], None]) -> dict[str, Any]:
+    """Every experiment of the report on one robot, results keyed as render_report reads them."""
+    cfg = resolve_config(robot)
+    r: dict[str, Any] = {}
+
+    def step(key: str, name: str, sub: str, run: Callable[..., dict[str, Any]], run_cfg: SystemConfig,
+             **kwargs: Any) -> None:
+        announce(name)
+        r[key] = _run_cached(base / sub, run_cfg, reuse, run, **kwargs)
+
+    step("static", "static-stiffness", "static-stiffness", run_static_stiffness, cfg)
+    step("step", "step-response", "step-response", run_step_response, cfg)
+    step("step_foh", "step-response with peer extrapolation", "step-response-extrapolated", run_step_response,
+         replace(cfg, peer_hold="first"))
+    step("step_soh", "step-response with second-order peer extrapolation", "step-response-second-order",
+         run_step_response, replace(cfg, peer_hold="second"))
+    step("step_inertia", "step-response with inertia shaping", "step-response-inertia", run_step_response,
+         resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0)))
+    step("large", "large-displacement", "large-displacement", run_large_displacement, cfg)
+    for shape in ("line", "circle"):
+        step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
+    if get_robot(robot).extra is not None:
+        announce("optimize-posture")
+        r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
+        q_opt = tuple(float(v) for v in r["posture"]["pd-error"]["q_after"])
+        step("static_optimized", "static-stiffness at the optimized posture", "static-stiffness-optimized",
+             run_static_stiffness, resolve_config(robot, q0=q_opt))
+        step("static_nullspace", "static-stiffness with the nullspace hold", "static-stiffness-nullspace",
+             run_static_stiffness, resolve_config(robot, redundancy="nullspace"))
+    return r
 
 
 def _postures(robot: str, q0: tuple[float, ...], stiffness: tuple[float, ...]) -> dict[str, Any]:
