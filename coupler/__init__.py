@@ -8,14 +8,23 @@ from coupler.impedance import (
     critical_damping,
     joint_impedance,
     pd_only_cartesian_stiffness,
+    tip_stiffness,
 )
-from coupler.stiffness_fit import fit_stiffness, relative_error
+from coupler.redundancy import coupling_index, nullspace_impedance, nullspace_projector
+from coupler.stiffness_fit import fit_stiffness, relative_error, scaled_compliance_error
+from coupler.task_space import TaskSpace
 
 __all__ = [
+    "TaskSpace",
     "cartesian_inertia",
+    "coupling_index",
     "critical_damping",
     "fit_stiffness",
     "joint_impedance",
+    "nullspace_impedance",
+    "nullspace_projector",
     "pd_only_cartesian_stiffness",
     "relative_error",
+    "scaled_compliance_error",
+    "tip_stiffness",
 ]

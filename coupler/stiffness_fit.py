@@ -33,3 +33,20 @@ def fit_stiffness(displacements: np.ndarray, forces: np.ndarray, intercept: bool
 def relative_error(K_eff: np.ndarray, K_ref: np.ndarray) -> float:
     """||K_eff - K_ref||_F / ||K_ref||_F."""
     return float(np.linalg.norm(K_eff - K_ref) / np.linalg.norm(K_ref))
+
+
+def scaled_compliance_error(K_eff: np.ndarray, K_ref: np.ndarray, K_scale: np.ndarray) -> float:
+    """Relative compliance error with every coordinate in the units of its desired stiffness.
+
+    ||W (K_eff^-1 - K_ref^-1) W|| / ||W K_ref^-1 W||, W = diag(K_scale)^1/2: the
+    displacement per force, made dimensionless so that metres per newton and
+    radians per newton metre count alike.
+
+    Args:
+        K_eff: Fitted stiffness, shape (m, m).
+        K_ref: Predicted stiffness, shape (m, m).
+        K_scale: Desired stiffness (its diagonal is used), shape (m, m).
+    """
+    W = np.diag(np.sqrt(np.diag(np.asarray(K_scale, dtype=float))))
+    C_eff, C_ref = W @ np.linalg.inv(K_eff) @ W, W @ np.linalg.inv(K_ref) @ W
+    return float(np.linalg.norm(C_eff - C_ref) / np.linalg.norm(C_ref))

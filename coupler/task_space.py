@@ -14,8 +14,10 @@ A task coordinate is one of:
   Jacobian of a redundant arm square (paper, end of section 4); Jacobian row
   e_i; no end-effector wrench loads it.
 
-Displacements between two poses use the geodesic for rotations (rotation
-vector of R_a R_b^T), so they do not depend on R_ref.
+``TaskSpace.error`` (Newton steps, eq. 41) takes rotations along the geodesic,
+log(R_a R_b^T); ``difference`` subtracts component by component, which is the
+geodesic to second order when both rotations are small from R_ref (the
+experiments put R_ref at their own equilibrium for that reason).
 """
 
 from __future__ import annotations

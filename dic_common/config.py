@@ -130,7 +130,8 @@ class SystemConfig:
         for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
                      "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm", "acceleration_filter_s"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value)
+                                                                                     and value > 0):
                 raise ConfigError(f"{name} must be a positive number, got {value!r}")
         if not (math.isfinite(self.torque_kp) and self.torque_kp >= 0):
             raise ConfigError(f"torque_kp must be >= 0, got {self.torque_kp!r}")
@@ -149,6 +150,10 @@ class SystemConfig:
                               f"{', '.join(REDUNDANCY)}")
         if self.redundancy == "nullspace" and spec.extra is None:
             raise ConfigError(f"redundancy 'nullspace' needs a redundant arm; {self.robot} has no extra coordinate")
+        if self.redundancy == "nullspace" and self.inertia is not None and spec.extra is not None \
+                and self.inertia[spec.task.index(spec.extra)] != 0:
+            raise ConfigError(f"inertia on {spec.extra} has no meaning under redundancy 'nullspace' (the coordinate "
+                              "is not controlled); give it 0")
         if self.path is not None and self.path not in ("line", "circle"):
             raise ConfigError(f"path {self.path!r} is not a shape; valid: line, circle")
         for name in ("path_amplitude_m", "path_period_s"):

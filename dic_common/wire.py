@@ -16,7 +16,7 @@ import msgpack
 
 from dic_common.errors import WireError
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2  # 2: angle carries ddq, gain rows carry inertia_row
 MAX_STEP = 2**62
 
 

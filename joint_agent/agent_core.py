@@ -156,7 +156,9 @@ class AgentCore:
                     del buf[old]
         i = self.joint
         for j in self.samples:
-            age = (k - self.held_k[j]) * self.cfg.dt
+            # A sample older than a refresh should be (a peer missed, allow_missing) is not carried
+            # further: extrapolation stops at the age a sample has just before the next refresh.
+            age = min(k - self.held_k[j], self.R + self.L) * self.cfg.dt
             if self.hold == "second":
                 self.q[j] = extrapolate_peer(self.held_q[j], self.held_dq[j], age, self.ddq[j])
                 self.dq[j] = extrapolate_peer_velocity(self.held_dq[j], self.ddq[j], age)

@@ -257,6 +257,10 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
     spec = get_robot(cfg.robot)
     if not args.max_condition > 1.0:
         raise DicError(f"--max-condition must be > 1, got {args.max_condition:g}")
+    for flag, given in (("--redundancy nullspace", cfg.redundancy != "augmented"), ("--inertia", cfg.inertia),
+                        ("--peer-hold", cfg.peer_hold != "zero"), ("--no-decoupler", not cfg.decoupler)):
+        if given:
+            raise DicError(f"{flag} does not apply to optimize-posture: it searches postures of the augmented task")
     choice = optimize_posture(ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective,
                               max_condition=args.max_condition)
     extra = spec.extra or "extra"

@@ -9,7 +9,7 @@ import numpy as np
 from coupler.impedance import joint_impedance
 from coupler.linearization import incremental_equilibrium
 from coupler.path import PathSpec
-from coupler.redundancy import nullspace_impedance
+from coupler.redundancy import nullspace_impedance, nullspace_projector
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.wire import GainRow
@@ -84,11 +84,16 @@ def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
     """Eq. 41: theta_d,new = theta + J(theta)^-1 (x_d - x(theta)), x_d the task pose at q_d [rad].
 
     ``controlled`` restricts dx and J to those task coordinates (nullspace redundancy; J^-1 is then
-    the pseudo-inverse).
+    the pseudo-inverse, whose step has no self-motion component: the self-motion part of q_d - q is
+    added back, so the nullspace spring k_n N still pulls towards q_d).
     """
-    c = list(range(len(model.spec.task))) if controlled is None else list(controlled)
+    if controlled is None:
+        dx = model.task_error(model.task_pose(q_d), q)
+        return incremental_equilibrium(q, model.task_jacobian(q), dx)
+    c = list(controlled)
+    J = model.task_jacobian(q)[c]
     dx = model.task_error(model.task_pose(q_d), q)[c]
-    return incremental_equilibrium(q, model.task_jacobian(q)[c], dx)
+    return incremental_equilibrium(q, J, dx) + nullspace_projector(J) @ (np.asarray(q_d) - np.asarray(q))
 
 
 def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,

@@ -86,6 +86,10 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
                           f"{with_extra}")
     i_extra = spec.task.index(spec.extra)
     K_x = np.diag(stiffness)
+    cond0 = float(np.linalg.cond(model.task_jacobian(q0)))
+    if cond0 > max_condition:
+        raise ConfigError(f"cond(J) is already {cond0:.1f} at the start posture, above the bound {max_condition:g}: "
+                          "start elsewhere or raise the bound")
 
     def index_at(q: np.ndarray) -> float:
         return posture_objectives(model, q, K_x)[objective]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import replace
 from typing import Any
 
@@ -45,7 +46,33 @@ def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
         damping = default_damping(robot, stiffness, q0, inertia=overrides.get("inertia"))
     cfg = replace(probe, damping=tuple(damping))
     check_path_reachable(cfg)
+    warn_if_shaping_is_risky(cfg)
     return cfg
+
+
+# Largest added-to-own joint inertia measured stable with the 20 ms acceleration filter (docs/theory.md).
+MAX_STABLE_INERTIA_RATIO = 7.0
+
+
+def warn_if_shaping_is_risky(cfg: SystemConfig) -> float:
+    """Log a warning if inertia shaping asks a joint for more than it was measured to bear; return the ratio.
+
+    The ratio is max_i M_theta,ii / D_theta,ii at q0: added joint inertia over the joint's own (with rotor).
+    """
+    if cfg.inertia is None or not any(cfg.inertia):
+        return 0.0
+    from orchestrator.gain_schedule import Desired, added_joint_inertia
+
+    model = ArmModel(get_robot(cfg.robot))
+    q0 = np.array(cfg.q0)
+    ratio = float(np.max(np.diag(added_joint_inertia(model, Desired.from_config(cfg), q0))
+                         / np.diag(model.mass_matrix(q0))))
+    if ratio > MAX_STABLE_INERTIA_RATIO:
+        logging.getLogger("dic.config").warning(
+            "inertia shaping asks a joint for %.1f times its own inertia; above %.0f it was measured unstable "
+            "with a %.0f ms acceleration filter (docs/theory.md)", ratio, MAX_STABLE_INERTIA_RATIO,
+            1e3 * cfg.acceleration_filter_s)
+    return ratio
 
 
 def check_path_reachable(cfg: SystemConfig, samples: int = 50) -> None:

@@ -151,3 +151,17 @@ def test_peer_hold_fills_in_between_refreshes(hold, q_expected, dq_expected):
         core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
     assert core.q[1] == pytest.approx(q_expected, abs=1e-12)
     assert core.dq[1] == pytest.approx(dq_expected, abs=1e-12)
+
+
+def test_extrapolation_stops_when_a_peer_sample_is_missing():
+    """With allow_missing a stale sample is carried forward at most R + L steps, not without end."""
+    cfg, core = _core(peer_hold="second")
+    core.offer_row(_row(cfg, 1, 0))
+    core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
+    core.offer_angle(1, Angle(0, 0.0, -1.0, 2.0, 40.0))
+    core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0, 0.0))
+    for k in range(1, 200):  # peer 1 never sends again
+        core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0), allow_missing=True)
+    age = (cfg.decoupler_period_steps + cfg.peer_latency_steps) * cfg.dt
+    assert core.q[1] == pytest.approx(-1.0 + 2.0 * age + 0.5 * 40.0 * age**2)
+    assert core.stale_peer_steps > 0

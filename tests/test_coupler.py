@@ -10,6 +10,7 @@ from coupler import (
     joint_impedance,
     pd_only_cartesian_stiffness,
     relative_error,
+    scaled_compliance_error,
 )
 from coupler.task_space import TaskSpace, quat_to_phi, task_to_wrench, wrench_to_task
 
@@ -88,3 +89,15 @@ def test_task_wrench_round_trip():
     w = task_to_wrench(("x", "z", "phi"), np.array([1.0, 2.0, 3.0]))
     np.testing.assert_array_equal(w, [1.0, 0.0, 2.0, 0.0, 3.0, 0.0])
     np.testing.assert_array_equal(wrench_to_task(("x", "z", "phi"), w), [1.0, 2.0, 3.0])
+
+
+def test_scaled_compliance_error_weighs_translation_and_rotation_alike():
+    """A 10 % compliance error on a stiff translation counts as much as on a soft rotation."""
+    K_ref = np.diag([800.0, 40.0])
+    off_translation = np.diag([800.0 / 1.1, 40.0])
+    off_rotation = np.diag([800.0, 40.0 / 1.1])
+    e_t = scaled_compliance_error(off_translation, K_ref, K_ref)
+    e_r = scaled_compliance_error(off_rotation, K_ref, K_ref)
+    assert e_t == pytest.approx(e_r) and e_t == pytest.approx(0.1 / np.sqrt(2))
+    # Unscaled, the translation error would almost vanish beside the rotation's compliance.
+    assert relative_error(np.linalg.inv(off_translation), np.linalg.inv(K_ref)) < 0.01

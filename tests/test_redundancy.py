@@ -69,3 +69,31 @@ def test_the_schedule_uses_the_configured_hold():
                      redundancy="nullspace")
     with pytest.raises(ConfigError, match="valid: augmented, nullspace"):
         SystemConfig(robot="panda", stiffness=cfg.stiffness, damping=cfg.damping, q0=cfg.q0, redundancy="pinv")
+
+
+def test_eq41_under_the_nullspace_hold_keeps_the_self_motion_spring():
+    """The corrected equilibrium moves the task by dx and keeps q_d's self-motion offset for k_n N."""
+    from orchestrator.gain_schedule import corrected_equilibrium
+
+    model, q0, J, keep = _pose_jacobian("grla")
+    q = q0 + np.array([0.02, -0.03, 0.1, 0.05])
+    q_new = corrected_equilibrium(model, q0, q, tuple(keep))
+    J_q = model.task_jacobian(q)[keep]
+    N = nullspace_projector(J_q)
+    np.testing.assert_allclose(N @ (q_new - q), N @ (q0 - q), atol=1e-12)
+    np.testing.assert_allclose(J_q @ (q_new - q), model.task_error(model.task_pose(q0), q)[keep], atol=1e-12)
+    assert np.linalg.norm(N @ (q0 - q)) > 1e-3  # the case matters: there is a self-motion offset
+
+
+def test_gain_rows_carry_the_added_inertia_of_eq18():
+    """Each row's inertia_row is row i of J^T M_x J; zero rows without inertia shaping."""
+    from orchestrator.gain_schedule import gain_rows
+
+    cfg = resolve_config("panda", inertia=(2.0, 2.0, 2.0, 0.01, 0.01, 0.01, 0.05))
+    model = ArmModel(get_robot("panda"))
+    q0 = np.array(cfg.q0)
+    rows = gain_rows(model, Desired.from_config(cfg), q0, 1, 0, cfg.dt)
+    J = model.task_jacobian(q0)
+    np.testing.assert_allclose(np.array([r.inertia_row for r in rows]), J.T @ np.diag(cfg.inertia) @ J, atol=1e-12)
+    plain = gain_rows(model, Desired.from_config(resolve_config("panda")), q0, 1, 0, cfg.dt)
+    assert all(not any(r.inertia_row) for r in plain)

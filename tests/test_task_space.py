@@ -59,3 +59,12 @@ def test_phi_differences_wrap():
     """phi differences are taken the short way round."""
     ts = TaskSpace(("x", "phi"))
     np.testing.assert_allclose(ts.difference(np.array([0.0, 3.1]), np.array([0.0, -3.1])), [0.0, 6.2 - 2 * np.pi])
+
+
+def test_newton_error_is_the_geodesic_away_from_home():
+    """Away from R_ref the rotation error of task_error is what the w rows of J integrate to first order."""
+    model = ArmModel(get_robot("panda"))
+    q = np.array(model.spec.q0) + np.array([0.4, -0.3, 0.5, 0.3, -0.4, 0.3, 0.6])
+    dq = 1e-6 * np.array([1.0, -2.0, 0.5, 1.5, -1.0, 2.0, 0.7])
+    predicted = model.task_jacobian(q) @ dq
+    np.testing.assert_allclose(model.task_error(model.task_pose(q + dq), q), predicted, atol=1e-11)

@@ -6,12 +6,13 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from coupler.task_space import TaskSpace
 from dic_common.arm_model import ArmModel
 from dic_common.bus import BusOptions
 from dic_common.config import SystemConfig
@@ -27,13 +28,25 @@ def progress(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
+def run_task_space(cfg: SystemConfig) -> TaskSpace:
+    """The robot's task coordinates with rotations measured from the orientation at cfg.q0.
+
+    The experiments' displacements are differences of these values; with the
+    reference at the run's own equilibrium the rotations stay at the size of the
+    displacement (mrad), where the difference of rotation vectors is the
+    geodesic log(R_a R_b^T) to second order, whatever q0 the user chose.
+    """
+    model = ArmModel(get_robot(cfg.robot))
+    return replace(model.task_space, R_ref=model.ee_rotation(np.array(cfg.q0, dtype=float)))
+
+
 class Run:
     """Drives one experiment through a SystemClient; all times in simulation seconds."""
 
     def __init__(self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None],
                  timeout_s: float = 30.0) -> None:
         self.client, self.cfg = client, cfg
-        self.task_space = ArmModel(get_robot(cfg.robot)).task_space
+        self.task_space = run_task_space(cfg)
         self.task = self.task_space.names
         self.check = check  # raises if a part of the system has exited
         self.timeout_s = timeout_s

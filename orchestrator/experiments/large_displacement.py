@@ -45,6 +45,8 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
     i = spec.task.index(axis)
     model = ArmModel(spec)
+    if i not in model.task_space.loadable:
+        raise ConfigError(f"axis {axis!r} is a joint angle of {cfg.robot}: no end-effector wrench loads it")
     k_des = cfg.stiffness[i]
     # Loads the actuators cannot hold would measure saturation, not stiffness: skip them, say so.
     skipped: list[dict[str, Any]] = []

@@ -26,7 +26,7 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
-from orchestrator.experiments.harness import launched, progress
+from orchestrator.experiments.harness import launched, progress, run_task_space
 from orchestrator.resolve import check_path_reachable
 
 PROBE_DISPLACEMENT = 3e-3
@@ -68,15 +68,15 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
             runs[(decoupler, loaded)] = _record(replace(cfg, decoupler=decoupler), sub,
                                                 f"path ({shape}) on {cfg.robot}, {name}", force if loaded else None)
     x0 = model.task_pose(np.array(cfg.q0))
+    task_space = run_task_space(cfg)  # positions as the model's; rotations from the orientation at q0
     t0, t1 = cfg.path_start_s, cfg.path_start_s + cfg.path_period_s
     steps = sorted(k for k in runs[(True, False)] if t0 <= k * cfg.dt <= t1
                    and all(k in r for r in runs.values()))
     t = np.array([k * cfg.dt for k in steps])
 
     def poses(key: tuple[bool, bool]) -> np.ndarray:
-        return np.array([model.task_space.values_from_quat(np.array(runs[key][k][1].pos),
-                                                          np.array(runs[key][k][1].quat),
-                                                          np.array(runs[key][k][0].q)) for k in steps])
+        return np.array([task_space.values_from_quat(np.array(runs[key][k][1].pos), np.array(runs[key][k][1].quat),
+                                                     np.array(runs[key][k][0].q)) for k in steps])
 
     desired = np.array([x0[:2] + path_offset(shape, tk, cfg.path_amplitude_m, cfg.path_period_s, t0) for tk in t])
     free_on, load_on, free_pd, load_pd = (poses(k) for k in ((True, False), (True, True), (False, False),

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from coupler.impedance import pd_only_cartesian_stiffness
-from coupler.stiffness_fit import fit_stiffness, relative_error
+from coupler.stiffness_fit import fit_stiffness, relative_error, scaled_compliance_error
 from coupler.task_space import task_to_wrench
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
@@ -42,7 +42,7 @@ log = logging.getLogger("dic.experiment")
 
 PROBE_DISPLACEMENT = 3e-3  # target displacement per probe along its axis [m] or [rad]
 TOL_DECOUPLED = 0.01  # acceptance: ||K_eff - K_x|| / ||K_x||
-TOL_PD_ONLY = 0.02  # acceptance: ||K_eff^-1 - K_pd^-1|| / ||K_pd^-1|| (compliance: see _results)
+TOL_PD_ONLY = 0.02  # acceptance: scaled compliance error from the PD-only prediction (see _results)
 
 
 def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPLACEMENT,
@@ -138,7 +138,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 "K_eff": K_eff.tolist(),
                 "error_vs_desired": relative_error(K_eff, K_x),
                 "error_vs_pd_only_prediction": relative_error(K_eff, K_pd),
-                "compliance_error_vs_pd_only_prediction": relative_error(np.linalg.inv(K_eff), np.linalg.inv(K_pd)),
+                "compliance_error_vs_pd_only_prediction": scaled_compliance_error(K_eff, K_pd, K_x),
                 "error_vs_reference": relative_error(K_eff, ref),
                 "reference": "desired" if decoupler else "pd_only_prediction",
                 "baseline_settled": ok,
@@ -156,9 +156,10 @@ def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[st
     if "with_decoupler" in fits:
         checks.append(fits["with_decoupler"]["error_vs_desired"] < TOL_DECOUPLED)
     if "without_decoupler" in fits:
-        # The PD-only stiffness can be badly conditioned (cond 1e3 on panda): a stiffness fit then
-        # amplifies sub-percent displacement errors along its stiff directions, so the prediction
-        # is judged on what it predicts, the displacement per force (compliance).
+        # The PD-only stiffness can be badly conditioned (cond about 210 on panda): a stiffness fit
+        # then amplifies sub-percent displacement errors along its stiff directions, so the prediction
+        # is judged on what it predicts, the displacement per force (compliance), with each coordinate
+        # scaled by its desired stiffness so that translations and rotations count alike.
         checks.append(fits["without_decoupler"]["compliance_error_vs_pd_only_prediction"] < TOL_PD_ONLY)
     return {
         "experiment": "static-stiffness",

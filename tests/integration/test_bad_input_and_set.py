@@ -26,12 +26,13 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     put(keys.plant_wrench, msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, msgpack.packb({"force": [1e6, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, b"not msgpack at all")
-    put(keys.cmd(0), msgpack.packb([1, 0, 0.0, "x"]))
-    put(keys.sense(2), msgpack.packb([1, 10**9, 1e6, 0.0, 0.0, 0.0]))  # well-formed, but no such step
-    put(keys.angle(0), msgpack.packb([1, 10**9, 1e6, 0.0, 0.0, 0.0]))  # likewise
-    put(keys.gains(1), msgpack.packb({"v": 1, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
+    put(keys.cmd(0), msgpack.packb([2, 0, 0.0, "x"]))
+    put(keys.sense(2), msgpack.packb([2, 10**9, 1e6, 0.0, 0.0, 0.0]))  # well-formed, but no such step
+    put(keys.angle(0), msgpack.packb([2, 10**9, 1e6, 0.0, 0.0, 0.0]))  # likewise
+    put(keys.gains(1), msgpack.packb({"v": 2, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
                                        "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],
-                                       "q_d": [0.0, 0.0], "decoupler": True}))
+                                       "q_d": [0.0, 0.0], "decoupler": True, "dq_d": [0.0, 0.0],
+                                       "inertia_row": [0.0, 0.0]}))  # complete, but rows for 2 joints
     _advance(client)
     plant = client.stats("plant")
     assert plant["rejected"][keys.plant_wrench] == 3
@@ -39,7 +40,7 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     assert "finite" in plant["last_reason"][keys.plant_wrench] or "msgpack" in plant["last_reason"][keys.plant_wrench]
     assert plant["wrench"] == [0.0] * 6
     agent = client.stats("agent1")
-    assert agent["rejected"][keys.gains(1)] == 1
+    assert agent["rejected"][keys.gains(1)] == 1 and "3 elements" in agent["last_reason"][keys.gains(1)]
     assert agent["rejected"][keys.angle(0)] == 1 and "too far ahead" in agent["last_reason"][keys.angle(0)]
     assert agent["gains_version"] != 99
     agent2 = client.stats("agent2")
