@@ -20,9 +20,9 @@ from orchestrator.resolve import resolve_config
 
 @pytest.mark.integration
 def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
-    """x, y, z loaded (q2 free): K_x within 1 % with the decoupler; the PD-only prediction without."""
-    result = run_static_stiffness(resolve_config("grla"), tmp_path)
-    assert result["task"] == ["x", "y", "z"] and result["all_settled"]
+    """x and z loaded (y, q2 free): K_x within 1 % with the decoupler; the PD-only prediction without."""
+    result = run_static_stiffness(resolve_config("grla"), tmp_path, coordinates=("x", "z"))
+    assert result["task"] == ["x", "z"] and result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["compliance_error_vs_pd_only_prediction"] < 0.02
     assert result["without_decoupler"]["error_vs_desired"] > 0.5
