@@ -9,10 +9,14 @@ from orchestrator.resolve import resolve_config
 
 
 @pytest.mark.integration
-@pytest.mark.parametrize("robot", ["planar2r", "planar3r"])
-def test_static_stiffness_with_and_without_decoupler(robot, tmp_path):
-    """With the decoupler K_eff is within 1 % of K_x; without, within 2 % of J^-T diag(Z) J^-1."""
-    result = run_static_stiffness(resolve_config(robot), tmp_path)
+@pytest.mark.parametrize("robot, coordinates", [("planar2r", None), ("planar3r", ("x", "phi"))])
+def test_static_stiffness_with_and_without_decoupler(robot, coordinates, tmp_path):
+    """With the decoupler K_eff is within 1 % of K_x; without, within 2 % of J^-T diag(Z) J^-1.
+
+    planar3r is probed along x and phi only (a force and a torque) to keep the suite short; the
+    full 3x3 is measured by `dic experiment static-stiffness` and the report.
+    """
+    result = run_static_stiffness(resolve_config(robot), tmp_path, coordinates=coordinates)
     assert result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["error_vs_pd_only_prediction"] < 0.02
