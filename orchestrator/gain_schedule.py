@@ -87,13 +87,12 @@ def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
     the pseudo-inverse, whose step has no self-motion component: the self-motion part of q_d - q is
     added back, so the nullspace spring k_n N still pulls towards q_d).
     """
-    if controlled is None:
-        dx = model.task_error(model.task_pose(q_d), q)
-        return incremental_equilibrium(q, model.task_jacobian(q), dx)
-    c = list(controlled)
+    c = list(range(len(model.spec.task))) if controlled is None else list(controlled)
     J = model.task_jacobian(q)[c]
-    dx = model.task_error(model.task_pose(q_d), q)[c]
-    return incremental_equilibrium(q, J, dx) + nullspace_projector(J) @ (np.asarray(q_d) - np.asarray(q))
+    q_new = incremental_equilibrium(q, J, model.task_error(model.task_pose(q_d), q)[c])
+    if controlled is None:
+        return q_new
+    return q_new + nullspace_projector(J) @ (np.asarray(q_d) - np.asarray(q))
 
 
 def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,

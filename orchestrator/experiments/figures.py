@@ -18,6 +18,13 @@ def _pyplot() -> Any:
     return plt
 
 
+def _save(plt: Any, fig: Any, path: Path) -> None:
+    """Lay out, write the PNG and free the figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 ANGLES = ("phi", "rx", "ry", "rz")  # task coordinates that are rotations [rad]
 
 
@@ -60,9 +67,7 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(f"{result['robot']}: force against displacement (cf. Doyon et al. figs. 4-5)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path)
 
 
 def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray,
@@ -87,9 +92,7 @@ def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarr
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("time after the step [s]")
     fig.suptitle(f"{result['robot']}: step force along {result['axis']} (cf. Doyon et al. figs. 6-7)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path)
 
 
 def plot_large_displacement(result: dict[str, Any], path: Path) -> None:
@@ -111,9 +114,7 @@ def plot_large_displacement(result: dict[str, Any], path: Path) -> None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(f"{result['robot']}: stiffness error of large displacements (section 4)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path)
 
 
 def result_axis(result: dict[str, Any]) -> int:
@@ -152,9 +153,7 @@ def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measur
     ax.grid(alpha=0.3)
     fig.suptitle(f"{result['robot']}: equilibrium along a {result['shape']}, rescheduled at "
                  f"{result['schedule_rate_hz']:g} Hz")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path)
 
 
 def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
@@ -179,6 +178,4 @@ def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     ax.set_title(f"{result['robot']}: how slow may the decoupler be?", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(plt, fig, path)

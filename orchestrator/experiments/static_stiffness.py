@@ -66,14 +66,15 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
     return np.array(probes)
 
 
-def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = None) -> tuple[int, ...]:
+def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = None,
+                       model: ArmModel | None = None) -> tuple[int, ...]:
     """Task indices the experiment loads and fits: controlled and loadable by an end-effector wrench.
 
     ``coordinates`` narrows them to those names (all by default); ConfigError names the valid ones
     if a requested coordinate cannot be probed.
     """
     spec = get_robot(cfg.robot)
-    loadable = ArmModel(spec).task_space.loadable
+    loadable = (model or ArmModel(spec)).task_space.loadable
     valid = tuple(i for i in cfg.controlled_task if i in loadable)
     if coordinates is None:
         return valid
@@ -95,7 +96,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     q0 = np.array(cfg.q0)
-    L = probed_coordinates(cfg, coordinates)
+    L = probed_coordinates(cfg, coordinates, model)
     J_L = model.task_jacobian(q0)[list(L)]
     K_theta, _ = joint_gains(model, Desired.from_config(cfg), q0)
     K_x = np.diag([cfg.stiffness[i] for i in L])
@@ -143,7 +144,8 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                 "reference": "desired" if decoupler else "pd_only_prediction",
                 "baseline_settled": ok,
             }
-    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0, coordinates)
+    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0,
+                      [spec.task[i] for i in L])
     _write(out_dir, cfg, result)
     _print_summary(result)
     return result
@@ -151,7 +153,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
 
 def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[str, Any],
              samples: list[dict[str, Any]], codes: dict[str, int], wall_s: float,
-             coordinates: tuple[str, ...] | None = None) -> dict[str, Any]:
+             probed: list[str]) -> dict[str, Any]:
     checks = []
     if "with_decoupler" in fits:
         checks.append(fits["with_decoupler"]["error_vs_desired"] < TOL_DECOUPLED)
@@ -164,7 +166,7 @@ def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[st
     return {
         "experiment": "static-stiffness",
         "robot": cfg.robot,
-        "task": [get_robot(cfg.robot).task[i] for i in probed_coordinates(cfg, coordinates)],
+        "task": probed,
         "redundancy": cfg.redundancy,
         "task_all": list(get_robot(cfg.robot).task),
         "q0": list(cfg.q0),

@@ -46,11 +46,11 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     if axis not in spec.task:
         raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
     i_axis = spec.task.index(axis)
-    if i_axis not in ArmModel(spec).task_space.loadable:
+    model = ArmModel(spec)
+    if i_axis not in model.task_space.loadable:
         raise ConfigError(f"axis {axis!r} is a joint angle of {cfg.robot}: no end-effector wrench steps it")
     cfg = replace(cfg, state_rate_hz=cfg.rate_hz)  # ground truth every step: the onset is exact
     out_dir.mkdir(parents=True, exist_ok=True)
-    model = ArmModel(spec)
     q0 = np.array(cfg.start_posture)
     J = model.task_jacobian(q0)
     D_x = cartesian_inertia(J, model.mass_matrix(q0))
