@@ -15,7 +15,7 @@ from coupler.path import PathSpec
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 
-MODES = ("lockstep",)
+MODES = ("lockstep", "realtime")
 REDUNDANCY = ("augmented", "nullspace")
 PEER_HOLDS = ("zero", "first", "second")
 # Upper bounds of the task impedance, so that J^T K J stays within the gain rows' bound (wire.MAX_GAIN)
@@ -37,7 +37,8 @@ class SystemConfig:
         q0: Equilibrium in [rad], shape (n,); also the start posture unless q_start is set.
         q_start: Posture the plant starts in [rad], shape (n,); None means q0.
         decoupler: Whether agents add the off-diagonal terms (eq. 8, second term).
-        mode: Stepping mode; only ``"lockstep"`` so far.
+        mode: ``"lockstep"`` (the plant waits for every command; reproducible bit for bit)
+            or ``"realtime"`` (the plant steps on the wall clock and never waits).
         rate_hz: Control rate of the agents' PD and torque loops, [Hz].
         physics_rate_hz: MuJoCo integration rate, an integer multiple of rate_hz.
         decoupler_rate_hz: Rate at which agents publish their angle and refresh the
@@ -73,6 +74,8 @@ class SystemConfig:
         torque_ki_per_s: Integral gain of the inner torque loop [1/s].
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
+        impairments: Link impairments, as bus.impairments.Rule dicts, applied in order.
+        seed: Seed of every impairment's random draws (one generator per link).
     """
 
     robot: str
@@ -109,6 +112,8 @@ class SystemConfig:
     torque_ki_per_s: float = 1000.0
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
+    impairments: tuple[dict[str, Any], ...] = ()
+    seed: int = 0
 
     def __post_init__(self) -> None:
         spec = get_robot(self.robot)
@@ -161,6 +166,20 @@ class SystemConfig:
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)!r}")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        for rule in self.impairment_rules:
+            for what, index in (("joint", rule.src), ("joint", rule.dst)):
+                if index is not None and not 0 <= index < n:
+                    raise ConfigError(f"impairment on {rule.link} names {what} {index}, which {self.robot} does not "
+                                      f"have; valid: 0..{n - 1} or *")
+
+    @property
+    def impairment_rules(self) -> tuple[Any, ...]:
+        """The impairments as bus.impairments.Rule values (checked)."""
+        from bus.impairments import Rule
+
+        return tuple(Rule.from_dict(d) for d in self.impairments)
 
     @property
     def controlled_task(self) -> tuple[int, ...]:
@@ -205,6 +224,16 @@ class SystemConfig:
         return round(self.rate_hz / self.schedule_rate_hz)
 
     @property
+    def schedule_lead_steps(self) -> int:
+        """Steps between the posture sample a gain row is computed from and the step it applies.
+
+        Half a schedule period, rounded down to whole decoupler periods (angles are
+        only published every decoupler period), and at least one decoupler period.
+        """
+        R, S = self.decoupler_period_steps, self.schedule_period_steps
+        return max(R, (S // 2) // R * R)
+
+    @property
     def state_period_steps(self) -> int:
         """Control steps between two ``plant/state`` messages."""
         return max(1, int(self.rate_hz // self.state_rate_hz))
@@ -220,6 +249,7 @@ class SystemConfig:
         for key in ("stiffness", "damping", "q0", "q_start", "inertia"):
             if d[key] is not None:
                 d[key] = list(d[key])
+        d["impairments"] = [dict(r) for r in self.impairments]
         return d
 
     @classmethod
@@ -236,6 +266,8 @@ class SystemConfig:
             for key in ("stiffness", "damping", "q0", "q_start", "inertia"):
                 if values.get(key) is not None:
                     values[key] = tuple(float(v) for v in values[key])
+            if "impairments" in values:
+                values["impairments"] = tuple(dict(r) for r in values["impairments"])
             return cls(**values)
         except (TypeError, ValueError) as exc:
             if isinstance(exc, ConfigError):

@@ -49,7 +49,7 @@ class Keys:
         """Agent ``joint`` -> plant: actuator command for one step."""
         return f"{self.prefix}/joint/{joint}/cmd"
 
-    def angle(self, joint: int) -> str:
+    def angle(self, joint: int | str) -> str:
         """Agent ``joint`` -> peers and orchestrator, at the decoupler rate."""
         return f"{self.prefix}/joint/{joint}/angle"
 
@@ -61,9 +61,34 @@ class Keys:
         """Queryable of one process's counters (rejected messages and reasons)."""
         return f"{self.prefix}/stats/{part}"
 
+    def final_stats(self, part: str) -> str:
+        """A part's final statistics, published once as it stops."""
+        return f"{self.prefix}/stats/{part}/final"
+
     def alive(self, part: str) -> str:
         """Liveliness token of one process, declared once its subscriptions are in place."""
         return f"{self.prefix}/alive/{part}"
+
+    def link_of(self, key: str, receiver: str) -> tuple[str, int | None, int | None] | None:
+        """The impairable link a received key belongs to: (link, src, dst), or None.
+
+        Per-joint links (sense, cmd, gains) name the joint in ``src``; angle links
+        name sending and receiving joints. Angles received by the orchestrator are
+        not impaired (the orchestrator is scheduling, not control).
+        """
+        parts = key[len(self.prefix) + 1:].split("/") if key.startswith(self.prefix + "/") else []
+        if len(parts) == 3 and parts[0] == "joint" and parts[1].isdigit():
+            joint, kind = int(parts[1]), parts[2]
+            if kind in ("sense", "cmd", "gains"):
+                return kind, joint, None
+            if kind == "angle" and receiver.startswith("agent") and receiver[5:].isdigit():
+                return "angle", joint, int(receiver[5:])
+            return None
+        if parts == ["plant", "wrench"]:
+            return "wrench", None, None
+        if parts in (["plant", "state"], ["plant", "ee"]):
+            return "state", None, None
+        return None
 
     @property
     def stats_all(self) -> str:

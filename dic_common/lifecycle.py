@@ -8,14 +8,13 @@ import threading
 import time
 from collections.abc import Callable
 from types import FrameType
+from typing import Any
 
-import zenoh
-
-from dic_common.bus import query_one
+from bus.interface import Bus
 from dic_common.config import SystemConfig
 from dic_common.errors import BusTimeout, ConfigError, WireError
 from dic_common.keys import Keys
-from dic_common.wire import decode_map
+from dic_common.wire import decode_map, encode_map
 
 log = logging.getLogger("dic")
 
@@ -37,13 +36,14 @@ def install_signal_handlers() -> None:
     signal.signal(signal.SIGINT, handler)
 
 
-def fetch_config(session: zenoh.Session, keys: Keys, timeout_s: float, part: str) -> SystemConfig:
+def fetch_config(bus: Bus, keys: Keys, timeout_s: float, part: str) -> SystemConfig:
     """Ask the orchestrator for the resolved configuration, retrying until ``timeout_s``."""
     deadline = time.monotonic() + timeout_s
     next_note = time.monotonic() + 2.0
     while True:
-        payload = query_one(session, keys.config, timeout_s=0.5)
-        if payload is not None:
+        replies = bus.query(keys.config, timeout_s=0.5)
+        if replies:
+            payload = replies[0].payload
             try:
                 return SystemConfig.from_dict(decode_map(payload, "config"))
             except (ConfigError, WireError) as exc:
@@ -84,3 +84,30 @@ class Watchdog:
     def stop(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
+
+
+def setup_logging(part: str, level: str = "INFO") -> None:
+    """One log format for every process: time, part, level, message."""
+    logging.basicConfig(level=level, format=f"%(asctime)s {part} %(levelname)s %(message)s")
+
+
+def write_stats(bus: Bus, keys: Keys, part: str, snapshot: dict[str, Any]) -> None:
+    """Publish a part's final statistics on ``stats/<part>/final`` (``dic up --stats-json`` collects them)."""
+    try:
+        pub = bus.publisher(keys.final_stats(part))
+        pub.put(encode_map(_plain(snapshot)))
+        time.sleep(0.1)  # let it reach subscribers before the session closes
+        pub.undeclare()
+    except Exception:  # statistics must never turn a clean stop into a crash
+        log.exception("%s: could not publish its final statistics", part)
+
+
+def _plain(obj: Any) -> Any:
+    """Statistics as msgpack-able plain data (objects with ``snapshot()`` are replaced by it)."""
+    if hasattr(obj, "snapshot"):
+        return _plain(obj.snapshot())
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    return obj

@@ -1,15 +1,18 @@
-"""One joint agent's logic with no I/O: what it needs at step k, and its command.
+"""One joint agent's logic with no I/O and no clock: what step k needs, and its command.
 
-Lockstep semantics, all counted in control steps k (see docs/design.md):
-- the agent publishes its own angle at every k with k % R == 0 (R = decoupler period);
-- at a step k with (k - L) % R == 0 and k >= L (L = peer latency) it refreshes its
-  held copy of every peer's angle with the sample published at step k - L, and
-  holds it until the next refresh; before the first refresh it holds the start posture at rest;
-  with ``peer_hold`` "first" a held angle is carried forward with its velocity
-  to the current step, with "second" angle and velocity with its acceleration too;
-- the orchestrator's row with k_apply = k is required at every k % S == 0, k > 0
-  (S = schedule period); rows with k_apply <= k are applied in order.
-So the data each step uses are fixed by k alone, whatever the wall clock does.
+Everything is counted in the plant's control steps k (see docs/design.md):
+- the agent's angle is published every R steps (R = decoupler period); each
+  sample carries the step of the sensing it was measured at;
+- at step k the decoupler uses, for each peer, the newest sample received whose
+  step s satisfies s + L <= k (L = the lockstep peer latency, 1 step), and holds
+  it until a newer one; before the first it holds the start posture at rest.
+  With ``peer_hold`` "first" a held angle is carried forward with its velocity,
+  with "second" angle and velocity with its acceleration too;
+- gain rows apply in (k_apply, version) order once k >= k_apply.
+
+What a lockstep step must wait for is ``needs(k)``; whether a need has been met
+by a message that an impairment dropped or delays is for the caller to decide
+(it sees the bus), so this class never waits and never looks at a clock.
 """
 
 from __future__ import annotations
@@ -18,7 +21,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from dic_common.config import SystemConfig
-from dic_common.errors import WireError
 from dic_common.wire import Angle, Command, GainRow, Sense
 from joint_agent.control_law import (
     extrapolate_peer,
@@ -33,20 +35,20 @@ from joint_agent.control_law import (
 
 @dataclass(frozen=True)
 class Need:
-    """Something the agent must receive before it can compute step k."""
+    """Something a lockstep step waits for: the message stamped ``step`` (or later) from ``joint``."""
 
-    kind: str  # "gains" or "angle"
-    step: int  # k_apply for gains, the sample step for angles
-    joint: int  # whose (own index for gains)
+    kind: str  # "gains" (stamped with its basis step) or "angle" (stamped with its sample step)
+    step: int
+    joint: int  # whose: own index for gains
 
     def describe(self) -> str:
         if self.kind == "gains":
-            return f"gain row for step {self.step}"
+            return f"gain row computed at step {self.step}"
         return f"angle of joint {self.joint} from step {self.step}"
 
 
 class AgentCore:
-    """State of agent ``joint``: held peer angles, gain rows, torque-loop integral."""
+    """State of agent ``joint``: received peer samples, gain rows, torque-loop integral."""
 
     def __init__(
         self,
@@ -54,6 +56,7 @@ class AgentCore:
         joint: int,
         gravity: Callable[[Sequence[float]], float],
         u_max: float,
+        peer_delay_allowance_steps: int = 0,
     ) -> None:
         self.cfg = cfg
         self.joint = joint
@@ -63,20 +66,24 @@ class AgentCore:
         self.R = cfg.decoupler_period_steps
         self.S = cfg.schedule_period_steps
         self.L = cfg.peer_latency_steps
+        self.lead = cfg.schedule_lead_steps
+        # Extrapolation stops at the age a sample has just before its successor is due.
+        self.max_age_steps = self.R + self.L + peer_delay_allowance_steps
         self.q = list(cfg.start_posture)
         self.dq = [0.0] * self.n
         self.ddq = [0.0] * self.n  # own: filtered estimate; peers: as last received
         self.last_own_dq: float | None = None
-        # Last peer sample: angle [rad], velocity [rad/s], its step; self.q/self.dq hold what step k uses.
+        self.last_sense: Sense | None = None
+        # Last peer sample used: angle [rad], velocity [rad/s], its step; self.q/self.dq hold what step k uses.
         self.held_q = list(cfg.start_posture)
-        self.held_k = [0] * self.n
+        self.held_k = [-1] * self.n  # -1: no sample yet (the start posture at rest is held)
         self.hold = cfg.peer_hold
         self.held_dq = [0.0] * self.n
         self.row: GainRow | None = None
         self.pending: list[GainRow] = []
         self.samples: dict[int, dict[int, Angle]] = {j: {} for j in range(self.n) if j != joint}
         self.integral = 0.0
-        self.stale_peer_steps = 0
+        self.stale_peer_steps = 0  # (step, peer) pairs whose decoupler used a sample older than scheduled
 
     # --- inputs ------------------------------------------------------------------
 
@@ -93,72 +100,69 @@ class AgentCore:
         self.pending.append(row)
         self.pending.sort(key=lambda r: (r.k_apply, r.version))
 
-    def offer_angle(self, peer: int, angle: Angle, current_k: int | None = None) -> None:
-        """File a peer's angle sample (peer != own joint).
-
-        Raises WireError for a sample too far ahead of ``current_k`` (the last step
-        computed) to be real in lockstep, so a bogus one can neither be used
-        nor grow the buffer.
-        """
-        if current_k is not None and angle.k > current_k + self.R + self.L:
-            raise WireError(f"angle of joint {peer} for step {angle.k}, too far ahead of step {current_k}")
+    def offer_angle(self, peer: int, angle: Angle) -> None:
+        """File a peer's angle sample (peer != own joint); older than the one in use: ignored."""
         buf = self.samples.get(peer)
-        if buf is not None:
+        if buf is not None and angle.k > self.held_k[peer]:
             buf[angle.k] = angle
 
     # --- what step k needs -----------------------------------------------------------
 
-    def peer_sample_step(self, k: int) -> int | None:
-        """Step of the peer samples refreshed at k, or None if k is no refresh step."""
+    def scheduled_sample_step(self, k: int) -> int | None:
+        """Step of the newest peer sample that step k should use, or None before the first."""
         s = k - self.L
-        return s if s >= 0 and s % self.R == 0 else None
+        return None if s < 0 else (s // self.R) * self.R
+
+    def has_sample(self, peer: int, step: int) -> bool:
+        return self.held_k[peer] >= step or any(s >= step for s in self.samples[peer])
+
+    def has_row_for(self, k: int) -> bool:
+        return (self.row is not None and self.row.k_apply == k) or any(r.k_apply == k for r in self.pending)
 
     def needs(self, k: int) -> list[Need]:
-        """What is still missing to compute step k (empty when ready)."""
+        """What has not been received that step k should use (empty when ready)."""
         missing: list[Need] = []
-        has_apply_k = any(r.k_apply == k for r in self.pending) or (
-            self.row is not None and self.row.k_apply == k)
         if self.row is None and not any(r.k_apply <= k for r in self.pending):
-            missing.append(Need("gains", k, self.joint))
-        elif k > 0 and k % self.S == 0 and not has_apply_k:
-            missing.append(Need("gains", k, self.joint))
-        s = self.peer_sample_step(k)
+            missing.append(Need("gains", 0, self.joint))
+        elif k > 0 and k % self.S == 0 and not self.has_row_for(k):
+            missing.append(Need("gains", k - self.lead, self.joint))
+        s = self.scheduled_sample_step(k)
         if s is not None:
-            missing.extend(Need("angle", s, j) for j, buf in self.samples.items() if s not in buf)
+            missing.extend(Need("angle", s, j) for j in self.samples if not self.has_sample(j, s))
         return missing
+
+    def has_gains(self, k: int) -> bool:
+        """Whether a row can be in force at step k (without one no command can be computed)."""
+        return self.row is not None or any(r.k_apply <= k for r in self.pending)
 
     # --- one control step ------------------------------------------------------------
 
-    def step(self, sense: Sense, allow_missing: bool = False) -> tuple[Command, Angle | None]:
-        """Compute step ``sense.k``: the command, and the angle to publish if it is due.
+    def _refresh_peers(self, k: int) -> None:
+        expected = self.scheduled_sample_step(k)
+        for j, buf in self.samples.items():
+            usable = [s for s in buf if s + self.L <= k]
+            if usable:
+                s = max(usable)
+                sample = buf[s]
+                self.held_q[j], self.held_dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
+                self.ddq[j] = sample.ddq
+                for old in [old for old in buf if old <= s]:
+                    del buf[old]
+            if expected is not None and self.held_k[j] < expected:
+                self.stale_peer_steps += 1
 
-        ``allow_missing`` proceeds with held values when a need was not met in
-        time (counted in ``stale_peer_steps``); the row must be there regardless.
-        """
+    def step(self, sense: Sense) -> Command:
+        """The command for the sensing of step ``sense.k``; raises RuntimeError if no row was ever received."""
         k = sense.k
         while self.pending and self.pending[0].k_apply <= k:
             self.row = self.pending.pop(0)
         row = self.row
         if row is None:
             raise RuntimeError(f"joint {self.joint} has no gain row at step {k}")
-        s = self.peer_sample_step(k)
-        if s is not None:
-            for j, buf in self.samples.items():
-                sample = buf.get(s)
-                if sample is None:
-                    if not allow_missing:
-                        raise RuntimeError(f"joint {self.joint}: angle of joint {j} from step {s} missing")
-                    self.stale_peer_steps += 1
-                    continue
-                self.held_q[j], self.held_dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
-                self.ddq[j] = sample.ddq
-                for old in [old for old in buf if old <= s]:
-                    del buf[old]
+        self._refresh_peers(k)
         i = self.joint
         for j in self.samples:
-            # A sample older than a refresh should be (a peer missed, allow_missing) is not carried
-            # further: extrapolation stops at the age a sample has just before the next refresh.
-            age = min(k - self.held_k[j], self.R + self.L) * self.cfg.dt
+            age = min(k - self.held_k[j], self.max_age_steps) * self.cfg.dt
             if self.hold == "second":
                 self.q[j] = extrapolate_peer(self.held_q[j], self.held_dq[j], age, self.ddq[j])
                 self.dq[j] = extrapolate_peer_velocity(self.held_dq[j], self.ddq[j], age)
@@ -172,6 +176,7 @@ class AgentCore:
             self.ddq[i] = filtered_acceleration(self.ddq[i], sense.dq, self.last_own_dq, self.cfg.dt,
                                                 self.cfg.acceleration_filter_s)
         self.last_own_dq = sense.dq
+        self.last_sense = sense
         q_d: Sequence[float] = row.q_d
         dq_d: Sequence[float] | None = None
         if any(row.dq_d):
@@ -184,5 +189,9 @@ class AgentCore:
             tau_cmd += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
-        angle = Angle(k, sense.t, sense.q, sense.dq, self.ddq[i]) if k % self.R == 0 else None
-        return Command(k, sense.t, u), angle
+        return Command(k, sense.t, u)
+
+    def own_angle(self) -> Angle | None:
+        """This joint's newest sample (step, time, angle, velocity, acceleration), or None before any sensing."""
+        s = self.last_sense
+        return None if s is None else Angle(s.k, s.t, s.q, s.dq, self.ddq[self.joint])

@@ -127,16 +127,6 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
     ]
 
 
-def schedule_lead_steps(cfg: SystemConfig) -> int:
-    """Steps between the posture sample a row is computed from and the step it applies.
-
-    Half a schedule period, rounded down to whole decoupler periods (angles are
-    only published every decoupler period), and at least one decoupler period.
-    """
-    R, S = cfg.decoupler_period_steps, cfg.schedule_period_steps
-    return max(R, (S // 2) // R * R)
-
-
 def basis_step(cfg: SystemConfig, k_apply: int) -> int:
     """The step whose posture the row applying at ``k_apply`` (a multiple of S, > 0) uses."""
-    return k_apply - schedule_lead_steps(cfg)
+    return k_apply - cfg.schedule_lead_steps

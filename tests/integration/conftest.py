@@ -2,9 +2,9 @@
 
 import pytest
 
-from dic_common.bus import BusOptions
-from orchestrator.client import SystemClient
-from orchestrator.launcher import free_tcp_endpoint, launch
+from bus.zenoh_bus import BusOptions
+from launching.client import SystemClient
+from launching.launcher import free_tcp_endpoint, launch
 from orchestrator.resolve import resolve_config
 
 

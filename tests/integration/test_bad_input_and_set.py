@@ -22,7 +22,7 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     """Malformed wrench, gain row, command, and impossible steps are refused with a reason; the arm keeps running."""
     cfg, system, client, _ = running_system
     keys = Keys(cfg.arm)
-    put = client.session.put
+    put = client.bus.session.put
     put(keys.plant_wrench, msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, msgpack.packb({"force": [1e6, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, b"not msgpack at all")
@@ -58,7 +58,7 @@ def test_set_switches_the_decoupler_and_refuses_bad_values(running_system):
     client.wait_pair(reply["effective_k"] + 10, 60)
     for i in range(3):
         assert client.stats(f"agent{i}")["decoupler"] is False
-    res = subprocess.run([sys.executable, "-m", "orchestrator.cli", "set", "--connect", endpoint,
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "set", "--connect", endpoint,
                           "--stiffness", "1,2"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 2
     assert "stiffness needs 3 values (x, z, phi), got 2" in res.stderr
@@ -75,7 +75,7 @@ def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system):
     time.sleep(0.5)
     assert client.wait_pair(0, 10)[0].k - stalled < 50  # lockstep waits for the missing agent
     system.procs["agent1"] = subprocess.Popen(
-        [sys.executable, "-m", "orchestrator.cli", "agent", "--joint", "1", "--connect", endpoint],
+        [sys.executable, "-m", "dic_cli.main", "agent", "--joint", "1", "--connect", endpoint],
         stdout=open(system.log_file.name, "ab"), stderr=subprocess.STDOUT)
     k = _advance(client, 500)
     assert k >= stalled + 500

@@ -7,9 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from orchestrator.launcher import free_tcp_endpoint
+from launching.launcher import free_tcp_endpoint
 
-DIC = [sys.executable, "-m", "orchestrator.cli"]
+DIC = [sys.executable, "-m", "dic_cli.main"]
 
 
 def dic(*args, timeout=120):
@@ -70,11 +70,11 @@ def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
     assert a.shape == b.shape == (601, 10)
     assert np.ptp(a[:, 1:4], axis=0).max() > 0.02  # the arm really moved towards q0
     assert np.array_equal(a, b)
-    # The same pieces stepped in one process, without any bus, give the same bits.
-    from orchestrator.local_sim import LocalSystem
+    # The same parts in one process, on the in-memory bus, give the same bits.
+    from launching.in_process import InProcessSystem
     from orchestrator.resolve import resolve_config
 
-    local = LocalSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
+    local = InProcessSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
     rows = []
     for k in range(601):
         q, dq, tau = local.sim.sense()
@@ -82,3 +82,40 @@ def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
         if k < 600:
             local.step()
     assert np.array_equal(np.array(rows), a)
+
+
+@pytest.mark.integration
+def test_impaired_lockstep_runs_are_reproducible_across_processes(tmp_path):
+    """With delay, jitter and loss on the peer links and a delayed command link, two distributed runs
+    and the in-process run agree bit for bit, differ from the unimpaired run, and the stats show the losses."""
+    impair = ["--impair", "angle:delay=10ms,jitter=5ms,loss=5%", "--impair", "cmd:1:delay=2ms", "--seed", "4"]
+    traces = []
+    for i in range(2):
+        rec, stats = tmp_path / f"run{i}.npy", tmp_path / f"stats{i}.json"
+        res = dic("up", "--robot", "planar3r", "--duration", "0.4", "--q-start", "0.6,-1.3,0.5",
+                  "--listen", free_tcp_endpoint(), "--record", str(rec), "--stats-json", str(stats), *impair)
+        assert res.returncode == 0, res.stderr[-2000:]
+        traces.append(np.load(rec))
+    assert np.array_equal(traces[0], traces[1])
+    final = json.loads((tmp_path / "stats0.json").read_text())
+    assert final["plant"]["steps"] == 400 and final["plant"]["late_commands"] == [0, 400, 0]
+    links = final["agent0"]["links"]
+    assert set(links) == {"angle/1/0", "angle/2/0"} and all(c["dropped"] > 0 for c in links.values())
+    assert "link angle/1/0" in res.stderr  # the run summary names what the links did
+    from bus.impairments import parse_rule
+    from launching.in_process import InProcessSystem
+    from orchestrator.resolve import resolve_config
+
+    cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5), seed=4, impairments=(
+        parse_rule("angle:delay=10ms,jitter=5ms,loss=5%").to_dict(), parse_rule("cmd:1:delay=2ms").to_dict()))
+    local = InProcessSystem(cfg)
+    rows = []
+    for k in range(401):
+        q, dq, tau = local.sim.sense()
+        rows.append(np.concatenate([[local.sim.k], q, dq, tau]))
+        if k < 400:
+            local.step()
+    assert np.array_equal(np.array(rows), traces[0])
+    clean = InProcessSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
+    clean.run(400)
+    assert not np.array_equal(clean.sim.sense()[0], traces[0][-1, 1:4])

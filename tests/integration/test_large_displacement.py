@@ -2,7 +2,7 @@
 
 import pytest
 
-from orchestrator.experiments.large_displacement import run_large_displacement
+from experiments.large_displacement import run_large_displacement
 from orchestrator.resolve import resolve_config
 
 

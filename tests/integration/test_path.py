@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import pytest
 
-from orchestrator.experiments.path_following import run_path
+from experiments.path_following import run_path
 from orchestrator.resolve import resolve_config
 
 

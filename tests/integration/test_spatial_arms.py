@@ -12,9 +12,9 @@ from coupler.impedance import cartesian_inertia
 from coupler.step_response import model_step_response
 from dic_common.arm_model import ArmModel
 from dic_common.robots import get_robot
-from orchestrator.experiments.report import shaping_inertia
-from orchestrator.experiments.static_stiffness import run_static_stiffness
-from orchestrator.experiments.step_response import run_step_response
+from experiments.report import shaping_inertia
+from experiments.static_stiffness import run_static_stiffness
+from experiments.step_response import run_step_response
 from orchestrator.resolve import resolve_config
 
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from orchestrator.experiments.static_stiffness import run_static_stiffness
+from experiments.static_stiffness import run_static_stiffness
 from orchestrator.resolve import resolve_config
 
 

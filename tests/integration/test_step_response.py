@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from orchestrator.experiments.step_response import run_step_response
+from experiments.step_response import run_step_response
 from orchestrator.resolve import resolve_config
 
 

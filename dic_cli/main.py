@@ -13,9 +13,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dic_common.bus import DEFAULT_ENDPOINT, BusOptions, setup_logging
+from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
 from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
 from dic_common.errors import DicError
+from dic_common.lifecycle import setup_logging
 from dic_common.robots import ROBOTS
 from orchestrator.posture import MAX_CONDITION
 
@@ -41,12 +42,20 @@ def _add_bus(p: argparse.ArgumentParser, listen: bool = False) -> None:
                        help="Zenoh peer mode: talk directly over the --connect/--listen links as well as "
                             "through the router (dic up uses it for the plant-agent hot path)")
     p.add_argument("--arm", default="arm", help="arm id: keys live under dic/<arm>/ (default arm)")
+    _add_zenoh_config(p)
+
+
+def _add_zenoh_config(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--zenoh-config", type=Path, metavar="FILE",
+                   help="a standard Zenoh configuration file (JSON5) to start from: endpoints, TLS, access "
+                        "control; --connect/--listen given as well are applied on top")
 
 
 def _bus(args: argparse.Namespace) -> BusOptions:
-    return BusOptions(connect=tuple(args.connect or [DEFAULT_ENDPOINT]),
-                      listen=tuple(getattr(args, "listen", None) or []),
-                      mode="peer" if getattr(args, "peer", False) else "client")
+    config_file = getattr(args, "zenoh_config", None)
+    connect = tuple(args.connect or ([] if config_file is not None else [DEFAULT_ENDPOINT]))
+    return BusOptions(connect=connect, listen=tuple(getattr(args, "listen", None) or []),
+                      mode="peer" if getattr(args, "peer", False) else "client", config_file=config_file)
 
 
 def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
@@ -67,7 +76,18 @@ def _add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--redundancy", default="augmented", choices=REDUNDANCY,
                    help="redundant arms: control the extra task coordinate like the others (augmented, "
                         "default) or drop it and hold the self-motion in the nullspace with its gains")
-    p.add_argument("--mode", default="lockstep", choices=MODES)
+    p.add_argument("--mode", default="lockstep", choices=MODES,
+                   help="lockstep: the plant waits for every command (reproducible bit for bit, default); "
+                        "realtime: the plant steps on the wall clock at the control rate and never waits")
+    p.add_argument("--impair", action="append", default=[], metavar="LINK[:SELECTOR]:FIELD=VALUE,...",
+                   help="impair a link (repeatable): links sense, cmd, angle, gains, wrench, state; selector "
+                        "a joint (sense/cmd/gains) or SRC->DST (angle), * for all; fields delay, jitter (us/ms/s), "
+                        "dist (uniform|normal), loss (%%), burst (mean length, messages), dup (%%), reorder (yes|no). "
+                        "E.g. angle:delay=20ms,jitter=5ms  angle:2->0:loss=5%%  sense:*:loss=1%%,burst=5")
+    p.add_argument("--impair-file", type=Path, metavar="FILE",
+                   help="impairments from a YAML or JSON file: a list of maps with link, selector and fields "
+                        "(applied before any --impair)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the impairments' random draws (default 0)")
     p.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (default 1000)")
     p.add_argument("--physics-rate", type=float, default=2000.0, help="physics rate, Hz (default 2000)")
     p.add_argument("--decoupler-rate", type=float, default=100.0, help="decoupler rate, Hz (default 100)")
@@ -85,7 +105,15 @@ def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
         duration_s=getattr(args, "duration", None), peer_hold=args.peer_hold,
         stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, inertia=args.inertia,
-        **extra)
+        impairments=_impairments(args), seed=args.seed, **extra)
+
+
+def _impairments(args: argparse.Namespace) -> tuple[dict[str, Any], ...]:
+    from bus.impairments import parse_rule, parse_rules_file
+
+    rules = list(parse_rules_file(args.impair_file)) if args.impair_file is not None else []
+    rules += [parse_rule(spec) for spec in args.impair]
+    return tuple(r.to_dict() for r in rules)
 
 
 # --- commands ------------------------------------------------------------------------
@@ -107,9 +135,9 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 
 def cmd_router(args: argparse.Namespace) -> int:
-    from orchestrator.router import main
+    from launching.router import main
 
-    return main(tuple(args.listen or [DEFAULT_ENDPOINT]))
+    return main(tuple(args.listen or ([] if args.zenoh_config else [DEFAULT_ENDPOINT])), args.zenoh_config)
 
 
 def cmd_plant(args: argparse.Namespace) -> int:
@@ -142,15 +170,20 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
 
 def cmd_up(args: argparse.Namespace) -> int:
     from dic_common.lifecycle import Shutdown, install_signal_handlers
-    from orchestrator.launcher import launch
+    from launching.client import SystemClient
+    from launching.launcher import launch
+    from launching.run_summary import summarize
 
     cfg = _config(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
     install_signal_handlers()
     system = launch(cfg, endpoint, record=args.record, direct=not args.via_router)
-    log.info("up: %s on %s, %d agents; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0))
+    log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
+             f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
     interrupted = False
+    client: SystemClient | None = None
     try:
+        client = SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0))
         while True:
             time.sleep(0.2)
             exited = system.exited()
@@ -162,6 +195,14 @@ def cmd_up(args: argparse.Namespace) -> int:
     finished = exited.get("plant") == 0 and not interrupted
     early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}
     codes = system.stop()
+    if client is not None:
+        stats = dict(client.final_stats)
+        client.close()
+        for line in summarize(stats):
+            log.info("%s", line)
+        if args.stats_json is not None:
+            args.stats_json.write_text(json.dumps(stats, indent=2, sort_keys=True))
+            log.info("statistics of %d parts in %s", len(stats), args.stats_json)
     bad = {n: c for n, c in codes.items() if c != 0}
     if early and not interrupted:
         log.error("parts exited on their own: %s; everything was stopped", early)
@@ -174,7 +215,7 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 
 def cmd_set(args: argparse.Namespace) -> int:
-    from orchestrator.client import SystemClient
+    from launching.client import SystemClient
 
     request: dict[str, Any] = {}
     for name in ("stiffness", "damping", "q0"):
@@ -211,34 +252,34 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                        f"{args.experiment} is written for a square task Jacobian")
     cfg = _config(args)
     if args.experiment == "decoupler-rate":
-        from orchestrator.experiments.decoupler_rate import run_decoupler_rate
+        from experiments.decoupler_rate import run_decoupler_rate
 
         run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis)
         return 0  # a sweep has no pass/fail: it reports
     if args.experiment == "path":
-        from orchestrator.experiments.path_following import run_path
+        from experiments.path_following import run_path
 
         run_path(replace(cfg, path_amplitude_m=args.amplitude, path_period_s=args.period,
                          path_feedforward=not args.no_feedforward), Path(args.out), shape=args.shape)
         return 0
     if args.experiment == "large-displacement":
-        from orchestrator.experiments.large_displacement import run_large_displacement
+        from experiments.large_displacement import run_large_displacement
 
         run_large_displacement(cfg, Path(args.out), axis=args.axis)
         return 0
     if args.experiment == "step-response":
-        from orchestrator.experiments.step_response import run_step_response
+        from experiments.step_response import run_step_response
 
         result = run_step_response(cfg, Path(args.out), axis=args.axis)
     else:
-        from orchestrator.experiments.static_stiffness import run_static_stiffness
+        from experiments.static_stiffness import run_static_stiffness
 
         result = run_static_stiffness(cfg, Path(args.out), coordinates=args.coordinates)
     return 0 if result["passed"] else 3
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from orchestrator.bench import run_bench
+    from benchmark.bench import run_bench
 
     cfg = _config(args)
     result = run_bench(cfg, args.steps, args.json, direct=not args.via_router)
@@ -288,7 +329,7 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from dic_common.robots import get_robot
-    from orchestrator.experiments.report import run_report
+    from experiments.report import run_report
 
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     for r in robots:
@@ -315,10 +356,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--via-router", action="store_true",
                    help="send the per-step plant-agent traffic through the router too (slower; by default "
                         "plant and agents are Zenoh peers with direct links)")
+    p.add_argument("--stats-json", type=Path, metavar="FILE",
+                   help="write every part's final statistics to FILE when the run ends")
     p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("router", help="run a Zenoh router")
     p.add_argument("--listen", action="append", metavar="ENDPOINT")
+    _add_zenoh_config(p)
     p.set_defaults(func=cmd_router)
 
     p = sub.add_parser("plant", help="run the simulated arm")

@@ -12,15 +12,15 @@ from typing import Any
 
 import numpy as np
 
+from bus.zenoh_bus import BusOptions
 from coupler.task_space import TaskSpace
 from dic_common.arm_model import ArmModel
-from dic_common.bus import BusOptions
 from dic_common.config import SystemConfig
 from dic_common.errors import DicError
 from dic_common.robots import get_robot
-from orchestrator.client import SystemClient
-from orchestrator.experiments.settle import is_settled
-from orchestrator.launcher import System, free_tcp_endpoint, launch
+from experiments.settle import is_settled
+from launching.client import SystemClient
+from launching.launcher import System, free_tcp_endpoint, launch
 
 
 def progress(text: str) -> None:

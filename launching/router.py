@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import logging
 import threading
+from pathlib import Path
 
-from dic_common.bus import BusOptions, open_session
+from bus.zenoh_bus import BusOptions, open_session
 from dic_common.lifecycle import Shutdown, install_signal_handlers
 
 log = logging.getLogger("dic.router")
 
 
-def main(listen: tuple[str, ...]) -> int:
+def main(listen: tuple[str, ...], config_file: Path | None = None) -> int:
     install_signal_handlers()
-    session = open_session(BusOptions(connect=(), listen=listen, mode="router"))
+    session = open_session(BusOptions(connect=(), listen=listen, mode="router", config_file=config_file))
     log.info("router listening on %s", ", ".join(listen))
     try:
         stop = threading.Event()

@@ -26,7 +26,7 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
-from orchestrator.experiments.harness import launched, progress, run_task_space
+from experiments.harness import launched, progress, run_task_space
 from orchestrator.resolve import check_path_reachable
 
 PROBE_DISPLACEMENT = 3e-3
@@ -106,7 +106,7 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
-    from orchestrator.experiments.figures import plot_path
+    from experiments.figures import plot_path
 
     plot_path(result, t, desired, free_on, err, k_on / kx, k_pd / kx, k_pred_arr / kx, spec.task,
               out_dir / "path.png")

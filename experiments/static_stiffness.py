@@ -35,7 +35,7 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
-from orchestrator.experiments.harness import launched, progress
+from experiments.harness import launched, progress
 from orchestrator.gain_schedule import Desired, joint_gains
 
 log = logging.getLogger("dic.experiment")
@@ -184,7 +184,7 @@ def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[st
 
 
 def _write(out_dir: Path, cfg: SystemConfig, result: dict[str, Any]) -> None:
-    from orchestrator.experiments.figures import plot_force_displacement
+    from experiments.figures import plot_force_displacement
 
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
     task = result["task"]

@@ -16,12 +16,12 @@ from coupler.impedance import cartesian_inertia
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.robots import get_robot
-from orchestrator.experiments.figures import unit_of
-from orchestrator.experiments.harness import progress
-from orchestrator.experiments.large_displacement import run_large_displacement
-from orchestrator.experiments.path_following import run_path
-from orchestrator.experiments.static_stiffness import run_static_stiffness
-from orchestrator.experiments.step_response import run_step_response
+from experiments.figures import unit_of
+from experiments.harness import progress
+from experiments.large_displacement import run_large_displacement
+from experiments.path_following import run_path
+from experiments.static_stiffness import run_static_stiffness
+from experiments.step_response import run_step_response
 from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
 

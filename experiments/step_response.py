@@ -25,8 +25,8 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, DicError
 from dic_common.robots import get_robot
-from orchestrator.experiments.figures import unit_of
-from orchestrator.experiments.harness import launched, progress
+from experiments.figures import unit_of
+from experiments.harness import launched, progress
 
 TOL_RMS = 0.03  # acceptance: RMS(x_measured - x_theory) over the window / |x_ss|
 WINDOW_S = 2.0
@@ -106,7 +106,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         wr.writerow(["t", *[f"{c}_measured" for c in spec.task], *[f"{c}_theory" for c in spec.task]])
         for row in zip(t, measured, theory, strict=True):
             wr.writerow([f"{row[0]:.4f}", *row[1], *row[2]])
-    from orchestrator.experiments.figures import plot_step_response
+    from experiments.figures import plot_step_response
 
     plot_step_response(result, t, measured, theory, out_dir / "step_response.png")
     print(f"\nstep response, {cfg.robot}, step along {axis} at q0={list(cfg.q0)}")

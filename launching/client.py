@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from dic_common.bus import BusOptions, open_session, query_one
+from bus.interface import Message
+from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.errors import BusTimeout, DicError, WireError
 from dic_common.keys import Keys
 from dic_common.wire import (
@@ -34,7 +35,7 @@ class SystemClient:
     def __init__(self, bus: BusOptions, arm: str, joints: int | None = None) -> None:
         self.keys = Keys(arm)
         self.joints = joints
-        self.session = open_session(bus)
+        self.bus = ZenohBus.open(bus, "client")
         self.cond = threading.Condition()
         self.state: PlantState | None = None
         self.ee: EePose | None = None
@@ -42,12 +43,22 @@ class SystemClient:
         self.pairs: list[tuple[PlantState, EePose]] = []
         self._pending_state: dict[int, PlantState] = {}
         self._pending_ee: dict[int, EePose] = {}
+        self.final_stats: dict[str, dict[str, Any]] = {}
         self.subs = [
-            self.session.declare_subscriber(self.keys.plant_state, self._on_state),
-            self.session.declare_subscriber(self.keys.plant_ee, self._on_ee),
-            self.session.declare_subscriber(self.keys.plant_status, self._on_status),
+            self.bus.subscribe(self.keys.plant_state, self._on_state),
+            self.bus.subscribe(self.keys.plant_ee, self._on_ee),
+            self.bus.subscribe(self.keys.plant_status, self._on_status),
+            self.bus.subscribe(self.keys.final_stats("*"), self._on_final_stats),
         ]
-        self.pub_wrench = self.session.declare_publisher(self.keys.plant_wrench)
+        self.pub_wrench = self.bus.publisher(self.keys.plant_wrench)
+        self._stop = threading.Event()
+        self._pump = threading.Thread(target=self._deliver, daemon=True, name="dic-client")
+        self._pump.start()
+
+    def _deliver(self) -> None:
+        """The client's driver: hands messages to the handlers below, on this one thread."""
+        while not self._stop.is_set():
+            self.bus.wait(0.1)
 
     def __enter__(self) -> SystemClient:
         return self
@@ -56,15 +67,17 @@ class SystemClient:
         self.close()
 
     def close(self) -> None:
+        self._stop.set()
+        self._pump.join(timeout=2.0)
         for s in self.subs:
             s.undeclare()
         self.pub_wrench.undeclare()
-        self.session.close()
+        self.bus.close()
 
     # --- callbacks (Zenoh threads) ------------------------------------------------------
 
-    def _on_state(self, sample: Any) -> None:
-        payload = sample.payload.to_bytes()
+    def _on_state(self, msg: Message) -> None:
+        payload = msg.payload
         try:
             joints = self.joints if self.joints is not None else len(decode_map(payload, "state")["q"])
             st = decode_state(payload, joints)
@@ -79,9 +92,9 @@ class SystemClient:
                 self._pair(st, ee)
             self.cond.notify_all()
 
-    def _on_ee(self, sample: Any) -> None:
+    def _on_ee(self, msg: Message) -> None:
         try:
-            ee = decode_ee(sample.payload.to_bytes())
+            ee = decode_ee(msg.payload)
         except WireError:
             return
         with self.cond:
@@ -102,13 +115,22 @@ class SystemClient:
             for k in [k for k in pending if k < st.k - 1000]:
                 del pending[k]
 
-    def _on_status(self, sample: Any) -> None:
+    def _on_status(self, msg: Message) -> None:
         try:
-            status = decode_map(sample.payload.to_bytes(), "status")
+            status = decode_map(msg.payload, "status")
         except WireError:
             return
         with self.cond:
             self.status = status
+            self.cond.notify_all()
+
+    def _on_final_stats(self, msg: Message) -> None:
+        try:
+            stats = decode_map(msg.payload, "final statistics")
+        except WireError:
+            return
+        with self.cond:
+            self.final_stats[msg.key.split("/")[-2]] = stats
             self.cond.notify_all()
 
     # --- waiting ------------------------------------------------------------------
@@ -149,16 +171,26 @@ class SystemClient:
 
     def set(self, **request: Any) -> dict[str, Any]:
         """Send a `dic set` request; return the reply, raise DicError if it was refused."""
-        payload = query_one(self.session, self.keys.set_request, timeout_s=5.0, payload=encode_map(request))
-        if payload is None:
+        replies = self.bus.query(self.keys.set_request, payload=encode_map(request), timeout_s=5.0)
+        if not replies:
             raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running?")
-        reply = decode_map(payload, "set reply")
+        reply = decode_map(replies[0].payload, "set reply")
         if not reply.get("ok"):
             raise DicError(f"the orchestrator refused the change: {reply.get('error')}")
         return reply
 
     def stats(self, part: str, timeout_s: float = 2.0) -> dict[str, Any]:
-        payload = query_one(self.session, self.keys.stats(part), timeout_s=timeout_s)
-        if payload is None:
+        replies = self.bus.query(self.keys.stats(part), timeout_s=timeout_s)
+        if not replies:
             raise BusTimeout(f"no reply on {self.keys.stats(part)} within {timeout_s:.0f} s")
-        return decode_map(payload, "stats")
+        return decode_map(replies[0].payload, "stats")
+
+    def all_stats(self, timeout_s: float = 2.0) -> dict[str, dict[str, Any]]:
+        """Every part's live statistics, by part name."""
+        out = {}
+        for reply in self.bus.query(self.keys.stats_all, timeout_s=timeout_s):
+            try:
+                out[reply.key.split("/")[-1]] = decode_map(reply.payload, "stats")
+            except WireError:
+                continue
+        return out

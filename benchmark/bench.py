@@ -9,11 +9,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dic_common.bus import BusOptions
+from bus.zenoh_bus import BusOptions
 from dic_common.config import SystemConfig
 from dic_common.errors import DicError
-from orchestrator.client import SystemClient
-from orchestrator.launcher import free_tcp_endpoint, launch
+from launching.client import SystemClient
+from launching.launcher import free_tcp_endpoint, launch
 
 
 def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, direct: bool = True) -> dict[str, Any]:
@@ -50,12 +50,12 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
 
 
 def local_steps_per_s(cfg: SystemConfig, steps: int) -> float:
-    """The same loop in one process (LocalSystem, no bus), for the side-by-side ratio."""
+    """The same system in one process (the real parts on the in-memory bus), for the side-by-side ratio."""
     import time
 
-    from orchestrator.local_sim import LocalSystem
+    from launching.in_process import InProcessSystem
 
-    system = LocalSystem(replace(cfg, duration_s=None))
+    system = InProcessSystem(replace(cfg, duration_s=None))
     t0 = time.perf_counter()
     system.run(steps)
     return steps / (time.perf_counter() - t0)

@@ -1,7 +1,7 @@
 """Start router, orchestrator, plant and one agent per joint, each its own OS process.
 
 Used by `dic up`, the experiments and the benchmark. Every child runs the
-`dic` command line (``python -m orchestrator.cli``); the resolved
+`dic` command line (``python -m dic_cli.main``); the resolved
 configuration goes to the orchestrator, which serves it to the others.
 """
 
@@ -49,7 +49,7 @@ def wait_for_tcp(endpoint: str, timeout_s: float) -> None:
 
 
 def _dic(*args: str) -> list[str]:
-    return [sys.executable, "-m", "orchestrator.cli", *args]
+    return [sys.executable, "-m", "dic_cli.main", *args]
 
 
 @dataclass

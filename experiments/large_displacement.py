@@ -23,7 +23,7 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
-from orchestrator.experiments.harness import launched, progress
+from experiments.harness import launched, progress
 
 DISPLACEMENTS = (0.003, 0.01, 0.03, 0.06, 0.1)  # desired displacement along the axis [m] or [rad]
 TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay within this share of the limits
@@ -103,7 +103,7 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
               "config": cfg.to_dict()}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
-    from orchestrator.experiments.figures import plot_large_displacement
+    from experiments.figures import plot_large_displacement
 
     plot_large_displacement(result, out_dir / "large_displacement.png")
     print(f"\nlarge displacement, {cfg.robot}, along {axis}, K_desired = {k_des:g}")

@@ -14,8 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from dic_common.config import PEER_HOLDS, SystemConfig
-from orchestrator.experiments.harness import progress
-from orchestrator.experiments.step_response import TOL_RMS, run_step_response
+from experiments.harness import progress
+from experiments.step_response import TOL_RMS, run_step_response
 
 RATES_HZ = (50.0, 100.0, 200.0, 500.0, 1000.0)
 
@@ -40,7 +40,7 @@ def run_decoupler_rate(cfg: SystemConfig, out_dir: Path, rates_hz: tuple[float, 
               "holds": list(holds), "config": cfg.to_dict()}
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
-    from orchestrator.experiments.figures import plot_decoupler_rate
+    from experiments.figures import plot_decoupler_rate
 
     plot_decoupler_rate(result, out_dir / "decoupler_rate.png")
     print(f"\ndecoupler rate against the step response of eq. 24, {cfg.robot}, step along {axis}")

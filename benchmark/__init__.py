@@ -1,0 +1,1 @@
+"""`dic bench`: how fast the distributed loop runs."""

@@ -1,0 +1,162 @@
+"""The impairment layer: a bus on a bus that delays, drops, duplicates and reorders what it receives.
+
+It sits on the receiving side of each part, so it works on Zenoh and in memory
+alike, and a link's fates are drawn by the receiver in the order its sender sent
+(one publisher per key, delivered in order by both transports).
+
+Time: in lockstep (``unit_s`` = the control period) the clock is the receiver's
+control step and a message stamped k with a drawn delay d is delivered at step
+k + round(d / dt): the data each step uses are fixed by the seed, and an
+impaired run is reproducible bit for bit. In real time (``unit_s`` None) the clock
+is the monotonic wall clock and delays count from arrival. Messages due are
+handed to the part's handlers when the driver calls ``advance(now)``.
+
+``passed(key)`` is the inner bus's: a message held or dropped here has still gone
+through the link, which is what a lockstep wait must know so that a loss costs no
+wall-clock time (the receiver holds or extrapolates, as it would in real time).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Callable
+from typing import Any
+
+from bus.impairments import LinkImpairment, Rule, Stream, resolve
+from bus.interface import Bus, Handler, Message, QueryHandler
+
+LinkOf = Callable[[str], "tuple[str, int | None, int | None] | None"]
+"""Names the link of a received key: (link, src, dst), or None for keys never impaired."""
+
+
+class ImpairedBus:
+    """Impairs the links ``rules`` select on the receiving side of ``inner``."""
+
+    def __init__(self, inner: Bus, rules: tuple[Rule, ...], seed: int, link_of: LinkOf,
+                 unit_s: float | None) -> None:
+        self.inner, self.rules, self.seed = inner, rules, seed
+        self.name = inner.name
+        self.link_of = link_of
+        self.unit_s = unit_s
+        self.now: float = -1.0 if unit_s is not None else time.monotonic()
+        self.streams: dict[tuple[str, int | None, int | None], Stream | None] = {}
+        self.last_stamp: dict[tuple[str, int | None, int | None], int] = {}
+        self.last_due: dict[tuple[str, int | None, int | None], float] = {}
+        self.held: list[tuple[float, int, Handler, Message, tuple[str, int | None, int | None]]] = []
+        self._seq = itertools.count()
+        self.newest_delivered: dict[tuple[str, int | None, int | None], int] = {}
+
+    def _stream(self, link: tuple[str, int | None, int | None]) -> Stream | None:
+        if link not in self.streams:
+            imp = resolve(self.rules, *link)
+            self.streams[link] = None if imp.is_none else Stream(imp, self.seed, "/".join(map(str, link)))
+        return self.streams[link]
+
+    def _arrive(self, msg: Message, handler: Handler) -> None:
+        link = self.link_of(msg.key)
+        stream = None if link is None else self._stream(link)
+        if stream is None or link is None:
+            handler(msg)
+            return
+        if msg.stamp is not None:
+            last = self.last_stamp.get(link)
+            if last is not None and msg.stamp <= last:
+                # A lockstep resend of a step already through this link: the original is in flight or was
+                # dropped, and letting the copy through early would make the run depend on wall-clock stalls.
+                return
+            self.last_stamp[link] = msg.stamp
+        if self.unit_s is not None:
+            sent = float(msg.stamp) if msg.stamp is not None else self.now
+        else:
+            sent = time.monotonic()
+        for delay in stream.fate():
+            due = sent + (round(delay / self.unit_s) if self.unit_s is not None else delay)
+            if not stream.imp.reorder:
+                due = max(due, self.last_due.get(link, due))
+                self.last_due[link] = due
+            if due <= self.now:
+                self._deliver(handler, msg, link, stream)
+            else:
+                heapq.heappush(self.held, (due, next(self._seq), handler, msg, link))
+
+    def _deliver(self, handler: Handler, msg: Message, link: tuple[str, int | None, int | None],
+                 stream: Stream) -> None:
+        stream.delivered += 1
+        if msg.stamp is not None:
+            newest = self.newest_delivered.get(link, -1)
+            if msg.stamp < newest:
+                stream.late += 1  # overtaken by a newer one: the receiver will ignore it
+            else:
+                self.newest_delivered[link] = msg.stamp
+        handler(msg)
+
+    # --- the Bus interface --------------------------------------------------------------------
+
+    def advance(self, now: float) -> None:
+        self.now = now
+        held = self.held
+        while held and held[0][0] <= now:
+            _, _, handler, msg, link = heapq.heappop(held)
+            stream = self.streams[link]
+            assert stream is not None
+            self._deliver(handler, msg, link, stream)
+
+    def subscribe(self, key_expr: str, handler: Handler, hot: bool = False) -> Any:
+        return self.inner.subscribe(key_expr, lambda msg: self._arrive(msg, handler), hot=hot)
+
+    def counters(self) -> dict[str, dict[str, int]]:
+        return {"/".join("*" if v is None else str(v) for v in link): s.counts()
+                for link, s in sorted(self.streams.items(), key=lambda kv: str(kv[0])) if s is not None}
+
+    def publisher(self, key: str) -> Any:
+        return self.inner.publisher(key)
+
+    def serve(self, key: str, handler: QueryHandler) -> Any:
+        return self.inner.serve(key, handler)
+
+    def query(self, key_expr: str, payload: bytes | None = None, timeout_s: float = 1.0) -> list[Message]:
+        return self.inner.query(key_expr, payload, timeout_s)
+
+    def declare_token(self, key: str) -> Any:
+        return self.inner.declare_token(key)
+
+    def alive(self, key_expr: str, timeout_s: float = 1.0) -> set[str]:
+        return self.inner.alive(key_expr, timeout_s)
+
+    def poll(self) -> int:
+        return self.inner.poll()
+
+    def wait(self, timeout_s: float) -> int:
+        return self.inner.wait(timeout_s)
+
+    def wait_hot(self) -> None:
+        self.inner.wait_hot()
+
+    def passed(self, key: str) -> int | None:
+        return self.inner.passed(key)
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def delay_allowance_steps(rules: tuple[Rule, ...], link: str, dt: float) -> int:
+    """Largest delay any rule gives ``link`` [control steps] (how far a held sample may be carried forward)."""
+    worst = max((resolve(rules, r.link, r.src, r.dst).max_delay_s for r in rules if r.link == link), default=0.0)
+    return int(round(worst / dt))
+
+
+def impaired_for(inner: Any, cfg: Any, receiver: str) -> Any:
+    """``inner`` with the configuration's impairments on the links ``receiver`` receives, or ``inner`` itself."""
+    from dic_common.keys import Keys
+
+    rules = cfg.impairment_rules
+    if not rules:
+        return inner
+    keys = Keys(cfg.arm)
+    unit = cfg.dt if cfg.mode == "lockstep" else None
+    return ImpairedBus(inner, rules, cfg.seed, lambda key: keys.link_of(key, receiver), unit)
+
+
+__all__ = ["ImpairedBus", "LinkImpairment", "impaired_for"]

@@ -1,0 +1,1 @@
+"""The `dic` command line."""

@@ -1,0 +1,39 @@
+"""Counted rejections: every process counts what it refuses, with the reason, and never applies it."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+log = logging.getLogger("dic.rejections")
+
+
+@dataclass
+class Rejections:
+    """Counts rejected messages per key and logs the reason (rate-limited per key)."""
+
+    part: str
+    counts: Counter[str] = field(default_factory=Counter)
+    last_reason: dict[str, str] = field(default_factory=dict)
+    _last_log: dict[str, float] = field(default_factory=dict)
+
+    def reject(self, key: str, reason: str) -> None:
+        self.counts[key] += 1
+        self.last_reason[key] = reason
+        now = time.monotonic()
+        if now - self._last_log.get(key, -1e9) > 1.0:
+            self._last_log[key] = now
+            log.warning("%s rejected a message on %s (%d so far): %s",
+                        self.part, key, self.counts[key], reason)
+
+    def reject_error(self, key: str, exc: Exception) -> None:
+        """Count a message whose decoding or check raised ``exc``: its reason, or the unexpected error."""
+        from dic_common.errors import DicError
+
+        self.reject(key, str(exc) if isinstance(exc, DicError) else f"unexpected {type(exc).__name__}: {exc}")
+
+    def snapshot(self) -> dict[str, Any]:
+        return {"part": self.part, "rejected": dict(self.counts), "last_reason": dict(self.last_reason)}

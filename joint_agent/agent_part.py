@@ -1,0 +1,193 @@
+"""Agent ``joint`` on a bus: its AgentCore, what it subscribes to and publishes, and its counters.
+
+It reads only its own joint's sensing from the plant, its peers' angles from
+the peers, and its gain row from the orchestrator; it publishes its command
+every step and its angle at the decoupler rate. It never waits and never
+reads a clock: its drivers (joint_agent/drivers.py) decide when a step runs.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from bus.interface import Bus, Message
+from dic_common.arm_model import ArmModel
+from dic_common.config import SystemConfig
+from dic_common.errors import ConfigError
+from dic_common.keys import Keys
+from dic_common.rejections import Rejections
+from dic_common.robots import get_robot, torque_limits
+from dic_common.wire import (
+    Command,
+    Sense,
+    decode_angle,
+    decode_gains,
+    decode_sense,
+    encode_angle,
+    encode_command,
+    encode_map,
+)
+from joint_agent.agent_core import AgentCore, Need
+from joint_agent.gravity import make_gravity
+
+log = logging.getLogger("dic.agent")
+
+
+class AgentPart:
+    """Agent ``joint``: files what it receives, computes a step when its driver says so."""
+
+    def __init__(self, bus: Bus, cfg: SystemConfig, joint: int, peer_delay_allowance_steps: int = 0) -> None:
+        spec = get_robot(cfg.robot)
+        if not 0 <= joint < spec.joints:
+            raise ConfigError(f"joint {joint} does not exist on {cfg.robot}; valid: 0..{spec.joints - 1}")
+        self.bus, self.cfg, self.joint = bus, cfg, joint
+        self.name = f"agent{joint}"
+        self.keys = Keys(cfg.arm)
+        self.n = spec.joints
+        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint],
+                              peer_delay_allowance_steps)
+        self.rejections = Rejections(self.name)
+        self.sense_key = self.keys.sense(joint)
+        self.newest_sense: Sense | None = None  # newest sensing delivered, computed or not
+        self.last_cmd: Command | None = None
+        self.last_tick = -1  # lockstep: the plant step last answered
+        self.steps = 0  # commands computed from fresh sensing
+        self.held_commands = 0  # lockstep steps answered with the previous command (no fresh sensing)
+        self.decls: list[Any] = [
+            bus.subscribe(self.sense_key, self._on_sense, hot=True),
+            bus.subscribe(self.keys.gains(joint), self._on_gains),
+        ]
+        self.decls += [bus.subscribe(self.keys.angle(j), self._on_angle) for j in range(self.n) if j != joint]
+        self.pub_cmd = bus.publisher(self.keys.cmd(joint))
+        self.pub_angle = bus.publisher(self.keys.angle(joint))
+        self.decls.append(bus.serve(self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
+
+    def announce(self) -> None:
+        """Declare the liveliness token, after every subscription: a peer seeing it knows we listen."""
+        self.decls.append(self.bus.declare_token(self.keys.alive(self.name)))
+
+    def snapshot(self) -> dict[str, Any]:
+        snap = self.rejections.snapshot()
+        row = self.core.row
+        snap.update(steps=self.steps, held_commands=self.held_commands,
+                    stale_peer_steps=self.core.stale_peer_steps,
+                    gains_version=None if row is None else row.version,
+                    decoupler=None if row is None else row.decoupler,
+                    links=self.bus.counters(),
+                    **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
+        return snap
+
+    def close(self) -> None:
+        for d in self.decls:
+            d.undeclare()
+        self.pub_cmd.undeclare()
+        self.pub_angle.undeclare()
+
+    # --- handlers (driver thread) -------------------------------------------------------
+
+    def _on_sense(self, msg: Message) -> None:
+        try:
+            sense = decode_sense(msg.payload)
+        except Exception as exc:  # WireError, or a decoder bug: either way never applied
+            self.rejections.reject_error(msg.key, exc)
+            return
+        if msg.stamp is not None and msg.stamp != sense.k:
+            self.rejections.reject(msg.key, f"sense for step {sense.k} stamped {msg.stamp}: not the plant's")
+            return
+        through = self.bus.passed(self.sense_key)
+        if msg.stamp is None and through is not None and sense.k > through:
+            self.rejections.reject(msg.key, f"sense for step {sense.k} jumps ahead of the plant's step {through}")
+            return
+        if self.newest_sense is None or sense.k > self.newest_sense.k:
+            self.newest_sense = sense
+
+    def _on_gains(self, msg: Message) -> None:
+        try:
+            self.core.offer_row(decode_gains(msg.payload, self.n, self.joint))
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+
+    def _on_angle(self, msg: Message) -> None:
+        try:
+            peer = int(msg.key.split("/")[-2])
+            angle = decode_angle(msg.payload)
+            newest = self.newest_sense.k if self.newest_sense is not None else 0
+            if angle.k > newest + self.core.R + self.core.L + 1:
+                raise ValueError(f"angle of joint {peer} for step {angle.k}, too far ahead of step {newest}")
+            self.core.offer_angle(peer, angle)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+
+    def fetch_rows(self, timeout_s: float = 1.0) -> None:
+        """A late or restarted agent asks the orchestrator for its current rows (in force and next)."""
+        for reply in self.bus.query(self.keys.gains(self.joint), timeout_s=timeout_s):
+            self._on_gains(reply)
+
+    # --- lockstep ---------------------------------------------------------------------------
+
+    def tick(self) -> int | None:
+        """The plant step whose sensing has reached this agent (delivered, or held/dropped by an impairment)."""
+        return self.bus.passed(self.sense_key)
+
+    def unmet(self, k: int) -> list[Need]:
+        """Needs of lockstep step k not met: neither received nor gone through the link (dropped or delayed)."""
+        out = []
+        for need in self.core.needs(k):
+            key = self.keys.gains(self.joint) if need.kind == "gains" else self.keys.angle(need.joint)
+            passed = self.bus.passed(key)
+            if need.kind == "gains" and need.step == 0:
+                out.append(need)  # no row at all: nothing can be computed without one
+            elif passed is None or passed < need.step:
+                out.append(need)
+        return out
+
+    def step_lockstep(self, k: int) -> None:
+        """Answer plant step k: a command from the newest sensing, or the previous command if none is new.
+
+        The angle is published every R plant steps, before the command (peers use it from k + 1).
+        """
+        sense = self.newest_sense
+        fresh = sense is not None and (self.core.last_sense is None or sense.k > self.core.last_sense.k)
+        if fresh:
+            assert sense is not None
+            cmd = self.core.step(sense)
+            self.steps += 1
+        elif self.last_cmd is not None:
+            cmd = self.last_cmd
+            self.held_commands += 1
+        else:
+            cmd = Command(k, k * self.cfg.dt, 0.0)  # no sensing ever delivered: no torque
+            self.held_commands += 1
+        if k % self.core.R == 0:
+            angle = self.core.own_angle()
+            if angle is not None:
+                self.pub_angle.put(encode_angle(angle), stamp=k)
+        self.pub_cmd.put(encode_command(cmd), stamp=k)
+        self.last_cmd = cmd
+        self.last_tick = k
+
+    def resend(self) -> None:
+        """The plant sensed the same step again (our command was lost or late): send it again."""
+        if self.last_cmd is not None:
+            self.pub_cmd.put(encode_command(self.last_cmd), stamp=self.last_tick)
+
+    # --- real time ------------------------------------------------------------------------------
+
+    def step_realtime(self) -> bool:
+        """Compute from the newest sensing if it is newer than the last computed; False if there is none."""
+        sense = self.newest_sense
+        if sense is None or not self.core.has_gains(sense.k):
+            return False
+        if self.core.last_sense is not None and sense.k <= self.core.last_sense.k:
+            return False
+        cmd = self.core.step(sense)
+        self.steps += 1
+        if sense.k % self.core.R == 0:
+            angle = self.core.own_angle()
+            assert angle is not None
+            self.pub_angle.put(encode_angle(angle), stamp=sense.k)
+        self.pub_cmd.put(encode_command(cmd), stamp=sense.k)
+        self.last_cmd = cmd
+        return True

@@ -1,0 +1,112 @@
+"""The loops that drive an AgentPart: lockstep (the plant's steps are the clock) and real time.
+
+A driver owns waiting and the clock; the part only files messages and computes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from dic_common.lifecycle import Watchdog
+from dic_common.loop_stats import LoopStats
+from joint_agent.agent_part import AgentPart
+
+log = logging.getLogger("dic.agent")
+
+PEER_WAIT_S = 2.0  # after this, a lockstep step proceeds without a missing peer sample (held values)
+NOTE_EVERY_S = 5.0
+
+
+def wait_for_peers(agent: AgentPart, timeout_s: float) -> None:
+    """Before the first step, wait until every peer has subscribed (its liveliness token is up).
+
+    Otherwise a peer could publish its step-0 angle before we listen, and the
+    run would not be reproducible. A restarted agent finds its peers at once.
+    """
+    want = {agent.keys.alive(f"agent{j}") for j in range(agent.n)}
+    deadline = time.monotonic() + timeout_s
+    while True:
+        missing = sorted(want - agent.bus.alive(agent.keys.alive("*")))
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            log.warning("agent %d: peers %s not up after %.0f s; starting anyway", agent.joint, missing, timeout_s)
+            return
+        time.sleep(0.05)
+
+
+class _IdleNote:
+    """Says so when no sensing has come for a while (from a watchdog thread: the driver blocks)."""
+
+    def __init__(self, agent: AgentPart) -> None:
+        self.agent = agent
+        self.last = time.monotonic()
+
+    def seen(self) -> None:
+        self.last = time.monotonic()
+
+    def check(self) -> None:
+        if time.monotonic() - self.last > NOTE_EVERY_S:
+            log.info("agent %d: no sensing on %s for %.0f s: is `dic plant` running?",
+                     self.agent.joint, self.agent.sense_key, NOTE_EVERY_S)
+            self.last = time.monotonic()
+
+
+def run_lockstep(agent: AgentPart) -> None:
+    """Answer every plant step once its needs are met (or PEER_WAIT_S has passed for a peer sample)."""
+    bus = agent.bus
+    note = _IdleNote(agent)
+    watchdog = Watchdog(1.0, note.check)
+    stats = LoopStats()
+    try:
+        while True:
+            bus.wait_hot()
+            note.seen()
+            k = agent.tick()
+            if k is None or k <= agent.last_tick:
+                if k is not None and k == agent.last_tick:
+                    agent.resend()  # the plant resent this step: our command was lost or late
+                continue
+            start = time.perf_counter()
+            bus.advance(k)
+            deadline = time.monotonic() + PEER_WAIT_S
+            while unmet := agent.unmet(k):
+                bus.wait(0.5)
+                bus.advance(k)
+                if time.monotonic() > deadline:
+                    if not agent.core.has_gains(k) or any(n.kind == "gains" for n in unmet):
+                        log.warning("agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` "
+                                    "running?", agent.joint, k, unmet[0].describe(), agent.keys.gains(agent.joint))
+                        deadline = time.monotonic() + NOTE_EVERY_S
+                    else:
+                        log.warning("agent %d: step %d proceeds without %s (held values used; the run is "
+                                    "no longer reproducible)", agent.joint, k, ", ".join(n.describe() for n in unmet))
+                        break
+            agent.step_lockstep(k)
+            stats.record(start, time.perf_counter() - start)
+            agent.extra_stats["loop"] = stats
+    finally:
+        watchdog.stop()
+        agent.extra_stats["loop"] = stats.snapshot()
+
+
+def run_realtime(agent: AgentPart) -> None:
+    """Compute on each sensing as it comes, the newest only; the decoupler on whatever peer data is held."""
+    bus = agent.bus
+    note = _IdleNote(agent)
+    watchdog = Watchdog(1.0, note.check)
+    stats = LoopStats(period_s=agent.cfg.dt)
+    try:
+        while True:
+            bus.wait_hot()
+            start = time.perf_counter()
+            note.seen()
+            bus.poll()  # anything else already here: only the newest sensing is used
+            bus.advance(time.monotonic())
+            if agent.step_realtime():
+                stats.record(start, time.perf_counter() - start)
+                agent.extra_stats["loop"] = stats
+    finally:
+        watchdog.stop()
+        agent.extra_stats["loop"] = stats.snapshot()

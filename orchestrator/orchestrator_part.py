@@ -1,0 +1,145 @@
+"""The orchestrator: serves the configuration, schedules and distributes gain rows.
+
+Gain rows (Z_theta = J^T Z_c J split by row) are computed from the agents'
+published angles at basis steps and apply at multiples of the schedule period
+(see gain_schedule.py). ``dic set`` requests arrive as queries on
+``orchestrator/set`` and take effect at the next row distributed.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from bus.interface import Bus, Message
+from dic_common.arm_model import ArmModel
+from dic_common.config import SystemConfig
+from dic_common.keys import Keys
+from dic_common.rejections import Rejections
+from dic_common.robots import get_robot
+from dic_common.wire import GainRow, decode_angle, decode_set_request, encode_gains, encode_map
+from orchestrator.gain_schedule import Desired, gain_rows
+
+log = logging.getLogger("dic.orchestrator")
+
+
+class Orchestrator:
+    def __init__(self, bus: Bus, cfg: SystemConfig) -> None:
+        self.bus, self.cfg = bus, cfg
+        self.keys = Keys(cfg.arm)
+        self.spec = get_robot(cfg.robot)
+        self.model = ArmModel(self.spec)
+        self.n = self.spec.joints
+        self.S = cfg.schedule_period_steps
+        self.lead = cfg.schedule_lead_steps
+        self.lock = threading.Lock()
+        self.desired = Desired.from_config(cfg)
+        self.rejections = Rejections("orchestrator")
+        self.samples: dict[int, dict[int, float]] = {}
+        self.version = 1
+        self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt)
+        # The row in force may be the one before the newest (which applies in the future):
+        # a restarted agent is given both.
+        self.previous_rows: list[GainRow] = []
+        self.distributions = 1
+        self.pubs = [bus.publisher(self.keys.gains(i)) for i in range(self.n)]
+        self.angle_index = {self.keys.angle(i): i for i in range(self.n)}
+        self.decls: list[Any] = [bus.subscribe(self.keys.angle("*"), self.on_angle)]
+        self.decls.append(bus.serve(self.keys.config, self._on_config))
+        self.decls += [bus.serve(self.keys.gains(i), self._on_gains_query) for i in range(self.n)]
+        self.decls.append(bus.serve(self.keys.set_request, self._on_set))
+        self.decls.append(bus.serve(self.keys.stats("orchestrator"),
+                                    lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self._publish(self.rows, 0)
+
+    def snapshot(self) -> dict[str, Any]:
+        snap = self.rejections.snapshot()
+        snap.update(version=self.version, distributions=self.distributions,
+                    desired={"stiffness": list(self.desired.stiffness), "damping": list(self.desired.damping),
+                             "q0": list(self.desired.q_d), "decoupler": self.desired.decoupler})
+        return snap
+
+    def close(self) -> None:
+        for d in self.decls:
+            d.undeclare()
+        for p in self.pubs:
+            p.undeclare()
+
+    # --- queryables (transport threads: never block) -------------------------------------
+
+    def _on_config(self, key: str, payload: bytes) -> list[tuple[str, bytes]]:
+        return [(self.keys.config, encode_map(self.cfg.to_dict()))]
+
+    def _on_gains_query(self, key: str, payload: bytes) -> list[tuple[str, bytes]]:
+        with self.lock:
+            rows = [*self.previous_rows, *self.rows]
+        return [(self.keys.gains(row.joint), encode_gains(row)) for row in rows if key == self.keys.gains(row.joint)]
+
+    def _on_set(self, key: str, payload: bytes) -> list[tuple[str, bytes]]:
+        reply: dict[str, Any]
+        try:
+            request = decode_set_request(payload)
+            with self.lock:
+                d = self.desired
+                candidate = replace(self.cfg, stiffness=request.get("stiffness", d.stiffness),
+                                    damping=request.get("damping", d.damping), q0=request.get("q0", d.q_d),
+                                    decoupler=request.get("decoupler", d.decoupler))
+                self.desired = Desired.from_config(candidate)  # keeps the correction and path settings
+                effective_k = self.rows[0].k_apply + self.S
+            log.info("set %s: effective from step %d", request, effective_k)
+            reply = {"ok": True, "effective_k": effective_k}
+        except Exception as exc:  # WireError/ConfigError, or anything unforeseen: refused, with the reason
+            self.rejections.reject_error(self.keys.set_request, exc)
+            reply = {"ok": False, "error": self.rejections.last_reason[self.keys.set_request]}
+        return [(self.keys.set_request, encode_map(reply))]
+
+    # --- main loop -----------------------------------------------------------------
+
+    def _publish(self, rows: list[GainRow], basis_step: int) -> None:
+        """Rows are stamped with the step of the posture they were computed from (when they were sent)."""
+        for row, pub in zip(rows, self.pubs, strict=True):
+            pub.put(encode_gains(row), stamp=basis_step)
+
+    def is_basis_step(self, k: int) -> bool:
+        return (k + self.lead) % self.S == 0
+
+    def on_angle(self, msg: Message) -> None:
+        """An agent's angle; once every joint's of one basis step is in, the next rows are computed and sent.
+
+        The step is the message's stamp (the plant step the agent published it at), which is
+        the sample's own step unless an impairment delayed that agent's sensing.
+        """
+        joint = self.angle_index.get(msg.key)
+        if joint is None:
+            self.rejections.reject(msg.key, "not an angle key of this arm")
+            return
+        try:
+            a = decode_angle(msg.payload)
+        except Exception as exc:  # WireError, or a decoder bug: either way never used
+            self.rejections.reject_error(msg.key, exc)
+            return
+        step = a.k if msg.stamp is None else msg.stamp
+        if not self.is_basis_step(step) or step + self.lead <= self.rows[0].k_apply:
+            return
+        got = self.samples.setdefault(step, {})
+        got[joint] = a.q
+        if len(got) == self.n:
+            del self.samples[step]
+            for old in [s for s in self.samples if s < step]:
+                del self.samples[old]
+            q = np.array([got[i] for i in range(self.n)])
+            with self.lock:
+                self.version += 1
+                self.previous_rows = self.rows
+                self.rows = gain_rows(self.model, self.desired, q, self.version, step + self.lead, self.cfg.dt)
+                self.distributions += 1
+            self._publish(self.rows, step)
+
+    def run(self) -> None:
+        """The orchestrator's driver: deliver messages as they come (it has no clock of its own)."""
+        while True:
+            self.bus.wait(1.0)

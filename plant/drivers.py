@@ -1,0 +1,135 @@
+"""The loops that drive a PlantPart: lockstep (wait for every command) and real time (the wall clock).
+
+Lockstep: publish sensing k, wait until every joint's command for k has gone
+through its link, integrate. A step whose commands do not all arrive within
+RESEND_S is sensed again (from a watchdog thread, since the driver blocks in
+the transport), so a message lost at start-up or a restarted agent never
+stalls the arm for good.
+
+Real time: as hardware, the plant never waits. At each tick of the control
+period it integrates the step just ended with each joint's newest command
+(late ones counted), then publishes the next sensing. If the process itself
+wakes late, the missed ticks are integrated with the commands held, counted
+as deadline misses (the arm does not stop moving because its computer was slow).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from dic_common.lifecycle import Watchdog
+from dic_common.loop_stats import LoopStats
+from plant.plant_part import PlantPart
+
+log = logging.getLogger("dic.plant")
+
+RESEND_S = 0.25
+NOTE_EVERY_S = 5.0
+
+
+class _Resender:
+    """Watchdog: sense the current step again if its commands are overdue."""
+
+    def __init__(self, plant: PlantPart) -> None:
+        self.plant = plant
+        self.lock = threading.Lock()
+        self.sent_at = time.monotonic()
+        self.payloads: list[bytes] = []
+        self.k = 0
+        self.resends = 0
+        self.next_note = time.monotonic() + NOTE_EVERY_S
+
+    def sent(self, k: int, payloads: list[bytes]) -> None:
+        with self.lock:
+            self.k, self.payloads, self.sent_at = k, payloads, time.monotonic()
+
+    def check(self) -> None:
+        with self.lock:
+            if not self.payloads or time.monotonic() - self.sent_at < RESEND_S:
+                return
+            self.sent_at = time.monotonic()
+            k, payloads = self.k, self.payloads
+        missing = self.plant.commands_through(k)
+        if not missing:
+            return
+        self.resends += 1
+        if time.monotonic() > self.next_note:
+            log.info("plant: step %d waits for agents %s on %s: are `dic agent --joint I` running?",
+                     k, missing, self.plant.keys.cmd(missing[0]))
+            self.next_note = time.monotonic() + NOTE_EVERY_S
+        for i in missing:
+            self.plant.pub_sense[i].put(payloads[i], stamp=k)
+
+
+def run_lockstep(plant: PlantPart) -> dict[str, Any]:
+    """Step until the configured duration (or forever); return the run's statistics."""
+    bus = plant.bus
+    total = plant.cfg.total_steps
+    resender = _Resender(plant)
+    watchdog = Watchdog(RESEND_S / 2, resender.check)
+    stats = LoopStats()
+    plant.extra_stats.update(loop=stats)
+    wall_start: float | None = None
+    try:
+        while total is None or plant.k < total:
+            start = time.perf_counter()
+            k = plant.k
+            plant.publish_sensing()
+            resender.sent(k, plant.current_sense)
+            while plant.commands_through(k):
+                bus.wait_hot()
+            bus.advance(k)
+            if wall_start is None:
+                wall_start = time.perf_counter()  # timing starts once every agent answered
+            plant.integrate()
+            stats.record(start, time.perf_counter() - start)
+            plant.extra_stats["resends"] = resender.resends
+    finally:
+        watchdog.stop()
+    plant.publish_sensing()  # the final state, so observers see step `total`
+    return _summary(plant, stats, wall_start)
+
+
+def run_realtime(plant: PlantPart) -> dict[str, Any]:
+    """Step on the wall clock at the control rate until the duration (or forever)."""
+    bus = plant.bus
+    total = plant.cfg.total_steps
+    period = plant.cfg.dt
+    stats = LoopStats(period_s=period)
+    plant.extra_stats.update(loop=stats, mode="realtime")
+    plant.publish_sensing()
+    t0 = time.monotonic()
+    wall_start = time.perf_counter()
+    while total is None or plant.k < total:
+        tick = t0 + (plant.k + 1) * period
+        delay = tick - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        start = time.perf_counter()
+        now = time.monotonic()
+        bus.advance(now)
+        bus.poll()
+        behind = int((now - tick) / period)  # whole periods the process woke late
+        for _ in range(min(behind, 1000)):
+            plant.integrate()  # missed ticks: the arm keeps moving on held commands
+            stats.deadline_misses += 1
+        plant.integrate()
+        plant.publish_sensing()
+        stats.record(start, time.perf_counter() - start)
+    return _summary(plant, stats, wall_start)
+
+
+def _summary(plant: PlantPart, stats: LoopStats, wall_start: float | None) -> dict[str, Any]:
+    wall = time.perf_counter() - (wall_start or time.perf_counter())
+    periods = np.array(stats.periods) if stats.periods else np.array([0.0])
+    snap = plant.snapshot()
+    snap.update(state="finished", t=plant.sim.t, wall_s=wall,
+                steps_per_s=(plant.k - 1) / wall if wall > 0 else None,
+                step_p50_us=float(np.percentile(periods, 50) * 1e6),
+                step_p99_us=float(np.percentile(periods, 99) * 1e6))
+    return snap

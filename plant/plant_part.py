@@ -1,0 +1,159 @@
+"""The plant on a bus: ArmSimulation, its sensing out and commands in, and its counters.
+
+Per step k it publishes each joint's sensing on that joint's key (and, every
+state period, the ground truth on plant/state and plant/ee); it integrates one
+control period with, for each joint, the newest command delivered. A joint
+whose newest command is older than step k is *late* for that step: the
+actuator holds its last command (as libfranka reuses the last one), and the
+step is counted per joint. Its drivers (plant/drivers.py) decide when a step
+is integrated: in lockstep once every joint's command for k has gone through
+its link, in real time on the wall clock.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bus.interface import Bus, Message
+from dic_common.config import SystemConfig
+from dic_common.keys import Keys
+from dic_common.rejections import Rejections
+from dic_common.wire import (
+    Sense,
+    decode_command,
+    decode_wrench,
+    encode_ee,
+    encode_map,
+    encode_sense,
+    encode_state,
+)
+from plant.simulation import ArmSimulation
+
+log = logging.getLogger("dic.plant")
+
+SUCCESS_WINDOW = 100  # steps over which the command success rate is reported (libfranka's window)
+
+
+class PlantPart:
+    def __init__(self, bus: Bus, cfg: SystemConfig, record: Path | None = None) -> None:
+        self.bus, self.cfg = bus, cfg
+        self.keys = Keys(cfg.arm)
+        self.sim = ArmSimulation(cfg)
+        self.n = self.sim.n
+        self.u_bound = 10.0 * self.sim.torque_limits  # commands beyond are nonsense, not saturation
+        self.rejections = Rejections("plant")
+        self.cmd_keys = [self.keys.cmd(i) for i in range(self.n)]
+        self.cmd_index = {key: i for i, key in enumerate(self.cmd_keys)}
+        self.u = np.zeros(self.n)  # newest command delivered per joint [N m]
+        self.u_step = [-1] * self.n  # its step stamp
+        self.late_commands = [0] * self.n
+        self.recent_on_time: list[deque[bool]] = [deque(maxlen=SUCCESS_WINDOW) for _ in range(self.n)]
+        self.pending_wrench: tuple[np.ndarray, np.ndarray] | None = None
+        self.decls: list[Any] = [
+            bus.subscribe(self.keys.cmd("*"), self._on_cmd, hot=True),
+            bus.subscribe(self.keys.plant_wrench, self._on_wrench),
+        ]
+        self.pub_sense = [bus.publisher(self.keys.sense(i)) for i in range(self.n)]
+        self.pub_state = bus.publisher(self.keys.plant_state)
+        self.pub_ee = bus.publisher(self.keys.plant_ee)
+        self.decls.append(bus.serve(self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.record = record
+        self.trace: list[np.ndarray] = []
+        self.wrench_applied = np.zeros(6)  # wrench that acted over the step just integrated
+        self.current_sense: list[bytes] = []
+        self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing, resends)
+
+    @property
+    def k(self) -> int:
+        return self.sim.k
+
+    def snapshot(self) -> dict[str, Any]:
+        snap = self.rejections.snapshot()
+        snap.update(k=self.sim.k, steps=self.sim.k, late_commands=list(self.late_commands),
+                    command_success_rate=[sum(r) / len(r) if r else None for r in self.recent_on_time],
+                    wrench=self.sim.wrench.tolist(), links=self.bus.counters(),
+                    **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
+        return snap
+
+    def close(self) -> None:
+        for d in self.decls:
+            d.undeclare()
+        for pub in [*self.pub_sense, self.pub_state, self.pub_ee]:
+            pub.undeclare()
+
+    # --- handlers (driver thread) -----------------------------------------------------------
+
+    def _on_cmd(self, msg: Message) -> None:
+        i = self.cmd_index.get(msg.key)
+        if i is None:
+            self.rejections.reject(msg.key, "not a command key of this arm")
+            return
+        try:
+            cmd = decode_command(msg.payload, float(self.u_bound[i]))
+        except Exception as exc:  # WireError, or a decoder bug: either way never applied
+            self.rejections.reject_error(msg.key, exc)
+            return
+        step = cmd.k if msg.stamp is None else msg.stamp
+        if step > self.sim.k:
+            self.rejections.reject(msg.key, f"command for step {step}, ahead of the plant's step {self.sim.k}")
+            return
+        if step > self.u_step[i]:  # older ones (resends, reordered) are superseded
+            self.u[i] = cmd.u
+            self.u_step[i] = step
+
+    def _on_wrench(self, msg: Message) -> None:
+        try:
+            w = decode_wrench(msg.payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return
+        self.pending_wrench = (np.array(w.force), np.array(w.torque))
+
+    # --- one step ------------------------------------------------------------------------------
+
+    def publish_sensing(self) -> None:
+        sim = self.sim
+        q, dq, tau = sim.sense()
+        k, t = sim.k, sim.t
+        payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]))) for i in range(self.n)]
+        self.current_sense = payloads
+        for pub, payload in zip(self.pub_sense, payloads, strict=True):
+            pub.put(payload, stamp=k)
+        if k % self.cfg.state_period_steps == 0:
+            self.pub_state.put(encode_state(k, t, q.tolist(), dq.tolist(), self.wrench_applied.tolist()), stamp=k)
+            pos, quat = sim.ee_pose()
+            self.pub_ee.put(encode_ee(k, t, pos.tolist(), quat.tolist()), stamp=k)
+        if self.record is not None:
+            self.trace.append(np.concatenate([[k], q, dq, tau]))
+
+    def commands_through(self, k: int) -> list[int]:
+        """Joints whose command for step k has not gone through its link yet (lockstep waits on these)."""
+        out = []
+        for i, key in enumerate(self.cmd_keys):
+            p = self.bus.passed(key)
+            if p is None or p < k:
+                out.append(i)
+        return out
+
+    def integrate(self) -> None:
+        """Integrate step k with each joint's newest command; count the joints whose command is older."""
+        k = self.sim.k
+        for i in range(self.n):
+            on_time = self.u_step[i] >= k
+            self.recent_on_time[i].append(on_time)
+            if not on_time:
+                self.late_commands[i] += 1
+        if self.pending_wrench is not None:
+            self.sim.set_wrench(*self.pending_wrench)
+            self.pending_wrench = None
+        self.wrench_applied = self.sim.wrench.copy()
+        self.sim.step(self.u)
+
+    def save_record(self) -> None:
+        if self.record is not None and self.trace:
+            np.save(self.record, np.array(self.trace))

@@ -1,0 +1,135 @@
+"""Impairment specs and fates: parsing with clear errors, seeded draws, distributions, order, counts."""
+
+import statistics
+
+import pytest
+
+from bus.impaired_bus import ImpairedBus
+from bus.impairments import ImpairmentError, LinkImpairment, Stream, parse_rule, parse_rules_file, resolve
+from bus.memory_bus import MemoryNetwork
+
+
+def test_specs_parse_to_rules_and_later_rules_override_earlier_fields():
+    """The issue's examples parse; a rule on one pair adds to the rule on every pair."""
+    r1 = parse_rule("angle:delay=20ms,jitter=5ms")
+    r2 = parse_rule("angle:2->0:loss=5%")
+    assert r1.values == {"delay_s": 0.02, "jitter_s": 0.005}
+    assert (r2.src, r2.dst, r2.values) == (2, 0, {"loss": 0.05})
+    assert parse_rule("cmd:1:delay=2ms").src == 1
+    r4 = parse_rule("sense:*:loss=1%,burst=5")
+    assert r4.src is None and r4.values == {"loss": 0.01, "burst": 5.0}
+    both = resolve((r1, r2), "angle", 2, 0)
+    assert both == LinkImpairment(delay_s=0.02, jitter_s=0.005, loss=0.05)
+    assert resolve((r1, r2), "angle", 1, 0).loss == 0.0
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("radio:delay=1ms", "unknown link 'radio'; valid links: sense, cmd, angle, gains, wrench, state"),
+    ("angle:delay=-1ms", "delay must be a duration with its unit"),
+    ("angle:delay=20", "with its unit (us, ms or s)"),
+    ("angle:loss=150%", "loss must lie between 0 and 100 %"),
+    ("angle:2:loss=1%", "selector is SRC->DST"),
+    ("wrench:1:delay=1ms", "the wrench link has no selector"),
+    ("cmd:speed=3", "unknown impairment field 'speed'; valid fields: delay, jitter, dist, loss, burst, dup, reorder"),
+    ("angle:dist=cauchy", "valid: uniform, normal"),
+    ("angle:loss=90%,burst=2", "cannot be reached with bursts of 2 messages"),
+    ("angle", "LINK[:SELECTOR]:FIELD=VALUE"),
+])
+def test_bad_specs_are_refused_naming_what_is_valid(spec, message):
+    with pytest.raises(ImpairmentError, match=None) as exc:
+        parse_rule(spec)
+    assert message in str(exc.value)
+
+
+def test_rules_come_from_yaml_and_json_files(tmp_path):
+    """A file holds the same fields; a wrong entry is refused with its index."""
+    y = tmp_path / "imp.yaml"
+    y.write_text("impairments:\n  - link: angle\n    selector: 2->0\n    delay: 10ms\n    loss: 5%\n")
+    (rule,) = parse_rules_file(y)
+    assert (rule.link, rule.src, rule.dst, rule.values) == ("angle", 2, 0, {"delay_s": 0.01, "loss": 0.05})
+    j = tmp_path / "imp.json"
+    j.write_text('[{"link": "cmd", "selector": "1", "delay": "2ms"}, {"link": "nope", "delay": "1ms"}]')
+    with pytest.raises(ImpairmentError, match="entry 1"):
+        parse_rules_file(j)
+
+
+def _fates(imp, n, seed=1):
+    s = Stream(imp, seed, "angle/1/0")
+    return s, [s.fate() for _ in range(n)]
+
+
+def test_same_seed_same_fates_other_seed_other_fates():
+    imp = LinkImpairment(delay_s=0.01, jitter_s=0.005, loss=0.1, dup=0.05)
+    assert _fates(imp, 500, 7)[1] == _fates(imp, 500, 7)[1]
+    assert _fates(imp, 500, 7)[1] != _fates(imp, 500, 8)[1]
+
+
+def test_bernoulli_and_bursty_losses_have_their_mean_rate_and_burst_length():
+    """10 % loss either way; Gilbert-Elliott bursts average 5 messages, Bernoulli ones about 1.1."""
+    n = 60_000
+    for burst, expected_len in ((None, 1 / 0.9), (5.0, 5.0)):
+        s, fates = _fates(LinkImpairment(loss=0.1, burst=burst), n)
+        lost = [not f for f in fates]
+        assert abs(sum(lost) / n - 0.1) < 0.01
+        runs, run = [], 0
+        for x in lost:
+            if x:
+                run += 1
+            elif run:
+                runs.append(run)
+                run = 0
+        assert abs(statistics.mean(runs) - expected_len) / expected_len < 0.1
+        assert s.dropped == sum(lost) and s.sent == n
+
+
+@pytest.mark.parametrize("dist", ["uniform", "normal"])
+def test_jitter_stays_within_its_bound_around_the_delay(dist):
+    s, fates = _fates(LinkImpairment(delay_s=0.01, jitter_s=0.004, dist=dist), 20_000)
+    delays = [f[0] for f in fates]
+    assert 0.006 <= min(delays) and max(delays) <= 0.014
+    assert abs(statistics.mean(delays) - 0.01) < 2e-4
+    spread = statistics.pstdev(delays)
+    # uniform on +-4 ms: sd 2.31 ms; normal with sd 4/3 ms, clipped at 3 sd
+    assert abs(spread - (0.004 / 3**0.5 if dist == "uniform" else 0.004 / 3)) < 1.5e-4
+
+
+def _impaired_pair(rule_specs, seed=3, unit_s=1e-3):
+    net = MemoryNetwork()
+    sender, raw = net.bus("agent1"), net.bus("agent0")
+    rules = tuple(parse_rule(s) for s in rule_specs)
+    bus = ImpairedBus(raw, rules, seed, lambda key: ("angle", 1, 0), unit_s)
+    got = []
+    bus.subscribe("a", lambda m: got.append(m.stamp))
+    return net, sender.publisher("a"), bus, got
+
+
+def test_lockstep_delays_count_in_steps_and_keep_order_unless_reordering_is_allowed():
+    """A sample stamped k is delivered at step k + d; without reordering never before an earlier one."""
+    for reorder, must_be_sorted in (("no", True), ("yes", False)):
+        net, pub, bus, got = _impaired_pair([f"angle:delay=10ms,jitter=8ms,reorder={reorder}"])
+        for k in range(400):
+            pub.put(b"", stamp=k)
+            net.pump()
+            bus.advance(k)
+        bus.advance(10_000)
+        assert sorted(got) == list(range(400))
+        assert (got == sorted(got)) is must_be_sorted
+        counts = bus.counters()["angle/1/0"]
+        assert counts["delivered"] == 400 and counts["dropped"] == 0
+        assert (counts["late"] > 0) is (not must_be_sorted)
+
+
+def test_held_messages_still_count_as_passed_and_resends_are_ignored():
+    """passed() sees a held or dropped message at once (lockstep waits on it); a resend of it is not delivered."""
+    net, pub, bus, got = _impaired_pair(["angle:delay=5ms"])
+    pub.put(b"", stamp=0)
+    net.pump()
+    assert got == [] and bus.passed("a") == 0
+    bus.advance(4)
+    assert got == []
+    bus.advance(5)
+    assert got == [0]
+    pub.put(b"again", stamp=0)
+    net.pump()
+    bus.advance(100)
+    assert got == [0] and bus.counters()["angle/1/0"]["sent"] == 1

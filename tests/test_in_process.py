@@ -1,0 +1,59 @@
+"""The real parts on the in-memory bus: impaired lockstep runs are reproducible and behave as specified."""
+
+import numpy as np
+
+from bus.impairments import parse_rule
+from launching.in_process import InProcessSystem
+from orchestrator.resolve import resolve_config
+
+
+def _run(steps=400, impair=(), seed=0, **overrides):
+    cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5),
+                         impairments=tuple(parse_rule(s).to_dict() for s in impair), seed=seed, **overrides)
+    system = InProcessSystem(cfg)
+    rows = []
+    for _ in range(steps):
+        q, dq, tau = system.sim.sense()
+        rows.append(np.concatenate([q, dq, tau]))
+        system.step()
+    return system, np.array(rows)
+
+
+TYPICAL = ("angle:delay=10ms,jitter=5ms,loss=5%",)
+
+
+def test_impaired_runs_are_identical_for_one_seed_and_differ_from_others():
+    """Same seed, same bits; another seed or no impairment, another trajectory; no step ever stalls."""
+    a_sys, a = _run(impair=TYPICAL, seed=1)
+    _, b = _run(impair=TYPICAL, seed=1)
+    _, c = _run(impair=TYPICAL, seed=2)
+    _, clean = _run()
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c) and not np.array_equal(a, clean)
+    links = a_sys.agents[0].bus.counters()
+    assert set(links) == {"angle/1/0", "angle/2/0"}
+    # every sample is delivered or dropped, but for the last few still in flight
+    assert all(c["dropped"] > 0 and 0 <= c["sent"] + c["duplicated"] - c["delivered"] - c["dropped"] <= 3
+               for c in links.values())
+    assert a_sys.agents[0].core.stale_peer_steps > 0
+
+
+def test_a_delayed_command_is_applied_that_many_steps_later():
+    """cmd:1:delay=3ms: at step k the plant applies joint 1's command of step k - 3; every step counts late."""
+    system, _ = _run(steps=60, impair=("cmd:1:delay=3ms",))
+    applied = []
+    for _ in range(5):
+        k = system.plant.k
+        system.step()
+        applied.append((k, system.plant.u_step[1], system.plant.u_step[0]))
+    assert applied == [(k, k - 3, k) for k in range(60, 65)]
+    assert system.plant.late_commands == [0, 65, 0]
+
+
+def test_lost_sensing_is_answered_with_the_held_command_and_counted():
+    """sense:0:loss=20%: agent 0 holds its command on the steps whose sensing was lost; the others never."""
+    system, traj = _run(steps=300, impair=("sense:0:loss=20%",), seed=5)
+    a0, a1 = system.agents[0], system.agents[1]
+    assert 30 < a0.held_commands < 90 and a1.held_commands == 0
+    assert a0.steps + a0.held_commands == 300
+    assert np.isfinite(traj).all()
