@@ -14,7 +14,7 @@ from typing import Any
 from bus.interface import Bus, Message
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
-from dic_common.errors import ConfigError
+from dic_common.errors import ConfigError, WireError
 from dic_common.keys import Keys
 from dic_common.rejections import Rejections
 from dic_common.robots import get_robot, torque_limits
@@ -113,9 +113,10 @@ class AgentPart:
         try:
             peer = int(msg.key.split("/")[-2])
             angle = decode_angle(msg.payload)
-            newest = self.newest_sense.k if self.newest_sense is not None else 0
-            if angle.k > newest + self.core.R + self.core.L + 1:
-                raise ValueError(f"angle of joint {peer} for step {angle.k}, too far ahead of step {newest}")
+            through = self.bus.passed(self.sense_key) or 0  # the plant's newest step seen here
+            if angle.k > through + self.core.R + self.core.L + 1:
+                raise WireError(f"angle of joint {peer} for step {angle.k}, too far ahead of the plant's step "
+                                f"{through}")
             self.core.offer_angle(peer, angle)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)

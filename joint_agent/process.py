@@ -24,10 +24,10 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0)
         cfg = fetch_config(raw, Keys(arm), config_timeout_s, part)
         bus = impaired_for(raw, cfg, part)
         agent = AgentPart(bus, cfg, joint, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt))
-        agent.announce()
+        agent.fetch_rows()
+        agent.announce()  # after its rows: the plant and the peers see it ready to compute
         log.info("agent %d up: robot %s, %s, %g Hz control, %g Hz decoupler", joint, cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.decoupler_rate_hz)
-        agent.fetch_rows()
         wait_for_peers(agent, timeout_s=60.0)
         (run_realtime if cfg.mode == "realtime" else run_lockstep)(agent)
     except Shutdown:

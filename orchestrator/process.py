@@ -6,7 +6,7 @@ import logging
 
 from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.config import SystemConfig
-from dic_common.lifecycle import Shutdown, install_signal_handlers
+from dic_common.lifecycle import Shutdown, install_signal_handlers, write_stats
 from orchestrator.orchestrator_part import Orchestrator
 
 log = logging.getLogger("dic.orchestrator")
@@ -27,6 +27,7 @@ def main(opts: BusOptions, cfg: SystemConfig) -> int:
         pass
     finally:
         if orch is not None:
+            write_stats(bus, orch.keys, "orchestrator", orch.snapshot())
             orch.close()
         bus.close()
     return 0

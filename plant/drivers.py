@@ -66,6 +66,26 @@ class _Resender:
             self.plant.pub_sense[i].put(payloads[i], stamp=k)
 
 
+def wait_for_agents(plant: PlantPart, timeout_s: float) -> None:
+    """Before step 0, wait until every agent is up with its rows (its liveliness token), then start anyway.
+
+    A real-time plant never waits once it runs, so it must not start before the agents
+    can answer; in lockstep this only spares the resends of step 0.
+    """
+    want = {plant.keys.alive(f"agent{i}") for i in range(plant.n)}
+    deadline = time.monotonic() + timeout_s
+    next_note = time.monotonic() + NOTE_EVERY_S
+    while missing := sorted(want - plant.bus.alive(plant.keys.alive("*"))):
+        now = time.monotonic()
+        if now > deadline:
+            log.warning("plant: agents %s not up after %.0f s; starting anyway", missing, timeout_s)
+            return
+        if now > next_note:
+            log.info("plant: waiting for %s: are `dic agent --joint I` running?", missing)
+            next_note = now + NOTE_EVERY_S
+        time.sleep(0.05)
+
+
 def run_lockstep(plant: PlantPart) -> dict[str, Any]:
     """Step until the configured duration (or forever); return the run's statistics."""
     bus = plant.bus

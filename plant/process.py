@@ -11,7 +11,7 @@ from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
 from dic_common.wire import encode_map
-from plant.drivers import run_lockstep, run_realtime
+from plant.drivers import run_lockstep, run_realtime, wait_for_agents
 from plant.plant_part import PlantPart
 
 log = logging.getLogger("dic.plant")
@@ -29,6 +29,7 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
         plant = PlantPart(impaired_for(raw, cfg, "plant"), cfg, record)
         log.info("plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s", cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
+        wait_for_agents(plant, timeout_s=config_timeout_s)
         result = (run_realtime if cfg.mode == "realtime" else run_lockstep)(plant)
         log.info("plant finished: %d steps in %.2f s wall, %.0f steps/s, p50 %.0f us, p99 %.0f us, "
                  "late commands %s", result["steps"], result["wall_s"], result["steps_per_s"] or 0,

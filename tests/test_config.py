@@ -20,7 +20,9 @@ def test_defaults_resolve_with_positive_damping():
     ({"q0": (0.1, 0.2)}, "q0 needs 3 values"),
     ({"rate_hz": 1000.0, "decoupler_rate_hz": 300.0}, "integer multiple of decoupler_rate_hz"),
     ({"peer_latency_steps": 0}, "peer_latency_steps"),
-    ({"mode": "realtime"}, "valid modes: lockstep"),
+    ({"mode": "warp"}, "valid modes: lockstep, realtime"),
+    ({"seed": -1}, "seed must be an integer >= 0"),
+    ({"impairments": ({"link": "cmd", "src": 5, "dst": None, "values": {"delay_s": 0.001}},)}, "names joint 5"),
     ({"stiffness": (1e8, 250.0, 15.0)}, "stiffness for x must be at most 100000"),
 ])
 def test_bad_values_are_refused_with_the_valid_choices(kwargs, reason):

@@ -58,8 +58,11 @@ def test_agent_needs_its_row_and_its_peers_samples_by_step():
     core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0))
     assert core.needs(1) == []
     assert core.needs(5) == []
-    assert [n.kind for n in core.needs(100)] == ["gains"]
+    # step 100 needs the row applying at 100 and the peers' newest scheduled samples (step 90)
+    assert {(n.kind, n.step) for n in core.needs(100)} == {("gains", 100 - cfg.schedule_lead_steps), ("angle", 90)}
     core.offer_row(_row(cfg, 2, 100))
+    core.offer_angle(1, Angle(90, 0.09, -1.2, 0.0))
+    core.offer_angle(2, Angle(90, 0.09, 0.6, 0.0))
     assert core.needs(100) == []
 
 
@@ -79,20 +82,6 @@ def test_agent_uses_peer_values_only_from_the_refresh_step():
     assert core.q[1] == -1.0
     core.step(Sense(11, 0.011, cfg.q0[0], 0.0, 0.0))
     assert core.q[1] == -0.5
-
-
-def test_agent_publishes_its_angle_at_the_decoupler_rate():
-    """An angle is published at k = 0, 10, 20, ... (100 Hz at 1 kHz) and not in between."""
-    cfg, core = _core()
-    core.offer_row(_row(cfg, 1, 0))
-    published = []
-    for k in range(25):
-        for j in (1, 2):
-            core.offer_angle(j, Angle(k, 0.0, cfg.q0[j], 0.0))
-        _, angle = core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
-        if angle is not None:
-            published.append(angle.k)
-    assert published == [0, 10, 20]
 
 
 def test_old_rows_are_ignored_but_a_restarted_orchestrator_is_followed():
@@ -154,14 +143,14 @@ def test_peer_hold_fills_in_between_refreshes(hold, q_expected, dq_expected):
 
 
 def test_extrapolation_stops_when_a_peer_sample_is_missing():
-    """With allow_missing a stale sample is carried forward at most R + L steps, not without end."""
+    """A stale sample is carried forward at most R + L steps, not without end, and counted."""
     cfg, core = _core(peer_hold="second")
     core.offer_row(_row(cfg, 1, 0))
     core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
     core.offer_angle(1, Angle(0, 0.0, -1.0, 2.0, 40.0))
     core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0, 0.0))
     for k in range(1, 200):  # peer 1 never sends again
-        core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0), allow_missing=True)
+        core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
     age = (cfg.decoupler_period_steps + cfg.peer_latency_steps) * cfg.dt
     assert core.q[1] == pytest.approx(-1.0 + 2.0 * age + 0.5 * 40.0 * age**2)
     assert core.stale_peer_steps > 0

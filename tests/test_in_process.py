@@ -57,3 +57,15 @@ def test_lost_sensing_is_answered_with_the_held_command_and_counted():
     assert 30 < a0.held_commands < 90 and a1.held_commands == 0
     assert a0.steps + a0.held_commands == 300
     assert np.isfinite(traj).all()
+
+
+def test_agents_publish_their_angle_at_the_decoupler_rate_stamped_with_the_step():
+    """Every agent's angle goes out at k = 0, 10, 20 (100 Hz at 1 kHz), stamped with its step, and not in between."""
+    cfg = resolve_config("planar3r")
+    system = InProcessSystem(cfg)
+    seen = []
+    system.network.bus("observer").subscribe("dic/arm/joint/*/angle", lambda m: seen.append((m.key, m.stamp)))
+    system.run(25)
+    system.network.pump()
+    for i in range(3):
+        assert [s for key, s in seen if key == f"dic/arm/joint/{i}/angle"] == [0, 10, 20]
