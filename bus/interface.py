@@ -30,7 +30,9 @@ class Message:
 
 Handler = Callable[[Message], None]
 QueryHandler = Callable[[str, bytes], list[tuple[str, bytes]]]
-"""Answers a query (key, payload) with (key, payload) replies; runs on a transport thread, must not block."""
+"""Answers a query on the queryable's own key (key, query payload) with (key, payload) replies.
+
+Runs on a transport thread and must not block."""
 
 
 class Declaration(Protocol):

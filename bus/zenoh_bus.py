@@ -141,7 +141,7 @@ class ZenohBus:
         def on_query(query: zenoh.Query) -> None:
             payload = query.payload.to_bytes() if query.payload is not None else b""
             try:
-                replies = handler(str(query.key_expr), payload)
+                replies = handler(key, payload)
             except Exception:  # a queryable must answer nothing rather than kill a Zenoh thread
                 log.exception("%s: queryable %s failed", self.name, key)
                 return

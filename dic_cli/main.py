@@ -45,6 +45,16 @@ def _add_bus(p: argparse.ArgumentParser, listen: bool = False) -> None:
     _add_zenoh_config(p)
 
 
+def _add_scheduling(p: argparse.ArgumentParser, up: bool = False) -> None:
+    from dic_common.scheduling import parse_cpus
+
+    p.add_argument("--rt-priority", type=int, metavar="N",
+                   help="SCHED_FIFO priority 1..99 (where the OS allows; said so where not)"
+                        + ("; the plant gets N, the agents N-1" if up else ""))
+    p.add_argument("--cpus", type=parse_cpus, metavar="LIST",
+                   help="CPU affinity, e.g. 0,1 or 1" + (" (every plant and agent process)" if up else ""))
+
+
 def _add_zenoh_config(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zenoh-config", type=Path, metavar="FILE",
                    help="a standard Zenoh configuration file (JSON5) to start from: endpoints, TLS, access "
@@ -143,13 +153,13 @@ def cmd_router(args: argparse.Namespace) -> int:
 def cmd_plant(args: argparse.Namespace) -> int:
     from plant.process import main
 
-    return main(_bus(args), args.arm, record=args.record)
+    return main(_bus(args), args.arm, record=args.record, rt_priority=args.rt_priority, cpus=args.cpus)
 
 
 def cmd_agent(args: argparse.Namespace) -> int:
     from joint_agent.process import main
 
-    return main(_bus(args), args.arm, args.joint)
+    return main(_bus(args), args.arm, args.joint, rt_priority=args.rt_priority, cpus=args.cpus)
 
 
 def cmd_orchestrator(args: argparse.Namespace) -> int:
@@ -177,7 +187,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     cfg = _config(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
     install_signal_handlers()
-    system = launch(cfg, endpoint, record=args.record, direct=not args.via_router)
+    system = launch(cfg, endpoint, record=args.record, direct=not args.via_router, rt_priority=args.rt_priority,
+                    cpus=args.cpus)
     log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
              f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
     interrupted = False
@@ -229,6 +240,16 @@ def cmd_set(args: argparse.Namespace) -> int:
         reply = client.set(**request)
     print(json.dumps(reply))
     return 0
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from dic_cli.status import run_status
+    from launching.client import SystemClient
+
+    if args.count is not None and args.count < 1:
+        raise DicError(f"--count must be at least 1, got {args.count}")
+    with SystemClient(_bus(args), args.arm) as client:
+        return run_status(client, args.json, args.interval, args.count)
 
 
 # Options an experiment sets itself, so a user's value would be ignored: refused instead.
@@ -358,6 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "plant and agents are Zenoh peers with direct links)")
     p.add_argument("--stats-json", type=Path, metavar="FILE",
                    help="write every part's final statistics to FILE when the run ends")
+    _add_scheduling(p, up=True)
     p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("router", help="run a Zenoh router")
@@ -368,11 +390,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plant", help="run the simulated arm")
     _add_bus(p, listen=True)
     p.add_argument("--record", type=Path, help="write k, q, dq, tau per step to this .npy file")
+    _add_scheduling(p)
     p.set_defaults(func=cmd_plant)
 
     p = sub.add_parser("agent", help="run the agent of one joint")
     _add_bus(p, listen=True)
     p.add_argument("--joint", type=int, required=True, help="joint index, from 0")
+    _add_scheduling(p)
     p.set_defaults(func=cmd_agent)
 
     p = sub.add_parser("orchestrator", help="serve the configuration and schedule the gains")
@@ -390,6 +414,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--q0", type=_floats, help="new equilibrium posture, rad")
     p.add_argument("--decoupler", choices=["on", "off"])
     p.set_defaults(func=cmd_set)
+
+    p = sub.add_parser("status", help="a live table of every part on the bus (liveliness, step, rates, late "
+                                      "commands, rejections)")
+    _add_bus(p)
+    p.add_argument("--json", action="store_true", help="print every part's statistics once, as JSON")
+    p.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes (default 1)")
+    p.add_argument("--count", type=int, help="stop after this many tables (default: until Ctrl-C)")
+    p.set_defaults(func=cmd_status)
 
     p = sub.add_parser("experiment", help="run an experiment on the distributed system")
     esub = p.add_subparsers(dest="experiment", required=True)

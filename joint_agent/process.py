@@ -8,13 +8,15 @@ from bus.impaired_bus import delay_allowance_steps, impaired_for
 from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
+from dic_common.scheduling import apply_scheduling
 from joint_agent.agent_part import AgentPart
 from joint_agent.drivers import run_lockstep, run_realtime, wait_for_peers
 
 log = logging.getLogger("dic.agent")
 
 
-def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0) -> int:
+def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0, rt_priority: int | None = None,
+         cpus: tuple[int, ...] | None = None) -> int:
     """Run agent ``joint`` until SIGINT/SIGTERM. Returns the process exit code."""
     install_signal_handlers()
     part = f"agent{joint}"
@@ -24,6 +26,7 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0)
         cfg = fetch_config(raw, Keys(arm), config_timeout_s, part)
         bus = impaired_for(raw, cfg, part)
         agent = AgentPart(bus, cfg, joint, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt))
+        agent.extra_stats["scheduling"] = apply_scheduling(part, rt_priority, cpus)
         agent.fetch_rows()
         agent.announce()  # after its rows: the plant and the peers see it ready to compute
         log.info("agent %d up: robot %s, %s, %g Hz control, %g Hz decoupler", joint, cfg.robot, cfg.mode,

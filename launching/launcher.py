@@ -90,7 +90,8 @@ class System:
 
 
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
-           start_router: bool = True, direct: bool = True) -> System:
+           start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
+           cpus: tuple[int, ...] | None = None) -> System:
     """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
 
     With ``direct`` the plant and the agents are Zenoh peers in a full mesh:
@@ -130,6 +131,14 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
                 agent_args[i] += ["--peer", "--listen", agent_endpoints[i], "--connect", plant_endpoint]
                 for j in range(i):
                     agent_args[i] += ["--connect", agent_endpoints[j]]
+        sched: list[str] = ["--cpus", ",".join(map(str, cpus))] if cpus else []
+        if rt_priority is not None:
+            plant_args += ["--rt-priority", str(rt_priority)]
+            for args in agent_args:
+                args += ["--rt-priority", str(max(1, rt_priority - 1))]
+        plant_args += sched
+        for args in agent_args:
+            args += sched
         spawn("plant", _dic(*plant_args))
         if direct:
             wait_for_tcp(plant_endpoint, timeout_s=30.0)

@@ -54,6 +54,7 @@ class Orchestrator:
         self.decls.append(bus.serve(self.keys.set_request, self._on_set))
         self.decls.append(bus.serve(self.keys.stats("orchestrator"),
                                     lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.decls.append(bus.declare_token(self.keys.alive("orchestrator")))
         self._publish(self.rows, 0)
 
     def snapshot(self) -> dict[str, Any]:

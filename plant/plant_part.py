@@ -62,6 +62,7 @@ class PlantPart:
         self.pub_state = bus.publisher(self.keys.plant_state)
         self.pub_ee = bus.publisher(self.keys.plant_ee)
         self.decls.append(bus.serve(self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.decls.append(bus.declare_token(self.keys.alive("plant")))
         self.record = record
         self.trace: list[np.ndarray] = []
         self.wrench_applied = np.zeros(6)  # wrench that acted over the step just integrated

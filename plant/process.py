@@ -10,6 +10,7 @@ from bus.impaired_bus import impaired_for
 from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
+from dic_common.scheduling import apply_scheduling
 from dic_common.wire import encode_map
 from plant.drivers import run_lockstep, run_realtime, wait_for_agents
 from plant.plant_part import PlantPart
@@ -17,7 +18,8 @@ from plant.plant_part import PlantPart
 log = logging.getLogger("dic.plant")
 
 
-def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_s: float = 60.0) -> int:
+def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_s: float = 60.0,
+         rt_priority: int | None = None, cpus: tuple[int, ...] | None = None) -> int:
     """Run the plant until its duration ends or SIGINT/SIGTERM. Returns the exit code."""
     install_signal_handlers()
     raw = ZenohBus.open(opts, "plant")
@@ -27,6 +29,7 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
     try:
         cfg = fetch_config(raw, keys, config_timeout_s, "plant")
         plant = PlantPart(impaired_for(raw, cfg, "plant"), cfg, record)
+        plant.extra_stats["scheduling"] = apply_scheduling("plant", rt_priority, cpus)
         log.info("plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s", cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
         wait_for_agents(plant, timeout_s=config_timeout_s)

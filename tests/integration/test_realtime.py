@@ -1,0 +1,51 @@
+"""Real-time mode: the plant steps on the wall clock and never waits; every part reports its loop statistics."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from launching.launcher import free_tcp_endpoint
+
+pytestmark = pytest.mark.integration
+
+
+def test_realtime_run_reports_consistent_statistics(tmp_path):
+    """`dic up --mode realtime --stats-json`: the plant ran every step of the duration, no joint was on time
+    more often than its agent computed, success rates are shares, the loop timing is there for every part."""
+    stats_path = tmp_path / "stats.json"
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--mode", "realtime",
+                          "--duration", "1", "--listen", free_tcp_endpoint(), "--stats-json", str(stats_path)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    stats = json.loads(stats_path.read_text())
+    assert set(stats) == {"plant", "orchestrator", "agent0", "agent1", "agent2"}
+    plant = stats["plant"]
+    assert plant["steps"] == 1000 and plant["mode"] == "realtime"
+    assert len(plant["late_commands"]) == 3 and len(plant["command_success_rate"]) == 3
+    loop = plant["loop"]
+    assert loop["nominal_period_us"] == 1000.0 and loop["iterations"] + loop["deadline_misses"] >= 999
+    assert loop["period_us"]["p50"] <= loop["period_us"]["p99"] <= loop["period_us"]["max"]
+    for i in range(3):
+        agent = stats[f"agent{i}"]
+        assert 0 <= plant["late_commands"][i] <= 1000
+        assert 1000 - plant["late_commands"][i] <= agent["steps"] <= 1001  # on time only with a fresh command
+        assert 0.0 <= plant["command_success_rate"][i] <= 1.0
+        assert agent["loop"]["iterations"] == agent["steps"] and agent["held_commands"] == 0
+    assert "late commands per joint" in res.stderr
+
+
+def test_status_lists_every_part_alive_with_its_statistics(running_system):
+    """`dic status --json` from another process sees all five parts alive and each one's counters."""
+    cfg, system, client, endpoint = running_system
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "status", "--connect", endpoint, "--json"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    snap = json.loads(res.stdout)
+    parts = {"plant", "orchestrator", "agent0", "agent1", "agent2"}
+    assert set(snap["alive"]) == parts and set(snap["parts"]) == parts
+    assert snap["parts"]["plant"]["k"] > 0 and snap["parts"]["agent1"]["steps"] > 0
+    table = subprocess.run([sys.executable, "-m", "dic_cli.main", "status", "--connect", endpoint, "--count", "1"],
+                           capture_output=True, text=True, timeout=60).stdout
+    assert "late commands" in table and "orchestrator" in table
