@@ -272,6 +272,20 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise DicError(f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
                        f"{args.experiment} is written for a square task Jacobian")
     cfg = _config(args)
+    if args.experiment == "delay-margin":
+        from experiments.delay_margin import run_delay_margin
+
+        links = ("angle", "local") if args.link == "both" else (args.link,)
+        results = {}
+        for link in links:
+            results[link] = run_delay_margin(cfg, Path(args.out) / link if len(links) > 1 else Path(args.out), link,
+                                             max_delay_s=args.max_delay)
+        summary = {link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s", "relative_difference")}
+                   for link, r in results.items()}
+        if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
+            summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
+        print(json.dumps(summary, indent=2))
+        return 0  # a sweep reports; its acceptance is in the numbers
     if args.experiment == "decoupler-rate":
         from experiments.decoupler_rate import run_decoupler_rate
 
@@ -449,6 +463,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-feedforward", action="store_true",
                    help="rows carry no equilibrium velocity (theta_dot_d = 0): the arm lags the path")
     experiment("large-displacement", "stiffness error against displacement, with/without eq. 41", axis=True)
+    e = experiment("delay-margin", "smallest link delay that makes the arm unstable, measured and predicted")
+    e.add_argument("--link", default="both", choices=["angle", "local", "both"],
+                   help="angle: every peer link; local: each joint's own sense and cmd links; both (default)")
+    e.add_argument("--max-delay", type=float, default=0.3, help="largest delay swept, s (default 0.3)")
 
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
     _add_system(p, duration=False)

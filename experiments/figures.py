@@ -179,3 +179,50 @@ def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
     ax.legend(fontsize=8)
     ax.set_title(f"{result['robot']}: how slow may the decoupler be?", fontsize=10)
     _save(plt, fig, path)
+
+
+def plot_delay_margin(result: dict[str, Any], path: Path) -> None:
+    """Growth rate of the slowest mode against the link delay: measured runs and the linear theory."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    curve = result["curve"]
+    d = np.array([c["delay_s"] for c in curve]) * 1e3
+    pred = np.array([c["predicted_growth_per_s"] for c in curve])
+    meas = np.array([min(c["measured_growth_per_s"], 50.0) for c in curve])
+    ax.plot(d, pred, "-", color="C0", label="predicted (linearized, spectral radius)")
+    ax.plot(d, meas, "o", color="C3", label="measured (in-process lockstep run; diverged runs capped at 50)")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    for key, style, name in (("predicted_margin_s", "--", "predicted onset"), ("measured_margin_s", ":",
+                                                                                "measured onset")):
+        if result[key] is not None:
+            ax.axvline(result[key] * 1e3, ls=style, color="k", lw=1, label=f"{name} {result[key] * 1e3:g} ms")
+    ax.set_xlabel(f"delay on every {result['link']} link [ms]")
+    ax.set_ylabel("growth rate [1/s] (> 0: unstable)")
+    ax.set_title(f"{result['robot']}: delay margin of the {result['link']} links "
+                 f"(decoupler {result['decoupler_rate_hz']:g} Hz, hold {result['peer_hold']})")
+    ax.legend(fontsize=8)
+    _save(plt, fig, path)
+
+
+def plot_stability_map(result: dict[str, Any], path: Path) -> None:
+    """Predicted growth rate over delay and decoupler rate (theory): where the loop is stable."""
+    plt = _pyplot()
+    m = result["map"]
+    growth = np.array(m["growth_per_s"])
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    d = np.array(m["delays_s"]) * 1e3
+    rates = np.array(m["rates_hz"])
+    mesh = ax.pcolormesh(d, np.arange(len(rates)), np.clip(growth, -5, 5), cmap="coolwarm", vmin=-5, vmax=5,
+                         shading="nearest")
+    if len(rates) > 1:
+        ax.contour(d, np.arange(len(rates)), growth, levels=[0.0], colors="k")
+    if result["measured_margin_s"] is not None and result["decoupler_rate_hz"] in list(rates):
+        ax.plot(result["measured_margin_s"] * 1e3, list(rates).index(result["decoupler_rate_hz"]), "k*", ms=12,
+                label="measured onset")
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_yticks(np.arange(len(rates)), [f"{r:g}" for r in rates])
+    ax.set_xlabel(f"delay on every {result['link']} link [ms]")
+    ax.set_ylabel("decoupler rate [Hz]")
+    ax.set_title(f"{result['robot']}: predicted growth rate (black: 0, the margin; red: unstable)")
+    fig.colorbar(mesh, ax=ax, label="growth rate [1/s], clipped at +-5")
+    _save(plt, fig, path)

@@ -1,11 +1,12 @@
 """One joint agent's logic with no I/O and no clock: what step k needs, and its command.
 
 Everything is counted in the plant's control steps k (see docs/design.md):
-- the agent's angle is published every R steps (R = decoupler period); each
-  sample carries the step of the sensing it was measured at;
+- the agent's angle is published every R steps (R = decoupler period), stamped
+  with the step it was sent at; it carries the step of the sensing it was
+  measured at (the same, unless the agent's own sensing is delayed);
 - at step k the decoupler uses, for each peer, the newest sample received whose
-  step s satisfies s + L <= k (L = the lockstep peer latency, 1 step), and holds
-  it until a newer one; before the first it holds the start posture at rest.
+  sending step s satisfies s + L <= k (L = the lockstep peer latency, 1 step), and
+  holds it until a newer one; before the first it holds the start posture at rest.
   With ``peer_hold`` "first" a held angle is carried forward with its velocity,
   with "second" angle and velocity with its acceleration too;
 - gain rows apply in (k_apply, version) order once k >= k_apply.
@@ -76,7 +77,8 @@ class AgentCore:
         self.last_sense: Sense | None = None
         # Last peer sample used: angle [rad], velocity [rad/s], its step; self.q/self.dq hold what step k uses.
         self.held_q = list(cfg.start_posture)
-        self.held_k = [-1] * self.n  # -1: no sample yet (the start posture at rest is held)
+        self.held_k = [-1] * self.n  # sensing step of the sample held; -1: none yet (the start posture at rest)
+        self.held_sent = [-1] * self.n  # step it was sent at
         self.hold = cfg.peer_hold
         self.held_dq = [0.0] * self.n
         self.row: GainRow | None = None
@@ -100,11 +102,15 @@ class AgentCore:
         self.pending.append(row)
         self.pending.sort(key=lambda r: (r.k_apply, r.version))
 
-    def offer_angle(self, peer: int, angle: Angle) -> None:
-        """File a peer's angle sample (peer != own joint); older than the one in use: ignored."""
+    def offer_angle(self, peer: int, angle: Angle, sent_step: int | None = None) -> None:
+        """File a peer's angle sample (peer != own joint) sent at ``sent_step`` (default: its own step).
+
+        Older than the one in use: ignored.
+        """
+        sent = angle.k if sent_step is None else sent_step
         buf = self.samples.get(peer)
-        if buf is not None and angle.k > self.held_k[peer]:
-            buf[angle.k] = angle
+        if buf is not None and sent > self.held_sent[peer]:
+            buf[sent] = angle
 
     # --- what step k needs -----------------------------------------------------------
 
@@ -114,7 +120,7 @@ class AgentCore:
         return None if s < 0 else (s // self.R) * self.R
 
     def has_sample(self, peer: int, step: int) -> bool:
-        return self.held_k[peer] >= step or any(s >= step for s in self.samples[peer])
+        return self.held_sent[peer] >= step or any(s >= step for s in self.samples[peer])
 
     def has_row_for(self, k: int) -> bool:
         return (self.row is not None and self.row.k_apply == k) or any(r.k_apply == k for r in self.pending)
@@ -145,10 +151,11 @@ class AgentCore:
                 s = max(usable)
                 sample = buf[s]
                 self.held_q[j], self.held_dq[j], self.held_k[j] = sample.q, sample.dq, sample.k
+                self.held_sent[j] = s
                 self.ddq[j] = sample.ddq
                 for old in [old for old in buf if old <= s]:
                     del buf[old]
-            if expected is not None and self.held_k[j] < expected:
+            if expected is not None and self.held_sent[j] < expected:
                 self.stale_peer_steps += 1
 
     def step(self, sense: Sense) -> Command:
@@ -191,7 +198,12 @@ class AgentCore:
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
         return Command(k, sense.t, u)
 
-    def own_angle(self) -> Angle | None:
-        """This joint's newest sample (step, time, angle, velocity, acceleration), or None before any sensing."""
+    def own_angle(self) -> Angle:
+        """This joint's newest sample (step, time, angle, velocity, acceleration).
+
+        Before any sensing has been delivered: the start posture at rest, as step 0.
+        """
         s = self.last_sense
-        return None if s is None else Angle(s.k, s.t, s.q, s.dq, self.ddq[self.joint])
+        if s is None:
+            return Angle(0, 0.0, self.cfg.start_posture[self.joint], 0.0, 0.0)
+        return Angle(s.k, s.t, s.q, s.dq, self.ddq[self.joint])

@@ -117,7 +117,7 @@ class AgentPart:
             if angle.k > through + self.core.R + self.core.L + 1:
                 raise WireError(f"angle of joint {peer} for step {angle.k}, too far ahead of the plant's step "
                                 f"{through}")
-            self.core.offer_angle(peer, angle)
+            self.core.offer_angle(peer, angle, msg.stamp)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
 
@@ -162,9 +162,7 @@ class AgentPart:
             cmd = Command(k, k * self.cfg.dt, 0.0)  # no sensing ever delivered: no torque
             self.held_commands += 1
         if k % self.core.R == 0:
-            angle = self.core.own_angle()
-            if angle is not None:
-                self.pub_angle.put(encode_angle(angle), stamp=k)
+            self.pub_angle.put(encode_angle(self.core.own_angle()), stamp=k)
         self.pub_cmd.put(encode_command(cmd), stamp=k)
         self.last_cmd = cmd
         self.last_tick = k
@@ -186,9 +184,7 @@ class AgentPart:
         cmd = self.core.step(sense)
         self.steps += 1
         if sense.k % self.core.R == 0:
-            angle = self.core.own_angle()
-            assert angle is not None
-            self.pub_angle.put(encode_angle(angle), stamp=sense.k)
+            self.pub_angle.put(encode_angle(self.core.own_angle()), stamp=sense.k)
         self.pub_cmd.put(encode_command(cmd), stamp=sense.k)
         self.last_cmd = cmd
         return True

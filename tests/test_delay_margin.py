@@ -1,0 +1,54 @@
+"""Delay-margin theory: the general lifted model against the one-joint closed form, then against runs."""
+
+import numpy as np
+import pytest
+
+from coupler.delay_margin import LinearArm, Loop, growth_rate_per_s, single_joint_radius, spectral_radius
+
+MASS, K, B, T = 0.05, 400.0, 4.0, 1e-3
+
+
+@pytest.mark.parametrize("link", ["cmd_delay", "sense_delay"])
+def test_general_model_equals_the_closed_form_of_one_joint(link):
+    """A mass under PD with an ideal actuator and no torque loop: same spectral radius for d = 0..12 steps,
+    and the same first unstable delay (8 steps here)."""
+    arm = LinearArm(np.array([[MASS]]), np.zeros((1, 1)), np.zeros(1), 0.0)
+    radii = []
+    for d in range(13):
+        loop = Loop(np.array([[K]]), np.array([[B]]), True, T, 1, torque_kp=0.0, torque_ki_per_s=0.0,
+                    gravity_compensation=False, **{link: d})
+        general = spectral_radius(arm, loop)
+        assert general == pytest.approx(single_joint_radius(MASS, K, B, T, d), rel=1e-9)
+        radii.append(general)
+    assert next(d for d, r in enumerate(radii) if r >= 1) == 8
+
+
+def test_closed_form_agrees_with_the_continuous_time_margin():
+    """For a small period the discrete onset approaches the continuous delay margin of DESIGN-NOTES
+    (tau = [pi/2 + atan(B w / K) - atan(m w / b)] / w at the crossover; b = 0 here)."""
+    T_small = 1e-4
+    w = np.sqrt((B**2 + np.sqrt(B**4 + 4 * MASS**2 * K**2)) / (2 * MASS**2))  # K^2 + B^2 w^2 = m^2 w^4
+    tau = (np.arctan(B * w / K) + np.pi / 2 - np.pi / 2) / w  # atan(m w / 0) = pi/2
+    onset = next(d for d in range(400) if single_joint_radius(MASS, K, B, T_small, d) >= 1)
+    # The ZOH adds half a period of delay; the rest is the continuous margin.
+    assert onset * T_small + T_small / 2 == pytest.approx(tau, rel=0.03)
+
+
+def test_growth_rate_sign_is_the_stability():
+    arm = LinearArm(np.array([[MASS]]), np.zeros((1, 1)), np.zeros(1), 0.0)
+    stable = Loop(np.array([[K]]), np.array([[B]]), True, T, 1, torque_kp=0, torque_ki_per_s=0, cmd_delay=2)
+    unstable = Loop(np.array([[K]]), np.array([[B]]), True, T, 1, torque_kp=0, torque_ki_per_s=0, cmd_delay=10)
+    assert growth_rate_per_s(arm, stable) < 0 < growth_rate_per_s(arm, unstable)
+
+
+def test_measured_onset_on_the_peer_links_is_the_predicted_one(tmp_path):
+    """planar3r, angle links, short runs: the in-process runs go unstable within 10 % of the predicted delay."""
+    from experiments.delay_margin import run_delay_margin
+    from orchestrator.resolve import resolve_config
+
+    result = run_delay_margin(resolve_config("planar3r"), tmp_path, "angle", max_delay_s=0.2, run_s=4.0,
+                              map_rates_hz=(50.0, 100.0))
+    assert result["predicted_margin_s"] is not None and result["measured_margin_s"] is not None
+    assert abs(result["relative_difference"]) <= 0.10
+    assert (tmp_path / "delay_margin.png").stat().st_size > 10_000
+    assert (tmp_path / "stability_map.png").stat().st_size > 10_000
