@@ -302,14 +302,16 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
         run_large_displacement(cfg, Path(args.out), axis=args.axis)
         return 0
+    from experiments.impaired import run_beside_unimpaired
+
     if args.experiment == "step-response":
         from experiments.step_response import run_step_response
 
-        result = run_step_response(cfg, Path(args.out), axis=args.axis)
+        result = run_beside_unimpaired(run_step_response, cfg, Path(args.out), axis=args.axis)
     else:
         from experiments.static_stiffness import run_static_stiffness
 
-        result = run_static_stiffness(cfg, Path(args.out), coordinates=args.coordinates)
+        result = run_beside_unimpaired(run_static_stiffness, cfg, Path(args.out), coordinates=args.coordinates)
     return 0 if result["passed"] else 3
 
 

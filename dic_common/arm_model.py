@@ -11,17 +11,21 @@ import numpy as np
 import pinocchio as pin
 
 from coupler.task_space import TaskSpace
+from dic_common.errors import ModelError
 from dic_common.robots import RobotSpec
 
 
 def build_pinocchio_model(spec: RobotSpec) -> pin.Model:
     """The robot's model file as a Pinocchio model, with ``spec.locked`` joints held at 0."""
-    full = pin.buildModelFromMJCF(str(spec.model_path))
+    try:
+        full = pin.buildModelFromMJCF(str(spec.model_path))
+    except (ValueError, RuntimeError, OSError) as exc:  # Pinocchio's parser errors, or no such file
+        raise ModelError(f"Pinocchio cannot read the model file {spec.model_path}: {exc}") from None
     if not spec.locked:
         return full
     missing = [j for j in spec.locked if not full.existJointName(j)]
     if missing:
-        raise ValueError(f"{spec.model_path} has no joints {missing} to lock")
+        raise ModelError(f"{spec.model_path} has no joints {missing} to lock")
     ids = [full.getJointId(j) for j in spec.locked]
     return pin.buildReducedModel(full, ids, pin.neutral(full))
 
@@ -34,11 +38,11 @@ class ArmModel:
         self.model = build_pinocchio_model(spec)
         self.data = self.model.createData()
         if not self.model.existFrame(spec.ee_site):
-            raise ValueError(f"{spec.model_path} has no site {spec.ee_site!r}")
+            raise ModelError(f"{spec.model_path} has no site {spec.ee_site!r}")
         self.ee_frame = self.model.getFrameId(spec.ee_site)
         self.n = self.model.nv
         if self.n != spec.joints:
-            raise ValueError(f"{spec.model_path}: {self.n} active joints, the catalogue says {spec.joints}")
+            raise ModelError(f"{spec.model_path}: {self.n} active joints, the catalogue says {spec.joints}")
         # rx/ry/rz are measured from the home orientation, the site's at the catalogue q0.
         self.task_space = TaskSpace(spec.task, self.ee_rotation(np.array(spec.q0, dtype=float)))
 

@@ -15,3 +15,7 @@ class WireError(DicError, ValueError):
 
 class BusTimeout(DicError, TimeoutError):
     """A wait across processes ran out; the message says what to check."""
+
+
+class ModelError(DicError, ValueError):
+    """A robot's model file or catalogue entry is unusable; the message names the file and what is wrong."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from dic_common.errors import ConfigError
+from dic_common.errors import ConfigError, ModelError
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 
@@ -42,11 +42,14 @@ class RobotSpec:
     def __post_init__(self) -> None:
         from coupler.task_space import validate_task
 
-        validate_task(self.task, len(self.q0))
+        try:
+            validate_task(self.task, len(self.q0))
+        except ValueError as exc:
+            raise ModelError(f"{self.name}: {exc}") from None
         if len(self.task) != len(self.q0) or len(self.stiffness) != len(self.task):
-            raise ValueError(f"{self.name}: task, q0 and stiffness must have one entry per joint")
+            raise ModelError(f"{self.name}: task, q0 and stiffness must have one entry per joint")
         if self.extra is not None and self.extra not in self.task:
-            raise ValueError(f"{self.name}: extra coordinate {self.extra!r} is not in the task {self.task}")
+            raise ModelError(f"{self.name}: extra coordinate {self.extra!r} is not in the task {self.task}")
 
     @property
     def joints(self) -> int:
@@ -135,5 +138,5 @@ def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
             limits[str(a.get("joint"))] = max(abs(lo), abs(hi))
     missing = [j for j in joint_names if j not in limits]
     if missing:
-        raise ValueError(f"{spec.model_path}: joints {missing} have no actuator with a forcerange")
+        raise ModelError(f"{spec.model_path}: joints {missing} have no actuator with a forcerange")
     return tuple(limits[str(j)] for j in joint_names)

@@ -88,6 +88,13 @@ class Harness:
     run: Run
     log_path: Path
     exit_codes: dict[str, int] = field(default_factory=dict)
+    part_stats: dict[str, dict[str, Any]] = field(default_factory=dict)  # every part's, just before the stop
+
+    def stats_summary(self) -> dict[str, Any]:
+        """Late commands, and what each part's impaired links did, from ``part_stats``."""
+        plant = self.part_stats.get("plant", {})
+        return {"late_commands": plant.get("late_commands"),
+                "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")}}
 
 
 @contextmanager
@@ -116,6 +123,7 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str) -> Iterator[Harness]:
             harness = Harness(cfg, system, client, Run(client, cfg, check), log_path)
             client.wait_pair(50, 60.0)  # every agent is up and answering
             yield harness
+            harness.part_stats = client.all_stats()
     finally:
         codes = system.stop()
         if harness is not None:

@@ -16,6 +16,7 @@ from coupler.impedance import cartesian_inertia
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.robots import get_robot
+from experiments.delay_margin import run_delay_margin
 from experiments.figures import unit_of
 from experiments.harness import progress
 from experiments.large_displacement import run_large_displacement
@@ -28,8 +29,13 @@ from orchestrator.resolve import resolve_config
 EXPERIMENTS = ("static-stiffness", "step-response", "step-response with peer extrapolation",
                "step-response with second-order peer extrapolation",
                "step-response with inertia shaping", "large-displacement", "path (line)", "path (circle)",
+               "delay margin of the peer links", "delay margin of the local links",
+               "step-response under a typical impairment", "step-response under it, second-order hold",
                "optimize-posture", "static-stiffness at the optimized posture",
                "static-stiffness with the nullspace hold")
+
+# The report's typical impairment of the peer links (issue: 10 ms +- 5 ms with 5 % loss).
+TYPICAL_IMPAIRMENT = "angle:delay=10ms,jitter=5ms,loss=5%"
 
 
 def shaping_inertia(robot: str, q0: tuple[float, ...]) -> tuple[float, ...]:
@@ -107,6 +113,16 @@ def _run_robot(robot: str, base: Path, reuse: bool, announce: Callable[[str], No
     step("large", "large-displacement", "large-displacement", run_large_displacement, cfg)
     for shape in ("line", "circle"):
         step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
+    for link in ("angle", "local"):
+        step(f"margin_{link}", f"delay margin of the {'peer' if link == 'angle' else 'local'} links",
+             f"delay-margin-{link}", run_delay_margin, cfg, link=link)
+    from bus.impairments import parse_rule
+
+    impaired = replace(cfg, impairments=(parse_rule(TYPICAL_IMPAIRMENT).to_dict(),), seed=1)
+    step("step_impaired", "step-response under a typical impairment", "step-response-impaired", run_step_response,
+         impaired)
+    step("step_impaired_soh", "step-response under it, second-order hold", "step-response-impaired-second-order",
+         run_step_response, replace(impaired, peer_hold="second"))
     if get_robot(robot).extra is not None:
         announce("optimize-posture")
         r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
@@ -250,8 +266,48 @@ def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
                        f"| {_pct(wo['mean'])} / {_pct(wo['max'])} |")
         out.append("")
         out += [f"![{shape}]({robot}/path-{shape}/path.png)" for shape, _ in paths] + [""]
+    out += _robustness_section(robot, r)
     if "posture" in r:
         out += _redundancy_section(r)
+    return out
+
+
+def _ms(x: float | None) -> str:
+    return "none within the sweep" if x is None else f"{1e3 * x:g} ms"
+
+
+def _robustness_section(robot: str, r: dict[str, Any]) -> list[str]:
+    """Delay margins, measured beside the linear theory, and the step response under a typical impairment."""
+    out: list[str] = []
+    margins = [(link, r[f"margin_{link}"]) for link in ("angle", "local") if f"margin_{link}" in r]
+    if margins:
+        out += ["### Robustness: delay margins", "",
+                "Smallest delay on every link of a class at which the arm goes unstable (lockstep, whole control "
+                "steps), measured from the growth of an oscillation after a 0.02 rad offset of every joint, beside "
+                "the loop linearized at q0 (spectral radius over one decoupler period; docs/theory.md).", "",
+                "| links | predicted | measured | difference |", "| --- | --- | --- | --- |"]
+        for link, m in margins:
+            diff = "-" if m["relative_difference"] is None else f"{100 * m['relative_difference']:+.1f} %"
+            name = "peer angles (decoupler)" if link == "angle" else "own sense and cmd (PD and torque loops)"
+            out.append(f"| {name} | {_ms(m['predicted_margin_s'])} | {_ms(m['measured_margin_s'])} | {diff} |")
+        out.append("")
+        out += [f"![delay margin, {link}]({robot}/delay-margin-{link}/delay_margin.png)" for link, _ in margins]
+        out += ["", f"![stability map]({robot}/delay-margin-angle/stability_map.png)", ""]
+        a, loc = dict(margins).get("angle"), dict(margins).get("local")
+        if a and loc and a["measured_margin_s"] and loc["measured_margin_s"]:
+            out += [f"The peer links tolerate {a['measured_margin_s'] / loc['measured_margin_s']:.0f} times the "
+                    "delay of a joint's own loop: the network may sit between the joints' computers, not between "
+                    "a joint's computer and its own actuator and sensors.", ""]
+    cases = [(k, label) for k, label in (("step_impaired", "held decoupler"),
+                                         ("step_impaired_soh", "second-order hold")) if k in r]
+    if cases:
+        out += [f"Step response with `--impair {TYPICAL_IMPAIRMENT}` (seed 1), RMS against eq. 24 along x:", "",
+                "| decoupler | unimpaired | impaired |", "| --- | --- | --- |"]
+        clean = {"step_impaired": r.get("step"), "step_impaired_soh": r.get("step_soh")}
+        for key, label in cases:
+            base = clean[key]
+            out.append(f"| {label} | {'-' if base is None else _step_cell(base)} | {_step_cell(r[key])} |")
+        out += ["", f"![step response, impaired]({robot}/step-response-impaired/step_response.png)", ""]
     return out
 
 

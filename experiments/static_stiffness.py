@@ -146,6 +146,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
             }
     result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0,
                       [spec.task[i] for i in L])
+    result.update(h.stats_summary())
     _write(out_dir, cfg, result)
     _print_summary(result)
     return result

@@ -99,6 +99,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         "rms_error_relative": errors, "rms_error": errors_abs, "tolerance": TOL_RMS,
         "passed": bool(errors[axis] < TOL_RMS and len(t) > 0 and t[-1] >= window_s),
         "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),
+        **h.stats_summary(),
     }
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
     with open(out_dir / "response.csv", "w", newline="") as fh:

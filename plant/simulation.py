@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from dic_common.config import SystemConfig
+from dic_common.errors import ModelError
 from dic_common.robots import RobotSpec, get_robot
 
 
@@ -26,13 +27,16 @@ def load_mujoco_model(spec: RobotSpec) -> mujoco.MjModel:
     A removed joint welds its child body to its parent at the joint's zero, as
     Pinocchio's buildReducedModel does with the neutral configuration.
     """
-    if not spec.locked:
-        return mujoco.MjModel.from_xml_path(str(spec.model_path))
-    mj = mujoco.MjSpec.from_file(str(spec.model_path))
+    try:
+        if not spec.locked:
+            return mujoco.MjModel.from_xml_path(str(spec.model_path))
+        mj = mujoco.MjSpec.from_file(str(spec.model_path))
+    except (ValueError, RuntimeError, OSError) as exc:  # MuJoCo's parser errors, or no such file
+        raise ModelError(f"MuJoCo cannot read the model file {spec.model_path}: {exc}") from None
     names = {j.name for j in mj.joints}
     missing = [j for j in spec.locked if j not in names]
     if missing:
-        raise ValueError(f"{spec.model_path} has no joints {missing} to lock")
+        raise ModelError(f"{spec.model_path} has no joints {missing} to lock")
     for act in list(mj.actuators):
         if act.target in spec.locked:
             mj.delete(act)
@@ -51,7 +55,7 @@ class ArmSimulation:
         self.data = mujoco.MjData(self.model)
         n = self.model.nv
         if n != spec.joints or self.model.nu != n:
-            raise ValueError(f"{spec.model_path}: expected {spec.joints} joints and actuators, "
+            raise ModelError(f"{spec.model_path}: expected {spec.joints} joints and actuators, "
                              f"got nv={n}, nu={self.model.nu}")
         self.n = n
         self.substeps = cfg.substeps

@@ -49,3 +49,19 @@ def test_unknown_robot_names_the_valid_ones():
     """An unknown robot name is refused with the list of valid names."""
     with pytest.raises(ConfigError, match="grla, panda, planar2r, planar3r"):
         get_robot("puma")
+
+
+def test_an_unreadable_model_file_is_a_model_error_naming_the_file(tmp_path):
+    """Both engines' parser failures become ModelError (a DicError: the CLI prints it, no traceback)."""
+    from dataclasses import replace
+
+    from dic_common.errors import DicError, ModelError
+    from plant.simulation import load_mujoco_model
+
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body><joint></body></worldbody></mujoco>")
+    spec = replace(get_robot("planar3r"), model_path=bad)
+    for build in (ArmModel, load_mujoco_model):
+        with pytest.raises(ModelError, match=str(bad)) as exc:
+            build(spec)
+        assert isinstance(exc.value, DicError)

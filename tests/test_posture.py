@@ -4,22 +4,51 @@ import numpy as np
 import pytest
 
 from dic_common.arm_model import ArmModel
-from dic_common.errors import ConfigError
+from dic_common.errors import ConfigError, DicError
 from dic_common.robots import get_robot
 from orchestrator.posture import optimize_posture, solve_task_pose
 
 
-def test_each_objective_improves_on_q0_and_the_end_effector_stays_put():
-    """Both searches end no worse than q0 on their own objective, with x and z unchanged."""
+@pytest.mark.parametrize("objective", ["pd-error", "coupling"])
+def test_each_objective_finds_the_optimum_an_independent_search_finds(objective):
+    """The grid search along the self-motion lands where a bounded Brent search over phi does.
+
+    Brent runs on phi in the same feasible interval (IK continued from q0, cond(J) below the bound), so the
+    two share only the inverse kinematics (tested below); the end effector stays put.
+    """
+    from scipy.optimize import minimize_scalar
+
+    from orchestrator.posture import MAX_CONDITION, posture_objectives
+
     model = ArmModel(get_robot("planar3r"))
     q0 = np.array([0.5, -1.2, 0.6])
-    for objective in ("pd-error", "coupling"):
-        c = optimize_posture(model, q0, (400.0, 250.0, 15.0), objective=objective, samples=121)
-        own_before, own_after = ((c.pd_error_before, c.pd_error_after) if objective == "pd-error"
-                                 else (c.coupling_before, c.coupling_after))
-        assert own_after <= own_before
-        np.testing.assert_allclose(model.task_pose(c.q_after)[:2], model.task_pose(q0)[:2], atol=1e-9)
-        assert c.extra_after == pytest.approx(model.task_pose(c.q_after)[2], abs=1e-9)
+    stiffness = (400.0, 250.0, 15.0)
+    K_x = np.diag(stiffness)
+    c = optimize_posture(model, q0, stiffness, objective=objective, samples=601)
+    x0 = model.task_pose(q0)
+
+    def objective_at(phi):
+        target = x0.copy()
+        target[2] = phi
+        q = q0.copy()
+        try:
+            for value in np.linspace(x0[2], phi, 60):  # continuation keeps to the branch through q0
+                target[2] = value
+                q = solve_task_pose(model, target, q)
+        except DicError:
+            return 1e9  # out of reach along the self-motion
+        if np.linalg.cond(model.task_jacobian(q)) > MAX_CONDITION:
+            return 1e9
+        return posture_objectives(model, q, K_x)[objective]
+
+    lo, hi = sorted((c.extra_after - 0.3, c.extra_after + 0.3))
+    ref = minimize_scalar(objective_at, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    found = c.pd_error_after if objective == "pd-error" else c.coupling_after
+    assert abs(c.extra_after - c.extra_before) > 0.05  # the optimum is not the start posture
+    assert found == pytest.approx(ref.fun, rel=2e-3)
+    assert c.extra_after == pytest.approx(ref.x, abs=0.02)
+    np.testing.assert_allclose(model.task_pose(c.q_after)[:2], x0[:2], atol=1e-9)
+    assert c.extra_after == pytest.approx(model.task_pose(c.q_after)[2], abs=1e-9)
 
 
 def test_newton_reaches_a_task_pose():

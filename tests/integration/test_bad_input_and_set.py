@@ -9,6 +9,7 @@ import msgpack
 import pytest
 
 from dic_common.keys import Keys
+from dic_common.wire import PROTOCOL_VERSION as V
 
 pytestmark = pytest.mark.integration
 
@@ -26,10 +27,10 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     put(keys.plant_wrench, msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, msgpack.packb({"force": [1e6, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, b"not msgpack at all")
-    put(keys.cmd(0), msgpack.packb([2, 0, 0.0, "x"]))
-    put(keys.sense(2), msgpack.packb([2, 10**9, 1e6, 0.0, 0.0, 0.0]))  # well-formed, but no such step
-    put(keys.angle(0), msgpack.packb([2, 10**9, 1e6, 0.0, 0.0, 0.0]))  # likewise
-    put(keys.gains(1), msgpack.packb({"v": 2, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
+    put(keys.cmd(0), msgpack.packb([V, 0, 0.0, "x"]))
+    put(keys.sense(2), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0]))  # well-formed, but no such step
+    put(keys.angle(0), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0]))  # likewise
+    put(keys.gains(1), msgpack.packb({"v": V, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
                                        "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],
                                        "q_d": [0.0, 0.0], "decoupler": True, "dq_d": [0.0, 0.0],
                                        "inertia_row": [0.0, 0.0]}))  # complete, but rows for 2 joints

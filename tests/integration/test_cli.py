@@ -32,6 +32,10 @@ def test_robots_json_lists_every_robot_with_its_model():
     (["--robot", "planar2r", "--stiffness", "1,2,3"], "stiffness needs 2 values (x, z), got 3"),
     (["--robot", "puma"], "valid robots: grla, panda, planar2r, planar3r"),
     (["--robot", "planar3r", "--stiffness", "400,0,15"], "stiffness for z must be > 0"),
+    (["--robot", "planar3r", "--impair", "angle:5->0:delay=1ms"], "names joint 5, which planar3r does not have"),
+    (["--robot", "planar3r", "--impair", "radio:delay=1ms"], "valid links: sense, cmd, angle, gains, wrench, state"),
+    (["--robot", "planar3r", "--impair", "cmd:loss=120%"], "loss must lie between 0 and 100 %"),
+    (["--robot", "planar3r", "--mode", "warp"], "invalid choice: 'warp' (choose from 'lockstep', 'realtime')"),
 ])
 def test_up_refuses_bad_values_with_a_clear_message(args, message):
     """Bad command-line values exit 2 with a message naming what is valid; nothing is started."""
