@@ -16,7 +16,7 @@ import msgpack
 
 from dic_common.errors import WireError
 
-PROTOCOL_VERSION = 2  # 2: angle carries ddq, gain rows carry inertia_row
+PROTOCOL_VERSION = 3  # 3: every per-step message is stamped (bus attachment); 2: angle ddq, inertia_row
 MAX_STEP = 2**62
 
 

@@ -7,6 +7,7 @@ import pytest
 
 from dic_common.errors import WireError
 from dic_common.wire import (
+    PROTOCOL_VERSION,
     Angle,
     Command,
     GainRow,
@@ -95,17 +96,17 @@ def test_bad_hot_path_messages_are_refused():
     with pytest.raises(WireError, match="protocol version"):
         decode_sense(msgpack.packb([1, 0, 0.0, 0.0, 0.0, 0.0]))  # version 1 is gone
     with pytest.raises(WireError, match="array of 6"):
-        decode_sense(msgpack.packb([2, 0, 0.0]))
+        decode_sense(msgpack.packb([PROTOCOL_VERSION, 0, 0.0]))
     with pytest.raises(WireError, match="non-negative integer"):
-        decode_angle(msgpack.packb([2, 1.5, 0.0, 0.0, 0.0, 0.0]))
+        decode_angle(msgpack.packb([PROTOCOL_VERSION, 1.5, 0.0, 0.0, 0.0, 0.0]))
     with pytest.raises(WireError, match="array of 6"):
-        decode_angle(msgpack.packb([2, 1, 0.0, 0.0, 0.0]))
+        decode_angle(msgpack.packb([PROTOCOL_VERSION, 1, 0.0, 0.0, 0.0]))
     with pytest.raises(WireError, match="ddq must be finite"):
-        decode_angle(msgpack.packb([2, 1, 0.0, 0.0, 0.0, math.inf]))
+        decode_angle(msgpack.packb([PROTOCOL_VERSION, 1, 0.0, 0.0, 0.0, math.inf]))
     with pytest.raises(WireError, match="beyond the bound"):
-        decode_command(msgpack.packb([2, 3, 0.003, 1e9]), 100.0)
+        decode_command(msgpack.packb([PROTOCOL_VERSION, 3, 0.003, 1e9]), 100.0)
     with pytest.raises(WireError, match="finite"):
-        decode_command(msgpack.packb([2, 3, 0.003, math.nan]), 100.0)
+        decode_command(msgpack.packb([PROTOCOL_VERSION, 3, 0.003, math.nan]), 100.0)
 
 
 def test_set_request_validation():
