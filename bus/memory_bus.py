@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from bus.interface import Handler, Message, QueryHandler
 from bus.key_match import key_matches
+from bus.watermark import Watermarks
 from dic_common.errors import DicError
 
 
@@ -97,13 +98,13 @@ class MemoryNetwork:
         raise InProcessStall(f"messages still flowing after {max_rounds} rounds: a feedback loop between parts")
 
 
-class MemoryBus:
+class MemoryBus(Watermarks):
     """One part's view of a MemoryNetwork."""
 
     def __init__(self, network: MemoryNetwork, name: str) -> None:
+        super().__init__()
         self.network, self.name = network, name
         self.queue: deque[tuple[Handler, Message]] = deque()
-        self._passed: dict[str, int] = {}
 
     def publisher(self, key: str) -> _Pub:
         return _Pub(self.network, key)
@@ -141,10 +142,7 @@ class MemoryBus:
         n = 0
         q = self.queue
         while q:
-            handler, msg = q.popleft()
-            if msg.stamp is not None and msg.stamp > self._passed.get(msg.key, -1):
-                self._passed[msg.key] = msg.stamp
-            handler(msg)
+            self._deliver(*q.popleft())
             n += 1
         return n
 
@@ -156,15 +154,6 @@ class MemoryBus:
 
     def wait_hot(self) -> None:
         self.wait(0.0)
-
-    def passed(self, key: str) -> int | None:
-        return self._passed.get(key)
-
-    def advance(self, now: float) -> None:
-        pass
-
-    def counters(self) -> dict[str, dict[str, int]]:
-        return {}
 
     def close(self) -> None:
         self.queue.clear()

@@ -21,6 +21,7 @@ from typing import Any
 import zenoh
 
 from bus.interface import Handler, Message, QueryHandler
+from bus.watermark import Watermarks
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 MODES = ("client", "peer", "router")
@@ -105,15 +106,15 @@ class _Pub:
         self._pub.undeclare()
 
 
-class ZenohBus:
+class ZenohBus(Watermarks):
     """A part's bus on a Zenoh session (which it owns and closes)."""
 
     def __init__(self, session: zenoh.Session, name: str) -> None:
+        super().__init__()
         self.session, self.name = session, name
         self._inbox: queue.SimpleQueue[tuple[Handler, Message]] = queue.SimpleQueue()
         self._hot: Any = None
         self._hot_handler: Handler | None = None
-        self._passed: dict[str, int] = {}
         self._decls: list[Any] = []
 
     @classmethod
@@ -176,11 +177,6 @@ class ZenohBus:
 
         return self.session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
 
-    def _deliver(self, handler: Handler, msg: Message) -> None:
-        if msg.stamp is not None and msg.stamp > self._passed.get(msg.key, -1):
-            self._passed[msg.key] = msg.stamp
-        handler(msg)
-
     def _hot_message(self, sample: zenoh.Sample) -> Message:
         return Message(str(sample.key_expr), sample.payload.to_bytes(), _stamp_of(sample))
 
@@ -219,15 +215,6 @@ class ZenohBus:
             self._deliver(*inbox.get_nowait())
         assert self._hot_handler is not None
         self._deliver(self._hot_handler, self._hot_message(sample))
-
-    def passed(self, key: str) -> int | None:
-        return self._passed.get(key)
-
-    def advance(self, now: float) -> None:
-        pass
-
-    def counters(self) -> dict[str, dict[str, int]]:
-        return {}
 
     def close(self) -> None:
         """Undeclaring happens with the session: Zenoh undeclares what a closed session declared."""

@@ -172,9 +172,17 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
     for d in grid:
         measured_unstable(d)
     delays = sorted(runs)
+
+    def predicted_growth(d: int) -> float | None:
+        # The local links' model carries every delayed sensing and command in its state (3n + n per step):
+        # far beyond the onset it would take gigabytes for a number nobody needs.
+        if link == "local" and d > 4 * max(predicted or 1, 1) + 8:
+            return None
+        return growth_rate_per_s(arm, loop_for(cfg, K, B, link, d))
+
     curve = [{"delay_s": d * cfg.dt, "measured_growth_per_s": runs[d]["growth_per_s"],
-              "predicted_growth_per_s": growth_rate_per_s(arm, loop_for(cfg, K, B, link, d)),
-              "predicted_radius": radius(d), "measured_unstable": runs[d]["unstable"]} for d in delays]
+              "predicted_growth_per_s": predicted_growth(d), "measured_unstable": runs[d]["unstable"]}
+             for d in delays]
     # Stability map (theory): spectral radius over delay and decoupler rate.
     map_delays = np.unique(np.linspace(0, min(max(top, 4), max_steps), 25).round().astype(int))
     rates = [r for r in map_rates_hz if abs(cfg.rate_hz / r - round(cfg.rate_hz / r)) < 1e-9]

@@ -187,7 +187,7 @@ def plot_delay_margin(result: dict[str, Any], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.2))
     curve = result["curve"]
     d = np.array([c["delay_s"] for c in curve]) * 1e3
-    pred = np.array([c["predicted_growth_per_s"] for c in curve])
+    pred = np.array([np.nan if c["predicted_growth_per_s"] is None else c["predicted_growth_per_s"] for c in curve])
     meas = np.array([min(c["measured_growth_per_s"], 50.0) for c in curve])
     ax.plot(d, pred, "-", color="C0", label="predicted (linearized, spectral radius)")
     ax.plot(d, meas, "o", color="C3", label="measured (in-process lockstep run; diverged runs capped at 50)")

@@ -135,6 +135,8 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
         bus.advance(now)
         bus.poll()
         behind = int((now - tick) / period)  # whole periods the process woke late
+        if total is not None:
+            behind = min(behind, total - plant.k - 1)
         for _ in range(min(behind, 1000)):
             plant.integrate()  # missed ticks: the arm keeps moving on held commands
             stats.deadline_misses += 1

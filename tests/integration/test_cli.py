@@ -75,17 +75,23 @@ def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
     assert np.ptp(a[:, 1:4], axis=0).max() > 0.02  # the arm really moved towards q0
     assert np.array_equal(a, b)
     # The same parts in one process, on the in-memory bus, give the same bits.
-    from launching.in_process import InProcessSystem
     from orchestrator.resolve import resolve_config
 
-    local = InProcessSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
+    assert np.array_equal(_in_process_trace(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)), 600), a)
+
+
+def _in_process_trace(cfg, steps):
+    """k, q, dq, tau at steps 0..steps of the in-process run, as `dic up --record` writes them."""
+    from launching.in_process import InProcessSystem
+
+    local = InProcessSystem(cfg)
     rows = []
-    for k in range(601):
+    for k in range(steps + 1):
         q, dq, tau = local.sim.sense()
         rows.append(np.concatenate([[local.sim.k], q, dq, tau]))
-        if k < 600:
+        if k < steps:
             local.step()
-    assert np.array_equal(np.array(rows), a)
+    return np.array(rows)
 
 
 @pytest.mark.integration
@@ -112,14 +118,7 @@ def test_impaired_lockstep_runs_are_reproducible_across_processes(tmp_path):
 
     cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5), seed=4, impairments=(
         parse_rule("angle:delay=10ms,jitter=5ms,loss=5%").to_dict(), parse_rule("cmd:1:delay=2ms").to_dict()))
-    local = InProcessSystem(cfg)
-    rows = []
-    for k in range(401):
-        q, dq, tau = local.sim.sense()
-        rows.append(np.concatenate([[local.sim.k], q, dq, tau]))
-        if k < 400:
-            local.step()
-    assert np.array_equal(np.array(rows), traces[0])
+    assert np.array_equal(_in_process_trace(cfg, 400), traces[0])
     clean = InProcessSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
     clean.run(400)
     assert not np.array_equal(clean.sim.sense()[0], traces[0][-1, 1:4])
