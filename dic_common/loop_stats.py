@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,9 +33,15 @@ class LoopStats:
     iterations: int = 0
     deadline_misses: int = 0
     _last_start: float | None = None
+    # The driver records while a queryable thread may take a snapshot: deques must not change mid-copy.
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def record(self, start_s: float, compute_s: float) -> None:
         """One iteration that started at ``start_s`` (monotonic [s]) and computed for ``compute_s`` [s]."""
+        with self.lock:
+            self._record(start_s, compute_s)
+
+    def _record(self, start_s: float, compute_s: float) -> None:
         if self._last_start is not None:
             period = start_s - self._last_start
             self.periods.append(period)
@@ -45,10 +52,12 @@ class LoopStats:
         self.iterations += 1
 
     def snapshot(self) -> dict[str, Any]:
+        with self.lock:
+            periods, computes = deque(self.periods), deque(self.computes)
+            iterations, misses = self.iterations, self.deadline_misses
         jitter: dict[str, float | None] = {"p50": None, "p99": None, "max": None}
-        if self.period_s is not None and self.periods:
-            dev = deque(abs(p - self.period_s) for p in self.periods)
-            jitter = _summary(dev)
-        return {"iterations": self.iterations, "period_us": _summary(self.periods), "jitter_us": jitter,
-                "compute_us": _summary(self.computes), "deadline_misses": self.deadline_misses,
+        if self.period_s is not None and periods:
+            jitter = _summary(deque(abs(p - self.period_s) for p in periods))
+        return {"iterations": iterations, "period_us": _summary(periods), "jitter_us": jitter,
+                "compute_us": _summary(computes), "deadline_misses": misses,
                 "nominal_period_us": None if self.period_s is None else self.period_s * 1e6}

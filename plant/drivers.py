@@ -139,7 +139,8 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
             behind = min(behind, total - plant.k - 1)
         for _ in range(min(behind, 1000)):
             plant.integrate()  # missed ticks: the arm keeps moving on held commands
-            stats.deadline_misses += 1
+            with stats.lock:
+                stats.deadline_misses += 1
         plant.integrate()
         plant.publish_sensing()
         stats.record(start, time.perf_counter() - start)

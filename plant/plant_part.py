@@ -13,6 +13,7 @@ its link, in real time on the wall clock.
 from __future__ import annotations
 
 import logging
+import threading
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -53,6 +54,7 @@ class PlantPart:
         self.u_step = [-1] * self.n  # its step stamp
         self.late_commands = [0] * self.n
         self.recent_on_time: list[deque[bool]] = [deque(maxlen=SUCCESS_WINDOW) for _ in range(self.n)]
+        self.count_lock = threading.Lock()  # integrate() counts while a stats query may read
         self.pending_wrench: tuple[np.ndarray, np.ndarray] | None = None
         self.decls: list[Any] = [
             bus.subscribe(self.keys.cmd("*"), self._on_cmd, hot=True),
@@ -75,8 +77,11 @@ class PlantPart:
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
-        snap.update(k=self.sim.k, steps=self.sim.k, late_commands=list(self.late_commands),
-                    command_success_rate=[sum(r) / len(r) if r else None for r in self.recent_on_time],
+        with self.count_lock:
+            recent = [list(r) for r in self.recent_on_time]
+            late = list(self.late_commands)
+        snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late,
+                    command_success_rate=[sum(r) / len(r) if r else None for r in recent],
                     wrench=self.sim.wrench.tolist(), links=self.bus.counters(),
                     **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
         return snap
@@ -144,11 +149,12 @@ class PlantPart:
     def integrate(self) -> None:
         """Integrate step k with each joint's newest command; count the joints whose command is older."""
         k = self.sim.k
-        for i in range(self.n):
-            on_time = self.u_step[i] >= k
-            self.recent_on_time[i].append(on_time)
-            if not on_time:
-                self.late_commands[i] += 1
+        with self.count_lock:
+            for i in range(self.n):
+                on_time = self.u_step[i] >= k
+                self.recent_on_time[i].append(on_time)
+                if not on_time:
+                    self.late_commands[i] += 1
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
             self.pending_wrench = None
