@@ -41,32 +41,43 @@ class ImpairedBus:
         self.link_of = link_of
         self.unit_s = unit_s
         self.now: float = -1.0 if unit_s is not None else time.monotonic()
-        self.streams: dict[tuple[str, int | None, int | None], Stream | None] = {}
-        self.last_stamp: dict[tuple[str, int | None, int | None], int] = {}
-        self.last_due: dict[tuple[str, int | None, int | None], float] = {}
-        self.held: list[tuple[float, int, Handler, Message, tuple[str, int | None, int | None]]] = []
+        # Everything per received key: one publisher each, so one stream of fates each.
+        self.streams: dict[str, Stream | None] = {}
+        self.labels: dict[str, str] = {}
+        self.last_stamp: dict[str, int] = {}
+        self.last_due: dict[str, float] = {}
+        self.held: list[tuple[float, int, Handler, Message]] = []
         self._seq = itertools.count()
-        self.newest_delivered: dict[tuple[str, int | None, int | None], int] = {}
+        self.newest_delivered: dict[str, int] = {}
 
-    def _stream(self, link: tuple[str, int | None, int | None]) -> Stream | None:
-        if link not in self.streams:
-            imp = resolve(self.rules, *link)
-            self.streams[link] = None if imp.is_none else Stream(imp, self.seed, "/".join(map(str, link)))
-        return self.streams[link]
+    def _stream(self, key: str) -> Stream | None:
+        """The fates of one key (one publisher), or None where no rule impairs its link."""
+        if key not in self.streams:
+            link = self.link_of(key)
+            imp = None if link is None else resolve(self.rules, *link)
+            if link is None or imp is None or imp.is_none:
+                self.streams[key] = None
+            else:
+                label = "/".join("*" if v is None else str(v) for v in link)
+                if link[0] == "state":  # plant/state and plant/ee share the link: count them apart
+                    label = f"state/{key.rsplit('/', 1)[-1]}"
+                self.labels[key] = label
+                self.streams[key] = Stream(imp, self.seed, f"{label}@{key}")
+        return self.streams[key]
 
     def _arrive(self, msg: Message, handler: Handler) -> None:
-        link = self.link_of(msg.key)
-        stream = None if link is None else self._stream(link)
-        if stream is None or link is None:
+        stream = self._stream(msg.key)
+        if stream is None:
             handler(msg)
             return
+        key = msg.key
         if msg.stamp is not None:
-            last = self.last_stamp.get(link)
+            last = self.last_stamp.get(key)
             if last is not None and msg.stamp <= last:
                 # A lockstep resend of a step already through this link: the original is in flight or was
                 # dropped, and letting the copy through early would make the run depend on wall-clock stalls.
                 return
-            self.last_stamp[link] = msg.stamp
+            self.last_stamp[key] = msg.stamp
         if self.unit_s is not None:
             sent = float(msg.stamp) if msg.stamp is not None else self.now
         else:
@@ -74,22 +85,21 @@ class ImpairedBus:
         for delay in stream.fate():
             due = sent + (round(delay / self.unit_s) if self.unit_s is not None else delay)
             if not stream.imp.reorder:
-                due = max(due, self.last_due.get(link, due))
-                self.last_due[link] = due
+                due = max(due, self.last_due.get(key, due))
+                self.last_due[key] = due
             if due <= self.now:
-                self._deliver(handler, msg, link, stream)
+                self._deliver(handler, msg, stream)
             else:
-                heapq.heappush(self.held, (due, next(self._seq), handler, msg, link))
+                heapq.heappush(self.held, (due, next(self._seq), handler, msg))
 
-    def _deliver(self, handler: Handler, msg: Message, link: tuple[str, int | None, int | None],
-                 stream: Stream) -> None:
+    def _deliver(self, handler: Handler, msg: Message, stream: Stream) -> None:
         stream.delivered += 1
         if msg.stamp is not None:
-            newest = self.newest_delivered.get(link, -1)
+            newest = self.newest_delivered.get(msg.key, -1)
             if msg.stamp < newest:
                 stream.late += 1  # overtaken by a newer one: the receiver will ignore it
             else:
-                self.newest_delivered[link] = msg.stamp
+                self.newest_delivered[msg.key] = msg.stamp
         handler(msg)
 
     # --- the Bus interface --------------------------------------------------------------------
@@ -98,17 +108,16 @@ class ImpairedBus:
         self.now = now
         held = self.held
         while held and held[0][0] <= now:
-            _, _, handler, msg, link = heapq.heappop(held)
-            stream = self.streams[link]
+            _, _, handler, msg = heapq.heappop(held)
+            stream = self.streams[msg.key]
             assert stream is not None
-            self._deliver(handler, msg, link, stream)
+            self._deliver(handler, msg, stream)
 
     def subscribe(self, key_expr: str, handler: Handler, hot: bool = False) -> Any:
         return self.inner.subscribe(key_expr, lambda msg: self._arrive(msg, handler), hot=hot)
 
     def counters(self) -> dict[str, dict[str, int]]:
-        return {"/".join("*" if v is None else str(v) for v in link): s.counts()
-                for link, s in sorted(self.streams.items(), key=lambda kv: str(kv[0])) if s is not None}
+        return {self.labels[key]: s.counts() for key, s in sorted(list(self.streams.items())) if s is not None}
 
     def publisher(self, key: str) -> Any:
         return self.inner.publisher(key)

@@ -114,7 +114,7 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str) -> Iterator[Harness]:
     system = launch(cfg, endpoint, log_path=log_path)
     harness: Harness | None = None
     try:
-        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0)) as client:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg) as client:
             def check() -> None:
                 exited = system.exited()
                 if exited:

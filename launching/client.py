@@ -32,10 +32,16 @@ class SystemClient:
             while ``recording`` is True.
     """
 
-    def __init__(self, bus: BusOptions, arm: str, joints: int | None = None) -> None:
+    def __init__(self, bus: BusOptions, arm: str, joints: int | None = None, cfg: Any = None) -> None:
+        """``cfg``: the system's configuration, if known; its impairments of the ``state`` link then act
+        on what this client observes (plant/state and plant/ee delayed, lost... as configured)."""
+        from bus.impaired_bus import impaired_for
+
         self.keys = Keys(arm)
         self.joints = joints
-        self.bus = ZenohBus.open(bus, "client")
+        self.raw_bus = ZenohBus.open(bus, "client")
+        self.bus: Any = self.raw_bus if cfg is None else impaired_for(self.raw_bus, cfg, "client")
+        self.lockstep_clock = cfg is not None and cfg.mode == "lockstep"
         self.cond = threading.Condition()
         self.state: PlantState | None = None
         self.ee: EePose | None = None
@@ -59,6 +65,10 @@ class SystemClient:
         """The client's driver: hands messages to the handlers below, on this one thread."""
         while not self._stop.is_set():
             self.bus.wait(0.1)
+            if self.bus is not self.raw_bus:  # the impairment layer's clock: the plant's newest step seen
+                now = self.bus.passed(self.keys.plant_state) if self.lockstep_clock else time.monotonic()
+                if now is not None:
+                    self.bus.advance(now)
 
     def __enter__(self) -> SystemClient:
         return self

@@ -133,3 +133,40 @@ def test_held_messages_still_count_as_passed_and_resends_are_ignored():
     net.pump()
     bus.advance(100)
     assert got == [0] and bus.counters()["angle/1/0"]["sent"] == 1
+
+
+def test_every_key_maps_to_its_link_as_its_receiver_sees_it():
+    """sense/cmd/gains name their joint; angles name sender and receiver (not impaired for the orchestrator)."""
+    from dic_common.keys import Keys
+
+    k = Keys("arm")
+    assert k.link_of(k.sense(2), "agent2") == ("sense", 2, None)
+    assert k.link_of(k.cmd(1), "plant") == ("cmd", 1, None)
+    assert k.link_of(k.gains(0), "agent0") == ("gains", 0, None)
+    assert k.link_of(k.angle(2), "agent0") == ("angle", 2, 0)
+    assert k.link_of(k.angle(2), "orchestrator") is None
+    assert k.link_of(k.plant_wrench, "plant") == ("wrench", None, None)
+    assert k.link_of(k.plant_state, "client") == k.link_of(k.plant_ee, "client") == ("state", None, None)
+    assert k.link_of(k.config, "agent0") is None
+
+
+def test_the_state_link_delays_state_and_pose_apart_in_the_observers_steps():
+    """state:delay=3ms on a client: plant/state and plant/ee of step k both arrive at step k + 3, counted apart."""
+    from dic_common.keys import Keys
+
+    keys = Keys("arm")
+    net = MemoryNetwork()
+    plant, raw = net.bus("plant"), net.bus("client")
+    bus = ImpairedBus(raw, (parse_rule("state:delay=3ms"),), 0, lambda key: keys.link_of(key, "client"), 1e-3)
+    got = []
+    for key in (keys.plant_state, keys.plant_ee):
+        bus.subscribe(key, lambda m: got.append((m.key.rsplit("/", 1)[1], m.stamp, bus.now)))
+    pubs = [plant.publisher(keys.plant_state), plant.publisher(keys.plant_ee)]
+    for k in range(10):
+        for p in pubs:
+            p.put(b"", stamp=k)
+        net.pump()
+        bus.advance(bus.passed(keys.plant_state))
+    assert [(name, s) for name, s, _ in got] == [(n, s) for s in range(7) for n in ("state", "ee")]
+    assert all(now == s + 3 for _, s, now in got)
+    assert set(bus.counters()) == {"state/state", "state/ee"}
