@@ -110,7 +110,8 @@ _UNIT = {"us": 1e-6, "ms": 1e-3, "s": 1.0}
 
 
 def parse_duration(text: Any, what: str) -> float:
-    """'20ms', '0.5 s', '250us' -> seconds; a number (from a file) is seconds already."""
+    """'20ms', '0.5 s', '250us' -> seconds. A unit is required (a bare 20 could be 20 ms or 20 s);
+    a Python number given directly is taken as seconds."""
     if isinstance(text, int | float) and not isinstance(text, bool):
         value = float(text)
     else:
@@ -224,7 +225,10 @@ def _check_rule(rule: Rule) -> None:
 
 
 def parse_rules_file(path: Path) -> list[Rule]:
-    """Rules from a YAML or JSON file: a list of maps (link, selector, and fields), or {impairments: [...]}."""
+    """Rules from a YAML or JSON file: a list of maps (link, selector, and fields), or {impairments: [...]}.
+
+    Values are written as on the command line, durations with their unit (``delay: 10ms``).
+    """
     try:
         text = path.read_text()
     except OSError as exc:
