@@ -49,3 +49,19 @@ def test_status_lists_every_part_alive_with_its_statistics(running_system):
     table = subprocess.run([sys.executable, "-m", "dic_cli.main", "status", "--connect", endpoint, "--count", "1"],
                            capture_output=True, text=True, timeout=60).stdout
     assert "late commands" in table and "orchestrator" in table
+
+
+def test_a_part_reaches_the_bus_through_a_zenoh_configuration_file(running_system, tmp_path):
+    """`--zenoh-config FILE` (standard Zenoh JSON5) instead of --connect: the client finds every part."""
+    cfg, system, client, endpoint = running_system
+    conf = tmp_path / "client.json5"
+    conf.write_text('{ mode: "client", connect: { endpoints: ["%s"] } }' % endpoint)
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "status", "--zenoh-config", str(conf), "--json"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "plant" in json.loads(res.stdout)["alive"]
+    bad = tmp_path / "bad.json5"
+    bad.write_text("{ mode: ")
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "status", "--zenoh-config", str(bad), "--json"],
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "cannot read the Zenoh configuration" in res.stderr
