@@ -55,7 +55,7 @@ def test_a_part_reaches_the_bus_through_a_zenoh_configuration_file(running_syste
     """`--zenoh-config FILE` (standard Zenoh JSON5) instead of --connect: the client finds every part."""
     cfg, system, client, endpoint = running_system
     conf = tmp_path / "client.json5"
-    conf.write_text('{ mode: "client", connect: { endpoints: ["%s"] } }' % endpoint)
+    conf.write_text(json.dumps({"mode": "client", "connect": {"endpoints": [endpoint]}}))  # JSON is JSON5
     res = subprocess.run([sys.executable, "-m", "dic_cli.main", "status", "--zenoh-config", str(conf), "--json"],
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
