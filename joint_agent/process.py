@@ -20,13 +20,15 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
     """Run agent ``joint`` until SIGINT/SIGTERM. Returns the process exit code."""
     install_signal_handlers()
     part = f"agent{joint}"
+    # Before the session opens: the transport's threads are created with it and inherit the policy.
+    scheduling = apply_scheduling(part, rt_priority, cpus)
     raw = ZenohBus.open(opts, part)
     agent: AgentPart | None = None
     try:
         cfg = fetch_config(raw, Keys(arm), config_timeout_s, part)
         bus = impaired_for(raw, cfg, part)
         agent = AgentPart(bus, cfg, joint, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt))
-        agent.extra_stats["scheduling"] = apply_scheduling(part, rt_priority, cpus)
+        agent.extra_stats["scheduling"] = scheduling
         agent.fetch_rows()
         agent.announce()  # after its rows: the plant and the peers see it ready to compute
         log.info("agent %d up: robot %s, %s, %g Hz control, %g Hz decoupler", joint, cfg.robot, cfg.mode,

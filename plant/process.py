@@ -22,6 +22,8 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
          rt_priority: int | None = None, cpus: tuple[int, ...] | None = None) -> int:
     """Run the plant until its duration ends or SIGINT/SIGTERM. Returns the exit code."""
     install_signal_handlers()
+    # Before the session opens: the transport's threads are created with it and inherit the policy.
+    scheduling = apply_scheduling("plant", rt_priority, cpus)
     raw = ZenohBus.open(opts, "plant")
     plant: PlantPart | None = None
     keys = Keys(arm)
@@ -29,7 +31,7 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
     try:
         cfg = fetch_config(raw, keys, config_timeout_s, "plant")
         plant = PlantPart(impaired_for(raw, cfg, "plant"), cfg, record)
-        plant.extra_stats["scheduling"] = apply_scheduling("plant", rt_priority, cpus)
+        plant.extra_stats["scheduling"] = scheduling
         log.info("plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s", cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
         wait_for_agents(plant, timeout_s=config_timeout_s)
