@@ -13,10 +13,12 @@ pytestmark = pytest.mark.integration
 
 def test_realtime_run_reports_consistent_statistics(tmp_path):
     """`dic up --mode realtime --stats-json`: the plant ran every step of the duration, no joint was on time
-    more often than its agent computed, success rates are shares, the loop timing is there for every part."""
+    more often than its agent computed, success rates are shares, the loop timing is there for every part,
+    and each part says what scheduling the OS granted (SCHED_FIFO here, as root; or why not)."""
     stats_path = tmp_path / "stats.json"
     res = subprocess.run([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--mode", "realtime",
-                          "--duration", "1", "--listen", free_tcp_endpoint(), "--stats-json", str(stats_path)],
+                          "--duration", "1", "--listen", free_tcp_endpoint(), "--stats-json", str(stats_path),
+                          "--rt-priority", "5", "--cpus", "0,1"],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     stats = json.loads(stats_path.read_text())
@@ -33,6 +35,10 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
         assert 1000 - plant["late_commands"][i] <= agent["steps"] <= 1001  # on time only with a fresh command
         assert 0.0 <= plant["command_success_rate"][i] <= 1.0
         assert agent["loop"]["iterations"] == agent["steps"] and agent["held_commands"] == 0
+        granted = agent["scheduling"]
+        assert granted["rt_priority"] == 4 or "rt_refused" in granted
+        assert granted["cpus"] == [0, 1] or "cpus_refused" in granted
+    assert plant["scheduling"]["rt_priority"] == 5 or "rt_refused" in plant["scheduling"]
     assert "late commands per joint" in res.stderr
 
 
