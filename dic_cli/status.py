@@ -19,6 +19,9 @@ def _row(part: str, alive: bool, s: dict[str, Any] | None, rate: float | None) -
     extra = []
     if "held_commands" in s:
         extra.append(f"held {s['held_commands']}, stale peer steps {s.get('stale_peer_steps')}")
+        ages = [a for a in (s.get("peer_age_ms") or {}).values() if a is not None]
+        if ages:
+            extra.append(f"peer data up to {max(ages):.0f} ms old")
     if "version" in s:
         extra.append(f"rows v{s['version']}")
     return [part, "yes" if alive else "NO", "-" if step is None else str(step),

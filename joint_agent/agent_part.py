@@ -71,7 +71,12 @@ class AgentPart:
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
         row = self.core.row
-        snap.update(steps=self.steps, held_commands=self.held_commands,
+        core = self.core
+        now = core.last_sense.k if core.last_sense is not None else 0
+        # Age of the peer data in use [ms]: how old each peer's sample is at this agent's newest step.
+        peer_age_ms = {str(j): None if core.held_k[j] < 0 else (now - core.held_k[j]) * self.cfg.dt * 1e3
+                       for j in core.samples}
+        snap.update(steps=self.steps, held_commands=self.held_commands, peer_age_ms=peer_age_ms,
                     stale_peer_steps=self.core.stale_peer_steps,
                     gains_version=None if row is None else row.version,
                     decoupler=None if row is None else row.decoupler,

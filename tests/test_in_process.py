@@ -69,3 +69,11 @@ def test_agents_publish_their_angle_at_the_decoupler_rate_stamped_with_the_step(
     system.network.pump()
     for i in range(3):
         assert [s for key, s in seen if key == f"dic/arm/joint/{i}/angle"] == [0, 10, 20]
+
+
+def test_agents_report_the_age_of_their_peer_data():
+    """With 20 ms on the peer links and a sample every 10 ms, the data in use is 20 to 29 ms old."""
+    system, _ = _run(steps=300, impair=("angle:delay=20ms",))
+    for agent in system.agents:
+        ages = agent.snapshot()["peer_age_ms"]
+        assert len(ages) == 2 and all(20.0 <= a < 30.0 for a in ages.values())
