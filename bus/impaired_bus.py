@@ -87,7 +87,8 @@ class ImpairedBus:
             if not stream.imp.reorder:
                 due = max(due, self.last_due.get(key, due))
                 self.last_due[key] = due
-            if due <= self.now:
+            now = self.now if self.unit_s is not None else time.monotonic()
+            if due <= now:
                 self._deliver(handler, msg, stream)
             else:
                 heapq.heappush(self.held, (due, next(self._seq), handler, msg))
@@ -150,9 +151,12 @@ class ImpairedBus:
         self.inner.close()
 
 
-def delay_allowance_steps(rules: tuple[Rule, ...], link: str, dt: float) -> int:
-    """Largest delay any rule gives ``link`` [control steps] (how far a held sample may be carried forward)."""
-    worst = max((resolve(rules, r.link, r.src, r.dst).max_delay_s for r in rules if r.link == link), default=0.0)
+def delay_allowance_steps(rules: tuple[Rule, ...], link: str, dt: float, joints: int) -> int:
+    """Largest delay the combined rules give any ``link`` of the arm [control steps] (how far a held
+    sample may be carried forward)."""
+    from bus.impairments import concrete_links
+
+    worst = max((resolve(rules, *c).max_delay_s for c in concrete_links(joints) if c[0] == link), default=0.0)
     return int(round(worst / dt))
 
 

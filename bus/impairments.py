@@ -95,12 +95,21 @@ class Rule:
 
 
 def resolve(rules: tuple[Rule, ...], link: str, src: int | None, dst: int | None) -> LinkImpairment:
-    """The impairment of one link after every rule selecting it (in order)."""
+    """The impairment of one link after every rule selecting it (in order); ImpairmentError if the
+    combination is impossible (a loss that bursts of that length cannot reach)."""
     imp = LinkImpairment()
     for rule in rules:
         if rule.selects(link, src, dst):
             imp = replace(imp, **rule.values)
+    _check_impairment(imp, f"{link} {'' if src is None else src}{'' if dst is None else f'->{dst}'}".strip())
     return imp
+
+
+def concrete_links(joints: int) -> list[tuple[str, int | None, int | None]]:
+    """Every link of an arm with ``joints`` joints, as Keys.link_of names them."""
+    links: list[tuple[str, int | None, int | None]] = [(k, j, None) for k in PER_JOINT for j in range(joints)]
+    links += [("angle", s, d) for s in range(joints) for d in range(joints) if s != d]
+    return links + [("wrench", None, None), ("state", None, None)]
 
 
 # --- parsing ---------------------------------------------------------------------------------
@@ -218,10 +227,13 @@ def _check_rule(rule: Rule) -> None:
     bad = set(rule.values) - known
     if bad:
         raise ImpairmentError(f"unknown impairment fields {sorted(bad)}; valid: {', '.join(FIELDS)}")
-    imp = replace(LinkImpairment(), **rule.values)
+    _check_impairment(replace(LinkImpairment(), **rule.values), rule.link)
+
+
+def _check_impairment(imp: LinkImpairment, where: str) -> None:
     if imp.burst is not None and imp.loss >= imp.burst / (imp.burst + 1.0):
-        raise ImpairmentError(f"loss {100 * imp.loss:g} % cannot be reached with bursts of {imp.burst:g} messages "
-                              f"(at most {100 * imp.burst / (imp.burst + 1):.0f} %)")
+        raise ImpairmentError(f"{where}: loss {100 * imp.loss:g} % cannot be reached with bursts of {imp.burst:g} "
+                              f"messages (at most {100 * imp.burst / (imp.burst + 1):.0f} %)")
 
 
 def parse_rules_file(path: Path) -> list[Rule]:

@@ -28,7 +28,8 @@ class Message:
     stamp: int | None = None
 
 
-Handler = Callable[[Message], None]
+Handler = Callable[[Message], "bool | None"]
+"""Takes one message; returning False says it was rejected (its stamp then does not count as passed)."""
 QueryHandler = Callable[[str, bytes], list[tuple[str, bytes]]]
 """Answers a query on the queryable's own key (key, query payload) with (key, payload) replies.
 

@@ -86,9 +86,19 @@ def open_session(opts: BusOptions) -> zenoh.Session:
         ) from exc
 
 
+MAX_STAMP = 2**62  # as the wire's steps (dic_common.wire.MAX_STEP)
+
+
 def _stamp_of(sample: zenoh.Sample) -> int | None:
+    """The sender's step, or None when there is none or it is malformed (the part then judges the payload)."""
     att = sample.attachment
-    return None if att is None else int.from_bytes(att.to_bytes(), "little")
+    if att is None:
+        return None
+    raw = att.to_bytes()
+    if len(raw) != 8:
+        return None
+    stamp = int.from_bytes(raw, "little")
+    return stamp if stamp < MAX_STAMP else None
 
 
 class _Pub:

@@ -168,11 +168,17 @@ class SystemConfig:
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
-        for rule in self.impairment_rules:
+        rules = self.impairment_rules
+        for rule in rules:
             for what, index in (("joint", rule.src), ("joint", rule.dst)):
                 if index is not None and not 0 <= index < n:
                     raise ConfigError(f"impairment on {rule.link} names {what} {index}, which {self.robot} does not "
                                       f"have; valid: 0..{n - 1} or *")
+        if rules:
+            from bus.impairments import concrete_links, resolve
+
+            for link in concrete_links(n):
+                resolve(rules, *link)  # each link's combined rules must be possible
 
     @property
     def impairment_rules(self) -> tuple[Any, ...]:

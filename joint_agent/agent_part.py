@@ -92,39 +92,45 @@ class AgentPart:
 
     # --- handlers (driver thread) -------------------------------------------------------
 
-    def _on_sense(self, msg: Message) -> None:
+    def _on_sense(self, msg: Message) -> bool:
         try:
             sense = decode_sense(msg.payload)
         except Exception as exc:  # WireError, or a decoder bug: either way never applied
             self.rejections.reject_error(msg.key, exc)
-            return
+            return False
         if msg.stamp is not None and msg.stamp != sense.k:
             self.rejections.reject(msg.key, f"sense for step {sense.k} stamped {msg.stamp}: not the plant's")
-            return
+            return False
         through = self.bus.passed(self.sense_key)
         if msg.stamp is None and through is not None and sense.k > through:
             self.rejections.reject(msg.key, f"sense for step {sense.k} jumps ahead of the plant's step {through}")
-            return
+            return False
         if self.newest_sense is None or sense.k > self.newest_sense.k:
             self.newest_sense = sense
+        return True
 
-    def _on_gains(self, msg: Message) -> None:
+    def _on_gains(self, msg: Message) -> bool:
         try:
             self.core.offer_row(decode_gains(msg.payload, self.n, self.joint))
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
+            return False
+        return True
 
-    def _on_angle(self, msg: Message) -> None:
+    def _on_angle(self, msg: Message) -> bool:
         try:
             peer = int(msg.key.split("/")[-2])
             angle = decode_angle(msg.payload)
             through = self.bus.passed(self.sense_key) or 0  # the plant's newest step seen here
-            if angle.k > through + self.core.R + self.core.L + 1:
-                raise WireError(f"angle of joint {peer} for step {angle.k}, too far ahead of the plant's step "
-                                f"{through}")
+            sent = angle.k if msg.stamp is None else msg.stamp
+            if max(angle.k, sent) > through + self.core.R + self.core.L + 1:
+                raise WireError(f"angle of joint {peer} for step {max(angle.k, sent)}, too far ahead of the "
+                                f"plant's step {through}")
             self.core.offer_angle(peer, angle, msg.stamp)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
+            return False
+        return True
 
     def fetch_rows(self, timeout_s: float = 1.0) -> None:
         """A late or restarted agent asks the orchestrator for its current rows (in force and next)."""

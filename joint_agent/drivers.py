@@ -75,11 +75,11 @@ def run_lockstep(agent: AgentPart) -> None:
                 bus.wait(0.5)
                 bus.advance(k)
                 if time.monotonic() > deadline:
-                    if not agent.core.has_gains(k) or any(n.kind == "gains" for n in unmet):
+                    if not agent.core.has_gains(k):  # without any row nothing can be computed: wait on
                         log.warning("agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` "
                                     "running?", agent.joint, k, unmet[0].describe(), agent.keys.gains(agent.joint))
                         deadline = time.monotonic() + NOTE_EVERY_S
-                    else:
+                    else:  # a late row or peer sample (a restarted orchestrator, a lost message): go on held
                         log.warning("agent %d: step %d proceeds without %s (held values used; the run is "
                                     "no longer reproducible)", agent.joint, k, ", ".join(n.describe() for n in unmet))
                         break

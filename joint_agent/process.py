@@ -27,7 +27,8 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
     try:
         cfg = fetch_config(raw, Keys(arm), config_timeout_s, part)
         bus = impaired_for(raw, cfg, part)
-        agent = AgentPart(bus, cfg, joint, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt))
+        agent = AgentPart(bus, cfg, joint, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt,
+                                                                 len(cfg.q0)))
         agent.extra_stats["scheduling"] = scheduling
         agent.fetch_rows()
         agent.announce()  # after its rows: the plant and the peers see it ready to compute

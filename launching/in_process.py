@@ -36,7 +36,7 @@ class InProcessSystem:
         self.agents = []
         for i in range(len(cfg.q0)):
             bus = impaired_for(self.network.bus(f"agent{i}"), cfg, f"agent{i}")
-            agent = AgentPart(bus, cfg, i, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt))
+            agent = AgentPart(bus, cfg, i, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt, len(cfg.q0)))
             agent.announce()
             self.agents.append(agent)
         for agent in self.agents:

@@ -108,7 +108,7 @@ class Orchestrator:
     def is_basis_step(self, k: int) -> bool:
         return (k + self.lead) % self.S == 0
 
-    def on_angle(self, msg: Message) -> None:
+    def on_angle(self, msg: Message) -> bool:
         """An agent's angle; once every joint's of one basis step is in, the next rows are computed and sent.
 
         The step is the message's stamp (the plant step the agent published it at), which is
@@ -117,15 +117,15 @@ class Orchestrator:
         joint = self.angle_index.get(msg.key)
         if joint is None:
             self.rejections.reject(msg.key, "not an angle key of this arm")
-            return
+            return False
         try:
             a = decode_angle(msg.payload)
         except Exception as exc:  # WireError, or a decoder bug: either way never used
             self.rejections.reject_error(msg.key, exc)
-            return
+            return False
         step = a.k if msg.stamp is None else msg.stamp
         if not self.is_basis_step(step) or step + self.lead <= self.rows[0].k_apply:
-            return
+            return True
         got = self.samples.setdefault(step, {})
         got[joint] = a.q
         if len(got) == self.n:
@@ -139,6 +139,7 @@ class Orchestrator:
                 self.rows = gain_rows(self.model, self.desired, q, self.version, step + self.lead, self.cfg.dt)
                 self.distributions += 1
             self._publish(self.rows, step)
+        return True
 
     def run(self) -> None:
         """The orchestrator's driver: deliver messages as they come (it has no clock of its own)."""

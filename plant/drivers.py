@@ -93,7 +93,7 @@ def run_lockstep(plant: PlantPart) -> dict[str, Any]:
     resender = _Resender(plant)
     watchdog = Watchdog(RESEND_S / 2, resender.check)
     stats = LoopStats()
-    plant.extra_stats.update(loop=stats)
+    plant.extra_stats.update(loop=stats, resends=0)  # inserted before any stats query can iterate them
     wall_start: float | None = None
     try:
         while total is None or plant.k < total:
@@ -132,8 +132,8 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
             time.sleep(delay)
         start = time.perf_counter()
         now = time.monotonic()
+        bus.poll()  # first what has come, then release what is due (a message may be due on arrival)
         bus.advance(now)
-        bus.poll()
         behind = int((now - tick) / period)  # whole periods the process woke late
         if total is not None:
             behind = min(behind, total - plant.k - 1)

@@ -94,31 +94,33 @@ class PlantPart:
 
     # --- handlers (driver thread) -----------------------------------------------------------
 
-    def _on_cmd(self, msg: Message) -> None:
+    def _on_cmd(self, msg: Message) -> bool:
         i = self.cmd_index.get(msg.key)
         if i is None:
             self.rejections.reject(msg.key, "not a command key of this arm")
-            return
+            return False
         try:
             cmd = decode_command(msg.payload, float(self.u_bound[i]))
         except Exception as exc:  # WireError, or a decoder bug: either way never applied
             self.rejections.reject_error(msg.key, exc)
-            return
+            return False
         step = cmd.k if msg.stamp is None else msg.stamp
         if step > self.sim.k:
             self.rejections.reject(msg.key, f"command for step {step}, ahead of the plant's step {self.sim.k}")
-            return
+            return False
         if step > self.u_step[i]:  # older ones (resends, reordered) are superseded
             self.u[i] = cmd.u
             self.u_step[i] = step
+        return True
 
-    def _on_wrench(self, msg: Message) -> None:
+    def _on_wrench(self, msg: Message) -> bool:
         try:
             w = decode_wrench(msg.payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
-            return
+            return False
         self.pending_wrench = (np.array(w.force), np.array(w.torque))
+        return True
 
     # --- one step ------------------------------------------------------------------------------
 

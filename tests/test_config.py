@@ -22,6 +22,8 @@ def test_defaults_resolve_with_positive_damping():
     ({"peer_latency_steps": 0}, "peer_latency_steps"),
     ({"mode": "warp"}, "valid modes: lockstep, realtime"),
     ({"seed": -1}, "seed must be an integer >= 0"),
+    ({"impairments": ({"link": "sense", "src": None, "dst": None, "values": {"loss": 0.9}},
+                      {"link": "sense", "src": None, "dst": None, "values": {"burst": 5.0}})}, "cannot be reached"),
     ({"impairments": ({"link": "cmd", "src": 5, "dst": None, "values": {"delay_s": 0.001}},)}, "names joint 5"),
     ({"stiffness": (1e8, 250.0, 15.0)}, "stiffness for x must be at most 100000"),
 ])

@@ -170,3 +170,35 @@ def test_the_state_link_delays_state_and_pose_apart_in_the_observers_steps():
     assert [(name, s) for name, s, _ in got] == [(n, s) for s in range(7) for n in ("state", "ee")]
     assert all(now == s + 3 for _, s, now in got)
     assert set(bus.counters()) == {"state/state", "state/ee"}
+
+
+def test_rules_are_checked_once_combined_and_the_delay_bound_covers_every_pair():
+    """90 % loss from one rule and bursts of 5 from another cannot be met together: refused, not drawn wrong.
+    The carry-forward bound takes the worst combined delay of any peer pair (30 ms + 10 ms jitter on 2->0)."""
+    from bus.impaired_bus import delay_allowance_steps
+
+    with pytest.raises(ImpairmentError, match="cannot be reached with bursts of 5"):
+        resolve((parse_rule("sense:loss=90%"), parse_rule("sense:burst=5")), "sense", 0, None)
+    rules = (parse_rule("angle:*->0:delay=30ms"), parse_rule("angle:2->*:jitter=10ms"))
+    assert delay_allowance_steps(rules, "angle", 1e-3, 3) == 40
+
+
+def test_in_real_time_a_message_due_on_arrival_is_delivered_at_once():
+    """unit_s None (wall clock): with loss only, a command is handed over when it arrives, not a tick later."""
+    net, pub, bus, got = _impaired_pair(["angle:loss=1%"], unit_s=None)
+    for k in range(50):
+        pub.put(b"", stamp=k)
+        net.pump()
+    assert len(got) >= 45 and got == sorted(got)
+
+
+def test_a_rejected_message_does_not_count_as_passed():
+    """A handler returning False (a rejection) leaves passed() where it was: a bogus stamp moves no clock."""
+    net = MemoryNetwork()
+    a, b = net.bus("a"), net.bus("b")
+    b.subscribe("k", lambda m: m.payload == b"ok" or False)
+    pub = a.publisher("k")
+    pub.put(b"ok", stamp=3)
+    pub.put(b"bogus", stamp=10**9)
+    net.pump()
+    assert b.passed("k") == 3
