@@ -71,6 +71,9 @@ class Loop:
         torque_ki_per_s: Torque-loop integral gain [1/s].
         peer_hold: "zero" or "first".
         gravity_compensation: Whether agents add g(q_hat) (linearized: G q_hat).
+        physics_substeps: 0: the plant discretized exactly (zero-order hold); N > 0: as MuJoCo steps it,
+            N substeps per control period of semi-implicit Euler with implicit joint damping and an
+            Euler-integrated actuator filter whose force is the activation before the substep.
     """
 
     K: np.ndarray
@@ -86,6 +89,34 @@ class Loop:
     torque_ki_per_s: float = 1000.0
     peer_hold: str = "zero"
     gravity_compensation: bool = True
+    physics_substeps: int = 0
+
+
+def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plant over one control period as MuJoCo integrates it (implicitfast, filter actuator), x = (q, dq, a).
+
+    Per substep h: (M + h B_v) (v' - v) = h (a - B_v v - G q); q' = q + h v'; a' = a + h (u - a) / tau_a.
+    """
+    n = arm.n
+    h = dt / substeps
+    Bv = np.diag(arm.viscous)
+    W = np.linalg.solve(arm.M + h * Bv, np.eye(n)) * h  # (M + h B)^-1 h
+    A1 = np.zeros((3 * n, 3 * n))
+    B1 = np.zeros((3 * n, n))
+    # v' = v + W (a - B v - G q)
+    A1[n:2 * n, :n] = -W @ arm.G
+    A1[n:2 * n, n:2 * n] = np.eye(n) - W @ Bv
+    A1[n:2 * n, 2 * n:] = W
+    # q' = q + h v'
+    A1[:n] = h * A1[n:2 * n]
+    A1[:n, :n] += np.eye(n)
+    # a' = a + h (u - a) / tau
+    A1[2 * n:, 2 * n:] = np.eye(n) * (1.0 - h / arm.actuator_lag_s)
+    B1[2 * n:] = np.eye(n) * (h / arm.actuator_lag_s)
+    A, B = np.eye(3 * n), np.zeros((3 * n, n))
+    for _ in range(substeps):
+        A, B = A1 @ A, A1 @ B + B1
+    return A, B, Bv
 
 
 def _plant_zoh(arm: LinearArm, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -146,7 +177,10 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
     n, R, dt = arm.n, loop.decoupler_period, loop.dt
     lay = _Layout(n, loop)
     at = lay.at
-    Ap, Bp, Bv = _plant_zoh(arm, dt)
+    if loop.physics_substeps > 0 and arm.actuator_lag_s > 0:
+        Ap, Bp, Bv = _plant_substeps(arm, dt, loop.physics_substeps)
+    else:
+        Ap, Bp, Bv = _plant_zoh(arm, dt)
     # Sensor output y = (q, dq, tau_s) of plant state x = (q, dq, a): tau_s = a - B_v dq.
     Cy = np.zeros((3 * n, 3 * n))
     Cy[:2 * n, :2 * n] = np.eye(2 * n)

@@ -52,3 +52,41 @@ def test_measured_onset_on_the_peer_links_is_the_predicted_one(tmp_path):
     assert abs(result["relative_difference"]) <= 0.10
     assert (tmp_path / "delay_margin.png").stat().st_size > 10_000
     assert (tmp_path / "stability_map.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("robot", ["planar3r", "panda"])
+def test_the_linear_plant_steps_as_mujoco_does(robot):
+    """One control period of the linear plant (substeps of implicit-damping Euler, Euler actuator filter)
+    matches MuJoCo's own step of the robot's model, friction off, for a small random state and command."""
+    import mujoco
+
+    from coupler.delay_margin import _plant_substeps
+    from dic_common.robots import get_robot
+    from experiments.delay_margin import linear_arm
+    from orchestrator.resolve import resolve_config
+    from plant.simulation import load_mujoco_model
+
+    cfg = resolve_config(robot)
+    arm = linear_arm(cfg)
+    m = load_mujoco_model(get_robot(robot))
+    m.opt.timestep = 1 / cfg.physics_rate_hz
+    m.dof_frictionloss[:] = 0.0
+    d = mujoco.MjData(m)
+    q0, n = np.array(cfg.q0), m.nv
+    d.qpos[:] = q0
+    mujoco.mj_forward(m, d)
+    g = d.qfrc_bias.copy()
+
+    def one_period(x, u):
+        d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:] = q0 + x[:n], x[n:2 * n], g + x[2 * n:], g + u
+        mujoco.mj_forward(m, d)
+        for _ in range(cfg.substeps):
+            mujoco.mj_step(m, d)
+        return np.concatenate([d.qpos - q0, d.qvel, d.act - g])
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.normal(0, 1e-4, n), rng.normal(0, 1e-3, n), rng.normal(0, 1e-2, n)])
+    u = rng.normal(0, 1e-2, n)
+    real = one_period(x, u) - one_period(np.zeros(3 * n), np.zeros(n))
+    A, B, _ = _plant_substeps(arm, cfg.dt, cfg.substeps)
+    assert np.linalg.norm(A @ x + B @ u - real) < 1e-4 * np.linalg.norm(real)
