@@ -5,7 +5,10 @@ real parts run in one process on the in-memory bus with the delay on every link 
 the class (``angle``: all peer links; ``local``: each joint's own sense and cmd
 links, i.e. its PD and torque loops made remote), starting from a small offset of
 every joint from q0. The growth rate of the oscillation is fitted to the envelope
-of |q - q0|; the measured margin is the smallest delay at which it grows. The
+of |q - q0|; a run whose arm leaves 0.3 rad, drives an actuator to its torque
+limit, or still swings at more than twice its start offset in its last second
+(a limit cycle) counts as unstable too; the measured margin is the smallest delay
+at which it grows. The
 prediction is the same loop linearized at q0 (coupler/delay_margin.py): the
 smallest delay whose monodromy spectral radius reaches 1.
 """
@@ -36,7 +39,11 @@ RUN_S = 6.0  # simulated seconds per delay
 WINDOW_S = 0.1  # envelope window
 SKIP_S = 0.5  # transient of the impedance itself, not fitted
 DIVERGED_RAD = 0.3  # |q - q0| beyond which the run is stopped: unstable
-GROWTH_THRESHOLD = 0.05  # [1/s] fitted growth above which a run counts as unstable
+GROWTH_THRESHOLD = 0.01  # [1/s] fitted growth above which a run counts as unstable (stable runs near a
+# margin fit about -0.02/s, growing ones track the predicted growth: grla, 0.014 against 0.030 at 243 ms)
+GREW_FACTOR = 2.0  # over the last second, |q - q0| above this many times the start offset: it grew
+SATURATED = 0.95  # share of an actuator's torque limit: a loop that drives an actuator there is unstable,
+# even when a heavy arm barely moves (a torque loop oscillating against its limits)
 MAX_DELAY_S = 0.3
 
 
@@ -102,11 +109,14 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
     system = InProcessSystem(run_cfg)
     steps = round(run_s / cfg.dt)
     amp = np.zeros(steps)
-    diverged = False
+    diverged = saturated = False
+    limits = system.sim.torque_limits
     for k in range(steps):
         system.step()
-        amp[k] = float(np.max(np.abs(system.sim.data.qpos - q0)))
-        if not np.isfinite(amp[k]) or amp[k] > DIVERGED_RAD:
+        data = system.sim.data
+        amp[k] = float(np.max(np.abs(data.qpos - q0)))
+        saturated = bool(np.any(np.abs(data.act) >= SATURATED * limits))
+        if not np.isfinite(amp[k]) or amp[k] > DIVERGED_RAD or saturated:
             diverged = True
             amp = amp[:k + 1]
             break
@@ -114,8 +124,15 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
     growth = fitted_growth(t, amp) if len(amp) > 1 else float("inf")
     if diverged and t[-1] < SKIP_S + 3 * WINDOW_S:
         growth = float("inf")  # gone within the transient: violently unstable
-    return {"delay_steps": delay_steps, "growth_per_s": growth, "diverged": diverged,
-            "unstable": diverged or growth > GROWTH_THRESHOLD, "final_amplitude_rad": float(amp[-1])}
+    if saturated:
+        growth = float("inf")  # an actuator driven to its limit: the loop has run away, whatever q shows
+    # A limit cycle (the linear loop unstable, held by the nonlinearities) ends far above the offset it
+    # started from without a positive fitted growth: it grew all the same.
+    late = amp[t >= t[-1] - 1.0] if len(amp) else amp
+    grew = bool(len(late) and late.max() > GREW_FACTOR * OFFSET_RAD)
+    return {"delay_steps": delay_steps, "growth_per_s": growth, "diverged": diverged, "saturated": saturated,
+            "limit_cycle": grew and not diverged, "final_amplitude_rad": float(amp[-1]),
+            "unstable": diverged or grew or growth > GROWTH_THRESHOLD}
 
 
 def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: float = MAX_DELAY_S,
@@ -148,8 +165,10 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
         if d not in runs:
             runs[d] = measure(cfg, link, d, run_s)
             r = runs[d]
-            progress(f"  {link} delay {d * cfg.dt * 1e3:g} ms: growth {r['growth_per_s']:+.3g}/s"
-                     f"{' (diverged)' if r['diverged'] else ''} -> {'unstable' if r['unstable'] else 'stable'}")
+            why = (" (actuator at its limit)" if r["saturated"] else " (diverged)" if r["diverged"] else
+                   f" (sustained at {r['final_amplitude_rad']:.3g} rad)" if r["limit_cycle"] else "")
+            progress(f"  {link} delay {d * cfg.dt * 1e3:g} ms: growth {r['growth_per_s']:+.3g}/s{why} -> "
+                     f"{'unstable' if r['unstable'] else 'stable'}")
         return bool(runs[d]["unstable"])
 
     # The measured onset by bisection over whole steps (stable at lo, unstable at hi).
