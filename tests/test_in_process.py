@@ -77,3 +77,13 @@ def test_agents_report_the_age_of_their_peer_data():
     for agent in system.agents:
         ages = agent.snapshot()["peer_age_ms"]
         assert len(ages) == 2 and all(20.0 <= a < 30.0 for a in ages.values())
+
+
+def test_late_and_lost_gain_rows_neither_stall_nor_break_the_run():
+    """gains delayed past the schedule's lead and sometimes lost: rows apply when they come, nothing waits."""
+    system, traj = _run(steps=600, impair=("gains:delay=80ms,loss=30%",), seed=2)
+    assert np.isfinite(traj).all()
+    rows = [a.core.row for a in system.agents]
+    assert all(r is not None and r.version > 1 for r in rows)  # later rows did arrive and apply
+    counts = system.agents[0].bus.counters()["gains/0/*"]
+    assert counts["dropped"] > 0 and counts["delivered"] > 0
