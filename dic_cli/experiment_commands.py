@@ -1,0 +1,132 @@
+"""`dic experiment ...`, `dic bench`, `dic optimize-posture` and `dic report`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+from dic_cli.options import config_from_args
+from dic_common.errors import DicError
+
+_OVERRIDDEN = {
+    "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
+    "path": {"no_decoupler": "it runs with and without the decoupler",
+             "schedule_rate": "it reschedules at 50 Hz"},
+    "decoupler-rate": {"decoupler_rate": "it sweeps --rates", "peer_hold": "it runs every hold"},
+    "large-displacement": {"stiffness_correction": "it runs with and without the correction"},
+}
+_DEFAULTS = {"no_decoupler": False, "schedule_rate": 10.0, "decoupler_rate": 100.0, "peer_hold": "zero",
+             "stiffness_correction": False}
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    for name, why in _OVERRIDDEN.get(args.experiment, {}).items():
+        if getattr(args, name) != _DEFAULTS[name]:
+            raise DicError(f"--{name.replace('_', '-')} does not apply to {args.experiment}: {why}")
+    if args.redundancy != "augmented" and args.experiment != "static-stiffness":
+        raise DicError(f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
+                       f"{args.experiment} is written for a square task Jacobian")
+    cfg = config_from_args(args)
+    if args.experiment == "delay-margin":
+        from experiments.delay_margin import run_delay_margin
+
+        links = ("angle", "local") if args.link == "both" else (args.link,)
+        results = {}
+        for link in links:
+            results[link] = run_delay_margin(cfg, Path(args.out) / link if len(links) > 1 else Path(args.out), link,
+                                             max_delay_s=args.max_delay)
+        summary = {link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s", "relative_difference")}
+                   for link, r in results.items()}
+        if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
+            summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
+        print(json.dumps(summary, indent=2))
+        return 0  # a sweep reports; its acceptance is in the numbers
+    if args.experiment == "decoupler-rate":
+        from experiments.decoupler_rate import run_decoupler_rate
+
+        run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis)
+        return 0  # a sweep has no pass/fail: it reports
+    if args.experiment == "path":
+        from experiments.path_following import run_path
+
+        run_path(replace(cfg, path_amplitude_m=args.amplitude, path_period_s=args.period,
+                         path_feedforward=not args.no_feedforward), Path(args.out), shape=args.shape)
+        return 0
+    if args.experiment == "large-displacement":
+        from experiments.large_displacement import run_large_displacement
+
+        run_large_displacement(cfg, Path(args.out), axis=args.axis)
+        return 0
+    from experiments.impaired import run_beside_unimpaired
+
+    if args.experiment == "step-response":
+        from experiments.step_response import run_step_response
+
+        result = run_beside_unimpaired(run_step_response, cfg, Path(args.out), axis=args.axis)
+    else:
+        from experiments.static_stiffness import run_static_stiffness
+
+        result = run_beside_unimpaired(run_static_stiffness, cfg, Path(args.out), coordinates=args.coordinates)
+    return 0 if result["passed"] else 3
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from benchmark.bench import run_bench
+
+    cfg = config_from_args(args)
+    result = run_bench(cfg, args.steps, args.json, direct=not args.via_router)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_optimize_posture(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from dic_common.arm_model import ArmModel
+    from dic_common.robots import get_robot
+    from orchestrator.posture import optimize_posture
+
+    cfg = config_from_args(args)
+    spec = get_robot(cfg.robot)
+    if not args.max_condition > 1.0:
+        raise DicError(f"--max-condition must be > 1, got {args.max_condition:g}")
+    for flag, given in (("--redundancy nullspace", cfg.redundancy != "augmented"), ("--inertia", cfg.inertia),
+                        ("--peer-hold", cfg.peer_hold != "zero"), ("--no-decoupler", not cfg.decoupler)):
+        if given:
+            raise DicError(f"{flag} does not apply to optimize-posture: it searches postures of the augmented task")
+    choice = optimize_posture(ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective,
+                              max_condition=args.max_condition)
+    extra = spec.extra or "extra"
+    out = {
+        "robot": cfg.robot, "stiffness": list(cfg.stiffness), "free_coordinate": extra, "objective": args.objective,
+        "before": {"q": choice.q_before.tolist(), extra: choice.extra_before, "coupling_index": choice.coupling_before,
+                   "pd_only_error": choice.pd_error_before},
+        "after": {"q": choice.q_after.tolist(), extra: choice.extra_after, "coupling_index": choice.coupling_after,
+                  "pd_only_error": choice.pd_error_after},
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(f"{cfg.robot}: end effector held, {extra} free, minimizing {args.objective}")
+        for name, q, x, c, e in (("before", choice.q_before, choice.extra_before, choice.coupling_before,
+                                  choice.pd_error_before),
+                                 ("after", choice.q_after, choice.extra_after, choice.coupling_after,
+                                  choice.pd_error_after)):
+            print(f"  {name:6s} q = {np.round(q, 4).tolist()} ({extra} = {x:.4f}): coupling index {c:.3f}, "
+                  f"PD-only stiffness error {100 * e:.1f} %")
+        print(f"  measure it: dic experiment static-stiffness --robot {cfg.robot} --q0 "
+              f"{','.join(f'{v:.4f}' for v in choice.q_after)}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from dic_common.robots import get_robot
+    from experiments.report import run_report
+
+    robots = [r.strip() for r in args.robots.split(",") if r.strip()]
+    for r in robots:
+        get_robot(r)  # an unknown name fails here, before anything is launched
+    print(run_report(robots, Path(args.out), reuse=args.reuse))
+    return 0

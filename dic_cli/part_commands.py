@@ -1,0 +1,143 @@
+"""`dic robots`, the parts alone (`router`, `plant`, `agent`, `orchestrator`), `up`, `set` and `status`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from typing import Any
+
+from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
+from dic_cli.options import bus_options, config_from_args
+from dic_common.config import SystemConfig
+from dic_common.errors import DicError
+from dic_common.robots import ROBOTS
+
+log = logging.getLogger("dic")
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    robots: list[dict[str, Any]] = [spec.to_json() for _, spec in sorted(ROBOTS.items())]
+    if args.json:
+        print(json.dumps({"robots": robots}, indent=2))
+    else:
+        for r in robots:
+            extra = f", extra coordinate {r['extra']}" if r["extra"] else ""
+            locked = f", locked {', '.join(map(str, r['locked_joints']))}" if r["locked_joints"] else ""
+            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(map(str, r['task']))}{extra}{locked}  "
+                  f"({r['model']})")
+            if r["source"]:
+                print(f"{'':10s} {r['source']}")
+    return 0
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from launching.router import main
+
+    return main(tuple(args.listen or ([] if args.zenoh_config else [DEFAULT_ENDPOINT])), args.zenoh_config)
+
+
+def cmd_plant(args: argparse.Namespace) -> int:
+    from plant.process import main
+
+    return main(bus_options(args), args.arm, record=args.record, rt_priority=args.rt_priority, cpus=args.cpus)
+
+
+def cmd_agent(args: argparse.Namespace) -> int:
+    from joint_agent.process import main
+
+    return main(bus_options(args), args.arm, args.joint, rt_priority=args.rt_priority, cpus=args.cpus)
+
+
+def cmd_orchestrator(args: argparse.Namespace) -> int:
+    from orchestrator.process import main
+
+    if args.config_json:
+        try:
+            data = json.loads(args.config_json)
+        except json.JSONDecodeError as exc:
+            raise DicError(f"--config-json is not valid JSON: {exc}") from None
+        cfg = SystemConfig.from_dict(data)
+    else:
+        if not args.robot:
+            raise DicError("dic orchestrator needs --robot (or --config-json)")
+        cfg = config_from_args(args)
+    return main(bus_options(args), cfg)
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    from dic_common.lifecycle import Shutdown, install_signal_handlers
+    from launching.client import SystemClient
+    from launching.launcher import launch
+    from launching.run_summary import summarize
+
+    cfg = config_from_args(args)
+    endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
+    install_signal_handlers()
+    system = launch(cfg, endpoint, record=args.record, direct=not args.via_router, rt_priority=args.rt_priority,
+                    cpus=args.cpus)
+    log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
+             f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
+    interrupted = False
+    client: SystemClient | None = None
+    try:
+        client = SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0))
+        while True:
+            time.sleep(0.2)
+            exited = system.exited()
+            if exited:
+                break
+    except Shutdown:
+        interrupted = True
+    exited = system.exited()
+    finished = exited.get("plant") == 0 and not interrupted
+    early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}
+    codes = system.stop()
+    if client is not None:
+        stats = dict(client.final_stats)
+        client.close()
+        for line in summarize(stats):
+            log.info("%s", line)
+        if args.stats_json is not None:
+            args.stats_json.write_text(json.dumps(stats, indent=2, sort_keys=True))
+            log.info("statistics of %d parts in %s", len(stats), args.stats_json)
+    bad = {n: c for n, c in codes.items() if c != 0}
+    if early and not interrupted:
+        log.error("parts exited on their own: %s; everything was stopped", early)
+        return 1
+    if bad:
+        log.error("parts failed: %s", bad)
+        return 1
+    log.info("down: %s", "duration reached" if finished else "stopped")
+    return 0
+
+
+def cmd_set(args: argparse.Namespace) -> int:
+    from launching.client import SystemClient
+
+    request: dict[str, Any] = {}
+    for name in ("stiffness", "damping", "q0"):
+        if getattr(args, name) is not None:
+            request[name] = list(getattr(args, name))
+    if args.decoupler is not None:
+        request["decoupler"] = args.decoupler == "on"
+    if not request:
+        raise DicError("dic set needs at least one of --stiffness, --damping, --q0, --decoupler")
+    with SystemClient(bus_options(args), args.arm) as client:
+        reply = client.set(**request)
+    print(json.dumps(reply))
+    return 0
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from dic_cli.status import run_status
+    from launching.client import SystemClient
+
+    if args.count is not None and args.count < 1:
+        raise DicError(f"--count must be at least 1, got {args.count}")
+    with SystemClient(bus_options(args), args.arm) as client:
+        return run_status(client, args.json, args.interval, args.count)
+
+
+# Options an experiment sets itself, so a user's value would be ignored: refused instead.
