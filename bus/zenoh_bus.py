@@ -22,6 +22,7 @@ import zenoh
 
 from bus.interface import Handler, Message, QueryHandler
 from bus.watermark import Watermarks
+from dic_common.wire import MAX_STEP
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 MODES = ("client", "peer", "router")
@@ -86,9 +87,6 @@ def open_session(opts: BusOptions) -> zenoh.Session:
         ) from exc
 
 
-MAX_STAMP = 2**62  # as the wire's steps (dic_common.wire.MAX_STEP)
-
-
 def _stamp_of(sample: zenoh.Sample) -> int | None:
     """The sender's step, or None when there is none or it is malformed (the part then judges the payload)."""
     att = sample.attachment
@@ -98,7 +96,7 @@ def _stamp_of(sample: zenoh.Sample) -> int | None:
     if len(raw) != 8:
         return None
     stamp = int.from_bytes(raw, "little")
-    return stamp if stamp < MAX_STAMP else None
+    return stamp if stamp < MAX_STEP else None
 
 
 class _Pub:

@@ -111,3 +111,22 @@ def _plain(obj: Any) -> Any:
     if isinstance(obj, list | tuple):
         return [_plain(v) for v in obj]
     return obj
+
+
+def wait_for_tokens(bus: Bus, keys: Keys, parts: list[str], timeout_s: float, who: str, advice: str) -> None:
+    """Wait until every part in ``parts`` holds its liveliness token; after ``timeout_s`` go on anyway.
+
+    Says every 5 s what is still missing (with ``advice``), and warns when it gives up.
+    """
+    want = {keys.alive(p) for p in parts}
+    deadline = time.monotonic() + timeout_s
+    next_note = time.monotonic() + 5.0
+    while missing := sorted(want - bus.alive(keys.alive("*"))):
+        now = time.monotonic()
+        if now > deadline:
+            log.warning("%s: %s not up after %.0f s; starting anyway", who, missing, timeout_s)
+            return
+        if now > next_note:
+            log.info("%s: waiting for %s: %s", who, missing, advice)
+            next_note = now + 5.0
+        time.sleep(0.05)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 from typing import Any
 
+from bus.impaired_bus import delay_allowance_steps
 from bus.interface import Bus, Message
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
@@ -37,7 +38,7 @@ log = logging.getLogger("dic.agent")
 class AgentPart:
     """Agent ``joint``: files what it receives, computes a step when its driver says so."""
 
-    def __init__(self, bus: Bus, cfg: SystemConfig, joint: int, peer_delay_allowance_steps: int = 0) -> None:
+    def __init__(self, bus: Bus, cfg: SystemConfig, joint: int) -> None:
         spec = get_robot(cfg.robot)
         if not 0 <= joint < spec.joints:
             raise ConfigError(f"joint {joint} does not exist on {cfg.robot}; valid: 0..{spec.joints - 1}")
@@ -45,8 +46,9 @@ class AgentPart:
         self.name = f"agent{joint}"
         self.keys = Keys(cfg.arm)
         self.n = spec.joints
-        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint],
-                              peer_delay_allowance_steps)
+        # A held peer sample may be carried forward by as much as the angle links may delay it.
+        allowance = delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt, spec.joints)
+        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint], allowance)
         self.rejections = Rejections(self.name)
         self.sense_key = self.keys.sense(joint)
         self.newest_sense: Sense | None = None  # newest sensing delivered, computed or not

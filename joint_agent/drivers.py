@@ -8,7 +8,7 @@ from __future__ import annotations
 import logging
 import time
 
-from dic_common.lifecycle import Watchdog
+from dic_common.lifecycle import Watchdog, wait_for_tokens
 from dic_common.loop_stats import LoopStats
 from joint_agent.agent_part import AgentPart
 
@@ -24,16 +24,8 @@ def wait_for_peers(agent: AgentPart, timeout_s: float) -> None:
     Otherwise a peer could publish its step-0 angle before we listen, and the
     run would not be reproducible. A restarted agent finds its peers at once.
     """
-    want = {agent.keys.alive(f"agent{j}") for j in range(agent.n)}
-    deadline = time.monotonic() + timeout_s
-    while True:
-        missing = sorted(want - agent.bus.alive(agent.keys.alive("*")))
-        if not missing:
-            return
-        if time.monotonic() > deadline:
-            log.warning("agent %d: peers %s not up after %.0f s; starting anyway", agent.joint, missing, timeout_s)
-            return
-        time.sleep(0.05)
+    wait_for_tokens(agent.bus, agent.keys, [f"agent{j}" for j in range(agent.n)], timeout_s, agent.name,
+                    "are `dic agent --joint I` running for every joint?")
 
 
 class _IdleNote:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from bus.impaired_bus import delay_allowance_steps, impaired_for
+from bus.impaired_bus import impaired_for
 from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
@@ -27,8 +27,7 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
     try:
         cfg = fetch_config(raw, Keys(arm), config_timeout_s, part)
         bus = impaired_for(raw, cfg, part)
-        agent = AgentPart(bus, cfg, joint, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt,
-                                                                 len(cfg.q0)))
+        agent = AgentPart(bus, cfg, joint)
         agent.extra_stats["scheduling"] = scheduling
         agent.fetch_rows()
         agent.announce()  # after its rows: the plant and the peers see it ready to compute

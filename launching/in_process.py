@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from bus.impaired_bus import delay_allowance_steps, impaired_for
+from bus.impaired_bus import impaired_for
 from bus.memory_bus import InProcessStall, MemoryNetwork
 from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError
@@ -36,7 +36,7 @@ class InProcessSystem:
         self.agents = []
         for i in range(len(cfg.q0)):
             bus = impaired_for(self.network.bus(f"agent{i}"), cfg, f"agent{i}")
-            agent = AgentPart(bus, cfg, i, delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt, len(cfg.q0)))
+            agent = AgentPart(bus, cfg, i)
             agent.announce()
             self.agents.append(agent)
         for agent in self.agents:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from dic_common.lifecycle import Watchdog
+from dic_common.lifecycle import Watchdog, wait_for_tokens
 from dic_common.loop_stats import LoopStats
 from plant.plant_part import PlantPart
 
@@ -72,18 +72,8 @@ def wait_for_agents(plant: PlantPart, timeout_s: float) -> None:
     A real-time plant never waits once it runs, so it must not start before the agents
     can answer; in lockstep this only spares the resends of step 0.
     """
-    want = {plant.keys.alive(f"agent{i}") for i in range(plant.n)}
-    deadline = time.monotonic() + timeout_s
-    next_note = time.monotonic() + NOTE_EVERY_S
-    while missing := sorted(want - plant.bus.alive(plant.keys.alive("*"))):
-        now = time.monotonic()
-        if now > deadline:
-            log.warning("plant: agents %s not up after %.0f s; starting anyway", missing, timeout_s)
-            return
-        if now > next_note:
-            log.info("plant: waiting for %s: are `dic agent --joint I` running?", missing)
-            next_note = now + NOTE_EVERY_S
-        time.sleep(0.05)
+    wait_for_tokens(plant.bus, plant.keys, [f"agent{i}" for i in range(plant.n)], timeout_s, "plant",
+                    "are `dic agent --joint I` running?")
 
 
 def run_lockstep(plant: PlantPart) -> dict[str, Any]:
