@@ -3,24 +3,29 @@
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 import tempfile
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from benchmark.hops import breakdown, load
 from bus.zenoh_bus import BusOptions
 from dic_common.config import SystemConfig
 from dic_common.errors import DicError
+from dic_common.hop_trace import ENV
 from launching.client import SystemClient
 from launching.launcher import free_tcp_endpoint, launch
 
 
-def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, direct: bool = True) -> dict[str, Any]:
+def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, direct: bool = True,
+              hops: bool = False) -> dict[str, Any]:
     """Run ``steps`` lockstep steps on a fresh system; the plant times every step.
 
     Also runs the same configuration in one process without the bus, right
-    after, and reports the ratio of the two rates.
+    after, and reports the ratio of the two rates. With ``hops`` every part
+    marks each hop of a step and the result has their breakdown (benchmark/hops.py).
     """
     if steps < 100:
         raise DicError(f"--steps must be at least 100, got {steps}")
@@ -28,7 +33,9 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
     endpoint = free_tcp_endpoint()
     log_path = Path(tempfile.mkstemp(prefix="dic-bench-", suffix=".log")[1])
     print(f"bench: {cfg.robot}, {steps} steps, log {log_path}", file=sys.stderr, flush=True)
-    system = launch(cfg, endpoint, log_path=log_path, direct=direct)
+    trace_dir = Path(tempfile.mkdtemp(prefix="dic-hops-")) if hops else None
+    extra_env = {ENV: str(trace_dir)} if trace_dir is not None else None
+    system = launch(cfg, endpoint, log_path=log_path, direct=direct, extra_env=extra_env)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0)) as client:
             status = client.wait_finished(timeout_s=60.0 + steps / 200.0)
@@ -41,7 +48,15 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
         "topology": "direct" if direct else "via-router",
         "steps_per_s": status["steps_per_s"], "step_p50_us": status["step_p50_us"],
         "step_p99_us": status["step_p99_us"],
+        "late_commands": status.get("late_commands"),
+        "zenoh_runtime": status.get("zenoh_runtime"),
+        # the fraction of (joint, step) pairs integrated with a held command: real-time mode's lateness
+        "late_fraction": sum(status["late_commands"]) / max(1, status["steps"] * len(cfg.q0))
+        if status.get("late_commands") is not None else None,
     }
+    if trace_dir is not None:
+        result["hops"] = breakdown(*load(trace_dir, len(cfg.q0)), skip=min(200, steps // 10))
+        shutil.rmtree(trace_dir, ignore_errors=True)
     result["local_steps_per_s"] = local_steps_per_s(cfg, steps)
     result["distributed_over_local"] = result["steps_per_s"] / result["local_steps_per_s"]
     if json_path is not None:
@@ -55,7 +70,8 @@ def local_steps_per_s(cfg: SystemConfig, steps: int) -> float:
 
     from launching.in_process import InProcessSystem
 
-    system = InProcessSystem(replace(cfg, duration_s=None))
+    # The in-process run has no wall clock: in real-time mode the reference is the same system in lockstep.
+    system = InProcessSystem(replace(cfg, duration_s=None, mode="lockstep"))
     t0 = time.perf_counter()
     system.run(steps)
     return steps / (time.perf_counter() - t0)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import queue
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,6 +26,12 @@ from bus.watermark import Watermarks
 from dic_common.wire import MAX_STEP
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+# One Tokio worker thread for all of Zenoh's runtimes (rx, tx, acceptor, net, app) in a hot-path part.
+# Zenoh's default is two workers per runtime; with a plant and seven agents on two cores every extra
+# thread that wakes costs a context switch, and one worker measured 1.17x the lockstep rate of panda
+# (median of four alternating runs each, docs/design.md "Where a step's time goes").
+ONE_WORKER_RUNTIME = ("(app:(worker_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),"
+                      "net:(handover:app))")
 MODES = ("client", "peer", "router")
 
 log = logging.getLogger("dic.bus")
@@ -74,6 +81,18 @@ def zenoh_config(opts: BusOptions) -> zenoh.Config:
         conf.insert_json5("transport/unicast/lowlatency", "true")
         conf.insert_json5("transport/unicast/qos/enabled", "false")
     return conf
+
+
+def use_one_worker_thread() -> str:
+    """Ask Zenoh for one worker thread in this process unless ZENOH_RUNTIME is set; return what is in force.
+
+    ``ZENOH_RUNTIME=`` (set, empty) keeps Zenoh's own default. Call before the first
+    session opens: Zenoh reads the variable once, when its runtime starts.
+    """
+    if os.environ.get("ZENOH_RUNTIME") == "":
+        del os.environ["ZENOH_RUNTIME"]
+        return "zenoh default"
+    return os.environ.setdefault("ZENOH_RUNTIME", ONE_WORKER_RUNTIME)
 
 
 def open_session(opts: BusOptions) -> zenoh.Session:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from dic_cli.options import config_from_args
 from dic_common.errors import DicError
@@ -75,9 +77,43 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from benchmark.bench import run_bench
 
+    if args.sweep:
+        return _bench_sweep(args)
+    if args.robot is None:
+        raise DicError("dic bench needs --robot R (or --sweep)")
     cfg = config_from_args(args)
-    result = run_bench(cfg, args.steps, args.json, direct=not args.via_router)
+    result = run_bench(cfg, args.steps, args.json, direct=not args.via_router, hops=args.hops)
+    if args.hops:
+        from benchmark.hops import table
+
+        print(table(result["hops"]), file=sys.stderr)
     print(json.dumps(result, indent=2))
+    return 0
+
+
+def _bench_sweep(args: argparse.Namespace) -> int:
+    import copy
+
+    from benchmark.sweep import run_sweep, sweep_systems, table
+
+    per_robot = [f for f in ("robot", "stiffness", "damping", "q0", "inertia", "q_start") if getattr(args, f)]
+    if per_robot:
+        raise DicError(f"--sweep runs its own systems; --{per_robot[0].replace('_', '-')} belongs to one robot "
+                       "(choose the systems with --systems)")
+    if args.repeats < 1:
+        raise DicError(f"--repeats must be at least 1, got {args.repeats}")
+    systems = [s.strip() for s in args.systems.split(",") if s.strip()] if args.systems else sweep_systems()
+
+    def make_cfg(robot: str) -> Any:
+        one = copy.copy(args)
+        one.robot = robot
+        return config_from_args(one)
+
+    report = run_sweep(make_cfg, systems, args.steps, args.repeats, args.out, mode=args.mode)
+    text = table(report)
+    (args.out / "sweep.md").write_text(text + "\n")
+    print(text)
+    print(f"sweep: wrote {args.out / 'sweep.json'}, sweep.md and sweep.png", file=sys.stderr)
     return 0
 
 

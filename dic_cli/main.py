@@ -23,7 +23,7 @@ from dic_cli.part_commands import (
 )
 from dic_common.errors import DicError
 from dic_common.lifecycle import setup_logging
-from dic_common.robots import ROBOTS
+from dic_common.robots import CHAINS, ROBOTS
 from orchestrator.posture import MAX_CONDITION
 
 
@@ -69,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("orchestrator", help="serve the configuration and schedule the gains")
     add_bus(p, listen=True)
-    p.add_argument("--robot", help=f"one of: {', '.join(sorted(ROBOTS))}")
+    p.add_argument("--robot", help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}")
     p.add_argument("--config-json", help="a resolved configuration (as `dic up` passes it)")
     for action in _system_actions():
         p._add_action(action)
@@ -141,12 +141,23 @@ def build_parser() -> argparse.ArgumentParser:
                         "(finishes an interrupted report; they were measured with the code of that run)")
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("bench", help="measure the distributed lockstep loop rate")
-    add_system(p, duration=False)
+    p = sub.add_parser("bench", help="measure the distributed loop rate (one system, or --sweep over many)")
+    add_system(p, duration=False, robot_required=False)
     p.add_argument("--arm", default="arm")
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--via-router", action="store_true", help="hot path through the router (as `dic up --via-router`)")
     p.add_argument("--json", type=Path, help="also write the result to this file")
+    p.add_argument("--hops", action="store_true",
+                   help="also time each hop of a step (plant publish, agent wake and compute, return) and "
+                        "print where a step's time goes")
+    p.add_argument("--sweep", action="store_true",
+                   help="instead of --robot: every system of --systems, --repeats times each, alternating; "
+                        "writes sweep.json, sweep.md and sweep.png into --out")
+    p.add_argument("--systems", default=None, metavar="LIST",
+                   help="with --sweep: comma-separated robots (default planar2r,planar3r,grla,panda and "
+                        "chain2,chain4,...,chain14)")
+    p.add_argument("--repeats", type=int, default=3, help="with --sweep: runs per system (default 3)")
+    p.add_argument("--out", type=Path, default=Path("bench-sweep"), help="with --sweep: output folder")
     p.set_defaults(func=cmd_bench)
     return parser
 

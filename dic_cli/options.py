@@ -9,7 +9,7 @@ from typing import Any
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
 from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
-from dic_common.robots import ROBOTS
+from dic_common.robots import CHAINS, ROBOTS
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -57,8 +57,8 @@ def bus_options(args: argparse.Namespace) -> BusOptions:
                       mode="peer" if getattr(args, "peer", False) else "client", config_file=config_file)
 
 
-def add_system(p: argparse.ArgumentParser, duration: bool = True) -> None:
-    p.add_argument("--robot", required=True, help=f"one of: {', '.join(sorted(ROBOTS))}")
+def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required: bool = True) -> None:
+    p.add_argument("--robot", required=robot_required, help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}")
     p.add_argument("--stiffness", type=floats, help="diagonal K_x in task order, SI (N/m, N m/rad)")
     p.add_argument("--damping", type=floats, help="diagonal B_x in task order (default: critical)")
     p.add_argument("--q0", type=floats, help="start posture and equilibrium, rad")

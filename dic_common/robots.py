@@ -5,6 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from dic_common.chain_model import (
+    MAX_JOINTS,
+    MIN_JOINTS,
+    chain_joints,
+    chain_model_path,
+    chain_q0,
+    chain_stiffness,
+    chain_task,
+    is_chain,
+)
 from dic_common.errors import ConfigError, ModelError
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
@@ -114,13 +124,24 @@ ROBOTS: dict[str, RobotSpec] = {
 }
 
 
+CHAINS = f"chainN (N = {MIN_JOINTS}..{MAX_JOINTS}, a synthetic planar chain for benchmarks)"
+
+
 def get_robot(name: str) -> RobotSpec:
-    """Return the catalogue entry for ``name``; raise ConfigError naming the valid robots."""
+    """Return the catalogue entry for ``name`` (or a synthetic chain); raise ConfigError naming the valid robots."""
+    if is_chain(name):
+        try:
+            n = chain_joints(name)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        return RobotSpec(name=name, model_path=chain_model_path(n), ee_site="ee", task=chain_task(n),
+                         q0=chain_q0(n), stiffness=chain_stiffness(n),
+                         source="synthetic planar chain, dic_common/chain_model.py")
     try:
         return ROBOTS[name]
     except KeyError:
         raise ConfigError(
-            f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}"
+            f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}, {CHAINS}"
         ) from None
 
 

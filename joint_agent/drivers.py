@@ -8,6 +8,7 @@ from __future__ import annotations
 import logging
 import time
 
+from dic_common.hop_trace import HopTrace
 from dic_common.lifecycle import Watchdog, wait_for_tokens
 from dic_common.loop_stats import LoopStats
 from joint_agent.agent_part import AgentPart
@@ -45,9 +46,13 @@ class _IdleNote:
             self.last = time.monotonic()
 
 
-def run_lockstep(agent: AgentPart) -> None:
-    """Answer every plant step once its needs are met (or PEER_WAIT_S has passed for a peer sample)."""
+def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
+    """Answer every plant step once its needs are met (or PEER_WAIT_S has passed for a peer sample).
+
+    ``trace`` marks each hop of a step (dic_common/hop_trace.py); off by default.
+    """
     bus = agent.bus
+    mark = (trace or HopTrace(agent.name, None)).mark
     note = _IdleNote(agent)
     watchdog = Watchdog(1.0, note.check)
     stats = LoopStats()
@@ -61,6 +66,7 @@ def run_lockstep(agent: AgentPart) -> None:
                     agent.resend()  # the plant resent this step: our command was lost or late
                 continue
             start = time.perf_counter()
+            mark("sense_in", k)
             bus.advance(k)
             deadline = time.monotonic() + PEER_WAIT_S
             while unmet := agent.unmet(k):
@@ -76,6 +82,7 @@ def run_lockstep(agent: AgentPart) -> None:
                                     "no longer reproducible)", agent.joint, k, ", ".join(n.describe() for n in unmet))
                         break
             agent.step_lockstep(k)
+            mark("cmd_out", k)
             stats.record(start, time.perf_counter() - start)
             agent.extra_stats["loop"] = stats
     finally:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import logging
 
 from bus.impaired_bus import impaired_for
-from bus.zenoh_bus import BusOptions, ZenohBus
+from bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
+from dic_common.hop_trace import HopTrace
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
 from dic_common.scheduling import apply_scheduling
@@ -22,19 +23,24 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
     part = f"agent{joint}"
     # Before the session opens: the transport's threads are created with it and inherit the policy.
     scheduling = apply_scheduling(part, rt_priority, cpus)
+    zenoh_runtime = use_one_worker_thread()
     raw = ZenohBus.open(opts, part)
     agent: AgentPart | None = None
+    trace = HopTrace.from_env(part)
     try:
         cfg = fetch_config(raw, Keys(arm), config_timeout_s, part)
         bus = impaired_for(raw, cfg, part)
         agent = AgentPart(bus, cfg, joint)
-        agent.extra_stats["scheduling"] = scheduling
+        agent.extra_stats.update(scheduling=scheduling, zenoh_runtime=zenoh_runtime)
         agent.fetch_rows()
         agent.announce()  # after its rows: the plant and the peers see it ready to compute
         log.info("agent %d up: robot %s, %s, %g Hz control, %g Hz decoupler", joint, cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.decoupler_rate_hz)
         wait_for_peers(agent, timeout_s=60.0)
-        (run_realtime if cfg.mode == "realtime" else run_lockstep)(agent)
+        if cfg.mode == "realtime":
+            run_realtime(agent)
+        else:
+            run_lockstep(agent, trace)
     except Shutdown:
         pass
     finally:
@@ -42,6 +48,7 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
             log.info("agent %d down after %d steps (%d held); rejected %s", joint, agent.steps, agent.held_commands,
                      dict(agent.rejections.counts) or "nothing")
             write_stats(raw, Keys(arm), part, agent.snapshot())
+            trace.save()
             agent.close()
         raw.close()
     return 0

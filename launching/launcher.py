@@ -91,7 +91,7 @@ class System:
 
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
            start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
-           cpus: tuple[int, ...] | None = None) -> System:
+           cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None) -> System:
     """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
 
     With ``direct`` the plant and the agents are Zenoh peers in a full mesh:
@@ -103,7 +103,7 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     """
     out: IO[bytes] | None = open(log_path, "ab") if log_path is not None else None
     system = System(endpoint, log_file=out)
-    env = dict(os.environ)
+    env = dict(os.environ) | (extra_env or {})
     env.setdefault("PYTHONUNBUFFERED", "1")
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from dic_common.hop_trace import HopTrace
 from dic_common.lifecycle import Watchdog, wait_for_tokens
 from dic_common.loop_stats import LoopStats
 from plant.plant_part import PlantPart
@@ -76,9 +77,13 @@ def wait_for_agents(plant: PlantPart, timeout_s: float) -> None:
                     "are `dic agent --joint I` running?")
 
 
-def run_lockstep(plant: PlantPart) -> dict[str, Any]:
-    """Step until the configured duration (or forever); return the run's statistics."""
+def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
+    """Step until the configured duration (or forever); return the run's statistics.
+
+    ``trace`` marks each hop of a step (dic_common/hop_trace.py); off by default.
+    """
     bus = plant.bus
+    mark = (trace or HopTrace("plant", None)).mark
     total = plant.cfg.total_steps
     resender = _Resender(plant)
     watchdog = Watchdog(RESEND_S / 2, resender.check)
@@ -89,14 +94,19 @@ def run_lockstep(plant: PlantPart) -> dict[str, Any]:
         while total is None or plant.k < total:
             start = time.perf_counter()
             k = plant.k
+            mark("sense_start", k)
             plant.publish_sensing()
+            mark("sense_end", k)
             resender.sent(k, plant.current_sense)
             while plant.commands_through(k):
                 bus.wait_hot()
+                mark("cmd_wake", k)
+            mark("cmds_in", k)
             bus.advance(k)
             if wall_start is None:
                 wall_start = time.perf_counter()  # timing starts once every agent answered
             plant.integrate()
+            mark("step_end", k)
             stats.record(start, time.perf_counter() - start)
             plant.extra_stats["resends"] = resender.resends
     finally:

@@ -7,7 +7,8 @@ import time
 from pathlib import Path
 
 from bus.impaired_bus import impaired_for
-from bus.zenoh_bus import BusOptions, ZenohBus
+from bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
+from dic_common.hop_trace import HopTrace
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
 from dic_common.scheduling import apply_scheduling
@@ -24,18 +25,20 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
     install_signal_handlers()
     # Before the session opens: the transport's threads are created with it and inherit the policy.
     scheduling = apply_scheduling("plant", rt_priority, cpus)
+    zenoh_runtime = use_one_worker_thread()
     raw = ZenohBus.open(opts, "plant")
     plant: PlantPart | None = None
+    trace = HopTrace.from_env("plant")
     keys = Keys(arm)
     status_pub = raw.publisher(keys.plant_status)
     try:
         cfg = fetch_config(raw, keys, config_timeout_s, "plant")
         plant = PlantPart(impaired_for(raw, cfg, "plant"), cfg, record)
-        plant.extra_stats["scheduling"] = scheduling
+        plant.extra_stats.update(scheduling=scheduling, zenoh_runtime=zenoh_runtime)
         log.info("plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s", cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
         wait_for_agents(plant, timeout_s=config_timeout_s)
-        result = (run_realtime if cfg.mode == "realtime" else run_lockstep)(plant)
+        result = run_realtime(plant) if cfg.mode == "realtime" else run_lockstep(plant, trace)
         log.info("plant finished: %d steps in %.2f s wall, %.0f steps/s, p50 %.0f us, p99 %.0f us, "
                  "late commands %s", result["steps"], result["wall_s"], result["steps_per_s"] or 0,
                  result["step_p50_us"], result["step_p99_us"], result["late_commands"])
@@ -46,6 +49,7 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
     finally:
         if plant is not None:
             plant.save_record()
+            trace.save()
             write_stats(raw, keys, "plant", plant.snapshot())
             plant.close()
         status_pub.undeclare()

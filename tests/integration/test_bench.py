@@ -1,0 +1,54 @@
+"""`dic bench` on the real processes: the hop breakdown of a step, and a sweep with its table and figure."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.integration
+
+
+def _dic(*args, timeout=240):
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", *args], capture_output=True, text=True,
+                         timeout=timeout)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return res
+
+
+def test_bench_times_each_hop_of_a_step(tmp_path):
+    """Every part traced every step; the hops come in causal order and fit inside one step."""
+    out = tmp_path / "bench.json"
+    res = _dic("bench", "--robot", "chain3", "--steps", "400", "--hops", "--json", str(out))
+    result = json.loads(out.read_text())
+    assert result["steps"] == 400 and result["joints"] == 3
+    assert result["zenoh_runtime"]  # the plant says which Zenoh runtime it ran on
+    h = result["hops"]
+    assert h["steps"] >= 300 and len(h["agents"]) == 3
+    for a in h["agents"]:
+        assert 0 < a["wake_us"] < h["last_command_out_us"] and a["compute_us"] > 0
+    assert 0 < h["publish_us"] < h["step_us"]
+    assert h["first_agent_wake_us"] <= min(a["wake_us"] for a in h["agents"]) + 1e-6
+    assert h["plant_wakes_per_step"] >= 1
+    assert "agent  woken at" in res.stderr
+
+
+def test_sweep_alternates_runs_and_writes_table_and_figure(tmp_path):
+    out = tmp_path / "sweep"
+    res = _dic("bench", "--sweep", "--systems", "chain2,planar2r", "--repeats", "2", "--steps", "300",
+               "--out", str(out))
+    report = json.loads((out / "sweep.json").read_text())
+    assert [r["robot"] for r in report["runs"]] == ["chain2", "planar2r", "chain2", "planar2r"]
+    for row in report["summary"]:
+        assert row["runs"] == 2
+        s = row["steps_per_s"]
+        assert s["min"] <= s["median"] <= s["max"] and s["min"] > 0
+        assert row["local_steps_per_s"]["median"] > 0
+    assert (out / "sweep.png").stat().st_size > 10_000
+    assert "| chain2 | 2 |" in res.stdout and "| planar2r | 2 |" in res.stdout
+
+
+def test_sweep_refuses_flags_of_one_robot(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "bench", "--sweep", "--stiffness", "1,2",
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert res.returncode != 0 and "--stiffness belongs to one robot" in res.stderr

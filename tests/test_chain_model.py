@@ -1,0 +1,49 @@
+"""Synthetic chains of N joints: valid models for both engines, and an arm that holds its posture."""
+
+import numpy as np
+import pytest
+
+from dic_common.arm_model import ArmModel
+from dic_common.chain_model import chain_mjcf, chain_model_path
+from dic_common.errors import ConfigError
+from dic_common.robots import get_robot, torque_limits
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 14])
+def test_chain_loads_in_mujoco_and_pinocchio_alike(n):
+    import mujoco
+
+    spec = get_robot(f"chain{n}")
+    assert spec.joints == n and len(spec.task) == n and len(torque_limits(spec)) == n
+    m = mujoco.MjModel.from_xml_path(str(spec.model_path))
+    assert m.nq == n and m.nu == n
+    d = mujoco.MjData(m)
+    d.qpos[:] = spec.q0
+    mujoco.mj_forward(m, d)
+    model = ArmModel(spec)
+    # gravity torques of the two engines agree (one model file, two readers)
+    assert np.allclose(model.gravity(np.array(spec.q0)), d.qfrc_bias, atol=1e-9)
+
+
+def test_model_file_is_deterministic(tmp_path, monkeypatch):
+    monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path))
+    first = chain_model_path(4).read_bytes()
+    assert chain_model_path(4).read_bytes() == first == chain_mjcf(4).encode()
+
+
+@pytest.mark.parametrize("name,reason", [("chain1", "2..14 joints"), ("chain15", "2..14 joints"),
+                                         ("chainx", "unknown robot")])
+def test_bad_chain_names_are_refused(name, reason):
+    with pytest.raises(ConfigError, match=reason):
+        get_robot(name)
+
+
+def test_chain_holds_its_posture_in_process():
+    from launching.in_process import InProcessSystem
+    from orchestrator.resolve import resolve_config
+
+    system = InProcessSystem(resolve_config("chain6"))
+    system.run(400)
+    q = system.sim.sense()[0]
+    assert np.all(np.isfinite(q))
+    assert np.max(np.abs(q - np.array(get_robot("chain6").q0))) < 0.02  # rad, gravity compensated at rest
