@@ -28,8 +28,9 @@ from dic_common.wire import MAX_STEP
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 # One Tokio worker thread for all of Zenoh's runtimes (rx, tx, acceptor, net, app) in a hot-path part.
 # Zenoh's default is two workers per runtime; with a plant and seven agents on two cores every extra
-# thread that wakes costs a context switch, and one worker measured 1.17x the lockstep rate of panda
-# (median of four alternating runs each, docs/design.md "Where a step's time goes").
+# thread that wakes costs a context switch. One worker measured 1.10x (planar3r) and 1.06x (panda) the
+# lockstep rate and about half (planar3r) of the late commands in real time, in alternating runs
+# (docs/design.md "Where a step's time goes").
 ONE_WORKER_RUNTIME = ("(app:(worker_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),"
                       "net:(handover:app))")
 MODES = ("client", "peer", "router")
@@ -86,12 +87,11 @@ def zenoh_config(opts: BusOptions) -> zenoh.Config:
 def use_one_worker_thread() -> str:
     """Ask Zenoh for one worker thread in this process unless ZENOH_RUNTIME is set; return what is in force.
 
-    ``ZENOH_RUNTIME=`` (set, empty) keeps Zenoh's own default. Call before the first
-    session opens: Zenoh reads the variable once, when its runtime starts.
+    ``DIC_ZENOH_RUNTIME=zenoh-default`` keeps Zenoh's own default (for comparisons). Call
+    before the first session opens: Zenoh reads the variable once, when its runtime starts.
     """
-    if os.environ.get("ZENOH_RUNTIME") == "":
-        del os.environ["ZENOH_RUNTIME"]
-        return "zenoh default"
+    if os.environ.get("DIC_ZENOH_RUNTIME") == "zenoh-default":
+        return os.environ.get("ZENOH_RUNTIME", "zenoh default")
     return os.environ.setdefault("ZENOH_RUNTIME", ONE_WORKER_RUNTIME)
 
 
