@@ -91,6 +91,12 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     p.add_argument("--physics-rate", type=float, default=2000.0, help="physics rate, Hz (default 2000)")
     p.add_argument("--decoupler-rate", type=float, default=100.0, help="decoupler rate, Hz (default 100)")
     p.add_argument("--schedule-rate", type=float, default=10.0, help="gain scheduling rate, Hz (default 10)")
+    p.add_argument("--torque-rate-limit", type=float, metavar="NM_PER_S",
+                   help="largest rate of change of each agent's desired torque, N m/s (default 1000: franka_ros's "
+                        "1 N m per 1 ms step; 0: none)")
+    p.add_argument("--velocity-limit-scale", type=float, metavar="S",
+                   help="each joint's velocity limit is the robot's times S; beyond it the plant stops the "
+                        "arm with its brakes (default 1; 0: no limit)")
     if duration:
         p.add_argument("--duration", type=float, help="simulation seconds to run (default: until stopped)")
 
@@ -104,7 +110,18 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
         duration_s=getattr(args, "duration", None), peer_hold=args.peer_hold,
         stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, inertia=args.inertia,
-        impairments=impairments_from_args(args), seed=args.seed, **extra)
+        impairments=impairments_from_args(args), seed=args.seed, **_limits(args), **extra)
+
+
+def _limits(args: argparse.Namespace) -> dict[str, float | None]:
+    """The safety limits given on the command line (0 turns one off); absent ones keep the defaults."""
+    out: dict[str, float | None] = {}
+    for flag, field in (("torque_rate_limit", "torque_rate_limit_nm_per_s"),
+                        ("velocity_limit_scale", "velocity_limit_scale")):
+        value = getattr(args, flag, None)
+        if value is not None:
+            out[field] = None if value == 0 else value
+    return out
 
 
 def impairments_from_args(args: argparse.Namespace) -> tuple[dict[str, Any], ...]:

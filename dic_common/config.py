@@ -72,6 +72,11 @@ class SystemConfig:
         duration_s: Simulation seconds to run; None runs until stopped.
         torque_kp: Proportional gain of the inner torque loop [-].
         torque_ki_per_s: Integral gain of the inner torque loop [1/s].
+        torque_rate_limit_nm_per_s: Largest rate of change of each agent's desired torque, the
+            impedance law's output before the inner torque loop [N m/s] (franka_ros: 1 N m per
+            1 ms step, 1000 N m/s); None: no limit.
+        velocity_limit_scale: Each joint's velocity limit is the robot's times this; a joint
+            beyond its limit makes the plant stop the arm (safe stop); None: no limit.
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as bus.impairments.Rule dicts, applied in order.
@@ -110,6 +115,8 @@ class SystemConfig:
     # keeps a gain margin of 2; ki = 1000/s removes 0.4 N m of friction in about 10 ms.
     torque_kp: float = 2.0
     torque_ki_per_s: float = 1000.0
+    torque_rate_limit_nm_per_s: float | None = 1000.0
+    velocity_limit_scale: float | None = 1.0
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
     impairments: tuple[dict[str, Any], ...] = ()
@@ -138,6 +145,11 @@ class SystemConfig:
             if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value)
                                                                                      and value > 0):
                 raise ConfigError(f"{name} must be a positive number, got {value!r}")
+        for name in ("torque_rate_limit_nm_per_s", "velocity_limit_scale"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                                      or not (math.isfinite(value) and value > 0)):
+                raise ConfigError(f"{name} must be a positive number or None (no limit), got {value!r}")
         if not (math.isfinite(self.torque_kp) and self.torque_kp >= 0):
             raise ConfigError(f"torque_kp must be >= 0, got {self.torque_kp!r}")
         _check_multiple("physics_rate_hz", self.physics_rate_hz, "rate_hz", self.rate_hz)

@@ -37,6 +37,8 @@ class RobotSpec:
         locked: Joints of the model file held rigidly at angle 0 (e.g. a locked wrist);
             both engines remove them, so ``joints`` counts the others.
         source: Where the model's numbers come from (printed by ``dic robots``).
+        max_velocity: Each joint's velocity limit [rad/s], shape (n,); beyond it the plant
+            stops the arm (SystemConfig.velocity_limit_scale). None: DEFAULT_MAX_VELOCITY.
     """
 
     name: str
@@ -48,6 +50,7 @@ class RobotSpec:
     extra: str | None = None
     locked: tuple[str, ...] = ()
     source: str = ""
+    max_velocity: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         from coupler.task_space import validate_task
@@ -58,6 +61,9 @@ class RobotSpec:
             raise ModelError(f"{self.name}: {exc}") from None
         if len(self.task) != len(self.q0) or len(self.stiffness) != len(self.task):
             raise ModelError(f"{self.name}: task, q0 and stiffness must have one entry per joint")
+        if self.max_velocity is not None and (len(self.max_velocity) != len(self.q0)
+                                              or min(self.max_velocity) <= 0):
+            raise ModelError(f"{self.name}: max_velocity needs one positive entry per joint")
         if self.extra is not None and self.extra not in self.task:
             raise ModelError(f"{self.name}: extra coordinate {self.extra!r} is not in the task {self.task}")
 
@@ -119,9 +125,20 @@ ROBOTS: dict[str, RobotSpec] = {
         q0=(0.1, -0.3, 0.2, -2.2, 0.3, 2.0, 0.5),
         stiffness=(800.0, 800.0, 800.0, 40.0, 40.0, 40.0, 20.0),
         extra="q2",
+        max_velocity=(2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61),  # Franka's datasheet
         source="Franka's DH table; link inertias of Gaz et al., RA-L 2019",
     ),
 }
+
+
+# Velocity limit of the arms without a published one [rad/s]: chosen well above what their
+# experiments reach (under 1 rad/s), well below what a runaway reaches within a second.
+DEFAULT_MAX_VELOCITY = 3.0
+
+
+def velocity_limits(spec: RobotSpec) -> tuple[float, ...]:
+    """Each joint's velocity limit [rad/s], shape (n,)."""
+    return spec.max_velocity if spec.max_velocity is not None else (DEFAULT_MAX_VELOCITY,) * spec.joints
 
 
 CHAINS = f"chainN (N = {MIN_JOINTS}..{MAX_JOINTS}, a synthetic planar chain for benchmarks)"
@@ -161,3 +178,23 @@ def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
     if missing:
         raise ModelError(f"{spec.model_path}: joints {missing} have no actuator with a forcerange")
     return tuple(limits[str(j)] for j in joint_names)
+
+
+def joint_limits(spec: RobotSpec) -> tuple[tuple[float, float] | None, ...]:
+    """Each active joint's position limits (low, high) [rad] from its ``range`` in the model file, or None."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(spec.model_path).getroot()
+    out: list[tuple[float, float] | None] = []
+    for j in root.find("worldbody").iter("joint"):  # type: ignore[union-attr]
+        if j.get("name") in spec.locked:
+            continue
+        text = j.get("range")
+        if text is None:
+            out.append(None)
+            continue
+        lo, hi = (float(v) for v in text.split())
+        if not lo < hi:
+            raise ModelError(f"{spec.model_path}: joint {j.get('name')} has range {text}, low not below high")
+        out.append((lo, hi))
+    return tuple(out)

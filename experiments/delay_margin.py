@@ -104,8 +104,10 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
     from launching.in_process import InProcessSystem
 
     q0 = np.array(cfg.q0)
+    # The plant's safe stop is off: this measures the loop itself, and a brake that trips on the
+    # velocity limit would hide the very growth it measures.
     run_cfg = replace(cfg, q_start=tuple((q0 + OFFSET_RAD).tolist()),
-                      impairments=impairments_for(link, delay_steps, cfg.dt))
+                      impairments=impairments_for(link, delay_steps, cfg.dt), velocity_limit_scale=None)
     system = InProcessSystem(run_cfg)
     steps = round(run_s / cfg.dt)
     amp = np.zeros(steps)

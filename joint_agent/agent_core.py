@@ -24,12 +24,15 @@ from dataclasses import dataclass
 from dic_common.config import SystemConfig
 from dic_common.wire import Angle, Command, GainRow, Sense
 from joint_agent.control_law import (
+    clamp_to_limits,
     extrapolate_peer,
     extrapolate_peer_velocity,
     filtered_acceleration,
     impedance_torque,
     inertia_torque,
+    limit_torque,
     moving_equilibrium,
+    rate_limited,
     torque_loop,
 )
 
@@ -48,6 +51,9 @@ class Need:
         return f"angle of joint {self.joint} from step {self.step}"
 
 
+LIMIT_MARGIN = 0.1  # [rad] kept between an equilibrium and its joint's position limit
+
+
 class AgentCore:
     """State of agent ``joint``: received peer samples, gain rows, torque-loop integral."""
 
@@ -58,6 +64,7 @@ class AgentCore:
         gravity: Callable[[Sequence[float]], float],
         u_max: float,
         peer_delay_allowance_steps: int = 0,
+        joint_limits: Sequence[tuple[float, float] | None] | None = None,
     ) -> None:
         self.cfg = cfg
         self.joint = joint
@@ -85,6 +92,12 @@ class AgentCore:
         self.pending: list[GainRow] = []
         self.samples: dict[int, dict[int, Angle]] = {j: {} for j in range(self.n) if j != joint}
         self.integral = 0.0
+        # Joint position limits [rad]: equilibria are kept LIMIT_MARGIN inside them, and beyond that margin
+        # a spring of the actuator's whole torque over the margin pushes the own joint back.
+        self.limits = list(joint_limits) if joint_limits is not None else [None] * self.n
+        self.has_limits = any(lim is not None for lim in self.limits)
+        self.limit_stiffness = u_max / LIMIT_MARGIN
+        self.last_tau_cmd: float | None = None  # the previous desired torque [N m], for the rate limit
         self.stale_peer_steps = 0  # (step, peer) pairs whose decoupler used a sample older than scheduled
 
     # --- inputs ------------------------------------------------------------------
@@ -190,10 +203,17 @@ class AgentCore:
             age = (k - row.k_apply) * self.cfg.dt  # a moving equilibrium, carried forward until the next row
             q_d = moving_equilibrium(row.q_d, row.dq_d, age)
             dq_d = row.dq_d
+        if self.has_limits:
+            q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
         tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, q_d, self.q, self.dq,
                                    row.decoupler, dq_d) + self.gravity(self.q)
+        if self.has_limits:
+            tau_cmd += limit_torque(sense.q, self.limits[i], LIMIT_MARGIN, self.limit_stiffness)
         if any(row.inertia_row):
             tau_cmd += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
+        rate = self.cfg.torque_rate_limit_nm_per_s
+        tau_cmd = rate_limited(tau_cmd, self.last_tau_cmd, None if rate is None else rate * self.cfg.dt)
+        self.last_tau_cmd = tau_cmd
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
         return Command(k, sense.t, u)

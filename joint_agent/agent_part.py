@@ -18,7 +18,7 @@ from dic_common.config import SystemConfig
 from dic_common.errors import ConfigError, WireError
 from dic_common.keys import Keys
 from dic_common.rejections import Rejections
-from dic_common.robots import get_robot, torque_limits
+from dic_common.robots import get_robot, joint_limits, torque_limits
 from dic_common.wire import (
     Command,
     Sense,
@@ -48,7 +48,8 @@ class AgentPart:
         self.n = spec.joints
         # A held peer sample may be carried forward by as much as the angle links may delay it.
         allowance = delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt, spec.joints)
-        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint], allowance)
+        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint], allowance,
+                              joint_limits(spec))
         self.rejections = Rejections(self.name)
         self.sense_key = self.keys.sense(joint)
         self.newest_sense: Sense | None = None  # newest sensing delivered, computed or not

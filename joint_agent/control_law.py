@@ -90,6 +90,42 @@ def torque_loop(
     return TorqueLoopOutput(u, new_integral)
 
 
+def rate_limited(value: float, previous: float | None, max_step: float | None) -> float:
+    """``value`` moved at most ``max_step`` away from ``previous`` (None for either: unchanged).
+
+    The desired joint torque's rate limit of franka_ros (saturateTorqueRate: 1 N m per
+    1 ms step), applied to the impedance law's output before the inner torque loop,
+    as the robot's own torque controller sits after it there.
+    """
+    if previous is None or max_step is None:
+        return value
+    return max(previous - max_step, min(previous + max_step, value))
+
+
+def limit_torque(q: float, limits: tuple[float, float] | None, margin: float, stiffness: float) -> float:
+    """A one-sided spring [N m] that pushes joint angle q [rad] back inside its limits less ``margin`` [rad].
+
+    Zero within (low + margin, high - margin); ``stiffness`` [N m/rad] beyond. No limits: zero.
+    """
+    if limits is None:
+        return 0.0
+    lo, hi = limits[0] + margin, limits[1] - margin
+    if q > hi:
+        return -stiffness * (q - hi)
+    if q < lo:
+        return stiffness * (lo - q)
+    return 0.0
+
+
+def clamp_to_limits(q_d: Sequence[float], limits: Sequence[tuple[float, float] | None],
+                    margin: float) -> list[float]:
+    """Each equilibrium angle q_d [rad] moved inside its joint's limits less ``margin`` [rad]."""
+    out = []
+    for q, lim in zip(q_d, limits, strict=True):
+        out.append(q if lim is None else max(lim[0] + margin, min(lim[1] - margin, q)))
+    return out
+
+
 def extrapolate_peer(q_sample: float, dq_sample: float, age_s: float, ddq_sample: float = 0.0) -> float:
     """A peer's angle [rad] carried forward from a sample ``age_s`` seconds old.
 

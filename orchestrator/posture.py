@@ -26,6 +26,8 @@ from coupler.redundancy import coupling_index
 from coupler.stiffness_fit import relative_error
 from dic_common.arm_model import ArmModel
 from dic_common.errors import ConfigError, DicError
+from dic_common.robots import joint_limits
+from joint_agent.agent_core import LIMIT_MARGIN
 
 OBJECTIVES = ("pd-error", "coupling")
 
@@ -64,6 +66,11 @@ def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, to
     raise DicError(f"no posture reaches the task pose {target.tolist()} from {q_guess.tolist()}")
 
 
+def within_limits(q: np.ndarray, limits: tuple[tuple[float, float] | None, ...], margin: float = LIMIT_MARGIN) -> bool:
+    """Whether every joint angle of q [rad] lies at least ``margin`` [rad] inside its position limits."""
+    return all(lim is None or lim[0] + margin <= float(v) <= lim[1] - margin for v, lim in zip(q, limits, strict=True))
+
+
 MAX_CONDITION = 50.0  # the search stops where cond(J) exceeds this: near a singularity the joint
 # gains J^T K J grow without bound (a panda posture at cond 130 would not settle in the experiment)
 
@@ -73,7 +80,8 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
     """Search the self-motion through q0 (extra coordinate within +-span [rad]) for the best ``objective``.
 
     Each direction of the self-motion is followed until it leaves the workspace,
-    meets a singularity, or J's condition number exceeds ``max_condition``.
+    meets a singularity, J's condition number exceeds ``max_condition``, or a
+    joint comes within the agents' margin of its position limit.
     """
     if objective not in OBJECTIVES:
         raise ConfigError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
@@ -94,6 +102,10 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
     def index_at(q: np.ndarray) -> float:
         return posture_objectives(model, q, K_x)[objective]
 
+    limits = joint_limits(spec)
+    if not within_limits(q0, limits):
+        raise ConfigError(f"the start posture {np.round(q0, 4).tolist()} is not {LIMIT_MARGIN} rad inside the "
+                          f"joint limits {list(limits)}")
     x0 = model.task_pose(q0)
     best_q, best_index, best_extra = q0.copy(), index_at(q0), float(x0[i_extra])
     # Continuation from q0 in both directions keeps to one branch of the inverse kinematics.
@@ -106,7 +118,7 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
                 q = solve_task_pose(model, target, q)
             except (DicError, np.linalg.LinAlgError):
                 break  # the self-motion ends (singularity or out of reach)
-            if np.linalg.cond(model.task_jacobian(q)) > max_condition:
+            if np.linalg.cond(model.task_jacobian(q)) > max_condition or not within_limits(q, limits):
                 break
             idx = index_at(q)
             if idx < best_index:

@@ -24,6 +24,7 @@ from bus.interface import Bus, Message
 from dic_common.config import SystemConfig
 from dic_common.keys import Keys
 from dic_common.rejections import Rejections
+from dic_common.robots import get_robot, velocity_limits
 from dic_common.wire import (
     Sense,
     decode_command,
@@ -33,6 +34,7 @@ from dic_common.wire import (
     encode_sense,
     encode_state,
 )
+from plant.safe_stop import BRAKE_DAMPING, Violation, velocity_violation
 from plant.simulation import ArmSimulation
 
 log = logging.getLogger("dic.plant")
@@ -56,6 +58,10 @@ class PlantPart:
         self.recent_on_time: list[deque[bool]] = [deque(maxlen=SUCCESS_WINDOW) for _ in range(self.n)]
         self.count_lock = threading.Lock()  # integrate() counts while a stats query may read
         self.pending_wrench: tuple[np.ndarray, np.ndarray] | None = None
+        scale = cfg.velocity_limit_scale
+        self.velocity_limits = None if scale is None else np.array(velocity_limits(get_robot(cfg.robot))) * scale
+        self.safe_stop: Violation | None = None  # latched once a joint exceeds its velocity limit
+        self.hold_u = np.zeros(self.n)  # actuator torque while stopped [N m]
         self.decls: list[Any] = [
             bus.subscribe(self.keys.cmd("*"), self._on_cmd, hot=True),
             bus.subscribe(self.keys.plant_wrench, self._on_wrench),
@@ -81,6 +87,7 @@ class PlantPart:
             recent = [list(r) for r in self.recent_on_time]
             late = list(self.late_commands)
         snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late,
+                    safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
                     command_success_rate=[sum(r) / len(r) if r else None for r in recent],
                     wrench=self.sim.wrench.tolist(), links=self.bus.counters(),
                     **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
@@ -161,7 +168,15 @@ class PlantPart:
             self.sim.set_wrench(*self.pending_wrench)
             self.pending_wrench = None
         self.wrench_applied = self.sim.wrench.copy()
-        self.sim.step(self.u)
+        if self.safe_stop is None and self.velocity_limits is not None:
+            violation = velocity_violation(k, self.sim.data.qvel, self.velocity_limits)
+            if violation is not None:
+                self.safe_stop = violation
+                self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)
+                log.warning("plant: SAFE STOP at step %d: joint %d at %.3f rad/s, beyond its limit %.3f rad/s; "
+                            "every brake is on and commands are no longer applied (start a new plant to release)",
+                            k, violation.joint, violation.velocity, violation.limit)
+        self.sim.step(self.u if self.safe_stop is None else self.hold_u)
 
     def save_record(self) -> None:
         if self.record is not None and self.trace:

@@ -7,8 +7,10 @@ friction), and per joint a torque actuator with a first-order lag
 
 The torque sensor sits between gearbox and link: it measures the torque the
 joint transmits to the link, actuator torque minus friction,
-tau_s = qfrc_actuator + qfrc_passive + qfrc_constraint (no contacts or limits
-are modelled, so the constraint force is the Coulomb friction alone).
+tau_s = qfrc_actuator + qfrc_passive + the Coulomb friction (the constraint
+force of the joints' friction rows). A joint's position limit (its end stop,
+modelled where the model file gives a range) acts on the link side and is not
+in the reading, as on a real arm.
 """
 
 from __future__ import annotations
@@ -43,6 +45,9 @@ def load_mujoco_model(spec: RobotSpec) -> mujoco.MjModel:
     for name in spec.locked:
         mj.delete(mj.joint(name))
     return mj.compile()
+
+
+FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
 
 
 class ArmSimulation:
@@ -80,8 +85,16 @@ class ArmSimulation:
     def sense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-joint sensing at step k: q [rad], dq [rad/s], transmitted torque [N m]."""
         d = self.data
-        tau = d.qfrc_actuator + d.qfrc_passive + d.qfrc_constraint
-        return d.qpos.copy(), d.qvel.copy(), tau.copy()
+        tau = d.qfrc_actuator + d.qfrc_passive + self.friction()
+        return d.qpos.copy(), d.qvel.copy(), tau
+
+    def friction(self) -> np.ndarray:
+        """Coulomb friction torque on each joint [N m], shape (n,): the friction rows of the constraint force."""
+        d = self.data
+        rows = d.efc_type[:d.nefc] == FRICTION_DOF
+        out = np.zeros(self.n)
+        np.add.at(out, d.efc_id[:d.nefc][rows], d.efc_force[:d.nefc][rows])  # a dof friction row's J is 1
+        return out
 
     def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
         """Hold an external wrench (world frame) at the end-effector site from now on."""
@@ -110,6 +123,18 @@ class ArmSimulation:
         # Recompute forces at the new state so the sensors read step k+1 exactly.
         mujoco.mj_forward(self.model, self.data)
         self.k += 1
+
+    def gravity(self) -> np.ndarray:
+        """Gravity torque of the current posture [N m], shape (n,) (bias forces at rest)."""
+        d = mujoco.MjData(self.model)
+        d.qpos[:] = self.data.qpos
+        mujoco.mj_forward(self.model, d)
+        return d.qfrc_bias.copy()
+
+    def engage_brakes(self, damping: float) -> np.ndarray:
+        """Every joint's holding brake on (a viscous damping [N m s/rad]); return the torque that holds gravity."""
+        self.model.dof_damping[:] = damping
+        return np.clip(self.gravity(), -self.torque_limits, self.torque_limits)
 
     def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """End-effector site position [m] and orientation quaternion [w, x, y, z], world frame."""
