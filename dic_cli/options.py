@@ -94,6 +94,9 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     p.add_argument("--torque-rate-limit", type=float, metavar="NM_PER_S",
                    help="largest rate of change of each agent's desired torque, N m/s (default 1000: franka_ros's "
                         "1 N m per 1 ms step; 0: none)")
+    p.add_argument("--set-filter", type=float, metavar="A",
+                   help="dic set changes are reached by a first-order filter moving A of the way per control "
+                        "step (default 0.005, franka_ros's example at 1 kHz; 1: at once)")
     p.add_argument("--velocity-limit-scale", type=float, metavar="S",
                    help="each joint's velocity limit is the robot's times S; beyond it the plant stops the "
                         "arm with its brakes (default 1; 0: no limit)")
@@ -116,6 +119,8 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
 def _limits(args: argparse.Namespace) -> dict[str, float | None]:
     """The safety limits given on the command line (0 turns one off); absent ones keep the defaults."""
     out: dict[str, float | None] = {}
+    if getattr(args, "set_filter", None) is not None:
+        out["set_filter_per_step"] = args.set_filter
     for flag, field in (("torque_rate_limit", "torque_rate_limit_nm_per_s"),
                         ("velocity_limit_scale", "velocity_limit_scale")):
         value = getattr(args, flag, None)

@@ -75,6 +75,9 @@ class SystemConfig:
         torque_rate_limit_nm_per_s: Largest rate of change of each agent's desired torque, the
             impedance law's output before the inner torque loop [N m/s] (franka_ros: 1 N m per
             1 ms step, 1000 N m/s); None: no limit.
+        set_filter_per_step: How far, per control step, each agent moves its stiffness and damping
+            rows and its equilibrium towards those of a ``dic set`` change (a first-order filter,
+            x += a (x_target - x); franka_ros's example uses 0.005 at 1 kHz); 1: at once.
         velocity_limit_scale: Each joint's velocity limit is the robot's times this; a joint
             beyond its limit makes the plant stop the arm (safe stop); None: no limit.
         max_force_n: Bound on each external force component accepted, [N].
@@ -116,6 +119,7 @@ class SystemConfig:
     torque_kp: float = 2.0
     torque_ki_per_s: float = 1000.0
     torque_rate_limit_nm_per_s: float | None = 1000.0
+    set_filter_per_step: float = 0.005
     velocity_limit_scale: float | None = 1.0
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
@@ -150,6 +154,9 @@ class SystemConfig:
             if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
                                       or not (math.isfinite(value) and value > 0)):
                 raise ConfigError(f"{name} must be a positive number or None (no limit), got {value!r}")
+        a = self.set_filter_per_step
+        if isinstance(a, bool) or not isinstance(a, int | float) or not (math.isfinite(a) and 0 < a <= 1):
+            raise ConfigError(f"set_filter_per_step must be in (0, 1], got {a!r}")
         if not (math.isfinite(self.torque_kp) and self.torque_kp >= 0):
             raise ConfigError(f"torque_kp must be >= 0, got {self.torque_kp!r}")
         _check_multiple("physics_rate_hz", self.physics_rate_hz, "rate_hz", self.rate_hz)

@@ -16,7 +16,7 @@ import msgpack
 
 from dic_common.errors import WireError
 
-PROTOCOL_VERSION = 3  # 3: every per-step message is stamped (bus attachment); 2: angle ddq, inertia_row
+PROTOCOL_VERSION = 4  # 4: gain rows carry set_count; 3: every per-step message is stamped; 2: angle ddq, inertia_row
 MAX_STEP = 2**62
 
 
@@ -170,6 +170,9 @@ class GainRow:
             along a path the agent carries q_d forward with it until the next row.
         inertia_row: Row ``joint`` of M_theta = J^T M_x J [kg m^2], shape (n,), the
             added inertia of inertia shaping (eq. 18); empty or zeros for none.
+        set_count: How many ``dic set`` requests the orchestrator had accepted when it
+            computed the row; a row with a new count is reached smoothly (a first-order
+            filter in the agent), any other row at once.
     """
 
     version: int
@@ -182,6 +185,7 @@ class GainRow:
     decoupler: bool
     dq_d: tuple[float, ...]
     inertia_row: tuple[float, ...] = ()
+    set_count: int = 0
 
 
 def encode_gains(g: GainRow) -> bytes:
@@ -189,7 +193,7 @@ def encode_gains(g: GainRow) -> bytes:
         "v": PROTOCOL_VERSION, "version": g.version, "k_apply": g.k_apply, "t_apply": g.t_apply, "joint": g.joint,
         "stiffness_row": list(g.stiffness_row), "damping_row": list(g.damping_row),
         "q_d": list(g.q_d), "decoupler": g.decoupler, "dq_d": list(g.dq_d),
-        "inertia_row": list(g.inertia_row) or [0.0] * len(g.q_d),
+        "inertia_row": list(g.inertia_row) or [0.0] * len(g.q_d), "set_count": g.set_count,
     })
 
 
@@ -199,7 +203,7 @@ MAX_GAIN = 1e6  # bound on any K_theta or B_theta entry a gain row may carry [N 
 def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_GAIN) -> GainRow:
     """Decode and check a gain row for agent ``joint`` of an arm with ``joints`` joints."""
     m = _map(payload, ("v", "version", "k_apply", "t_apply", "joint", "stiffness_row", "damping_row", "q_d",
-                       "decoupler", "dq_d", "inertia_row"), "gains")
+                       "decoupler", "dq_d", "inertia_row", "set_count"), "gains")
     if type(m["v"]) is not int or m["v"] != PROTOCOL_VERSION:
         raise WireError(f"gains: protocol version {m['v']!r}, expected {PROTOCOL_VERSION}")
     if type(m["joint"]) is not int or m["joint"] != joint:
@@ -217,7 +221,7 @@ def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_
     return GainRow(_step(m["version"], "version"), _step(m["k_apply"], "k_apply"), _num(m["t_apply"], "t_apply"),
                    joint,
                    k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"], _vec(m["dq_d"], joints, "dq_d"),
-                   m_row)
+                   m_row, _step(m["set_count"], "set_count"))
 
 
 # --- public plant keys ---------------------------------------------------------------

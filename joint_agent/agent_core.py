@@ -97,6 +97,8 @@ class AgentCore:
         self.limits = list(joint_limits) if joint_limits is not None else [None] * self.n
         self.has_limits = any(lim is not None for lim in self.limits)
         self.limit_stiffness = u_max / LIMIT_MARGIN
+        self.ramping = False  # reaching a dic set change through the filter
+        self.in_use: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
         self.last_tau_cmd: float | None = None  # the previous desired torque [N m], for the rate limit
         self.stale_peer_steps = 0  # (step, peer) pairs whose decoupler used a sample older than scheduled
 
@@ -175,10 +177,14 @@ class AgentCore:
         """The command for the sensing of step ``sense.k``; raises RuntimeError if no row was ever received."""
         k = sense.k
         while self.pending and self.pending[0].k_apply <= k:
-            self.row = self.pending.pop(0)
+            new = self.pending.pop(0)
+            if self.row is not None and new.set_count != self.row.set_count:
+                self.ramping = True  # a dic set change: reached by the filter, from the values in use
+            self.row = new
         row = self.row
         if row is None:
             raise RuntimeError(f"joint {self.joint} has no gain row at step {k}")
+        k_row, b_row, q_d_row = self._in_use(row)
         self._refresh_peers(k)
         i = self.joint
         for j in self.samples:
@@ -197,15 +203,15 @@ class AgentCore:
                                                 self.cfg.acceleration_filter_s)
         self.last_own_dq = sense.dq
         self.last_sense = sense
-        q_d: Sequence[float] = row.q_d
+        q_d: Sequence[float] = q_d_row
         dq_d: Sequence[float] | None = None
         if any(row.dq_d):
             age = (k - row.k_apply) * self.cfg.dt  # a moving equilibrium, carried forward until the next row
-            q_d = moving_equilibrium(row.q_d, row.dq_d, age)
+            q_d = moving_equilibrium(q_d_row, row.dq_d, age)
             dq_d = row.dq_d
         if self.has_limits:
             q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
-        tau_cmd = impedance_torque(i, row.stiffness_row, row.damping_row, q_d, self.q, self.dq,
+        tau_cmd = impedance_torque(i, k_row, b_row, q_d, self.q, self.dq,
                                    row.decoupler, dq_d) + self.gravity(self.q)
         if self.has_limits:
             tau_cmd += limit_torque(sense.q, self.limits[i], LIMIT_MARGIN, self.limit_stiffness)
@@ -217,6 +223,29 @@ class AgentCore:
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
         return Command(k, sense.t, u)
+
+    def _in_use(self, row: GainRow) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
+        """Stiffness row, damping row and equilibrium this step uses: the row's, or on the way to them.
+
+        After a ``dic set`` change each value moves ``set_filter_per_step`` of the way per step
+        (franka_ros's first-order filter), until within 1e-9 (relative) of the row's; then the
+        row's own values, exactly.
+        """
+        target = (row.stiffness_row, row.damping_row, row.q_d)
+        if not self.ramping or self.in_use is None:
+            self.ramping = False
+            self.in_use = target
+            return target
+        a = self.cfg.set_filter_per_step
+        k_use, b_use, q_use = ([u + a * (t - u) for u, t in zip(use, goal, strict=True)]
+                               for use, goal in zip(self.in_use, target, strict=True))
+        moved: tuple[Sequence[float], Sequence[float], Sequence[float]] = (k_use, b_use, q_use)
+        if all(abs(t - u) <= 1e-9 * (1.0 + abs(t)) for use, goal in zip(moved, target, strict=True)
+               for u, t in zip(use, goal, strict=True)):
+            self.ramping = False
+            moved = target
+        self.in_use = moved
+        return moved
 
     def own_angle(self) -> Angle:
         """This joint's newest sample (step, time, angle, velocity, acceleration).

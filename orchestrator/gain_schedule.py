@@ -96,7 +96,7 @@ def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
 
 
 def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,
-              dt: float) -> list[GainRow]:
+              dt: float, set_count: int = 0) -> list[GainRow]:
     """Split Z_theta = J(q)^T Z_c J(q) into one row per agent (eqs. 5, 8).
 
     Args:
@@ -106,6 +106,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         version: Version number of this distribution.
         k_apply: First control step at which the rows apply.
         dt: Control period [s], for the rows' t_apply.
+        set_count: ``dic set`` requests accepted so far (the agents smooth a change of it).
     """
     q = np.asarray(q, dtype=float)
     K_theta, B_theta = joint_gains(model, desired, q)
@@ -122,7 +123,7 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
         q_d = tuple(corrected_equilibrium(model, q_target, q, desired.controlled).tolist())
     return [
         GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
-                tuple(q_d), desired.decoupler, dq_d, tuple(M_theta[i].tolist()))
+                tuple(q_d), desired.decoupler, dq_d, tuple(M_theta[i].tolist()), set_count)
         for i in range(model.n)
     ]
 

@@ -41,6 +41,7 @@ class Orchestrator:
         self.rejections = Rejections("orchestrator")
         self.samples: dict[int, dict[int, float]] = {}
         self.version = 1
+        self.set_count = 0  # dic set requests accepted; rows carry it so that agents smooth the change
         self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt)
         # The row in force may be the one before the newest (which applies in the future):
         # a restarted agent is given both.
@@ -59,7 +60,7 @@ class Orchestrator:
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
-        snap.update(version=self.version, distributions=self.distributions,
+        snap.update(version=self.version, distributions=self.distributions, set_count=self.set_count,
                     desired={"stiffness": list(self.desired.stiffness), "damping": list(self.desired.damping),
                              "q0": list(self.desired.q_d), "decoupler": self.desired.decoupler})
         return snap
@@ -90,9 +91,13 @@ class Orchestrator:
                                     damping=request.get("damping", d.damping), q0=request.get("q0", d.q_d),
                                     decoupler=request.get("decoupler", d.decoupler))
                 self.desired = Desired.from_config(candidate)  # keeps the correction and path settings
+                self.set_count += 1
                 effective_k = self.rows[0].k_apply + self.S
             log.info("set %s: effective from step %d", request, effective_k)
-            reply = {"ok": True, "effective_k": effective_k}
+            a = self.cfg.set_filter_per_step
+            # the agents reach a change through their first-order filter: 63 % after 1/a steps
+            reply = {"ok": True, "effective_k": effective_k, "filter_per_step": a,
+                     "time_constant_s": self.cfg.dt / a if a < 1 else 0.0}
         except Exception as exc:  # WireError/ConfigError, or anything unforeseen: refused, with the reason
             self.rejections.reject_error(self.keys.set_request, exc)
             reply = {"ok": False, "error": self.rejections.last_reason[self.keys.set_request]}
@@ -136,7 +141,8 @@ class Orchestrator:
             with self.lock:
                 self.version += 1
                 self.previous_rows = self.rows
-                self.rows = gain_rows(self.model, self.desired, q, self.version, step + self.lead, self.cfg.dt)
+                self.rows = gain_rows(self.model, self.desired, q, self.version, step + self.lead, self.cfg.dt,
+                                      self.set_count)
                 self.distributions += 1
             self._publish(self.rows, step)
         return True

@@ -129,3 +129,41 @@ def test_optimize_posture_stays_inside_the_limits():
     assert within_limits(choice.q_after, PANDA_LIMITS)
     with pytest.raises(ConfigError, match="joint limits"):
         optimize_posture(ArmModel(spec), np.array((0.1, -0.3, 0.2, -0.1, 0.3, 2.0, 0.5)), spec.stiffness)
+
+
+def _stiffness_in_use_after_set(alpha, steps=1500):
+    """Joint 0's own stiffness in use per step, when dic set doubles every task stiffness at step 300."""
+    import msgpack
+
+    system = InProcessSystem(resolve_config("planar3r", set_filter_per_step=alpha))
+    agent = system.agents[0]
+    trace = []
+    for k in range(steps):
+        if k == 300:
+            request = {"stiffness": [2 * s for s in system.cfg.stiffness]}
+            reply = msgpack.unpackb(system.orchestrator._on_set("set", msgpack.packb(request))[0][1])
+            assert reply["ok"], reply
+        system.step()
+        trace.append(agent.core.in_use[0][0])
+    return np.array(trace), agent
+
+
+def test_set_changes_are_reached_by_the_first_order_filter():
+    trace, agent = _stiffness_in_use_after_set(0.005)
+    before, after = trace[299], agent.core.row.stiffness_row[0]
+    assert after > 1.5 * before  # the change did arrive (the row in force has the new stiffness)
+    change = np.flatnonzero(np.abs(np.diff(trace)) > 1e-12)
+    first = change[0] + 1  # the step the new row came into force
+    steps = np.abs(np.diff(trace[first - 1:first + 200]))
+    # each step covers 0.5 % of what is left (up to the schedule's own small posture updates)
+    assert steps.max() < 0.006 * abs(after - before)
+    # after 1/a = 200 steps about 63 % of the way (1 - e^-1)
+    reached = (trace[first + 199] - before) / (after - before)
+    assert 0.55 < reached < 0.72
+
+
+def test_set_filter_of_one_changes_at_once():
+    trace, agent = _stiffness_in_use_after_set(1.0)
+    jumps = np.abs(np.diff(trace))
+    big = jumps.max()
+    assert big > 0.9 * abs(agent.core.row.stiffness_row[0] - trace[299])  # one step did nearly all of it

@@ -33,7 +33,7 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     put(keys.gains(1), msgpack.packb({"v": V, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
                                        "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],
                                        "q_d": [0.0, 0.0], "decoupler": True, "dq_d": [0.0, 0.0],
-                                       "inertia_row": [0.0, 0.0]}))  # complete, but rows for 2 joints
+                                       "inertia_row": [0.0, 0.0], "set_count": 0}))  # complete, rows for 2 joints
     _advance(client)
     plant = client.stats("plant")
     assert plant["rejected"][keys.plant_wrench] == 3
