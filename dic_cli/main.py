@@ -47,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "plant and agents are Zenoh peers with direct links)")
     p.add_argument("--stats-json", type=Path, metavar="FILE",
                    help="write every part's final statistics to FILE when the run ends")
+    p.add_argument("--restart", action="store_true",
+                   help="start an agent or the orchestrator again when it dies, as a supervisor would (at most "
+                        "5 times each); without it, or when the plant or the router dies, everything stops and "
+                        "the part that died is named")
     add_scheduling(p, up=True)
     p.set_defaults(func=cmd_up)
 

@@ -66,10 +66,14 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
     return main(bus_options(args), cfg)
 
 
+RESTARTABLE = ("agent", "orchestrator")  # part name prefixes `dic up --restart` starts again
+MAX_RESTARTS = 5  # per part and run: a part that keeps dying is a fault to look at, not to hide
+
+
 def cmd_up(args: argparse.Namespace) -> int:
     from dic_common.lifecycle import Shutdown, install_signal_handlers
     from launching.client import SystemClient
-    from launching.launcher import launch
+    from launching.launcher import describe_exit, launch
     from launching.run_summary import summarize
 
     cfg = config_from_args(args)
@@ -81,13 +85,30 @@ def cmd_up(args: argparse.Namespace) -> int:
              f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
     interrupted = False
     client: SystemClient | None = None
+    restarts: dict[str, int] = {}
+    deaths: list[dict[str, Any]] = []
+    died: dict[str, int] = {}
     try:
         client = SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0))
         while True:
             time.sleep(0.2)
             exited = system.exited()
-            if exited:
+            if not exited:
+                continue
+            if exited.get("plant") == 0:
+                break  # the duration is reached
+            died = exited
+            for name, code in sorted(exited.items()):
+                deaths.append({"part": name, "how": describe_exit(code), "wall_s": round(time.monotonic(), 3)})
+                log.error("up: %s died (%s)", name, describe_exit(code))
+            if not args.restart or not all(n.startswith(RESTARTABLE) and restarts.get(n, 0) < MAX_RESTARTS
+                                           for n in exited):
                 break
+            for name in sorted(exited):
+                restarts[name] = restarts.get(name, 0) + 1
+                system.restart(name)
+                log.warning("up: %s started again (restart %d of at most %d)", name, restarts[name], MAX_RESTARTS)
+            died = {}
     except Shutdown:
         interrupted = True
     exited = system.exited()
@@ -97,14 +118,19 @@ def cmd_up(args: argparse.Namespace) -> int:
     if client is not None:
         stats = dict(client.final_stats)
         client.close()
+        stats["up"] = {"restarts": restarts, "deaths": deaths}
         for line in summarize(stats):
             log.info("%s", line)
+        if restarts:
+            log.info("restarts: %s", restarts)
         if args.stats_json is not None:
             args.stats_json.write_text(json.dumps(stats, indent=2, sort_keys=True))
-            log.info("statistics of %d parts in %s", len(stats), args.stats_json)
+            log.info("statistics of %d parts in %s", len(stats) - 1, args.stats_json)
     bad = {n: c for n, c in codes.items() if c != 0}
-    if early and not interrupted:
-        log.error("parts exited on their own: %s; everything was stopped", early)
+    if (early or died) and not interrupted:
+        which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted((died or early).items()))
+        hint = "" if args.restart else "; `dic up --restart` starts agents and the orchestrator again"
+        log.error("up: %s exited on its own; everything was stopped%s", which, hint)
         return 1
     if bad:
         log.error("parts failed: %s", bad)

@@ -97,6 +97,8 @@ class AgentCore:
         self.limits = list(joint_limits) if joint_limits is not None else [None] * self.n
         self.has_limits = any(lim is not None for lim in self.limits)
         self.limit_stiffness = u_max / LIMIT_MARGIN
+        self.joined_at: int | None = None  # the first step this agent computed or was asked about
+        self.unseen_peer_steps = 0  # (step, peer) pairs computed without that peer's decoupler terms
         self.ramping = False  # reaching a dic set change through the filter
         self.in_use: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
         self.last_tau_cmd: float | None = None  # the previous desired torque [N m], for the rate limit
@@ -147,8 +149,12 @@ class AgentCore:
             missing.append(Need("gains", 0, self.joint))
         elif k > 0 and k % self.S == 0 and not self.has_row_for(k):
             missing.append(Need("gains", k - self.lead, self.joint))
+        if self.joined_at is None:
+            self.joined_at = k
         s = self.scheduled_sample_step(k)
-        if s is not None:
+        # Joined mid-run (a restarted agent): the peers sent the samples up to the step it joined at
+        # before it listened; they cannot come, and waiting for them would only stall the arm.
+        if s is not None and not (self.joined_at > 0 and s <= self.joined_at):
             missing.extend(Need("angle", s, j) for j in self.samples if not self.has_sample(j, s))
         return missing
 
@@ -211,6 +217,16 @@ class AgentCore:
             dq_d = row.dq_d
         if self.has_limits:
             q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
+        if self.joined_at is None:
+            self.joined_at = k
+        if self.joined_at > 0:
+            # A peer not heard from since this agent joined mid-run: its decoupler terms are dropped
+            # (its angle taken at the equilibrium) rather than computed from the start posture.
+            for j in self.samples:
+                if self.held_k[j] < 0:
+                    self.q[j] = q_d[j]
+                    self.dq[j] = dq_d[j] if dq_d is not None else 0.0
+                    self.unseen_peer_steps += 1
         tau_cmd = impedance_torque(i, k_row, b_row, q_d, self.q, self.dq,
                                    row.decoupler, dq_d) + self.gravity(self.q)
         if self.has_limits:

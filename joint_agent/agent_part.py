@@ -80,7 +80,8 @@ class AgentPart:
         peer_age_ms = {str(j): None if core.held_k[j] < 0 else (now - core.held_k[j]) * self.cfg.dt * 1e3
                        for j in core.samples}
         snap.update(steps=self.steps, held_commands=self.held_commands, peer_age_ms=peer_age_ms,
-                    stale_peer_steps=self.core.stale_peer_steps,
+                    stale_peer_steps=self.core.stale_peer_steps, unseen_peer_steps=self.core.unseen_peer_steps,
+                    joined_at=self.core.joined_at,
                     gains_version=None if row is None else row.version,
                     decoupler=None if row is None else row.decoupler,
                     links=self.bus.counters(),

@@ -54,11 +54,26 @@ def _dic(*args: str) -> list[str]:
 
 @dataclass
 class System:
-    """The running processes of one arm, by name."""
+    """The running processes of one arm, by name, and how each was started (so it can be started again)."""
 
     endpoint: str
     procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
     log_file: IO[bytes] | None = None
+    argv: dict[str, list[str]] = field(default_factory=dict)
+    env: dict[str, str] = field(default_factory=dict)
+
+    def spawn(self, name: str, argv: list[str]) -> None:
+        """Start part ``name`` with ``argv`` (its output to the log file, if any)."""
+        self.argv[name] = argv
+        out = self.log_file
+        self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT if out else None,
+                                            env=self.env, stdin=subprocess.DEVNULL)
+
+    def restart(self, name: str) -> None:
+        """Start part ``name`` again, as it was started (its old process must have exited)."""
+        if self.procs[name].poll() is None:
+            raise RuntimeError(f"{name} is still running")
+        self.spawn(name, self.argv[name])
 
     def failed(self) -> dict[str, int]:
         """Parts that have exited with a non-zero code."""
@@ -89,6 +104,16 @@ class System:
         return {name: p.returncode for name, p in self.procs.items()}
 
 
+def describe_exit(code: int) -> str:
+    """'exit code 3' or 'killed by SIGKILL' for a Popen return code."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
            start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
            cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None) -> System:
@@ -102,15 +127,12 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     reach everything through the router.
     """
     out: IO[bytes] | None = open(log_path, "ab") if log_path is not None else None
-    system = System(endpoint, log_file=out)
     env = dict(os.environ) | (extra_env or {})
     env.setdefault("PYTHONUNBUFFERED", "1")
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-
-    def spawn(name: str, argv: list[str]) -> None:
-        system.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                              env=env, stdin=subprocess.DEVNULL)
+    system = System(endpoint, log_file=out, env=env)
+    spawn = system.spawn
 
     try:
         if start_router:

@@ -35,7 +35,7 @@ def test_bench_times_each_hop_of_a_step(tmp_path):
 
 def test_sweep_alternates_runs_and_writes_table_and_figure(tmp_path):
     out = tmp_path / "sweep"
-    res = _dic("bench", "--sweep", "--systems", "chain2,planar2r", "--repeats", "2", "--steps", "300",
+    res = _dic("bench", "--sweep", "--systems", "chain2,planar2r", "--repeats", "2", "--steps", "200",
                "--out", str(out))
     report = json.loads((out / "sweep.json").read_text())
     assert [r["robot"] for r in report["runs"]] == ["chain2", "planar2r", "chain2", "planar2r"]

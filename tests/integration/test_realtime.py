@@ -22,7 +22,8 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     stats = json.loads(stats_path.read_text())
-    assert set(stats) == {"plant", "orchestrator", "agent0", "agent1", "agent2"}
+    assert set(stats) == {"plant", "orchestrator", "agent0", "agent1", "agent2", "up"}
+    assert stats["up"] == {"restarts": {}, "deaths": []}  # the supervisor's record: nothing died
     plant = stats["plant"]
     assert plant["steps"] == 1000 and plant["mode"] == "realtime"
     assert len(plant["late_commands"]) == 3 and len(plant["command_success_rate"]) == 3
