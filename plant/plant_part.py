@@ -55,6 +55,8 @@ class PlantPart:
         self.u = np.zeros(self.n)  # newest command delivered per joint [N m]
         self.u_step = [-1] * self.n  # its step stamp
         self.late_commands = [0] * self.n
+        self.late_streak = [0] * self.n  # consecutive steps integrated with a held command, per joint
+        self.longest_late_streak = [0] * self.n
         self.recent_on_time: list[deque[bool]] = [deque(maxlen=SUCCESS_WINDOW) for _ in range(self.n)]
         self.count_lock = threading.Lock()  # integrate() counts while a stats query may read
         self.pending_wrench: tuple[np.ndarray, np.ndarray] | None = None
@@ -86,7 +88,8 @@ class PlantPart:
         with self.count_lock:
             recent = [list(r) for r in self.recent_on_time]
             late = list(self.late_commands)
-        snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late,
+            longest = list(self.longest_late_streak)
+        snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late, longest_late_streak=longest,
                     safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
                     command_success_rate=[sum(r) / len(r) if r else None for r in recent],
                     wrench=self.sim.wrench.tolist(), links=self.bus.counters(),
@@ -164,6 +167,10 @@ class PlantPart:
                 self.recent_on_time[i].append(on_time)
                 if not on_time:
                     self.late_commands[i] += 1
+                    self.late_streak[i] += 1
+                    self.longest_late_streak[i] = max(self.longest_late_streak[i], self.late_streak[i])
+                else:
+                    self.late_streak[i] = 0
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
             self.pending_wrench = None

@@ -33,6 +33,9 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
     for i in range(3):
         agent = stats[f"agent{i}"]
         assert 0 <= plant["late_commands"][i] <= 1000
+        # the longest run of held commands: none without a late one, never more than all of them
+        assert (plant["longest_late_streak"][i] == 0) == (plant["late_commands"][i] == 0)
+        assert plant["longest_late_streak"][i] <= plant["late_commands"][i]
         assert 1000 - plant["late_commands"][i] <= agent["steps"] <= 1001  # on time only with a fresh command
         assert 0.0 <= plant["command_success_rate"][i] <= 1.0
         assert agent["loop"]["iterations"] == agent["steps"] and agent["held_commands"] == 0
