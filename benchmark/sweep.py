@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from dic_common.config import SystemConfig
+from dic_common.errors import DicError
 from dic_common.robots import get_robot
 
 NAMED = ("planar2r", "planar3r", "grla", "panda")
@@ -57,6 +58,8 @@ def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: 
     """
     from benchmark.bench import run_bench
 
+    if not systems or repeats < 1:
+        raise DicError(f"a sweep needs at least one system and one repeat, got {systems} and {repeats}")
     for name in systems:
         get_robot(name)  # a bad name fails before the first launch, not after an hour
     out.mkdir(parents=True, exist_ok=True)
@@ -72,10 +75,8 @@ def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: 
             result = run_bench(cfg, steps)
             result["repeat"] = rep
             runs.append(result)
-            (out / "sweep.json").write_text(json.dumps({"mode": mode, "steps": steps, "repeats": repeats,
-                                                        "runs": runs, "summary": summarize(runs)}, indent=2))
-    report = {"mode": mode, "steps": steps, "repeats": repeats, "runs": runs, "summary": summarize(runs)}
-    (out / "sweep.json").write_text(json.dumps(report, indent=2))
+            report = {"mode": mode, "steps": steps, "repeats": repeats, "runs": runs, "summary": summarize(runs)}
+            (out / "sweep.json").write_text(json.dumps(report, indent=2))  # after every run: nothing lost
     plot_sweep(report, out / "sweep.png")
     return report
 

@@ -87,7 +87,6 @@ def cmd_up(args: argparse.Namespace) -> int:
     client: SystemClient | None = None
     restarts: dict[str, int] = {}
     deaths: list[dict[str, Any]] = []
-    died: dict[str, int] = {}
     try:
         client = SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0))
         while True:
@@ -97,7 +96,6 @@ def cmd_up(args: argparse.Namespace) -> int:
                 continue
             if exited.get("plant") == 0:
                 break  # the duration is reached
-            died = exited
             for name, code in sorted(exited.items()):
                 deaths.append({"part": name, "how": describe_exit(code), "wall_s": round(time.monotonic(), 3)})
                 log.error("up: %s died (%s)", name, describe_exit(code))
@@ -108,7 +106,6 @@ def cmd_up(args: argparse.Namespace) -> int:
                 restarts[name] = restarts.get(name, 0) + 1
                 system.restart(name)
                 log.warning("up: %s started again (restart %d of at most %d)", name, restarts[name], MAX_RESTARTS)
-            died = {}
     except Shutdown:
         interrupted = True
     exited = system.exited()
@@ -127,8 +124,8 @@ def cmd_up(args: argparse.Namespace) -> int:
             args.stats_json.write_text(json.dumps(stats, indent=2, sort_keys=True))
             log.info("statistics of %d parts in %s", len(stats) - 1, args.stats_json)
     bad = {n: c for n, c in codes.items() if c != 0}
-    if (early or died) and not interrupted:
-        which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted((died or early).items()))
+    if early and not interrupted:
+        which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted(early.items()))
         hint = "" if args.restart else "; `dic up --restart` starts agents and the orchestrator again"
         log.error("up: %s exited on its own; everything was stopped%s", which, hint)
         return 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from dic_common.chain_model import (
     MAX_JOINTS,
@@ -162,13 +163,20 @@ def get_robot(name: str) -> RobotSpec:
         ) from None
 
 
-def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
-    """Actuator torque limit of each joint [N m], from the model's actuator forcerange."""
+def _active_joints(spec: RobotSpec) -> tuple[Any, list[Any]]:
+    """The model file's XML root and its joint elements in order, locked joints left out."""
     import xml.etree.ElementTree as ET
 
     root = ET.parse(spec.model_path).getroot()
-    joint_names = [j.get("name") for j in root.find("worldbody").iter("joint")  # type: ignore[union-attr]
-                   if j.get("name") not in spec.locked]
+    joints = [j for j in root.find("worldbody").iter("joint")  # type: ignore[union-attr]
+              if j.get("name") not in spec.locked]
+    return root, joints
+
+
+def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
+    """Actuator torque limit of each joint [N m], from the model's actuator forcerange."""
+    root, joints = _active_joints(spec)
+    joint_names = [j.get("name") for j in joints]
     limits: dict[str, float] = {}
     for act in root.iter("actuator"):
         for a in act:
@@ -182,13 +190,8 @@ def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
 
 def joint_limits(spec: RobotSpec) -> tuple[tuple[float, float] | None, ...]:
     """Each active joint's position limits (low, high) [rad] from its ``range`` in the model file, or None."""
-    import xml.etree.ElementTree as ET
-
-    root = ET.parse(spec.model_path).getroot()
     out: list[tuple[float, float] | None] = []
-    for j in root.find("worldbody").iter("joint"):  # type: ignore[union-attr]
-        if j.get("name") in spec.locked:
-            continue
+    for j in _active_joints(spec)[1]:
         text = j.get("range")
         if text is None:
             out.append(None)

@@ -149,14 +149,19 @@ class AgentCore:
             missing.append(Need("gains", 0, self.joint))
         elif k > 0 and k % self.S == 0 and not self.has_row_for(k):
             missing.append(Need("gains", k - self.lead, self.joint))
-        if self.joined_at is None:
-            self.joined_at = k
+        joined = self._joined(k)
         s = self.scheduled_sample_step(k)
         # Joined mid-run (a restarted agent): the peers sent the samples up to the step it joined at
         # before it listened; they cannot come, and waiting for them would only stall the arm.
-        if s is not None and not (self.joined_at > 0 and s <= self.joined_at):
+        if s is not None and not (joined > 0 and s <= joined):
             missing.extend(Need("angle", s, j) for j in self.samples if not self.has_sample(j, s))
         return missing
+
+    def _joined(self, k: int) -> int:
+        """The step this agent joined at: the first it was asked about (0 unless it started mid-run)."""
+        if self.joined_at is None:
+            self.joined_at = k
+        return self.joined_at
 
     def has_gains(self, k: int) -> bool:
         """Whether a row can be in force at step k (without one no command can be computed)."""
@@ -217,9 +222,7 @@ class AgentCore:
             dq_d = row.dq_d
         if self.has_limits:
             q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
-        if self.joined_at is None:
-            self.joined_at = k
-        if self.joined_at > 0:
+        if self._joined(k) > 0:
             # A peer not heard from since this agent joined mid-run: its decoupler terms are dropped
             # (its angle taken at the equilibrium) rather than computed from the start posture.
             for j in self.samples:

@@ -92,9 +92,8 @@ class ArmSimulation:
         """Coulomb friction torque on each joint [N m], shape (n,): the friction rows of the constraint force."""
         d = self.data
         rows = d.efc_type[:d.nefc] == FRICTION_DOF
-        out = np.zeros(self.n)
-        np.add.at(out, d.efc_id[:d.nefc][rows], d.efc_force[:d.nefc][rows])  # a dof friction row's J is 1
-        return out
+        # a dof friction row's Jacobian is 1 on its dof: summing its force per dof is J^T f
+        return np.bincount(d.efc_id[:d.nefc][rows], weights=d.efc_force[:d.nefc][rows], minlength=self.n)
 
     def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
         """Hold an external wrench (world frame) at the end-effector site from now on."""
