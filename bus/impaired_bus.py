@@ -135,6 +135,9 @@ class ImpairedBus:
     def alive(self, key_expr: str, timeout_s: float = 1.0) -> set[str]:
         return self.inner.alive(key_expr, timeout_s)
 
+    def watch_alive(self, key_expr: str, on_change: Any) -> Any:
+        return self.inner.watch_alive(key_expr, on_change)  # liveliness is not a link: never impaired
+
     def poll(self) -> int:
         return self.inner.poll()
 

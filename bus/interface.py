@@ -30,6 +30,9 @@ class Message:
 
 Handler = Callable[[Message], "bool | None"]
 """Takes one message; returning False says it was rejected (its stamp then does not count as passed)."""
+AliveHandler = Callable[[str, bool, float], None]
+"""Told a liveliness token's key, whether it has just appeared (True) or vanished (False), and when the
+transport heard of it [s, time.monotonic()]: a driver blocked on its hot key hears of it only when it wakes."""
 QueryHandler = Callable[[str, bytes], list[tuple[str, bytes]]]
 """Answers a query on the queryable's own key (key, query payload) with (key, payload) replies.
 
@@ -77,6 +80,11 @@ class Bus(Protocol):
 
     def alive(self, key_expr: str, timeout_s: float = 1.0) -> set[str]:
         """The keys of the liveliness tokens alive now that match ``key_expr``."""
+        ...
+
+    def watch_alive(self, key_expr: str, on_change: AliveHandler) -> Declaration:
+        """Call ``on_change(key, alive, heard_at)`` from the driver's thread as tokens matching ``key_expr`` appear
+        (True) and vanish (False: undeclared, or its process died); tokens already there are reported first."""
         ...
 
     def poll(self) -> int:

@@ -9,11 +9,12 @@ the system is stuck, and raises.
 
 from __future__ import annotations
 
+import time
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from bus.interface import Handler, Message, QueryHandler
+from bus.interface import AliveHandler, Handler, Message, QueryHandler
 from bus.key_match import key_matches
 from bus.watermark import Watermarks
 from dic_common.errors import DicError
@@ -44,6 +45,23 @@ class _Decl:
 
 
 @dataclass
+class _Watch:
+    bus: MemoryBus
+    key_expr: str
+    on_change: AliveHandler
+
+    def tell(self, key: str, alive: bool) -> None:
+        """Queued like a message: the watcher hears of it when its driver polls."""
+        if key_matches(self.key_expr, key):
+            heard = time.monotonic()
+            self.bus.queue.append((lambda msg: self.on_change(msg.key, alive, heard), Message(key, b"")))
+
+    def undeclare(self) -> None:
+        if self in self.bus.network.watchers:
+            self.bus.network.watchers.remove(self)
+
+
+@dataclass
 class _Pub:
     network: MemoryNetwork
     key: str
@@ -62,6 +80,7 @@ class MemoryNetwork:
     subs: list[_Sub] = field(default_factory=list)
     queryables: dict[str, QueryHandler] = field(default_factory=dict)
     tokens: Counter[str] = field(default_factory=Counter)
+    watchers: list[_Watch] = field(default_factory=list)
     buses: list[MemoryBus] = field(default_factory=list)
     _routes: dict[str, list[_Sub]] = field(default_factory=dict)
 
@@ -126,17 +145,35 @@ class MemoryBus(Watermarks):
         return replies
 
     def declare_token(self, key: str) -> _Decl:
-        self.network.tokens[key] += 1
+        net = self.network
+        net.tokens[key] += 1
+        if net.tokens[key] == 1:
+            for w in list(net.watchers):
+                w.tell(key, True)
+        done = False
 
         def undo() -> None:
-            self.network.tokens[key] -= 1
-            if self.network.tokens[key] <= 0:
-                del self.network.tokens[key]
+            nonlocal done
+            if done:
+                return
+            done = True
+            net.tokens[key] -= 1
+            if net.tokens[key] <= 0:
+                del net.tokens[key]
+                for w in list(net.watchers):
+                    w.tell(key, False)
 
         return _Decl(undo)
 
     def alive(self, key_expr: str, timeout_s: float = 1.0) -> set[str]:
         return {k for k in self.network.tokens if key_matches(key_expr, k)}
+
+    def watch_alive(self, key_expr: str, on_change: AliveHandler) -> _Watch:
+        watch = _Watch(self, key_expr, on_change)
+        for key in sorted(self.network.tokens):
+            watch.tell(key, True)
+        self.network.watchers.append(watch)
+        return watch
 
     def poll(self) -> int:
         n = 0

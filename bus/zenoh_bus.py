@@ -14,14 +14,14 @@ import json
 import logging
 import os
 import queue
-from collections.abc import Callable
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
-from bus.interface import Handler, Message, QueryHandler
+from bus.interface import AliveHandler, Handler, Message, QueryHandler
 from bus.watermark import Watermarks
 from dic_common.wire import MAX_STEP
 
@@ -191,16 +191,12 @@ class ZenohBus(Watermarks):
         return {str(r.ok.key_expr) for r in self.session.liveliness().get(key_expr, timeout=timeout_s)
                 if r.ok is not None}
 
-    def watch_alive(self, key_expr: str, on_change: Callable[[str, bool], None]) -> Any:
-        """Call ``on_change(key, alive)`` from the driver's thread as tokens appear and vanish."""
-        def handler(msg: Message) -> None:
-            on_change(msg.key, msg.payload == b"1")
-
+    def watch_alive(self, key_expr: str, on_change: AliveHandler) -> Any:
         put = self._inbox.put
 
-        def on_sample(sample: zenoh.Sample) -> None:
-            alive = sample.kind == zenoh.SampleKind.PUT
-            put((handler, Message(str(sample.key_expr), b"1" if alive else b"0")))
+        def on_sample(sample: zenoh.Sample) -> None:  # a Zenoh thread: note the time, hand it to the driver
+            alive, heard = sample.kind == zenoh.SampleKind.PUT, time.monotonic()
+            put((lambda msg: on_change(msg.key, alive, heard), Message(str(sample.key_expr), b"")))
 
         return self.session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
 

@@ -48,9 +48,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stats-json", type=Path, metavar="FILE",
                    help="write every part's final statistics to FILE when the run ends")
     p.add_argument("--restart", action="store_true",
-                   help="start an agent or the orchestrator again when it dies, as a supervisor would (at most "
-                        "5 times each); without it, or when the plant or the router dies, everything stops and "
-                        "the part that died is named")
+                   help="start an agent, the orchestrator or the plant again when it dies, as a supervisor "
+                        "would (at most 5 times each; a new plant resumes where the agents are, braked until "
+                        "their commands come); without it, or when the router dies, everything stops and the "
+                        "part that died is named")
     add_scheduling(p, up=True)
     p.set_defaults(func=cmd_up)
 

@@ -66,7 +66,7 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
     return main(bus_options(args), cfg)
 
 
-RESTARTABLE = ("agent", "orchestrator")  # part name prefixes `dic up --restart` starts again
+RESTARTABLE = ("agent", "orchestrator", "plant")  # part name prefixes `dic up --restart` starts again
 MAX_RESTARTS = 5  # per part and run: a part that keeps dying is a fault to look at, not to hide
 
 
@@ -126,7 +126,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     bad = {n: c for n, c in codes.items() if c != 0}
     if early and not interrupted:
         which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted(early.items()))
-        hint = "" if args.restart else "; `dic up --restart` starts agents and the orchestrator again"
+        hint = "" if args.restart else "; `dic up --restart` starts agents, the orchestrator and the plant again"
         log.error("up: %s exited on its own; everything was stopped%s", which, hint)
         return 1
     if bad:

@@ -80,6 +80,14 @@ class SystemConfig:
             x += a (x_target - x); franka_ros's example uses 0.005 at 1 kHz); 1: at once.
         velocity_limit_scale: Each joint's velocity limit is the robot's times this; a joint
             beyond its limit makes the plant stop the arm (safe stop); None: no limit.
+        peer_timeout_s: A peer agent's angle older than this [s] (or its liveliness token gone)
+            counts as lost: each agent then drops that peer's decoupler terms until fresh data
+            comes. Never less than the age a sample may reach on schedule plus one decoupler period.
+        cmd_timeout_s: A joint whose newest command is older than this [s] counts as lost: the plant
+            holds its last command until then (libfranka stops after 20 lost packets at 1 kHz),
+            then engages every joint's brake; None: never.
+        brake_release_s: A brake engaged for a lost command is released once every joint's commands
+            have come on time for this long [s].
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as bus.impairments.Rule dicts, applied in order.
@@ -121,6 +129,11 @@ class SystemConfig:
     torque_rate_limit_nm_per_s: float | None = 1000.0
     set_filter_per_step: float = 0.005
     velocity_limit_scale: float | None = 1.0
+    # Real-time runs here see up to 58 consecutive late commands on panda at normal priority
+    # (docs/design.md, Faults): 20 would stop the arm without any fault.
+    peer_timeout_s: float = 0.1
+    cmd_timeout_s: float | None = 0.2
+    brake_release_s: float = 0.1
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
     impairments: tuple[dict[str, Any], ...] = ()
@@ -144,12 +157,13 @@ class SystemConfig:
         if not self.arm or "/" in self.arm or "*" in self.arm:
             raise ConfigError(f"arm id {self.arm!r} must be non-empty without '/' or '*'")
         for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
-                     "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm", "acceleration_filter_s"):
+                     "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm", "acceleration_filter_s",
+                     "peer_timeout_s", "brake_release_s"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value)
                                                                                      and value > 0):
                 raise ConfigError(f"{name} must be a positive number, got {value!r}")
-        for name in ("torque_rate_limit_nm_per_s", "velocity_limit_scale"):
+        for name in ("torque_rate_limit_nm_per_s", "velocity_limit_scale", "cmd_timeout_s"):
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
                                       or not (math.isfinite(value) and value > 0)):
@@ -262,6 +276,16 @@ class SystemConfig:
     def state_period_steps(self) -> int:
         """Control steps between two ``plant/state`` messages."""
         return max(1, int(self.rate_hz // self.state_rate_hz))
+
+    @property
+    def cmd_timeout_steps(self) -> int | None:
+        """Consecutive steps a joint may run on a held command before the plant brakes; None: never."""
+        return None if self.cmd_timeout_s is None else max(1, round(self.cmd_timeout_s * self.rate_hz))
+
+    @property
+    def brake_release_steps(self) -> int:
+        """Consecutive steps of on-time commands from every joint that release a lost-command brake."""
+        return max(1, round(self.brake_release_s * self.rate_hz))
 
     @property
     def total_steps(self) -> int | None:

@@ -16,7 +16,9 @@ import msgpack
 
 from dic_common.errors import WireError
 
-PROTOCOL_VERSION = 4  # 4: gain rows carry set_count; 3: every per-step message is stamped; 2: angle ddq, inertia_row
+# 5: sensing says whether the brakes are on; 4: gain rows carry set_count;
+# 3: every per-step message is stamped; 2: angle ddq, inertia_row
+PROTOCOL_VERSION = 5
 MAX_STEP = 2**62
 
 
@@ -56,10 +58,12 @@ def _vec(value: Any, n: int, what: str) -> tuple[float, ...]:
 
 def _array(payload: bytes, length: int, kind: str) -> list[Any]:
     obj = _unpack(payload)
-    if not isinstance(obj, list) or len(obj) != length:
+    if not isinstance(obj, list) or not obj:
         raise WireError(f"{kind} must be an array of {length} elements")
-    if type(obj[0]) is not int or obj[0] != PROTOCOL_VERSION:
+    if type(obj[0]) is not int or obj[0] != PROTOCOL_VERSION:  # first: another version has another length
         raise WireError(f"{kind}: protocol version {obj[0]!r}, expected {PROTOCOL_VERSION}")
+    if len(obj) != length:
+        raise WireError(f"{kind} must be an array of {length} elements")
     return obj
 
 
@@ -88,22 +92,28 @@ def _map(payload: bytes, required: tuple[str, ...], kind: str, optional: tuple[s
 
 @dataclass(frozen=True, slots=True)
 class Sense:
-    """Plant -> one agent: its joint's sensing at step k. Units rad, rad/s, N m."""
+    """Plant -> one agent: its joint's sensing at step k. Units rad, rad/s, N m.
+
+    ``brake``: the plant's brakes hold the arm and commands are not applied (safe stop, lost command).
+    """
 
     k: int
     t: float
     q: float
     dq: float
     tau: float
+    brake: bool = False
 
 
 def encode_sense(s: Sense) -> bytes:
-    return _pack([PROTOCOL_VERSION, s.k, s.t, s.q, s.dq, s.tau])
+    return _pack([PROTOCOL_VERSION, s.k, s.t, s.q, s.dq, s.tau, s.brake])
 
 
 def decode_sense(payload: bytes) -> Sense:
-    a = _array(payload, 6, "sense")
-    return Sense(_step(a[1]), _num(a[2], "t"), _num(a[3], "q"), _num(a[4], "dq"), _num(a[5], "tau"))
+    a = _array(payload, 7, "sense")
+    if type(a[6]) is not bool:
+        raise WireError(f"sense brake must be true or false, got {a[6]!r}")
+    return Sense(_step(a[1]), _num(a[2], "t"), _num(a[3], "q"), _num(a[4], "dq"), _num(a[5], "tau"), a[6])
 
 
 @dataclass(frozen=True, slots=True)

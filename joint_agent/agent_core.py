@@ -51,6 +51,20 @@ class Need:
         return f"angle of joint {self.joint} from step {self.step}"
 
 
+@dataclass(frozen=True)
+class PeerEvent:
+    """A peer's decoupler terms dropped (``dropped``) or taken back at step k, and why they were dropped.
+
+    Reasons: "token" (its liveliness token vanished), "stale" (its newest angle is older than the
+    peer timeout), "unseen" (not heard from since this agent joined mid-run).
+    """
+
+    k: int
+    peer: int
+    dropped: bool
+    reason: str
+
+
 LIMIT_MARGIN = 0.1  # [rad] kept between an equilibrium and its joint's position limit
 
 
@@ -103,6 +117,13 @@ class AgentCore:
         self.in_use: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
         self.last_tau_cmd: float | None = None  # the previous desired torque [N m], for the rate limit
         self.stale_peer_steps = 0  # (step, peer) pairs whose decoupler used a sample older than scheduled
+        # A peer is lost when its angle is older than this [steps]: never before a sample on schedule can be.
+        self.peer_timeout_steps = max(round(cfg.peer_timeout_s / cfg.dt), self.max_age_steps + self.R)
+        self.token_lost: dict[int, int] = {}  # peer -> this agent's newest step when its token vanished
+        self.dropped: dict[int, str] = {}  # peers whose decoupler terms are dropped now -> why
+        self.dropped_peer_steps = {j: 0 for j in self.samples}  # steps computed without each peer's terms
+        self.peer_events: list[PeerEvent] = []  # transitions, for the part to report and clear
+        self.braked_steps = 0  # steps sensed with the plant's brakes on
 
     # --- inputs ------------------------------------------------------------------
 
@@ -128,6 +149,23 @@ class AgentCore:
         buf = self.samples.get(peer)
         if buf is not None and sent > self.held_sent[peer]:
             buf[sent] = angle
+
+    def peer_token(self, peer: int, alive: bool) -> None:
+        """A peer's liveliness token vanished (or appeared). Vanished: its terms are dropped from the next
+        step until a sample it sent after this moment arrives; appearing changes nothing by itself."""
+        if not alive and peer in self.samples:
+            self.token_lost[peer] = self.last_sense.k if self.last_sense is not None else -1
+
+    def _drop_reason(self, j: int, k: int, joined: int) -> str | None:
+        """Why peer j's decoupler terms are dropped at step k, or None when its data is fresh."""
+        if self.held_k[j] < 0:
+            return "unseen" if joined > 0 else None  # at the start of a run: the start posture at rest
+        lost = self.token_lost.get(j)
+        if lost is not None and self.held_sent[j] <= lost:
+            return "token"
+        if k - self.held_k[j] > self.peer_timeout_steps:
+            return "stale"
+        return None
 
     # --- what step k needs -----------------------------------------------------------
 
@@ -222,14 +260,34 @@ class AgentCore:
             dq_d = row.dq_d
         if self.has_limits:
             q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
-        if self._joined(k) > 0:
-            # A peer not heard from since this agent joined mid-run: its decoupler terms are dropped
-            # (its angle taken at the equilibrium) rather than computed from the start posture.
-            for j in self.samples:
-                if self.held_k[j] < 0:
-                    self.q[j] = q_d[j]
-                    self.dq[j] = dq_d[j] if dq_d is not None else 0.0
+        joined = self._joined(k)
+        for j in self.samples:
+            # A lost peer (or one not heard from since this agent joined mid-run): its decoupler terms
+            # are dropped, its angle taken at the equilibrium; this joint's own PD and torque loops go on.
+            reason = self._drop_reason(j, k, joined)
+            was = self.dropped.get(j)
+            if reason != was:
+                if reason is None:
+                    del self.dropped[j]
+                    self.peer_events.append(PeerEvent(k, j, False, was or ""))
+                else:
+                    self.dropped[j] = reason
+                    if was is None:
+                        self.peer_events.append(PeerEvent(k, j, True, reason))
+            if reason is not None:
+                self.q[j] = q_d[j]
+                self.dq[j] = dq_d[j] if dq_d is not None else 0.0
+                self.dropped_peer_steps[j] += 1
+                if reason == "unseen":
                     self.unseen_peer_steps += 1
+        if sense.brake:
+            # The plant's brakes hold the arm and ignore commands: nothing may wind up meanwhile. The
+            # torque loop restarts from zero and the desired torque from what the brakes hold, so that
+            # at the release the rate limit moves it on from there.
+            self.braked_steps += 1
+            self.integral = 0.0
+            self.last_tau_cmd = sense.tau
+            return Command(k, sense.t, 0.0)
         tau_cmd = impedance_torque(i, k_row, b_row, q_d, self.q, self.dq,
                                    row.decoupler, dq_d) + self.gravity(self.q)
         if self.has_limits:

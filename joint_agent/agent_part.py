@@ -9,6 +9,8 @@ reads a clock: its drivers (joint_agent/drivers.py) decide when a step runs.
 from __future__ import annotations
 
 import logging
+import time
+from collections import deque
 from typing import Any
 
 from bus.impaired_bus import delay_allowance_steps
@@ -33,6 +35,10 @@ from joint_agent.agent_core import AgentCore, Need
 from joint_agent.gravity import make_gravity
 
 log = logging.getLogger("dic.agent")
+
+EVENTS_KEPT = 100
+DROP_REASONS = {"token": "its liveliness token vanished", "stale": "its newest angle is older than the peer timeout",
+                "unseen": "not heard from since this agent joined"}
 
 
 class AgentPart:
@@ -66,10 +72,50 @@ class AgentPart:
         self.pub_angle = bus.publisher(self.keys.angle(joint))
         self.decls.append(bus.serve(self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))]))
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
+        # What this agent saw of the other parts coming and going, with the monotonic time it saw it [s].
+        self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
+        self.alive_keys = {self.keys.alive(f"agent{j}"): j for j in range(self.n) if j != joint}
+        self.plant_alive: bool | None = None
 
     def announce(self) -> None:
-        """Declare the liveliness token, after every subscription: a peer seeing it knows we listen."""
+        """Declare the liveliness token, after every subscription: a peer seeing it knows we listen.
+
+        From here on the others' tokens are watched: a peer's vanishing drops its decoupler terms at
+        once (agent_core.PeerEvent), rather than only once its data is older than the peer timeout.
+        """
         self.decls.append(self.bus.declare_token(self.keys.alive(self.name)))
+        self.decls.append(self.bus.watch_alive(self.keys.alive("*"), self._on_alive))
+
+    def _on_alive(self, key: str, alive: bool, heard_at: float) -> None:
+        now = heard_at
+        peer = self.alive_keys.get(key)
+        if peer is not None:
+            self.core.peer_token(peer, alive)
+            if not alive:
+                log.warning("agent %d: peer agent %d lost (its liveliness token vanished)", self.joint, peer)
+            self.events.append({"event": "peer_token", "peer": peer, "alive": alive, "monotonic_s": now})
+        elif key == self.keys.alive("plant"):
+            if not alive:
+                log.warning("agent %d: the plant is lost: no sensing, so no commands, until a plant is back",
+                            self.joint)
+            elif self.plant_alive is False:
+                log.info("agent %d: a plant is back: following it", self.joint)
+            self.plant_alive = alive
+            self.events.append({"event": "plant_token", "alive": alive, "monotonic_s": now})
+
+    def _report_peer_events(self) -> None:
+        """Log and keep the peer transitions of the step just computed."""
+        now = time.monotonic()
+        for ev in self.core.peer_events:
+            if ev.dropped:
+                log.warning("agent %d: step %d drops peer %d's decoupler terms (%s); its own PD and torque "
+                            "loops go on", self.joint, ev.k, ev.peer, DROP_REASONS[ev.reason])
+            else:
+                log.info("agent %d: step %d takes peer %d's decoupler terms back (fresh data again)",
+                         self.joint, ev.k, ev.peer)
+            self.events.append({"event": "dropped" if ev.dropped else "restored", "peer": ev.peer, "step": ev.k,
+                                "reason": ev.reason, "monotonic_s": now})
+        self.core.peer_events.clear()
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
@@ -82,6 +128,12 @@ class AgentPart:
         snap.update(steps=self.steps, held_commands=self.held_commands, peer_age_ms=peer_age_ms,
                     stale_peer_steps=self.core.stale_peer_steps, unseen_peer_steps=self.core.unseen_peer_steps,
                     joined_at=self.core.joined_at,
+                    dropped_peers={str(j): r for j, r in core.dropped.items()},
+                    dropped_peer_steps={str(j): c for j, c in core.dropped_peer_steps.items()},
+                    peer_timeout_steps=core.peer_timeout_steps, braked_steps=core.braked_steps,
+                    newest_step=None if core.last_sense is None else core.last_sense.k,
+                    newest_q=None if core.last_sense is None else core.last_sense.q,
+                    events=list(self.events),
                     gains_version=None if row is None else row.version,
                     decoupler=None if row is None else row.decoupler,
                     links=self.bus.counters(),
@@ -170,6 +222,8 @@ class AgentPart:
             assert sense is not None
             cmd = self.core.step(sense)
             self.steps += 1
+            if self.core.peer_events:
+                self._report_peer_events()
         elif self.last_cmd is not None:
             cmd = self.last_cmd
             self.held_commands += 1
@@ -198,6 +252,8 @@ class AgentPart:
             return False
         cmd = self.core.step(sense)
         self.steps += 1
+        if self.core.peer_events:
+            self._report_peer_events()
         if sense.k % self.core.R == 0:
             self.pub_angle.put(encode_angle(self.core.own_angle()), stamp=sense.k)
         self.pub_cmd.put(encode_command(cmd), stamp=sense.k)

@@ -16,15 +16,18 @@ as deadline misses (the arm does not stop moving because its computer was slow).
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from typing import Any
 
 import numpy as np
 
+from dic_common.errors import WireError
 from dic_common.hop_trace import HopTrace
 from dic_common.lifecycle import Watchdog, wait_for_tokens
 from dic_common.loop_stats import LoopStats
+from dic_common.wire import MAX_STEP, decode_map
 from plant.plant_part import PlantPart
 
 log = logging.getLogger("dic.plant")
@@ -77,6 +80,40 @@ def wait_for_agents(plant: PlantPart, timeout_s: float) -> None:
                     "are `dic agent --joint I` running?")
 
 
+def resume_if_running(plant: PlantPart, timeout_s: float = 1.0) -> int | None:
+    """A plant started while agents are running (its predecessor died) goes on where they are.
+
+    Each agent that answers gives its newest sensed step and angle; the plant starts one step after
+    the newest, at those angles (the start posture for a joint that does not answer), at rest, with
+    every brake on until the commands come on time (PlantPart.resume). Returns the step resumed at,
+    or None on a fresh start (no agent has sensed anything yet).
+    """
+    newest: dict[int, tuple[int, float]] = {}
+    for i in range(plant.n):
+        for reply in plant.bus.query(plant.keys.stats(f"agent{i}"), timeout_s=timeout_s):
+            try:
+                snap = decode_map(reply.payload, "agent statistics")
+                k, q = snap.get("newest_step"), snap.get("newest_q")
+                if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < MAX_STEP \
+                        and isinstance(q, float) and math.isfinite(q):
+                    newest[i] = (k, q)
+                elif k is not None:
+                    plant.rejections.reject(reply.key, f"agent {i}'s newest step {k!r} and angle {q!r} are not a "
+                                                       "step and a finite angle")
+            except WireError as exc:
+                plant.rejections.reject_error(reply.key, exc)
+    if not newest:
+        return None
+    k = max(step for step, _ in newest.values()) + 1
+    q = np.array(plant.cfg.start_posture, dtype=float)
+    for i, (_, angle) in newest.items():
+        q[i] = angle
+    log.warning("plant: agents %s are running (a plant before this one died): resuming at step %d from their "
+                "angles %s", sorted(newest), k, np.round(q, 4).tolist())
+    plant.resume(k, q)
+    return k
+
+
 def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
     """Step until the configured duration (or forever); return the run's statistics.
 
@@ -89,6 +126,7 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     watchdog = Watchdog(RESEND_S / 2, resender.check)
     stats = LoopStats()
     plant.extra_stats.update(loop=stats, resends=0)  # inserted before any stats query can iterate them
+    k0 = plant.k
     wall_start: float | None = None
     try:
         while total is None or plant.k < total:
@@ -112,7 +150,7 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     finally:
         watchdog.stop()
     plant.publish_sensing()  # the final state, so observers see step `total`
-    return _summary(plant, stats, wall_start)
+    return _summary(plant, stats, wall_start, k0)
 
 
 def run_realtime(plant: PlantPart) -> dict[str, Any]:
@@ -124,9 +162,10 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
     plant.extra_stats.update(loop=stats, mode="realtime")
     plant.publish_sensing()
     t0 = time.monotonic()
+    k0 = plant.k  # 0, or the step a plant started again resumes at
     wall_start = time.perf_counter()
     while total is None or plant.k < total:
-        tick = t0 + (plant.k + 1) * period
+        tick = t0 + (plant.k - k0 + 1) * period
         delay = tick - time.monotonic()
         if delay > 0:
             time.sleep(delay)
@@ -144,15 +183,15 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
         plant.integrate()
         plant.publish_sensing()
         stats.record(start, time.perf_counter() - start)
-    return _summary(plant, stats, wall_start)
+    return _summary(plant, stats, wall_start, k0)
 
 
-def _summary(plant: PlantPart, stats: LoopStats, wall_start: float | None) -> dict[str, Any]:
+def _summary(plant: PlantPart, stats: LoopStats, wall_start: float | None, k0: int = 0) -> dict[str, Any]:
     wall = time.perf_counter() - (wall_start or time.perf_counter())
     periods = np.array(stats.periods) if stats.periods else np.array([0.0])
     snap = plant.snapshot()
     snap.update(state="finished", t=plant.sim.t, wall_s=wall,
-                steps_per_s=(plant.k - 1) / wall if wall > 0 else None,
+                steps_per_s=(plant.k - k0 - 1) / wall if wall > 0 else None,
                 step_p50_us=float(np.percentile(periods, 50) * 1e6),
                 step_p99_us=float(np.percentile(periods, 99) * 1e6))
     return snap

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from plant.simulation import ArmSimulation
 log = logging.getLogger("dic.plant")
 
 SUCCESS_WINDOW = 100  # steps over which the command success rate is reported (libfranka's window)
+EVENTS_KEPT = 100
 
 
 class PlantPart:
@@ -64,6 +66,14 @@ class PlantPart:
         self.velocity_limits = None if scale is None else np.array(velocity_limits(get_robot(cfg.robot))) * scale
         self.safe_stop: Violation | None = None  # latched once a joint exceeds its velocity limit
         self.hold_u = np.zeros(self.n)  # actuator torque while stopped [N m]
+        self.cmd_timeout = cfg.cmd_timeout_steps
+        self.release_steps = cfg.brake_release_steps
+        self.on_time_streak = [0] * self.n  # consecutive steps integrated with a fresh command, per joint
+        self.lost_brake: dict[str, Any] | None = None  # why and since when the brakes hold a lost command
+        self.braked_steps = 0
+        # What the plant saw of the agents coming and going, and its brakes, with the monotonic time [s].
+        self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
+        self.agent_keys = {self.keys.alive(f"agent{i}"): i for i in range(self.n)}
         self.decls: list[Any] = [
             bus.subscribe(self.keys.cmd("*"), self._on_cmd, hot=True),
             bus.subscribe(self.keys.plant_wrench, self._on_wrench),
@@ -73,6 +83,7 @@ class PlantPart:
         self.pub_ee = bus.publisher(self.keys.plant_ee)
         self.decls.append(bus.serve(self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))]))
         self.decls.append(bus.declare_token(self.keys.alive("plant")))
+        self.decls.append(bus.watch_alive(self.keys.alive("*"), self._on_alive))
         self.record = record
         self.trace: list[np.ndarray] = []
         self.wrench_applied = np.zeros(6)  # wrench that acted over the step just integrated
@@ -83,14 +94,30 @@ class PlantPart:
     def k(self) -> int:
         return self.sim.k
 
+    @property
+    def braked(self) -> bool:
+        """Whether the brakes hold the arm (a safe stop, or a lost command): commands are not applied."""
+        return self.safe_stop is not None or self.lost_brake is not None
+
+    def resume(self, k: int, q: np.ndarray) -> None:
+        """Start from step k at posture q [rad] with the brakes on: a plant started again after one died.
+
+        The brakes are released as after a lost command, once every joint's commands come on time.
+        """
+        self.sim.resume(k, q)
+        self._engage_lost_brake(k, list(range(self.n)), "resumed")
+
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
         with self.count_lock:
             recent = [list(r) for r in self.recent_on_time]
             late = list(self.late_commands)
             longest = list(self.longest_late_streak)
+            events = list(self.events)
         snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late, longest_late_streak=longest,
                     safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
+                    lost_brake=self.lost_brake, braked_steps=self.braked_steps, events=events,
+                    cmd_timeout_steps=self.cmd_timeout,
                     command_success_rate=[sum(r) / len(r) if r else None for r in recent],
                     wrench=self.sim.wrench.tolist(), links=self.bus.counters(),
                     **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
@@ -123,6 +150,17 @@ class PlantPart:
             self.u_step[i] = step
         return True
 
+    def _on_alive(self, key: str, alive: bool, heard_at: float) -> None:
+        joint = self.agent_keys.get(key)
+        if joint is None:
+            return
+        if not alive:
+            log.warning("plant: agent %d lost (its liveliness token vanished); its last command is held for "
+                        "%s steps, then the brakes engage", joint, self.cmd_timeout)
+        with self.count_lock:
+            self.events.append({"event": "agent_token", "joint": joint, "alive": alive, "step": self.sim.k,
+                                "monotonic_s": heard_at})
+
     def _on_wrench(self, msg: Message) -> bool:
         try:
             w = decode_wrench(msg.payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
@@ -138,7 +176,9 @@ class PlantPart:
         sim = self.sim
         q, dq, tau = sim.sense()
         k, t = sim.k, sim.t
-        payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]))) for i in range(self.n)]
+        brake = self.braked
+        payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]), brake))
+                    for i in range(self.n)]
         self.current_sense = payloads
         for pub, payload in zip(self.pub_sense, payloads, strict=True):
             pub.put(payload, stamp=k)
@@ -169,8 +209,17 @@ class PlantPart:
                     self.late_commands[i] += 1
                     self.late_streak[i] += 1
                     self.longest_late_streak[i] = max(self.longest_late_streak[i], self.late_streak[i])
+                    self.on_time_streak[i] = 0
                 else:
                     self.late_streak[i] = 0
+                    self.on_time_streak[i] += 1
+        if self.safe_stop is None:
+            if self.lost_brake is None and self.cmd_timeout is not None:
+                lost = [i for i in range(self.n) if self.late_streak[i] > self.cmd_timeout]
+                if lost:
+                    self._engage_lost_brake(k, lost, "lost command")
+            elif self.lost_brake is not None and min(self.on_time_streak) >= self.release_steps:
+                self._release_lost_brake(k)
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
             self.pending_wrench = None
@@ -183,7 +232,33 @@ class PlantPart:
                 log.warning("plant: SAFE STOP at step %d: joint %d at %.3f rad/s, beyond its limit %.3f rad/s; "
                             "every brake is on and commands are no longer applied (start a new plant to release)",
                             k, violation.joint, violation.velocity, violation.limit)
-        self.sim.step(self.u if self.safe_stop is None else self.hold_u)
+        if self.braked:
+            self.braked_steps += 1
+        self.sim.step(self.hold_u if self.braked else self.u)
+
+    def _engage_lost_brake(self, k: int, joints: list[int], reason: str) -> None:
+        self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)
+        self.lost_brake = {"reason": reason, "step": k, "joints": joints}
+        with self.count_lock:
+            self.events.append({"event": "brake", "reason": reason, "step": k, "joints": joints,
+                                "monotonic_s": time.monotonic()})
+        if reason == "resumed":
+            log.warning("plant: resuming at step %d with every brake on, until every joint's commands come on "
+                        "time for %d steps", k, self.release_steps)
+        else:
+            log.warning("plant: step %d: no command from joint(s) %s for %d steps: every brake is on, commands "
+                        "are not applied until every joint's come on time for %d steps", k, joints,
+                        self.cmd_timeout, self.release_steps)
+
+    def _release_lost_brake(self, k: int) -> None:
+        assert self.lost_brake is not None
+        self.sim.release_brakes()
+        held = k - self.lost_brake["step"]
+        with self.count_lock:
+            self.events.append({"event": "release", "step": k, "held_steps": held, "monotonic_s": time.monotonic()})
+        log.warning("plant: step %d: every joint's commands on time for %d steps: brakes released after %d steps",
+                    k, self.release_steps, held)
+        self.lost_brake = None
 
     def save_record(self) -> None:
         if self.record is not None and self.trace:

@@ -13,7 +13,7 @@ from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
 from dic_common.scheduling import apply_scheduling
 from dic_common.wire import encode_map
-from plant.drivers import run_lockstep, run_realtime, wait_for_agents
+from plant.drivers import resume_if_running, run_lockstep, run_realtime, wait_for_agents
 from plant.plant_part import PlantPart
 
 log = logging.getLogger("dic.plant")
@@ -37,6 +37,8 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
         plant.extra_stats.update(scheduling=scheduling, zenoh_runtime=zenoh_runtime)
         log.info("plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s", cfg.robot, cfg.mode,
                  cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
+        resumed = resume_if_running(plant)
+        plant.extra_stats.update(resumed_at=resumed)
         wait_for_agents(plant, timeout_s=config_timeout_s)
         result = run_realtime(plant) if cfg.mode == "realtime" else run_lockstep(plant, trace)
         log.info("plant finished: %d steps in %.2f s wall, %.0f steps/s, p50 %.0f us, p99 %.0f us, "

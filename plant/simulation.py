@@ -69,6 +69,7 @@ class ArmSimulation:
         self.body = int(self.model.site_bodyid[self.site])
         self.torque_limits = np.abs(self.model.actuator_forcerange[:, 1]).copy()
         self.wrench = np.zeros(6)
+        self.free_damping = self.model.dof_damping.copy()  # the joints' own damping, without brakes
         self.k = 0
         self.data.qpos[:] = cfg.start_posture
         mujoco.mj_forward(self.model, self.data)
@@ -134,6 +135,20 @@ class ArmSimulation:
         """Every joint's holding brake on (a viscous damping [N m s/rad]); return the torque that holds gravity."""
         self.model.dof_damping[:] = damping
         return np.clip(self.gravity(), -self.torque_limits, self.torque_limits)
+
+    def release_brakes(self) -> None:
+        """Every joint back to its own damping."""
+        self.model.dof_damping[:] = self.free_damping
+
+    def resume(self, k: int, q: np.ndarray) -> None:
+        """Go on from step k at posture q [rad], shape (n,), at rest, the actuators holding gravity
+        (a plant started again where its predecessor left the arm)."""
+        self.k = k
+        self.data.qpos[:] = q
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self.data.act[:] = np.clip(self.data.qfrc_bias, -self.torque_limits, self.torque_limits)
+        mujoco.mj_forward(self.model, self.data)
 
     def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """End-effector site position [m] and orientation quaternion [w, x, y, z], world frame."""

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dic_common.wire import Angle, GainRow, Sense
-from joint_agent.agent_core import AgentCore
+from joint_agent.agent_core import AgentCore, PeerEvent
 from joint_agent.control_law import filtered_acceleration, impedance_torque, inertia_torque, torque_loop
 from orchestrator.resolve import resolve_config
 
@@ -149,8 +149,70 @@ def test_extrapolation_stops_when_a_peer_sample_is_missing():
     core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
     core.offer_angle(1, Angle(0, 0.0, -1.0, 2.0, 40.0))
     core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0, 0.0))
-    for k in range(1, 200):  # peer 1 never sends again
+    timeout = core.peer_timeout_steps
+    for k in range(1, timeout + 1):  # peer 1 never sends again
         core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
     age = (cfg.decoupler_period_steps + cfg.peer_latency_steps) * cfg.dt
     assert core.q[1] == pytest.approx(-1.0 + 2.0 * age + 0.5 * 40.0 * age**2)
     assert core.stale_peer_steps > 0
+    assert core.dropped == {} and core.dropped_peer_steps[1] == 0
+
+
+def test_a_peer_silent_beyond_the_timeout_is_dropped_and_taken_back_when_it_sends_again():
+    """Older than the peer timeout, a peer's terms are dropped (its angle taken at the equilibrium);
+    a newer sample restores them."""
+    cfg, core = _core()
+    core.offer_row(_row(cfg, 1, 0))
+    core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
+    core.offer_angle(1, Angle(0, 0.0, -1.0, 2.0, 0.0))
+    core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0, 0.0))
+    timeout = core.peer_timeout_steps
+    assert timeout == round(cfg.peer_timeout_s / cfg.dt)
+    R = cfg.decoupler_period_steps
+    for k in range(1, timeout + 6):
+        if k % R == 0:
+            core.offer_angle(2, Angle(k, k * 1e-3, 0.6, 0.0, 0.0))  # peer 2 goes on, peer 1 is silent
+        core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.dropped == {1: "stale"}
+    assert core.q[1] == cfg.q0[1] and core.dq[1] == 0.0
+    assert core.dropped_peer_steps == {1: 5, 2: 0}
+    assert [(e.k, e.peer, e.dropped, e.reason) for e in core.peer_events] == [(timeout + 1, 1, True, "stale")]
+    k = timeout + 6
+    core.offer_angle(1, Angle(k - 1, (k - 1) * 1e-3, -0.9, 0.0, 0.0))
+    core.step(Sense(k, k * 1e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.dropped == {} and core.q[1] == -0.9
+    assert core.peer_events[-1] == PeerEvent(k, 1, False, "stale")
+
+
+def test_a_vanished_token_drops_a_peer_at_once_until_it_sends_a_newer_sample():
+    cfg, core = _core()
+    core.offer_row(_row(cfg, 1, 0))
+    core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))
+    core.offer_angle(1, Angle(0, 0.0, -1.0, 0.0, 0.0))
+    core.offer_angle(2, Angle(0, 0.0, 0.6, 0.0, 0.0))
+    core.step(Sense(1, 1e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.q[1] == -1.0
+    core.peer_token(1, False)
+    core.step(Sense(2, 2e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.dropped == {1: "token"} and core.q[1] == cfg.q0[1]
+    core.peer_token(1, True)  # back, but nothing sent since: still dropped
+    core.offer_angle(1, Angle(1, 1e-3, -1.0, 0.0, 0.0))  # sent before the loss was seen: not enough
+    core.step(Sense(3, 3e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.dropped == {1: "token"}
+    core.offer_angle(1, Angle(3, 3e-3, -0.8, 0.0, 0.0))
+    core.step(Sense(4, 4e-3, cfg.q0[0], 0.0, 0.0))
+    assert core.dropped == {} and core.q[1] == -0.8
+
+
+def test_while_the_plant_brakes_nothing_winds_up():
+    """Sensing flagged brake: no torque-loop integral builds up, and after the release the desired torque
+    starts from the torque the brakes held (then the rate limit moves it)."""
+    cfg, core = _core()
+    core.offer_row(_row(cfg, 1, 0))
+    for k in range(50):
+        cmd = core.step(Sense(k, k * 1e-3, cfg.q0[0] + 0.3, 0.0, 2.0, brake=True))
+        assert cmd.u == 0.0
+    assert core.integral == 0.0 and core.last_tau_cmd == 2.0 and core.braked_steps == 50
+    core.step(Sense(50, 0.05, cfg.q0[0] + 0.3, 0.0, 2.0))
+    rate = cfg.torque_rate_limit_nm_per_s * cfg.dt
+    assert abs(core.last_tau_cmd - 2.0) <= rate + 1e-12

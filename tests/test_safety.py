@@ -35,9 +35,10 @@ def test_rate_limit_bounds_every_command_step():
     """A 0.3 rad step away from the equilibrium asks for a jump in torque: limited to 1 N m per 1 ms step."""
     q0 = (0.5, -1.2, 0.6)
     start = (0.8, -1.2, 0.6)
-    unlimited = _largest_command_step(resolve_config("planar3r", q0=q0, q_start=start,
+    # without the velocity limit: its brakes would stop the motion that asks for the torque
+    unlimited = _largest_command_step(resolve_config("planar3r", q0=q0, q_start=start, velocity_limit_scale=None,
                                                      torque_rate_limit_nm_per_s=None))
-    limited = _largest_command_step(resolve_config("planar3r", q0=q0, q_start=start))
+    limited = _largest_command_step(resolve_config("planar3r", q0=q0, q_start=start, velocity_limit_scale=None))
     assert unlimited > 5.0  # without the limit the first steps jump by several N m
     assert limited <= 1.0 + 1e-9
 

@@ -38,6 +38,8 @@ def test_round_trips():
     """Each message decodes to what was encoded."""
     s = Sense(7, 0.007, 0.5, -0.1, 2.5)
     assert decode_sense(encode_sense(s)) == s
+    braked = Sense(7, 0.007, 0.5, -0.1, 2.5, brake=True)
+    assert decode_sense(encode_sense(braked)) == braked
     c = Command(7, 0.007, -3.25)
     assert decode_command(encode_command(c), 100.0) == c
     a = Angle(10, 0.01, 0.3, 0.0, -2.5)
@@ -95,8 +97,12 @@ def test_bad_hot_path_messages_are_refused():
     """Sense/cmd/angle with a wrong version, length, step or value are refused."""
     with pytest.raises(WireError, match="protocol version"):
         decode_sense(msgpack.packb([1, 0, 0.0, 0.0, 0.0, 0.0]))  # version 1 is gone
-    with pytest.raises(WireError, match="array of 6"):
+    with pytest.raises(WireError, match="protocol version 4, expected"):
+        decode_sense(msgpack.packb([4, 0, 0.0, 0.0, 0.0, 0.0]))  # version 4 had no brake
+    with pytest.raises(WireError, match="array of 7"):
         decode_sense(msgpack.packb([PROTOCOL_VERSION, 0, 0.0]))
+    with pytest.raises(WireError, match="brake must be true or false"):
+        decode_sense(msgpack.packb([PROTOCOL_VERSION, 0, 0.0, 0.0, 0.0, 0.0, 1]))
     with pytest.raises(WireError, match="non-negative integer"):
         decode_angle(msgpack.packb([PROTOCOL_VERSION, 1.5, 0.0, 0.0, 0.0, 0.0]))
     with pytest.raises(WireError, match="array of 6"):

@@ -46,3 +46,25 @@ def test_queries_tokens_and_stalls():
     assert b.alive("alive/*") == set()
     with pytest.raises(InProcessStall):
         b.wait(0.1)
+
+
+def test_watch_alive_reports_tokens_there_appearing_and_vanishing_on_the_watchers_poll():
+    net = MemoryNetwork()
+    a, b = net.bus("a"), net.bus("b")
+    first = a.declare_token("dic/arm/alive/agent0")
+    seen = []
+    watch = b.watch_alive("dic/arm/alive/*", lambda key, alive, _: seen.append((key, alive)))
+    second = a.declare_token("dic/arm/alive/agent1")
+    a.declare_token("dic/other/alive/agent1")  # another key expression: not reported
+    assert seen == []  # nothing before the watcher's driver polls
+    b.poll()
+    assert seen == [("dic/arm/alive/agent0", True), ("dic/arm/alive/agent1", True)]
+    first.undeclare()
+    first.undeclare()  # twice: reported once
+    second.undeclare()
+    b.poll()
+    assert seen[2:] == [("dic/arm/alive/agent0", False), ("dic/arm/alive/agent1", False)]
+    watch.undeclare()
+    a.declare_token("dic/arm/alive/agent2")
+    b.poll()
+    assert len(seen) == 4

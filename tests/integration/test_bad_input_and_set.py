@@ -28,7 +28,7 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     put(keys.plant_wrench, msgpack.packb({"force": [1e6, 0, 0], "torque": [0, 0, 0]}))
     put(keys.plant_wrench, b"not msgpack at all")
     put(keys.cmd(0), msgpack.packb([V, 0, 0.0, "x"]))
-    put(keys.sense(2), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0]))  # well-formed, but no such step
+    put(keys.sense(2), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0, False]))  # well-formed, but no such step
     put(keys.angle(0), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0]))  # likewise
     put(keys.gains(1), msgpack.packb({"v": V, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
                                        "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],

@@ -1,0 +1,147 @@
+"""Faults on the in-memory bus with the real parts: an agent lost and started again, a plant started again.
+
+The loop below plays a real-time tick without a clock: the plant senses, every live agent
+computes from its newest sensing, the plant integrates with whatever commands it has (a dead
+agent's last one held), as plant/drivers.run_realtime does on the wall clock. The same faults on
+real processes are in tests/integration/test_faults_realtime.py.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from bus.memory_bus import MemoryNetwork
+from dic_common.wire import Wrench, encode_map, encode_wrench
+from joint_agent.agent_part import AgentPart
+from orchestrator.orchestrator_part import Orchestrator
+from orchestrator.resolve import resolve_config
+from plant.drivers import resume_if_running
+from plant.plant_part import PlantPart
+
+
+class _Arm:
+    def __init__(self, cfg, wrench=None):
+        self.cfg = cfg
+        self.net = MemoryNetwork()
+        self.orchestrator = Orchestrator(self.net.bus("orchestrator"), cfg)
+        self.plant = PlantPart(self.net.bus("plant"), cfg)
+        self.agents = {}
+        for i in range(len(cfg.q0)):
+            self.start_agent(i)
+        self.net.pump()
+        if wrench is not None:
+            self.net.bus("client").publisher(self.plant.keys.plant_wrench).put(encode_wrench(wrench))
+        self.tips = []
+
+    def start_agent(self, i):
+        agent = AgentPart(self.net.bus(f"agent{i}"), self.cfg, i)
+        agent.announce()
+        agent.fetch_rows()
+        self.agents[i] = agent
+
+    def kill_agent(self, i):
+        self.agents.pop(i).close()  # its token vanishes, it sends nothing more
+
+    def tick(self):
+        self.plant.publish_sensing()
+        self.net.pump()
+        for agent in self.agents.values():
+            agent.step_realtime()
+        self.net.pump()
+        self.plant.integrate()
+        self.tips.append(self.plant.sim.ee_pose()[0].copy())
+
+
+def _run(arm, steps, kill_at, restart_at, joint=1):
+    for k in range(steps):
+        if k == kill_at:
+            arm.kill_agent(joint)
+        if k == restart_at:
+            arm.start_agent(joint)
+        arm.tick()
+    return np.array(arm.tips)
+
+
+def test_a_lost_agent_is_dropped_by_its_peers_braked_by_the_plant_and_taken_back_on_rejoin():
+    cfg = resolve_config("planar3r")
+    arm = _Arm(cfg)
+    kill, rejoin = 1500, 2500
+    tips = _run(arm, 3500, kill, rejoin)
+    assert np.isfinite(tips).all()
+    # peers: terms dropped at the first step after the token vanished, taken back once it sends again
+    for j in (0, 2):
+        events = [(e["event"], e.get("step"), e.get("reason")) for e in arm.agents[j].events
+                  if e["event"] in ("dropped", "restored")]
+        assert events == [("dropped", kill, "token"), ("restored", rejoin + 1, "token")]
+        assert arm.agents[j].core.dropped_peer_steps[1] == rejoin + 1 - kill
+    # plant: the dead joint's command held for the timeout, then every brake; released after the rejoin
+    timeout, release = cfg.cmd_timeout_steps, cfg.brake_release_steps
+    brakes = [(e["event"], e["step"]) for e in arm.plant.events if e["event"] in ("brake", "release")]
+    assert brakes == [("brake", kill + timeout), ("release", rejoin + release - 1)]
+    assert arm.plant.lost_brake is None and not arm.plant.braked
+    # under gravity alone the arm hardly moves: the held command and then the brakes hold it
+    excursion = np.max(np.linalg.norm(tips[kill:] - tips[kill - 1], axis=1))
+    assert excursion < 1e-3, f"tip moved {excursion * 1e3:.3f} mm"
+
+
+def test_under_a_wrench_the_arm_is_back_at_its_stiffness_within_two_seconds_of_the_rejoin():
+    """5 N on the tip: the displaced equilibrium K^-1 F is left while the agent is lost (its peers drop its
+    terms, then the brakes hold) and reached again once it is back."""
+    cfg = resolve_config("planar3r")
+    arm = _Arm(cfg, Wrench((5.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    kill, rejoin = 1500, 2500
+    tips = _run(arm, rejoin + 2000 + 1, kill, rejoin)
+    assert np.isfinite(tips).all()
+    before = tips[kill - 1]
+    static = np.linalg.norm(before - tips[0])
+    assert static == pytest.approx(5.0 / cfg.stiffness[0], rel=0.05)  # 12.5 mm: the stiffness before the fault
+    after = np.linalg.norm(tips[rejoin + 2000] - before)
+    assert after < 0.02 * static, f"{after * 1e3:.3f} mm from the pre-fault equilibrium 2 s after the rejoin"
+
+
+def test_nothing_winds_up_while_braked():
+    """While the brakes hold, the live agents' torque-loop integrals stay at zero."""
+    cfg = resolve_config("planar3r")
+    arm = _Arm(cfg)
+    kill = 500
+    _run(arm, kill + cfg.cmd_timeout_steps + 50, kill, restart_at=-1)
+    assert arm.plant.braked
+    for j in (0, 2):
+        core = arm.agents[j].core
+        assert core.braked_steps == 49 and core.integral == 0.0
+
+
+def test_a_plant_started_while_agents_run_resumes_at_their_step_and_posture_braked():
+    cfg = resolve_config("planar3r")
+    arm = _Arm(cfg)
+    _run(arm, 700, kill_at=-1, restart_at=-1)
+    q_before = arm.plant.sim.data.qpos.copy()
+    newest = max(a.core.last_sense.k for a in arm.agents.values())
+    arm.plant.close()  # the plant dies
+    arm.plant = PlantPart(arm.net.bus("plant2"), cfg)
+    k = resume_if_running(arm.plant)
+    assert k == newest + 1 and arm.plant.k == k and arm.plant.braked
+    assert arm.plant.sim.data.qpos == pytest.approx(q_before, abs=1e-3)
+    arm.net.pump()
+    for _ in range(cfg.brake_release_steps + 10):
+        arm.tick()
+    assert not arm.plant.braked
+    assert [e["event"] for e in arm.plant.events if e["event"] in ("brake", "release")] == ["brake", "release"]
+    assert all(a.steps > 700 for a in arm.agents.values())  # the agents followed it without a restart
+    tip_moved = np.linalg.norm(arm.tips[-1] - arm.tips[699])
+    assert tip_moved < 1e-3
+
+
+def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
+    cfg = resolve_config("planar3r")
+    net = MemoryNetwork()
+    plant = PlantPart(net.bus("plant"), cfg)
+    assert resume_if_running(plant) is None and plant.k == 0 and not plant.braked
+    fake = net.bus("fake")
+    fake.serve(plant.keys.stats("agent0"), lambda key, _: [(key, encode_map({"newest_step": -5, "newest_q": 0.1}))])
+    fake.serve(plant.keys.stats("agent1"), lambda key, _: [(key, encode_map({"newest_step": 9,
+                                                                              "newest_q": math.nan}))])
+    fake.serve(plant.keys.stats("agent2"), lambda key, _: [(key, b"\xc1")])
+    assert resume_if_running(plant) is None and plant.k == 0
+    assert sum(plant.rejections.snapshot()["rejected"].values()) == 3
