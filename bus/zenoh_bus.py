@@ -34,6 +34,7 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 ONE_WORKER_RUNTIME = ("(app:(worker_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),"
                       "net:(handover:app))")
 MODES = ("client", "peer", "router")
+RECONNECT = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
 
 log = logging.getLogger("dic.bus")
 
@@ -59,7 +60,8 @@ class BusOptions:
 
 
 def zenoh_config(opts: BusOptions) -> zenoh.Config:
-    """The Zenoh configuration: the file if given, then mode, endpoints, no scouting, low latency."""
+    """The Zenoh configuration: the file if given (else fast reconnection), then mode, endpoints, no scouting,
+    low latency."""
     if opts.mode not in MODES:
         raise ValueError(f"Zenoh mode {opts.mode!r} is not one of {', '.join(MODES)}")
     if opts.config_file is not None:
@@ -76,6 +78,10 @@ def zenoh_config(opts: BusOptions) -> zenoh.Config:
         conf.insert_json5("connect/endpoints", json.dumps(list(opts.connect)))
     if opts.listen or opts.config_file is None:
         conf.insert_json5("listen/endpoints", json.dumps(list(opts.listen)))
+    if opts.config_file is None:
+        # A lost router or peer is tried again every 0.1 s, backing off to 0.5 s (Zenoh's defaults go up
+        # to 4 s: seconds without gain rows after a router comes back).
+        conf.insert_json5("connect/retry", json.dumps(RECONNECT))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     if opts.low_latency:

@@ -100,6 +100,14 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     p.add_argument("--velocity-limit-scale", type=float, metavar="S",
                    help="each joint's velocity limit is the robot's times S; beyond it the plant stops the "
                         "arm with its brakes (default 1; 0: no limit)")
+    p.add_argument("--peer-timeout", type=float, metavar="S",
+                   help="a peer agent whose newest angle is older than S seconds (or whose liveliness token "
+                        "vanished) is lost: each agent drops its decoupler terms until fresh data (default 0.1)")
+    p.add_argument("--cmd-timeout", type=float, metavar="S",
+                   help="a joint without a fresh command for S seconds makes the plant brake every joint until "
+                        "the commands flow again (default 0.2; 0: never)")
+    p.add_argument("--brake-release", type=float, metavar="S",
+                   help="the commands must flow this long before such brakes are released (default 0.1)")
     if duration:
         p.add_argument("--duration", type=float, help="simulation seconds to run (default: until stopped)")
 
@@ -121,8 +129,11 @@ def _limits(args: argparse.Namespace) -> dict[str, float | None]:
     out: dict[str, float | None] = {}
     if getattr(args, "set_filter", None) is not None:
         out["set_filter_per_step"] = args.set_filter
+    for flag, field in (("peer_timeout", "peer_timeout_s"), ("brake_release", "brake_release_s")):
+        if getattr(args, flag, None) is not None:
+            out[field] = getattr(args, flag)
     for flag, field in (("torque_rate_limit", "torque_rate_limit_nm_per_s"),
-                        ("velocity_limit_scale", "velocity_limit_scale")):
+                        ("velocity_limit_scale", "velocity_limit_scale"), ("cmd_timeout", "cmd_timeout_s")):
         value = getattr(args, flag, None)
         if value is not None:
             out[field] = None if value == 0 else value

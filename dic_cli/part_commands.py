@@ -66,7 +66,7 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
     return main(bus_options(args), cfg)
 
 
-RESTARTABLE = ("agent", "orchestrator", "plant")  # part name prefixes `dic up --restart` starts again
+RESTARTABLE = ("agent", "orchestrator", "plant", "router")  # part name prefixes `dic up --restart` starts again
 MAX_RESTARTS = 5  # per part and run: a part that keeps dying is a fault to look at, not to hide
 
 

@@ -86,8 +86,10 @@ class SystemConfig:
         cmd_timeout_s: A joint whose newest command is older than this [s] counts as lost: the plant
             holds its last command until then (libfranka stops after 20 lost packets at 1 kHz),
             then engages every joint's brake; None: never.
-        brake_release_s: A brake engaged for a lost command is released once every joint's commands
-            have come on time for this long [s].
+        brake_release_s: A brake engaged for a lost command (or a resumed plant) is released once
+            every joint has sent a command since and, for this long [s], none has gone without one
+            for longer than the command timeout (late commands do not hold the brakes: in real time
+            here a third of them may be late while the arm is well controlled).
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as bus.impairments.Rule dicts, applied in order.

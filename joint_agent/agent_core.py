@@ -280,14 +280,7 @@ class AgentCore:
                 self.dropped_peer_steps[j] += 1
                 if reason == "unseen":
                     self.unseen_peer_steps += 1
-        if sense.brake:
-            # The plant's brakes hold the arm and ignore commands: nothing may wind up meanwhile. The
-            # torque loop restarts from zero and the desired torque from what the brakes hold, so that
-            # at the release the rate limit moves it on from there.
-            self.braked_steps += 1
-            self.integral = 0.0
-            self.last_tau_cmd = sense.tau
-            return Command(k, sense.t, 0.0)
+        braked = sense.brake
         tau_cmd = impedance_torque(i, k_row, b_row, q_d, self.q, self.dq,
                                    row.decoupler, dq_d) + self.gravity(self.q)
         if self.has_limits:
@@ -297,6 +290,13 @@ class AgentCore:
         rate = self.cfg.torque_rate_limit_nm_per_s
         tau_cmd = rate_limited(tau_cmd, self.last_tau_cmd, None if rate is None else rate * self.cfg.dt)
         self.last_tau_cmd = tau_cmd
+        if braked:
+            # The plant's brakes hold the arm and ignore commands: nothing may wind up meanwhile. The
+            # torque loop's integral stays at zero and the command is the desired torque alone, so that
+            # the first commands applied after the release (computed before it was known) are sane.
+            self.braked_steps += 1
+            self.integral = 0.0
+            return Command(k, sense.t, max(-self.u_max, min(self.u_max, tau_cmd)))
         u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
                                        self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
         return Command(k, sense.t, u)

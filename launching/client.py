@@ -180,7 +180,11 @@ class SystemClient:
         self.pub_wrench.put(encode_wrench(Wrench((f[0], f[1], f[2]), (t[0], t[1], t[2]))))
 
     def set(self, **request: Any) -> dict[str, Any]:
-        """Send a `dic set` request; return the reply, raise DicError if it was refused."""
+        """Send a `dic set` request; return the reply, raise DicError if it was refused or nobody can answer."""
+        if not self.bus.alive(self.keys.alive("orchestrator"), timeout_s=2.0):
+            raise DicError(f"the orchestrator is not running (no liveliness token {self.keys.alive('orchestrator')}): "
+                           "the agents keep their last rows meanwhile; start it again (`dic orchestrator`; "
+                           "`dic up --restart` does it by itself) and repeat the request")
         replies = self.bus.query(self.keys.set_request, payload=encode_map(request), timeout_s=5.0)
         if not replies:
             raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running?")

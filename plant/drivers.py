@@ -80,29 +80,28 @@ def wait_for_agents(plant: PlantPart, timeout_s: float) -> None:
                     "are `dic agent --joint I` running?")
 
 
-def resume_if_running(plant: PlantPart, timeout_s: float = 1.0) -> int | None:
+def resume_if_running(plant: PlantPart, timeout_s: float = 3.0) -> int | None:
     """A plant started while agents are running (its predecessor died) goes on where they are.
 
-    Each agent that answers gives its newest sensed step and angle; the plant starts one step after
-    the newest, at those angles (the start posture for a joint that does not answer), at rest, with
-    every brake on until the commands come on time (PlantPart.resume). Returns the step resumed at,
-    or None on a fresh start (no agent has sensed anything yet).
+    Each agent is asked for its newest sensed step and angle, again until it answers, for up to
+    ``timeout_s`` (a new session learns of the others' queryables a moment after it connects, while
+    the agents reconnect to it; a liveliness query then can miss tokens that are there, so every
+    agent is asked); the plant starts one step after the newest, at those angles (the start posture
+    for a joint that does not answer), at rest, with every brake on until the commands flow
+    (PlantPart.resume). Returns the step resumed at, or None on a fresh start (no agent has sensed
+    anything yet). Call it once the agents are up (wait_for_agents).
     """
     newest: dict[int, tuple[int, float]] = {}
-    for i in range(plant.n):
-        for reply in plant.bus.query(plant.keys.stats(f"agent{i}"), timeout_s=timeout_s):
-            try:
-                snap = decode_map(reply.payload, "agent statistics")
-                k, q = snap.get("newest_step"), snap.get("newest_q")
-                if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < MAX_STEP \
-                        and isinstance(q, float) and math.isfinite(q):
-                    newest[i] = (k, q)
-                elif k is not None:
-                    plant.rejections.reject(reply.key, f"agent {i}'s newest step {k!r} and angle {q!r} are not a "
-                                                       "step and a finite angle")
-            except WireError as exc:
-                plant.rejections.reject_error(reply.key, exc)
+    asking = list(range(plant.n))
+    deadline = time.monotonic() + timeout_s
+    while asking and time.monotonic() < deadline:
+        asking = [i for i in asking if not _ask_newest(plant, i, newest)]
+        if asking:
+            time.sleep(0.05)
+    if asking:
+        log.warning("plant: agents %s are up but did not say where they are within %.0f s", asking, timeout_s)
     if not newest:
+        log.info("plant: a fresh start (no agent has sensed a step yet)")
         return None
     k = max(step for step, _ in newest.values()) + 1
     q = np.array(plant.cfg.start_posture, dtype=float)
@@ -112,6 +111,24 @@ def resume_if_running(plant: PlantPart, timeout_s: float = 1.0) -> int | None:
                 "angles %s", sorted(newest), k, np.round(q, 4).tolist())
     plant.resume(k, q)
     return k
+
+
+def _ask_newest(plant: PlantPart, i: int, newest: dict[int, tuple[int, float]]) -> bool:
+    """Ask agent i for its newest sensed step and angle; True once it has answered (whatever it said)."""
+    replies = plant.bus.query(plant.keys.stats(f"agent{i}"), timeout_s=0.5)
+    for reply in replies:
+        try:
+            snap = decode_map(reply.payload, "agent statistics")
+            k, q = snap.get("newest_step"), snap.get("newest_q")
+            if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < MAX_STEP \
+                    and isinstance(q, float) and math.isfinite(q):
+                newest[i] = (k, q)
+            elif k is not None:
+                plant.rejections.reject(reply.key, f"agent {i}'s newest step {k!r} and angle {q!r} are not a "
+                                                   "step and a finite angle")
+        except WireError as exc:
+            plant.rejections.reject_error(reply.key, exc)
+    return bool(replies)
 
 
 def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
@@ -160,6 +177,7 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
     period = plant.cfg.dt
     stats = LoopStats(period_s=period)
     plant.extra_stats.update(loop=stats, mode="realtime")
+    plant.hold_until_commanded()
     plant.publish_sensing()
     t0 = time.monotonic()
     k0 = plant.k  # 0, or the step a plant started again resumes at

@@ -68,7 +68,8 @@ class PlantPart:
         self.hold_u = np.zeros(self.n)  # actuator torque while stopped [N m]
         self.cmd_timeout = cfg.cmd_timeout_steps
         self.release_steps = cfg.brake_release_steps
-        self.on_time_streak = [0] * self.n  # consecutive steps integrated with a fresh command, per joint
+        self.heard_since_brake = [False] * self.n  # a fresh command integrated since the brakes engaged
+        self.steady_steps = 0  # consecutive steps with no joint's command older than the timeout
         self.lost_brake: dict[str, Any] | None = None  # why and since when the brakes hold a lost command
         self.braked_steps = 0
         # What the plant saw of the agents coming and going, and its brakes, with the monotonic time [s].
@@ -106,6 +107,15 @@ class PlantPart:
         """
         self.sim.resume(k, q)
         self._engage_lost_brake(k, list(range(self.n)), "resumed")
+
+    def hold_until_commanded(self) -> None:
+        """Start with the brakes on, released as after a lost command once every joint's commands flow.
+
+        For real time, where the plant never waits: agents that start late (a loaded machine) would
+        otherwise leave their joints without torque for the first steps.
+        """
+        if not self.braked:
+            self._engage_lost_brake(self.sim.k, list(range(self.n)), "start")
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
@@ -209,16 +219,17 @@ class PlantPart:
                     self.late_commands[i] += 1
                     self.late_streak[i] += 1
                     self.longest_late_streak[i] = max(self.longest_late_streak[i], self.late_streak[i])
-                    self.on_time_streak[i] = 0
                 else:
                     self.late_streak[i] = 0
-                    self.on_time_streak[i] += 1
+                    self.heard_since_brake[i] = True
+        limit = self.cmd_timeout if self.cmd_timeout is not None else self.release_steps
+        lost = [i for i in range(self.n) if self.late_streak[i] > limit]
+        self.steady_steps = 0 if lost else self.steady_steps + 1
         if self.safe_stop is None:
-            if self.lost_brake is None and self.cmd_timeout is not None:
-                lost = [i for i in range(self.n) if self.late_streak[i] > self.cmd_timeout]
-                if lost:
-                    self._engage_lost_brake(k, lost, "lost command")
-            elif self.lost_brake is not None and min(self.on_time_streak) >= self.release_steps:
+            if self.lost_brake is None and self.cmd_timeout is not None and lost:
+                self._engage_lost_brake(k, lost, "lost command")
+            elif self.lost_brake is not None and all(self.heard_since_brake) \
+                    and self.steady_steps >= self.release_steps:
                 self._release_lost_brake(k)
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
@@ -239,15 +250,20 @@ class PlantPart:
     def _engage_lost_brake(self, k: int, joints: list[int], reason: str) -> None:
         self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)
         self.lost_brake = {"reason": reason, "step": k, "joints": joints}
+        self.heard_since_brake = [False] * self.n
+        self.steady_steps = 0
         with self.count_lock:
             self.events.append({"event": "brake", "reason": reason, "step": k, "joints": joints,
                                 "monotonic_s": time.monotonic()})
-        if reason == "resumed":
-            log.warning("plant: resuming at step %d with every brake on, until every joint's commands come on "
-                        "time for %d steps", k, self.release_steps)
+        if reason == "start":
+            log.info("plant: starting with every brake on, until every joint's commands flow for %d steps",
+                     self.release_steps)
+        elif reason == "resumed":
+            log.warning("plant: resuming at step %d with every brake on, until every joint's commands flow "
+                        "for %d steps", k, self.release_steps)
         else:
             log.warning("plant: step %d: no command from joint(s) %s for %d steps: every brake is on, commands "
-                        "are not applied until every joint's come on time for %d steps", k, joints,
+                        "are not applied until every joint's flow again for %d steps", k, joints,
                         self.cmd_timeout, self.release_steps)
 
     def _release_lost_brake(self, k: int) -> None:
@@ -256,8 +272,8 @@ class PlantPart:
         held = k - self.lost_brake["step"]
         with self.count_lock:
             self.events.append({"event": "release", "step": k, "held_steps": held, "monotonic_s": time.monotonic()})
-        log.warning("plant: step %d: every joint's commands on time for %d steps: brakes released after %d steps",
-                    k, self.release_steps, held)
+        log.warning("plant: step %d: every joint's commands have flowed for %d steps: brakes released after %d "
+                    "steps", k, self.release_steps, held)
         self.lost_brake = None
 
     def save_record(self) -> None:

@@ -205,14 +205,14 @@ def test_a_vanished_token_drops_a_peer_at_once_until_it_sends_a_newer_sample():
 
 
 def test_while_the_plant_brakes_nothing_winds_up():
-    """Sensing flagged brake: no torque-loop integral builds up, and after the release the desired torque
-    starts from the torque the brakes held (then the rate limit moves it)."""
+    """Sensing flagged brake: no torque-loop integral builds up, and the command is the desired torque alone
+    (what the plant applies first after the release, before the agent hears of it)."""
     cfg, core = _core()
     core.offer_row(_row(cfg, 1, 0))
     for k in range(50):
         cmd = core.step(Sense(k, k * 1e-3, cfg.q0[0] + 0.3, 0.0, 2.0, brake=True))
-        assert cmd.u == 0.0
-    assert core.integral == 0.0 and core.last_tau_cmd == 2.0 and core.braked_steps == 50
+        assert cmd.u == core.last_tau_cmd
+    assert core.integral == 0.0 and core.braked_steps == 50
+    assert core.last_tau_cmd == pytest.approx(-10.0 * 0.3)  # the spring's pull, reached through the rate limit
     core.step(Sense(50, 0.05, cfg.q0[0] + 0.3, 0.0, 2.0))
-    rate = cfg.torque_rate_limit_nm_per_s * cfg.dt
-    assert abs(core.last_tau_cmd - 2.0) <= rate + 1e-12
+    assert core.integral != 0.0  # released: the torque loop runs again

@@ -137,8 +137,10 @@ def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
     cfg = resolve_config("planar3r")
     net = MemoryNetwork()
     plant = PlantPart(net.bus("plant"), cfg)
-    assert resume_if_running(plant) is None and plant.k == 0 and not plant.braked
+    assert resume_if_running(plant, timeout_s=0.3) is None and plant.k == 0 and not plant.braked
     fake = net.bus("fake")
+    for i in range(3):
+        fake.declare_token(plant.keys.alive(f"agent{i}"))  # only agents whose token is up are asked
     fake.serve(plant.keys.stats("agent0"), lambda key, _: [(key, encode_map({"newest_step": -5, "newest_q": 0.1}))])
     fake.serve(plant.keys.stats("agent1"), lambda key, _: [(key, encode_map({"newest_step": 9,
                                                                               "newest_q": math.nan}))])

@@ -71,7 +71,8 @@ def test_violation_names_the_fastest_joint_relative_to_its_limit():
     assert velocity_violation(0, np.array([0.1, 0.1]), np.array([1.0, 1.0])) is None
 
 
-@pytest.mark.parametrize("field", ["torque_rate_limit_nm_per_s", "velocity_limit_scale"])
+@pytest.mark.parametrize("field", ["torque_rate_limit_nm_per_s", "velocity_limit_scale", "peer_timeout_s",
+                                   "cmd_timeout_s", "brake_release_s"])
 def test_limits_must_be_positive(field):
     with pytest.raises(ConfigError, match=field):
         resolve_config("planar3r", **{field: -1.0})

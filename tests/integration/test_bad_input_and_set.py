@@ -81,3 +81,22 @@ def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system):
     k = _advance(client, 500)
     assert k >= stalled + 500
     assert client.stats("agent1")["gains_version"] is not None
+
+
+def test_set_without_an_orchestrator_says_so_at_once():
+    """Only a router and a client: `dic set` names the missing orchestrator instead of timing out."""
+    from bus.zenoh_bus import BusOptions, open_session
+    from dic_common.errors import DicError
+    from launching.client import SystemClient
+    from launching.launcher import free_tcp_endpoint
+
+    endpoint = free_tcp_endpoint()
+    router = open_session(BusOptions(connect=(), listen=(endpoint,), mode="router"))
+    try:
+        with SystemClient(BusOptions(connect=(endpoint,)), "arm") as client:
+            start = time.monotonic()
+            with pytest.raises(DicError, match="the orchestrator is not running"):
+                client.set(decoupler=False)
+            assert time.monotonic() - start < 4.0
+    finally:
+        router.close()

@@ -35,15 +35,32 @@ def _tip(pairs):
     return np.array([p[1].pos for p in pairs])
 
 
-def test_an_agent_and_then_the_plant_killed_in_real_time_come_back_and_the_arm_stays_put(tmp_path):
+def _up(tmp_path, duration, *extra):
     endpoint = free_tcp_endpoint()
-    stats_path = tmp_path / "stats.json"
-    log = open(tmp_path / "up.log", "w")
+    log = open(tmp_path / "up.log", "w")  # to a file, not a pipe: every part writes there
     proc = subprocess.Popen([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--mode", "realtime",
-                             "--duration", "16", "--listen", endpoint, "--stats-json", str(stats_path), "--restart"],
+                             "--duration", str(duration), "--listen", endpoint, "--stats-json",
+                             str(tmp_path / "stats.json"), "--restart", *extra],
                             stdout=log, stderr=subprocess.STDOUT, text=True)
+    wait_for_tcp(endpoint, timeout_s=30.0)
+    return proc, endpoint
+
+
+def _finish(proc, tmp_path):
     try:
-        wait_for_tcp(endpoint, timeout_s=30.0)
+        proc.wait(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=60)
+    out = (tmp_path / "up.log").read_text()
+    assert proc.returncode == 0, out[-3000:]
+    return out, json.loads((tmp_path / "stats.json").read_text())
+
+
+def test_an_agent_the_plant_and_the_router_killed_in_real_time_come_back_and_the_arm_stays_put(tmp_path):
+    proc, endpoint = _up(tmp_path, 20)
+    try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
             client.wait_pair(2000, 60.0)
             before = _tip(client.pairs_since(1500)).mean(axis=0)
@@ -54,15 +71,12 @@ def test_an_agent_and_then_the_plant_killed_in_real_time_come_back_and_the_arm_s
             k_plant = client.pairs[-1][0].k
             client.wait_pair(k_plant + 2500, 60.0)
             pairs = client.pairs_since(k_agent)
-        proc.wait(timeout=120)
+            rows_before = client.stats("orchestrator")["distributions"]
+            k_router = client.pairs[-1][0].k
+            subprocess.run(["pkill", "-9", "-f", f"router --listen {endpoint}"], check=True)
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=60)
-    out = (tmp_path / "up.log").read_text()
-    assert proc.returncode == 0, out[-3000:]
-    stats = json.loads(stats_path.read_text())
-    assert stats["up"]["restarts"] == {"agent1": 1, "plant": 1}
+        out, stats = _finish(proc, tmp_path)
+    assert stats["up"]["restarts"] == {"agent1": 1, "plant": 1, "router": 1}
 
     tips = _tip(pairs)
     assert np.isfinite(tips).all()
@@ -87,9 +101,42 @@ def test_an_agent_and_then_the_plant_killed_in_real_time_come_back_and_the_arm_s
     # the plant restarted resumed the arm's step count, braked, and released once the commands came
     plant = stats["plant"]
     assert plant["resumed_at"] > k_plant
-    assert plant["steps"] == 16000 and plant["safe_stop"] is None and plant["lost_brake"] is None
-    brakes = [e["event"] for e in plant["events"] if e["event"] in ("brake", "release")]
-    assert brakes[:2] == ["brake", "release"]
+    assert plant["steps"] == 20000 and plant["safe_stop"] is None and plant["lost_brake"] is None
+    brakes = [(e["event"], e.get("reason")) for e in plant["events"] if e["event"] in ("brake", "release")]
+    assert brakes == [("brake", "resumed"), ("release", None)]  # a router lost does not stop direct links
     assert "brakes released" in out
     # the first plant braked the lost agent's joint after the command timeout
     assert "no command from joint(s) [1]" in out
+    # the orchestrator (a client of the router) reconnected: its rows reached the agents after the router's death
+    assert stats["agent0"]["gains_version"] == stats["orchestrator"]["distributions"]
+    # rows every 100 steps (10 Hz): of those due after the router's death, most came (the new router's
+    # start takes 1.5 to 2 s here; without reconnection none would)
+    due = (20000 - k_router) / 100
+    assert stats["orchestrator"]["distributions"] - rows_before > due / 2, (k_router, rows_before)
+
+
+def test_with_every_link_through_the_router_a_lost_router_brakes_the_arm_until_it_is_back(tmp_path):
+    proc, endpoint = _up(tmp_path, 10, "--via-router")
+    try:
+        with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
+            client.wait_pair(2000, 60.0)
+            before = _tip(client.pairs_since(1500)).mean(axis=0)
+            killed = time.monotonic()
+            subprocess.run(["pkill", "-9", "-f", f"router --listen {endpoint}"], check=True)
+            client.wait_pair(client.pairs[-1][0].k + 3000, 60.0)  # reconnected to the new router
+            after = _tip(client.pairs[-200:]).mean(axis=0)
+    finally:
+        out, stats = _finish(proc, tmp_path)
+    assert stats["up"]["restarts"] == {"router": 1}
+    plant = stats["plant"]
+    brakes = [e for e in plant["events"] if e["event"] in ("brake", "release")]
+    # braked at the start until every agent commands, then for the router
+    assert [(e["event"], e.get("reason")) for e in brakes] == [("brake", "start"), ("release", None),
+                                                                ("brake", "lost command"), ("release", None)]
+    assert plant["lost_brake"] is None and plant["safe_stop"] is None
+    brakes = brakes[2:]
+    assert brakes[0]["joints"]  # the first joint(s) whose commands stopped: all of them, soon after
+    moved = np.linalg.norm(after - before)
+    print(f"\nrouter killed: brakes on {(brakes[0]['monotonic_s'] - killed) * 1e3:.0f} ms later, off "
+          f"{(brakes[1]['monotonic_s'] - killed) * 1e3:.0f} ms later; the tip {moved * 1e3:.3f} mm from where it was")
+    assert moved < 0.5e-3
