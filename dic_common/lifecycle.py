@@ -43,11 +43,11 @@ def fetch_config(bus: Bus, keys: Keys, timeout_s: float, part: str) -> SystemCon
     while True:
         replies = bus.query(keys.config, timeout_s=0.5)
         if replies:
-            payload = replies[0].payload
             try:
-                return SystemConfig.from_dict(decode_map(payload, "config"))
-            except (ConfigError, WireError) as exc:
+                served = decode_map(replies[0].payload, "config")
+            except WireError as exc:
                 raise ConfigError(f"{part}: the orchestrator's configuration is invalid: {exc}") from exc
+            return check_served_config(served, part)
         now = time.monotonic()
         if now > deadline:
             raise BusTimeout(
@@ -58,6 +58,32 @@ def fetch_config(bus: Bus, keys: Keys, timeout_s: float, part: str) -> SystemCon
             log.info("%s: waiting for the orchestrator on %s", part, keys.config)
             next_note = now + 5.0
         time.sleep(0.1)
+
+
+def check_served_config(served: dict[str, Any], part: str) -> SystemConfig:
+    """The configuration an orchestrator serves, once its protocol version and model hash match this part's.
+
+    Raises ConfigError naming both versions, or both hashes and this host's model file: parts on
+    separate hosts must run the same protocol on the same arm.
+    """
+    from dic_common.robots import get_robot, model_sha256
+    from dic_common.wire import PROTOCOL_VERSION
+
+    served = dict(served)
+    protocol, theirs = served.pop("protocol", None), served.pop("model_sha256", None)
+    if protocol != PROTOCOL_VERSION:
+        raise ConfigError(f"{part}: the orchestrator speaks protocol version {protocol!r}, this {part} version "
+                          f"{PROTOCOL_VERSION}: run the same version of dic on every host")
+    try:
+        cfg = SystemConfig.from_dict(served)
+    except ConfigError as exc:
+        raise ConfigError(f"{part}: the orchestrator's configuration is invalid: {exc}") from exc
+    spec = get_robot(cfg.robot)
+    ours = model_sha256(spec)
+    if theirs != ours:
+        raise ConfigError(f"{part}: the orchestrator's model of {cfg.robot} has SHA-256 {theirs!r}, this host's "
+                          f"{spec.model_path} {ours!r}: every host must have the same model file")
+    return cfg
 
 
 class Watchdog:

@@ -201,3 +201,13 @@ def joint_limits(spec: RobotSpec) -> tuple[tuple[float, float] | None, ...]:
             raise ModelError(f"{spec.model_path}: joint {j.get('name')} has range {text}, low not below high")
         out.append((lo, hi))
     return tuple(out)
+
+
+def model_sha256(spec: RobotSpec) -> str:
+    """SHA-256 of the robot's model file, hex: parts on other hosts check they simulate and control the same arm."""
+    import hashlib
+
+    try:
+        return hashlib.sha256(spec.model_path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise ModelError(f"cannot read the model file {spec.model_path}: {exc}") from None

@@ -20,8 +20,8 @@ from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.keys import Keys
 from dic_common.rejections import Rejections
-from dic_common.robots import get_robot
-from dic_common.wire import GainRow, decode_angle, decode_set_request, encode_gains, encode_map
+from dic_common.robots import get_robot, model_sha256
+from dic_common.wire import PROTOCOL_VERSION, GainRow, decode_angle, decode_set_request, encode_gains, encode_map
 from orchestrator.gain_schedule import Desired, gain_rows
 
 log = logging.getLogger("dic.orchestrator")
@@ -42,6 +42,10 @@ class Orchestrator:
         self.samples: dict[int, dict[int, float]] = {}
         self.version = 1
         self.set_count = 0  # dic set requests accepted; rows carry it so that agents smooth the change
+        # What a part fetches at start: the configuration, the protocol version and the model's hash,
+        # so that a part of another version, or with another model file, refuses to join.
+        self.served_config = encode_map({**cfg.to_dict(), "protocol": PROTOCOL_VERSION,
+                                         "model_sha256": model_sha256(self.spec)})
         self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt)
         # The row in force may be the one before the newest (which applies in the future):
         # a restarted agent is given both.
@@ -74,7 +78,7 @@ class Orchestrator:
     # --- queryables (transport threads: never block) -------------------------------------
 
     def _on_config(self, key: str, payload: bytes) -> list[tuple[str, bytes]]:
-        return [(self.keys.config, encode_map(self.cfg.to_dict()))]
+        return [(self.keys.config, self.served_config)]
 
     def _on_gains_query(self, key: str, payload: bytes) -> list[tuple[str, bytes]]:
         with self.lock:

@@ -1,0 +1,55 @@
+"""A part joins only an orchestrator of its own protocol version and model file (parts on separate hosts)."""
+
+import pytest
+
+from dic_common.errors import ConfigError
+from dic_common.lifecycle import check_served_config
+from dic_common.robots import get_robot, model_sha256
+from dic_common.wire import PROTOCOL_VERSION, decode_map
+from orchestrator.resolve import resolve_config
+
+
+def _served(**change):
+    cfg = resolve_config("planar3r")
+    return {**cfg.to_dict(), "protocol": PROTOCOL_VERSION, "model_sha256": model_sha256(get_robot("planar3r")),
+            **change}
+
+
+def test_the_served_configuration_of_the_same_version_and_model_is_taken():
+    assert check_served_config(_served(), "agent0") == resolve_config("planar3r")
+
+
+def test_the_orchestrator_serves_its_version_and_model_hash():
+    from bus.memory_bus import MemoryNetwork
+    from dic_common.keys import Keys
+    from orchestrator.orchestrator_part import Orchestrator
+
+    net = MemoryNetwork()
+    Orchestrator(net.bus("orchestrator"), resolve_config("planar3r"))
+    served = decode_map(net.bus("x").query(Keys("arm").config)[0].payload, "config")
+    assert served["protocol"] == PROTOCOL_VERSION
+    assert served["model_sha256"] == model_sha256(get_robot("planar3r")) and len(served["model_sha256"]) == 64
+
+
+@pytest.mark.parametrize("change, reason", [
+    ({"protocol": 4}, f"protocol version 4, this agent0 version {PROTOCOL_VERSION}"),
+    ({"protocol": None}, "protocol version None"),
+    ({"model_sha256": "ab" * 32}, "has SHA-256 'abab"),
+])
+def test_another_version_or_model_is_refused_naming_both(change, reason):
+    with pytest.raises(ConfigError, match=reason) as exc:
+        check_served_config(_served(**change), "agent0")
+    if "model_sha256" in change:
+        ours = model_sha256(get_robot("planar3r"))
+        assert ours in str(exc.value) and "planar3r.xml" in str(exc.value)
+
+
+def test_the_hash_is_of_the_file_bytes(tmp_path):
+    import dataclasses
+    import hashlib
+
+    spec = get_robot("planar3r")
+    copy = tmp_path / "planar3r.xml"
+    copy.write_bytes(spec.model_path.read_bytes() + b"<!-- edited -->")
+    edited = dataclasses.replace(spec, model_path=copy)
+    assert model_sha256(edited) == hashlib.sha256(copy.read_bytes()).hexdigest() != model_sha256(spec)
