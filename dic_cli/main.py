@@ -13,6 +13,7 @@ from dic_cli.experiment_commands import cmd_bench, cmd_experiment, cmd_optimize_
 from dic_cli.options import add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dic_cli.part_commands import (
     cmd_agent,
+    cmd_certs,
     cmd_orchestrator,
     cmd_plant,
     cmd_robots,
@@ -52,8 +53,23 @@ def build_parser() -> argparse.ArgumentParser:
                         "would (at most 5 times each; a new plant resumes where the agents are, braked until "
                         "their commands come); without it, or when the router dies, everything stops and the "
                         "part that died is named")
+    p.add_argument("--secure", action="store_true",
+                   help="the secure profile: TLS with mutual authentication, a user and password per part, "
+                        "and the router's access rules (only agent i may command joint i...); every link goes "
+                        "through the router. Uses --certs DIR, made there first if it is not")
+    p.add_argument("--certs", type=Path, default=Path("dic-certs"), metavar="DIR",
+                   help="the secure profile's folder (`dic certs --out DIR`; default ./dic-certs)")
     add_scheduling(p, up=True)
     p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("certs", help="make the secure profile: a CA, a certificate, password and Zenoh "
+                                     "configuration per role, and the router's access rules")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR")
+    p.add_argument("--host", action="append", metavar="NAME_OR_IP",
+                   help="a host name or address the parts are reached at (repeatable; default 127.0.0.1 and "
+                        "localhost); every certificate is valid for all of them")
+    p.add_argument("--force", action="store_true", help="replace a profile already in DIR")
+    p.set_defaults(func=cmd_certs)
 
     p = sub.add_parser("router", help="run a Zenoh router")
     p.add_argument("--listen", action="append", metavar="ENDPOINT")

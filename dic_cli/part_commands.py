@@ -6,6 +6,7 @@ import argparse
 import json
 import logging
 import time
+from pathlib import Path
 from typing import Any
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
@@ -78,17 +79,26 @@ def cmd_up(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
+    secure = _secure_profile(args)
     install_signal_handlers()
     system = launch(cfg, endpoint, record=args.record, direct=not args.via_router, rt_priority=args.rt_priority,
-                    cpus=args.cpus)
+                    cpus=args.cpus, secure=secure)
+    endpoint = system.endpoint
     log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
              f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
+    if secure is None:
+        log.warning("up: INSECURE profile: any program on this bus can move a joint (fine on a laptop); "
+                    "`dic up --secure` for TLS, a password per part and the router's access rules")
+    else:
+        log.info("up: secure profile from %s; tools connect with --connect %s --zenoh-config %s", secure,
+                 endpoint, (secure / "operator.json5").resolve())
     interrupted = False
     client: SystemClient | None = None
     restarts: dict[str, int] = {}
     deaths: list[dict[str, Any]] = []
     try:
-        client = SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0))
+        operator = None if secure is None else secure / "operator.json5"
+        client = SystemClient(BusOptions(connect=(endpoint,), config_file=operator), cfg.arm, len(cfg.q0))
         while True:
             time.sleep(0.2)
             exited = system.exited()
@@ -133,6 +143,30 @@ def cmd_up(args: argparse.Namespace) -> int:
         log.error("parts failed: %s", bad)
         return 1
     log.info("down: %s", "duration reached" if finished else "stopped")
+    return 0
+
+
+def _secure_profile(args: argparse.Namespace) -> Path | None:
+    """The secure profile's folder for `dic up --secure` (made there if it holds none), or None."""
+    if not args.secure:
+        return None
+    if not (args.certs / "ca.pem").exists():
+        from security.profile import make_profile
+
+        make_profile(args.certs)
+        log.info("up: made the secure profile in %s (`dic certs`)", args.certs)
+    return Path(args.certs)
+
+
+def cmd_certs(args: argparse.Namespace) -> int:
+    from security.certificates import DEFAULT_HOSTS
+    from security.profile import make_profile
+
+    made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force)
+    print(f"secure profile in {args.out}: a CA, and for each of {len(made)} roles ({', '.join(made)}) a "
+          f"certificate, a password and a Zenoh configuration; the router's (router.json5) has the access rules.\n"
+          f"Start each part with --zenoh-config {args.out}/<role>.json5 and tls/ endpoints, or `dic up --secure "
+          f"--certs {args.out}`. Keep ca.key and users.txt with the router.")
     return 0
 
 

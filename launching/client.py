@@ -187,7 +187,8 @@ class SystemClient:
                            "`dic up --restart` does it by itself) and repeat the request")
         replies = self.bus.query(self.keys.set_request, payload=encode_map(request), timeout_s=5.0)
         if not replies:
-            raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running?")
+            raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running? (Under "
+                             "the secure profile only the operator role may ask: --zenoh-config DIR/operator.json5)")
         reply = decode_map(replies[0].payload, "set reply")
         if not reply.get("ok"):
             raise DicError(f"the orchestrator refused the change: {reply.get('error')}")

@@ -116,8 +116,14 @@ def describe_exit(code: int) -> str:
 
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
            start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
-           cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None) -> System:
+           cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None,
+           secure: Path | None = None) -> System:
     """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
+
+    With ``secure`` (a folder made by `dic certs`) every part reaches the router over TLS with its
+    own certificate, user name and password (``--zenoh-config DIR/<role>.json5``), the router
+    enforcing the access rules; every link then goes through the router (``direct`` is ignored:
+    the rules are enforced there, not on direct links between peers).
 
     With ``direct`` the plant and the agents are Zenoh peers in a full mesh:
     each listens on a loopback port of its own and connects to those started
@@ -134,15 +140,29 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     system = System(endpoint, log_file=out, env=env)
     spawn = system.spawn
 
+    def zenoh_config(role: str) -> list[str]:
+        if secure is None:
+            return []
+        from security.profile import config_file
+
+        return ["--zenoh-config", str(config_file(secure, role).resolve())]
+
+    if secure is not None:
+        from security.profile import tls_endpoint
+
+        endpoint = system.endpoint = tls_endpoint(endpoint)
+        direct = False
     try:
         if start_router:
-            spawn("router", _dic("router", "--listen", endpoint))
+            spawn("router", _dic("router", "--listen", endpoint, *zenoh_config("router")))
             wait_for_tcp(endpoint, timeout_s=15.0)
         common = ["--connect", endpoint, "--arm", cfg.arm]
-        spawn("orchestrator", _dic("orchestrator", *common, "--config-json", json.dumps(cfg.to_dict())))
-        plant_args = ["plant", *common] + (["--record", str(record)] if record is not None else [])
+        spawn("orchestrator", _dic("orchestrator", *common, *zenoh_config("orchestrator"), "--config-json",
+                                   json.dumps(cfg.to_dict())))
+        plant_args = ["plant", *common, *zenoh_config("plant")] + (["--record", str(record)] if record is not None
+                                                                   else [])
         n = len(cfg.q0)
-        agent_args: list[list[str]] = [list(common) for _ in range(n)]
+        agent_args: list[list[str]] = [[*common, *zenoh_config(f"agent{i}")] for i in range(n)]
         if direct:
             # Zenoh peers relay nothing for other peers, and the router does not relay between
             # peers: the plant and the agents form a full mesh of direct links.

@@ -1,0 +1,137 @@
+"""The secure profile on a real router: TLS with mutual authentication, a password per role, access rules.
+
+A client without credentials cannot connect; an authenticated client without the role cannot command
+a joint, send gain rows, push the arm or change its impedance (the arm does not move); the operator
+can. The attack is the one that moved the tip by 142 mm in 5 s on the insecure profile: answer every
+sensing of joint 0 with 40 N m.
+"""
+
+import time
+
+import numpy as np
+import pytest
+
+from bus.zenoh_bus import BusOptions, ZenohBus
+from dic_common.errors import BusTimeout
+from dic_common.keys import Keys
+from dic_common.wire import Command, decode_sense, encode_command
+from launching.client import SystemClient
+from launching.launcher import free_tcp_endpoint, launch
+from orchestrator.resolve import resolve_config
+from security.profile import make_profile
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def secure_system(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("secure")
+    certs = tmp / "certs"
+    make_profile(certs)
+    cfg = resolve_config("planar3r")
+    system = launch(cfg, free_tcp_endpoint(), log_path=tmp / "system.log", secure=certs)
+    try:
+        with SystemClient(BusOptions(connect=(system.endpoint,), config_file=certs / "viewer.json5"), cfg.arm,
+                          3) as watcher:
+            watcher.wait_pair(50, 60.0)  # every part is up, through TLS and the access rules
+            yield cfg, system, certs, watcher
+    finally:
+        codes = system.stop()
+        print((tmp / "system.log").read_text()[-3000:])
+        assert all(c == 0 for c in codes.values()), codes
+
+
+def _as(certs, role, endpoint):
+    return BusOptions(connect=(endpoint,), config_file=certs / f"{role}.json5")
+
+
+def _tip_after(watcher, steps):
+    """The tip's position [m] once the arm has gone ``steps`` further."""
+    k = watcher.wait_pair(0, 30.0)[0].k
+    return np.array(watcher.wait_pair(k + steps, 60.0)[1].pos)
+
+
+def _attack_joint0(bus_opts, keys, seconds):
+    """Answer every sensing of joint 0 with 40 N m for ``seconds`` (wall); return how many were sent."""
+    bus = ZenohBus.open(bus_opts, "attacker")
+    pub = bus.publisher(keys.cmd(0))
+    sent = 0
+
+    def on_sense(msg):
+        nonlocal sent
+        s = decode_sense(msg.payload)
+        pub.put(encode_command(Command(s.k, s.t, 40.0)), stamp=s.k)
+        sent += 1
+
+    bus.subscribe(keys.sense(0), on_sense)
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        bus.wait(0.1)
+    bus.close()
+    return sent
+
+
+def test_a_client_without_credentials_cannot_connect(secure_system):
+    cfg, system, certs, _ = secure_system
+    with pytest.raises(ConnectionError, match="cannot open a Zenoh client session"):
+        ZenohBus.open(BusOptions(connect=(system.endpoint,)), "stranger")
+    plain = system.endpoint.replace("tls/", "tcp/")  # the router listens on TLS only
+    with pytest.raises(ConnectionError):
+        ZenohBus.open(BusOptions(connect=(plain,), config_file=certs / "operator.json5"), "plain")
+
+
+@pytest.mark.parametrize("role", ["viewer", "agent1"])
+def test_a_role_without_the_right_cannot_move_joint_0(secure_system, role):
+    """The viewer, and agent 1 (a real role, but not joint 0's), answer joint 0's sensing: not delivered."""
+    cfg, system, certs, watcher = secure_system
+    keys = Keys(cfg.arm)
+    before = _tip_after(watcher, 10)
+    sent = _attack_joint0(_as(certs, role, system.endpoint), keys, 2.0)
+    after = _tip_after(watcher, 10)
+    assert sent > 100  # it did read the sensing (read-only is allowed) and did answer
+    assert np.linalg.norm(after - before) < 0.5e-3, f"the tip moved {np.linalg.norm(after - before) * 1e3:.2f} mm"
+    with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm) as operator:
+        plant = operator.stats("plant")
+    assert keys.cmd(0) not in plant["rejected"]  # never reached the plant at all
+
+
+def test_only_the_operator_pushes_the_arm_and_changes_its_impedance(secure_system):
+    cfg, system, certs, watcher = secure_system
+    with SystemClient(_as(certs, "viewer", system.endpoint), cfg.arm, 3) as viewer:
+        start = _tip_after(watcher, 10)
+        viewer.set_wrench([10.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        assert np.linalg.norm(_tip_after(watcher, 1500) - start) < 0.5e-3
+        with pytest.raises(BusTimeout, match="only the operator role may ask"):
+            viewer.set(decoupler=False)
+        bus = ZenohBus.open(_as(certs, "viewer", system.endpoint), "forger")  # a gain row of its own
+        bus.publisher(Keys(cfg.arm).gains(0)).put(b"\x93\x05\x01\x02", stamp=0)
+        bus.close()
+    with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm, 3) as operator:
+        assert "gains" not in str(operator.stats("agent0")["rejected"])  # the forged row never reached agent 0
+        assert operator.stats("orchestrator")["set_count"] == 0
+        operator.set_wrench([10.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        pushed = _tip_after(watcher, 1500)
+        assert (pushed - start)[0] == pytest.approx(10.0 / cfg.stiffness[0], rel=0.1)  # 25 mm at 400 N/m
+        operator.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        reply = operator.set(decoupler=True)
+        assert reply["ok"] and operator.stats("orchestrator")["set_count"] == 1
+
+
+def test_the_insecure_default_says_so(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--duration", "0.05",
+                          "--listen", free_tcp_endpoint()], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "INSECURE profile: any program on this bus can move a joint" in res.stderr
+
+
+def test_the_attack_does_move_the_arm_with_joint_0s_own_credentials(secure_system):
+    """The control: the same attacker holding agent 0's certificate and password is let through."""
+    cfg, system, certs, watcher = secure_system
+    before = _tip_after(watcher, 10)
+    sent = _attack_joint0(_as(certs, "agent0", system.endpoint), Keys(cfg.arm), 2.0)
+    moved = np.linalg.norm(_tip_after(watcher, 10) - before)
+    print(f"\nwith agent 0's credentials: {sent} commands of 40 N m, the tip moved {moved * 1e3:.1f} mm")
+    assert moved > 5e-3

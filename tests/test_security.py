@@ -1,0 +1,89 @@
+"""The secure profile's files: certificates, passwords, access rules, each role's Zenoh configuration."""
+
+import ipaddress
+import json
+import stat
+import subprocess
+import sys
+
+import pytest
+import zenoh
+from cryptography import x509
+from cryptography.x509.oid import NameOID
+
+from dic_common.errors import DicError
+from security.access_rules import access_control
+from security.profile import MAX_JOINTS, make_profile, tls_endpoint
+
+
+@pytest.fixture(scope="module")
+def profile(tmp_path_factory):
+    out = tmp_path_factory.mktemp("certs")
+    make_profile(out, hosts=("127.0.0.1", "localhost", "10.0.0.5", "arm-host"))
+    return out
+
+
+def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(profile):
+    ca = x509.load_pem_x509_certificate((profile / "ca.pem").read_bytes())
+    for role in ("router", "orchestrator", "plant", "agent0", f"agent{MAX_JOINTS - 1}", "operator", "viewer"):
+        cert = x509.load_pem_x509_certificate((profile / f"{role}.pem").read_bytes())
+        assert cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)[0].value == role
+        assert cert.issuer == ca.subject
+        cert.verify_directly_issued_by(ca)
+        san = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
+        assert san.get_values_for_type(x509.IPAddress) == [ipaddress.ip_address("127.0.0.1"),
+                                                           ipaddress.ip_address("10.0.0.5")]
+        assert san.get_values_for_type(x509.DNSName) == ["localhost", "arm-host"]
+        assert stat.S_IMODE((profile / f"{role}.key").stat().st_mode) == 0o600
+
+
+def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
+    users = dict(line.split(":", 1) for line in (profile / "users.txt").read_text().splitlines())
+    assert "router" not in users and len(set(users.values())) == len(users) >= MAX_JOINTS + 4
+    assert stat.S_IMODE((profile / "users.txt").stat().st_mode) == 0o600
+    agent3 = json.loads((profile / "agent3.json5").read_text())
+    assert agent3["transport"]["auth"]["usrpwd"] == {"user": "agent3", "password": users["agent3"]}
+    assert "access_control" not in agent3
+    router = json.loads((profile / "router.json5").read_text())
+    assert router["transport"]["auth"]["usrpwd"]["dictionary_file"].endswith("users.txt")
+    for role in ("router", "agent3", "operator"):
+        zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
+
+
+def test_each_key_has_its_writers_only():
+    acl = access_control(3)
+    rules = {r["id"]: r for r in acl["rules"]}
+    policies = {p["id"]: p for p in acl["policies"]}
+    assert acl["default_permission"] == "deny"
+
+    def puts(role):
+        return sorted(k for rid in policies.get(role, {"rules": []})["rules"] for k in rules[rid]["key_exprs"]
+                      if "put" in rules[rid]["messages"])
+
+    assert puts("agent1") == ["dic/*/joint/1/angle", "dic/*/joint/1/cmd", "dic/*/stats/agent1/final"]
+    assert puts("operator") == ["dic/*/plant/wrench"]
+    assert "dic/*/joint/*/gains" in puts("orchestrator") and "dic/*/joint/*/sense" in puts("plant")
+    assert "viewer" not in policies  # read only: the common rules
+    everyone = [rules[r] for r in policies["everyone"]["rules"]]
+    assert all("put" not in r["messages"] or r["flows"] == ["egress"] for r in everyone)
+    ask = rules["ask"]["key_exprs"]
+    assert "dic/*/orchestrator/set" not in ask and rules["operator-query"]["key_exprs"] == ["dic/*/orchestrator/set"]
+
+
+def test_dic_certs_makes_a_profile_and_refuses_to_overwrite_one(tmp_path):
+    out = tmp_path / "c"
+    cmd = [sys.executable, "-m", "dic_cli.main", "certs", "--out", str(out)]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert first.returncode == 0 and "operator" in first.stdout, first.stderr
+    ca = (out / "ca.pem").read_bytes()
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and "already holds a secure profile" in again.stderr
+    assert (out / "ca.pem").read_bytes() == ca
+    forced = subprocess.run([*cmd, "--force"], capture_output=True, text=True, timeout=60)
+    assert forced.returncode == 0 and (out / "ca.pem").read_bytes() != ca
+
+
+def test_the_secure_profile_speaks_tls_only():
+    assert tls_endpoint("tcp/127.0.0.1:7447") == "tls/127.0.0.1:7447" == tls_endpoint("tls/127.0.0.1:7447")
+    with pytest.raises(DicError, match="tcp/HOST:PORT or tls/HOST:PORT"):
+        tls_endpoint("udp/127.0.0.1:7447")
