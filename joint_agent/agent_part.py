@@ -102,6 +102,11 @@ class AgentPart:
                 log.info("agent %d: a plant is back: following it", self.joint)
             self.plant_alive = alive
             self.events.append({"event": "plant_token", "alive": alive, "monotonic_s": now})
+        elif key == self.keys.alive("orchestrator"):
+            if not alive:
+                log.warning("agent %d: the orchestrator is lost: the rows in force are kept until one is back",
+                            self.joint)
+            self.events.append({"event": "orchestrator_token", "alive": alive, "monotonic_s": now})
 
     def _report_peer_events(self) -> None:
         """Log and keep the peer transitions of the step just computed."""

@@ -58,33 +58,63 @@ def _finish(proc, tmp_path):
     return out, json.loads((tmp_path / "stats.json").read_text())
 
 
-def test_an_agent_the_plant_and_the_router_killed_in_real_time_come_back_and_the_arm_stays_put(tmp_path):
-    proc, endpoint = _up(tmp_path, 20)
+def _rejoined(client, part, after_k):
+    """The step a restarted agent joined at, once it has (its statistics say so)."""
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        try:
+            joined = client.stats(part, timeout_s=0.5).get("joined_at")
+        except Exception:  # not back yet
+            joined = None
+        if joined is not None and joined > after_k:
+            return joined
+        time.sleep(0.1)
+    raise AssertionError(f"{part} did not rejoin")
+
+
+def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_stiffness(tmp_path):
+    """SIGKILL agent 1, the plant, the orchestrator and the router in turn, each restarted by `dic up --restart`."""
+    proc, endpoint = _up(tmp_path, 26)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
             client.wait_pair(2000, 60.0)
             before = _tip(client.pairs_since(1500)).mean(axis=0)
             killed_agent = _kill(endpoint, "agent --joint 1")
             k_agent = client.pairs[-1][0].k
-            client.wait_pair(k_agent + 5000, 60.0)  # back, and 2 s more at least
+            rejoin = _rejoined(client, "agent1", k_agent)
+            client.wait_pair(rejoin + 2000, 60.0)  # 2 s after the rejoin: back, at the commanded stiffness
+            fault_agent = client.pairs_since(k_agent)
+            client.set_wrench([5.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+            k_push = client.pairs[-1][0].k
+            client.wait_pair(k_push + 1500, 60.0)
+            pushed = _tip(client.pairs_since(k_push + 1000)).mean(axis=0)
+            client.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+            client.wait_pair(client.pairs[-1][0].k + 1500, 60.0)
             killed_plant = _kill(endpoint, "plant")
             k_plant = client.pairs[-1][0].k
             client.wait_pair(k_plant + 2500, 60.0)
-            pairs = client.pairs_since(k_agent)
+            killed_orchestrator = _kill(endpoint, "orchestrator")
+            k_orchestrator = client.pairs[-1][0].k
+            client.wait_pair(k_orchestrator + 2500, 60.0)
+            fault_others = client.pairs_since(k_plant)
             rows_before = client.stats("orchestrator")["distributions"]
             k_router = client.pairs[-1][0].k
             subprocess.run(["pkill", "-9", "-f", f"router --listen {endpoint}"], check=True)
     finally:
         out, stats = _finish(proc, tmp_path)
-    assert stats["up"]["restarts"] == {"agent1": 1, "plant": 1, "router": 1}
+    assert stats["up"]["restarts"] == {"agent1": 1, "plant": 1, "orchestrator": 1, "router": 1}
 
-    tips = _tip(pairs)
+    tips = np.concatenate([_tip(fault_agent), _tip(fault_others)])
     assert np.isfinite(tips).all()
     excursion = float(np.max(np.linalg.norm(tips - before, axis=1)))
-    end = float(np.linalg.norm(tips[-50:].mean(axis=0) - before))
-    print(f"\ntip excursion {excursion * 1e3:.3f} mm over both faults; {end * 1e3:.3f} mm off at the end")
+    back = float(np.linalg.norm(_tip(fault_agent[-50:]).mean(axis=0) - before))
+    end = float(np.linalg.norm(_tip(fault_others[-50:]).mean(axis=0) - before))
+    stiffness = 5.0 / (pushed - before)[0]
+    print(f"\ntip excursion {excursion * 1e3:.3f} mm over the faults; {back * 1e3:.3f} mm off 2 s after agent 1 "
+          f"rejoined, then a stiffness in x of {stiffness:.0f} N/m (commanded 400); {end * 1e3:.3f} mm off at the end")
     assert excursion < EXCURSION_BOUND_M
-    assert end < 0.5e-3
+    assert back < 0.5e-3 and end < 0.5e-3
+    assert stiffness == pytest.approx(400.0, rel=0.1)
 
     # the agent's peers: its token vanished within milliseconds, terms dropped, then taken back
     for j in (0, 2):
@@ -96,22 +126,26 @@ def test_an_agent_the_plant_and_the_router_killed_in_real_time_come_back_and_the
         assert lost[0]["monotonic_s"] - killed_agent < 0.5
         kinds = [(e["event"], e.get("reason")) for e in events if e["event"] in ("dropped", "restored")]
         assert ("dropped", "token") in kinds and ("restored", "token") in kinds
-        plant_lost = [e for e in events if e["event"] == "plant_token" and not e["alive"]]
-        assert plant_lost and plant_lost[0]["monotonic_s"] - killed_plant < 0.5
+        for part, killed in (("plant", killed_plant), ("orchestrator", killed_orchestrator)):
+            seen = [e for e in events if e["event"] == f"{part}_token" and not e["alive"]]
+            assert seen, events
+            print(f"agent{j} heard the {part}'s token vanish {(seen[0]['monotonic_s'] - killed) * 1e3:.1f} ms after "
+                  "the SIGKILL")
+            assert seen[0]["monotonic_s"] - killed < 0.5
     # the plant restarted resumed the arm's step count, braked, and released once the commands came
     plant = stats["plant"]
     assert plant["resumed_at"] > k_plant
-    assert plant["steps"] == 20000 and plant["safe_stop"] is None and plant["lost_brake"] is None
+    assert plant["steps"] == 26000 and plant["safe_stop"] is None and plant["lost_brake"] is None
     brakes = [(e["event"], e.get("reason")) for e in plant["events"] if e["event"] in ("brake", "release")]
-    assert brakes == [("brake", "resumed"), ("release", None)]  # a router lost does not stop direct links
+    assert brakes == [("brake", "resumed"), ("release", None)]  # neither the orchestrator nor the router braked it
     assert "brakes released" in out
     # the first plant braked the lost agent's joint after the command timeout
     assert "no command from joint(s) [1]" in out
-    # the orchestrator (a client of the router) reconnected: its rows reached the agents after the router's death
+    # the orchestrator started again scheduled rows from the posture; after the router's death it reconnected
+    # and its rows reached the agents: of those due (every 100 steps), most came (the new router's start
+    # takes 1.5 to 2 s here; without reconnection none would)
     assert stats["agent0"]["gains_version"] == stats["orchestrator"]["distributions"]
-    # rows every 100 steps (10 Hz): of those due after the router's death, most came (the new router's
-    # start takes 1.5 to 2 s here; without reconnection none would)
-    due = (20000 - k_router) / 100
+    due = (26000 - k_router) / 100
     assert stats["orchestrator"]["distributions"] - rows_before > due / 2, (k_router, rows_before)
 
 
