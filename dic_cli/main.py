@@ -16,6 +16,8 @@ from dic_cli.part_commands import (
     cmd_certs,
     cmd_orchestrator,
     cmd_plant,
+    cmd_plot,
+    cmd_record,
     cmd_robots,
     cmd_router,
     cmd_set,
@@ -42,7 +44,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help=f"router endpoint (default {DEFAULT_ENDPOINT})")
     p.add_argument("--arm", default="arm")
-    p.add_argument("--record", type=Path, help="plant writes k, q, dq, tau per step to this .npy file")
+    p.add_argument("--record", type=Path, metavar="FILE",
+                   help="FILE.mcap: every channel (joint states, tip pose, wrench, commands, gain rows, statistics, "
+                        "log lines) for Foxglove and `dic plot`; FILE.npy: the plant's k, q, dq, tau per step")
+    p.add_argument("--live", type=int, nargs="?", const=8765, metavar="PORT",
+                   help="serve the same channels live on Foxglove's WebSocket at 127.0.0.1:PORT (default 8765)")
     p.add_argument("--via-router", action="store_true",
                    help="send the per-step plant-agent traffic through the router too (slower; by default "
                         "plant and agents are Zenoh peers with direct links)")
@@ -61,6 +67,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the secure profile's folder (`dic certs --out DIR`; default ./dic-certs)")
     add_scheduling(p, up=True)
     p.set_defaults(func=cmd_up)
+
+    p = sub.add_parser("record", help="record a running arm into an MCAP file (until its plant finishes, "
+                                      "--duration, or Ctrl-C)")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap")
+    p.add_argument("--duration", type=float, metavar="S", help="wall seconds to record at most")
+    p.add_argument("--live", type=int, nargs="?", const=8765, metavar="PORT",
+                   help="also serve the channels live on Foxglove's WebSocket at 127.0.0.1:PORT")
+    add_bus(p)
+    p.set_defaults(func=cmd_record)
+
+    p = sub.add_parser("plot", help="the standard figures of an MCAP recording")
+    p.add_argument("recording", type=Path, metavar="FILE.mcap")
+    p.add_argument("--out", type=Path, metavar="DIR", help="where the PNGs go (default: beside the recording)")
+    p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("certs", help="make the secure profile: a CA, a certificate, password and Zenoh "
                                      "configuration per role, and the router's access rules")

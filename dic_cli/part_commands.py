@@ -80,9 +80,25 @@ def cmd_up(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
     secure = _secure_profile(args)
+    mcap = _recording_path(args.record)
+    operator = None if secure is None else secure / "operator.json5"
+    recordings: list[Any] = []
+
+    def start_recording(at: str) -> None:  # once the router listens, before the other parts start
+        if mcap is not None or args.live:
+            recordings.append(_start_recording(BusOptions(connect=(at,), config_file=operator), cfg, mcap,
+                                               args.live))
+
     install_signal_handlers()
-    system = launch(cfg, endpoint, record=args.record, direct=not args.via_router, rt_priority=args.rt_priority,
-                    cpus=args.cpus, secure=secure)
+    try:
+        system = launch(cfg, endpoint, record=None if mcap is not None else args.record,
+                        direct=not args.via_router, rt_priority=args.rt_priority, cpus=args.cpus, secure=secure,
+                        after_router=start_recording)
+    except BaseException:  # stopped while starting: the recording's session and server must close too
+        for rec in recordings:
+            _stop_recording(rec, set())
+        raise
+    recording = recordings[0] if recordings else None
     endpoint = system.endpoint
     log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
              f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
@@ -97,7 +113,6 @@ def cmd_up(args: argparse.Namespace) -> int:
     restarts: dict[str, int] = {}
     deaths: list[dict[str, Any]] = []
     try:
-        operator = None if secure is None else secure / "operator.json5"
         client = SystemClient(BusOptions(connect=(endpoint,), config_file=operator), cfg.arm, len(cfg.q0))
         while True:
             time.sleep(0.2)
@@ -122,6 +137,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     finished = exited.get("plant") == 0 and not interrupted
     early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}
     codes = system.stop()
+    if recording is not None:
+        _stop_recording(recording, {n for n in system.procs if n != "router"})
     if client is not None:
         stats = dict(client.final_stats)
         client.close()
@@ -143,6 +160,85 @@ def cmd_up(args: argparse.Namespace) -> int:
         log.error("parts failed: %s", bad)
         return 1
     log.info("down: %s", "duration reached" if finished else "stopped")
+    return 0
+
+
+def _recording_path(record: Path | None) -> Path | None:
+    """The MCAP file of ``--record`` (None: no recording, or the plant's .npy trace); other kinds refused."""
+    if record is None or record.suffix == ".npy":
+        return None
+    if record.suffix != ".mcap":
+        raise DicError(f"--record {record}: the kind of recording is chosen by the extension: .mcap (every "
+                       "channel, for Foxglove and `dic plot`) or .npy (the plant's k, q, dq, tau per step)")
+    return record
+
+
+def _start_recording(opts: BusOptions, cfg: SystemConfig, mcap: Path | None, live: int | None) -> Any:
+    from bus.zenoh_bus import ZenohBus
+    from recording.recorder import Recording
+
+    rec = Recording(ZenohBus.open(opts, "recorder"), cfg, mcap, live or 0)
+    if mcap is not None:
+        log.info("recording every channel to %s", mcap)
+    if live:
+        log.info("live view: Foxglove's WebSocket on ws://127.0.0.1:%d (open it in Foxglove or Lichtblick)", live)
+    return rec
+
+
+def _stop_recording(rec: Any, finals: set[str]) -> None:
+    summary = rec.stop(finals)
+    rec.recorder.bus.close()
+    if rec.path is not None:
+        log.info("recorded %s: %s%s", rec.path, summary["messages"],
+                 f"; rejected {summary['rejected']}" if summary["rejected"] else "")
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """`dic record`: attach to a running arm and record it until its plant finishes, --duration, or Ctrl-C."""
+    from bus.zenoh_bus import ZenohBus
+    from dic_common.keys import Keys
+    from dic_common.lifecycle import Shutdown, install_signal_handlers
+    from launching.client import SystemClient
+
+    mcap = _recording_path(args.out)
+    if mcap is None:
+        raise DicError(f"--out {args.out}: dic record writes .mcap files")
+    install_signal_handlers()
+    opts = bus_options(args)
+    probe = ZenohBus.open(opts, "recorder")
+    try:
+        cfg = _served_config(probe, Keys(args.arm))
+    finally:
+        probe.close()
+    rec = _start_recording(opts, cfg, mcap, args.live)
+    try:
+        with SystemClient(opts, cfg.arm, len(cfg.q0)) as client:
+            deadline = None if args.duration is None else time.monotonic() + args.duration
+            while client.status is None and (deadline is None or time.monotonic() < deadline):
+                time.sleep(0.1)
+    except Shutdown:
+        pass
+    finally:
+        _stop_recording(rec, set())
+    return 0
+
+
+def _served_config(bus: Any, keys: Any) -> SystemConfig:
+    from dic_common.lifecycle import check_served_config
+    from dic_common.wire import decode_map
+
+    replies = bus.query(keys.config, timeout_s=5.0)
+    if not replies:
+        raise DicError(f"no configuration on {keys.config}: is an arm running there (`dic up`), with --arm "
+                       f"{keys.arm}?")
+    return check_served_config(decode_map(replies[0].payload, "config"), "recorder")
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from recording.plot import plot_recording
+
+    for path in plot_recording(args.recording, args.out):
+        print(path)
     return 0
 
 

@@ -65,6 +65,10 @@ class Keys:
         """A part's final statistics, published once as it stops."""
         return f"{self.prefix}/stats/{part}/final"
 
+    def log(self, part: str) -> str:
+        """A part's log lines (INFO and above), for recordings."""
+        return f"{self.prefix}/log/{part}"
+
     def alive(self, part: str) -> str:
         """Liveliness token of one process, declared once its subscriptions are in place."""
         return f"{self.prefix}/alive/{part}"

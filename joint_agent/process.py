@@ -6,6 +6,7 @@ import logging
 
 from bus.impaired_bus import impaired_for
 from bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
+from dic_common.bus_log import log_to_bus, stop_logging_to_bus
 from dic_common.hop_trace import HopTrace
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
@@ -25,6 +26,7 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
     scheduling = apply_scheduling(part, rt_priority, cpus)
     zenoh_runtime = use_one_worker_thread()
     raw = ZenohBus.open(opts, part)
+    bus_log = log_to_bus(raw, Keys(arm), part)
     agent: AgentPart | None = None
     trace = HopTrace.from_env(part)
     try:
@@ -50,5 +52,6 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
             write_stats(raw, Keys(arm), part, agent.snapshot())
             trace.save()
             agent.close()
+        stop_logging_to_bus(bus_log)
         raw.close()
     return 0

@@ -15,6 +15,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
@@ -117,13 +118,16 @@ def describe_exit(code: int) -> str:
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
            start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
            cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None,
-           secure: Path | None = None) -> System:
+           secure: Path | None = None, after_router: Callable[[str], None] | None = None) -> System:
     """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
 
     With ``secure`` (a folder made by `dic certs`) every part reaches the router over TLS with its
     own certificate, user name and password (``--zenoh-config DIR/<role>.json5``), the router
     enforcing the access rules; every link then goes through the router (``direct`` is ignored:
     the rules are enforced there, not on direct links between peers).
+
+    ``after_router(endpoint)`` is called once the router listens, before any other part starts (a
+    recorder that must hear every part from its first line).
 
     With ``direct`` the plant and the agents are Zenoh peers in a full mesh:
     each listens on a loopback port of its own and connects to those started
@@ -156,6 +160,8 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
         if start_router:
             spawn("router", _dic("router", "--listen", endpoint, *zenoh_config("router")))
             wait_for_tcp(endpoint, timeout_s=15.0)
+        if after_router is not None:
+            after_router(endpoint)
         common = ["--connect", endpoint, "--arm", cfg.arm]
         spawn("orchestrator", _dic("orchestrator", *common, *zenoh_config("orchestrator"), "--config-json",
                                    json.dumps(cfg.to_dict())))

@@ -5,7 +5,9 @@ from __future__ import annotations
 import logging
 
 from bus.zenoh_bus import BusOptions, ZenohBus
+from dic_common.bus_log import log_to_bus, stop_logging_to_bus
 from dic_common.config import SystemConfig
+from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, install_signal_handlers, write_stats
 from orchestrator.orchestrator_part import Orchestrator
 
@@ -16,6 +18,7 @@ def main(opts: BusOptions, cfg: SystemConfig) -> int:
     """Serve ``cfg`` and schedule gains until SIGINT/SIGTERM."""
     install_signal_handlers()
     bus = ZenohBus.open(opts, "orchestrator")
+    bus_log = log_to_bus(bus, Keys(cfg.arm), "orchestrator")
     orch: Orchestrator | None = None
     try:
         orch = Orchestrator(bus, cfg)
@@ -29,5 +32,6 @@ def main(opts: BusOptions, cfg: SystemConfig) -> int:
         if orch is not None:
             write_stats(bus, orch.keys, "orchestrator", orch.snapshot())
             orch.close()
+        stop_logging_to_bus(bus_log)
         bus.close()
     return 0

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from bus.impaired_bus import impaired_for
 from bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
+from dic_common.bus_log import log_to_bus, stop_logging_to_bus
 from dic_common.hop_trace import HopTrace
 from dic_common.keys import Keys
 from dic_common.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
@@ -30,6 +31,7 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
     plant: PlantPart | None = None
     trace = HopTrace.from_env("plant")
     keys = Keys(arm)
+    bus_log = log_to_bus(raw, keys, "plant")
     status_pub = raw.publisher(keys.plant_status)
     try:
         cfg = fetch_config(raw, keys, config_timeout_s, "plant")
@@ -54,5 +56,6 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
             write_stats(raw, keys, "plant", plant.snapshot())
             plant.close()
         status_pub.undeclare()
+        stop_logging_to_bus(bus_log)
         raw.close()
     return 0

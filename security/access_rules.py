@@ -38,12 +38,13 @@ def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
     """What ``role`` alone may (put, serve and reply on, query) beyond the common reads."""
     if role == "plant":
         return (["dic/*/joint/*/sense", "dic/*/plant/state", "dic/*/plant/ee", "dic/*/plant/status",
-                 "dic/*/stats/plant/final"], ["dic/*/stats/plant"], [])
+                 "dic/*/stats/plant/final", "dic/*/log/plant"], ["dic/*/stats/plant"], [])
     if role.startswith("agent"):
-        return ([f"dic/*/joint/{role[5:]}/cmd", f"dic/*/joint/{role[5:]}/angle", f"dic/*/stats/{role}/final"],
+        return ([f"dic/*/joint/{role[5:]}/cmd", f"dic/*/joint/{role[5:]}/angle", f"dic/*/stats/{role}/final",
+                 f"dic/*/log/{role}"],
                 [f"dic/*/stats/{role}"], [])
     if role == "orchestrator":
-        return (["dic/*/joint/*/gains", "dic/*/stats/orchestrator/final"],
+        return (["dic/*/joint/*/gains", "dic/*/stats/orchestrator/final", "dic/*/log/orchestrator"],
                 ["dic/*/config", "dic/*/joint/*/gains", "dic/*/orchestrator/set", "dic/*/stats/orchestrator"], [])
     if role == "operator":
         return (["dic/*/plant/wrench"], [], ["dic/*/orchestrator/set"])
