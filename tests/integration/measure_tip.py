@@ -1,11 +1,12 @@
 """Run inside a network namespace by test_separate_hosts.py: push the tip of a running arm, print what moved.
 
-Usage: python measure_tip.py ENDPOINT FORCE_X_N. Prints one JSON line: the tip's displacement [m]
+Usage: python measure_tip.py ENDPOINT FORCE_X_N [ZENOH_CONFIG]. Prints one JSON line: the tip's displacement [m]
 under the force once settled, the step reached, and each part's liveliness.
 """
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -13,8 +14,9 @@ from bus.zenoh_bus import BusOptions
 from launching.client import SystemClient
 
 
-def main(endpoint: str, force: float) -> None:
-    with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
+def main(endpoint: str, force: float, config: str | None) -> None:
+    opts = BusOptions(connect=(endpoint,), config_file=None if config is None else Path(config))
+    with SystemClient(opts, "arm", 3) as client:
         client.wait_pair(1000, 120.0)
         before = np.mean([p[1].pos for p in client.pairs_since(client.pairs[-1][0].k - 200)], axis=0)
         client.set_wrench([force, 0.0, 0.0], [0.0, 0.0, 0.0])
@@ -26,4 +28,4 @@ def main(endpoint: str, force: float) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], float(sys.argv[2]))
+    main(sys.argv[1], float(sys.argv[2]), sys.argv[3] if len(sys.argv) > 3 else None)

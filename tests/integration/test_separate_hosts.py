@@ -73,22 +73,29 @@ def _in(ns, *args, log=None):
                             stdout=log, stderr=subprocess.STDOUT if log else None, stdin=subprocess.DEVNULL)
 
 
-def test_a_static_stiffness_check_across_three_hosts(hosts, tmp_path):
+def _check_across(hosts, tmp_path, secure=None):
+    """Start the parts on the three hosts, push the tip from h1; return the measurement and the parts' log."""
     h1, a1 = hosts["h1"]
     h2, h3 = hosts["h2"][0], hosts["h3"][0]
-    endpoint = f"tcp/{a1}:7447"
+    endpoint = f"{'tls' if secure else 'tcp'}/{a1}:7447"
     cfg = resolve_config("planar3r", mode="realtime", impairments=(parse_rule("angle:delay=5ms").to_dict(),))
+
+    def role(name):
+        return [] if secure is None else ["--zenoh-config", str(secure / f"{name}.json5")]
+
     log = open(tmp_path / "parts.log", "w")
     dic = ["-m", "dic_cli.main"]
-    procs = [_in(h1, *dic, "router", "--listen", endpoint, log=log)]
+    procs = [_in(h1, *dic, "router", "--listen", endpoint, *role("router"), log=log)]
     try:
         time.sleep(1.5)
-        procs.append(_in(h1, *dic, "orchestrator", "--connect", endpoint, "--config-json", json.dumps(cfg.to_dict()),
-                         log=log))
-        procs.append(_in(h2, *dic, "plant", "--connect", endpoint, log=log))
-        procs += [_in(h3, *dic, "agent", "--joint", str(i), "--connect", endpoint, log=log) for i in range(3)]
+        procs.append(_in(h1, *dic, "orchestrator", "--connect", endpoint, *role("orchestrator"), "--config-json",
+                         json.dumps(cfg.to_dict()), log=log))
+        procs.append(_in(h2, *dic, "plant", "--connect", endpoint, *role("plant"), log=log))
+        procs += [_in(h3, *dic, "agent", "--joint", str(i), "--connect", endpoint, *role(f"agent{i}"), log=log)
+                  for i in range(3)]
         measure = subprocess.run(["ip", "netns", "exec", h1, sys.executable,
-                                  str(ROOT / "tests/integration/measure_tip.py"), endpoint, "5.0"],
+                                  str(ROOT / "tests/integration/measure_tip.py"), endpoint, "5.0",
+                                  *([] if secure is None else [str(secure / "operator.json5")])],
                                  capture_output=True, text=True, timeout=180,
                                  env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT)
         assert measure.returncode == 0, measure.stderr[-2000:] + (tmp_path / "parts.log").read_text()[-3000:]
@@ -101,9 +108,25 @@ def test_a_static_stiffness_check_across_three_hosts(hosts, tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
-    text = (tmp_path / "parts.log").read_text()
+    return cfg, result, (tmp_path / "parts.log").read_text()
+
+
+def test_a_static_stiffness_check_across_three_hosts(hosts, tmp_path):
+    cfg, result, text = _check_across(hosts, tmp_path)
     assert result["alive"] == ["agent0", "agent1", "agent2", "orchestrator", "plant"]
     dx = result["displacement"][0]
     print(f"\nacross three namespaces: {dx * 1e3:.2f} mm for the {5.0 / cfg.stiffness[0] * 1e3:.2f} mm of K_x^-1 F")
     assert dx == pytest.approx(5.0 / cfg.stiffness[0], rel=0.05)
     assert "127.0.0.1" not in text  # nothing was on loopback
+
+
+def test_the_secure_profile_across_three_hosts(hosts, tmp_path):
+    """`dic certs --host <router's address>`, each part with its own role's file, TLS between the hosts."""
+    from security.profile import make_profile
+
+    certs = tmp_path / "certs"
+    make_profile(certs, hosts=(hosts["h1"][1],))
+    cfg, result, text = _check_across(hosts, tmp_path, secure=certs)
+    assert result["alive"] == ["agent0", "agent1", "agent2", "orchestrator", "plant"]
+    assert result["displacement"][0] == pytest.approx(5.0 / cfg.stiffness[0], rel=0.05)
+    assert "INSECURE" not in text
