@@ -79,44 +79,37 @@ def plot_recording(path: Path, out: Path | None = None) -> list[Path]:
     written = []
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    for i, name in enumerate(data["names"]):
-        ax.plot(data["t"], data["q"][:, i], label=name)
-    ax.set_xlabel("simulation time [s]")
-    ax.set_ylabel("joint angle [rad]")
-    ax.set_title(f"{path.name}: joint angles")
-    ax.legend(fontsize="small")
-    ax.grid(True, alpha=0.3)
+    _lines(ax, data["t"], data["q"], data["names"], "joint angle [rad]", f"{path.name}: joint angles")
     written.append(_save(fig, out / f"{path.stem}_joints.png"))
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    if len(data["tip"]):
-        start = data["tip"][0]
-        for i, axis in enumerate("xyz"):
-            top.plot(data["tip_t"], (data["tip"][:, i] - start[i]) * 1e3, label=axis)
-    top.set_ylabel("tip from its start [mm]")
-    top.legend(fontsize="small")
-    top.grid(True, alpha=0.3)
-    if len(data["wrench"]):
-        for i, axis in enumerate(("fx", "fy", "fz")):
-            bottom.plot(data["wrench_t"], data["wrench"][:, i], label=axis)
-    bottom.set_xlabel("simulation time [s]")
-    bottom.set_ylabel("external force [N]")
-    bottom.legend(fontsize="small")
-    bottom.grid(True, alpha=0.3)
-    top.set_title(f"{path.name}: the tip and the external force")
+    tip = (data["tip"] - data["tip"][0]) * 1e3 if len(data["tip"]) else data["tip"]
+    _lines(top, data["tip_t"], tip, ["x", "y", "z"], "tip from its start [mm]",
+           f"{path.name}: the tip and the external force", xlabel=None)
+    _lines(bottom, data["wrench_t"], data["wrench"][:, :3] if len(data["wrench"]) else data["wrench"],
+           ["fx", "fy", "fz"], "external force [N]")
     written.append(_save(fig, out / f"{path.stem}_tip.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    if len(data["u"]):
-        for i, name in enumerate(data["names"]):
-            ax.plot(data["u_t"], data["u"][:, i], label=name)
-    ax.set_xlabel("simulation time [s]")
-    ax.set_ylabel("actuator command [N m]")
-    ax.set_title(f"{path.name}: each joint's newest command")
-    ax.legend(fontsize="small")
-    ax.grid(True, alpha=0.3)
+    _lines(ax, data["u_t"], data["u"], data["names"], "actuator command [N m]",
+           f"{path.name}: each joint's newest command")
     written.append(_save(fig, out / f"{path.stem}_commands.png"))
     return written
+
+
+def _lines(ax: Any, t: np.ndarray, y: np.ndarray, labels: list[str], ylabel: str, title: str | None = None,
+           xlabel: str | None = "simulation time [s]") -> None:
+    """One line per column of y (n_samples, n_lines) against t, labelled; nothing drawn when y is empty."""
+    if len(y):
+        for i, label in enumerate(labels):
+            ax.plot(t, y[:, i], label=label)
+        ax.legend(fontsize="small")
+    if xlabel is not None:
+        ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    ax.grid(True, alpha=0.3)
 
 
 def _save(fig: Any, path: Path) -> Path:
