@@ -16,6 +16,7 @@ from coupler.impedance import cartesian_inertia
 from dic_common.arm_model import ArmModel
 from dic_common.config import SystemConfig
 from dic_common.robots import get_robot
+from experiments.arm_picture import render_arm
 from experiments.delay_margin import run_delay_margin
 from experiments.figures import unit_of
 from experiments.harness import progress
@@ -26,7 +27,7 @@ from experiments.step_response import run_step_response
 from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
 
-EXPERIMENTS = ("static-stiffness", "step-response", "step-response with peer extrapolation",
+EXPERIMENTS = ("picture", "static-stiffness", "step-response", "step-response with peer extrapolation",
                "step-response with second-order peer extrapolation",
                "step-response with inertia shaping", "large-displacement", "path (line)", "path (circle)",
                "delay margin of the peer links", "delay margin of the local links",
@@ -96,6 +97,11 @@ def _run_robot(robot: str, base: Path, reuse: bool, announce: Callable[[str], No
     """Every experiment of the report on one robot, results keyed as render_report reads them."""
     cfg = resolve_config(robot)
     r: dict[str, Any] = {}
+    announce("picture")
+    base.mkdir(parents=True, exist_ok=True)
+    picture, how = render_arm(robot, base / "arm.png")
+    r["picture"] = {"file": None if picture is None else f"{robot}/arm.png", "backend": how if picture else None,
+                    "reason": None if picture else how}
 
     def step(key: str, name: str, sub: str, run: Callable[..., dict[str, Any]], run_cfg: SystemConfig,
              **kwargs: Any) -> None:
@@ -198,8 +204,16 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
 
 def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
     s = r["static"]
-    out = [f"## {robot}", "", f"q0 = {s['q0']}, task {', '.join(s.get('task_all', s['task']))}; loaded and "
-           f"fitted: {', '.join(s['task'])}.", "",
+    pic = r.get("picture") or {}
+    if pic.get("file"):
+        picture = [f"![{robot} at its start posture]({pic['file']})", "",
+                   f"*{robot} at its start posture (MuJoCo's offscreen renderer, {pic['backend'].upper()}).*", ""]
+    else:
+        picture = [f"*No picture of {robot}: this machine has no OpenGL backend for MuJoCo's offscreen renderer "
+                   f"({pic.get('reason', 'not tried')}). Debian's libegl1 and libgl1-mesa-dri, or libosmesa6, "
+                   "provide one.*", ""]
+    out = [f"## {robot}", "", *picture, f"q0 = {s['q0']}, task {', '.join(s.get('task_all', s['task']))}; "
+           f"loaded and fitted: {', '.join(s['task'])}.", "",
            "### Static stiffness (figs. 4-5)", "",
            f"![force against displacement]({robot}/static-stiffness/force_displacement.png)", ""]
     m = len(s["task"])
