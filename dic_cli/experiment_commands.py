@@ -31,6 +31,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise DicError(f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
                        f"{args.experiment} is written for a square task Jacobian")
     cfg = config_from_args(args)
+    attach = None
+    if getattr(args, "connect", None):
+        cfg, attach = _attach(args, cfg)
     if args.experiment == "delay-margin":
         from experiments.delay_margin import run_delay_margin
 
@@ -66,12 +69,33 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "step-response":
         from experiments.step_response import run_step_response
 
-        result = run_beside_unimpaired(run_step_response, cfg, Path(args.out), axis=args.axis)
+        result = run_beside_unimpaired(run_step_response, cfg, Path(args.out), axis=args.axis, attach=attach)
     else:
         from experiments.static_stiffness import run_static_stiffness
 
-        result = run_beside_unimpaired(run_static_stiffness, cfg, Path(args.out), coordinates=args.coordinates)
+        result = run_beside_unimpaired(run_static_stiffness, cfg, Path(args.out), coordinates=args.coordinates,
+                                       attach=attach)
     return 0 if result["passed"] else 3
+
+
+def _attach(args: argparse.Namespace, from_flags: Any) -> tuple[Any, Any]:
+    """The running arm's configuration and how to reach it; refuses flags that would be silently ignored."""
+    from dataclasses import fields
+
+    from bus.zenoh_bus import BusOptions
+    from experiments.harness import attached_config
+    from orchestrator.resolve import resolve_config
+
+    opts = BusOptions(connect=(args.connect,), config_file=args.zenoh_config)
+    cfg = attached_config(opts, args.arm)
+    if cfg.robot != args.robot:
+        raise DicError(f"--robot {args.robot}, but the arm running at {args.connect} is a {cfg.robot}")
+    defaults = resolve_config(args.robot, arm=args.arm)
+    given = [f.name for f in fields(defaults) if getattr(from_flags, f.name) != getattr(defaults, f.name)]
+    if given:
+        raise DicError(f"--connect runs on the arm as it is configured; these settings would be ignored: "
+                       f"{', '.join(given)} (start the arm with them instead)")
+    return cfg, opts
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

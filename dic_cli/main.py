@@ -144,10 +144,17 @@ def build_parser() -> argparse.ArgumentParser:
         e.set_defaults(func=cmd_experiment)
         return e
 
+    def attachable(e: argparse.ArgumentParser) -> None:
+        e.add_argument("--connect", metavar="ENDPOINT",
+                       help="run on the arm already running there (its own configuration; other hosts, "
+                            "containers) instead of launching one; system flags other than --robot are refused")
+        add_zenoh_config(e)
+
     e = experiment("static-stiffness", "effective stiffness with and without decoupler (figs. 4-5)")
     e.add_argument("--coordinates", type=lambda s: tuple(c.strip() for c in s.split(",") if c.strip()),
                    help="probe and fit only these task coordinates, comma-separated (default: all loadable)")
-    experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True)
+    attachable(e)
+    attachable(experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True))
     e = experiment("decoupler-rate", "step response against eq. 24 for several decoupler rates", axis=True)
     e.add_argument("--rates", type=floats, default=(50.0, 100.0, 200.0, 500.0, 1000.0),
                    help="decoupler rates, Hz, comma-separated (each must divide --rate; default 50,100,200,500,1000)")

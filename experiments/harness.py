@@ -83,7 +83,7 @@ class Harness:
     """A launched system and a client watching it; ``exit_codes`` is filled once it is stopped."""
 
     cfg: SystemConfig
-    system: System
+    system: System | None  # None: attached to an arm that was already running (``--connect``)
     client: SystemClient
     run: Run
     log_path: Path
@@ -98,14 +98,22 @@ class Harness:
 
 
 @contextmanager
-def launched(cfg: SystemConfig, out_dir: Path, title: str) -> Iterator[Harness]:
+def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | None = None) -> Iterator[Harness]:
     """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
 
     The system log goes to ``out_dir/system.log``; any part exiting during the
     experiment stops it with an error naming the part. Everything is stopped on
     the way out, whatever happened.
+
+    With ``attach`` the experiment runs on the arm already running there instead (its configuration
+    must be ``cfg``: see ``attached_config``); nothing is launched or stopped, a part whose token
+    vanishes stops the experiment, and the decoupler setting and the wrench are put back at the end.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
+    if attach is not None:
+        with _attached(cfg, attach, title) as on_running:
+            yield on_running
+        return
     endpoint = free_tcp_endpoint()
     log_path = out_dir / "system.log"
     log_path.write_bytes(b"")
@@ -128,3 +136,47 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str) -> Iterator[Harness]:
         codes = system.stop()
         if harness is not None:
             harness.exit_codes.update(codes)
+
+
+@contextmanager
+def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harness]:
+    from dic_common.keys import Keys
+
+    keys = Keys(cfg.arm)
+    parts = {keys.alive(p) for p in ["plant", "orchestrator", *[f"agent{i}" for i in range(len(cfg.q0))]]}
+    progress(f"{title}: on the arm running at {list(opts.connect)}")
+    with SystemClient(opts, cfg.arm, len(cfg.q0), cfg=cfg) as client:
+        def check() -> None:
+            missing = parts - client.bus.alive(keys.alive("*"))
+            if missing:
+                raise DicError(f"parts of the running arm are gone during the experiment: {sorted(missing)}")
+
+        check()
+        harness = Harness(cfg, None, client, Run(client, cfg, check), Path("-"))
+        client.wait_pair(client.wait_pair(0, 30.0)[0].k + 50, 60.0)
+        try:
+            yield harness
+            harness.part_stats = client.all_stats()
+        finally:
+            zero = [0.0, 0.0, 0.0]
+            client.set_wrench(zero, zero)
+            client.set(decoupler=cfg.decoupler)  # as it was: experiments switch it
+
+
+def attached_config(opts: BusOptions, arm: str) -> SystemConfig:
+    """The configuration of the arm running at ``opts`` (its orchestrator serves it), checked as a part would."""
+    from bus.zenoh_bus import ZenohBus
+    from dic_common.keys import Keys
+    from dic_common.lifecycle import check_served_config
+    from dic_common.wire import decode_map
+
+    bus = ZenohBus.open(opts, "experiment")
+    try:
+        keys = Keys(arm)
+        replies = bus.query(keys.config, timeout_s=5.0)
+        if not replies:
+            raise DicError(f"no arm {arm!r} answers at {list(opts.connect)} (no configuration on {keys.config}): "
+                           "is it running (`dic up`), with this --arm?")
+        return check_served_config(decode_map(replies[0].payload, "config"), "experiment")
+    finally:
+        bus.close()

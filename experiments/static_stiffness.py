@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.zenoh_bus import BusOptions
 from coupler.impedance import pd_only_cartesian_stiffness
 from coupler.stiffness_fit import fit_stiffness, relative_error, scaled_compliance_error
 from coupler.task_space import task_to_wrench
@@ -87,7 +88,8 @@ def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = 
 
 def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
                          modes: tuple[bool, ...] = (True, False),
-                         coordinates: tuple[str, ...] | None = None) -> dict[str, Any]:
+                         coordinates: tuple[str, ...] | None = None,
+                         attach: BusOptions | None = None) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG.
 
     ``coordinates`` probes and fits only those task coordinates (default: every one that can be).
@@ -105,7 +107,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     samples: list[dict[str, Any]] = []
     fits: dict[str, Any] = {}
     wall0 = time.monotonic()
-    with launched(cfg, out_dir, f"static-stiffness on {cfg.robot}") as h:
+    with launched(cfg, out_dir, f"static-stiffness on {cfg.robot}", attach) as h:
         client, run = h.client, h.run
         total = len(probes) * len(modes)
         done = 0

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.zenoh_bus import BusOptions
 from coupler.impedance import cartesian_inertia
 from coupler.step_response import model_step_response
 from coupler.task_space import task_to_wrench
@@ -40,7 +41,8 @@ def rms_relative(measured: np.ndarray, theory: np.ndarray, steady: float) -> flo
 
 
 def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
-                      displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S) -> dict[str, Any]:
+                      displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
+                      attach: BusOptions | None = None) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, response.csv, PNG."""
     spec = get_robot(cfg.robot)
     if axis not in spec.task:
@@ -59,7 +61,8 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     force = np.zeros(len(spec.task))
     force[i_axis] = cfg.stiffness[i_axis] * displacement
     wall0 = time.monotonic()
-    with launched(cfg, out_dir, f"step-response on {cfg.robot}, step of {force[i_axis]:g} along {axis}") as h:
+    with launched(cfg, out_dir, f"step-response on {cfg.robot}, step of {force[i_axis]:g} along {axis}",
+                  attach) as h:
         client, run, check = h.client, h.run, h.run.check
         base, _, _ = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
         progress(f"  at rest; applying the step and recording {window_s + 0.5:g} s of simulation")

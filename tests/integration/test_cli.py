@@ -58,6 +58,7 @@ def test_up_runs_for_its_duration_and_exits_cleanly(tmp_path):
     res = dic("up", "--robot", "planar2r", "--duration", "0.5", "--listen", free_tcp_endpoint())
     assert res.returncode == 0, res.stderr[-2000:]
     assert "plant finished: 500 steps" in res.stderr
+    assert "INSECURE profile: any program on this bus can move a joint" in res.stderr  # the default says so
 
 
 @pytest.mark.integration

@@ -121,10 +121,17 @@ def test_the_insecure_default_says_so(tmp_path):
     import subprocess
     import sys
 
-    res = subprocess.run([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--duration", "0.05",
-                          "--listen", free_tcp_endpoint()], capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0, res.stderr[-2000:]
-    assert "INSECURE profile: any program on this bus can move a joint" in res.stderr
+    router = subprocess.Popen([sys.executable, "-m", "dic_cli.main", "router", "--listen", free_tcp_endpoint()],
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        line = ""
+        while "router listening" not in line:
+            line = router.stderr.readline()
+            assert line, "the router exited"
+        assert "INSECURE: no access control, authentication or encryption" in router.stderr.readline()
+    finally:
+        router.terminate()
+        router.wait(timeout=30)
 
 
 def test_the_attack_does_move_the_arm_with_joint_0s_own_credentials(secure_system):
