@@ -69,12 +69,16 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "step-response":
         from experiments.step_response import run_step_response
 
-        result = run_beside_unimpaired(run_step_response, cfg, Path(args.out), axis=args.axis, attach=attach)
+        run: Any = run_step_response
+        kwargs: dict[str, Any] = {"axis": args.axis}
     else:
         from experiments.static_stiffness import run_static_stiffness
 
-        result = run_beside_unimpaired(run_static_stiffness, cfg, Path(args.out), coordinates=args.coordinates,
-                                       attach=attach)
+        run, kwargs = run_static_stiffness, {"coordinates": args.coordinates}
+    if attach is not None:  # a running arm is as it is: no unimpaired run of it to set beside
+        result = run(cfg, Path(args.out), attach=attach, **kwargs)
+    else:
+        result = run_beside_unimpaired(run, cfg, Path(args.out), **kwargs)
     return 0 if result["passed"] else 3
 
 

@@ -55,10 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stats-json", type=Path, metavar="FILE",
                    help="write every part's final statistics to FILE when the run ends")
     p.add_argument("--restart", action="store_true",
-                   help="start an agent, the orchestrator or the plant again when it dies, as a supervisor "
-                        "would (at most 5 times each; a new plant resumes where the agents are, braked until "
-                        "their commands come); without it, or when the router dies, everything stops and the "
-                        "part that died is named")
+                   help="start an agent, the orchestrator, the plant or the router again when it dies, as a "
+                        "supervisor would (at most 5 times each; a new plant resumes where the agents are, "
+                        "braked until their commands come); without it everything stops and the part that "
+                        "died is named")
     p.add_argument("--secure", action="store_true",
                    help="the secure profile: TLS with mutual authentication, a user and password per part, "
                         "and the router's access rules (only agent i may command joint i...); every link goes "

@@ -81,12 +81,12 @@ def cmd_up(args: argparse.Namespace) -> int:
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
     secure = _secure_profile(args)
     mcap = _recording_path(args.record)
-    operator = None if secure is None else secure / "operator.json5"
+    viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
     recordings: list[Any] = []
 
     def start_recording(at: str) -> None:  # once the router listens, before the other parts start
         if mcap is not None or args.live:
-            recordings.append(_start_recording(BusOptions(connect=(at,), config_file=operator), cfg, mcap,
+            recordings.append(_start_recording(BusOptions(connect=(at,), config_file=viewer), cfg, mcap,
                                                args.live))
 
     install_signal_handlers()
@@ -113,7 +113,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     restarts: dict[str, int] = {}
     deaths: list[dict[str, Any]] = []
     try:
-        client = SystemClient(BusOptions(connect=(endpoint,), config_file=operator), cfg.arm, len(cfg.q0))
+        client = SystemClient(BusOptions(connect=(endpoint,), config_file=viewer), cfg.arm, len(cfg.q0))
         while True:
             time.sleep(0.2)
             exited = system.exited()
@@ -133,6 +133,11 @@ def cmd_up(args: argparse.Namespace) -> int:
                 log.warning("up: %s started again (restart %d of at most %d)", name, restarts[name], MAX_RESTARTS)
     except Shutdown:
         interrupted = True
+    except BaseException:  # the watcher could not connect, or worse: nothing may be left running
+        system.stop()
+        if recording is not None:
+            _stop_recording(recording, set())
+        raise
     exited = system.exited()
     finished = exited.get("plant") == 0 and not interrupted
     early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}
@@ -153,7 +158,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     bad = {n: c for n, c in codes.items() if c != 0}
     if early and not interrupted:
         which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted(early.items()))
-        hint = "" if args.restart else "; `dic up --restart` starts agents, the orchestrator and the plant again"
+        hint = "" if args.restart else "; `dic up --restart` starts a part that dies again"
         log.error("up: %s exited on its own; everything was stopped%s", which, hint)
         return 1
     if bad:
@@ -177,7 +182,12 @@ def _start_recording(opts: BusOptions, cfg: SystemConfig, mcap: Path | None, liv
     from bus.zenoh_bus import ZenohBus
     from recording.recorder import Recording
 
-    rec = Recording(ZenohBus.open(opts, "recorder"), cfg, mcap, live or 0)
+    bus = ZenohBus.open(opts, "recorder")
+    try:
+        rec = Recording(bus, cfg, mcap, live or 0)
+    except BaseException:
+        bus.close()
+        raise
     if mcap is not None:
         log.info("recording every channel to %s", mcap)
     if live:
@@ -186,11 +196,14 @@ def _start_recording(opts: BusOptions, cfg: SystemConfig, mcap: Path | None, liv
 
 
 def _stop_recording(rec: Any, finals: set[str]) -> None:
-    summary = rec.stop(finals)
-    rec.recorder.bus.close()
+    try:
+        summary = rec.stop(finals)
+    finally:
+        rec.recorder.bus.close()
     if rec.path is not None:
-        log.info("recorded %s: %s%s", rec.path, summary["messages"],
-                 f"; rejected {summary['rejected']}" if summary["rejected"] else "")
+        log.info("recorded %s: %s%s%s", rec.path, summary["messages"],
+                 f"; rejected {summary['rejected']}" if summary["rejected"] else "",
+                 f"; {summary['failures']} messages failed (logged)" if summary["failures"] else "")
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -211,15 +224,17 @@ def cmd_record(args: argparse.Namespace) -> int:
     finally:
         probe.close()
     rec = _start_recording(opts, cfg, mcap, args.live)
+    finished = False
     try:
         with SystemClient(opts, cfg.arm, len(cfg.q0)) as client:
             deadline = None if args.duration is None else time.monotonic() + args.duration
             while client.status is None and (deadline is None or time.monotonic() < deadline):
                 time.sleep(0.1)
+            finished = client.status is not None
     except Shutdown:
         pass
     finally:
-        _stop_recording(rec, set())
+        _stop_recording(rec, {"plant"} if finished else set())  # the plant's final statistics follow its status
     return 0
 
 

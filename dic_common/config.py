@@ -83,13 +83,14 @@ class SystemConfig:
         peer_timeout_s: A peer agent's angle older than this [s] (or its liveliness token gone)
             counts as lost: each agent then drops that peer's decoupler terms until fresh data
             comes. Never less than the age a sample may reach on schedule plus one decoupler period.
-        cmd_timeout_s: A joint whose newest command is older than this [s] counts as lost: the plant
-            holds its last command until then (libfranka stops after 20 lost packets at 1 kHz),
-            then engages every joint's brake; None: never.
+        cmd_timeout_s: A joint whose newest command is older than this [s] (beyond the largest delay
+            the impairments put on the command links) counts as lost: the plant holds its last
+            command until then (libfranka stops after 20 lost packets at 1 kHz), then engages every
+            joint's brake; None: never.
         brake_release_s: A brake engaged for a lost command (or a resumed plant) is released once
-            every joint has sent a command since and, for this long [s], none has gone without one
-            for longer than the command timeout (late commands do not hold the brakes: in real time
-            here a third of them may be late while the arm is well controlled).
+            every joint has sent a command since and, for this long [s], no joint's newest command
+            has been older than half the command timeout (late commands, a step or two old, do not
+            hold the brakes: in real time here a third of them may be late).
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as bus.impairments.Rule dicts, applied in order.
@@ -131,8 +132,8 @@ class SystemConfig:
     torque_rate_limit_nm_per_s: float | None = 1000.0
     set_filter_per_step: float = 0.005
     velocity_limit_scale: float | None = 1.0
-    # Real-time runs here see up to 58 consecutive late commands on panda at normal priority
-    # (docs/design.md, Faults): 20 would stop the arm without any fault.
+    # A loaded machine stalls a part for tens of ms now and then (real time here: up to 58 steps in a row
+    # with a held command on panda at normal priority): 20 steps would stop the arm without any fault.
     peer_timeout_s: float = 0.1
     cmd_timeout_s: float | None = 0.2
     brake_release_s: float = 0.1
@@ -281,12 +282,12 @@ class SystemConfig:
 
     @property
     def cmd_timeout_steps(self) -> int | None:
-        """Consecutive steps a joint may run on a held command before the plant brakes; None: never."""
+        """How old [steps] a joint's newest command may be before the plant brakes (beyond any link delay)."""
         return None if self.cmd_timeout_s is None else max(1, round(self.cmd_timeout_s * self.rate_hz))
 
     @property
     def brake_release_steps(self) -> int:
-        """Consecutive steps of on-time commands from every joint that release a lost-command brake."""
+        """Consecutive steps with every joint's commands flowing that release a lost-command brake."""
         return max(1, round(self.brake_release_s * self.rate_hz))
 
     @property

@@ -106,8 +106,9 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     the way out, whatever happened.
 
     With ``attach`` the experiment runs on the arm already running there instead (its configuration
-    must be ``cfg``: see ``attached_config``); nothing is launched or stopped, a part whose token
-    vanishes stops the experiment, and the decoupler setting and the wrench are put back at the end.
+    must be ``cfg``: see ``attached_config``, the configuration it was started with; a `dic set` made
+    since is not seen); nothing is launched or stopped, a part whose token vanishes stops the
+    experiment, and the decoupler setting and the wrench are put back as they were at the end.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     if attach is not None:
@@ -153,14 +154,20 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
 
         check()
         harness = Harness(cfg, None, client, Run(client, cfg, check), Path("-"))
-        client.wait_pair(client.wait_pair(0, 30.0)[0].k + 50, 60.0)
+        before = client.wait_pair(0, 30.0)[0]
+        client.wait_pair(before.k + 50, 60.0)
+        decoupler = client.stats("agent0").get("decoupler")  # as the arm has it now (a dic set may have changed it)
         try:
             yield harness
             harness.part_stats = client.all_stats()
         finally:
-            zero = [0.0, 0.0, 0.0]
-            client.set_wrench(zero, zero)
-            client.set(decoupler=cfg.decoupler)  # as it was: experiments switch it
+            try:  # put back what the experiment changes: the wrench, and the decoupler (static-stiffness switches it)
+                w = list(before.wrench)
+                client.set_wrench(w[:3], w[3:])
+                if isinstance(decoupler, bool):
+                    client.set(decoupler=decoupler)
+            except DicError as exc:  # the arm lost a part: say so, but keep the experiment's own error
+                progress(f"could not put the running arm back as it was: {exc}")
 
 
 def attached_config(opts: BusOptions, arm: str) -> SystemConfig:

@@ -157,13 +157,18 @@ class AgentCore:
             self.token_lost[peer] = self.last_sense.k if self.last_sense is not None else -1
 
     def _drop_reason(self, j: int, k: int, joined: int) -> str | None:
-        """Why peer j's decoupler terms are dropped at step k, or None when its data is fresh."""
-        if self.held_k[j] < 0:
-            return "unseen" if joined > 0 else None  # at the start of a run: the start posture at rest
+        """Why peer j's decoupler terms are dropped at step k, or None when its data is fresh.
+
+        Freshness counts from the step a sample was sent at, not the step it was sensed at: a peer
+        whose own sensing link is delayed still sends on schedule. Before a peer's first sample, the
+        start of the run counts as its last one (the start posture at rest is used until then).
+        """
+        if self.held_k[j] < 0 and joined > 0:
+            return "unseen"
         lost = self.token_lost.get(j)
         if lost is not None and self.held_sent[j] <= lost:
             return "token"
-        if k - self.held_k[j] > self.peer_timeout_steps:
+        if k - max(self.held_sent[j], 0) > self.peer_timeout_steps:
             return "stale"
         return None
 

@@ -126,18 +126,20 @@ class AgentPart:
         snap = self.rejections.snapshot()
         row = self.core.row
         core = self.core
-        now = core.last_sense.k if core.last_sense is not None else 0
+        newest = core.last_sense  # read once: the driver thread replaces it as this (a query) runs
+        dropped = dict(core.dropped)  # copied at once: the driver thread changes it
+        now = newest.k if newest is not None else 0
         # Age of the peer data in use [ms]: how old each peer's sample is at this agent's newest step.
         peer_age_ms = {str(j): None if core.held_k[j] < 0 else (now - core.held_k[j]) * self.cfg.dt * 1e3
                        for j in core.samples}
         snap.update(steps=self.steps, held_commands=self.held_commands, peer_age_ms=peer_age_ms,
                     stale_peer_steps=self.core.stale_peer_steps, unseen_peer_steps=self.core.unseen_peer_steps,
                     joined_at=self.core.joined_at,
-                    dropped_peers={str(j): r for j, r in core.dropped.items()},
+                    dropped_peers={str(j): r for j, r in dropped.items()},
                     dropped_peer_steps={str(j): c for j, c in core.dropped_peer_steps.items()},
                     peer_timeout_steps=core.peer_timeout_steps, braked_steps=core.braked_steps,
-                    newest_step=None if core.last_sense is None else core.last_sense.k,
-                    newest_q=None if core.last_sense is None else core.last_sense.q,
+                    newest_step=None if newest is None else newest.k,
+                    newest_q=None if newest is None else newest.q,
                     events=list(self.events),
                     gains_version=None if row is None else row.version,
                     decoupler=None if row is None else row.decoupler,

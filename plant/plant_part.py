@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from bus.impaired_bus import delay_allowance_steps
 from bus.interface import Bus, Message
 from dic_common.config import SystemConfig
 from dic_common.keys import Keys
@@ -66,10 +67,14 @@ class PlantPart:
         self.velocity_limits = None if scale is None else np.array(velocity_limits(get_robot(cfg.robot))) * scale
         self.safe_stop: Violation | None = None  # latched once a joint exceeds its velocity limit
         self.hold_u = np.zeros(self.n)  # actuator torque while stopped [N m]
-        self.cmd_timeout = cfg.cmd_timeout_steps
+        # A command as old as the impairments may delay it is not lost: the timeout counts beyond that.
+        allowance = delay_allowance_steps(cfg.impairment_rules, "cmd", cfg.dt, self.n)
+        self.cmd_timeout = None if cfg.cmd_timeout_steps is None else cfg.cmd_timeout_steps + allowance
+        # The brakes come off once no command has been older than this for release_steps (hysteresis).
+        base = cfg.cmd_timeout_steps if cfg.cmd_timeout_steps is not None else cfg.brake_release_steps
+        self.steady_age = max(1, base // 2) + allowance
         self.release_steps = cfg.brake_release_steps
-        self.heard_since_brake = [False] * self.n  # a fresh command integrated since the brakes engaged
-        self.steady_steps = 0  # consecutive steps with no joint's command older than the timeout
+        self.steady_steps = 0  # consecutive steps with every joint's command at most steady_age old
         self.lost_brake: dict[str, Any] | None = None  # why and since when the brakes hold a lost command
         self.braked_steps = 0
         # What the plant saw of the agents coming and going, and its brakes, with the monotonic time [s].
@@ -165,8 +170,9 @@ class PlantPart:
         if joint is None:
             return
         if not alive:
-            log.warning("plant: agent %d lost (its liveliness token vanished); its last command is held for "
-                        "%s steps, then the brakes engage", joint, self.cmd_timeout)
+            log.warning("plant: agent %d lost (its liveliness token vanished); its last command is held %s",
+                        joint, "(no command timeout: --cmd-timeout 0)" if self.cmd_timeout is None else
+                        f"until it is {self.cmd_timeout} steps old, then the brakes engage")
         with self.count_lock:
             self.events.append({"event": "agent_token", "joint": joint, "alive": alive, "step": self.sim.k,
                                 "monotonic_s": heard_at})
@@ -221,15 +227,16 @@ class PlantPart:
                     self.longest_late_streak[i] = max(self.longest_late_streak[i], self.late_streak[i])
                 else:
                     self.late_streak[i] = 0
-                    self.heard_since_brake[i] = True
-        limit = self.cmd_timeout if self.cmd_timeout is not None else self.release_steps
-        lost = [i for i in range(self.n) if self.late_streak[i] > limit]
-        self.steady_steps = 0 if lost else self.steady_steps + 1
+        # A command's age: steps since the one it was computed for (a delayed link makes every one older).
+        ages = [k - self.u_step[i] for i in range(self.n)]
+        self.steady_steps = self.steady_steps + 1 if max(ages) <= self.steady_age else 0
         if self.safe_stop is None:
-            if self.lost_brake is None and self.cmd_timeout is not None and lost:
-                self._engage_lost_brake(k, lost, "lost command")
-            elif self.lost_brake is not None and all(self.heard_since_brake) \
-                    and self.steady_steps >= self.release_steps:
+            if self.lost_brake is None and self.cmd_timeout is not None:
+                lost = [i for i in range(self.n) if ages[i] > self.cmd_timeout]
+                if lost:
+                    self._engage_lost_brake(k, lost, "lost command")
+            elif self.lost_brake is not None and self.steady_steps >= self.release_steps \
+                    and min(self.u_step) >= self.lost_brake["step"]:  # every joint has sent one since
                 self._release_lost_brake(k)
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
@@ -250,7 +257,6 @@ class PlantPart:
     def _engage_lost_brake(self, k: int, joints: list[int], reason: str) -> None:
         self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)
         self.lost_brake = {"reason": reason, "step": k, "joints": joints}
-        self.heard_since_brake = [False] * self.n
         self.steady_steps = 0
         with self.count_lock:
             self.events.append({"event": "brake", "reason": reason, "step": k, "joints": joints,
@@ -262,8 +268,8 @@ class PlantPart:
             log.warning("plant: resuming at step %d with every brake on, until every joint's commands flow "
                         "for %d steps", k, self.release_steps)
         else:
-            log.warning("plant: step %d: no command from joint(s) %s for %d steps: every brake is on, commands "
-                        "are not applied until every joint's flow again for %d steps", k, joints,
+            log.warning("plant: step %d: the newest command of joint(s) %s is more than %d steps old: every brake "
+                        "is on, commands are not applied until every joint's flow again for %d steps", k, joints,
                         self.cmd_timeout, self.release_steps)
 
     def _release_lost_brake(self, k: int) -> None:

@@ -19,6 +19,7 @@ state message, so recording costs the parts little. Whatever does not decode is 
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
 import time
@@ -57,6 +58,7 @@ from dic_common.wire import (
 log = logging.getLogger("dic.record")
 
 STATS_PERIOD_S = 1.0
+MAX_TIME_S = 9.2e9  # simulation times must fit Foxglove's timestamps (ns in an unsigned 64-bit integer)
 LEVELS = {"DEBUG": LogLevel.Debug, "INFO": LogLevel.Info, "WARNING": LogLevel.Warning, "ERROR": LogLevel.Error,
           "CRITICAL": LogLevel.Fatal}
 
@@ -108,9 +110,17 @@ class Recorder:
             bus.subscribe(f"{self.keys.prefix}/log/*", self._on_log),
         ]
         self.finals: set[str] = set()
+        self.failures = 0  # messages that raised while being recorded (logged), beside those rejected
 
     def _count(self, topic: str) -> None:
         self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def _time(self, key: str, t: float) -> bool:
+        """Whether a message's simulation time can be a log time; if not it is rejected (counted)."""
+        if 0.0 <= t < MAX_TIME_S:
+            return True
+        self.rejections.reject(key, f"simulation time {t!r} s is not in [0, {MAX_TIME_S:g}) s")
+        return False
 
     def _ns(self, t: float | None = None) -> int:
         return int(round((self.t if t is None else t) * 1e9))
@@ -122,6 +132,8 @@ class Recorder:
             st: PlantState = decode_state(msg.payload, self.n)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
+            return False
+        if not self._time(msg.key, st.t):
             return False
         self.t = max(self.t, st.t)
         for i, raw in enumerate(self.cmd_raw):
@@ -149,6 +161,8 @@ class Recorder:
             ee = decode_ee(msg.payload)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
+            return False
+        if not self._time(msg.key, ee.t):
             return False
         ns, stamp = self._ns(ee.t), _stamp(ee.t)
         w, x, y, z = ee.quat
@@ -178,6 +192,8 @@ class Recorder:
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
             return False
+        if not self._time(msg.key, row.t_apply):
+            return False
         self.ch_json["/gains"].log({"joint": row.joint, "version": row.version, "k_apply": row.k_apply,
                                     "t_apply": row.t_apply, "stiffness_row": list(row.stiffness_row),
                                     "damping_row": list(row.damping_row), "q_d": list(row.q_d),
@@ -199,7 +215,12 @@ class Recorder:
         return True
 
     def _log_stats(self, part: str, stats: dict[str, Any], final: bool) -> None:
-        self.ch_json["/stats"].log({"part": part, "final": final, "stats": stats}, log_time=self._ns())
+        try:  # JSON: statistics holding what JSON cannot (bytes) are refused, not written half
+            self.ch_json["/stats"].log(json.dumps({"part": part, "final": final, "stats": stats}).encode(),
+                                       log_time=self._ns())
+        except (TypeError, ValueError) as exc:
+            self.rejections.reject(self.keys.stats(part), f"statistics that are not JSON: {exc}")
+            return
         self._count("/stats")
 
     def _on_log(self, msg: Message) -> bool:
@@ -249,10 +270,14 @@ class RecorderThread:
         bus = self.recorder.bus
         next_stats = time.monotonic() + STATS_PERIOD_S
         while not self._stop.is_set():
-            bus.wait(0.1)
-            if time.monotonic() >= next_stats:
-                self.recorder.poll_stats()
-                next_stats = time.monotonic() + STATS_PERIOD_S
+            try:
+                bus.wait(0.1)
+                if time.monotonic() >= next_stats:
+                    self.recorder.poll_stats()
+                    next_stats = time.monotonic() + STATS_PERIOD_S
+            except Exception:  # a recorder must go on recording whatever one message did
+                log.exception("recorder: a message could not be recorded; going on")
+                self.recorder.failures += 1
 
     def stop(self, finals: set[str] | None = None, timeout_s: float = 3.0) -> None:
         """Stop, after waiting up to ``timeout_s`` for the final statistics of ``finals``."""
@@ -276,9 +301,17 @@ class Recording:
         self.context = foxglove.Context()
         self.writer = None if mcap_path is None else foxglove.open_mcap(str(mcap_path), allow_overwrite=True,
                                                                          context=self.context)
-        self.server = None if not live_port else foxglove.start_server(name=f"dic {cfg.arm}", port=live_port,
-                                                                       context=self.context)
-        self.recorder = Recorder(bus, cfg, self.context)
+        self.server = None
+        try:
+            if live_port:
+                self.server = foxglove.start_server(name=f"dic {cfg.arm}", port=live_port, context=self.context)
+            self.recorder = Recorder(bus, cfg, self.context)
+        except BaseException:  # a port in use, a model that cannot be read: close what was opened
+            if self.writer is not None:
+                self.writer.close()
+            if self.server is not None:
+                self.server.stop()
+            raise
         self.thread = RecorderThread(self.recorder)
         self.path = mcap_path
 
@@ -290,4 +323,5 @@ class Recording:
             self.writer.close()
         if self.server is not None:
             self.server.stop()
-        return {"messages": dict(self.recorder.counts), "rejected": self.recorder.rejections.snapshot()["rejected"]}
+        return {"messages": dict(self.recorder.counts), "rejected": self.recorder.rejections.snapshot()["rejected"],
+                "failures": self.recorder.failures}

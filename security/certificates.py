@@ -84,9 +84,9 @@ def write_pem(path: Path, obj: ec.EllipticCurvePrivateKey | x509.Certificate) ->
                                  serialization.NoEncryption())
         mode = 0o600
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, mode)
+    os.fchmod(fd, mode)  # before writing: a file that was there may have been readable by others
     with os.fdopen(fd, "wb") as f:
         f.write(data)
-    os.chmod(path, mode)
 
 
 def common_name(path: Path) -> str:

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from bus.zenoh_bus import RECONNECT
 from dic_common.errors import DicError
 from security.access_rules import access_control, roles
 from security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
@@ -32,7 +33,9 @@ def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
     tls = {"root_ca_certificate": str(d / "ca.pem"), "enable_mtls": True, "verify_name_on_connect": True,
            "listen_private_key": str(d / f"{role}.key"), "listen_certificate": str(d / f"{role}.pem"),
            "connect_private_key": str(d / f"{role}.key"), "connect_certificate": str(d / f"{role}.pem")}
-    conf: dict[str, Any] = {"transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}}}
+    # Reconnection as fast as without a configuration file (bus.zenoh_bus.RECONNECT).
+    conf: dict[str, Any] = {"transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}},
+                            "connect": {"retry": dict(RECONNECT)}}
     if role == "router":
         conf["transport"]["auth"]["usrpwd"] = {"dictionary_file": str(d / "users.txt")}
         conf["access_control"] = access_control(MAX_JOINTS)
@@ -64,9 +67,9 @@ def make_profile(out: Path, hosts: Sequence[str] = DEFAULT_HOSTS, force: bool = 
 
 def _write_private(path: Path, text: str) -> None:
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.fchmod(fd, 0o600)  # before writing: a file that was there may have been readable by others
     with os.fdopen(fd, "w") as f:
         f.write(text)
-    os.chmod(path, 0o600)
 
 
 def config_file(out: Path, role: str) -> Path:

@@ -147,3 +147,37 @@ def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
     fake.serve(plant.keys.stats("agent2"), lambda key, _: [(key, b"\xc1")])
     assert resume_if_running(plant) is None and plant.k == 0
     assert sum(plant.rejections.snapshot()["rejected"].values()) == 3
+
+
+@pytest.mark.parametrize("rule", ["cmd:delay=2ms", "cmd:delay=2ms,jitter=1ms"])
+def test_commands_that_all_come_late_are_not_lost(rule):
+    """Every command a step or two late (a delayed link): the plant does not brake. The timeout counts a
+    command's age beyond the delay the impairments put on the links, not a run of late steps."""
+    from bus.impairments import parse_rule
+    from launching.in_process import InProcessSystem
+
+    cfg = resolve_config("planar3r", impairments=(parse_rule(rule).to_dict(),), seed=3)
+    system = InProcessSystem(cfg)
+    system.run(cfg.cmd_timeout_steps + 300)
+    plant = system.plant
+    assert plant.safe_stop is None and plant.lost_brake is None and plant.braked_steps == 0
+    assert min(plant.late_commands) > cfg.cmd_timeout_steps  # late all along: the old rule would have braked
+
+
+def test_a_peer_whose_own_sensing_is_delayed_is_not_stale():
+    """Angles sent on schedule carry an older sensing step when the sender's sensing link is delayed:
+    freshness counts from the step they were sent at."""
+    from dic_common.wire import Angle, Sense
+    from joint_agent.agent_core import AgentCore
+
+    cfg = resolve_config("planar3r")
+    core = AgentCore(cfg, 0, lambda q: 0.0, 80.0)
+    core.offer_row(next(r for r in Orchestrator(MemoryNetwork().bus("o"), cfg).rows if r.joint == 0))
+    delay = 2 * core.peer_timeout_steps  # the peers' sensing lags by twice the timeout
+    R = cfg.decoupler_period_steps
+    for k in range(4 * core.peer_timeout_steps):
+        if k % R == 0:
+            for j in (1, 2):
+                core.offer_angle(j, Angle(max(0, k - delay), 0.0, cfg.q0[j], 0.0, 0.0), sent_step=k)
+        core.step(Sense(k, k * cfg.dt, cfg.q0[0], 0.0, 0.0))
+    assert core.dropped == {} and not any(core.dropped_peer_steps.values())

@@ -140,7 +140,7 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
     assert brakes == [("brake", "resumed"), ("release", None)]  # neither the orchestrator nor the router braked it
     assert "brakes released" in out
     # the first plant braked the lost agent's joint after the command timeout
-    assert "no command from joint(s) [1]" in out
+    assert "the newest command of joint(s) [1] is more than" in out
     # the orchestrator started again scheduled rows from the posture; after the router's death it reconnected
     # and its rows reached the agents: of those due (every 100 steps), most came (the new router's start
     # takes 1.5 to 2 s here; without reconnection none would)

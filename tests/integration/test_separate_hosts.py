@@ -78,7 +78,9 @@ def _check_across(hosts, tmp_path, secure=None):
     h1, a1 = hosts["h1"]
     h2, h3 = hosts["h2"][0], hosts["h3"][0]
     endpoint = f"{'tls' if secure else 'tcp'}/{a1}:7447"
-    cfg = resolve_config("planar3r", mode="realtime", impairments=(parse_rule("angle:delay=5ms").to_dict(),))
+    # Lockstep: the check is of the stiffness across hosts, the same on a loaded machine (in real time a
+    # loaded one brakes or lags the arm, which tests/integration/test_faults_realtime.py is about).
+    cfg = resolve_config("planar3r", impairments=(parse_rule("angle:delay=5ms").to_dict(),))
 
     def role(name):
         return [] if secure is None else ["--zenoh-config", str(secure / f"{name}.json5")]
