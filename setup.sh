@@ -9,7 +9,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-echo "setup: installing dic and its dependencies (eclipse-zenoh, numpy, msgpack, mujoco, pin, matplotlib; pytest, ruff, mypy)"
+echo "setup: installing dic and its dependencies (eclipse-zenoh, numpy, msgpack, mujoco, pin, matplotlib, scipy, pyyaml, cryptography, foxglove-sdk, mcap; pytest, ruff, mypy)"
 .venv/bin/python -m pip install --quiet -e '.[dev]'
 if [ "${1:-}" = "--no-demo" ]; then
   exit 0
