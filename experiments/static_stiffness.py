@@ -46,9 +46,14 @@ TOL_DECOUPLED = 0.01  # acceptance: ||K_eff - K_x|| / ||K_x||
 TOL_PD_ONLY = 0.02  # acceptance: scaled compliance error from the PD-only prediction (see _results)
 
 
+PROBE_MAGNITUDES = (1.0, -1.0, 0.5)
+
+
 def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPLACEMENT,
-                 loaded: tuple[int, ...] | None = None) -> np.ndarray:
-    """Task forces to apply, shape (N, m): each loaded axis at +1, -1, +0.5, then all of them at once.
+                 loaded: tuple[int, ...] | None = None,
+                 magnitudes: tuple[float, ...] = PROBE_MAGNITUDES) -> np.ndarray:
+    """Task forces to apply, shape (N, m): each loaded axis at each of ``magnitudes`` (+1, -1, +0.5),
+    then all of them at once.
 
     Each is scaled so that the desired stiffness gives ``displacement`` along its
     axis; axes not in ``loaded`` (default: all are) get no force.
@@ -59,7 +64,7 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
     k = np.array([k[i] if i in axes else 0.0 for i in range(m)])
     probes = []
     for i in axes:
-        for mag in (1.0, -1.0, 0.5):
+        for mag in magnitudes:
             f = np.zeros(m)
             f[i] = mag * k[i] * displacement
             probes.append(f)
@@ -89,10 +94,13 @@ def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = 
 def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
                          modes: tuple[bool, ...] = (True, False),
                          coordinates: tuple[str, ...] | None = None,
-                         attach: BusOptions | None = None) -> dict[str, Any]:
+                         attach: BusOptions | None = None,
+                         magnitudes: tuple[float, ...] = PROBE_MAGNITUDES) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG.
 
-    ``coordinates`` probes and fits only those task coordinates (default: every one that can be).
+    ``coordinates`` probes and fits only those task coordinates (default: every one that can be);
+    ``magnitudes`` are the probes of each, in units of the probe force (the tests use +1 and -1 only:
+    still more probes than the fit has unknowns, with the all-at-once probe).
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     spec = get_robot(cfg.robot)
@@ -103,7 +111,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     K_theta, _ = joint_gains(model, Desired.from_config(cfg), q0)
     K_x = np.diag([cfg.stiffness[i] for i in L])
     K_pd = pd_only_cartesian_stiffness(J_L, K_theta)
-    probes = probe_forces(cfg.stiffness, displacement, L)
+    probes = probe_forces(cfg.stiffness, displacement, L, magnitudes)
     samples: list[dict[str, Any]] = []
     fits: dict[str, Any] = {}
     wall0 = time.monotonic()

@@ -17,11 +17,13 @@ from experiments.static_stiffness import run_static_stiffness
 from experiments.step_response import run_step_response
 from orchestrator.resolve import resolve_config
 
+QUICK = (1.0, -1.0)  # probes per coordinate (the report also loads each at half the force)
+
 
 @pytest.mark.integration
 def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
     """x and z loaded (y, q2 free): K_x within 1 % with the decoupler; the PD-only prediction without."""
-    result = run_static_stiffness(resolve_config("grla"), tmp_path, coordinates=("x", "z"))
+    result = run_static_stiffness(resolve_config("grla"), tmp_path, coordinates=("x", "z"), magnitudes=QUICK)
     assert result["task"] == ["x", "z"] and result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["compliance_error_vs_pd_only_prediction"] < 0.02
@@ -32,7 +34,8 @@ def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
 @pytest.mark.integration
 def test_panda_pose_stiffness_holds_a_force_and_a_torque(tmp_path):
     """6-D pose impedance, decoupler on, probed along x and about z: K_x to 1 % on those two."""
-    result = run_static_stiffness(resolve_config("panda"), tmp_path, modes=(True,), coordinates=("x", "rz"))
+    result = run_static_stiffness(resolve_config("panda"), tmp_path, modes=(True,), coordinates=("x", "rz"),
+                                  magnitudes=QUICK)
     assert result["task"] == ["x", "rz"] and result["all_settled"]
     K = np.array(result["with_decoupler"]["K_eff"])
     np.testing.assert_allclose(np.diag(K), [800.0, 40.0], rtol=0.01)
@@ -46,7 +49,7 @@ def test_panda_pose_stiffness_holds_a_force_and_a_torque(tmp_path):
 def test_grla_nullspace_hold_gives_the_same_tip_stiffness(tmp_path):
     """--redundancy nullspace: the self-motion held by N^T k N, the tip still sees K_x (1 %)."""
     cfg = resolve_config("grla", redundancy="nullspace")
-    result = run_static_stiffness(cfg, tmp_path, modes=(True,), coordinates=("x",))
+    result = run_static_stiffness(cfg, tmp_path, modes=(True,), coordinates=("x",), magnitudes=QUICK)
     assert result["redundancy"] == "nullspace"
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
 

@@ -16,7 +16,8 @@ def test_static_stiffness_with_and_without_decoupler(robot, coordinates, tmp_pat
     planar3r is probed along x and phi only (a force and a torque) to keep the suite short; the
     full 3x3 is measured by `dic experiment static-stiffness` and the report.
     """
-    result = run_static_stiffness(resolve_config(robot), tmp_path, coordinates=coordinates)
+    result = run_static_stiffness(resolve_config(robot), tmp_path, coordinates=coordinates,
+                                  magnitudes=(1.0, -1.0))  # the report also loads each at half the force
     assert result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["error_vs_pd_only_prediction"] < 0.02
