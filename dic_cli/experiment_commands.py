@@ -87,11 +87,11 @@ def _attach(args: argparse.Namespace, from_flags: Any) -> tuple[Any, Any]:
     from dataclasses import fields
 
     from bus.zenoh_bus import BusOptions
-    from experiments.harness import attached_config
+    from launching.client import running_config
     from orchestrator.resolve import resolve_config
 
     opts = BusOptions(connect=(args.connect,), config_file=args.zenoh_config)
-    cfg = attached_config(opts, args.arm)
+    cfg = running_config(opts, args.arm, "experiment")
     if cfg.robot != args.robot:
         raise DicError(f"--robot {args.robot}, but the arm running at {args.connect} is a {cfg.robot}")
     defaults = resolve_config(args.robot, arm=args.arm)

@@ -208,21 +208,15 @@ def _stop_recording(rec: Any, finals: set[str]) -> None:
 
 def cmd_record(args: argparse.Namespace) -> int:
     """`dic record`: attach to a running arm and record it until its plant finishes, --duration, or Ctrl-C."""
-    from bus.zenoh_bus import ZenohBus
-    from dic_common.keys import Keys
     from dic_common.lifecycle import Shutdown, install_signal_handlers
-    from launching.client import SystemClient
+    from launching.client import SystemClient, running_config
 
     mcap = _recording_path(args.out)
     if mcap is None:
         raise DicError(f"--out {args.out}: dic record writes .mcap files")
     install_signal_handlers()
     opts = bus_options(args)
-    probe = ZenohBus.open(opts, "recorder")
-    try:
-        cfg = _served_config(probe, Keys(args.arm))
-    finally:
-        probe.close()
+    cfg = running_config(opts, args.arm, "recorder")
     rec = _start_recording(opts, cfg, mcap, args.live)
     finished = False
     try:
@@ -236,17 +230,6 @@ def cmd_record(args: argparse.Namespace) -> int:
     finally:
         _stop_recording(rec, {"plant"} if finished else set())  # the plant's final statistics follow its status
     return 0
-
-
-def _served_config(bus: Any, keys: Any) -> SystemConfig:
-    from dic_common.lifecycle import check_served_config
-    from dic_common.wire import decode_map
-
-    replies = bus.query(keys.config, timeout_s=5.0)
-    if not replies:
-        raise DicError(f"no configuration on {keys.config}: is an arm running there (`dic up`), with --arm "
-                       f"{keys.arm}?")
-    return check_served_config(decode_map(replies[0].payload, "config"), "recorder")
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

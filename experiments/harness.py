@@ -106,7 +106,7 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     the way out, whatever happened.
 
     With ``attach`` the experiment runs on the arm already running there instead (its configuration
-    must be ``cfg``: see ``attached_config``, the configuration it was started with; a `dic set` made
+    must be ``cfg``: see ``launching.client.running_config``, the configuration it was started with; a `dic set` made
     since is not seen); nothing is launched or stopped, a part whose token vanishes stops the
     experiment, and the decoupler setting and the wrench are put back as they were at the end.
     """
@@ -168,22 +168,3 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
                     client.set(decoupler=decoupler)
             except DicError as exc:  # the arm lost a part: say so, but keep the experiment's own error
                 progress(f"could not put the running arm back as it was: {exc}")
-
-
-def attached_config(opts: BusOptions, arm: str) -> SystemConfig:
-    """The configuration of the arm running at ``opts`` (its orchestrator serves it), checked as a part would."""
-    from bus.zenoh_bus import ZenohBus
-    from dic_common.keys import Keys
-    from dic_common.lifecycle import check_served_config
-    from dic_common.wire import decode_map
-
-    bus = ZenohBus.open(opts, "experiment")
-    try:
-        keys = Keys(arm)
-        replies = bus.query(keys.config, timeout_s=5.0)
-        if not replies:
-            raise DicError(f"no arm {arm!r} answers at {list(opts.connect)} (no configuration on {keys.config}): "
-                           "is it running (`dic up`), with this --arm?")
-        return check_served_config(decode_map(replies[0].payload, "config"), "experiment")
-    finally:
-        bus.close()

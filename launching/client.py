@@ -209,3 +209,15 @@ class SystemClient:
             except WireError:
                 continue
         return out
+
+
+def running_config(opts: BusOptions, arm: str, who: str, timeout_s: float = 5.0) -> Any:
+    """The configuration of the arm running at ``opts``, as its orchestrator serves it and a part would check it
+    (same protocol version and model file); raises BusTimeout naming the key when no arm answers."""
+    from dic_common.lifecycle import fetch_config
+
+    bus = ZenohBus.open(opts, who)
+    try:
+        return fetch_config(bus, Keys(arm), timeout_s, who)
+    finally:
+        bus.close()

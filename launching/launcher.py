@@ -144,7 +144,7 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     system = System(endpoint, log_file=out, env=env)
     spawn = system.spawn
 
-    def zenoh_config(role: str) -> list[str]:
+    def role_flags(role: str) -> list[str]:
         if secure is None:
             return []
         from security.profile import config_file
@@ -158,17 +158,17 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
         direct = False
     try:
         if start_router:
-            spawn("router", _dic("router", "--listen", endpoint, *zenoh_config("router")))
+            spawn("router", _dic("router", "--listen", endpoint, *role_flags("router")))
             wait_for_tcp(endpoint, timeout_s=15.0)
         if after_router is not None:
             after_router(endpoint)
         common = ["--connect", endpoint, "--arm", cfg.arm]
-        spawn("orchestrator", _dic("orchestrator", *common, *zenoh_config("orchestrator"), "--config-json",
+        spawn("orchestrator", _dic("orchestrator", *common, *role_flags("orchestrator"), "--config-json",
                                    json.dumps(cfg.to_dict())))
-        plant_args = ["plant", *common, *zenoh_config("plant")] + (["--record", str(record)] if record is not None
+        plant_args = ["plant", *common, *role_flags("plant")] + (["--record", str(record)] if record is not None
                                                                    else [])
         n = len(cfg.q0)
-        agent_args: list[list[str]] = [[*common, *zenoh_config(f"agent{i}")] for i in range(n)]
+        agent_args: list[list[str]] = [[*common, *role_flags(f"agent{i}")] for i in range(n)]
         if direct:
             # Zenoh peers relay nothing for other peers, and the router does not relay between
             # peers: the plant and the agents form a full mesh of direct links.

@@ -5,10 +5,7 @@ once the part is back the arm is where it was and at the commanded stiffness. Th
 measured here are printed (pytest -s) and quoted in docs/design.md, Faults.
 """
 
-import json
-import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -16,19 +13,11 @@ import pytest
 
 from bus.zenoh_bus import BusOptions
 from launching.client import SystemClient
-from launching.launcher import free_tcp_endpoint, wait_for_tcp
+from tests.integration.up_process import finish_up, kill_part, start_up
 
 pytestmark = pytest.mark.integration
 
 EXCURSION_BOUND_M = 5e-3  # the tip under gravity, from a fault to 2 s after the part is back
-
-
-def _kill(endpoint, pattern):
-    pids = subprocess.run(["pgrep", "-f", f"{pattern} --connect {endpoint}"], capture_output=True,
-                          text=True).stdout.split()
-    assert len(pids) == 1, pids
-    subprocess.run(["kill", "-9", pids[0]], check=True)
-    return time.monotonic()
 
 
 def _tip(pairs):
@@ -36,26 +25,25 @@ def _tip(pairs):
 
 
 def _up(tmp_path, duration, *extra):
-    endpoint = free_tcp_endpoint()
-    log = open(tmp_path / "up.log", "w")  # to a file, not a pipe: every part writes there
-    proc = subprocess.Popen([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--mode", "realtime",
-                             "--duration", str(duration), "--listen", endpoint, "--stats-json",
-                             str(tmp_path / "stats.json"), "--restart", *extra],
-                            stdout=log, stderr=subprocess.STDOUT, text=True)
-    wait_for_tcp(endpoint, timeout_s=30.0)
-    return proc, endpoint
+    return start_up(tmp_path, "--robot", "planar3r", "--mode", "realtime", "--duration", str(duration), "--restart",
+                    *extra)
 
 
 def _finish(proc, tmp_path):
-    try:
-        proc.wait(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=60)
-    out = (tmp_path / "up.log").read_text()
-    assert proc.returncode == 0, out[-3000:]
-    return out, json.loads((tmp_path / "stats.json").read_text())
+    code, out, stats = finish_up(proc, tmp_path)
+    assert code == 0, out[-3000:]
+    return out, stats
+
+
+def _stats_when_back(client, part):
+    """A restarted part's live statistics, once it answers (its start takes 1.5 to 2 s here, more when loaded)."""
+    deadline = time.monotonic() + 30.0
+    while True:
+        try:
+            return client.stats(part, timeout_s=0.5)
+        except Exception:
+            assert time.monotonic() < deadline, f"{part} did not come back"
+            time.sleep(0.1)
 
 
 def _rejoined(client, part, after_k):
@@ -79,7 +67,7 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
             client.wait_pair(2000, 60.0)
             before = _tip(client.pairs_since(1500)).mean(axis=0)
-            killed_agent = _kill(endpoint, "agent --joint 1")
+            killed_agent = kill_part(endpoint, "agent --joint 1")
             k_agent = client.pairs[-1][0].k
             rejoin = _rejoined(client, "agent1", k_agent)
             client.wait_pair(rejoin + 2000, 60.0)  # 2 s after the rejoin: back, at the commanded stiffness
@@ -90,14 +78,14 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
             pushed = _tip(client.pairs_since(k_push + 1000)).mean(axis=0)
             client.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
             client.wait_pair(client.pairs[-1][0].k + 1500, 60.0)
-            killed_plant = _kill(endpoint, "plant")
+            killed_plant = kill_part(endpoint, "plant")
             k_plant = client.pairs[-1][0].k
             client.wait_pair(k_plant + 2500, 60.0)
-            killed_orchestrator = _kill(endpoint, "orchestrator")
+            killed_orchestrator = kill_part(endpoint, "orchestrator")
             k_orchestrator = client.pairs[-1][0].k
             client.wait_pair(k_orchestrator + 2500, 60.0)
             fault_others = client.pairs_since(k_plant)
-            rows_before = client.stats("orchestrator")["distributions"]
+            rows_before = _stats_when_back(client, "orchestrator")["distributions"]
             k_router = client.pairs[-1][0].k
             subprocess.run(["pkill", "-9", "-f", f"router --listen {endpoint}"], check=True)
     finally:
