@@ -30,10 +30,13 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.redundancy != "augmented" and args.experiment != "static-stiffness":
         raise DicError(f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
                        f"{args.experiment} is written for a square task Jacobian")
-    cfg = config_from_args(args)
     attach = None
     if getattr(args, "connect", None):
-        cfg, attach = _attach(args, cfg)
+        cfg, attach = _attach(args)
+    elif args.robot is None:
+        raise DicError(f"dic experiment {args.experiment} needs --robot R (or --connect to a running arm)")
+    else:
+        cfg = config_from_args(args)
     if args.experiment == "delay-margin":
         from experiments.delay_margin import run_delay_margin
 
@@ -82,8 +85,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     return 0 if result["passed"] else 3
 
 
-def _attach(args: argparse.Namespace, from_flags: Any) -> tuple[Any, Any]:
-    """The running arm's configuration and how to reach it; refuses flags that would be silently ignored."""
+def _attach(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The running arm's configuration and how to reach it; refuses flags that would be silently ignored.
+    Without --robot the running arm's robot is taken; with it, the two must agree."""
     from dataclasses import fields
 
     from bus.zenoh_bus import BusOptions
@@ -92,9 +96,12 @@ def _attach(args: argparse.Namespace, from_flags: Any) -> tuple[Any, Any]:
 
     opts = BusOptions(connect=(args.connect,), config_file=args.zenoh_config)
     cfg = running_config(opts, args.arm, "experiment")
-    if cfg.robot != args.robot:
+    if args.robot is None:
+        args.robot = cfg.robot
+    elif cfg.robot != args.robot:
         raise DicError(f"--robot {args.robot}, but the arm running at {args.connect} is a {cfg.robot}")
     defaults = resolve_config(args.robot, arm=args.arm)
+    from_flags = config_from_args(args)
     given = [f.name for f in fields(defaults) if getattr(from_flags, f.name) != getattr(defaults, f.name)]
     if given:
         raise DicError(f"--connect runs on the arm as it is configured; these settings would be ignored: "

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT
+from dic_cli.deploy_commands import DEFAULT_IMAGE, cmd_manifests
 from dic_cli.experiment_commands import cmd_bench, cmd_experiment, cmd_optimize_posture, cmd_report
 from dic_cli.options import add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dic_cli.part_commands import (
@@ -112,9 +113,23 @@ def build_parser() -> argparse.ArgumentParser:
     add_bus(p, listen=True)
     p.add_argument("--robot", help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}")
     p.add_argument("--config-json", help="a resolved configuration (as `dic up` passes it)")
+    p.add_argument("--config", type=Path, metavar="FILE",
+                   help="the arm's options from a YAML or JSON file (a mounted file, a Kubernetes ConfigMap): "
+                        "keys are this command's long options (robot: planar3r, stiffness: [400, 250, 15], "
+                        "impair: [...]); flags given as well win")
     for action in _system_actions():
         p._add_action(action)
     p.set_defaults(func=cmd_orchestrator)
+
+    p = sub.add_parser("manifests", help="write the compose file and Kubernetes manifests of an arm")
+    p.add_argument("--config", type=Path, required=True, metavar="FILE",
+                   help="the arm's options file, as `dic orchestrator --config` reads it (robot: ..., ...)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="writes DIR/compose.yaml, DIR/kube/system.yaml (ConfigMap), DIR/kube/arm.yaml and, "
+                        "when FILE is elsewhere, a copy of it as DIR/system.yaml")
+    p.add_argument("--image", default=DEFAULT_IMAGE, help=f"the image every part runs (default {DEFAULT_IMAGE})")
+    p.add_argument("--port", type=int, default=7447, help="host port of the router for tools (compose; default 7447)")
+    p.set_defaults(func=cmd_manifests)
 
     p = sub.add_parser("set", help="change stiffness, damping, equilibrium or decoupler of a running arm")
     add_bus(p)
@@ -134,9 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("experiment", help="run an experiment on the distributed system")
     esub = p.add_subparsers(dest="experiment", required=True)
-    def experiment(name: str, help_text: str, axis: bool = False) -> argparse.ArgumentParser:
+    def experiment(name: str, help_text: str, axis: bool = False, attach: bool = False) -> argparse.ArgumentParser:
         e = esub.add_parser(name, help=help_text)
-        add_system(e, duration=False)
+        add_system(e, duration=False, robot_required=not attach)  # attached, the running arm says which robot
         e.add_argument("--arm", default="arm")
         if axis:
             e.add_argument("--axis", default="x", help="task coordinate of the force (default x)")
@@ -147,14 +162,16 @@ def build_parser() -> argparse.ArgumentParser:
     def attachable(e: argparse.ArgumentParser) -> None:
         e.add_argument("--connect", metavar="ENDPOINT",
                        help="run on the arm already running there (its own configuration; other hosts, "
-                            "containers) instead of launching one; system flags other than --robot are refused")
+                            "containers) instead of launching one; system flags other than --robot (optional then) "
+                            "are refused")
         add_zenoh_config(e)
 
-    e = experiment("static-stiffness", "effective stiffness with and without decoupler (figs. 4-5)")
+    e = experiment("static-stiffness", "effective stiffness with and without decoupler (figs. 4-5)", attach=True)
     e.add_argument("--coordinates", type=lambda s: tuple(c.strip() for c in s.split(",") if c.strip()),
                    help="probe and fit only these task coordinates, comma-separated (default: all loadable)")
     attachable(e)
-    attachable(experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True))
+    attachable(experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True,
+                          attach=True))
     e = experiment("decoupler-rate", "step response against eq. 24 for several decoupler rates", axis=True)
     e.add_argument("--rates", type=floats, default=(50.0, 100.0, 200.0, 500.0, 1000.0),
                    help="decoupler rates, Hz, comma-separated (each must divide --rate; default 50,100,200,500,1000)")
@@ -220,7 +237,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from dic_common.lifecycle import Shutdown, install_signal_handlers
 
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    if args.command == "orchestrator" and args.config is not None:
+        try:
+            args = _with_options_file(parser, argv, args)
+        except DicError as exc:
+            print(f"dic {args.command}: error: {exc}", file=sys.stderr)
+            return 2
     part = args.command if args.command != "agent" else f"agent{args.joint}"
     setup_logging(part, args.log_level)
     if args.command in ("experiment", "bench", "report"):
@@ -237,6 +261,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConnectionError as exc:
         print(f"dic {args.command}: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _with_options_file(parser: argparse.ArgumentParser, argv: list[str], args: argparse.Namespace
+                       ) -> argparse.Namespace:
+    """``args`` parsed again with the options file's arguments placed before the command line's own."""
+    from dic_cli.options_file import file_arguments
+
+    if args.config_json:
+        raise DicError("give --config FILE or --config-json, not both")
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[args.command]
+    at = argv.index(args.command) + 1
+    return parser.parse_args([*argv[:at], *file_arguments(args.config, sub, ("config", "config-json")), *argv[at:]])
 
 
 if __name__ == "__main__":

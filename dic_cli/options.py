@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -24,13 +25,15 @@ def floats(text: str) -> tuple[float, ...]:
 
 def add_bus(p: argparse.ArgumentParser, listen: bool = False) -> None:
     p.add_argument("--connect", action="append", metavar="ENDPOINT",
-                   help=f"router endpoint to connect to (default {DEFAULT_ENDPOINT})")
+                   help=f"router endpoint to connect to (default: $DIC_CONNECT, comma-separated, or "
+                        f"{DEFAULT_ENDPOINT})")
     if listen:
         p.add_argument("--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on")
         p.add_argument("--peer", action="store_true",
                        help="Zenoh peer mode: talk directly over the --connect/--listen links as well as "
                             "through the router (dic up uses it for the plant-agent hot path)")
-    p.add_argument("--arm", default="arm", help="arm id: keys live under dic/<arm>/ (default arm)")
+    p.add_argument("--arm", default=environment_default("arm") or "arm",
+                   help="arm id: keys live under dic/<arm>/ (default: $DIC_ARM or arm)")
     add_zenoh_config(p)
 
 
@@ -45,14 +48,30 @@ def add_scheduling(p: argparse.ArgumentParser, up: bool = False) -> None:
 
 
 def add_zenoh_config(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--zenoh-config", type=Path, metavar="FILE",
+    env = environment_default("zenoh_config")
+    p.add_argument("--zenoh-config", type=Path, metavar="FILE", default=Path(env) if env else None,
                    help="a standard Zenoh configuration file (JSON5) to start from: endpoints, TLS, access "
-                        "control; --connect/--listen given as well are applied on top")
+                        "control; --connect/--listen given as well are applied on top (default: "
+                        "$DIC_ZENOH_CONFIG)")
+
+
+ENVIRONMENT = {  # flag: the variable that stands for it when the flag is not given (containers, Kubernetes)
+    "connect": "DIC_CONNECT",  # comma-separated endpoints
+    "zenoh_config": "DIC_ZENOH_CONFIG",
+    "arm": "DIC_ARM",
+}
+
+
+def environment_default(flag: str) -> str | None:
+    """The value of ``flag``'s environment variable (ENVIRONMENT), None when unset or empty."""
+    return os.environ.get(ENVIRONMENT[flag]) or None
 
 
 def bus_options(args: argparse.Namespace) -> BusOptions:
     config_file = getattr(args, "zenoh_config", None)
-    connect = tuple(args.connect or ([] if config_file is not None else [DEFAULT_ENDPOINT]))
+    from_env = environment_default("connect")
+    connect = tuple(args.connect or ([e.strip() for e in from_env.split(",") if e.strip()] if from_env else [])
+                    or ([] if config_file is not None else [DEFAULT_ENDPOINT]))
     return BusOptions(connect=connect, listen=tuple(getattr(args, "listen", None) or []),
                       mode="peer" if getattr(args, "peer", False) else "client", config_file=config_file)
 

@@ -62,7 +62,8 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
         cfg = SystemConfig.from_dict(data)
     else:
         if not args.robot:
-            raise DicError("dic orchestrator needs --robot (or --config-json)")
+            raise DicError("dic orchestrator needs --robot (on the command line or in --config FILE), "
+                           "or --config-json")
         cfg = config_from_args(args)
     return main(bus_options(args), cfg)
 

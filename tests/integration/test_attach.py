@@ -16,9 +16,10 @@ def _experiment(*args):
 
 
 def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it_as_it_was(running_system, tmp_path):
-    """Then flags that the running arm would silently ignore, or another robot, are refused."""
+    """Without --robot (the running arm says which); then flags that the running arm would silently ignore, or
+    another robot, are refused."""
     cfg, system, client, endpoint = running_system
-    res = _experiment("step-response", "--robot", "planar3r", "--connect", endpoint, "--out", str(tmp_path))
+    res = _experiment("step-response", "--connect", endpoint, "--out", str(tmp_path))
     assert res.returncode in (0, 3), res.stderr[-2000:]  # 3: ran, and the 3 % bound was not met
     result = json.loads((tmp_path / "results.json").read_text())
     assert result["exit_codes"] == {}  # nothing was launched, nothing stopped
@@ -37,3 +38,10 @@ def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it
     assert res.returncode == 2 and "these settings would be ignored: stiffness" in res.stderr
     res = _experiment("step-response", "--robot", "panda", "--connect", endpoint, "--out", str(tmp_path / "panda"))
     assert res.returncode == 2 and "the arm running at" in res.stderr and "is a planar3r" in res.stderr
+
+
+def test_an_experiment_without_robot_or_connect_says_what_it_needs(capsys):
+    from dic_cli.main import main
+
+    assert main(["experiment", "static-stiffness", "--out", "unused"]) == 2
+    assert "needs --robot R (or --connect to a running arm)" in capsys.readouterr().err

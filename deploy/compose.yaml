@@ -1,0 +1,44 @@
+# Made by `dic manifests --config deploy/system.yaml --out deploy`; change deploy/system.yaml and run it again
+# (tests/test_container_manifests.py checks that the files here are current).
+services:
+  router:
+    image: localhost/dic:0.1.0
+    command: [router, --listen, 'tcp/0.0.0.0:7447']
+    restart: on-failure
+    ports: ['7447:7447']
+  orchestrator:
+    image: localhost/dic:0.1.0
+    command: [orchestrator, --config, /etc/dic/system.yaml]
+    restart: on-failure
+    environment:
+      DIC_CONNECT: tcp/router:7447
+    depends_on: [router]
+    volumes: ['./system.yaml:/etc/dic/system.yaml:ro']
+  plant:
+    image: localhost/dic:0.1.0
+    command: [plant]
+    restart: on-failure
+    environment:
+      DIC_CONNECT: tcp/router:7447
+    depends_on: [orchestrator]
+  agent0:
+    image: localhost/dic:0.1.0
+    command: [agent, --joint, '0']
+    restart: on-failure
+    environment:
+      DIC_CONNECT: tcp/router:7447
+    depends_on: [orchestrator]
+  agent1:
+    image: localhost/dic:0.1.0
+    command: [agent, --joint, '1']
+    restart: on-failure
+    environment:
+      DIC_CONNECT: tcp/router:7447
+    depends_on: [orchestrator]
+  agent2:
+    image: localhost/dic:0.1.0
+    command: [agent, --joint, '2']
+    restart: on-failure
+    environment:
+      DIC_CONNECT: tcp/router:7447
+    depends_on: [orchestrator]

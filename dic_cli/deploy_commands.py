@@ -1,0 +1,77 @@
+"""`dic manifests`: the compose file and Kubernetes manifests of one arm, from its options file."""
+
+from __future__ import annotations
+
+import argparse
+from importlib.metadata import version
+from pathlib import Path
+
+from dic_common.errors import DicError
+
+DEFAULT_IMAGE = f"localhost/dic:{version('dic')}"  # what deploy/build-image tags
+
+
+def _manifest_dumper() -> type:
+    """A YAML dumper for files people read: no anchors, multi-line text as a block, short lists on one line."""
+    import yaml
+
+    class Dumper(yaml.SafeDumper):
+        def ignore_aliases(self, data: object) -> bool:
+            return True
+
+    def text(dumper: yaml.SafeDumper, value: str) -> yaml.Node:
+        return dumper.represent_scalar("tag:yaml.org,2002:str", value, style="|" if "\n" in value else None)
+
+    def sequence(dumper: yaml.SafeDumper, value: list[object]) -> yaml.Node:
+        flat = all(isinstance(v, str | int | float) for v in value)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flat)
+
+    Dumper.add_representer(str, text)
+    Dumper.add_representer(list, sequence)
+    return Dumper
+
+
+_ManifestDumper = _manifest_dumper()
+
+
+def cmd_manifests(args: argparse.Namespace) -> int:
+    import yaml
+
+    from dic_cli.main import build_parser
+    from dic_cli.options import config_from_args
+    from dic_cli.options_file import file_arguments
+    from launching.container_manifests import (
+        GENERATED,
+        SYSTEM_FILE,
+        compose_file,
+        kube_config_map,
+        kube_workloads,
+    )
+
+    parser = build_parser()  # the options file is checked as the orchestrator in a container will read it
+    orchestrator = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices["orchestrator"]
+    parsed = parser.parse_args(["orchestrator", *file_arguments(args.config, orchestrator, ("config", "config-json"))])
+    if not parsed.robot:
+        raise DicError(f"{args.config} must name the robot (robot: planar3r, ...)")
+    joints = len(config_from_args(parsed).q0)
+    out: Path = args.out
+    system_text = args.config.read_text()
+    header = GENERATED.format(config=args.config, out=out)
+
+    def write(path: Path, text: str) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        print(f"wrote {path}")
+
+    if (out / SYSTEM_FILE).resolve() != args.config.resolve():
+        write(out / SYSTEM_FILE, system_text)  # the compose file mounts it from beside itself
+
+    def dump(doc: object) -> str:
+        return yaml.dump(doc, Dumper=_ManifestDumper, sort_keys=False, width=120)
+
+    write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port)))
+    write(out / "kube" / "system.yaml", header + dump(kube_config_map(system_text)))
+    write(out / "kube" / "arm.yaml", header + "---\n".join(dump(d) for d in kube_workloads(joints, args.image)))
+    print(f"{parsed.robot}: {joints} agents; `podman-compose -f {out / 'compose.yaml'} up` or "
+          f"`kubectl apply -f {out / 'kube'}` (deploy/README.md)")
+    return 0

@@ -1,0 +1,135 @@
+"""The container files: deploy/compose.yaml and deploy/kube/*.yaml are what `dic manifests` makes of
+deploy/system.yaml, one container per part; the orchestrator's options file and the parts' environment
+variables are read as the command line would be. (deploy/test-containers runs them on podman.)"""
+
+import argparse
+from pathlib import Path
+
+import pytest
+import yaml
+
+from dic_cli.main import _with_options_file, build_parser, main
+from dic_cli.options import bus_options, config_from_args
+from dic_cli.options_file import file_arguments
+from dic_common.errors import DicError
+
+DEPLOY = Path(__file__).resolve().parents[1] / "deploy"
+
+
+def _body(path: Path) -> str:
+    """A generated file without its two header lines (they name the --out folder it was written to)."""
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("# Made by `dic manifests"), path
+    return "\n".join(lines[2:])
+
+
+def test_committed_files_are_what_dic_manifests_makes(tmp_path):
+    assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "system.yaml").read_text() == (DEPLOY / "system.yaml").read_text()
+    for name in ("compose.yaml", "kube/system.yaml", "kube/arm.yaml"):
+        assert _body(tmp_path / name) == _body(DEPLOY / name), f"deploy/{name} is stale: run the command in its header"
+
+
+def _panda(tmp_path: Path) -> Path:
+    system = tmp_path / "panda.yaml"
+    system.write_text("robot: panda\nstiffness: [500, 500, 500, 30, 30, 30, 5]\nmode: realtime\n")
+    assert main(["manifests", "--config", str(system), "--out", str(tmp_path / "out"), "--port", "17447"]) == 0
+    return tmp_path / "out"
+
+
+def test_compose_has_one_service_per_part_on_its_own_network(tmp_path):
+    compose = yaml.safe_load((_panda(tmp_path) / "compose.yaml").read_text())["services"]
+    assert list(compose) == ["router", "orchestrator", "plant"] + [f"agent{i}" for i in range(7)]
+    assert compose["router"]["ports"] == ["17447:7447"]
+    for name, service in compose.items():
+        assert "network_mode" not in service  # each container gets an address of its own
+        assert service["image"].startswith("localhost/dic:")
+        if name != "router":
+            assert service["environment"]["DIC_CONNECT"] == "tcp/router:7447"
+    assert compose["agent6"]["command"] == ["agent", "--joint", "6"]
+    assert compose["orchestrator"]["volumes"] == ["./system.yaml:/etc/dic/system.yaml:ro"]
+    assert (tmp_path / "out" / "system.yaml").read_text().startswith("robot: panda")
+
+
+def test_kube_has_a_deployment_per_part_a_service_and_the_configmap(tmp_path):
+    out = _panda(tmp_path)
+    docs = list(yaml.safe_load_all((out / "kube" / "arm.yaml").read_text()))
+    deployments = [d for d in docs if d["kind"] == "Deployment"]
+    assert [d["metadata"]["name"] for d in deployments] == (
+        ["dic-router", "dic-orchestrator", "dic-plant"] + [f"dic-agent{i}" for i in range(7)])
+    for d in deployments:
+        assert d["spec"]["replicas"] == 1 and d["spec"]["strategy"]["type"] == "Recreate"
+        assert d["spec"]["selector"]["matchLabels"].items() <= d["spec"]["template"]["metadata"]["labels"].items()
+    agent = deployments[-1]["spec"]["template"]["spec"]
+    assert agent["containers"][0]["args"] == ["agent", "--joint", "6"]
+    assert "podAntiAffinity" in agent["affinity"]
+    (service,) = [d for d in docs if d["kind"] == "Service"]
+    assert service["metadata"]["name"] == "dic-router" and service["spec"]["selector"] == {"dic/part": "router"}
+    config_map = yaml.safe_load((out / "kube" / "system.yaml").read_text())
+    assert config_map["data"]["connect"] == "tcp/dic-router:7447"
+    assert yaml.safe_load(config_map["data"]["system.yaml"])["robot"] == "panda"
+
+
+def test_manifests_refuse_a_bad_options_file(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot: planar3r\nstiffness: [1, 2]\n")
+    assert main(["manifests", "--config", str(bad), "--out", str(tmp_path / "out")]) == 2
+    assert "stiffness needs 3 values" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # nothing written for a configuration the orchestrator would refuse
+
+
+def _orchestrator(argv: list[str]) -> argparse.Namespace:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return _with_options_file(parser, argv, args) if args.config is not None else args
+
+
+def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
+    system = tmp_path / "system.yaml"
+    system.write_text("robot: planar3r\nstiffness: [300, 200, 10]\ndecoupler_rate: 200\nno-decoupler: false\n"
+                      "stiffness-correction: true\nimpair: ['angle:delay=2ms', 'cmd:1:loss=1%']\n")
+    args = _orchestrator(["orchestrator", "--config", str(system), "--damping", "50,40,2"])
+    assert (args.robot, args.stiffness, args.damping) == ("planar3r", (300.0, 200.0, 10.0), (50.0, 40.0, 2.0))
+    assert args.decoupler_rate == 200.0 and args.stiffness_correction and not args.no_decoupler
+    assert args.impair == ["angle:delay=2ms", "cmd:1:loss=1%"]
+    cfg = config_from_args(args)
+    assert cfg.decoupler_rate_hz == 200.0 and len(cfg.impairments) == 2
+    assert _orchestrator(["orchestrator", "--config", str(system), "--stiffness", "1,2,3"]).stiffness == (1.0, 2.0, 3.0)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("robot: planar3r\nbogus: 1\n", "unknown option 'bogus'"),
+    ("robot: planar3r\nconfig: other.yaml\n", "unknown option 'config'"),
+    ("robot: planar3r\nno_decoupler: yes please\n", "no_decoupler is a switch"),
+    ("robot: [planar3r, [x]]\n", "robot takes a number or text"),
+    ("- robot\n", "must hold a map"),
+    ("robot: [\n", "is not valid YAML"),
+])
+def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
+    path = tmp_path / "system.yaml"
+    path.write_text(text)
+    orchestrator = next(a for a in build_parser()._actions
+                        if isinstance(a, argparse._SubParsersAction)).choices["orchestrator"]
+    with pytest.raises(DicError, match=message) as err:
+        file_arguments(path, orchestrator, ("config", "config-json"))
+    assert str(path) in str(err.value)
+
+
+def test_orchestrator_refuses_both_config_forms_and_a_missing_file(tmp_path, capsys):
+    assert main(["orchestrator", "--config", str(tmp_path / "none.yaml")]) == 2
+    assert "cannot read the options file" in capsys.readouterr().err
+    (tmp_path / "s.yaml").write_text("robot: planar3r\n")
+    assert main(["orchestrator", "--config", str(tmp_path / "s.yaml"), "--config-json", "{}"]) == 2
+    assert "not both" in capsys.readouterr().err
+
+
+def test_parts_take_their_endpoint_arm_and_zenoh_file_from_the_environment(monkeypatch, tmp_path):
+    monkeypatch.setenv("DIC_CONNECT", "tcp/router:7447, tcp/backup:7447")
+    monkeypatch.setenv("DIC_ARM", "left")
+    monkeypatch.setenv("DIC_ZENOH_CONFIG", str(tmp_path / "agent.json5"))
+    args = build_parser().parse_args(["agent", "--joint", "0"])
+    opts = bus_options(args)
+    assert opts.connect == ("tcp/router:7447", "tcp/backup:7447")
+    assert args.arm == "left" and opts.config_file == tmp_path / "agent.json5"
+    flags = build_parser().parse_args(["agent", "--joint", "0", "--connect", "tcp/a:1", "--arm", "right"])
+    assert bus_options(flags).connect == ("tcp/a:1",) and flags.arm == "right"  # a flag wins
