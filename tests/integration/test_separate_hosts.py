@@ -90,8 +90,8 @@ def _check_across(hosts, tmp_path, secure=None):
     procs = [_in(h1, *dic, "router", "--listen", endpoint, *role("router"), log=log)]
     try:
         time.sleep(1.5)
-        procs.append(_in(h1, *dic, "orchestrator", "--connect", endpoint, *role("orchestrator"), "--config-json",
-                         json.dumps(cfg.to_dict()), log=log))
+        procs.append(_in(h1, *dic, "orchestrator", "--robot", "planar3r", "--impair", "angle:delay=5ms", "--connect",
+                         endpoint, *role("orchestrator"), log=log))  # deploy/README.md's commands
         procs.append(_in(h2, *dic, "plant", "--connect", endpoint, *role("plant"), log=log))
         procs += [_in(h3, *dic, "agent", "--joint", str(i), "--connect", endpoint, *role(f"agent{i}"), log=log)
                   for i in range(3)]
