@@ -5,7 +5,7 @@ services:
     image: localhost/dic:0.1.0
     command: [router, --listen, 'tcp/0.0.0.0:7447']
     restart: on-failure
-    ports: ['7447:7447']
+    ports: ['127.0.0.1:7447:7447']
   orchestrator:
     image: localhost/dic:0.1.0
     command: [orchestrator, --config, /etc/dic/system.yaml]

@@ -48,6 +48,8 @@ def cmd_manifests(args: argparse.Namespace) -> int:
         kube_workloads,
     )
 
+    if not 0 < args.port < 65536:
+        raise DicError(f"--port must be a TCP port 1..65535, got {args.port}")
     parser = build_parser()  # the options file is checked as the orchestrator in a container will read it
     orchestrator = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices["orchestrator"]
     parsed = parser.parse_args(["orchestrator", *file_arguments(args.config, orchestrator, ("config", "config-json"))])
@@ -63,15 +65,19 @@ def cmd_manifests(args: argparse.Namespace) -> int:
         path.write_text(text)
         print(f"wrote {path}")
 
-    if (out / SYSTEM_FILE).resolve() != args.config.resolve():
-        write(out / SYSTEM_FILE, system_text)  # the compose file mounts it from beside itself
+    copy = out / SYSTEM_FILE  # the compose file mounts it from beside itself
+    if copy.exists() and copy.resolve() != args.config.resolve() and copy.read_text() != system_text:
+        raise DicError(f"{copy} exists and differs from {args.config}: remove it, or make the files from it")
 
     def dump(doc: object) -> str:
         return yaml.dump(doc, Dumper=_ManifestDumper, sort_keys=False, width=120)
 
-    write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port)))
+    if copy.resolve() != args.config.resolve():
+        write(copy, system_text)
+    write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address)))
     write(out / "kube" / "system.yaml", header + dump(kube_config_map(system_text)))
-    write(out / "kube" / "arm.yaml", header + "---\n".join(dump(d) for d in kube_workloads(joints, args.image)))
+    write(out / "kube" / "arm.yaml",
+          header + "---\n".join(dump(d) for d in kube_workloads(joints, args.image, args.port, args.address)))
     print(f"{parsed.robot}: {joints} agents; `podman-compose -f {out / 'compose.yaml'} up` or "
           f"`kubectl apply -f {out / 'kube'}` (deploy/README.md)")
     return 0

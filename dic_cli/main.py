@@ -25,6 +25,7 @@ from dic_cli.part_commands import (
     cmd_status,
     cmd_up,
 )
+from dic_common.environment import environment_default
 from dic_common.errors import DicError
 from dic_common.lifecycle import setup_logging
 from dic_common.robots import CHAINS, ROBOTS
@@ -32,6 +33,7 @@ from orchestrator.posture import MAX_CONDITION
 
 
 def build_parser() -> argparse.ArgumentParser:
+    arm_default = environment_default("arm") or "arm"
     parser = argparse.ArgumentParser(prog="dic", description="Decentralized impedance control over Zenoh.")
     parser.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -44,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_system(p)
     p.add_argument("--listen", action="append", metavar="ENDPOINT",
                    help=f"router endpoint (default {DEFAULT_ENDPOINT})")
-    p.add_argument("--arm", default="arm")
+    p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
     p.add_argument("--record", type=Path, metavar="FILE",
                    help="FILE.mcap: every channel (joint states, tip pose, wrench, commands, gain rows, statistics, "
                         "log lines) for Foxglove and `dic plot`; FILE.npy: the plant's k, q, dq, tau per step")
@@ -116,7 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, metavar="FILE",
                    help="the arm's options from a YAML or JSON file (a mounted file, a Kubernetes ConfigMap): "
                         "keys are this command's long options (robot: planar3r, stiffness: [400, 250, 15], "
-                        "impair: [...]); flags given as well win")
+                        "impair: [...]); a flag given as well wins, a repeatable one (--impair) adds to the "
+                        "file's")
     for action in _system_actions():
         p._add_action(action)
     p.set_defaults(func=cmd_orchestrator)
@@ -128,7 +131,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="writes DIR/compose.yaml, DIR/kube/system.yaml (ConfigMap), DIR/kube/arm.yaml and, "
                         "when FILE is elsewhere, a copy of it as DIR/system.yaml")
     p.add_argument("--image", default=DEFAULT_IMAGE, help=f"the image every part runs (default {DEFAULT_IMAGE})")
-    p.add_argument("--port", type=int, default=7447, help="host port of the router for tools (compose; default 7447)")
+    p.add_argument("--port", type=int, default=7447, help="the host port the router is published on (default 7447)")
+    p.add_argument("--address", default="127.0.0.1",
+                   help="the host address the router is published on (default 127.0.0.1: this host's tools only; "
+                        "0.0.0.0 for other hosts, better with the secure profile)")
     p.set_defaults(func=cmd_manifests)
 
     p = sub.add_parser("set", help="change stiffness, damping, equilibrium or decoupler of a running arm")
@@ -152,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     def experiment(name: str, help_text: str, axis: bool = False, attach: bool = False) -> argparse.ArgumentParser:
         e = esub.add_parser(name, help=help_text)
         add_system(e, duration=False, robot_required=not attach)  # attached, the running arm says which robot
-        e.add_argument("--arm", default="arm")
+        e.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
         if axis:
             e.add_argument("--axis", default="x", help="task coordinate of the force (default x)")
         e.add_argument("--out", default=f"out/{name}", help=f"output directory (default out/{name})")
@@ -189,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
     add_system(p, duration=False)
-    p.add_argument("--arm", default="arm")
+    p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
     p.add_argument("--max-condition", type=float, default=MAX_CONDITION,
                    help=f"search only postures where cond(J) stays below this (default {MAX_CONDITION:g})")
     p.add_argument("--objective", default="pd-error", choices=["pd-error", "coupling"],
@@ -208,7 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="measure the distributed loop rate (one system, or --sweep over many)")
     add_system(p, duration=False, robot_required=False)
-    p.add_argument("--arm", default="arm")
+    p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--via-router", action="store_true", help="hot path through the router (as `dic up --via-router`)")
     p.add_argument("--json", type=Path, help="also write the result to this file")

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 from pathlib import Path
 from typing import Any
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
 from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
+from dic_common.environment import environment_default
 from dic_common.robots import CHAINS, ROBOTS
 
 
@@ -53,18 +53,6 @@ def add_zenoh_config(p: argparse.ArgumentParser) -> None:
                    help="a standard Zenoh configuration file (JSON5) to start from: endpoints, TLS, access "
                         "control; --connect/--listen given as well are applied on top (default: "
                         "$DIC_ZENOH_CONFIG)")
-
-
-ENVIRONMENT = {  # flag: the variable that stands for it when the flag is not given (containers, Kubernetes)
-    "connect": "DIC_CONNECT",  # comma-separated endpoints
-    "zenoh_config": "DIC_ZENOH_CONFIG",
-    "arm": "DIC_ARM",
-}
-
-
-def environment_default(flag: str) -> str | None:
-    """The value of ``flag``'s environment variable (ENVIRONMENT), None when unset or empty."""
-    return os.environ.get(ENVIRONMENT[flag]) or None
 
 
 def bus_options(args: argparse.Namespace) -> BusOptions:

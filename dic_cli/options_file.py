@@ -16,10 +16,11 @@ def file_arguments(path: Path, parser: argparse.ArgumentParser, not_allowed: tup
     """The arguments that the options file at ``path`` stands for, checked against ``parser``'s options.
 
     A key is a long option with ``-`` or ``_`` between words (``robot``, ``q0``, ``decoupler-rate``); a list
-    value is comma-joined (``stiffness: [400, 250, 15]`` is ``--stiffness 400,250,15``) except for a repeatable
+    value is comma-joined (``stiffness: [400, 250, 15]`` is ``--stiffness=400,250,15``) except for a repeatable
     option, where each item is given once (``impair: [...]``); ``true`` turns a switch on, ``false`` or ``null``
-    leaves it out. Raises DicError naming the file and the key for an unknown key, a key in ``not_allowed``,
-    or a value of the wrong kind.
+    leaves it out. A relative file path (``impair-file``, ``zenoh-config``) is taken from the options file's
+    folder. Raises DicError naming the file and the key for an unknown key, a key in ``not_allowed``, or a
+    value the option would refuse (its type and choices are checked here).
     """
     import yaml
 
@@ -44,18 +45,24 @@ def file_arguments(path: Path, parser: argparse.ArgumentParser, not_allowed: tup
             valid = sorted(k for k in actions if k not in not_allowed and k != "help")
             raise DicError(f"{path}: unknown option {key!r}; valid: {', '.join(valid)}")
         flag = f"--{name}"
-        if value is None or value is False:
-            continue
         if action.nargs == 0:  # a switch
-            if value is not True:
+            if not isinstance(value, bool) and value is not None:
                 raise DicError(f"{path}: {key} is a switch: give true or false, got {value!r}")
-            out.append(flag)
-        elif isinstance(action, argparse._AppendAction):
-            for item in value if isinstance(value, list) else [value]:
-                out += [flag, _scalar(path, key, item)]
-        else:
-            out += [flag, ",".join(_scalar(path, key, v) for v in value) if isinstance(value, list)
-                    else _scalar(path, key, value)]
+            if value:
+                out.append(flag)
+            continue
+        if value is None:
+            continue
+        if isinstance(value, bool):  # YAML reads yes/no/on/off as booleans: never what a value option meant
+            raise DicError(f"{path}: {key} takes a value, got {value!r} (quote it if it is text)")
+        items = (value if isinstance(value, list) else [value]) if isinstance(action, argparse._AppendAction) \
+            else [",".join(_scalar(path, key, v) for v in value) if isinstance(value, list) else value]
+        for item in items:
+            text_value = _scalar(path, key, item)
+            _check(path, key, action, text_value)
+            if action.type is Path and not Path(text_value).is_absolute():
+                text_value = str(path.parent / text_value)
+            out.append(f"{flag}={text_value}")  # one token: a value may start with '-' (q0: [-0.5, ...])
     return out
 
 
@@ -63,3 +70,15 @@ def _scalar(path: Path, key: Any, value: Any) -> str:
     if isinstance(value, bool) or not isinstance(value, str | int | float):
         raise DicError(f"{path}: {key} takes a number or text (or a list of them), got {value!r}")
     return str(value)
+
+
+def _check(path: Path, key: Any, action: argparse.Action, text: str) -> None:
+    """The option's own conversion and choices, with the error naming the file and the key."""
+    try:
+        converted = action.type(text) if callable(action.type) else text
+    except (argparse.ArgumentTypeError, ValueError, TypeError) as exc:
+        raise DicError(f"{path}: {key}: {exc}") from None
+    except DicError as exc:
+        raise DicError(f"{path}: {key}: {exc}") from None
+    if action.choices is not None and converted not in action.choices:
+        raise DicError(f"{path}: {key} must be one of {', '.join(map(str, action.choices))}, got {text!r}")

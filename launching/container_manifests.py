@@ -26,16 +26,17 @@ def part_commands(joints: int) -> list[tuple[str, list[str]]]:
     return parts + [(f"agent{i}", ["agent", "--joint", str(i)]) for i in range(joints)]
 
 
-def compose_file(joints: int, image: str, port: int = ROUTER_PORT) -> dict[str, Any]:
+def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1") -> dict[str, Any]:
     """A compose file (compose specification; podman-compose and docker compose) for an arm of ``joints``
     joints: a service per part, each in its own container on the project's network, the router's port
-    published on the host's ``port`` for tools there, the options file mounted into the orchestrator."""
+    published on the host's ``address``:``port`` for tools (loopback by default: without the secure
+    profile anyone who reaches the router can move a joint), the options file mounted into the orchestrator."""
     services: dict[str, Any] = {}
     previous: str | None = None
     for name, args in part_commands(joints):
         service: dict[str, Any] = {"image": image, "command": args, "restart": "on-failure"}
         if name == "router":
-            service["ports"] = [f"{port}:{ROUTER_PORT}"]
+            service["ports"] = [f"{address}:{port}:{ROUTER_PORT}"]
         else:
             service["environment"] = {"DIC_CONNECT": f"tcp/router:{ROUTER_PORT}"}
             service["depends_on"] = [previous]
@@ -52,17 +53,20 @@ def kube_config_map(system_text: str, router_host: str = "dic-router") -> dict[s
             "data": {"connect": f"tcp/{router_host}:{ROUTER_PORT}", SYSTEM_FILE: system_text}}
 
 
-def kube_workloads(joints: int, image: str) -> list[dict[str, Any]]:
-    """One Deployment per part (one replica, replaced by Recreate so that two agents of one joint never run
-    together), then the Service ``dic-router`` in front of the router. Agents prefer nodes without another
-    agent (the paper's one computer per joint); the router's port is also bound on its node for tools."""
+def kube_workloads(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1"
+                   ) -> list[dict[str, Any]]:
+    """One Deployment per part (one replica, updated by Recreate: a new agent of a joint is not started
+    beside the old one during a rollout), then the Service ``dic-router`` in front of the router. Agents
+    prefer nodes without another agent (the paper's one computer per joint); the router's port is also
+    bound on its node's ``address``:``port`` for tools there."""
     docs = []
     for name, args in part_commands(joints):
         role = "agent" if name.startswith("agent") else name
         container: dict[str, Any] = {"name": name, "image": image, "imagePullPolicy": "IfNotPresent", "args": args}
         pod: dict[str, Any] = {"containers": [container], "restartPolicy": "Always"}
         if name == "router":
-            container["ports"] = [{"containerPort": ROUTER_PORT, "hostPort": ROUTER_PORT, "protocol": "TCP"}]
+            container["ports"] = [{"containerPort": ROUTER_PORT, "hostPort": port, "hostIP": address,
+                                   "protocol": "TCP"}]
         else:
             container["env"] = [{"name": "DIC_CONNECT",
                                  "valueFrom": {"configMapKeyRef": {"name": "dic-system", "key": "connect"}}}]

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import IO
 
 from dic_common.config import SystemConfig
+from dic_common.environment import ENVIRONMENT
 from dic_common.errors import BusTimeout
 
 log = logging.getLogger("dic.launcher")
@@ -137,7 +138,8 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     reach everything through the router.
     """
     out: IO[bytes] | None = open(log_path, "ab") if log_path is not None else None
-    env = dict(os.environ) | (extra_env or {})
+    # The parts get their endpoints, arm and Zenoh files from here, never from a container's variables.
+    env = {k: v for k, v in os.environ.items() if k not in ENVIRONMENT.values()} | (extra_env or {})
     env.setdefault("PYTHONUNBUFFERED", "1")
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")

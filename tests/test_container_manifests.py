@@ -32,7 +32,8 @@ def test_committed_files_are_what_dic_manifests_makes(tmp_path):
 
 def _panda(tmp_path: Path) -> Path:
     system = tmp_path / "panda.yaml"
-    system.write_text("robot: panda\nstiffness: [500, 500, 500, 30, 30, 30, 5]\nmode: realtime\n")
+    system.write_text("robot: panda\nstiffness: [500, 500, 500, 30, 30, 30, 5]\nmode: realtime\n"
+                      "q0: [0, -0.5, 0, -2.0, 0, 1.6, 0.8]\n")  # negative numbers in a list
     assert main(["manifests", "--config", str(system), "--out", str(tmp_path / "out"), "--port", "17447"]) == 0
     return tmp_path / "out"
 
@@ -40,7 +41,7 @@ def _panda(tmp_path: Path) -> Path:
 def test_compose_has_one_service_per_part_on_its_own_network(tmp_path):
     compose = yaml.safe_load((_panda(tmp_path) / "compose.yaml").read_text())["services"]
     assert list(compose) == ["router", "orchestrator", "plant"] + [f"agent{i}" for i in range(7)]
-    assert compose["router"]["ports"] == ["17447:7447"]
+    assert compose["router"]["ports"] == ["127.0.0.1:17447:7447"]  # this host's tools only, by default
     for name, service in compose.items():
         assert "network_mode" not in service  # each container gets an address of its own
         assert service["image"].startswith("localhost/dic:")
@@ -63,11 +64,25 @@ def test_kube_has_a_deployment_per_part_a_service_and_the_configmap(tmp_path):
     agent = deployments[-1]["spec"]["template"]["spec"]
     assert agent["containers"][0]["args"] == ["agent", "--joint", "6"]
     assert "podAntiAffinity" in agent["affinity"]
+    router_port = deployments[0]["spec"]["template"]["spec"]["containers"][0]["ports"][0]
+    assert (router_port["hostPort"], router_port["hostIP"]) == (17447, "127.0.0.1")
     (service,) = [d for d in docs if d["kind"] == "Service"]
     assert service["metadata"]["name"] == "dic-router" and service["spec"]["selector"] == {"dic/part": "router"}
     config_map = yaml.safe_load((out / "kube" / "system.yaml").read_text())
     assert config_map["data"]["connect"] == "tcp/dic-router:7447"
     assert yaml.safe_load(config_map["data"]["system.yaml"])["robot"] == "panda"
+
+
+def test_manifests_keep_a_different_options_file_and_check_the_port(tmp_path, capsys):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "system.yaml").write_text("robot: panda\n")
+    (tmp_path / "arm.yaml").write_text("robot: planar3r\n")
+    assert main(["manifests", "--config", str(tmp_path / "arm.yaml"), "--out", str(tmp_path / "out")]) == 2
+    assert "exists and differs" in capsys.readouterr().err
+    assert (tmp_path / "out" / "system.yaml").read_text() == "robot: panda\n"
+    arm = str(tmp_path / "arm.yaml")
+    assert main(["manifests", "--config", arm, "--out", str(tmp_path / "o2"), "--port", "0"]) == 2
+    assert "--port must be a TCP port" in capsys.readouterr().err
 
 
 def test_manifests_refuse_a_bad_options_file(tmp_path, capsys):
@@ -86,14 +101,18 @@ def _orchestrator(argv: list[str]) -> argparse.Namespace:
 
 def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     system = tmp_path / "system.yaml"
+    (tmp_path / "links.yaml").write_text("- link: sense\n  loss: 1%\n")
     system.write_text("robot: planar3r\nstiffness: [300, 200, 10]\ndecoupler_rate: 200\nno-decoupler: false\n"
-                      "stiffness-correction: true\nimpair: ['angle:delay=2ms', 'cmd:1:loss=1%']\n")
+                      "stiffness-correction: true\nimpair: ['angle:delay=2ms', 'cmd:1:loss=1%']\n"
+                      "q0: [0.3, -1.2, 0.5]\nimpair_file: links.yaml\n")
     args = _orchestrator(["orchestrator", "--config", str(system), "--damping", "50,40,2"])
     assert (args.robot, args.stiffness, args.damping) == ("planar3r", (300.0, 200.0, 10.0), (50.0, 40.0, 2.0))
     assert args.decoupler_rate == 200.0 and args.stiffness_correction and not args.no_decoupler
     assert args.impair == ["angle:delay=2ms", "cmd:1:loss=1%"]
+    assert args.q0 == (0.3, -1.2, 0.5)
+    assert args.impair_file == tmp_path / "links.yaml"  # a relative path is the options file's neighbour
     cfg = config_from_args(args)
-    assert cfg.decoupler_rate_hz == 200.0 and len(cfg.impairments) == 2
+    assert cfg.decoupler_rate_hz == 200.0 and len(cfg.impairments) == 3  # the file's two and the impair file's
     assert _orchestrator(["orchestrator", "--config", str(system), "--stiffness", "1,2,3"]).stiffness == (1.0, 2.0, 3.0)
 
 
@@ -104,6 +123,10 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     ("robot: [planar3r, [x]]\n", "robot takes a number or text"),
     ("- robot\n", "must hold a map"),
     ("robot: [\n", "is not valid YAML"),
+    ("robot: planar3r\nmode: off\n", "mode takes a value, got False"),
+    ("robot: planar3r\nmode: bogus\n", "mode must be one of lockstep, realtime"),
+    ("robot: planar3r\nseed: 1.5\n", "seed: invalid literal for int"),
+    ("robot: planar3r\nstiffness: abc\n", "stiffness: expected comma-separated numbers"),
 ])
 def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
     path = tmp_path / "system.yaml"
@@ -133,3 +156,27 @@ def test_parts_take_their_endpoint_arm_and_zenoh_file_from_the_environment(monke
     assert args.arm == "left" and opts.config_file == tmp_path / "agent.json5"
     flags = build_parser().parse_args(["agent", "--joint", "0", "--connect", "tcp/a:1", "--arm", "right"])
     assert bus_options(flags).connect == ("tcp/a:1",) and flags.arm == "right"  # a flag wins
+    assert build_parser().parse_args(["status"]).arm == "left"  # every command's --arm, not only the parts'
+
+
+def test_dic_up_does_not_hand_the_variables_to_the_parts_it_starts(monkeypatch):
+    """`dic up` gives its parts their endpoints and arm itself; a container's variables must not reach them."""
+    import launching.launcher as launcher
+
+    monkeypatch.setenv("DIC_ZENOH_CONFIG", "/nonexistent/client.json5")
+    monkeypatch.setenv("DIC_CONNECT", "tcp/elsewhere:7447")
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake_system(endpoint, log_file=None, env=None):
+        seen.update(env)
+        raise Stop
+
+    monkeypatch.setattr(launcher, "System", fake_system)
+    from orchestrator.resolve import resolve_config
+
+    with pytest.raises(Stop):
+        launcher.launch(resolve_config("planar2r"), "tcp/127.0.0.1:1")
+    assert "DIC_ZENOH_CONFIG" not in seen and "DIC_CONNECT" not in seen and seen["PYTHONUNBUFFERED"] == "1"

@@ -30,6 +30,7 @@ spec:
         ports:
         - containerPort: 7447
           hostPort: 7447
+          hostIP: 127.0.0.1
           protocol: TCP
       restartPolicy: Always
 ---

@@ -1,0 +1,16 @@
+"""The environment variables that stand for a part's flags where flags are awkward (containers, Kubernetes)."""
+
+from __future__ import annotations
+
+import os
+
+ENVIRONMENT = {  # flag: the variable read when the flag is not given
+    "connect": "DIC_CONNECT",  # comma-separated endpoints
+    "zenoh_config": "DIC_ZENOH_CONFIG",
+    "arm": "DIC_ARM",
+}
+
+
+def environment_default(flag: str) -> str | None:
+    """The value of ``flag``'s variable (ENVIRONMENT), None when unset or empty."""
+    return os.environ.get(ENVIRONMENT[flag]) or None
