@@ -10,7 +10,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from benchmark.hops import breakdown, load
+from benchmark.hops import breakdown, load, realtime_breakdown
 from bus.zenoh_bus import BusOptions
 from dic_common.config import SystemConfig
 from dic_common.errors import DicError
@@ -55,7 +55,9 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
         if status.get("late_commands") is not None else None,
     }
     if trace_dir is not None:
-        result["hops"] = breakdown(*load(trace_dir, len(cfg.q0)), skip=min(200, steps // 10))
+        traces = load(trace_dir, len(cfg.q0))
+        skip = min(200, steps // 10)
+        result["hops"] = realtime_breakdown(*traces, skip) if cfg.mode == "realtime" else breakdown(*traces, skip)
         shutil.rmtree(trace_dir, ignore_errors=True)
     result["local_steps_per_s"] = local_steps_per_s(cfg, steps)
     result["distributed_over_local"] = result["steps_per_s"] / result["local_steps_per_s"]

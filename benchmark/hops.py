@@ -90,3 +90,65 @@ def table(b: dict[str, Any]) -> str:
              "  agent  woken at  computes for"]
     lines += [f"  {i:5d} {a['wake_us']:8.0f} us {a['compute_us']:9.0f} us" for i, a in enumerate(b["agents"])]
     return "\n".join(lines)
+
+
+def realtime_breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 200) -> dict[str, Any]:
+    """Where a real-time step's budget goes, per agent [µs, p50/p99 over the traced steps].
+
+    Step k's budget runs from the plant starting to publish its sensing to the next tick, when the
+    plant takes each joint's newest command and integrates step k; a command put after that tick is
+    late. ``wake``: publish start to the agent's driver waking for it; ``compute``: waking to its
+    command put; ``round``: publish start to the put. A step the agent never computed on (it took a
+    newer sensing first) counts as late, as ``skipped``. For the late steps, the median wake and
+    compute say which hop made them late.
+    """
+    start, tick = _by_step(plant, "sense_start"), _by_step(plant, "cmds_in")
+    publish = _by_step(plant, "sense_end")
+    steps = sorted(k for k in start if k >= skip and k in tick and k in publish)
+    if not steps:
+        raise ValueError("no complete real-time step in the hop traces (too short a run?)")
+
+    def pct(values: list[float]) -> dict[str, float | None]:
+        if not values:
+            return {"p50": None, "p99": None}
+        a = np.array(values) / 1e3
+        return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99))}
+
+    per_agent = []
+    for rows in agents:
+        sense_in, cmd_out = _by_step(rows, "sense_in"), _by_step(rows, "cmd_out")
+        done = [k for k in steps if k in cmd_out and k in sense_in]
+        late = [k for k in done if cmd_out[k] > tick[k]]
+        per_agent.append({
+            "wake_us": pct([sense_in[k] - start[k] for k in done]),
+            "compute_us": pct([cmd_out[k] - sense_in[k] for k in done]),
+            "round_us": pct([cmd_out[k] - start[k] for k in done]),
+            "late": len(late), "skipped": len(steps) - len(done),
+            "late_wake_us": pct([sense_in[k] - start[k] for k in late])["p50"],
+            "late_compute_us": pct([cmd_out[k] - sense_in[k] for k in late])["p50"],
+        })
+    return {
+        "steps": len(steps),
+        "budget_us": pct([tick[k] - start[k] for k in steps]),
+        "publish_us": pct([publish[k] - start[k] for k in steps]),
+        "agents": per_agent,
+    }
+
+
+def realtime_table(b: dict[str, Any]) -> str:
+    """The real-time breakdown as the text table `dic bench --mode realtime --hops` prints."""
+    def f(d: dict[str, float | None]) -> str:
+        return " / ".join("   -" if v is None else f"{v:5.0f}" for v in (d["p50"], d["p99"]))
+
+    def g(v: float | None) -> str:
+        return "    -" if v is None else f"{v:5.0f}"
+
+    n = b["steps"]
+    lines = [f"real-time steps traced: {n}; [us] as p50 / p99",
+             f"  budget (publish start to the next tick)  {f(b['budget_us'])}",
+             f"  plant publishes {len(b['agents'])} sensing messages     {f(b['publish_us'])}",
+             "  agent  woken at       computes       put at         late  skipped   late steps: woken, computes"]
+    lines += [f"  {i:5d}  {f(a['wake_us'])}  {f(a['compute_us'])}  {f(a['round_us'])}  "
+              f"{100 * a['late'] / n:5.2f} %  {100 * a['skipped'] / n:5.2f} %   {g(a['late_wake_us'])}  "
+              f"{g(a['late_compute_us'])}" for i, a in enumerate(b["agents"])]
+    return "\n".join(lines)

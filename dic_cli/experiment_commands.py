@@ -119,9 +119,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     result = run_bench(cfg, args.steps, args.json, direct=not args.via_router, hops=args.hops)
     if args.hops:
-        from benchmark.hops import table
+        from benchmark.hops import realtime_table, table
 
-        print(table(result["hops"]), file=sys.stderr)
+        print((realtime_table if cfg.mode == "realtime" else table)(result["hops"]), file=sys.stderr)
     print(json.dumps(result, indent=2))
     return 0
 

@@ -1,4 +1,4 @@
-"""Timestamps at each hop of a lockstep step, for finding where a step's time goes.
+"""Timestamps at each hop of a step, for finding where a step's time goes (lockstep and real time).
 
 Off unless the environment names a folder (``DIC_HOP_TRACE=DIR``, set by
 ``dic bench --hops``): then each part's driver marks events with the step they
@@ -15,6 +15,11 @@ Events, in the order a step sees them:
     plant ``cmd_wake``     the driver woken by a command (k: the plant's step),
     plant ``cmds_in``      every command for k through,
     plant ``step_end``     step k integrated.
+
+In real time the plant marks ``cmds_in`` when it wakes at a tick and takes the newest commands (k: the
+step it integrates then), ``step_end`` after integrating, and ``sense_start``/``sense_end`` around
+publishing the next step's sensing; an agent marks ``sense_in`` when it woke for the sensing it
+computes on and ``cmd_out`` after its put (benchmark/hops.py, realtime_breakdown).
 """
 
 from __future__ import annotations
@@ -44,9 +49,10 @@ class HopTrace:
         folder = os.environ.get(ENV)
         return cls(part, Path(folder) if folder else None)
 
-    def mark(self, event: str, k: int) -> None:
+    def mark(self, event: str, k: int, at_ns: int | None = None) -> None:
+        """Mark ``event`` of step k now, or at ``at_ns`` (monotonic ns) when it happened before k was known."""
         if self.enabled and len(self.rows) < MAX_EVENTS:
-            self.rows.append((CODE[event], k, time.monotonic_ns()))
+            self.rows.append((CODE[event], k, time.monotonic_ns() if at_ns is None else at_ns))
 
     def save(self) -> Path | None:
         """Write ``<folder>/<part>.npy`` (int64, shape (events, 3)); None when tracing is off."""

@@ -90,20 +90,28 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
         agent.extra_stats["loop"] = stats.snapshot()
 
 
-def run_realtime(agent: AgentPart) -> None:
-    """Compute on each sensing as it comes, the newest only; the decoupler on whatever peer data is held."""
+def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
+    """Compute on each sensing as it comes, the newest only; the decoupler on whatever peer data is held.
+
+    ``trace`` marks when the driver woke and when the command went out (dic_common/hop_trace.py).
+    """
     bus = agent.bus
+    mark = (trace or HopTrace(agent.name, None)).mark
     note = _IdleNote(agent)
     watchdog = Watchdog(1.0, note.check)
     stats = LoopStats(period_s=agent.cfg.dt)
     try:
         while True:
             bus.wait_hot()
+            woke = time.monotonic_ns()
             start = time.perf_counter()
             note.seen()
             bus.poll()  # anything else already here: only the newest sensing is used
             bus.advance(time.monotonic())
             if agent.step_realtime():
+                k = agent.last_cmd.k if agent.last_cmd is not None else -1
+                mark("sense_in", k, woke)
+                mark("cmd_out", k)
                 stats.record(start, time.perf_counter() - start)
                 agent.extra_stats["loop"] = stats
     finally:

@@ -40,7 +40,7 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
                  cfg.rate_hz, cfg.decoupler_rate_hz)
         wait_for_peers(agent, timeout_s=60.0)
         if cfg.mode == "realtime":
-            run_realtime(agent)
+            run_realtime(agent, trace)
         else:
             run_lockstep(agent, trace)
     except Shutdown:

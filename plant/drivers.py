@@ -170,15 +170,21 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     return _summary(plant, stats, wall_start, k0)
 
 
-def run_realtime(plant: PlantPart) -> dict[str, Any]:
-    """Step on the wall clock at the control rate until the duration (or forever)."""
+def run_realtime(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
+    """Step on the wall clock at the control rate until the duration (or forever).
+
+    ``trace`` marks each tick's wake, integration and publishing (dic_common/hop_trace.py); off by default.
+    """
     bus = plant.bus
+    mark = (trace or HopTrace("plant", None)).mark
     total = plant.cfg.total_steps
     period = plant.cfg.dt
     stats = LoopStats(period_s=period)
     plant.extra_stats.update(loop=stats, mode="realtime")
     plant.hold_until_commanded()
+    mark("sense_start", plant.k)
     plant.publish_sensing()
+    mark("sense_end", plant.k)
     t0 = time.monotonic()
     k0 = plant.k  # 0, or the step a plant started again resumes at
     wall_start = time.perf_counter()
@@ -189,6 +195,7 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
             time.sleep(delay)
         start = time.perf_counter()
         now = time.monotonic()
+        mark("cmds_in", plant.k)
         bus.poll()  # first what has come, then release what is due (a message may be due on arrival)
         bus.advance(now)
         behind = int((now - tick) / period)  # whole periods the process woke late
@@ -199,7 +206,10 @@ def run_realtime(plant: PlantPart) -> dict[str, Any]:
             with stats.lock:
                 stats.deadline_misses += 1
         plant.integrate()
+        mark("step_end", plant.k - 1)
+        mark("sense_start", plant.k)
         plant.publish_sensing()
+        mark("sense_end", plant.k)
         stats.record(start, time.perf_counter() - start)
     return _summary(plant, stats, wall_start, k0)
 

@@ -41,7 +41,7 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
                  cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
         wait_for_agents(plant, timeout_s=config_timeout_s)
         plant.extra_stats.update(resumed_at=resume_if_running(plant))
-        result = run_realtime(plant) if cfg.mode == "realtime" else run_lockstep(plant, trace)
+        result = run_realtime(plant, trace) if cfg.mode == "realtime" else run_lockstep(plant, trace)
         log.info("plant finished: %d steps in %.2f s wall, %.0f steps/s, p50 %.0f us, p99 %.0f us, "
                  "late commands %s", result["steps"], result["wall_s"], result["steps_per_s"] or 0,
                  result["step_p50_us"], result["step_p99_us"], result["late_commands"])

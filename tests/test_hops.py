@@ -65,3 +65,37 @@ def test_trace_is_off_without_a_folder(tmp_path):
     saved = np.load(on.save())
     assert saved.shape == (2, 3) and list(saved[:, 0]) == [CODE["sense_start"], CODE["step_end"]]
     assert saved[1, 2] >= saved[0, 2]
+
+
+def _realtime_traces(steps: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Real time at 1 kHz: publish 150 us after each tick; agent 0 puts 300 us after the publish, agent 1
+    600 us after it but 1,000 us on every tenth step (late: the next tick is 850 us after the publish),
+    and agent 1 never computes on step 5 (it took step 6's sensing first)."""
+    plant, agents = [], [[], []]
+    for k in range(steps):
+        tick = k * 1_000_000
+        plant += [("cmds_in", k - 1, tick), ("step_end", k - 1, tick + 100_000),
+                  ("sense_start", k, tick + 150_000), ("sense_end", k, tick + 200_000)]
+        start = tick + 150_000
+        agents[0] += [("sense_in", k, start + 200_000), ("cmd_out", k, start + 300_000)]
+        if k != 5:
+            slow = k % 10 == 0
+            agents[1] += [("sense_in", k, start + (700_000 if slow else 400_000)),
+                          ("cmd_out", k, start + (1_000_000 if slow else 600_000))]
+    return _rows(plant), [_rows(a) for a in agents]
+
+
+def test_realtime_breakdown_finds_the_late_commands_and_their_hop():
+    from benchmark.hops import realtime_breakdown, realtime_table
+
+    plant, agents = _realtime_traces(40)
+    b = realtime_breakdown(plant, agents, skip=0)
+    assert b["steps"] == 39  # step 39's tick is not in the trace
+    assert b["budget_us"]["p50"] == pytest.approx(850.0)
+    assert b["publish_us"]["p50"] == pytest.approx(50.0)
+    a0, a1 = b["agents"]
+    assert (a0["late"], a0["skipped"]) == (0, 0)
+    assert a0["wake_us"]["p50"] == pytest.approx(200.0) and a0["round_us"]["p50"] == pytest.approx(300.0)
+    assert (a1["late"], a1["skipped"]) == (4, 1)  # steps 0, 10, 20, 30; step 5 never computed
+    assert a1["late_wake_us"] == pytest.approx(700.0) and a1["late_compute_us"] == pytest.approx(300.0)
+    assert "10.26 %" in realtime_table(b)  # agent 1: 4 late of 39
