@@ -56,6 +56,16 @@ def cmd_manifests(args: argparse.Namespace) -> int:
     if not parsed.robot:
         raise DicError(f"{args.config} must name the robot (robot: planar3r, ...)")
     joints = len(config_from_args(parsed).q0)
+    secure = None
+    if args.secure is not None:
+        from launching.container_manifests import part_commands
+        from security.profile import role_files
+
+        secure = {name: role_files(args.secure, name) for name, _ in part_commands(joints)}
+        missing = [str(f) for files in secure.values() for f in files if not f.is_file()]
+        if missing:
+            raise DicError(f"{args.secure} is not a whole secure profile: no {missing[0]} "
+                           f"(`dic certs --out {args.secure} --host router --host 127.0.0.1 --owner 10001`)")
     out: Path = args.out
     system_text = args.config.read_text()
     header = GENERATED.format(config=args.config, out=out)
@@ -74,6 +84,12 @@ def cmd_manifests(args: argparse.Namespace) -> int:
 
     if copy.resolve() != args.config.resolve():
         write(copy, system_text)
+    if secure is not None:
+        write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address, secure)))
+        print(f"{parsed.robot}: {joints} agents on TLS; tools connect with --connect tls/{args.address}:{args.port} "
+              f"--zenoh-config {args.secure.resolve()}/operator.json5 (Kubernetes files not written: mount each "
+              f"role's files from a Secret, deploy/README.md)")
+        return 0
     write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address)))
     write(out / "kube" / "system.yaml", header + dump(kube_config_map(system_text)))
     write(out / "kube" / "arm.yaml",

@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a host name or address the parts are reached at (repeatable; default 127.0.0.1 and "
                         "localhost); every certificate is valid for all of them")
     p.add_argument("--force", action="store_true", help="replace a profile already in DIR")
+    p.add_argument("--owner", metavar="UID[:GID]",
+                   help="hand the roles' files to this user (the image's parts run as 10001: "
+                        "`--owner 10001` for `dic manifests --secure`); ca.key stays yours")
     p.set_defaults(func=cmd_certs)
 
     p = sub.add_parser("router", help="run a Zenoh router")
@@ -132,6 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "when FILE is elsewhere, a copy of it as DIR/system.yaml")
     p.add_argument("--image", default=DEFAULT_IMAGE, help=f"the image every part runs (default {DEFAULT_IMAGE})")
     p.add_argument("--port", type=int, default=7447, help="the host port the router is published on (default 7447)")
+    p.add_argument("--secure", type=Path, metavar="CERTS",
+                   help="a secure profile from `dic certs --host router --host 127.0.0.1 --owner 10001`: the "
+                        "compose file then runs every part on TLS with its own role's files (mounted from "
+                        "CERTS at the same path); the Kubernetes files are not written")
     p.add_argument("--address", default="127.0.0.1",
                    help="the host address the router is published on (default 127.0.0.1: this host's tools only; "
                         "0.0.0.0 for other hosts, better with the secure profile)")

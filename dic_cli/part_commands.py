@@ -258,6 +258,16 @@ def cmd_certs(args: argparse.Namespace) -> int:
     from security.profile import make_profile
 
     made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force)
+    if args.owner is not None:
+        from security.profile import give_to
+
+        uid, _, gid = args.owner.partition(":")
+        try:
+            owner = int(uid), int(gid or uid)
+        except ValueError:
+            raise DicError(f"--owner takes UID or UID:GID (numbers), got {args.owner!r}") from None
+        count = give_to(args.out, *owner)
+        print(f"{count} files of the roles handed to {owner[0]}:{owner[1]} (ca.key kept)")
     print(f"secure profile in {args.out}: a CA, and for each of {len(made)} roles ({', '.join(made)}) a "
           f"certificate, a password and a Zenoh configuration; the router's (router.json5) has the access rules.\n"
           f"Start each part with --zenoh-config {args.out}/<role>.json5 and tls/ endpoints, or `dic up --secure "

@@ -9,6 +9,7 @@ ConfigMap (Kubernetes). Pure functions from the arm's size to plain data, writte
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 ROUTER_PORT = 7447
@@ -26,22 +27,39 @@ def part_commands(joints: int) -> list[tuple[str, list[str]]]:
     return parts + [(f"agent{i}", ["agent", "--joint", str(i)]) for i in range(joints)]
 
 
-def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1") -> dict[str, Any]:
+def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1",
+                 secure: dict[str, list[Path]] | None = None) -> dict[str, Any]:
     """A compose file (compose specification; podman-compose and docker compose) for an arm of ``joints``
     joints: a service per part, each in its own container on the project's network, the router's port
     published on the host's ``address``:``port`` for tools (loopback by default: without the secure
-    profile anyone who reaches the router can move a joint), the options file mounted into the orchestrator."""
+    profile anyone who reaches the router can move a joint), the options file mounted into the orchestrator.
+
+    With ``secure`` (role -> its files, absolute: security.profile.role_files) every link is TLS: each
+    part's own files are mounted read-only at the same path, its Zenoh configuration named by
+    DIC_ZENOH_CONFIG, the router listening with the access rules."""
     services: dict[str, Any] = {}
     previous: str | None = None
+    scheme = "tcp" if secure is None else "tls"
     for name, args in part_commands(joints):
-        service: dict[str, Any] = {"image": image, "command": args, "restart": "on-failure"}
+        service: dict[str, Any] = {"image": image, "command": list(args), "restart": "on-failure"}
+        volumes: list[str] = []
         if name == "router":
             service["ports"] = [f"{address}:{port}:{ROUTER_PORT}"]
         else:
-            service["environment"] = {"DIC_CONNECT": f"tcp/router:{ROUTER_PORT}"}
+            service["environment"] = {"DIC_CONNECT": f"{scheme}/router:{ROUTER_PORT}"}
             service["depends_on"] = [previous]
+        if secure is not None:
+            files = secure[name]
+            config = next(f for f in files if f.suffix == ".json5")
+            if name == "router":
+                service["command"] = ["router", "--listen", f"tls/0.0.0.0:{ROUTER_PORT}", "--zenoh-config", str(config)]
+            else:
+                service["environment"]["DIC_ZENOH_CONFIG"] = str(config)
+            volumes += [f"{f}:{f}:ro" for f in files]
         if name == "orchestrator":
-            service["volumes"] = [f"./{SYSTEM_FILE}:{CONFIG_MOUNT}/{SYSTEM_FILE}:ro"]
+            volumes.insert(0, f"./{SYSTEM_FILE}:{CONFIG_MOUNT}/{SYSTEM_FILE}:ro")
+        if volumes:
+            service["volumes"] = volumes
         services[name] = service
         previous = name if name in ("router", "orchestrator") else previous
     return {"services": services}

@@ -65,6 +65,31 @@ def make_profile(out: Path, hosts: Sequence[str] = DEFAULT_HOSTS, force: bool = 
     return made
 
 
+def role_files(out: Path, role: str) -> list[Path]:
+    """The files a part of ``role`` needs, absolute: the CA's certificate, its own certificate, key and
+    configuration, and for the router the users' dictionary (ca.key is needed by no part)."""
+    d = out.resolve()
+    files = [d / "ca.pem", d / f"{role}.pem", d / f"{role}.key", d / f"{role}.json5"]
+    return files + [d / "users.txt"] if role == "router" else files
+
+
+def give_to(out: Path, uid: int, gid: int) -> int:
+    """Hand the parts' files in the profile at ``out`` to ``uid``:``gid`` (containers whose parts run as
+    that user read them); ca.key and the tools' roles (operator, viewer) stay their owner's, except
+    ca.pem, which every part reads. Returns how many files; DicError where not allowed."""
+    parts = [r for r in roles(MAX_JOINTS) if r not in ("operator", "viewer")]  # those two are for the host's tools
+    files = sorted({f for role in parts for f in role_files(out, role)})
+    try:
+        for f in files:
+            os.chown(f, uid, gid)
+    except PermissionError:
+        raise DicError(f"cannot hand the profile's files to {uid}:{gid}: changing a file's owner needs root "
+                       "(or the files made by that user)") from None
+    except FileNotFoundError as exc:
+        raise DicError(f"{exc.filename} is missing: make the profile with `dic certs --out {out}`") from None
+    return len(files)
+
+
 def _write_private(path: Path, text: str) -> None:
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     os.fchmod(fd, 0o600)  # before writing: a file that was there may have been readable by others

@@ -3,6 +3,7 @@ deploy/system.yaml, one container per part; the orchestrator's options file and 
 variables are read as the command line would be. (deploy/test-containers runs them on podman.)"""
 
 import argparse
+import os
 from pathlib import Path
 
 import pytest
@@ -180,3 +181,29 @@ def test_dic_up_does_not_hand_the_variables_to_the_parts_it_starts(monkeypatch):
     with pytest.raises(Stop):
         launcher.launch(resolve_config("planar2r"), "tcp/127.0.0.1:1")
     assert "DIC_ZENOH_CONFIG" not in seen and "DIC_CONNECT" not in seen and seen["PYTHONUNBUFFERED"] == "1"
+
+
+def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys):
+    from security.profile import give_to, make_profile
+
+    certs = tmp_path / "certs"
+    make_profile(certs, hosts=("router", "127.0.0.1"))
+    out = tmp_path / "secure"
+    assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 0
+    assert not (out / "kube").exists()  # the Kubernetes files are not made for the secure profile
+    services = yaml.safe_load((out / "compose.yaml").read_text())["services"]
+    assert services["router"]["command"] == ["router", "--listen", "tls/0.0.0.0:7447", "--zenoh-config",
+                                             str(certs.resolve() / "router.json5")]
+    assert str(certs.resolve() / "users.txt") in " ".join(services["router"]["volumes"])
+    agent = services["agent1"]
+    assert agent["environment"] == {"DIC_CONNECT": "tls/router:7447",
+                                    "DIC_ZENOH_CONFIG": str(certs.resolve() / "agent1.json5")}
+    mounted = {v.split(":")[0] for v in agent["volumes"]}
+    assert mounted == {str(certs.resolve() / f) for f in ("ca.pem", "agent1.pem", "agent1.key", "agent1.json5")}
+    assert "--zenoh-config" in capsys.readouterr().out  # how the host's tools connect
+    (certs / "plant.key").unlink()
+    assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 2
+    assert "not a whole secure profile" in capsys.readouterr().err
+    make_profile(certs, hosts=("router",), force=True)
+    count = give_to(certs, os.getuid(), os.getgid())  # to oneself: allowed without root
+    assert count == 1 + 3 * 17 + 1  # ca.pem; pem, key, json5 of router, orchestrator, plant, agent0..13; users.txt
