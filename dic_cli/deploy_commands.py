@@ -34,6 +34,20 @@ def _manifest_dumper() -> type:
 _ManifestDumper = _manifest_dumper()
 
 
+def _check_router_name(path: Path) -> None:
+    """The parts reach the router as ``router`` (the compose service) and check its certificate's names."""
+    from cryptography import x509
+
+    cert = x509.load_pem_x509_certificate(path.read_bytes())
+    try:
+        names = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
+    except x509.ExtensionNotFound:
+        names = None
+    if names is None or "router" not in names.get_values_for_type(x509.DNSName):
+        raise DicError(f"{path} is not valid for the name router, which the containers reach it by: make the "
+                       f"profile with `dic certs --host router --host 127.0.0.1 ...`")
+
+
 def cmd_manifests(args: argparse.Namespace) -> int:
     import yaml
 
@@ -66,6 +80,7 @@ def cmd_manifests(args: argparse.Namespace) -> int:
         if missing:
             raise DicError(f"{args.secure} is not a whole secure profile: no {missing[0]} "
                            f"(`dic certs --out {args.secure} --host router --host 127.0.0.1 --owner 10001`)")
+        _check_router_name(args.secure / "router.pem")
     out: Path = args.out
     system_text = args.config.read_text()
     header = GENERATED.format(config=args.config, out=out)
@@ -86,7 +101,8 @@ def cmd_manifests(args: argparse.Namespace) -> int:
         write(copy, system_text)
     if secure is not None:
         write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address, secure)))
-        print(f"{parsed.robot}: {joints} agents on TLS; tools connect with --connect tls/{args.address}:{args.port} "
+        at = "127.0.0.1" if args.address == "0.0.0.0" else args.address
+        print(f"{parsed.robot}: {joints} agents on TLS; tools connect with --connect tls/{at}:{args.port} "
               f"--zenoh-config {args.secure.resolve()}/operator.json5 (Kubernetes files not written: mount each "
               f"role's files from a Secret, deploy/README.md)")
         return 0

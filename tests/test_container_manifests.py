@@ -204,6 +204,8 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     (certs / "plant.key").unlink()
     assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 2
     assert "not a whole secure profile" in capsys.readouterr().err
-    make_profile(certs, hosts=("router",), force=True)
+    make_profile(certs, hosts=("127.0.0.1",), force=True)
+    assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 2
+    assert "not valid for the name router" in capsys.readouterr().err
     count = give_to(certs, os.getuid(), os.getgid())  # to oneself: allowed without root
     assert count == 1 + 3 * 17 + 1  # ca.pem; pem, key, json5 of router, orchestrator, plant, agent0..13; users.txt
