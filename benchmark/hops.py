@@ -100,7 +100,8 @@ def realtime_breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 
     late. ``wake``: publish start to the agent's driver waking for it; ``compute``: waking to its
     command put; ``round``: publish start to the put. A step the agent never computed on (it took a
     newer sensing first) counts as late, as ``skipped``. For the late steps, the median wake and
-    compute say which hop made them late.
+    compute say which hop made them late. Steps the plant integrated in a catch-up after waking a whole
+    period late have no tick mark and are left out (the plant's own late-command count has them).
     """
     start, tick = _by_step(plant, "sense_start"), _by_step(plant, "cmds_in")
     publish = _by_step(plant, "sense_end")
