@@ -76,6 +76,9 @@ def cmd_manifests(args: argparse.Namespace) -> int:
         from security.profile import role_files
 
         secure = {name: role_files(args.secure, name) for name, _ in part_commands(joints)}
+        colon = [str(f) for files in secure.values() for f in files if ":" in str(f)]
+        if colon:
+            raise DicError(f"{colon[0]}: a compose volume cannot name a path with ':'; move the profile")
         missing = [str(f) for files in secure.values() for f in files if not f.is_file()]
         if missing:
             raise DicError(f"{args.secure} is not a whole secure profile: no {missing[0]} "
@@ -83,7 +86,7 @@ def cmd_manifests(args: argparse.Namespace) -> int:
         _check_router_name(args.secure / "router.pem")
     out: Path = args.out
     system_text = args.config.read_text()
-    header = GENERATED.format(config=args.config, out=out)
+    header = GENERATED.format(config=args.config, out=f"{out}" + (f" --secure {args.secure}" if args.secure else ""))
 
     def write(path: Path, text: str) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)

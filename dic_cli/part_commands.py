@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -257,15 +258,20 @@ def cmd_certs(args: argparse.Namespace) -> int:
     from security.certificates import DEFAULT_HOSTS
     from security.profile import make_profile
 
-    made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force)
-    if args.owner is not None:
-        from security.profile import give_to
-
+    owner = None
+    if args.owner is not None:  # checked before anything is written
         uid, _, gid = args.owner.partition(":")
         try:
             owner = int(uid), int(gid or uid)
         except ValueError:
             raise DicError(f"--owner takes UID or UID:GID (numbers), got {args.owner!r}") from None
+        if os.geteuid() != 0 and owner != (os.getuid(), os.getgid()):
+            raise DicError(f"--owner {args.owner}: handing files to another user needs root (with rootless "
+                           "podman, `podman unshare chown` the files instead)")
+    made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force)
+    if owner is not None:
+        from security.profile import give_to
+
         count = give_to(args.out, *owner)
         print(f"{count} files of the roles handed to {owner[0]}:{owner[1]} (ca.key kept)")
     print(f"secure profile in {args.out}: a CA, and for each of {len(made)} roles ({', '.join(made)}) a "

@@ -74,14 +74,17 @@ def role_files(out: Path, role: str) -> list[Path]:
 
 
 def give_to(out: Path, uid: int, gid: int) -> int:
-    """Hand the parts' files in the profile at ``out`` to ``uid``:``gid`` (containers whose parts run as
-    that user read them); ca.key and the tools' roles (operator, viewer) stay their owner's, except
-    ca.pem, which every part reads. Returns how many files; DicError where not allowed."""
+    """Hand the parts' private files in the profile at ``out`` (their keys, their Zenoh configurations with
+    the passwords, the router's users.txt) to ``uid``:``gid``, for containers whose parts run as that user.
+    Certificates stay their owner's (they are readable by all, and a part must not be able to replace the
+    CA's); so do ca.key and the tools' roles (operator, viewer). Every part then shares one uid: what keeps
+    a container from another role's key is that only its own files are mounted into it. Returns how many
+    files; DicError where not allowed."""
     parts = [r for r in roles(MAX_JOINTS) if r not in ("operator", "viewer")]  # those two are for the host's tools
-    files = sorted({f for role in parts for f in role_files(out, role)})
+    files = sorted({f for role in parts for f in role_files(out, role) if f.suffix != ".pem"})
     try:
         for f in files:
-            os.chown(f, uid, gid)
+            os.chown(f, uid, gid, follow_symlinks=False)
     except PermissionError:
         raise DicError(f"cannot hand the profile's files to {uid}:{gid}: changing a file's owner needs root "
                        "(or the files made by that user)") from None

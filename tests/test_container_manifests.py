@@ -207,5 +207,9 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     make_profile(certs, hosts=("127.0.0.1",), force=True)
     assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 2
     assert "not valid for the name router" in capsys.readouterr().err
-    count = give_to(certs, os.getuid(), os.getgid())  # to oneself: allowed without root
-    assert count == 1 + 3 * 17 + 1  # ca.pem; pem, key, json5 of router, orchestrator, plant, agent0..13; users.txt
+    uid = 12345 if os.geteuid() == 0 else os.getuid()  # another user where allowed (root), else oneself
+    count = give_to(certs, uid, uid)
+    assert count == 2 * 17 + 1  # key and json5 of router, orchestrator, plant, agent0..13, and users.txt
+    assert (certs / "agent3.key").stat().st_uid == uid and (certs / "users.txt").stat().st_uid == uid
+    for kept in ("ca.pem", "ca.key", "agent3.pem", "operator.key", "viewer.json5"):
+        assert (certs / kept).stat().st_uid == os.getuid(), kept
