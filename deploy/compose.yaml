@@ -10,35 +10,35 @@ services:
     image: localhost/dic:0.1.0
     command: [orchestrator, --config, /etc/dic/system.yaml]
     restart: on-failure
+    depends_on: [router]
     environment:
       DIC_CONNECT: tcp/router:7447
-    depends_on: [router]
     volumes: ['./system.yaml:/etc/dic/system.yaml:ro']
   plant:
     image: localhost/dic:0.1.0
     command: [plant]
     restart: on-failure
+    depends_on: [orchestrator]
     environment:
       DIC_CONNECT: tcp/router:7447
-    depends_on: [orchestrator]
   agent0:
     image: localhost/dic:0.1.0
     command: [agent, --joint, '0']
     restart: on-failure
+    depends_on: [orchestrator]
     environment:
       DIC_CONNECT: tcp/router:7447
-    depends_on: [orchestrator]
   agent1:
     image: localhost/dic:0.1.0
     command: [agent, --joint, '1']
     restart: on-failure
+    depends_on: [orchestrator]
     environment:
       DIC_CONNECT: tcp/router:7447
-    depends_on: [orchestrator]
   agent2:
     image: localhost/dic:0.1.0
     command: [agent, --joint, '2']
     restart: on-failure
+    depends_on: [orchestrator]
     environment:
       DIC_CONNECT: tcp/router:7447
-    depends_on: [orchestrator]

@@ -53,7 +53,7 @@ def cmd_manifests(args: argparse.Namespace) -> int:
 
     from dic_cli.main import build_parser
     from dic_cli.options import config_from_args
-    from dic_cli.options_file import file_arguments
+    from dic_cli.options_file import with_options_file
     from launching.container_manifests import (
         GENERATED,
         SYSTEM_FILE,
@@ -65,8 +65,7 @@ def cmd_manifests(args: argparse.Namespace) -> int:
     if not 0 < args.port < 65536:
         raise DicError(f"--port must be a TCP port 1..65535, got {args.port}")
     parser = build_parser()  # the options file is checked as the orchestrator in a container will read it
-    orchestrator = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices["orchestrator"]
-    parsed = parser.parse_args(["orchestrator", *file_arguments(args.config, orchestrator, ("config", "config-json"))])
+    parsed = with_options_file(parser, ["orchestrator", "--config", str(args.config)])
     if not parsed.robot:
         raise DicError(f"{args.config} must name the robot (robot: planar3r, ...)")
     joints = len(config_from_args(parsed).q0)

@@ -12,6 +12,7 @@ from bus.zenoh_bus import DEFAULT_ENDPOINT
 from dic_cli.deploy_commands import DEFAULT_IMAGE, cmd_manifests
 from dic_cli.experiment_commands import cmd_bench, cmd_experiment, cmd_optimize_posture, cmd_report
 from dic_cli.options import add_bus, add_scheduling, add_system, add_zenoh_config, floats
+from dic_cli.options_file import with_options_file
 from dic_cli.part_commands import (
     cmd_agent,
     cmd_certs,
@@ -25,7 +26,7 @@ from dic_cli.part_commands import (
     cmd_status,
     cmd_up,
 )
-from dic_common.environment import environment_default
+from dic_common.environment import default_arm
 from dic_common.errors import DicError
 from dic_common.lifecycle import setup_logging
 from dic_common.robots import CHAINS, ROBOTS
@@ -33,7 +34,7 @@ from orchestrator.posture import MAX_CONDITION
 
 
 def build_parser() -> argparse.ArgumentParser:
-    arm_default = environment_default("arm") or "arm"
+    arm_default = default_arm()
     parser = argparse.ArgumentParser(prog="dic", description="Decentralized impedance control over Zenoh.")
     parser.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -254,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "orchestrator" and args.config is not None:
         try:
-            args = _with_options_file(parser, argv, args)
+            args = with_options_file(parser, argv)
         except DicError as exc:
             print(f"dic {args.command}: error: {exc}", file=sys.stderr)
             return 2
@@ -274,18 +275,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConnectionError as exc:
         print(f"dic {args.command}: error: {exc}", file=sys.stderr)
         return 2
-
-
-def _with_options_file(parser: argparse.ArgumentParser, argv: list[str], args: argparse.Namespace
-                       ) -> argparse.Namespace:
-    """``args`` parsed again with the options file's arguments placed before the command line's own."""
-    from dic_cli.options_file import file_arguments
-
-    if args.config_json:
-        raise DicError("give --config FILE or --config-json, not both")
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[args.command]
-    at = argv.index(args.command) + 1
-    return parser.parse_args([*argv[:at], *file_arguments(args.config, sub, ("config", "config-json")), *argv[at:]])
 
 
 if __name__ == "__main__":

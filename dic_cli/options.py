@@ -9,7 +9,7 @@ from typing import Any
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
 from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
-from dic_common.environment import environment_default
+from dic_common.environment import default_arm, environment_default
 from dic_common.robots import CHAINS, ROBOTS
 
 
@@ -32,7 +32,7 @@ def add_bus(p: argparse.ArgumentParser, listen: bool = False) -> None:
         p.add_argument("--peer", action="store_true",
                        help="Zenoh peer mode: talk directly over the --connect/--listen links as well as "
                             "through the router (dic up uses it for the plant-agent hot path)")
-    p.add_argument("--arm", default=environment_default("arm") or "arm",
+    p.add_argument("--arm", default=default_arm(),
                    help="arm id: keys live under dic/<arm>/ (default: $DIC_ARM or arm)")
     add_zenoh_config(p)
 

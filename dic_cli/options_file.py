@@ -11,6 +11,25 @@ from typing import Any
 
 from dic_common.errors import DicError
 
+OWN = ("config", "config-json")  # the options that name a configuration cannot come from one
+
+
+def subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    """The parser of the subcommand ``name`` (e.g. ``orchestrator``) of the `dic` parser."""
+    return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[name]
+
+
+def with_options_file(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """``argv`` parsed with its --config file's arguments placed before the command line's own (which win)."""
+    args = parser.parse_args(argv)
+    if getattr(args, "config", None) is None:
+        return args
+    if args.config_json:
+        raise DicError("give --config FILE or --config-json, not both")
+    at = argv.index(args.command) + 1
+    own = file_arguments(args.config, subcommand(parser, args.command), OWN)
+    return parser.parse_args([*argv[:at], *own, *argv[at:]])
+
 
 def file_arguments(path: Path, parser: argparse.ArgumentParser, not_allowed: tuple[str, ...] = ()) -> list[str]:
     """The arguments that the options file at ``path`` stands for, checked against ``parser``'s options.
@@ -76,9 +95,7 @@ def _check(path: Path, key: Any, action: argparse.Action, text: str) -> None:
     """The option's own conversion and choices, with the error naming the file and the key."""
     try:
         converted = action.type(text) if callable(action.type) else text
-    except (argparse.ArgumentTypeError, ValueError, TypeError) as exc:
-        raise DicError(f"{path}: {key}: {exc}") from None
-    except DicError as exc:
+    except (argparse.ArgumentTypeError, ValueError, TypeError, DicError) as exc:
         raise DicError(f"{path}: {key}: {exc}") from None
     if action.choices is not None and converted not in action.choices:
         raise DicError(f"{path}: {key} must be one of {', '.join(map(str, action.choices))}, got {text!r}")

@@ -14,3 +14,8 @@ ENVIRONMENT = {  # flag: the variable read when the flag is not given
 def environment_default(flag: str) -> str | None:
     """The value of ``flag``'s variable (ENVIRONMENT), None when unset or empty."""
     return os.environ.get(ENVIRONMENT[flag]) or None
+
+
+def default_arm() -> str:
+    """Every command's --arm default: $DIC_ARM, else ``arm``."""
+    return environment_default("arm") or "arm"

@@ -19,9 +19,10 @@ GENERATED = ("# Made by `dic manifests --config {config} --out {out}`; change {c
              "# (tests/test_container_manifests.py checks that the files here are current).\n")
 
 
-def part_commands(joints: int) -> list[tuple[str, list[str]]]:
-    """Each part's name and its `dic` arguments, router first and agent i as ``agent<i>``."""
-    parts = [("router", ["router", "--listen", f"tcp/0.0.0.0:{ROUTER_PORT}"]),
+def part_commands(joints: int, scheme: str = "tcp") -> list[tuple[str, list[str]]]:
+    """Each part's name and its `dic` arguments, router first (listening on ``scheme``, tcp or tls) and
+    agent i as ``agent<i>``."""
+    parts = [("router", ["router", "--listen", f"{scheme}/0.0.0.0:{ROUTER_PORT}"]),
              ("orchestrator", ["orchestrator", "--config", f"{CONFIG_MOUNT}/{SYSTEM_FILE}"]),
              ("plant", ["plant"])]
     return parts + [(f"agent{i}", ["agent", "--joint", str(i)]) for i in range(joints)]
@@ -40,22 +41,20 @@ def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str 
     services: dict[str, Any] = {}
     previous: str | None = None
     scheme = "tcp" if secure is None else "tls"
-    for name, args in part_commands(joints):
-        service: dict[str, Any] = {"image": image, "command": list(args), "restart": "on-failure"}
+    for name, args in part_commands(joints, scheme):
+        service: dict[str, Any] = {"image": image, "command": args, "restart": "on-failure"}
+        environment: dict[str, str] = {}
         volumes: list[str] = []
         if name == "router":
             service["ports"] = [f"{address}:{port}:{ROUTER_PORT}"]
         else:
-            service["environment"] = {"DIC_CONNECT": f"{scheme}/router:{ROUTER_PORT}"}
+            environment["DIC_CONNECT"] = f"{scheme}/router:{ROUTER_PORT}"
             service["depends_on"] = [previous]
         if secure is not None:
-            files = secure[name]
-            config = next(f for f in files if f.suffix == ".json5")
-            if name == "router":
-                service["command"] = ["router", "--listen", f"tls/0.0.0.0:{ROUTER_PORT}", "--zenoh-config", str(config)]
-            else:
-                service["environment"]["DIC_ZENOH_CONFIG"] = str(config)
-            volumes += [f"{f}:{f}:ro" for f in files]
+            environment["DIC_ZENOH_CONFIG"] = str(next(f for f in secure[name] if f.suffix == ".json5"))
+            volumes += [f"{f}:{f}:ro" for f in secure[name]]
+        if environment:
+            service["environment"] = environment
         if name == "orchestrator":
             volumes.insert(0, f"./{SYSTEM_FILE}:{CONFIG_MOUNT}/{SYSTEM_FILE}:ro")
         if volumes:

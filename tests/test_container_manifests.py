@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from dic_cli.main import _with_options_file, build_parser, main
+from dic_cli.main import build_parser, main
 from dic_cli.options import bus_options, config_from_args
-from dic_cli.options_file import file_arguments
+from dic_cli.options_file import OWN, file_arguments, subcommand, with_options_file
 from dic_common.errors import DicError
 
 DEPLOY = Path(__file__).resolve().parents[1] / "deploy"
@@ -95,9 +95,7 @@ def test_manifests_refuse_a_bad_options_file(tmp_path, capsys):
 
 
 def _orchestrator(argv: list[str]) -> argparse.Namespace:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    return _with_options_file(parser, argv, args) if args.config is not None else args
+    return with_options_file(build_parser(), argv)
 
 
 def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
@@ -132,10 +130,8 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
 def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
     path = tmp_path / "system.yaml"
     path.write_text(text)
-    orchestrator = next(a for a in build_parser()._actions
-                        if isinstance(a, argparse._SubParsersAction)).choices["orchestrator"]
     with pytest.raises(DicError, match=message) as err:
-        file_arguments(path, orchestrator, ("config", "config-json"))
+        file_arguments(path, subcommand(build_parser(), "orchestrator"), OWN)
     assert str(path) in str(err.value)
 
 
@@ -192,8 +188,8 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 0
     assert not (out / "kube").exists()  # the Kubernetes files are not made for the secure profile
     services = yaml.safe_load((out / "compose.yaml").read_text())["services"]
-    assert services["router"]["command"] == ["router", "--listen", "tls/0.0.0.0:7447", "--zenoh-config",
-                                             str(certs.resolve() / "router.json5")]
+    assert services["router"]["command"] == ["router", "--listen", "tls/0.0.0.0:7447"]
+    assert services["router"]["environment"] == {"DIC_ZENOH_CONFIG": str(certs.resolve() / "router.json5")}
     assert str(certs.resolve() / "users.txt") in " ".join(services["router"]["volumes"])
     agent = services["agent1"]
     assert agent["environment"] == {"DIC_CONNECT": "tls/router:7447",
