@@ -1,7 +1,18 @@
-"""Real-time scheduling and CPU affinity for a part, where the OS allows it, and a word where it does not."""
+"""Scheduling for a part: real-time priority and CPU affinity where the OS allows them (and a word where it
+does not), and, at normal priority, the two settings any process may take (docs/design.md, "Where a step's
+time goes"):
+
+- the agents run as SCHED_BATCH: a woken agent does not preempt the task on its core. Otherwise each of
+  the plant's sensing puts wakes an agent that takes the plant's core at once, and the plant hands out
+  the last joint's sensing only after the first agents have computed;
+- the plant's timer slack is 1 ns instead of Linux's 50 µs, so that it wakes at its tick in real time.
+
+``DIC_SCHED=normal`` leaves both as the OS has them (for comparisons).
+"""
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import os
 
@@ -29,8 +40,33 @@ def parse_cpus(text: str) -> tuple[int, ...]:
     return tuple(cpus)
 
 
+PR_SET_TIMERSLACK = 29  # prctl(2)
+TIMER_SLACK_NS = 1
+
+
+def _normal_priority_settings(part: str) -> dict[str, object]:
+    """SCHED_BATCH for an agent, a 1 ns timer slack for the plant; what was applied (or why not)."""
+    if os.environ.get("DIC_SCHED") == "normal":
+        return {"policy": "normal (DIC_SCHED=normal)"}
+    if part.startswith("agent"):
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except (OSError, AttributeError) as exc:
+            return {"policy": "normal", "batch_refused": str(exc)}
+        return {"policy": "batch"}
+    if part == "plant":
+        try:
+            if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) != 0:
+                return {"policy": "normal", "timer_slack_refused": os.strerror(ctypes.get_errno())}
+        except (OSError, AttributeError) as exc:  # no prctl: not Linux
+            return {"policy": "normal", "timer_slack_refused": str(exc)}
+        return {"policy": "normal", "timer_slack_ns": TIMER_SLACK_NS}
+    return {"policy": "normal"}
+
+
 def apply_scheduling(part: str, rt_priority: int | None, cpus: tuple[int, ...] | None) -> dict[str, object]:
-    """Ask for SCHED_FIFO at ``rt_priority`` and pin to ``cpus``; return what was granted (and why not)."""
+    """Ask for SCHED_FIFO at ``rt_priority`` (else the normal-priority settings above) and pin to ``cpus``;
+    return what was granted (and why not)."""
     granted: dict[str, object] = {"rt_priority": None, "cpus": sorted(os.sched_getaffinity(0))}
     if cpus:
         try:
@@ -46,9 +82,12 @@ def apply_scheduling(part: str, rt_priority: int | None, cpus: tuple[int, ...] |
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
             granted["rt_priority"] = rt_priority
+            granted["policy"] = "fifo"
         except (OSError, AttributeError) as exc:
             granted["rt_refused"] = str(exc)
             log.warning("%s: SCHED_FIFO priority %d refused by the OS (%s); running with normal scheduling. "
                         "It needs root or CAP_SYS_NICE (and an RT budget: /proc/sys/kernel/sched_rt_runtime_us)",
                         part, rt_priority, exc)
+    if granted["rt_priority"] is None:
+        granted.update(_normal_priority_settings(part))
     return granted

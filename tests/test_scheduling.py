@@ -1,0 +1,39 @@
+"""The scheduling each part asks for at normal priority, checked in a fresh process (it changes the caller's)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+PROBE = """
+import ctypes, json, os, sys
+from dic_common.scheduling import apply_scheduling
+granted = apply_scheduling(sys.argv[1], None, None)
+slack = ctypes.CDLL(None).prctl(30, 0, 0, 0, 0)  # PR_GET_TIMERSLACK
+print(json.dumps({"granted": granted, "batch": os.sched_getscheduler(0) == os.SCHED_BATCH, "slack_ns": slack}))
+"""
+
+
+def _probe(part: str, **env: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", PROBE, part], capture_output=True, text=True, check=True,
+                         env={**os.environ, **env}, timeout=60)
+    return json.loads(out.stdout)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="SCHED_BATCH and prctl are Linux's")
+def test_agents_take_sched_batch_and_the_plant_a_fine_timer_unless_told_not_to():
+    default_slack = _probe("orchestrator")["slack_ns"]
+    agent = _probe("agent2")
+    assert agent["batch"] and agent["granted"]["policy"] == "batch"
+    assert agent["slack_ns"] == default_slack  # only the plant sleeps to a deadline
+    plant = _probe("plant")
+    assert not plant["batch"]
+    assert plant["slack_ns"] == 1 and plant["granted"]["timer_slack_ns"] == 1
+    assert default_slack > 1  # Linux's default is 50 us: the plant's setting changes something
+    orchestrator = _probe("orchestrator")
+    assert not orchestrator["batch"] and orchestrator["granted"]["policy"] == "normal"
+    untouched = _probe("agent2", DIC_SCHED="normal")
+    assert not untouched["batch"] and "DIC_SCHED" in untouched["granted"]["policy"]
+    assert _probe("plant", DIC_SCHED="normal")["slack_ns"] == default_slack
