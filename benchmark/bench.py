@@ -37,7 +37,7 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
     extra_env = {ENV: str(trace_dir)} if trace_dir is not None else None
     system = launch(cfg, endpoint, log_path=log_path, direct=direct, extra_env=extra_env)
     try:
-        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0)) as client:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), watch_state=False) as client:
             status = client.wait_finished(timeout_s=60.0 + steps / 200.0)
     finally:
         codes = system.stop()

@@ -115,7 +115,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     restarts: dict[str, int] = {}
     deaths: list[dict[str, Any]] = []
     try:
-        client = SystemClient(BusOptions(connect=(endpoint,), config_file=viewer), cfg.arm, len(cfg.q0))
+        client = SystemClient(BusOptions(connect=(endpoint,), config_file=viewer), cfg.arm, len(cfg.q0),
+                              watch_state=False)
         while True:
             time.sleep(0.2)
             exited = system.exited()

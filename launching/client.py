@@ -32,9 +32,14 @@ class SystemClient:
             while ``recording`` is True.
     """
 
-    def __init__(self, bus: BusOptions, arm: str, joints: int | None = None, cfg: Any = None) -> None:
+    def __init__(self, bus: BusOptions, arm: str, joints: int | None = None, cfg: Any = None,
+                 watch_state: bool = True) -> None:
         """``cfg``: the system's configuration, if known; its impairments of the ``state`` link then act
-        on what this client observes (plant/state and plant/ee delayed, lost... as configured)."""
+        on what this client observes (plant/state and plant/ee delayed, lost... as configured).
+
+        ``watch_state=False``: only the status and the final statistics (``dic up``, ``dic bench``). The
+        plant's state then reaches no one who does not use it: each copy costs the plant a put, the
+        router a forward and this process a wake, on a machine whose cores the arm needs."""
         from bus.impaired_bus import impaired_for
 
         self.keys = Keys(arm)
@@ -51,11 +56,12 @@ class SystemClient:
         self._pending_ee: dict[int, EePose] = {}
         self.final_stats: dict[str, dict[str, Any]] = {}
         self.subs = [
-            self.bus.subscribe(self.keys.plant_state, self._on_state),
-            self.bus.subscribe(self.keys.plant_ee, self._on_ee),
             self.bus.subscribe(self.keys.plant_status, self._on_status),
             self.bus.subscribe(self.keys.final_stats("*"), self._on_final_stats),
         ]
+        if watch_state:
+            self.subs += [self.bus.subscribe(self.keys.plant_state, self._on_state),
+                          self.bus.subscribe(self.keys.plant_ee, self._on_ee)]
         self.pub_wrench = self.bus.publisher(self.keys.plant_wrench)
         self._stop = threading.Event()
         self._pump = threading.Thread(target=self._deliver, daemon=True, name="dic-client")
