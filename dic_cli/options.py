@@ -42,7 +42,9 @@ def add_scheduling(p: argparse.ArgumentParser, up: bool = False) -> None:
 
     p.add_argument("--rt-priority", type=int, metavar="N",
                    help="SCHED_FIFO priority 1..99 (where the OS allows; said so where not)"
-                        + ("; the plant gets N, the agents N-1" if up else ""))
+                        + ("; the plant gets N, the agents N-1" if up else "")
+                        + ". Without it the agents run as SCHED_BATCH and the plant with a 1 ns timer slack "
+                          "(DIC_SCHED=normal: neither)")
     p.add_argument("--cpus", type=parse_cpus, metavar="LIST",
                    help="CPU affinity, e.g. 0,1 or 1" + (" (every plant and agent process)" if up else ""))
 

@@ -46,8 +46,12 @@ TIMER_SLACK_NS = 1
 
 def _normal_priority_settings(part: str) -> dict[str, object]:
     """SCHED_BATCH for an agent, a 1 ns timer slack for the plant; what was applied (or why not)."""
-    if os.environ.get("DIC_SCHED") == "normal":
+    asked = os.environ.get("DIC_SCHED")
+    if asked == "normal":
         return {"policy": "normal (DIC_SCHED=normal)"}
+    if asked:
+        log.warning("%s: DIC_SCHED=%r is not understood (only 'normal', which keeps the OS's scheduling); "
+                    "taking the defaults", part, asked)
     if part.startswith("agent"):
         try:
             os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
@@ -56,9 +60,11 @@ def _normal_priority_settings(part: str) -> dict[str, object]:
         return {"policy": "batch"}
     if part == "plant":
         try:
-            if ctypes.CDLL(None, use_errno=True).prctl(PR_SET_TIMERSLACK, TIMER_SLACK_NS, 0, 0, 0) != 0:
+            zero = ctypes.c_ulong(0)
+            if ctypes.CDLL(None, use_errno=True).prctl(ctypes.c_int(PR_SET_TIMERSLACK), ctypes.c_ulong(TIMER_SLACK_NS),
+                                                       zero, zero, zero) != 0:
                 return {"policy": "normal", "timer_slack_refused": os.strerror(ctypes.get_errno())}
-        except (OSError, AttributeError) as exc:  # no prctl: not Linux
+        except (OSError, AttributeError, TypeError) as exc:  # no prctl (not Linux), or no C library by that name
             return {"policy": "normal", "timer_slack_refused": str(exc)}
         return {"policy": "normal", "timer_slack_ns": TIMER_SLACK_NS}
     return {"policy": "normal"}
@@ -85,7 +91,8 @@ def apply_scheduling(part: str, rt_priority: int | None, cpus: tuple[int, ...] |
             granted["policy"] = "fifo"
         except (OSError, AttributeError) as exc:
             granted["rt_refused"] = str(exc)
-            log.warning("%s: SCHED_FIFO priority %d refused by the OS (%s); running with normal scheduling. "
+            log.warning("%s: SCHED_FIFO priority %d refused by the OS (%s); running at normal priority (agents "
+                        "SCHED_BATCH, the plant a fine timer). "
                         "It needs root or CAP_SYS_NICE (and an RT budget: /proc/sys/kernel/sched_rt_runtime_us)",
                         part, rt_priority, exc)
     if granted["rt_priority"] is None:

@@ -59,6 +59,7 @@ class SystemClient:
             self.bus.subscribe(self.keys.plant_status, self._on_status),
             self.bus.subscribe(self.keys.final_stats("*"), self._on_final_stats),
         ]
+        self.watch_state = watch_state
         if watch_state:
             self.subs += [self.bus.subscribe(self.keys.plant_state, self._on_state),
                           self.bus.subscribe(self.keys.plant_ee, self._on_ee)]
@@ -153,6 +154,8 @@ class SystemClient:
 
     def wait_pair(self, min_k: int, timeout_s: float) -> tuple[PlantState, EePose]:
         """Wait for a state/ee pair at step >= min_k."""
+        if not self.watch_state:
+            raise DicError("this client was opened with watch_state=False: it receives no plant/state")
         deadline = time.monotonic() + timeout_s
         with self.cond:
             while not (self.pairs and self.pairs[-1][0].k >= min_k):

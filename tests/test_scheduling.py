@@ -8,11 +8,18 @@ import sys
 import pytest
 
 PROBE = """
-import ctypes, json, os, sys
+import ctypes, json, os, sys, threading
 from dic_common.scheduling import apply_scheduling
 granted = apply_scheduling(sys.argv[1], None, None)
-slack = ctypes.CDLL(None).prctl(30, 0, 0, 0, 0)  # PR_GET_TIMERSLACK
-print(json.dumps({"granted": granted, "batch": os.sched_getscheduler(0) == os.SCHED_BATCH, "slack_ns": slack}))
+def probe():
+    return {"batch": os.sched_getscheduler(0) == os.SCHED_BATCH,
+            "slack_ns": ctypes.CDLL(None).prctl(30, 0, 0, 0, 0)}  # PR_GET_TIMERSLACK
+later = {}
+# A thread started afterwards, as Zenoh's are when its session opens, inherits both.
+thread = threading.Thread(target=lambda: later.update(probe()))
+thread.start()
+thread.join()
+print(json.dumps({"granted": granted, **probe(), "thread": later}))
 """
 
 
@@ -26,12 +33,18 @@ def _probe(part: str, **env: str) -> dict:
 def test_agents_take_sched_batch_and_the_plant_a_fine_timer_unless_told_not_to():
     default_slack = _probe("orchestrator")["slack_ns"]
     agent = _probe("agent2")
+    if "batch_refused" in agent["granted"]:
+        pytest.skip(f"this sandbox refuses SCHED_BATCH: {agent['granted']['batch_refused']}")
     assert agent["batch"] and agent["granted"]["policy"] == "batch"
+    assert agent["thread"]["batch"]
     assert agent["slack_ns"] == default_slack  # only the plant sleeps to a deadline
     plant = _probe("plant")
     assert not plant["batch"]
     assert plant["slack_ns"] == 1 and plant["granted"]["timer_slack_ns"] == 1
+    assert plant["thread"]["slack_ns"] == 1
     assert default_slack > 1  # Linux's default is 50 us: the plant's setting changes something
+    # (a test process already at SCHED_BATCH or a 1 ns slack would make the checks above say nothing)
+    assert not _probe("orchestrator")["batch"]
     orchestrator = _probe("orchestrator")
     assert not orchestrator["batch"] and orchestrator["granted"]["policy"] == "normal"
     untouched = _probe("agent2", DIC_SCHED="normal")
