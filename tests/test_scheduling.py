@@ -31,7 +31,11 @@ def _probe(part: str, **env: str) -> dict:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="SCHED_BATCH and prctl are Linux's")
 def test_agents_take_sched_batch_and_the_plant_a_fine_timer_unless_told_not_to():
-    default_slack = _probe("orchestrator")["slack_ns"]
+    # A part that takes neither setting: the OS's own, as the test process has them.
+    orchestrator = _probe("orchestrator")
+    assert not orchestrator["batch"] and orchestrator["granted"]["policy"] == "normal"
+    default_slack = orchestrator["slack_ns"]
+    assert default_slack > 1  # Linux's default is 50 us (a test already at 1 ns would make the checks say nothing)
     agent = _probe("agent2")
     if "batch_refused" in agent["granted"]:
         pytest.skip(f"this sandbox refuses SCHED_BATCH: {agent['granted']['batch_refused']}")
@@ -42,11 +46,6 @@ def test_agents_take_sched_batch_and_the_plant_a_fine_timer_unless_told_not_to()
     assert not plant["batch"]
     assert plant["slack_ns"] == 1 and plant["granted"]["timer_slack_ns"] == 1
     assert plant["thread"]["slack_ns"] == 1
-    assert default_slack > 1  # Linux's default is 50 us: the plant's setting changes something
-    # (a test process already at SCHED_BATCH or a 1 ns slack would make the checks above say nothing)
-    assert not _probe("orchestrator")["batch"]
-    orchestrator = _probe("orchestrator")
-    assert not orchestrator["batch"] and orchestrator["granted"]["policy"] == "normal"
     untouched = _probe("agent2", DIC_SCHED="normal")
     assert not untouched["batch"] and "DIC_SCHED" in untouched["granted"]["policy"]
     assert _probe("plant", DIC_SCHED="normal")["slack_ns"] == default_slack
