@@ -58,12 +58,12 @@ class Run:
     def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
                max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
         """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
-        start = self.client.wait_pair(0, self.timeout_s)[0].k
+        start = self.client.wait_pair(0, self.timeout_s, self.check)[0].k
         last = start
         dt = self.cfg.dt
         while True:
             self.check()
-            latest = self.client.wait_pair(last + 1, self.timeout_s)[0]
+            latest = self.client.wait_pair(last + 1, self.timeout_s, self.check)[0]
             last = latest.k
             elapsed = (latest.k - start) * dt
             pairs = self.client.pairs_since(start)
@@ -130,7 +130,7 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
                     raise DicError(f"parts of the system exited during the experiment: {exited}; see {log_path}")
 
             harness = Harness(cfg, system, client, Run(client, cfg, check), log_path)
-            client.wait_pair(50, 60.0)  # every agent is up and answering
+            client.wait_pair(50, 60.0, check)  # every agent is up and answering
             yield harness
             harness.part_stats = client.all_stats()
     finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -152,20 +153,32 @@ class SystemClient:
 
     # --- waiting ------------------------------------------------------------------
 
-    def wait_pair(self, min_k: int, timeout_s: float) -> tuple[PlantState, EePose]:
-        """Wait for a state/ee pair at step >= min_k."""
+    def wait_pair(self, min_k: int, timeout_s: float,
+                  check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:
+        """Wait for a state/ee pair at step >= min_k.
+
+        ``check`` (which raises when a part the wait depends on has exited) is called about every
+        0.5 s meanwhile, so a dead part ends the wait at once with its own error, not at the timeout.
+        """
         if not self.watch_state:
             raise DicError("this client was opened with watch_state=False: it receives no plant/state")
         deadline = time.monotonic() + timeout_s
-        with self.cond:
-            while not (self.pairs and self.pairs[-1][0].k >= min_k):
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise BusTimeout(
-                        f"no plant/state at step >= {min_k} on {self.keys.plant_state} for {timeout_s:.0f} s: "
-                        "is `dic plant` running and connected to the router?")
-                self.cond.wait(left)
-            return self.pairs[-1]
+        while True:
+            with self.cond:  # the check runs outside the lock: it may itself wait on the bus
+                slice_end = deadline if check is None else min(deadline, time.monotonic() + 0.5)
+                while not (self.pairs and self.pairs[-1][0].k >= min_k):
+                    left = slice_end - time.monotonic()
+                    if left <= 0:
+                        break
+                    self.cond.wait(left)
+                else:
+                    return self.pairs[-1]
+            if time.monotonic() >= deadline:
+                raise BusTimeout(
+                    f"no plant/state at step >= {min_k} on {self.keys.plant_state} for {timeout_s:.0f} s: "
+                    "is `dic plant` running and connected to the router?")
+            if check is not None:
+                check()
 
     def pairs_since(self, k: int) -> list[tuple[PlantState, EePose]]:
         with self.cond:

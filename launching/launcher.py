@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -22,32 +23,95 @@ from typing import IO
 
 from dic_common.config import SystemConfig
 from dic_common.environment import ENVIRONMENT
-from dic_common.errors import BusTimeout
+from dic_common.errors import BusTimeout, DicError
 
 log = logging.getLogger("dic.launcher")
 
 STOP_GRACE_S = 5.0
 
 
+EPHEMERAL_RANGE_FILE = Path("/proc/sys/net/ipv4/ip_local_port_range")
+LOWEST_PORT = 10000  # the ports handed out are at or above it, and below the kernel's ephemeral range
+_handed_out: set[int] = set()  # by this process: never handed out twice
+_draw = random.Random()  # its own generator: a test seeding `random` does not make two processes draw alike
+
+
+def _ephemeral_low() -> int:
+    """The lowest port the kernel gives an outgoing connection (32768 where the range cannot be read)."""
+    try:
+        return int(EPHEMERAL_RANGE_FILE.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 32768
+
+
+def free_tcp_endpoints(n: int, host: str = "127.0.0.1") -> list[str]:
+    """``n`` distinct ``tcp/HOST:PORT`` endpoints, each on a port free right now (tests, parallel runs).
+
+    The ports are drawn at random between LOWEST_PORT and the kernel's ephemeral range, which an
+    outgoing connection never takes: a part started a moment later finds its port still free,
+    whatever connections the parts started before it made meanwhile. All ``n`` are held bound while
+    they are drawn, and this process never hands out one port twice (the kernel, asked for a free
+    port twice, may give the same one both times: two agents were once told to listen on one port).
+    """
+    low, high = LOWEST_PORT, _ephemeral_low()
+    held: list[socket.socket] = []
+    try:
+        for _ in range(200 * n):
+            if len(held) == n:
+                break
+            port = _draw.randrange(low, high) if high > low + 1000 else 0  # 0: the kernel picks
+            if port in _handed_out:
+                continue
+            s = socket.socket()
+            try:
+                s.bind((host, port))
+            except OSError:  # taken: draw again
+                s.close()
+                continue
+            port = s.getsockname()[1]
+            if port in _handed_out:
+                s.close()
+                continue
+            held.append(s)
+            _handed_out.add(port)
+        if len(held) < n:
+            raise DicError(f"found only {len(held)} of {n} free TCP ports on {host} between {low} and {high}")
+        return [f"tcp/{host}:{s.getsockname()[1]}" for s in held]
+    finally:
+        for s in held:
+            s.close()
+
+
 def free_tcp_endpoint() -> str:
-    """A tcp/127.0.0.1:PORT endpoint on a port free right now (for tests and parallel runs)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    """A ``tcp/127.0.0.1:PORT`` endpoint on a port free right now (see ``free_tcp_endpoints``)."""
+    return free_tcp_endpoints(1)[0]
 
 
-def wait_for_tcp(endpoint: str, timeout_s: float) -> None:
-    """Wait until something accepts TCP connections at ``tcp/HOST:PORT``."""
+def wait_for_tcp(endpoint: str, timeout_s: float, proc: subprocess.Popen[bytes] | None = None,
+                 what: str = "the router") -> None:
+    """Wait until something accepts TCP connections at ``tcp/HOST:PORT``.
+
+    With ``proc`` (the process that should be listening there) a process that exits first fails the
+    wait at once, naming ``what`` and how it exited, and so does one that exited by the time the
+    port answers (then something else holds the port).
+    """
     host, port = endpoint.split("/", 1)[1].rsplit(":", 1)
     deadline = time.monotonic() + timeout_s
+
+    def check_alive() -> None:
+        if proc is not None and proc.poll() is not None:
+            raise DicError(f"{what} exited ({describe_exit(proc.returncode)}) instead of listening on {endpoint}")
+
     while True:
+        check_alive()
         try:
             with socket.create_connection((host.strip("[]"), int(port)), timeout=0.5):
-                return
+                break
         except OSError:
             if time.monotonic() > deadline:
-                raise BusTimeout(f"the router did not start listening on {endpoint} within {timeout_s:.0f} s") from None
+                raise BusTimeout(f"{what} did not start listening on {endpoint} within {timeout_s:.0f} s") from None
             time.sleep(0.05)
+    check_alive()
 
 
 def _dic(*args: str) -> list[str]:
@@ -161,7 +225,7 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     try:
         if start_router:
             spawn("router", _dic("router", "--listen", endpoint, *role_flags("router")))
-            wait_for_tcp(endpoint, timeout_s=15.0)
+            wait_for_tcp(endpoint, timeout_s=15.0, proc=system.procs["router"])
         if after_router is not None:
             after_router(endpoint)
         common = ["--connect", endpoint, "--arm", cfg.arm]
@@ -174,8 +238,7 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
         if direct:
             # Zenoh peers relay nothing for other peers, and the router does not relay between
             # peers: the plant and the agents form a full mesh of direct links.
-            plant_endpoint = free_tcp_endpoint()
-            agent_endpoints = [free_tcp_endpoint() for _ in range(n)]
+            plant_endpoint, *agent_endpoints = free_tcp_endpoints(n + 1)
             plant_args += ["--peer", "--listen", plant_endpoint]
             for i in range(n):
                 agent_args[i] += ["--peer", "--listen", agent_endpoints[i], "--connect", plant_endpoint]
@@ -191,11 +254,16 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
             args += sched
         spawn("plant", _dic(*plant_args))
         if direct:
-            wait_for_tcp(plant_endpoint, timeout_s=30.0)
+            wait_for_tcp(plant_endpoint, timeout_s=30.0, proc=system.procs["plant"], what="the plant")
         for i in range(n):
             spawn(f"agent{i}", _dic("agent", "--joint", str(i), *agent_args[i]))
             if direct:
-                wait_for_tcp(agent_endpoints[i], timeout_s=30.0)
+                wait_for_tcp(agent_endpoints[i], timeout_s=30.0, proc=system.procs[f"agent{i}"], what=f"agent{i}")
+    except DicError as exc:  # a part exited or did not listen: its own words are in the log
+        system.stop()
+        if log_path is None:
+            raise
+        raise type(exc)(f"{exc}; see {log_path}") from exc
     except BaseException:
         system.stop()
         raise

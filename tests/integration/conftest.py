@@ -17,7 +17,10 @@ def running_system(tmp_path):
     system = launch(cfg, endpoint, log_path=log_path)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, 3) as client:
-            client.wait_pair(50, 60.0)  # every agent is up and answering
+            def check():
+                assert not system.exited(), f"parts exited while starting: {system.exited()}; see {log_path}"
+
+            client.wait_pair(50, 60.0, check)  # every agent is up and answering
             yield cfg, system, client, endpoint
     finally:
         codes = system.stop()
