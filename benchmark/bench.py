@@ -38,7 +38,11 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
     system = launch(cfg, endpoint, log_path=log_path, direct=direct, extra_env=extra_env)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), watch_state=False) as client:
-            status = client.wait_finished(timeout_s=60.0 + steps / 200.0)
+            def check() -> None:
+                if system.failed():
+                    raise DicError(f"parts failed during the benchmark: {system.failed()}; see {log_path}")
+
+            status = client.wait_finished(60.0 + steps / 200.0, check)
     finally:
         codes = system.stop()
     if any(codes.values()):

@@ -51,6 +51,10 @@ class Run:
         self.check = check  # raises if a part of the system has exited
         self.timeout_s = timeout_s
 
+    def wait_pair(self, min_k: int) -> Any:
+        """The newest (PlantState, EePose) pair once it is at step >= min_k; a part that exits meanwhile raises."""
+        return self.client.wait_pair(min_k, self.timeout_s, self.check)
+
     def pose_of(self, pair: Any) -> np.ndarray:
         """Task coordinates of a (PlantState, EePose) pair, shape (m,)."""
         return self.task_space.values_from_quat(np.array(pair[1].pos), np.array(pair[1].quat), np.array(pair[0].q))
@@ -58,12 +62,12 @@ class Run:
     def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
                max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
         """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
-        start = self.client.wait_pair(0, self.timeout_s, self.check)[0].k
+        start = self.wait_pair(0)[0].k
         last = start
         dt = self.cfg.dt
         while True:
             self.check()
-            latest = self.client.wait_pair(last + 1, self.timeout_s, self.check)[0]
+            latest = self.wait_pair(last + 1)[0]
             last = latest.k
             elapsed = (latest.k - start) * dt
             pairs = self.client.pairs_since(start)
@@ -154,8 +158,8 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
 
         check()
         harness = Harness(cfg, None, client, Run(client, cfg, check), Path("-"))
-        before = client.wait_pair(0, 30.0)[0]
-        client.wait_pair(before.k + 50, 60.0)
+        before = client.wait_pair(0, 30.0, check)[0]
+        client.wait_pair(before.k + 50, 60.0, check)
         decoupler = client.stats("agent0").get("decoupler")  # as the arm has it now (a dic set may have changed it)
         try:
             yield harness

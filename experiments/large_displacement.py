@@ -75,14 +75,14 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         with launched(run_cfg, sub, f"large-displacement on {cfg.robot}, {label}") as h:
             zero = np.zeros(3)
             base, _, _ = h.run.settle(np.zeros(len(spec.task)), displacements[0], 1e-3, min_s=1.0)
-            q_base = np.array(h.client.wait_pair(0, 30.0)[0].q)
+            q_base = np.array(h.run.wait_pair(0)[0].q)
             for d in displacements:
                 f = np.zeros(len(spec.task))
                 f[i] = k_des * d
                 w = task_to_wrench(spec.task, f)
                 h.client.set_wrench(w[:3], w[3:])
                 pose, took, settled = h.run.settle(base, d, 1e-3, max_s=15.0)
-                q_now = np.array(h.client.wait_pair(0, 30.0)[0].q)
+                q_now = np.array(h.run.wait_pair(0)[0].q)
                 dtheta = q_now - q_base
                 dx = pose - base
                 k_eff = f[i] / dx[i]

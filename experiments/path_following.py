@@ -42,7 +42,7 @@ def _record(cfg: SystemConfig, out_dir: Path, label: str, force: np.ndarray | No
         last = 0
         while last < end_k:
             h.run.check()
-            last = h.client.wait_pair(last + 1, 30.0)[0].k
+            last = h.run.wait_pair(last + 1)[0].k
         pairs = {p[0].k: p for p in h.client.pairs_since(0)}
     if any(h.exit_codes.values()):
         raise ConfigError(f"{label}: parts failed: {h.exit_codes}")

@@ -122,7 +122,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
         for decoupler in modes:
             label = "with decoupler" if decoupler else "without decoupler"
             reply = client.set(decoupler=decoupler)
-            client.wait_pair(int(reply["effective_k"]), run.timeout_s)
+            run.wait_pair(int(reply["effective_k"]))
             zero = np.zeros(3)
             client.set_wrench(zero, zero)
             base, _, ok = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)

@@ -66,7 +66,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         client, run, check = h.client, h.run, h.run.check
         base, _, _ = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
         progress(f"  at rest; applying the step and recording {window_s + 0.5:g} s of simulation")
-        k_before = client.wait_pair(0, 30.0)[0].k
+        k_before = run.wait_pair(0)[0].k
         w = task_to_wrench(spec.task, force)
         client.set_wrench(w[:3], w[3:])
         last = k_before
@@ -74,7 +74,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         onset: int | None = None
         while onset is None or last < onset + horizon:
             check()
-            last = client.wait_pair(last + 1, 30.0)[0].k
+            last = run.wait_pair(last + 1)[0].k
             if onset is None:
                 loaded = [p[0].k for p in client.pairs_since(k_before) if any(p[0].wrench)]
                 onset = loaded[0] if loaded else None

@@ -153,45 +153,51 @@ class SystemClient:
 
     # --- waiting ------------------------------------------------------------------
 
-    def wait_pair(self, min_k: int, timeout_s: float,
-                  check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:
-        """Wait for a state/ee pair at step >= min_k.
+    def _wait_until(self, ready: Callable[[], bool], timeout_s: float, check: Callable[[], None] | None,
+                    what: str) -> None:
+        """Wait until ``ready()`` (called under ``self.cond``) holds; BusTimeout naming ``what`` after ``timeout_s``.
 
         ``check`` (which raises when a part the wait depends on has exited) is called about every
-        0.5 s meanwhile, so a dead part ends the wait at once with its own error, not at the timeout.
+        0.5 s meanwhile, outside the lock (it may itself wait on the bus), so a dead part ends the
+        wait at once with its own error, not at the timeout.
         """
-        if not self.watch_state:
-            raise DicError("this client was opened with watch_state=False: it receives no plant/state")
         deadline = time.monotonic() + timeout_s
         while True:
-            with self.cond:  # the check runs outside the lock: it may itself wait on the bus
+            with self.cond:
                 slice_end = deadline if check is None else min(deadline, time.monotonic() + 0.5)
-                while not (self.pairs and self.pairs[-1][0].k >= min_k):
+                while not ready():
                     left = slice_end - time.monotonic()
                     if left <= 0:
                         break
                     self.cond.wait(left)
                 else:
-                    return self.pairs[-1]
-            if time.monotonic() >= deadline:
-                raise BusTimeout(
-                    f"no plant/state at step >= {min_k} on {self.keys.plant_state} for {timeout_s:.0f} s: "
-                    "is `dic plant` running and connected to the router?")
+                    return
             if check is not None:
                 check()
+            if time.monotonic() >= deadline:
+                raise BusTimeout(f"{what} for {timeout_s:.0f} s")
+
+    def wait_pair(self, min_k: int, timeout_s: float,
+                  check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:
+        """Wait for a state/ee pair at step >= min_k (``check``: see ``_wait_until``)."""
+        if not self.watch_state:
+            raise DicError("this client was opened with watch_state=False: it receives no plant/state")
+        self._wait_until(lambda: bool(self.pairs) and self.pairs[-1][0].k >= min_k, timeout_s, check,
+                         f"no plant/state at step >= {min_k} on {self.keys.plant_state}: "
+                         "is `dic plant` running and connected to the router? Waited")
+        with self.cond:
+            return self.pairs[-1]
 
     def pairs_since(self, k: int) -> list[tuple[PlantState, EePose]]:
         with self.cond:
             return [p for p in self.pairs if p[0].k >= k]
 
-    def wait_finished(self, timeout_s: float) -> dict[str, Any]:
-        deadline = time.monotonic() + timeout_s
+    def wait_finished(self, timeout_s: float, check: Callable[[], None] | None = None) -> dict[str, Any]:
+        """Wait for the plant's final status (``check``: see ``_wait_until``)."""
+        self._wait_until(lambda: self.status is not None, timeout_s, check,
+                         f"the plant did not report on {self.keys.plant_status}; waited")
         with self.cond:
-            while self.status is None:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise BusTimeout(f"the plant did not report on {self.keys.plant_status} within {timeout_s:.0f} s")
-                self.cond.wait(left)
+            assert self.status is not None
             return self.status
 
     # --- commands -----------------------------------------------------------------

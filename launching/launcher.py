@@ -7,6 +7,7 @@ configuration goes to the orchestrator, which serves it to the others.
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import os
@@ -19,7 +20,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from dic_common.config import SystemConfig
 from dic_common.environment import ENVIRONMENT
@@ -31,43 +32,70 @@ STOP_GRACE_S = 5.0
 
 
 EPHEMERAL_RANGE_FILE = Path("/proc/sys/net/ipv4/ip_local_port_range")
-LOWEST_PORT = 10000  # the ports handed out are at or above it, and below the kernel's ephemeral range
+LOWEST_PORT = 10000  # the ports handed out are at or above it, and outside the kernel's ephemeral range
+HIGHEST_PORT = 65535
 _handed_out: set[int] = set()  # by this process: never handed out twice
 _draw = random.Random()  # its own generator: a test seeding `random` does not make two processes draw alike
 
 
-def _ephemeral_low() -> int:
-    """The lowest port the kernel gives an outgoing connection (32768 where the range cannot be read)."""
+def _ephemeral_range() -> tuple[int, int]:
+    """The ports the kernel gives outgoing connections, both ends included (Linux's default where unreadable)."""
     try:
-        return int(EPHEMERAL_RANGE_FILE.read_text().split()[0])
-    except (OSError, ValueError, IndexError):
-        return 32768
+        low, high = (int(v) for v in EPHEMERAL_RANGE_FILE.read_text().split()[:2])
+        return low, high
+    except (OSError, ValueError):
+        return 32768, 60999
+
+
+def _candidate_ports() -> list[range]:
+    """The ports to draw from: LOWEST_PORT to HIGHEST_PORT, less the ephemeral range (may be empty)."""
+    low, high = _ephemeral_range()
+    return [r for r in (range(LOWEST_PORT, low), range(max(LOWEST_PORT, high + 1), HIGHEST_PORT + 1)) if len(r)]
+
+
+def _draw_port() -> int:
+    """A port drawn uniformly from ``_candidate_ports()``; 0 (the kernel picks) where that is empty."""
+    ranges = _candidate_ports()
+    i = _draw.randrange(sum(len(r) for r in ranges)) if ranges else -1
+    for r in ranges:
+        if i < len(r):
+            return r[i]
+        i -= len(r)
+    return 0
 
 
 def free_tcp_endpoints(n: int, host: str = "127.0.0.1") -> list[str]:
     """``n`` distinct ``tcp/HOST:PORT`` endpoints, each on a port free right now (tests, parallel runs).
 
-    The ports are drawn at random between LOWEST_PORT and the kernel's ephemeral range, which an
-    outgoing connection never takes: a part started a moment later finds its port still free,
-    whatever connections the parts started before it made meanwhile. All ``n`` are held bound while
-    they are drawn, and this process never hands out one port twice (the kernel, asked for a free
-    port twice, may give the same one both times: two agents were once told to listen on one port).
+    The ports are drawn at random outside the kernel's ephemeral range, which outgoing connections
+    take theirs from: a part started a moment later finds its port still free, whatever connections
+    the parts started before it made meanwhile. All ``n`` are held bound while they are drawn, and
+    this process never hands out one port twice (the kernel, asked for a free port twice, may give
+    the same one both times: two agents were once told to listen on one port). Another process
+    choosing ports the same way may still draw the same port before it is bound (about 1 in 40,000).
+    ``host`` is an IPv4 or IPv6 address (``::1``, written ``[::1]`` in the endpoint).
     """
-    low, high = LOWEST_PORT, _ephemeral_low()
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    if not _candidate_ports():
+        log.warning("the kernel's ephemeral port range %s covers every port from %d: ports are the kernel's "
+                    "choice, which an outgoing connection may take before the part binds it",
+                    _ephemeral_range(), LOWEST_PORT)
     held: list[socket.socket] = []
     try:
         for _ in range(200 * n):
             if len(held) == n:
                 break
-            port = _draw.randrange(low, high) if high > low + 1000 else 0  # 0: the kernel picks
+            port = _draw_port()
             if port in _handed_out:
                 continue
-            s = socket.socket()
+            s = socket.socket(family)
             try:
                 s.bind((host, port))
-            except OSError:  # taken: draw again
+            except OSError as exc:
                 s.close()
-                continue
+                if exc.errno in (errno.EADDRINUSE, errno.EACCES):  # taken, or privileged: draw again
+                    continue
+                raise DicError(f"cannot bind a TCP port on {host}: {exc}") from None
             port = s.getsockname()[1]
             if port in _handed_out:
                 s.close()
@@ -75,8 +103,9 @@ def free_tcp_endpoints(n: int, host: str = "127.0.0.1") -> list[str]:
             held.append(s)
             _handed_out.add(port)
         if len(held) < n:
-            raise DicError(f"found only {len(held)} of {n} free TCP ports on {host} between {low} and {high}")
-        return [f"tcp/{host}:{s.getsockname()[1]}" for s in held]
+            raise DicError(f"found only {len(held)} of {n} free TCP ports on {host} in {_candidate_ports()}")
+        shown = f"[{host}]" if family == socket.AF_INET6 else host
+        return [f"tcp/{shown}:{s.getsockname()[1]}" for s in held]
     finally:
         for s in held:
             s.close()
@@ -87,31 +116,85 @@ def free_tcp_endpoint() -> str:
     return free_tcp_endpoints(1)[0]
 
 
-def wait_for_tcp(endpoint: str, timeout_s: float, proc: subprocess.Popen[bytes] | None = None,
-                 what: str = "the router") -> None:
-    """Wait until something accepts TCP connections at ``tcp/HOST:PORT``.
+def _family(pid: int) -> list[int]:
+    """``pid`` and its descendants, from the parent of every process in /proc."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])  # after "pid (comm) state"
+        except (OSError, ValueError, IndexError):  # gone meanwhile
+            continue
+        children.setdefault(ppid, []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        found.append(p)
+        todo += children.get(p, [])
+    return found
 
-    With ``proc`` (the process that should be listening there) a process that exits first fails the
-    wait at once, naming ``what`` and how it exited, and so does one that exited by the time the
-    port answers (then something else holds the port).
+
+def _listens(pid: int, port: int) -> bool | None:
+    """Whether process ``pid`` or a descendant listens on TCP ``port``; None where /proc cannot tell."""
+    inodes: set[str] = set()
+    try:
+        for table in (Path("/proc/net/tcp"), Path("/proc/net/tcp6")):
+            if not table.exists():
+                continue
+            for line in table.read_text().splitlines()[1:]:
+                f = line.split()  # sl local_address rem_address st ... inode (the tenth)
+                if len(f) > 9 and f[3] == "0A" and int(f[1].rsplit(":", 1)[1], 16) == port:  # 0A: LISTEN
+                    inodes.add(f"socket:[{f[9]}]")
+        os.listdir(f"/proc/{pid}/fd")  # readable at all?
+    except (OSError, ValueError):
+        return None
+    if not inodes:
+        return False
+    for p in _family(pid):
+        try:
+            fds = os.listdir(f"/proc/{p}/fd")
+        except OSError:  # gone meanwhile, or not ours
+            continue
+        for fd in fds:
+            try:
+                if os.readlink(f"/proc/{p}/fd/{fd}") in inodes:
+                    return True
+            except OSError:  # closed meanwhile
+                continue
+    return False
+
+
+def wait_for_tcp(endpoint: str, timeout_s: float, proc: subprocess.Popen[Any] | None = None,
+                 what: str = "the router") -> None:
+    """Wait until ``tcp/HOST:PORT`` accepts connections; with ``proc``, until it or a child listens there.
+
+    With ``proc`` a process that exits first fails the wait at once, naming ``what`` and how it
+    exited; where /proc shows sockets, a port that another process holds does not count (the wait
+    goes on until ``proc`` listens, exits, or the time is up). Without /proc, anything accepting
+    connections there ends the wait.
     """
-    host, port = endpoint.split("/", 1)[1].rsplit(":", 1)
+    host, port_text = endpoint.split("/", 1)[1].rsplit(":", 1)
+    port = int(port_text)
     deadline = time.monotonic() + timeout_s
 
-    def check_alive() -> None:
-        if proc is not None and proc.poll() is not None:
-            raise DicError(f"{what} exited ({describe_exit(proc.returncode)}) instead of listening on {endpoint}")
+    def listening() -> bool:
+        if proc is not None:
+            mine = _listens(proc.pid, port)
+            if mine is not None:
+                return mine
+        try:
+            with socket.create_connection((host.strip("[]"), port), timeout=0.5):
+                return True
+        except OSError:
+            return False
 
     while True:
-        check_alive()
-        try:
-            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.5):
-                break
-        except OSError:
-            if time.monotonic() > deadline:
-                raise BusTimeout(f"{what} did not start listening on {endpoint} within {timeout_s:.0f} s") from None
-            time.sleep(0.05)
-    check_alive()
+        if proc is not None and proc.poll() is not None:
+            raise DicError(f"{what} exited ({describe_exit(proc.returncode)}) instead of listening on {endpoint}")
+        if listening():
+            return
+        if time.monotonic() > deadline:
+            raise BusTimeout(f"{what} did not start listening on {endpoint} within {timeout_s:.0f} s")
+        time.sleep(0.05)
 
 
 def _dic(*args: str) -> list[str]:
@@ -261,9 +344,9 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
                 wait_for_tcp(agent_endpoints[i], timeout_s=30.0, proc=system.procs[f"agent{i}"], what=f"agent{i}")
     except DicError as exc:  # a part exited or did not listen: its own words are in the log
         system.stop()
-        if log_path is None:
-            raise
-        raise type(exc)(f"{exc}; see {log_path}") from exc
+        if log_path is not None:
+            exc.args = (f"{exc}; see {log_path}", *exc.args[1:])
+        raise
     except BaseException:
         system.stop()
         raise

@@ -15,7 +15,7 @@ pytestmark = pytest.mark.integration
 
 def test_a_part_that_cannot_listen_fails_the_launch_at_once_naming_it(tmp_path, monkeypatch):
     """agent1 is told to listen on a port something else holds (as when two agents once drew one port):
-    the experiment fails within seconds naming the part and the log, not after its 60 s wait."""
+    the launch fails within seconds naming the part and the log, not the experiment after a 60 s wait."""
     real = launcher.free_tcp_endpoints
     with socket.socket() as holder:
         holder.bind(("127.0.0.1", 0))
@@ -28,10 +28,10 @@ def test_a_part_that_cannot_listen_fails_the_launch_at_once_naming_it(tmp_path, 
 
         monkeypatch.setattr(launcher, "free_tcp_endpoints", with_agent1_on_the_held_port)
         start = time.monotonic()
-        with pytest.raises(DicError, match=r"agent1.*system\.log|exited.*agent1") as info:
+        with pytest.raises(DicError, match=r"agent1 exited \(exit code \d+\) instead of listening on "
+                                           r"tcp/127\.0\.0\.1:\d+; see .*system\.log"):
             with launched(resolve_config("planar3r"), tmp_path, "held port"):
                 pass
         took = time.monotonic() - start
     assert took < 40.0, took
-    assert "agent1" in str(info.value)
     assert "Address already in use" in (tmp_path / "system.log").read_text()

@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from launching.in_process import InProcessSystem
-from launching.launcher import free_tcp_endpoint
+from launching.launcher import free_tcp_endpoint, free_tcp_endpoints
 from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
@@ -103,10 +103,8 @@ def test_bad_recording_requests_are_refused_with_a_reason(tmp_path):
 
 def test_the_live_view_speaks_foxglove_websocket(tmp_path):
     """A WebSocket handshake with Foxglove's subprotocol is accepted, and the server advertises the channels."""
-    router = free_tcp_endpoint()
-    port = int(router.rsplit(":", 1)[1])
-    while f":{port}" in router:  # two free ports, not the same one twice
-        port = int(free_tcp_endpoint().rsplit(":", 1)[1])
+    router, live = free_tcp_endpoints(2)
+    port = int(live.rsplit(":", 1)[1])
     log = open(tmp_path / "up.log", "w")
     proc = subprocess.Popen([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar3r", "--duration", "30",
                              "--listen", router, "--live", str(port)], stdout=log, stderr=subprocess.STDOUT)

@@ -33,7 +33,10 @@ def secure_system(tmp_path_factory):
     try:
         with SystemClient(BusOptions(connect=(system.endpoint,), config_file=certs / "viewer.json5"), cfg.arm,
                           3) as watcher:
-            watcher.wait_pair(50, 60.0)  # every part is up, through TLS and the access rules
+            def check():
+                assert not system.exited(), f"parts exited while starting: {system.exited()}"
+
+            watcher.wait_pair(50, 60.0, check)  # every part is up, through TLS and the access rules
             yield cfg, system, certs, watcher
     finally:
         codes = system.stop()

@@ -45,4 +45,3 @@ def test_without_restart_a_dead_agent_stops_the_run_and_is_named(tmp_path):
     assert code == 1
     assert "agent2 (killed by SIGKILL) exited on its own; everything was stopped" in out
     assert "dic up --restart" in out
-

@@ -19,7 +19,7 @@ def start_up(tmp_path, *args):
     proc = subprocess.Popen([sys.executable, "-m", "dic_cli.main", "up", "--listen", endpoint,
                              "--stats-json", str(tmp_path / "stats.json"), *args],
                             stdout=log, stderr=subprocess.STDOUT, text=True)
-    wait_for_tcp(endpoint, timeout_s=30.0)
+    wait_for_tcp(endpoint, timeout_s=30.0, proc=proc, what="dic up")  # its router, a child, listens
     return proc, endpoint
 
 
