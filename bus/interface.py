@@ -18,14 +18,37 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
+from dic_common.wire import MAX_STEP
+
 
 @dataclass(frozen=True, slots=True)
 class Message:
-    """One received message: its exact key, raw payload and the sender's step stamp (or None)."""
+    """One received message: its exact key, raw payload and the sender's step stamp (or None).
+
+    ``stamp_error``: why the sender's stamp could not be read (an attachment that is not 8 bytes,
+    or beyond the largest step); ``stamp`` is then None and the part refuses the message
+    (``Rejections.bad_stamp``), never taking it for an unstamped one.
+    """
 
     key: str
     payload: bytes
     stamp: int | None = None
+    stamp_error: str | None = None
+
+
+def received(key: str, payload: bytes, attachment: bytes | None) -> Message:
+    """A received message from its transport's attachment: the sender's step stamp, or why it is not one.
+
+    A stamp is 8 bytes, little-endian, below MAX_STEP (docs/wire.md, Stamps).
+    """
+    if attachment is None:
+        return Message(key, payload)
+    if len(attachment) != 8:
+        return Message(key, payload, None, f"a step stamp must be 8 bytes, got {len(attachment)}")
+    stamp = int.from_bytes(attachment, "little")
+    if stamp >= MAX_STEP:
+        return Message(key, payload, None, f"step stamp {stamp} is beyond the largest step {MAX_STEP - 1}")
+    return Message(key, payload, stamp)
 
 
 Handler = Callable[[Message], "bool | None"]

@@ -14,7 +14,7 @@ from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from bus.interface import AliveHandler, Handler, Message, QueryHandler
+from bus.interface import AliveHandler, Handler, Message, QueryHandler, received
 from bus.key_match import key_matches
 from bus.watermark import Watermarks
 from dic_common.errors import DicError
@@ -90,10 +90,16 @@ class MemoryNetwork:
         return b
 
     def publish(self, key: str, payload: bytes, stamp: int | None) -> None:
-        route = self._routes.get(key)
+        self.deliver(Message(key, payload, stamp))
+
+    def publish_attachment(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        """Publish as a foreign Zenoh client could: any attachment bytes, read as a transport reads them."""
+        self.deliver(received(key, payload, attachment))
+
+    def deliver(self, msg: Message) -> None:
+        route = self._routes.get(msg.key)
         if route is None:
-            route = self._routes[key] = [s for s in self.subs if key_matches(s.key_expr, key)]
-        msg = Message(key, payload, stamp)
+            route = self._routes[msg.key] = [s for s in self.subs if key_matches(s.key_expr, msg.key)]
         for sub in route:
             sub.bus.queue.append((sub.handler, msg))
 

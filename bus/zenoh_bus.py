@@ -21,9 +21,8 @@ from typing import Any
 
 import zenoh
 
-from bus.interface import AliveHandler, Handler, Message, QueryHandler
+from bus.interface import AliveHandler, Handler, Message, QueryHandler, received
 from bus.watermark import Watermarks
-from dic_common.wire import MAX_STEP
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 # One Tokio worker thread for all of Zenoh's runtimes (rx, tx, acceptor, net, app) in a hot-path part.
@@ -112,16 +111,9 @@ def open_session(opts: BusOptions) -> zenoh.Session:
         ) from exc
 
 
-def _stamp_of(sample: zenoh.Sample) -> int | None:
-    """The sender's step, or None when there is none or it is malformed (the part then judges the payload)."""
+def _message(sample: zenoh.Sample) -> Message:
     att = sample.attachment
-    if att is None:
-        return None
-    raw = att.to_bytes()
-    if len(raw) != 8:
-        return None
-    stamp = int.from_bytes(raw, "little")
-    return stamp if stamp < MAX_STEP else None
+    return received(str(sample.key_expr), sample.payload.to_bytes(), None if att is None else att.to_bytes())
 
 
 class _Pub:
@@ -167,7 +159,7 @@ class ZenohBus(Watermarks):
         put = self._inbox.put
 
         def on_sample(sample: zenoh.Sample) -> None:
-            put((handler, Message(str(sample.key_expr), sample.payload.to_bytes(), _stamp_of(sample))))
+            put((handler, _message(sample)))
 
         return self.session.declare_subscriber(key_expr, on_sample)
 
@@ -206,9 +198,6 @@ class ZenohBus(Watermarks):
 
         return self.session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
 
-    def _hot_message(self, sample: zenoh.Sample) -> Message:
-        return Message(str(sample.key_expr), sample.payload.to_bytes(), _stamp_of(sample))
-
     def poll(self) -> int:
         n = 0
         inbox = self._inbox
@@ -218,7 +207,7 @@ class ZenohBus(Watermarks):
         if self._hot is not None:
             assert self._hot_handler is not None
             while (sample := self._hot.try_recv()) is not None:
-                self._deliver(self._hot_handler, self._hot_message(sample))
+                self._deliver(self._hot_handler, _message(sample))
                 n += 1
         return n
 
@@ -243,7 +232,7 @@ class ZenohBus(Watermarks):
         while not inbox.empty():
             self._deliver(*inbox.get_nowait())
         assert self._hot_handler is not None
-        self._deliver(self._hot_handler, self._hot_message(sample))
+        self._deliver(self._hot_handler, _message(sample))
 
     def close(self) -> None:
         """Undeclaring happens with the session: Zenoh undeclares what a closed session declared."""

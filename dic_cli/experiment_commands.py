@@ -126,6 +126,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fuzz(args: argparse.Namespace) -> int:
+    from fuzzing.campaign import run_fuzz, summary
+
+    cfg = config_from_args(args)
+    result = run_fuzz(cfg, args.out, args.messages, cfg.seed)
+    for line in summary(result):
+        print(line)
+    print(f"fuzz: wrote {args.out / 'fuzz.json'}", file=sys.stderr)
+    return 0 if result["ok"] else 1
+
+
 def _bench_sweep(args: argparse.Namespace) -> int:
     import copy
 

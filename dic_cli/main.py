@@ -10,7 +10,7 @@ from pathlib import Path
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT
 from dic_cli.deploy_commands import DEFAULT_IMAGE, cmd_manifests
-from dic_cli.experiment_commands import cmd_bench, cmd_experiment, cmd_optimize_posture, cmd_report
+from dic_cli.experiment_commands import cmd_bench, cmd_experiment, cmd_fuzz, cmd_optimize_posture, cmd_report
 from dic_cli.options import add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dic_cli.options_file import with_options_file
 from dic_cli.part_commands import (
@@ -219,6 +219,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep the results an earlier report left in --out for the same configuration "
                         "(finishes an interrupted report; they were measured with the code of that run)")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("fuzz", help="send forged messages on every key of a launched arm and check that every part "
+                                    "refused and counted them, applied none and stayed alive")
+    add_system(p, duration=False)
+    p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
+    p.add_argument("--messages", type=int, default=100_000, help="forged messages to send (default 100,000)")
+    p.add_argument("--out", type=Path, default=Path("out/fuzz"), help="output folder (fuzz.json, system.log)")
+    p.set_defaults(func=cmd_fuzz)
 
     p = sub.add_parser("bench", help="measure the distributed loop rate (one system, or --sweep over many)")
     add_system(p, duration=False, robot_required=False)

@@ -6,7 +6,10 @@ import logging
 import time
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from bus.interface import Message
 
 log = logging.getLogger("dic.rejections")
 
@@ -34,6 +37,13 @@ class Rejections:
         from dic_common.errors import DicError
 
         self.reject(key, str(exc) if isinstance(exc, DicError) else f"unexpected {type(exc).__name__}: {exc}")
+
+    def bad_stamp(self, msg: Message) -> bool:
+        """Refuse (count, return True) a message whose step stamp the transport could not read."""
+        if msg.stamp_error is None:
+            return False
+        self.reject(msg.key, msg.stamp_error)
+        return True
 
     def snapshot(self) -> dict[str, Any]:
         return {"part": self.part, "rejected": dict(self.counts), "last_reason": dict(self.last_reason)}

@@ -37,6 +37,7 @@ from joint_agent.gravity import make_gravity
 log = logging.getLogger("dic.agent")
 
 EVENTS_KEPT = 100
+MAX_PENDING_ROWS = 16  # gain rows waiting for their step; an orchestrator has at most two or three pending
 DROP_REASONS = {"token": "its liveliness token vanished", "stale": "its newest angle is older than the peer timeout",
                 "unseen": "not heard from since this agent joined"}
 
@@ -156,6 +157,8 @@ class AgentPart:
     # --- handlers (driver thread) -------------------------------------------------------
 
     def _on_sense(self, msg: Message) -> bool:
+        if self.rejections.bad_stamp(msg):
+            return False
         try:
             sense = decode_sense(msg.payload)
         except Exception as exc:  # WireError, or a decoder bug: either way never applied
@@ -173,14 +176,26 @@ class AgentPart:
         return True
 
     def _on_gains(self, msg: Message) -> bool:
+        if self.rejections.bad_stamp(msg):
+            return False
         try:
-            self.core.offer_row(decode_gains(msg.payload, self.n, self.joint))
+            row = decode_gains(msg.payload, self.n, self.joint)
+            through = self.bus.passed(self.sense_key)  # the plant's newest step seen here
+            if through is not None and row.k_apply > through + self.core.lead + self.core.S:
+                raise WireError(f"gain row for step {row.k_apply}, too far ahead of the plant's step {through} "
+                                f"(an orchestrator's rows apply at most {self.core.lead} steps after the "
+                                "posture they come from)")
+            if len(self.core.pending) >= MAX_PENDING_ROWS:
+                raise WireError(f"gain row for step {row.k_apply}: {MAX_PENDING_ROWS} rows are waiting already")
+            self.core.offer_row(row)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
             return False
         return True
 
     def _on_angle(self, msg: Message) -> bool:
+        if self.rejections.bad_stamp(msg):
+            return False
         try:
             peer = int(msg.key.split("/")[-2])
             angle = decode_angle(msg.payload)

@@ -26,6 +26,10 @@ from orchestrator.gain_schedule import Desired, gain_rows
 
 log = logging.getLogger("dic.orchestrator")
 
+# Basis steps whose angles are partly in, kept at most: one that never completes (an angle lost, or
+# one claiming a step the arm will reach only much later) must not make the orchestrator grow.
+MAX_PENDING_BASES = 64
+
 
 class Orchestrator:
     def __init__(self, bus: Bus, cfg: SystemConfig) -> None:
@@ -39,7 +43,8 @@ class Orchestrator:
         self.lock = threading.Lock()
         self.desired = Desired.from_config(cfg)
         self.rejections = Rejections("orchestrator")
-        self.samples: dict[int, dict[int, float]] = {}
+        self.samples: dict[int, dict[int, float]] = {}  # basis step -> the joints' angles in so far
+        self.evicted_bases = 0  # basis steps given up (beyond MAX_PENDING_BASES, the farthest first)
         self.version = 1
         self.set_count = 0  # dic set requests accepted; rows carry it so that agents smooth the change
         # What a part fetches at start: the configuration, the protocol version and the model's hash,
@@ -65,6 +70,7 @@ class Orchestrator:
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
         snap.update(version=self.version, distributions=self.distributions, set_count=self.set_count,
+                    pending_bases=len(self.samples), evicted_bases=self.evicted_bases,
                     desired={"stiffness": list(self.desired.stiffness), "damping": list(self.desired.damping),
                              "q0": list(self.desired.q_d), "decoupler": self.desired.decoupler})
         return snap
@@ -124,8 +130,10 @@ class Orchestrator:
         the sample's own step unless an impairment delayed that agent's sensing.
         """
         joint = self.angle_index.get(msg.key)
-        if joint is None:
-            self.rejections.reject(msg.key, "not an angle key of this arm")
+        if joint is None:  # counted under the wildcard: foreign keys cannot grow the counters without bound
+            self.rejections.reject(self.keys.angle("*"), f"{msg.key} is not an angle key of this arm")
+            return False
+        if self.rejections.bad_stamp(msg):
             return False
         try:
             a = decode_angle(msg.payload)
@@ -137,6 +145,12 @@ class Orchestrator:
             return True
         got = self.samples.setdefault(step, {})
         got[joint] = a.q
+        if len(self.samples) > MAX_PENDING_BASES:  # angles of steps that never complete: keep the nearest
+            farthest = max(self.samples)
+            del self.samples[farthest]
+            self.evicted_bases += 1
+            if farthest == step:
+                return True
         if len(got) == self.n:
             del self.samples[step]
             for old in [s for s in self.samples if s < step]:

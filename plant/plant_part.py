@@ -148,8 +148,10 @@ class PlantPart:
 
     def _on_cmd(self, msg: Message) -> bool:
         i = self.cmd_index.get(msg.key)
-        if i is None:
-            self.rejections.reject(msg.key, "not a command key of this arm")
+        if i is None:  # counted under the wildcard: foreign keys cannot grow the counters without bound
+            self.rejections.reject(self.keys.cmd("*"), f"{msg.key} is not a command key of this arm")
+            return False
+        if self.rejections.bad_stamp(msg):
             return False
         try:
             cmd = decode_command(msg.payload, float(self.u_bound[i]))
@@ -178,6 +180,8 @@ class PlantPart:
                                 "monotonic_s": heard_at})
 
     def _on_wrench(self, msg: Message) -> bool:
+        if self.rejections.bad_stamp(msg):
+            return False
         try:
             w = decode_wrench(msg.payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
         except Exception as exc:

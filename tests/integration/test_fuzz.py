@@ -1,0 +1,21 @@
+"""`dic fuzz` on real processes over Zenoh: forged messages on every key, each refused, counted, none applied.
+
+The short version of the README's campaign (100,000 messages on panda); the same campaign on the
+in-memory bus is tests/test_fuzz_in_memory.py.
+"""
+
+import pytest
+
+from fuzzing.campaign import run_fuzz, summary
+from orchestrator.resolve import resolve_config
+
+pytestmark = pytest.mark.integration
+
+
+def test_a_short_campaign_passes_every_check(tmp_path):
+    result = run_fuzz(resolve_config("planar3r"), tmp_path, messages=3000, seed=5)
+    print("\n".join(summary(result)))
+    assert result["checks"] and all(result["checks"].values()), result["mismatched"]
+    assert sum(result["counted"].values()) == sum(result["expected"].values()) > 3000  # angles reach 3 parts
+    assert {"sense", "cmd", "angle", "gains", "wrench", "set"} == set(result["sent"])
+    assert (tmp_path / "fuzz.json").exists()

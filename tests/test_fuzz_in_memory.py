@@ -1,0 +1,110 @@
+"""The fuzzing campaign on the in-memory bus with the real parts: every forged message refused and counted.
+
+Fast and exact (no transport in between); the same campaign on real processes over Zenoh is
+tests/integration/test_fuzz.py.
+"""
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from bus.interface import Message, received
+from bus.memory_bus import MemoryNetwork
+from dic_common.wire import MAX_STEP, decode_map
+from fuzzing.forge import FLAWS, KINDS, Forger, expected_refusals
+from joint_agent.agent_part import MAX_PENDING_ROWS, AgentPart
+from orchestrator.orchestrator_part import MAX_PENDING_BASES, Orchestrator
+from orchestrator.resolve import resolve_config
+from plant.plant_part import PlantPart
+
+
+class _Arm:
+    """planar3r on one MemoryNetwork, stepped as real time steps it (sense, compute, integrate)."""
+
+    def __init__(self, robot="planar3r"):
+        self.cfg = resolve_config(robot)
+        self.net = MemoryNetwork()
+        self.orchestrator = Orchestrator(self.net.bus("orchestrator"), self.cfg)
+        self.plant = PlantPart(self.net.bus("plant"), self.cfg)
+        self.agents = [AgentPart(self.net.bus(f"agent{i}"), self.cfg, i) for i in range(len(self.cfg.q0))]
+        for a in self.agents:
+            a.announce()
+            a.fetch_rows()
+        self.net.pump()
+        self.client = self.net.bus("fuzzer")
+
+    def run(self, steps):
+        for _ in range(steps):
+            self.plant.publish_sensing()
+            self.net.pump()
+            for a in self.agents:
+                a.step_realtime()
+            self.net.pump()
+            self.plant.integrate()
+
+    def refusals(self):
+        parts = {"plant": self.plant, "orchestrator": self.orchestrator, **{a.name: a for a in self.agents}}
+        return Counter({(name, key): n for name, p in parts.items() for key, n in p.rejections.counts.items()})
+
+
+def _send(arm, messages):
+    for m in messages:
+        if m.kind == "set":
+            (reply,) = arm.client.query(m.key, m.payload)
+            assert decode_map(reply.payload, "reply")["ok"] is False, m
+        else:
+            arm.net.publish_attachment(m.key, m.payload, m.attachment)
+        arm.net.pump()
+
+
+def test_every_forged_message_is_refused_counted_and_not_applied():
+    arm = _Arm()
+    arm.run(300)
+    tip_before = arm.plant.sim.ee_pose()[0].copy()
+    set_count = arm.orchestrator.set_count
+    messages = list(Forger(arm.cfg.arm, 3, seed=3).campaign(6000))
+    assert {m.kind for m in messages} == set(KINDS) and {m.flaw for m in messages} == set(FLAWS)
+    before = arm.refusals()
+    _send(arm, messages)
+    got = arm.refusals() - before
+    assert got == expected_refusals(messages)
+    arm.run(1)
+    assert np.linalg.norm(arm.plant.sim.ee_pose()[0] - tip_before) < 1e-4
+    assert not any(arm.plant.sim.wrench) and arm.orchestrator.set_count == set_count
+    distributed = [*arm.orchestrator.previous_rows, *arm.orchestrator.rows]
+    assert all(a.core.row in distributed and all(r in distributed for r in a.core.pending)
+               for a in arm.agents)  # no forged row taken
+    assert all(len(a.core.pending) <= MAX_PENDING_ROWS for a in arm.agents)
+    assert len(arm.orchestrator.samples) <= MAX_PENDING_BASES
+
+
+def test_the_campaign_is_reproducible_from_its_seed():
+    a = [(m.key, m.payload, m.attachment) for m in Forger("arm", 7, seed=11).campaign(500)]
+    b = [(m.key, m.payload, m.attachment) for m in Forger("arm", 7, seed=11).campaign(500)]
+    c = [(m.key, m.payload, m.attachment) for m in Forger("arm", 7, seed=12).campaign(500)]
+    assert a == b and a != c
+
+
+@pytest.mark.parametrize("attachment, reason", [
+    (bytes(3), "must be 8 bytes, got 3"),
+    (bytes(12), "must be 8 bytes, got 12"),
+    (MAX_STEP.to_bytes(8, "little"), "beyond the largest step"),
+])
+def test_a_malformed_stamp_is_never_read_as_no_stamp(attachment, reason):
+    msg = received("k", b"", attachment)
+    assert msg.stamp is None and reason in msg.stamp_error
+    assert received("k", b"", (41).to_bytes(8, "little")) == Message("k", b"", 41)
+    assert received("k", b"", None) == Message("k", b"")
+
+
+def test_foreign_keys_share_one_counter():
+    """Keys of joints the arm does not have cannot grow a part's counters without bound."""
+    arm = _Arm()
+    for j in range(100, 400):
+        arm.net.publish_attachment(f"dic/arm/joint/{j}/cmd", b"\x00", None)
+        arm.net.publish_attachment(f"dic/arm/joint/{j}/angle", b"\x00", None)
+    arm.net.pump()
+    assert dict(arm.plant.rejections.counts) == {"dic/arm/joint/*/cmd": 300}
+    assert dict(arm.orchestrator.rejections.counts) == {"dic/arm/joint/*/angle": 300}
+    assert "joint/399/cmd" in arm.plant.rejections.last_reason["dic/arm/joint/*/cmd"]
