@@ -12,6 +12,8 @@ from typing import Any
 from dic_cli.options import config_from_args
 from dic_common.errors import DicError
 
+MARGIN_TOLERANCE = 0.10  # dic experiment delay-margin: the measured onset within 10 % of the prediction (issue 7)
+
 _OVERRIDDEN = {
     "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
     "path": {"no_decoupler": "it runs with and without the decoupler",
@@ -50,7 +52,17 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
             summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
         print(json.dumps(summary, indent=2))
-        return 0  # a sweep reports; its acceptance is in the numbers
+        missed = {link: r["relative_difference"] for link, r in results.items()
+                  if r["relative_difference"] is not None and abs(r["relative_difference"]) > MARGIN_TOLERANCE}
+        for link, r in results.items():
+            if not r.get("resolved", True):
+                print(f"delay-margin: the {link} links' margin is one control step or less: the sweep over whole "
+                      "steps cannot compare it with the prediction", file=sys.stderr)
+        if missed:
+            print(f"delay-margin: measured onset more than {MARGIN_TOLERANCE:.0%} from the prediction: "
+                  + ", ".join(f"{link} {100 * d:+.1f} %" for link, d in missed.items()), file=sys.stderr)
+            return 1
+        return 0
     if args.experiment == "decoupler-rate":
         from experiments.decoupler_rate import run_decoupler_rate
 
@@ -134,6 +146,17 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
     for line in summary(result):
         print(line)
     print(f"fuzz: wrote {args.out / 'fuzz.json'}", file=sys.stderr)
+    return 0 if result["ok"] else 1
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    from experiments.soak import run_soak, summary
+
+    cfg = config_from_args(args)
+    result = run_soak(cfg, args.out, args.minutes, args.sample_s)
+    for line in summary(result):
+        print(line)
+    print(f"soak: wrote {args.out / 'soak.json'} and soak.png", file=sys.stderr)
     return 0 if result["ok"] else 1
 
 

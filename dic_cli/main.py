@@ -10,7 +10,14 @@ from pathlib import Path
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT
 from dic_cli.deploy_commands import DEFAULT_IMAGE, cmd_manifests
-from dic_cli.experiment_commands import cmd_bench, cmd_experiment, cmd_fuzz, cmd_optimize_posture, cmd_report
+from dic_cli.experiment_commands import (
+    cmd_bench,
+    cmd_experiment,
+    cmd_fuzz,
+    cmd_optimize_posture,
+    cmd_report,
+    cmd_soak,
+)
 from dic_cli.options import add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dic_cli.options_file import with_options_file
 from dic_cli.part_commands import (
@@ -224,9 +231,26 @@ def build_parser() -> argparse.ArgumentParser:
                                     "refused and counted them, applied none and stayed alive")
     add_system(p, duration=False)
     p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
+    for action in p._actions:  # the one seed draws the forged messages too
+        if action.dest == "seed":
+            action.help = "seed of the forged messages (and of any impairments' draws; default 0)"
     p.add_argument("--messages", type=int, default=100_000, help="forged messages to send (default 100,000)")
     p.add_argument("--out", type=Path, default=Path("out/fuzz"), help="output folder (fuzz.json, system.log)")
     p.set_defaults(func=cmd_fuzz)
+
+    p = sub.add_parser("soak", help="run an arm for minutes (real time by default) and sample every part's "
+                                    "memory: flat, or not")
+    add_system(p, duration=False)
+    for action in p._actions:  # a soak is about real time: its default, and its help says so
+        if action.dest == "mode":
+            action.default = "realtime"
+            action.help = ("realtime: the plant steps on the wall clock and never waits (default); lockstep: "
+                           "it waits for every command")
+    p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")
+    p.add_argument("--minutes", type=float, default=10.0, help="how long (default 10)")
+    p.add_argument("--sample-s", type=float, default=5.0, help="seconds between memory samples (default 5)")
+    p.add_argument("--out", type=Path, default=Path("out/soak"), help="output folder (soak.json, soak.png)")
+    p.set_defaults(func=cmd_soak)
 
     p = sub.add_parser("bench", help="measure the distributed loop rate (one system, or --sweep over many)")
     add_system(p, duration=False, robot_required=False)

@@ -301,7 +301,8 @@ def _robustness_section(robot: str, r: dict[str, Any]) -> list[str]:
                 "the loop linearized at q0 (spectral radius over one decoupler period; docs/theory.md).", "",
                 "| links | predicted | measured | difference |", "| --- | --- | --- | --- |"]
         for link, m in margins:
-            diff = "-" if m["relative_difference"] is None else f"{100 * m['relative_difference']:+.1f} %"
+            diff = ("not resolved (one step)" if m.get("resolved") is False and m["measured_margin_s"] is not None
+                    else "-" if m["relative_difference"] is None else f"{100 * m['relative_difference']:+.1f} %")
             name = "peer angles (decoupler)" if link == "angle" else "own sense and cmd (PD and torque loops)"
             out.append(f"| {name} | {_ms(m['predicted_margin_s'])} | {_ms(m['measured_margin_s'])} | {diff} |")
         out.append("")
@@ -309,7 +310,9 @@ def _robustness_section(robot: str, r: dict[str, Any]) -> list[str]:
         out += ["", f"![stability map]({robot}/delay-margin-angle/stability_map.png)", ""]
         a, loc = dict(margins).get("angle"), dict(margins).get("local")
         if a and loc and a["measured_margin_s"] and loc["measured_margin_s"]:
-            out += [f"The peer links tolerate {a['measured_margin_s'] / loc['measured_margin_s']:.0f} times the "
+            at_least = "at least " if loc.get("resolved") is False else ""  # the local margin is one step or less
+            ratio = a["measured_margin_s"] / loc["measured_margin_s"]
+            out += [f"The peer links tolerate {at_least}{ratio:.0f} times the "
                     "delay of a joint's own loop: the network may sit between the joints' computers, not between "
                     "a joint's computer and its own actuator and sensors.", ""]
     cases = [(k, label) for k, label in (("step_impaired", "held decoupler"),

@@ -31,24 +31,16 @@ from dic_common.errors import DicError
 from dic_common.keys import Keys
 from experiments.harness import launched, progress
 from fuzzing.forge import FLAWS, KINDS, Forged, Forger, expected_refusals
+from launching.process_memory import rss_mb
 
 TIP_BOUND_M = 1e-4  # the tip may not move more than this while the forged messages arrive [m]
 SETTLE_S = 60.0  # how long the parts may take to count what was sent [s]
 
 
-def rss_mb(pid: int) -> float | None:
-    """Resident memory of process ``pid`` [MB], or None once it is gone."""
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    except OSError:
-        return None
-    return None
-
-
-def _rejected(stats: dict[str, dict[str, Any]]) -> Counter[tuple[str, str]]:
-    return Counter({(part, key): n for part, s in stats.items() for key, n in (s.get("rejected") or {}).items()})
+def _rejected(stats: dict[str, dict[str, Any]], client: Any) -> Counter[tuple[str, str]]:
+    """Every part's refusals by (part, key), and the campaign's own client's (the plant's public keys)."""
+    parts = Counter({(part, key): n for part, s in stats.items() for key, n in (s.get("rejected") or {}).items()})
+    return parts + Counter({("client", key): n for key, n in client.rejections.counts.items()})
 
 
 def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -> float:
@@ -91,6 +83,7 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict
         client, run = h.client, h.run
         run.settle(np.zeros(len(run.task)), 1e-3, 1e-3, min_s=1.0)
         before = client.all_stats()
+        before_refused = _rejected(before, client)
         missing = [p for p in parts if p not in before]
         if missing:
             raise DicError(f"no statistics from {missing} before the campaign")
@@ -108,27 +101,30 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict
         while True:
             run.check()
             after = client.all_stats()
-            got = _rejected(after) - _rejected(before)
+            got = _rejected(after, client) - before_refused
             if all(got[pk] >= c for pk, c in expected.items()) or time.monotonic() > deadline:
                 break
             time.sleep(1.0)
         time.sleep(1.0)  # anything still arriving would count beyond what was expected
         after = client.all_stats()
-        got = _rejected(after) - _rejected(before)
+        got = _rejected(after, client) - before_refused
         k1 = run.wait_pair(0)[0].k
-        tips = np.array([p[1].pos for p in client.pairs_since(k0)])
+        pairs = client.pairs_since(k0)
+        tips = np.array([p[1].pos for p in pairs])
         rss_after = {name: rss_mb(p.pid) for name, p in h.system.procs.items()}
         alive = client.bus.alive(keys.alive("*"))
         exited = h.system.exited()
     mismatched = {f"{part} {key}": {"expected": expected[(part, key)], "counted": got[(part, key)]}
                   for part, key in sorted(set(expected) | set(got)) if expected[(part, key)] != got[(part, key)]}
     tip_moved = float(np.max(np.linalg.norm(tips - tip0, axis=1))) if len(tips) else 0.0
-    wrench = after.get("plant", {}).get("wrench")
+    wrenches = [p[0].wrench for p in pairs]
     checks = {
         "every part alive": not exited and all(keys.alive(p) in alive for p in parts),
         "every refusal counted, key by key": not mismatched,
         f"tip moved less than {TIP_BOUND_M * 1e3:g} mm": tip_moved < TIP_BOUND_M,
-        "no wrench applied": wrench is not None and not any(wrench),
+        "no wrench applied at any step": bool(wrenches) and not any(any(w) for w in wrenches),
+        "the orchestrator still distributes rows":
+            after.get("orchestrator", {}).get("distributions", 0) > before["orchestrator"]["distributions"],
         "no dic set accepted": after.get("orchestrator", {}).get("set_count") == before["orchestrator"]["set_count"],
         "decoupler unchanged": all(after.get(f"agent{i}", {}).get("decoupler") == before[f"agent{i}"]["decoupler"]
                                    for i in range(n)),

@@ -2,7 +2,7 @@
 
 Pure: no bus, no clock. A ``Forged`` message says where it goes, what is wrong with it and which
 parts must refuse and count it (and under which key). Kinds are the keys a part listens on
-(sense, cmd, angle, gains, wrench, set); flaws are what makes each one invalid:
+(sense, cmd, angle, gains, wrench, set) and those a client reads (state, ee); flaws are what makes each one invalid:
 
 - ``garbage``, ``truncated``, ``bitflip``: bytes, kept only when the wire decoder refuses them
   (decoded with every bound lifted, so a part's own bounds cannot make it refuse less);
@@ -12,6 +12,9 @@ parts must refuse and count it (and under which key). Kinds are the keys a part 
 - ``stamp``: a sense whose stamp is not its step; ``attachment``: a valid payload whose step
   stamp is not 8 bytes or is beyond the largest step; ``ahead``: a step no plant can have reached;
 - ``foreign``: a key of a joint this arm does not have (counted under the wildcard key).
+
+``state`` and ``ee`` (the plant's public keys) are what clients read: the campaign's own
+SystemClient must refuse and count those.
 
 A message a part cannot tell from a real one (valid, plausible step) is never forged: on the
 insecure profile anyone may send those, and the secure profile's access rules are what refuse them.
@@ -35,15 +38,19 @@ from dic_common.wire import (
     PROTOCOL_VERSION,
     decode_angle,
     decode_command,
+    decode_ee,
     decode_gains,
     decode_sense,
     decode_set_request,
+    decode_state,
     decode_wrench,
 )
 
-KINDS = ("sense", "cmd", "angle", "gains", "wrench", "set")
+KINDS = ("sense", "cmd", "angle", "gains", "wrench", "set", "state", "ee")
+PART_KINDS = KINDS[:6]  # what the parts listen on; state and ee are what clients read (a SystemClient counts them)
 FLAWS = ("garbage", "truncated", "bitflip", "version", "arity", "field", "bound", "stamp", "attachment", "ahead",
          "foreign")
+VECTORS = ("force", "torque", "q", "dq", "wrench", "pos", "quat", "q_d", "dq_d")  # map fields that are lists
 FAR_AHEAD = 2**40  # steps: 35 years at 1 kHz, yet a valid step (< MAX_STEP)
 NOT_A_NUMBER: tuple[Any, ...] = (math.nan, math.inf, -math.inf, "1.0", None, [], {}, True, b"\x00")
 NOT_A_STEP: tuple[Any, ...] = (-1, MAX_STEP, 2**64 - 1, 1.5, True, "7", None, math.nan)
@@ -106,10 +113,15 @@ class Forger:
             row = [0.0] * self.n
             return {"v": PROTOCOL_VERSION, "version": 1 + self.rng.randrange(100), "k_apply": k, "t_apply": k / 1000,
                     "joint": joint, "stiffness_row": [abs(self._f()) for _ in row], "damping_row": [0.1] * self.n,
-                    "q_d": [self._f() for _ in row], "decoupler": True, "dq_d": row, "inertia_row": row,
+                    "q_d": [self._f() for _ in row], "decoupler": True, "dq_d": list(row), "inertia_row": list(row),
                     "set_count": 0}
         if kind == "wrench":
             return {"force": [0.0, 0.0, 0.0], "torque": [0.0, 0.0, 0.0]}
+        if kind == "state":
+            return {"k": k, "t": k / 1000, "q": [self._f() for _ in range(self.n)],
+                    "dq": [self._f() for _ in range(self.n)], "wrench": [0.0] * 6}
+        if kind == "ee":
+            return {"k": k, "t": k / 1000, "pos": [self._f() for _ in range(3)], "quat": [1.0, 0.0, 0.0, 0.0]}
         return {"decoupler": True}  # set
 
     # --- who must refuse what ----------------------------------------------------------------
@@ -131,6 +143,8 @@ class Forger:
             return ((f"agent{joint}", keys.gains(joint)),)
         if kind == "wrench":
             return (("plant", keys.plant_wrench),)
+        if kind in ("state", "ee"):
+            return (("client", keys.plant_state if kind == "state" else keys.plant_ee),)
         return (("orchestrator", keys.set_request),)
 
     def _key(self, kind: str, joint: int, flaw: str) -> str:
@@ -139,6 +153,8 @@ class Forger:
             return keys.plant_wrench
         if kind == "set":
             return keys.set_request
+        if kind in ("state", "ee"):
+            return keys.plant_state if kind == "state" else keys.plant_ee
         if flaw == "foreign":
             other = self.rng.choice([str(self.n + self.rng.randrange(8)), "x", "-1", "01"])
             return keys.cmd(other) if kind == "cmd" else keys.angle(other)
@@ -154,6 +170,8 @@ class Forger:
             "gains": (*common, "version", "arity", "bound", "attachment", "ahead"),
             "wrench": (*common, "arity", "bound", "attachment"),
             "set": (*common, "arity", "bound"),
+            "state": (*common, "arity", "attachment"),
+            "ee": (*common, "arity", "attachment"),
         }[kind]
 
     # --- the flaws ---------------------------------------------------------------------------
@@ -172,6 +190,10 @@ class Forger:
                 decode_gains(payload, self.n, joint, inf)
             elif kind == "wrench":
                 decode_wrench(payload, inf, inf)
+            elif kind == "state":
+                decode_state(payload, self.n)
+            elif kind == "ee":
+                decode_ee(payload)
             else:
                 decode_set_request(payload)
         except WireError:
@@ -228,20 +250,20 @@ class Forger:
             if kind == "set":
                 obj = rng.choice(({"stiffness": "stiff"}, {"damping": [math.nan]}, {"q0": [None]},
                                   {"decoupler": 1}, {"decoupler": "yes"}))
-            elif name in ("force", "torque") or name.endswith("_row") or name in ("q_d", "dq_d"):
+            elif name in VECTORS or name.endswith("_row"):
                 vec = list(obj[name])
                 if rng.random() < 0.3:
                     obj[name] = vec[:-1] if vec and rng.random() < 0.5 else [*vec, 0.0]
                 else:
                     vec[rng.randrange(len(vec))] = rng.choice(NOT_A_NUMBER)
                     obj[name] = vec
-            elif name in ("v", "version", "k_apply", "set_count"):
+            elif name in ("v", "version", "k_apply", "set_count", "k"):
                 obj[name] = rng.choice(NOT_A_STEP)
             elif name == "joint":
                 obj[name] = rng.choice(((joint + 1) % (self.n + 1) or self.n, -1, True, "0", None))
             elif name == "decoupler":
                 obj[name] = rng.choice((1, 0, None, "true"))
-            else:  # t_apply
+            else:  # t_apply, t
                 obj[name] = rng.choice(NOT_A_NUMBER)
         elif flaw == "bound":
             if kind == "wrench":
@@ -284,10 +306,10 @@ class Forger:
         return Forged(self._key(kind, joint, flaw), payload, attachment, kind, flaw,
                       self._receivers(kind, joint, flaw))
 
-    def campaign(self, count: int) -> Iterator[Forged]:
-        """``count`` messages: a kind, a joint and one of its flaws drawn uniformly for each."""
+    def campaign(self, count: int, kinds: tuple[str, ...] = KINDS) -> Iterator[Forged]:
+        """``count`` messages: a kind (of ``kinds``), a joint and one of its flaws drawn uniformly for each."""
         for _ in range(count):
-            kind = self.rng.choice(KINDS)
+            kind = self.rng.choice(kinds)
             joint = self.rng.randrange(self.n)
             yield self.forge(kind, joint, self.rng.choice(self.flaws_of(kind)))
 

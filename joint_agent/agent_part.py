@@ -58,6 +58,13 @@ class AgentPart:
         self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint], allowance,
                               joint_limits(spec))
         self.rejections = Rejections(self.name)
+        # How far ahead of this agent's newest sensing a peer's angle may be: a decoupler period and the
+        # latency, plus what delays this agent's own sensing: its sense link's impairments and, in real
+        # time, its own lag behind the plant (a loaded machine: up to the command timeout, beyond which
+        # the plant brakes anyway).
+        lag = 0 if cfg.mode == "lockstep" else (cfg.cmd_timeout_steps or round(cfg.rate_hz))
+        self.angle_ahead_steps = (cfg.decoupler_period_steps + cfg.peer_latency_steps + 1 + lag
+                                  + delay_allowance_steps(cfg.impairment_rules, "sense", cfg.dt, spec.joints))
         self.sense_key = self.keys.sense(joint)
         self.newest_sense: Sense | None = None  # newest sensing delivered, computed or not
         self.last_cmd: Command | None = None
@@ -201,9 +208,9 @@ class AgentPart:
             angle = decode_angle(msg.payload)
             through = self.bus.passed(self.sense_key) or 0  # the plant's newest step seen here
             sent = angle.k if msg.stamp is None else msg.stamp
-            if max(angle.k, sent) > through + self.core.R + self.core.L + 1:
-                raise WireError(f"angle of joint {peer} for step {max(angle.k, sent)}, too far ahead of the "
-                                f"plant's step {through}")
+            if max(angle.k, sent) > through + self.angle_ahead_steps:
+                raise WireError(f"angle of joint {peer} for step {max(angle.k, sent)}, more than "
+                                f"{self.angle_ahead_steps} steps ahead of the plant's step {through} seen here")
             self.core.offer_angle(peer, angle, msg.stamp)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)

@@ -13,6 +13,7 @@ from bus.interface import Message
 from bus.zenoh_bus import BusOptions, ZenohBus
 from dic_common.errors import BusTimeout, DicError, WireError
 from dic_common.keys import Keys
+from dic_common.rejections import Rejections
 from dic_common.wire import (
     EePose,
     PlantState,
@@ -23,6 +24,15 @@ from dic_common.wire import (
     encode_map,
     encode_wrench,
 )
+
+MAX_HALVES = 2000  # state or tip pose messages waiting for the other half of their step, kept at most
+
+
+def _file_half(pending: dict[int, Any], k: int, half: Any) -> None:
+    """Keep one half of step k's pair until the other comes; the oldest filed goes beyond MAX_HALVES."""
+    pending[k] = half
+    if len(pending) > MAX_HALVES:
+        del pending[next(iter(pending))]
 
 
 class SystemClient:
@@ -56,6 +66,7 @@ class SystemClient:
         self._pending_state: dict[int, PlantState] = {}
         self._pending_ee: dict[int, EePose] = {}
         self.final_stats: dict[str, dict[str, Any]] = {}
+        self.rejections = Rejections("client")  # what this client refused, by key, with the last reason
         self.subs = [
             self.bus.subscribe(self.keys.plant_status, self._on_status),
             self.bus.subscribe(self.keys.final_stats("*"), self._on_final_stats),
@@ -95,31 +106,37 @@ class SystemClient:
     # --- callbacks (Zenoh threads) ------------------------------------------------------
 
     def _on_state(self, msg: Message) -> None:
+        if self.rejections.bad_stamp(msg):
+            return
         payload = msg.payload
         try:
             joints = self.joints if self.joints is not None else len(decode_map(payload, "state")["q"])
             st = decode_state(payload, joints)
-        except (WireError, KeyError, TypeError):
+        except Exception as exc:  # WireError, or a map without q: refused, counted, never used
+            self.rejections.reject_error(msg.key, exc)
             return
         with self.cond:
             self.state = st
             ee = self._pending_ee.pop(st.k, None)
             if ee is None:
-                self._pending_state[st.k] = st
+                _file_half(self._pending_state, st.k, st)
             else:
                 self._pair(st, ee)
             self.cond.notify_all()
 
     def _on_ee(self, msg: Message) -> None:
+        if self.rejections.bad_stamp(msg):
+            return
         try:
             ee = decode_ee(msg.payload)
-        except WireError:
+        except WireError as exc:
+            self.rejections.reject_error(msg.key, exc)
             return
         with self.cond:
             self.ee = ee
             st = self._pending_state.pop(ee.k, None)
             if st is None:
-                self._pending_ee[ee.k] = ee
+                _file_half(self._pending_ee, ee.k, ee)
             else:
                 self._pair(st, ee)
             self.cond.notify_all()
@@ -136,7 +153,8 @@ class SystemClient:
     def _on_status(self, msg: Message) -> None:
         try:
             status = decode_map(msg.payload, "status")
-        except WireError:
+        except WireError as exc:
+            self.rejections.reject_error(msg.key, exc)
             return
         with self.cond:
             self.status = status
@@ -145,7 +163,8 @@ class SystemClient:
     def _on_final_stats(self, msg: Message) -> None:
         try:
             stats = decode_map(msg.payload, "final statistics")
-        except WireError:
+        except WireError as exc:  # counted under the wildcard: forged part names cannot grow the counters
+            self.rejections.reject(self.keys.final_stats("*"), f"{msg.key}: {exc}")
             return
         with self.cond:
             self.final_stats[msg.key.split("/")[-2]] = stats
@@ -175,7 +194,9 @@ class SystemClient:
             if check is not None:
                 check()
             if time.monotonic() >= deadline:
-                raise BusTimeout(f"{what} for {timeout_s:.0f} s")
+                refused = "; ".join(f"{n} refused on {key} ({self.rejections.last_reason[key]})"
+                                    for key, n in self.rejections.counts.items())
+                raise BusTimeout(f"{what} for {timeout_s:.0f} s" + (f"; this client {refused}" if refused else ""))
 
     def wait_pair(self, min_k: int, timeout_s: float,
                   check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:
@@ -234,7 +255,8 @@ class SystemClient:
         for reply in self.bus.query(self.keys.stats_all, timeout_s=timeout_s):
             try:
                 out[reply.key.split("/")[-1]] = decode_map(reply.payload, "stats")
-            except WireError:
+            except WireError as exc:
+                self.rejections.reject_error(reply.key, exc)
                 continue
         return out
 

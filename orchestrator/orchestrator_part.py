@@ -26,8 +26,9 @@ from orchestrator.gain_schedule import Desired, gain_rows
 
 log = logging.getLogger("dic.orchestrator")
 
-# Basis steps whose angles are partly in, kept at most: one that never completes (an angle lost, or
-# one claiming a step the arm will reach only much later) must not make the orchestrator grow.
+# Basis steps whose angles are partly in, kept at most: one that never completes (an agent down, an
+# angle lost, or one claiming a step the arm will reach only much later) must not make the
+# orchestrator grow; the one added to least recently is given up first.
 MAX_PENDING_BASES = 64
 
 
@@ -44,7 +45,7 @@ class Orchestrator:
         self.desired = Desired.from_config(cfg)
         self.rejections = Rejections("orchestrator")
         self.samples: dict[int, dict[int, float]] = {}  # basis step -> the joints' angles in so far
-        self.evicted_bases = 0  # basis steps given up (beyond MAX_PENDING_BASES, the farthest first)
+        self.evicted_bases = 0  # basis steps given up (beyond MAX_PENDING_BASES, least recently added to first)
         self.version = 1
         self.set_count = 0  # dic set requests accepted; rows carry it so that agents smooth the change
         # What a part fetches at start: the configuration, the protocol version and the model's hash,
@@ -143,14 +144,14 @@ class Orchestrator:
         step = a.k if msg.stamp is None else msg.stamp
         if not self.is_basis_step(step) or step + self.lead <= self.rows[0].k_apply:
             return True
-        got = self.samples.setdefault(step, {})
+        got = self.samples.pop(step, {})
         got[joint] = a.q
-        if len(self.samples) > MAX_PENDING_BASES:  # angles of steps that never complete: keep the nearest
-            farthest = max(self.samples)
-            del self.samples[farthest]
+        self.samples[step] = got  # last in the dict: the most recently added to
+        if len(self.samples) > MAX_PENDING_BASES:
+            # The basis added to least recently goes: one an outage left partial, or one claiming a step
+            # far ahead, and never the basis the agents are publishing now.
+            del self.samples[next(iter(self.samples))]
             self.evicted_bases += 1
-            if farthest == step:
-                return True
         if len(got) == self.n:
             del self.samples[step]
             for old in [s for s in self.samples if s < step]:

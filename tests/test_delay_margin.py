@@ -54,6 +54,18 @@ def test_measured_onset_on_the_peer_links_is_the_predicted_one(tmp_path):
     assert (tmp_path / "stability_map.png").stat().st_size > 10_000
 
 
+def test_a_margin_of_one_step_is_not_called_a_match(tmp_path):
+    """The local links go unstable at the first step of delay in theory and measured alike: the sweep over
+    whole steps cannot compare them, and says so instead of a 0 % difference."""
+    from experiments.delay_margin import run_delay_margin
+    from orchestrator.resolve import resolve_config
+
+    result = run_delay_margin(resolve_config("planar3r"), tmp_path, "local", max_delay_s=0.004, run_s=1.0,
+                              map_rates_hz=(100.0,))
+    assert result["predicted_margin_s"] == result["measured_margin_s"] == pytest.approx(0.001)
+    assert result["resolved"] is False and result["relative_difference"] is None
+
+
 @pytest.mark.parametrize("robot", ["planar3r", "panda"])
 def test_the_linear_plant_steps_as_mujoco_does(robot):
     """One control period of the linear plant (substeps of implicit-damping Euler, Euler actuator filter)

@@ -181,3 +181,26 @@ def test_a_peer_whose_own_sensing_is_delayed_is_not_stale():
                 core.offer_angle(j, Angle(max(0, k - delay), 0.0, cfg.q0[j], 0.0, 0.0), sent_step=k)
         core.step(Sense(k, k * cfg.dt, cfg.q0[0], 0.0, 0.0))
     assert core.dropped == {} and not any(core.dropped_peer_steps.values())
+
+
+def test_the_schedule_goes_on_after_an_outage_longer_than_the_partial_bases_kept():
+    """An agent down for 70 schedule periods leaves 70 partial basis steps, beyond the 64 the orchestrator
+    keeps; once it is back, rows are distributed again (the stale partial ones are the ones given up)."""
+    from orchestrator.orchestrator_part import MAX_PENDING_BASES
+
+    cfg = resolve_config("planar3r")
+    arm = _Arm(cfg)
+    S = cfg.schedule_period_steps
+    kill, rejoin = 500, 500 + (MAX_PENDING_BASES + 6) * S
+    for k in range(rejoin):
+        if k == kill:
+            arm.kill_agent(1)
+        arm.tick()
+    o = arm.orchestrator
+    assert o.evicted_bases >= 6 and len(o.samples) == MAX_PENDING_BASES
+    distributed = o.distributions
+    arm.start_agent(1)
+    for _ in range(10 * S):
+        arm.tick()
+    assert o.distributions >= distributed + 5, (o.distributions, distributed)
+    assert o.rows[0].k_apply > rejoin

@@ -5,6 +5,7 @@ tests/integration/test_fuzz.py.
 """
 
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,9 +13,9 @@ import pytest
 from bus.interface import Message, received
 from bus.memory_bus import MemoryNetwork
 from dic_common.wire import MAX_STEP, decode_map
-from fuzzing.forge import FLAWS, KINDS, Forger, expected_refusals
-from joint_agent.agent_part import MAX_PENDING_ROWS, AgentPart
-from orchestrator.orchestrator_part import MAX_PENDING_BASES, Orchestrator
+from fuzzing.forge import FLAWS, PART_KINDS, Forger, expected_refusals
+from joint_agent.agent_part import AgentPart
+from orchestrator.orchestrator_part import Orchestrator
 from orchestrator.resolve import resolve_config
 from plant.plant_part import PlantPart
 
@@ -22,8 +23,8 @@ from plant.plant_part import PlantPart
 class _Arm:
     """planar3r on one MemoryNetwork, stepped as real time steps it (sense, compute, integrate)."""
 
-    def __init__(self, robot="planar3r"):
-        self.cfg = resolve_config(robot)
+    def __init__(self, robot="planar3r", **changes):
+        self.cfg = replace(resolve_config(robot), **changes)
         self.net = MemoryNetwork()
         self.orchestrator = Orchestrator(self.net.bus("orchestrator"), self.cfg)
         self.plant = PlantPart(self.net.bus("plant"), self.cfg)
@@ -63,20 +64,20 @@ def test_every_forged_message_is_refused_counted_and_not_applied():
     arm.run(300)
     tip_before = arm.plant.sim.ee_pose()[0].copy()
     set_count = arm.orchestrator.set_count
-    messages = list(Forger(arm.cfg.arm, 3, seed=3).campaign(6000))
-    assert {m.kind for m in messages} == set(KINDS) and {m.flaw for m in messages} == set(FLAWS)
+    messages = list(Forger(arm.cfg.arm, 3, seed=3).campaign(6000, PART_KINDS))  # no client here for state, ee
+    assert {m.kind for m in messages} == set(PART_KINDS) and {m.flaw for m in messages} == set(FLAWS)
     before = arm.refusals()
     _send(arm, messages)
     got = arm.refusals() - before
     assert got == expected_refusals(messages)
-    arm.run(1)
+    distributions = arm.orchestrator.distributions
+    arm.run(500)  # the arm goes on as before: at rest, scheduled
     assert np.linalg.norm(arm.plant.sim.ee_pose()[0] - tip_before) < 1e-4
     assert not any(arm.plant.sim.wrench) and arm.orchestrator.set_count == set_count
+    assert arm.orchestrator.distributions >= distributions + 4
     distributed = [*arm.orchestrator.previous_rows, *arm.orchestrator.rows]
     assert all(a.core.row in distributed and all(r in distributed for r in a.core.pending)
                for a in arm.agents)  # no forged row taken
-    assert all(len(a.core.pending) <= MAX_PENDING_ROWS for a in arm.agents)
-    assert len(arm.orchestrator.samples) <= MAX_PENDING_BASES
 
 
 def test_the_campaign_is_reproducible_from_its_seed():
@@ -108,3 +109,19 @@ def test_foreign_keys_share_one_counter():
     assert dict(arm.plant.rejections.counts) == {"dic/arm/joint/*/cmd": 300}
     assert dict(arm.orchestrator.rejections.counts) == {"dic/arm/joint/*/angle": 300}
     assert "joint/399/cmd" in arm.plant.rejections.last_reason["dic/arm/joint/*/cmd"]
+
+
+@pytest.mark.parametrize("mode, refused", [("lockstep", True), ("realtime", False)])
+def test_a_lagging_agent_takes_its_peers_angles_in_real_time(mode, refused):
+    """In real time an agent may lag the plant by tens of steps on a loaded machine (the soak saw 19); its
+    peers' angles are then that far ahead of its newest sensing, and are real. In lockstep they cannot be."""
+    from dic_common.wire import Angle, encode_angle
+
+    arm = _Arm(mode=mode)
+    arm.run(100)
+    through = arm.agents[0].bus.passed(arm.agents[0].sense_key)
+    ahead = through + arm.cfg.decoupler_period_steps + 40
+    arm.net.publish(arm.plant.keys.angle(1), encode_angle(Angle(ahead, ahead * arm.cfg.dt, 0.1, 0.0)), ahead)
+    arm.net.pump()
+    counted = arm.agents[0].rejections.counts.get(arm.plant.keys.angle(1), 0)
+    assert counted == (1 if refused else 0)

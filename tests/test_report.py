@@ -55,12 +55,12 @@ def test_report_has_the_robustness_section_with_margins_and_the_impaired_step():
     """Delay margins, predicted beside measured, their ratio, and the impaired step beside the clean one."""
     r = _results()["planar2r"]
     margin = {"predicted_margin_s": 0.051, "measured_margin_s": 0.052, "relative_difference": 0.0196}
-    local = {"predicted_margin_s": 0.001, "measured_margin_s": 0.001, "relative_difference": 0.0}
+    local = {"predicted_margin_s": 0.001, "measured_margin_s": 0.001, "relative_difference": None, "resolved": False}
     impaired = {**r["step"], "rms_error_relative": {"x": 0.0915, "z": 0.01}, "passed": False}
     md = render_report({"planar2r": {**r, "margin_angle": margin, "margin_local": local,
                                      "step_impaired": impaired}})
     assert "| peer angles (decoupler) | 51 ms | 52 ms | +2.0 % |" in md
-    assert "| own sense and cmd (PD and torque loops) | 1 ms | 1 ms | +0.0 % |" in md
-    assert "tolerate 52 times the delay" in md
+    assert "| own sense and cmd (PD and torque loops) | 1 ms | 1 ms | not resolved (one step) |" in md
+    assert "tolerate at least 52 times the delay" in md
     assert "| held decoupler | 1.93 % | 9.15 % |" in md
     assert "](planar2r/delay-margin-angle/stability_map.png)" in md

@@ -17,5 +17,6 @@ def test_a_short_campaign_passes_every_check(tmp_path):
     print("\n".join(summary(result)))
     assert result["checks"] and all(result["checks"].values()), result["mismatched"]
     assert sum(result["counted"].values()) == sum(result["expected"].values()) > 3000  # angles reach 3 parts
-    assert {"sense", "cmd", "angle", "gains", "wrench", "set"} == set(result["sent"])
+    assert {"sense", "cmd", "angle", "gains", "wrench", "set", "state", "ee"} == set(result["sent"])
+    assert any(k.startswith("client ") for k in result["counted"])  # the campaign's own client refused too
     assert (tmp_path / "fuzz.json").exists()
