@@ -101,7 +101,8 @@ def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float, sample_s: float) 
     growth = {name: memory_growth(t, np.array(v)) for name, v in rss.items()}
     plant = final.get("plant", {})
     late = plant.get("late_commands")
-    expected_steps = duration * cfg.rate_hz if cfg.mode == "realtime" else None
+    # The plant's rate between the first and the last sample [steps/s] (it started before the soak did).
+    pace = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
     checks = {
         # run.check() ended the soak with an error had a part exited; here: each also stopped cleanly
         "every part alive to the end and stopped cleanly": bool(h.exit_codes)
@@ -109,13 +110,13 @@ def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float, sample_s: float) 
         f"every part's memory flat (at most {FLAT_MB:g} MB over the run at the second half's rate)":
             all(g["growth_over_run_mb"] <= FLAT_MB for g in growth.values()),
         "no safe stop": plant.get("safe_stop") is None,
-        "the plant kept the wall clock's pace (at least 95 % of the steps)" if expected_steps else
-        "the plant kept stepping": (steps[-1] >= 0.95 * expected_steps) if expected_steps else
+        "the plant kept the wall clock's pace (at least 95 % of the control rate)" if cfg.mode == "realtime" else
+        "the plant kept stepping": pace >= 0.95 * cfg.rate_hz if cfg.mode == "realtime" else
         all(b > a for a, b in zip(steps, steps[1:], strict=False)),
     }
     result = {
         "robot": cfg.robot, "mode": cfg.mode, "minutes": minutes, "sample_s": sample_s, "samples": len(times),
-        "steps": steps[-1] if steps else 0, "late_commands": late,
+        "steps": steps[-1] if steps else 0, "steps_per_s": pace, "late_commands": late,
         "late_fraction": (sum(late) / max(1, plant.get("k", 1) * len(late))) if late else None,
         "safe_stop": plant.get("safe_stop"), "memory": growth, "checks": checks, "ok": all(checks.values()),
         "series": {"t_s": times, "rss_mb": rss, "plant_step": steps},

@@ -16,6 +16,7 @@ Each part's resident memory before and after is reported beside it (from /proc).
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections import Counter
 from dataclasses import replace
@@ -92,10 +93,14 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict
         tip0 = np.array(client.pairs[-1][1].pos)
         progress(f"  fuzz: sending {messages:,} forged messages on {len({m.key for m in forged})} keys")
         session = open_session(BusOptions(connect=(h.system.endpoint,)))
+        quiet = logging.getLogger("dic.rejections")  # this client refusing the forged state and ee is expected
+        level = quiet.level
+        quiet.setLevel(logging.ERROR)
         try:
             send_s = _send(session, forged, max(1, messages // 10))
         finally:
             session.close()
+            quiet.setLevel(level)
         progress(f"  fuzz: sent in {send_s:.1f} s; waiting for the parts to count them")
         deadline = time.monotonic() + SETTLE_S
         while True:

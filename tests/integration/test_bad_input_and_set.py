@@ -42,7 +42,7 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     assert plant["wrench"] == [0.0] * 6
     agent = client.stats("agent1")
     assert agent["rejected"][keys.gains(1)] == 1 and "3 elements" in agent["last_reason"][keys.gains(1)]
-    assert agent["rejected"][keys.angle(0)] == 1 and "too far ahead" in agent["last_reason"][keys.angle(0)]
+    assert agent["rejected"][keys.angle(0)] == 1 and "steps ahead of the plant" in agent["last_reason"][keys.angle(0)]
     assert agent["gains_version"] != 99
     agent2 = client.stats("agent2")
     assert agent2["rejected"][keys.sense(2)] == 1 and "jumps ahead" in agent2["last_reason"][keys.sense(2)]
