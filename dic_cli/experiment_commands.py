@@ -52,17 +52,22 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
             summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
         print(json.dumps(summary, indent=2))
-        missed = {link: r["relative_difference"] for link, r in results.items()
-                  if r["relative_difference"] is not None and abs(r["relative_difference"]) > MARGIN_TOLERANCE}
+        failed = False
         for link, r in results.items():
-            if not r.get("resolved", True):
-                print(f"delay-margin: the {link} links' margin is one control step or less: the sweep over whole "
-                      "steps cannot compare it with the prediction", file=sys.stderr)
-        if missed:
-            print(f"delay-margin: measured onset more than {MARGIN_TOLERANCE:.0%} from the prediction: "
-                  + ", ".join(f"{link} {100 * d:+.1f} %" for link, d in missed.items()), file=sys.stderr)
-            return 1
-        return 0
+            d = r["relative_difference"]
+            if not r["resolved"]:
+                print(f"delay-margin: the {link} links' margin is one control step in theory and measured alike: "
+                      "the sweep over whole steps cannot compare them further", file=sys.stderr)
+            elif r["predicted_margin_s"] is None or r["measured_margin_s"] is None:
+                print(f"delay-margin: the {link} links: no onset within the sweep "
+                      f"({'predicted' if r['predicted_margin_s'] is None else 'measured'}); nothing to compare "
+                      "(--max-delay sweeps further)", file=sys.stderr)
+                failed = True
+            elif d is not None and abs(d) > MARGIN_TOLERANCE:
+                print(f"delay-margin: the {link} links' measured onset is {100 * d:+.1f} % from the prediction "
+                      f"(acceptance: within {MARGIN_TOLERANCE:.0%})", file=sys.stderr)
+                failed = True
+        return 1 if failed else 0
     if args.experiment == "decoupler-rate":
         from experiments.decoupler_rate import run_decoupler_rate
 

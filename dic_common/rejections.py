@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -22,15 +23,18 @@ class Rejections:
     counts: Counter[str] = field(default_factory=Counter)
     last_reason: dict[str, str] = field(default_factory=dict)
     _last_log: dict[str, float] = field(default_factory=dict)
+    # The driver counts while a stats query (a transport thread) or a client's caller reads.
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def reject(self, key: str, reason: str) -> None:
-        self.counts[key] += 1
-        self.last_reason[key] = reason
+        with self._lock:
+            self.counts[key] += 1
+            self.last_reason[key] = reason
+            count = self.counts[key]
         now = time.monotonic()
         if now - self._last_log.get(key, -1e9) > 1.0:
             self._last_log[key] = now
-            log.warning("%s rejected a message on %s (%d so far): %s",
-                        self.part, key, self.counts[key], reason)
+            log.warning("%s rejected a message on %s (%d so far): %s", self.part, key, count, reason)
 
     def reject_error(self, key: str, exc: Exception) -> None:
         """Count a message whose decoding or check raised ``exc``: its reason, or the unexpected error."""
@@ -46,4 +50,5 @@ class Rejections:
         return True
 
     def snapshot(self) -> dict[str, Any]:
-        return {"part": self.part, "rejected": dict(self.counts), "last_reason": dict(self.last_reason)}
+        with self._lock:
+            return {"part": self.part, "rejected": dict(self.counts), "last_reason": dict(self.last_reason)}

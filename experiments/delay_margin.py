@@ -214,10 +214,10 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
         "decoupler": cfg.decoupler, "dt_s": cfg.dt,
         "predicted_margin_s": None if predicted is None else predicted * cfg.dt,
         "measured_margin_s": None if measured is None else measured * cfg.dt,
-        # At one step both say only "stable without delay, unstable at the first step": not a comparison.
-        "resolved": bool(predicted and measured and min(predicted, measured) > 1),
+        # Both at one step say only "stable without delay, unstable at the first step": not a comparison.
+        "resolved": not (predicted is not None and measured is not None and max(predicted, measured) <= 1),
         "relative_difference": ((measured - predicted) / predicted
-                                if predicted and measured and min(predicted, measured) > 1 else None),
+                                if predicted and measured and max(predicted, measured) > 1 else None),
         "curve": curve,
         "map": {"delays_s": (map_delays * cfg.dt).tolist(), "rates_hz": rates, "growth_per_s": stability_map},
         "model": "linearized at q0; no Coulomb friction or saturation (docs/theory.md, delay margins)",

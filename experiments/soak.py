@@ -6,8 +6,9 @@ part's statistics are queried at each sample, and every part's resident memory i
 A part's memory counts as flat when the Theil-Sen slope over the second half of the run (the
 first half holds the start: imports, caches, the allocator settling, the loop statistics' windows
 filling) rises by at most ``FLAT_MB`` over a time as long as the whole run: a leak too slow to show
-in ten minutes is also too slow to matter in ten minutes. A single jump (buffers that grew once
-after a stall) is not a slope; it shows in the peak and the second half's rise, reported beside it.
+in ten minutes is also too slow to matter in ten minutes. A single jump to a new plateau (buffers
+that grew once after a stall) shows in the peak and the second half's rise, reported beside the
+slope; the slope ignores it unless it falls near the middle of the second half.
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ def memory_growth(t_s: np.ndarray, rss_mb: np.ndarray) -> dict[str, float]:
     from scipy.stats import theilslopes
 
     th, mh = t_s[len(t_s) // 2:], rss_mb[len(t_s) // 2:]
-    # Theil-Sen (the median of the slopes between every two samples): a leak rises throughout, while one
-    # jump to a new plateau (buffers grown once after a stall) leaves most pairs level and the slope at 0.
+    # Theil-Sen (the median of the slopes between every two samples): a leak rises throughout; one jump to
+    # a new plateau away from the middle of the second half leaves most pairs level and the slope near 0.
     slope = float(theilslopes(mh, th / 60.0).slope)
     return {"first_mb": float(rss_mb[0]), "last_mb": float(rss_mb[-1]), "peak_mb": float(rss_mb.max()),
             "second_half_rise_mb": float(mh.max() - mh[0]), "slope_mb_per_min": slope,
@@ -97,12 +98,17 @@ def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float, sample_s: float) 
                 next_report += 60.0
             time.sleep(min(0.05, max(0.0, min(next_sample, next_wrench) - time.monotonic())))
         final = client.all_stats()
+        missing = parts - set(final)
+        if missing:
+            raise DicError(f"no final statistics from {sorted(missing)}: the soak's checks need every part's")
     t = np.array(times)
     growth = {name: memory_growth(t, np.array(v)) for name, v in rss.items()}
     plant = final.get("plant", {})
     late = plant.get("late_commands")
-    # The plant's rate between the first and the last sample [steps/s] (it started before the soak did).
+    # The plant's rate between the first and the last sample [steps/s] (it started before the soak did); in
+    # real time its driver catches up on missed ticks, so this follows the wall clock: reported, not checked.
     pace = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
+    loop = plant.get("loop") or {}
     checks = {
         # run.check() ended the soak with an error had a part exited; here: each also stopped cleanly
         "every part alive to the end and stopped cleanly": bool(h.exit_codes)
@@ -110,15 +116,15 @@ def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float, sample_s: float) 
         f"every part's memory flat (at most {FLAT_MB:g} MB over the run at the second half's rate)":
             all(g["growth_over_run_mb"] <= FLAT_MB for g in growth.values()),
         "no safe stop": plant.get("safe_stop") is None,
-        "the plant kept the wall clock's pace (at least 95 % of the control rate)" if cfg.mode == "realtime" else
-        "the plant kept stepping": pace >= 0.95 * cfg.rate_hz if cfg.mode == "realtime" else
-        all(b > a for a, b in zip(steps, steps[1:], strict=False)),
+        "the plant kept stepping": all(b > a for a, b in zip(steps, steps[1:], strict=False)),
     }
     result = {
         "robot": cfg.robot, "mode": cfg.mode, "minutes": minutes, "sample_s": sample_s, "samples": len(times),
         "steps": steps[-1] if steps else 0, "steps_per_s": pace, "late_commands": late,
         "late_fraction": (sum(late) / max(1, plant.get("k", 1) * len(late))) if late else None,
         "safe_stop": plant.get("safe_stop"), "memory": growth, "checks": checks, "ok": all(checks.values()),
+        "plant_deadline_misses": loop.get("deadline_misses"), "plant_period_us": loop.get("period_us"),
+        "rejected": {part: s.get("rejected", {}) for part, s in sorted(final.items())},
         "series": {"t_s": times, "rss_mb": rss, "plant_step": steps},
     }
     (out_dir / "soak.json").write_text(json.dumps(result, indent=2, sort_keys=True))
@@ -144,10 +150,12 @@ def plot_memory(result: dict[str, Any], path: Path) -> None:
 
 
 def summary(result: dict[str, Any]) -> list[str]:
+    refused = sum(n for counts in result["rejected"].values() for n in counts.values())
     lines = [f"soak on {result['robot']}, {result['mode']}, {result['minutes']:g} min: {result['steps']:,} steps, "
              f"{result['samples']} samples"
              + (f", late commands {100 * result['late_fraction']:.1f} %" if result["late_fraction"] is not None
-                else "")]
+                else "")
+             + f", plant deadline misses {result['plant_deadline_misses']}, messages refused {refused:,}"]
     lines.append(f"  {'part':<13} {'first':>7} {'last':>7} {'peak':>7} {'2nd-half rise':>14} {'slope':>11} "
                  f"{'over the run':>13}")
     for name, g in result["memory"].items():

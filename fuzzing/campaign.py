@@ -41,7 +41,7 @@ SETTLE_S = 60.0  # how long the parts may take to count what was sent [s]
 def _rejected(stats: dict[str, dict[str, Any]], client: Any) -> Counter[tuple[str, str]]:
     """Every part's refusals by (part, key), and the campaign's own client's (the plant's public keys)."""
     parts = Counter({(part, key): n for part, s in stats.items() for key, n in (s.get("rejected") or {}).items()})
-    return parts + Counter({("client", key): n for key, n in client.rejections.counts.items()})
+    return parts + Counter({("client", key): n for key, n in client.rejections.snapshot()["rejected"].items()})
 
 
 def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -> float:
@@ -98,19 +98,19 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict
         quiet.setLevel(logging.ERROR)
         try:
             send_s = _send(session, forged, max(1, messages // 10))
+            progress(f"  fuzz: sent in {send_s:.1f} s; waiting for the parts to count them")
+            deadline = time.monotonic() + SETTLE_S
+            while True:
+                run.check()
+                after = client.all_stats()
+                got = _rejected(after, client) - before_refused
+                if all(got[pk] >= c for pk, c in expected.items()) or time.monotonic() > deadline:
+                    break
+                time.sleep(1.0)
+            time.sleep(1.0)  # anything still arriving would count beyond what was expected
         finally:
             session.close()
             quiet.setLevel(level)
-        progress(f"  fuzz: sent in {send_s:.1f} s; waiting for the parts to count them")
-        deadline = time.monotonic() + SETTLE_S
-        while True:
-            run.check()
-            after = client.all_stats()
-            got = _rejected(after, client) - before_refused
-            if all(got[pk] >= c for pk, c in expected.items()) or time.monotonic() > deadline:
-                break
-            time.sleep(1.0)
-        time.sleep(1.0)  # anything still arriving would count beyond what was expected
         after = client.all_stats()
         got = _rejected(after, client) - before_refused
         k1 = run.wait_pair(0)[0].k

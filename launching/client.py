@@ -194,8 +194,9 @@ class SystemClient:
             if check is not None:
                 check()
             if time.monotonic() >= deadline:
-                refused = "; ".join(f"{n} refused on {key} ({self.rejections.last_reason[key]})"
-                                    for key, n in self.rejections.counts.items())
+                snap = self.rejections.snapshot()
+                refused = "; ".join(f"{n} refused on {key} ({snap['last_reason'].get(key)})"
+                                    for key, n in snap["rejected"].items())
                 raise BusTimeout(f"{what} for {timeout_s:.0f} s" + (f"; this client {refused}" if refused else ""))
 
     def wait_pair(self, min_k: int, timeout_s: float,

@@ -102,3 +102,27 @@ def test_the_linear_plant_steps_as_mujoco_does(robot):
     real = one_period(x, u) - one_period(np.zeros(3 * n), np.zeros(n))
     A, B, _ = _plant_substeps(arm, cfg.dt, cfg.substeps)
     assert np.linalg.norm(A @ x + B @ u - real) < 1e-4 * np.linalg.norm(real)
+
+
+@pytest.mark.parametrize("predicted, measured, code, said", [
+    (0.050, 0.052, 0, None),
+    (0.050, 0.060, 1, "+20.0 % from the prediction"),
+    (0.005, 0.001, 1, "-80.0 % from the prediction"),  # one step measured against five predicted: a miss
+    (0.001, 0.001, 0, "one control step in theory and measured alike"),
+    (0.050, None, 1, "no onset within the sweep (measured)"),
+])
+def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, capsys, predicted, measured, code, said):
+    import experiments.delay_margin as dm
+    from dic_cli.main import main
+
+    def fake(cfg, out_dir, link, max_delay_s=None):
+        p, m = (None if v is None else round(v / cfg.dt) for v in (predicted, measured))
+        resolved = not (p is not None and m is not None and max(p, m) <= 1)
+        diff = (m - p) / p if p and m and max(p, m) > 1 else None
+        return {"predicted_margin_s": predicted, "measured_margin_s": measured, "resolved": resolved,
+                "relative_difference": diff}
+
+    monkeypatch.setattr(dm, "run_delay_margin", fake)
+    assert main(["experiment", "delay-margin", "--robot", "planar3r", "--link", "angle"]) == code
+    err = capsys.readouterr().err
+    assert (said in err) if said else "delay-margin:" not in err

@@ -23,4 +23,5 @@ def test_a_short_soak_samples_every_part_and_passes_its_run_checks(tmp_path):
     # the 10-minute run (README) and tested on its own in tests/test_soak.py; every other check must pass here.
     assert all(ok for name, ok in result["checks"].items() if "memory" not in name), result["checks"]
     assert result["steps_per_s"] > 950 and result["safe_stop"] is None
+    assert result["rejected"].keys() >= {"plant", "orchestrator", "agent0"}  # every part's refusals, as counted
     assert (tmp_path / "soak.png").stat().st_size > 10_000
