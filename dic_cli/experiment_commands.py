@@ -143,15 +143,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(name: str, result: dict[str, Any], lines: list[str], wrote: str) -> int:
+    """Print a pass/fail run's summary, say what it wrote; exit 0 only if every check passed."""
+    for line in lines:
+        print(line)
+    print(f"{name}: wrote {wrote}", file=sys.stderr)
+    return 0 if result["ok"] else 1
+
+
 def cmd_fuzz(args: argparse.Namespace) -> int:
     from fuzzing.campaign import run_fuzz, summary
 
     cfg = config_from_args(args)
     result = run_fuzz(cfg, args.out, args.messages, cfg.seed)
-    for line in summary(result):
-        print(line)
-    print(f"fuzz: wrote {args.out / 'fuzz.json'}", file=sys.stderr)
-    return 0 if result["ok"] else 1
+    return _report("fuzz", result, summary(result), str(args.out / "fuzz.json"))
 
 
 def cmd_soak(args: argparse.Namespace) -> int:
@@ -159,10 +164,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     result = run_soak(cfg, args.out, args.minutes, args.sample_s)
-    for line in summary(result):
-        print(line)
-    print(f"soak: wrote {args.out / 'soak.json'} and soak.png", file=sys.stderr)
-    return 0 if result["ok"] else 1
+    return _report("soak", result, summary(result), f"{args.out / 'soak.json'} and soak.png")
 
 
 def _bench_sweep(args: argparse.Namespace) -> int:
