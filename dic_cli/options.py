@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
-from dic_common.config import MODES, PEER_HOLDS, REDUNDANCY, SystemConfig
+from dic_common.config import MODES, PD_LOOPS, PEER_HOLDS, REDUNDANCY, SystemConfig
 from dic_common.environment import default_arm, environment_default
 from dic_common.robots import CHAINS, ROBOTS
 
@@ -87,6 +87,10 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     p.add_argument("--mode", default="lockstep", choices=MODES,
                    help="lockstep: the plant waits for every command (reproducible bit for bit, default); "
                         "realtime: the plant steps on the wall clock at the control rate and never waits")
+    p.add_argument("--pd-loop", default="agent", choices=PD_LOOPS,
+                   help="where each joint's PD and torque loops run: agent (its agent's process, every control "
+                        "step, default) or drive (the joint's drive in the plant, as the paper's analog PD; the "
+                        "agent sends set-point, gains and feed-forward at the decoupler rate)")
     p.add_argument("--impair", action="append", default=[], metavar="LINK[:SELECTOR]:FIELD=VALUE,...",
                    help="impair a link (repeatable): links sense, cmd, angle, gains, wrench, state; selector "
                         "a joint (sense/cmd/gains) or SRC->DST (angle), * for all; fields delay, jitter (us/ms/s), "
@@ -126,7 +130,8 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
 
     return resolve_config(
         args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm, q_start=args.q_start,
-        decoupler=not args.no_decoupler, mode=args.mode, rate_hz=args.rate, physics_rate_hz=args.physics_rate,
+        decoupler=not args.no_decoupler, mode=args.mode, pd_loop=args.pd_loop,
+        rate_hz=args.rate, physics_rate_hz=args.physics_rate,
         decoupler_rate_hz=args.decoupler_rate, schedule_rate_hz=args.schedule_rate,
         duration_s=getattr(args, "duration", None), peer_hold=args.peer_hold,
         stiffness_correction=args.stiffness_correction, redundancy=args.redundancy, inertia=args.inertia,

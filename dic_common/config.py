@@ -16,6 +16,7 @@ from dic_common.errors import ConfigError
 from dic_common.robots import get_robot
 
 MODES = ("lockstep", "realtime")
+PD_LOOPS = ("agent", "drive")
 REDUNDANCY = ("augmented", "nullspace")
 PEER_HOLDS = ("zero", "first", "second")
 # Upper bounds of the task impedance, so that J^T K J stays within the gain rows' bound (wire.MAX_GAIN)
@@ -39,7 +40,11 @@ class SystemConfig:
         decoupler: Whether agents add the off-diagonal terms (eq. 8, second term).
         mode: ``"lockstep"`` (the plant waits for every command; reproducible bit for bit)
             or ``"realtime"`` (the plant steps on the wall clock and never waits).
-        rate_hz: Control rate of the agents' PD and torque loops, [Hz].
+        pd_loop: Where each joint's PD and torque loops run: ``"agent"`` (in its agent's process,
+            every control step: a command per step over the bus) or ``"drive"`` (in the joint's
+            drive, simulated by the plant every control step, as the paper's analog PD; the agent
+            sends a drive command of set-point, gains and feed-forward every decoupler period).
+        rate_hz: Control rate of the PD and torque loops (the agents' or the drives'), [Hz].
         physics_rate_hz: MuJoCo integration rate, an integer multiple of rate_hz.
         decoupler_rate_hz: Rate at which agents publish their angle and refresh the
             decoupler; rate_hz must be an integer multiple of it.
@@ -105,6 +110,7 @@ class SystemConfig:
     q_start: tuple[float, ...] | None = None
     decoupler: bool = True
     mode: str = "lockstep"
+    pd_loop: str = "agent"
     rate_hz: float = 1000.0
     physics_rate_hz: float = 2000.0
     decoupler_rate_hz: float = 100.0
@@ -157,6 +163,8 @@ class SystemConfig:
             _check_list("q_start", self.q_start, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
         if self.mode not in MODES:
             raise ConfigError(f"mode {self.mode!r} is not available; valid modes: {', '.join(MODES)}")
+        if self.pd_loop not in PD_LOOPS:
+            raise ConfigError(f"pd_loop {self.pd_loop!r} is not a place for the PD loop; valid: {', '.join(PD_LOOPS)}")
         if not self.arm or "/" in self.arm or "*" in self.arm:
             raise ConfigError(f"arm id {self.arm!r} must be non-empty without '/' or '*'")
         for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
@@ -259,6 +267,11 @@ class SystemConfig:
     def decoupler_period_steps(self) -> int:
         """Control steps between two angle publications / decoupler refreshes."""
         return round(self.rate_hz / self.decoupler_rate_hz)
+
+    @property
+    def command_period_steps(self) -> int:
+        """Control steps between two commands of one agent: 1 (``pd_loop`` agent) or a decoupler period (drive)."""
+        return self.decoupler_period_steps if self.pd_loop == "drive" else 1
 
     @property
     def schedule_period_steps(self) -> int:

@@ -49,6 +49,10 @@ class Keys:
         """Agent ``joint`` -> plant: actuator command for one step."""
         return f"{self.prefix}/joint/{joint}/cmd"
 
+    def drive(self, joint: int | str) -> str:
+        """Agent ``joint`` -> its drive in the plant (``--pd-loop drive``): a drive command per decoupler period."""
+        return f"{self.prefix}/joint/{joint}/drive"
+
     def angle(self, joint: int | str) -> str:
         """Agent ``joint`` -> peers and orchestrator, at the decoupler rate."""
         return f"{self.prefix}/joint/{joint}/angle"
@@ -85,6 +89,8 @@ class Keys:
             joint, kind = int(parts[1]), parts[2]
             if kind in ("sense", "cmd", "gains"):
                 return kind, joint, None
+            if kind == "drive":  # a drive command travels the command link
+                return "cmd", joint, None
             if kind == "angle" and receiver.startswith("agent") and receiver[5:].isdigit():
                 return "angle", joint, int(receiver[5:])
             return None

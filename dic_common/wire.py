@@ -16,9 +16,9 @@ import msgpack
 
 from dic_common.errors import WireError
 
-# 5: sensing says whether the brakes are on; 4: gain rows carry set_count;
-# 3: every per-step message is stamped; 2: angle ddq, inertia_row
-PROTOCOL_VERSION = 5
+# 6: the drive command (--pd-loop drive); 5: sensing says whether the brakes are on;
+# 4: gain rows carry set_count; 3: every per-step message is stamped; 2: angle ddq, inertia_row
+PROTOCOL_VERSION = 6
 MAX_STEP = 2**62
 
 
@@ -138,6 +138,58 @@ def decode_command(payload: bytes, max_abs_u: float) -> Command:
 
 
 @dataclass(frozen=True, slots=True)
+class DriveCommand:
+    """Agent -> its joint's drive (``--pd-loop drive``): the drive's loop from control step k on.
+
+    The drive computes kp (q_set + dq_set (k' - k) dt - q) + kd (dq_set - dq) + tau_ff at every step
+    k' >= k until a newer command applies (joint_agent/drive.py).
+
+    Attributes:
+        k: First control step the command applies at.
+        t: Simulation time of that step [s].
+        q_set: Set-point at step k [rad].
+        dq_set: Set-point velocity [rad/s].
+        kp: Stiffness of the drive's PD [N m/rad] (the diagonal of the agent's row of K_theta).
+        kd: Damping of the drive's PD [N m s/rad] (the diagonal of its row of B_theta).
+        tau_ff: Feed-forward torque [N m]: the decoupler, gravity and inertia-shaping terms.
+    """
+
+    k: int
+    t: float
+    q_set: float
+    dq_set: float
+    kp: float
+    kd: float
+    tau_ff: float
+
+
+MAX_GAIN = 1e6  # bound on any K_theta or B_theta entry a gain row may carry [N m/rad], [N m s/rad]
+MAX_SETPOINT = 100.0  # [rad]: a set-point beyond is nonsense (joints without limits may turn a few times)
+MAX_SETPOINT_VELOCITY = 100.0  # [rad/s]
+
+
+def encode_drive(c: DriveCommand) -> bytes:
+    return _pack([PROTOCOL_VERSION, c.k, c.t, c.q_set, c.dq_set, c.kp, c.kd, c.tau_ff])
+
+
+def decode_drive(payload: bytes, max_abs_tau: float, max_gain: float = MAX_GAIN) -> DriveCommand:
+    """Decode and check a drive command: finite, gains in [0, max_gain], |tau_ff| <= max_abs_tau [N m]."""
+    a = _array(payload, 8, "drive")
+    q_set, dq_set = _num(a[3], "q_set"), _num(a[4], "dq_set")
+    kp, kd, tau_ff = _num(a[5], "kp"), _num(a[6], "kd"), _num(a[7], "tau_ff")
+    if abs(q_set) > MAX_SETPOINT:
+        raise WireError(f"drive q_set={q_set:g} rad beyond the bound {MAX_SETPOINT:g}")
+    if abs(dq_set) > MAX_SETPOINT_VELOCITY:
+        raise WireError(f"drive dq_set={dq_set:g} rad/s beyond the bound {MAX_SETPOINT_VELOCITY:g}")
+    for name, gain in (("kp", kp), ("kd", kd)):
+        if not 0.0 <= gain <= max_gain:
+            raise WireError(f"drive {name}={gain:g} must be in [0, {max_gain:g}]")
+    if abs(tau_ff) > max_abs_tau:
+        raise WireError(f"drive tau_ff={tau_ff:g} N m beyond the bound {max_abs_tau:g}")
+    return DriveCommand(_step(a[1]), _num(a[2], "t"), q_set, dq_set, kp, kd, tau_ff)
+
+
+@dataclass(frozen=True, slots=True)
 class Angle:
     """Agent -> peers: its angle [rad], velocity [rad/s] and estimated acceleration [rad/s^2] at step k.
 
@@ -205,9 +257,6 @@ def encode_gains(g: GainRow) -> bytes:
         "q_d": list(g.q_d), "decoupler": g.decoupler, "dq_d": list(g.dq_d),
         "inertia_row": list(g.inertia_row) or [0.0] * len(g.q_d), "set_count": g.set_count,
     })
-
-
-MAX_GAIN = 1e6  # bound on any K_theta or B_theta entry a gain row may carry [N m/rad], [N m s/rad]
 
 
 def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_GAIN) -> GainRow:

@@ -22,19 +22,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from dic_common.config import SystemConfig
-from dic_common.wire import Angle, Command, GainRow, Sense
+from dic_common.wire import Angle, Command, DriveCommand, GainRow, Sense
 from joint_agent.control_law import (
     clamp_to_limits,
+    decoupler_torque,
     extrapolate_peer,
     extrapolate_peer_velocity,
     filtered_acceleration,
-    impedance_torque,
     inertia_torque,
-    limit_torque,
     moving_equilibrium,
-    rate_limited,
-    torque_loop,
 )
+from joint_agent.drive import LIMIT_MARGIN, Drive, DriveParams
 
 
 @dataclass(frozen=True)
@@ -65,7 +63,7 @@ class PeerEvent:
     reason: str
 
 
-LIMIT_MARGIN = 0.1  # [rad] kept between an equilibrium and its joint's position limit
+__all__ = ["LIMIT_MARGIN", "AgentCore", "Need", "PeerEvent"]
 
 
 class AgentCore:
@@ -87,7 +85,12 @@ class AgentCore:
         self.u_max = u_max
         self.R = cfg.decoupler_period_steps
         self.S = cfg.schedule_period_steps
-        self.L = cfg.peer_latency_steps
+        # Steps k below are those a command applies at. With the PD in the drive a command computed from
+        # the sensing of step s applies from s + R, and uses the peers' angles of step s: a latency of R.
+        self.drive_mode = cfg.pd_loop == "drive"
+        self.P = cfg.command_period_steps  # steps between two commands: 1, or R in drive mode
+        self.L = self.R if self.drive_mode else cfg.peer_latency_steps
+        self.first_step = self.L if self.drive_mode else 0  # the first step a command of a run applies at
         self.lead = cfg.schedule_lead_steps
         # Extrapolation stops at the age a sample has just before its successor is due.
         self.max_age_steps = self.R + self.L + peer_delay_allowance_steps
@@ -105,17 +108,19 @@ class AgentCore:
         self.row: GainRow | None = None
         self.pending: list[GainRow] = []
         self.samples: dict[int, dict[int, Angle]] = {j: {} for j in range(self.n) if j != joint}
-        self.integral = 0.0
         # Joint position limits [rad]: equilibria are kept LIMIT_MARGIN inside them, and beyond that margin
-        # a spring of the actuator's whole torque over the margin pushes the own joint back.
+        # the drive's spring of the actuator's whole torque over the margin pushes the own joint back.
         self.limits = list(joint_limits) if joint_limits is not None else [None] * self.n
         self.has_limits = any(lim is not None for lim in self.limits)
-        self.limit_stiffness = u_max / LIMIT_MARGIN
+        # The joint's own loop (PD, limit spring, torque-rate limit, torque loop): run here every step with
+        # --pd-loop agent; with drive, the plant runs the same Drive class and this one stays idle.
+        self.drive = Drive(DriveParams.from_config(cfg, u_max, self.limits[joint]))
+        # dic set changes move set_filter_per_step of the way per control step; per command, P of those.
+        self.set_filter = 1.0 - (1.0 - cfg.set_filter_per_step) ** self.P
         self.joined_at: int | None = None  # the first step this agent computed or was asked about
         self.unseen_peer_steps = 0  # (step, peer) pairs computed without that peer's decoupler terms
         self.ramping = False  # reaching a dic set change through the filter
         self.in_use: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
-        self.last_tau_cmd: float | None = None  # the previous desired torque [N m], for the rate limit
         self.stale_peer_steps = 0  # (step, peer) pairs whose decoupler used a sample older than scheduled
         # A peer is lost when its angle is older than this [steps]: never before a sample on schedule can be.
         self.peer_timeout_steps = max(round(cfg.peer_timeout_s / cfg.dt), self.max_age_steps + self.R)
@@ -163,7 +168,7 @@ class AgentCore:
         whose own sensing link is delayed still sends on schedule. Before a peer's first sample, the
         start of the run counts as its last one (the start posture at rest is used until then).
         """
-        if self.held_k[j] < 0 and joined > 0:
+        if self.held_k[j] < 0 and joined > self.first_step:
             return "unseen"
         lost = self.token_lost.get(j)
         if lost is not None and self.held_sent[j] <= lost:
@@ -196,7 +201,7 @@ class AgentCore:
         s = self.scheduled_sample_step(k)
         # Joined mid-run (a restarted agent): the peers sent the samples up to the step it joined at
         # before it listened; they cannot come, and waiting for them would only stall the arm.
-        if s is not None and not (joined > 0 and s <= joined):
+        if s is not None and not (joined > self.first_step and s <= joined):
             missing.extend(Need("angle", s, j) for j in self.samples if not self.has_sample(j, s))
         return missing
 
@@ -225,11 +230,48 @@ class AgentCore:
                 for old in [old for old in buf if old <= s]:
                     del buf[old]
             if expected is not None and self.held_sent[j] < expected:
-                self.stale_peer_steps += 1
+                self.stale_peer_steps += self.P
+
+    @property
+    def integral(self) -> float:
+        """The own drive's torque-loop integral [N m s] (``--pd-loop agent``)."""
+        return self.drive.integral
+
+    @property
+    def last_tau_cmd(self) -> float | None:
+        """The own drive's previous desired torque [N m] (``--pd-loop agent``)."""
+        return self.drive.last_tau_d
 
     def step(self, sense: Sense) -> Command:
-        """The command for the sensing of step ``sense.k``; raises RuntimeError if no row was ever received."""
-        k = sense.k
+        """The command for the sensing of step ``sense.k`` (``--pd-loop agent``): the drive run here at once.
+
+        Raises RuntimeError if no row was ever received.
+        """
+        setp = self.drive_command(sense, sense.k)
+        return Command(sense.k, sense.t, self.drive.step(setp, sense.k, sense.q, sense.dq, sense.tau, sense.brake))
+
+    def observe(self, sense: Sense) -> None:
+        """Take the own joint's sensing: its angle, velocity and acceleration estimate (own_angle).
+
+        The acceleration is the velocity's difference over the sensings' interval (a step, or a
+        decoupler period in drive mode), low-passed. drive_command observes a sensing it has not seen.
+        """
+        i, last = self.joint, self.last_sense
+        if self.last_own_dq is not None and last is not None and sense.k > last.k:
+            interval = (sense.k - last.k) * self.cfg.dt
+            self.ddq[i] = filtered_acceleration(self.ddq[i], sense.dq, self.last_own_dq, interval,
+                                                self.cfg.acceleration_filter_s)
+        self.last_own_dq = sense.dq
+        self.last_sense = sense
+        self.q[i], self.dq[i] = sense.q, sense.dq
+
+    def drive_command(self, sense: Sense, k: int) -> DriveCommand:
+        """Set-point, gains and feed-forward for step ``k`` from the own sensing ``sense`` and the peers held.
+
+        The diagonal of the row in force at k is the drive's PD (kp, kd toward the own equilibrium
+        angle, moving at its velocity); the decoupler's off-diagonal terms, gravity and the inertia
+        row's terms are the feed-forward. Raises RuntimeError if no row was ever received.
+        """
         while self.pending and self.pending[0].k_apply <= k:
             new = self.pending.pop(0)
             if self.row is not None and new.set_count != self.row.set_count:
@@ -251,12 +293,9 @@ class AgentCore:
                 self.dq[j] = self.held_dq[j]
             else:
                 self.q[j], self.dq[j] = self.held_q[j], self.held_dq[j]
+        if self.last_sense is None or sense.k > self.last_sense.k:
+            self.observe(sense)
         self.q[i], self.dq[i] = sense.q, sense.dq
-        if self.last_own_dq is not None:
-            self.ddq[i] = filtered_acceleration(self.ddq[i], sense.dq, self.last_own_dq, self.cfg.dt,
-                                                self.cfg.acceleration_filter_s)
-        self.last_own_dq = sense.dq
-        self.last_sense = sense
         q_d: Sequence[float] = q_d_row
         dq_d: Sequence[float] | None = None
         if any(row.dq_d):
@@ -282,29 +321,18 @@ class AgentCore:
             if reason is not None:
                 self.q[j] = q_d[j]
                 self.dq[j] = dq_d[j] if dq_d is not None else 0.0
-                self.dropped_peer_steps[j] += 1
+                self.dropped_peer_steps[j] += self.P
                 if reason == "unseen":
-                    self.unseen_peer_steps += 1
-        braked = sense.brake
-        tau_cmd = impedance_torque(i, k_row, b_row, q_d, self.q, self.dq,
-                                   row.decoupler, dq_d) + self.gravity(self.q)
-        if self.has_limits:
-            tau_cmd += limit_torque(sense.q, self.limits[i], LIMIT_MARGIN, self.limit_stiffness)
+                    self.unseen_peer_steps += self.P
+        tau_ff = self.gravity(self.q)
+        if row.decoupler:
+            tau_ff += decoupler_torque(i, k_row, b_row, q_d, self.q, self.dq, dq_d)
         if any(row.inertia_row):
-            tau_cmd += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
-        rate = self.cfg.torque_rate_limit_nm_per_s
-        tau_cmd = rate_limited(tau_cmd, self.last_tau_cmd, None if rate is None else rate * self.cfg.dt)
-        self.last_tau_cmd = tau_cmd
-        if braked:
-            # The plant's brakes hold the arm and ignore commands: nothing may wind up meanwhile. The
-            # torque loop's integral stays at zero and the command is the desired torque alone, so that
-            # the first commands applied after the release (computed before it was known) are sane.
-            self.braked_steps += 1
-            self.integral = 0.0
-            return Command(k, sense.t, max(-self.u_max, min(self.u_max, tau_cmd)))
-        u, self.integral = torque_loop(tau_cmd, sense.tau, self.integral, self.cfg.dt,
-                                       self.cfg.torque_kp, self.cfg.torque_ki_per_s, self.u_max)
-        return Command(k, sense.t, u)
+            tau_ff += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
+        if sense.brake:
+            self.braked_steps += self.P
+        return DriveCommand(k, sense.t + (k - sense.k) * self.cfg.dt, q_d[i], 0.0 if dq_d is None else dq_d[i],
+                            k_row[i], b_row[i], tau_ff)
 
     def _in_use(self, row: GainRow) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
         """Stiffness row, damping row and equilibrium this step uses: the row's, or on the way to them.
@@ -318,7 +346,7 @@ class AgentCore:
             self.ramping = False
             self.in_use = target
             return target
-        a = self.cfg.set_filter_per_step
+        a = self.set_filter
         k_use, b_use, q_use = ([u + a * (t - u) for u, t in zip(use, goal, strict=True)]
                                for use, goal in zip(self.in_use, target, strict=True))
         moved: tuple[Sequence[float], Sequence[float], Sequence[float]] = (k_use, b_use, q_use)

@@ -23,12 +23,14 @@ from dic_common.rejections import Rejections
 from dic_common.robots import get_robot, joint_limits, torque_limits
 from dic_common.wire import (
     Command,
+    DriveCommand,
     Sense,
     decode_angle,
     decode_gains,
     decode_sense,
     encode_angle,
     encode_command,
+    encode_drive,
     encode_map,
 )
 from joint_agent.agent_core import AgentCore, Need
@@ -76,7 +78,13 @@ class AgentPart:
             bus.subscribe(self.keys.gains(joint), self._on_gains),
         ]
         self.decls += [bus.subscribe(self.keys.angle(j), self._on_angle) for j in range(self.n) if j != joint]
-        self.pub_cmd = bus.publisher(self.keys.cmd(joint))
+        # --pd-loop drive: a drive command per decoupler period on the drive key, instead of a command per step.
+        self.drive_mode = cfg.pd_loop == "drive"
+        self.pub_cmd = bus.publisher(self.keys.drive(joint) if self.drive_mode else self.keys.cmd(joint))
+        self.lead = cfg.decoupler_period_steps if self.drive_mode else 0  # apply step - sensed step
+        self.last_drive: DriveCommand | None = None
+        self.drive_sent: list[int] = []  # the stamps the last drive command was sent with
+        self.drive_stamp = -1  # the newest stamp a drive command was sent with
         self.pub_angle = bus.publisher(self.keys.angle(joint))
         self.decls.append(bus.serve(self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))]))
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
@@ -229,9 +237,11 @@ class AgentPart:
         return self.bus.passed(self.sense_key)
 
     def unmet(self, k: int) -> list[Need]:
-        """Needs of lockstep step k not met: neither received nor gone through the link (dropped or delayed)."""
+        """Needs of lockstep step k not met: neither received nor gone through the link (dropped or delayed).
+
+        In drive mode they are the needs of the command computed at k, which applies from k + R."""
         out = []
-        for need in self.core.needs(k):
+        for need in self.core.needs(k + self.lead):
             key = self.keys.gains(self.joint) if need.kind == "gains" else self.keys.angle(need.joint)
             passed = self.bus.passed(key)
             if need.kind == "gains" and need.step == 0:
@@ -267,8 +277,58 @@ class AgentPart:
 
     def resend(self) -> None:
         """The plant sensed the same step again (our command was lost or late): send it again."""
-        if self.last_cmd is not None:
+        if self.drive_mode:
+            self.resend_drive()
+        elif self.last_cmd is not None:
             self.pub_cmd.put(encode_command(self.last_cmd), stamp=self.last_tick)
+
+    # --- drive mode (--pd-loop drive) ----------------------------------------------------------------
+
+    def sensed(self, k: int) -> Sense | None:
+        """Drive mode, on the plant's sensing of step k: take the newest own sensing, publish the angle.
+
+        The angle goes out before this agent waits for its peers' (they wait for it too), stamped k.
+        Returns the newest sensing delivered if it is fresh, else None (held: the last command is resent).
+        """
+        sense = self.newest_sense
+        fresh = sense is not None and (self.core.last_sense is None or sense.k > self.core.last_sense.k)
+        if fresh:
+            assert sense is not None
+            self.core.observe(sense)
+        self.pub_angle.put(encode_angle(self.core.own_angle()), stamp=k)
+        return sense if fresh else None
+
+    def send_drive(self, k: int, sense: Sense | None) -> None:
+        """Drive mode: the drive command computed at step k (from ``sense``, or the last one held) for k + R.
+
+        If nothing this agent sent covers step k itself (at the start, after this agent or the plant
+        started again), the same command goes out stamped k too, for the plant's step k.
+        """
+        apply = k + self.lead
+        self.last_tick = k
+        if sense is not None:
+            cmd = self.core.drive_command(sense, apply)
+            self.steps += 1
+            if self.core.peer_events:
+                self._report_peer_events()
+        elif self.last_drive is not None:
+            cmd = self.last_drive
+            self.held_commands += 1
+        else:
+            self.held_commands += 1
+            return  # no sensing ever delivered: nothing to send; the plant's drive holds the joint still
+        payload = encode_drive(cmd)
+        stamps = [k, apply] if self.drive_stamp < k else [apply]
+        for stamp in stamps:
+            self.pub_cmd.put(payload, stamp=stamp)
+        self.last_drive, self.drive_sent, self.drive_stamp = cmd, stamps, apply
+
+    def resend_drive(self) -> None:
+        """The plant sensed the same step again (a drive command lost or late): send it again."""
+        if self.last_drive is not None:
+            payload = encode_drive(self.last_drive)
+            for stamp in self.drive_sent:
+                self.pub_cmd.put(payload, stamp=stamp)
 
     # --- real time ------------------------------------------------------------------------------
 

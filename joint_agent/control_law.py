@@ -43,9 +43,28 @@ def impedance_torque(
     v_d = dq_d if dq_d is not None else (0.0,) * len(q)
     tau = stiffness_row[joint] * (q_d[joint] - q[joint]) + damping_row[joint] * (v_d[joint] - dq[joint])
     if decoupler:
-        for j in range(len(q)):
-            if j != joint:
-                tau += stiffness_row[j] * (q_d[j] - q[j]) + damping_row[j] * (v_d[j] - dq[j])
+        tau += decoupler_torque(joint, stiffness_row, damping_row, q_d, q, dq, dq_d)
+    return tau
+
+
+def decoupler_torque(
+    joint: int,
+    stiffness_row: Sequence[float],
+    damping_row: Sequence[float],
+    q_d: Sequence[float],
+    q: Sequence[float],
+    dq: Sequence[float],
+    dq_d: Sequence[float] | None = None,
+) -> float:
+    """The decoupler's torque [N m] on joint ``joint`` (eq. 8's second term): its row's off-diagonal terms.
+
+    Args as impedance_torque. Returns sum over j != i of K_ij (q_d,j - q_j) + B_ij (dq_d,j - dq_j).
+    """
+    v_d = dq_d if dq_d is not None else (0.0,) * len(q)
+    tau = 0.0
+    for j in range(len(q)):
+        if j != joint:
+            tau += stiffness_row[j] * (q_d[j] - q[j]) + damping_row[j] * (v_d[j] - dq[j])
     return tau
 
 

@@ -68,6 +68,7 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
             start = time.perf_counter()
             mark("sense_in", k)
             bus.advance(k)
+            sense = agent.sensed(k) if agent.drive_mode else None  # drive mode: the angle goes out first
             deadline = time.monotonic() + PEER_WAIT_S
             while unmet := agent.unmet(k):
                 bus.wait(0.5)
@@ -81,7 +82,10 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
                         log.warning("agent %d: step %d proceeds without %s (held values used; the run is "
                                     "no longer reproducible)", agent.joint, k, ", ".join(n.describe() for n in unmet))
                         break
-            agent.step_lockstep(k)
+            if agent.drive_mode:
+                agent.send_drive(k, sense)
+            else:
+                agent.step_lockstep(k)
             mark("cmd_out", k)
             stats.record(start, time.perf_counter() - start)
             agent.extra_stats["loop"] = stats
@@ -95,6 +99,9 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
 
     ``trace`` marks when the driver woke and when the command went out (dic_common/hop_trace.py).
     """
+    if agent.drive_mode:
+        run_realtime_drive(agent, trace)
+        return
     bus = agent.bus
     mark = (trace or HopTrace(agent.name, None)).mark
     note = _IdleNote(agent)
@@ -114,6 +121,51 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
                 mark("cmd_out", k)
                 stats.record(start, time.perf_counter() - start)
                 agent.extra_stats["loop"] = stats
+    finally:
+        watchdog.stop()
+        agent.extra_stats["loop"] = stats.snapshot()
+
+
+PEER_WAIT_SHARE = 0.5  # drive mode in real time: of a decoupler period, how long to wait for the peers' angles
+
+
+def run_realtime_drive(agent: AgentPart, trace: HopTrace | None = None) -> None:
+    """Drive mode in real time: on each sensing (one per decoupler period), the angle out, then the command.
+
+    The peers' angles of the same step are waited for up to PEER_WAIT_SHARE of the period (they were
+    sensed at the same moment); whatever is held is used after that. The command applies a period
+    after its sensing, so it has that whole period to reach the drive.
+    """
+    bus = agent.bus
+    mark = (trace or HopTrace(agent.name, None)).mark
+    note = _IdleNote(agent)
+    watchdog = Watchdog(1.0, note.check)
+    stats = LoopStats(period_s=agent.cfg.dt * agent.core.R)
+    wait_s = agent.cfg.dt * agent.core.R * PEER_WAIT_SHARE
+    try:
+        while True:
+            bus.wait_hot()
+            woke = time.monotonic_ns()
+            start = time.perf_counter()
+            note.seen()
+            bus.poll()
+            bus.advance(time.monotonic())
+            sense = agent.newest_sense
+            last = agent.core.last_sense
+            if sense is None or (last is not None and sense.k <= last.k) \
+                    or not agent.core.has_gains(sense.k + agent.lead):
+                continue
+            k = sense.k
+            mark("sense_in", k, woke)
+            agent.sensed(k)
+            deadline = time.monotonic() + wait_s
+            while agent.unmet(k) and (left := deadline - time.monotonic()) > 0:
+                bus.wait(left)
+                bus.advance(time.monotonic())
+            agent.send_drive(k, sense)
+            mark("cmd_out", k)
+            stats.record(start, time.perf_counter() - start)
+            agent.extra_stats["loop"] = stats
     finally:
         watchdog.stop()
         agent.extra_stats["loop"] = stats.snapshot()

@@ -51,18 +51,31 @@ class InProcessSystem:
         """Sense step k, let every agent answer as its lockstep driver would, integrate."""
         plant, net = self.plant, self.network
         k = plant.k
+        if not plant.senses_at(k):  # drive mode within a command period: the drives run on the commands in force
+            plant.publish_sensing(to_agents=False)
+            net.pump()
+            plant.bus.advance(k)
+            plant.integrate()
+            return
         plant.publish_sensing()
         waiting = list(self.agents)
+        sensed: dict[int, Any] = {}
         while waiting:
             net.pump()
             still = []
+            progress = False
             for agent in waiting:
                 agent.bus.advance(k)
+                if agent.drive_mode and agent.joint not in sensed:
+                    sensed[agent.joint] = agent.sensed(k)  # the angle out first, as its driver does
+                    progress = True
                 if agent.unmet(k):
                     still.append(agent)
+                elif agent.drive_mode:
+                    agent.send_drive(k, sensed[agent.joint])
                 else:
                     agent.step_lockstep(k)
-            if len(still) == len(waiting):
+            if len(still) == len(waiting) and not progress:
                 needs = {a.name: [n.describe() for n in a.unmet(k)] for a in still}
                 raise InProcessStall(f"step {k}: agents wait for what no part will send: {needs}")
             waiting = still

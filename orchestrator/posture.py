@@ -27,7 +27,7 @@ from coupler.stiffness_fit import relative_error
 from dic_common.arm_model import ArmModel
 from dic_common.errors import ConfigError, DicError
 from dic_common.robots import joint_limits
-from joint_agent.agent_core import LIMIT_MARGIN
+from joint_agent.drive import LIMIT_MARGIN
 
 OBJECTIVES = ("pd-error", "coupling")
 

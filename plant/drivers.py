@@ -104,6 +104,7 @@ def resume_if_running(plant: PlantPart, timeout_s: float = 3.0) -> int | None:
         log.info("plant: a fresh start (no agent has sensed a step yet)")
         return None
     k = max(step for step, _ in newest.values()) + 1
+    k = -(-k // plant.P) * plant.P  # drive mode: at the start of a command period (the agents sense there)
     q = np.array(plant.cfg.start_posture, dtype=float)
     for i, (_, angle) in newest.items():
         q[i] = angle
@@ -149,14 +150,18 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
         while total is None or plant.k < total:
             start = time.perf_counter()
             k = plant.k
-            mark("sense_start", k)
-            plant.publish_sensing()
-            mark("sense_end", k)
-            resender.sent(k, plant.current_sense)
-            while plant.commands_through(k):
-                bus.wait_hot()
-                mark("cmd_wake", k)
-            mark("cmds_in", k)
+            if plant.senses_at(k):  # every step; in drive mode every command period
+                mark("sense_start", k)
+                plant.publish_sensing()
+                mark("sense_end", k)
+                resender.sent(k, plant.current_sense)
+                while plant.commands_through(k):
+                    bus.wait_hot()
+                    mark("cmd_wake", k)
+                mark("cmds_in", k)
+            else:  # drive mode within a period: the drives run on the commands in force
+                plant.publish_sensing(to_agents=False)
+                bus.poll()
             bus.advance(k)
             if wall_start is None:
                 wall_start = time.perf_counter()  # timing starts once every agent answered
@@ -205,10 +210,12 @@ def run_realtime(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
             plant.integrate()  # missed ticks: the arm keeps moving on held commands
             with stats.lock:
                 stats.deadline_misses += 1
+            if plant.drive_mode and plant.senses_at(plant.k):
+                plant.publish_sensing()  # the agents' one sensing a period is not skipped
         plant.integrate()
         mark("step_end", plant.k - 1)
         mark("sense_start", plant.k)
-        plant.publish_sensing()
+        plant.publish_sensing(to_agents=plant.senses_at(plant.k))
         mark("sense_end", plant.k)
         stats.record(start, time.perf_counter() - start)
     return _summary(plant, stats, wall_start, k0)

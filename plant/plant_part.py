@@ -26,23 +26,27 @@ from bus.interface import Bus, Message
 from dic_common.config import SystemConfig
 from dic_common.keys import Keys
 from dic_common.rejections import Rejections
-from dic_common.robots import get_robot, velocity_limits
+from dic_common.robots import get_robot, joint_limits, torque_limits, velocity_limits
 from dic_common.wire import (
+    DriveCommand,
     Sense,
     decode_command,
+    decode_drive,
     decode_wrench,
     encode_ee,
     encode_map,
     encode_sense,
     encode_state,
 )
+from joint_agent.drive import Drive, DriveParams
 from plant.safe_stop import BRAKE_DAMPING, Violation, velocity_violation
 from plant.simulation import ArmSimulation
 
 log = logging.getLogger("dic.plant")
 
-SUCCESS_WINDOW = 100  # steps over which the command success rate is reported (libfranka's window)
+SUCCESS_WINDOW = 100  # command periods over which the command success rate is reported (libfranka's window)
 EVENTS_KEPT = 100
+MAX_PENDING_DRIVE = 4  # drive commands per joint waiting for their step (an agent has one or two ahead)
 
 
 class PlantPart:
@@ -53,11 +57,21 @@ class PlantPart:
         self.n = self.sim.n
         self.u_bound = 10.0 * self.sim.torque_limits  # commands beyond are nonsense, not saturation
         self.rejections = Rejections("plant")
-        self.cmd_keys = [self.keys.cmd(i) for i in range(self.n)]
+        # --pd-loop drive: each joint's drive runs here every step on the drive command in force; an agent
+        # sends one per decoupler period (P steps), stamped with the step it applies from.
+        self.drive_mode = cfg.pd_loop == "drive"
+        self.P = cfg.command_period_steps
+        self.cmd_keys = [(self.keys.drive if self.drive_mode else self.keys.cmd)(i) for i in range(self.n)]
         self.cmd_index = {key: i for i, key in enumerate(self.cmd_keys)}
-        self.u = np.zeros(self.n)  # newest command delivered per joint [N m]
-        self.u_step = [-1] * self.n  # its step stamp
+        self.u = np.zeros(self.n)  # newest command delivered per joint [N m] (agent mode)
+        self.u_step = [-1] * self.n  # its step stamp; drive mode: the stamp of the drive command in force
+        spec = get_robot(cfg.robot)
+        self.drives = [Drive(DriveParams.from_config(cfg, u_max, lim))
+                       for u_max, lim in zip(torque_limits(spec), joint_limits(spec), strict=True)]
+        self.drive_cmd: list[DriveCommand | None] = [None] * self.n  # the drive command in force per joint
+        self.drive_pending: list[dict[int, DriveCommand]] = [{} for _ in range(self.n)]  # stamp -> command
         self.late_commands = [0] * self.n
+        self.command_periods = [0] * self.n  # command periods integrated per joint (late ones included)
         self.late_streak = [0] * self.n  # consecutive steps integrated with a held command, per joint
         self.longest_late_streak = [0] * self.n
         self.recent_on_time: list[deque[bool]] = [deque(maxlen=SUCCESS_WINDOW) for _ in range(self.n)]
@@ -70,6 +84,7 @@ class PlantPart:
         # A command as old as the impairments may delay it is not lost: the timeout counts beyond that.
         allowance = delay_allowance_steps(cfg.impairment_rules, "cmd", cfg.dt, self.n)
         self.cmd_timeout = None if cfg.cmd_timeout_steps is None else cfg.cmd_timeout_steps + allowance
+        # A command's age counts from the end of its period: a drive command is P - 1 steps old on schedule.
         # The brakes come off once no command has been older than this for release_steps (hysteresis).
         base = cfg.cmd_timeout_steps if cfg.cmd_timeout_steps is not None else cfg.brake_release_steps
         self.steady_age = max(1, base // 2) + allowance
@@ -81,7 +96,8 @@ class PlantPart:
         self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
         self.agent_keys = {self.keys.alive(f"agent{i}"): i for i in range(self.n)}
         self.decls: list[Any] = [
-            bus.subscribe(self.keys.cmd("*"), self._on_cmd, hot=True),
+            bus.subscribe((self.keys.drive if self.drive_mode else self.keys.cmd)("*"),
+                          self._on_drive if self.drive_mode else self._on_cmd, hot=True),
             bus.subscribe(self.keys.plant_wrench, self._on_wrench),
         ]
         self.pub_sense = [bus.publisher(self.keys.sense(i)) for i in range(self.n)]
@@ -127,9 +143,11 @@ class PlantPart:
         with self.count_lock:
             recent = [list(r) for r in self.recent_on_time]
             late = list(self.late_commands)
+            periods = list(self.command_periods)
             longest = list(self.longest_late_streak)
             events = list(self.events)
         snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late, longest_late_streak=longest,
+                    command_periods=periods, pd_loop=self.cfg.pd_loop,
                     safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
                     lost_brake=self.lost_brake, braked_steps=self.braked_steps, events=events,
                     cmd_timeout_steps=self.cmd_timeout,
@@ -149,7 +167,8 @@ class PlantPart:
     def _on_cmd(self, msg: Message) -> bool:
         i = self.cmd_index.get(msg.key)
         if i is None:  # counted under the wildcard: foreign keys cannot grow the counters without bound
-            self.rejections.reject(self.keys.cmd("*"), f"{msg.key} is not a command key of this arm")
+            wildcard = (self.keys.drive if self.drive_mode else self.keys.cmd)("*")
+            self.rejections.reject(wildcard, f"{msg.key} is not a command key of this arm")
             return False
         if self.rejections.bad_stamp(msg):
             return False
@@ -166,6 +185,47 @@ class PlantPart:
             self.u[i] = cmd.u
             self.u_step[i] = step
         return True
+
+    def _on_drive(self, msg: Message) -> bool:
+        """A drive command: filed under the step it applies from (its stamp), at most a period ahead."""
+        i = self.cmd_index.get(msg.key)
+        if i is None:
+            self.rejections.reject(self.keys.drive("*"), f"{msg.key} is not a drive key of this arm")
+            return False
+        if self.rejections.bad_stamp(msg):
+            return False
+        try:
+            cmd = decode_drive(msg.payload, float(self.u_bound[i]))
+        except Exception as exc:  # WireError, or a decoder bug: either way never applied
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        step = cmd.k if msg.stamp is None else msg.stamp
+        if step > self.sim.k + self.P:
+            self.rejections.reject(msg.key, f"drive command for step {step}, more than a command period "
+                                            f"({self.P} steps) ahead of the plant's step {self.sim.k}")
+            return False
+        pending = self.drive_pending[i]
+        if step <= self.u_step[i] or step in pending:
+            return True  # a resend, or superseded: the one filed first stays
+        if len(pending) >= MAX_PENDING_DRIVE:
+            self.rejections.reject(msg.key, f"drive command for step {step}: {MAX_PENDING_DRIVE} are waiting already")
+            return False
+        pending[step] = cmd
+        return True
+
+    def _promote_drive_commands(self, k: int) -> None:
+        """Drive mode: each joint's newest drive command stamped at most k comes into force."""
+        for i, pending in enumerate(self.drive_pending):
+            due = [s for s in pending if s <= k]
+            if due:
+                s = max(due)
+                self.drive_cmd[i], self.u_step[i] = pending[s], s
+                for old in due:
+                    del pending[old]
+
+    def senses_at(self, k: int) -> bool:
+        """Whether the agents are sensed at step k: every step, or (drive mode) every command period."""
+        return k % self.P == 0
 
     def _on_alive(self, key: str, alive: bool, heard_at: float) -> None:
         joint = self.agent_keys.get(key)
@@ -192,16 +252,18 @@ class PlantPart:
 
     # --- one step ------------------------------------------------------------------------------
 
-    def publish_sensing(self) -> None:
+    def publish_sensing(self, to_agents: bool = True) -> None:
+        """Each joint's sensing to its agent (unless ``to_agents`` is False), and every state period the state."""
         sim = self.sim
         q, dq, tau = sim.sense()
         k, t = sim.k, sim.t
-        brake = self.braked
-        payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]), brake))
-                    for i in range(self.n)]
-        self.current_sense = payloads
-        for pub, payload in zip(self.pub_sense, payloads, strict=True):
-            pub.put(payload, stamp=k)
+        if to_agents:
+            brake = self.braked
+            payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]), brake))
+                        for i in range(self.n)]
+            self.current_sense = payloads
+            for pub, payload in zip(self.pub_sense, payloads, strict=True):
+                pub.put(payload, stamp=k)
         if k % self.cfg.state_period_steps == 0:
             self.pub_state.put(encode_state(k, t, q.tolist(), dq.tolist(), self.wrench_applied.tolist()), stamp=k)
             pos, quat = sim.ee_pose()
@@ -221,18 +283,24 @@ class PlantPart:
     def integrate(self) -> None:
         """Integrate step k with each joint's newest command; count the joints whose command is older."""
         k = self.sim.k
-        with self.count_lock:
-            for i in range(self.n):
-                on_time = self.u_step[i] >= k
-                self.recent_on_time[i].append(on_time)
-                if not on_time:
-                    self.late_commands[i] += 1
-                    self.late_streak[i] += 1
-                    self.longest_late_streak[i] = max(self.longest_late_streak[i], self.late_streak[i])
-                else:
-                    self.late_streak[i] = 0
-        # A command's age: steps since the one it was computed for (a delayed link makes every one older).
-        ages = [k - self.u_step[i] for i in range(self.n)]
+        if self.drive_mode:
+            self._promote_drive_commands(k)
+        if k % self.P == 0:  # a command period starts: each joint's command for it is on time or late
+            with self.count_lock:
+                for i in range(self.n):
+                    on_time = self.u_step[i] >= k
+                    self.command_periods[i] += 1
+                    self.recent_on_time[i].append(on_time)
+                    if not on_time:
+                        self.late_commands[i] += 1
+                        self.late_streak[i] += 1
+                        self.longest_late_streak[i] = max(self.longest_late_streak[i], self.late_streak[i])
+                    else:
+                        self.late_streak[i] = 0
+        # A command's age: steps since the end of the period it was computed for, or since the step (agent
+        # mode); a delayed link makes every one older.
+        slack = self.P - 1
+        ages = [max(0, k - self.u_step[i] - slack) for i in range(self.n)]
         self.steady_steps = self.steady_steps + 1 if max(ages) <= self.steady_age else 0
         if self.safe_stop is None:
             if self.lost_brake is None and self.cmd_timeout is not None:
@@ -256,7 +324,16 @@ class PlantPart:
                             k, violation.joint, violation.velocity, violation.limit)
         if self.braked:
             self.braked_steps += 1
+        if self.drive_mode:
+            self._run_drives(k)
         self.sim.step(self.hold_u if self.braked else self.u)
+
+    def _run_drives(self, k: int) -> None:
+        """Drive mode: every joint's drive on its own sensors and the command in force (none yet: no torque)."""
+        q, dq, tau = self.sim.sense()
+        braked = self.braked
+        for i, (drive, cmd) in enumerate(zip(self.drives, self.drive_cmd, strict=True)):
+            self.u[i] = 0.0 if cmd is None else drive.step(cmd, k, float(q[i]), float(dq[i]), float(tau[i]), braked)
 
     def _engage_lost_brake(self, k: int, joints: list[int], reason: str) -> None:
         self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)

@@ -1,0 +1,100 @@
+"""The drive split (--pd-loop drive): the drive's law, its wire message, and the in-process arm on it."""
+
+import msgpack
+import numpy as np
+import pytest
+
+from dic_common.errors import WireError
+from dic_common.wire import PROTOCOL_VERSION, DriveCommand, decode_drive, encode_drive
+from joint_agent.control_law import impedance_torque, limit_torque, torque_loop
+from joint_agent.drive import LIMIT_MARGIN, Drive, DriveParams, setpoint
+from launching.in_process import InProcessSystem
+from orchestrator.resolve import resolve_config
+
+
+def _params(limits=None, rate_step=None):
+    return DriveParams(dt=1e-3, u_max=50.0, torque_kp=2.0, torque_ki_per_s=1000.0, rate_step=rate_step,
+                       limits=limits, limit_stiffness=500.0)
+
+
+def test_the_drive_computes_the_rows_diagonal_plus_the_feed_forward_through_the_torque_loop():
+    """u = torque_loop(K_ii (q_d - q) + B_ii (dq_d - dq) + tau_ff): the agent's law with the off-diagonal in tau_ff."""
+    k_row, b_row = (3.0, 40.0, -7.0), (0.5, 2.0, 0.1)
+    q_d, q, dq, dq_d = (0.1, 0.2, 0.3), (0.15, 0.1, 0.2), (0.4, -0.2, 0.1), (0.0, 0.3, 0.0)
+    full = impedance_torque(1, k_row, b_row, q_d, q, dq, True, dq_d)
+    diag = impedance_torque(1, k_row, b_row, q_d, q, dq, False, dq_d)
+    drive = Drive(_params())
+    cmd = DriveCommand(7, 0.007, q_d[1], dq_d[1], k_row[1], b_row[1], full - diag + 1.5)
+    u = drive.step(cmd, 7, q[1], dq[1], 2.0, braked=False)
+    assert u == pytest.approx(torque_loop(full + 1.5, 2.0, 0.0, 1e-3, 2.0, 1000.0, 50.0).u)
+    assert drive.last_tau_d == pytest.approx(full + 1.5)
+
+
+def test_the_set_point_moves_at_its_velocity_and_stays_inside_the_limits():
+    """q_set(k) = q_set + dq_set (k - k_cmd) dt, clamped LIMIT_MARGIN inside the joint's range."""
+    cmd = DriveCommand(100, 0.1, 0.5, 2.0, 10.0, 1.0, 0.0)
+    assert setpoint(cmd, 105, 1e-3, None) == pytest.approx(0.51)
+    assert setpoint(cmd, 95, 1e-3, None) == pytest.approx(0.49)  # a command filed for its step ahead
+    assert setpoint(cmd, 400, 1e-3, (-1.0, 1.0)) == pytest.approx(1.0 - LIMIT_MARGIN)
+
+
+def test_the_drive_rate_limits_pushes_back_at_its_limits_and_holds_no_integral_when_braked():
+    """The torque-rate limit, the joint-limit spring and the brake rule are the drive's, as they were the agent's."""
+    drive = Drive(_params(limits=(-1.0, 1.0), rate_step=1.0))
+    hold = DriveCommand(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    drive.step(hold, 0, 0.0, 0.0, 0.0, braked=False)
+    beyond = 1.0 - LIMIT_MARGIN + 0.05
+    for k in range(1, 40):
+        drive.step(hold, k, beyond, 0.0, 0.0, braked=False)
+    assert drive.last_tau_d == pytest.approx(limit_torque(beyond, (-1.0, 1.0), LIMIT_MARGIN, 500.0))
+    first = Drive(_params(rate_step=1.0))
+    first.step(DriveCommand(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0, 0.0, 0.0, 0.0, braked=False)
+    first.step(DriveCommand(1, 0.0, 0.0, 0.0, 0.0, 0.0, 30.0), 1, 0.0, 0.0, 0.0, braked=False)
+    assert first.last_tau_d == 1.0  # 30 N m asked, 1 N m per step allowed
+    assert first.integral != 0.0
+    u = first.step(DriveCommand(2, 0.0, 0.0, 0.0, 0.0, 0.0, 30.0), 2, 0.0, 0.0, 0.0, braked=True)
+    assert first.integral == 0.0 and u == 2.0
+
+
+def test_a_drive_command_round_trips_and_every_malformed_one_is_refused_with_its_reason():
+    """encode/decode are inverse; non-finite, negative gains, out-of-bound set-points or torques are refused."""
+    cmd = DriveCommand(120, 0.12, 0.4, -0.1, 250.0, 12.0, -3.5)
+    assert decode_drive(encode_drive(cmd), 80.0) == cmd
+    bad = {
+        "kp=-1": DriveCommand(1, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0),
+        "kd=2e+06": DriveCommand(1, 0.0, 0.0, 0.0, 0.0, 2e6, 0.0),
+        "tau_ff=90": DriveCommand(1, 0.0, 0.0, 0.0, 0.0, 0.0, 90.0),
+        "q_set=1000": DriveCommand(1, 0.0, 1000.0, 0.0, 0.0, 0.0, 0.0),
+        "kp must be finite": DriveCommand(1, 0.0, 0.0, 0.0, float("nan"), 0.0, 0.0),
+    }
+    for reason, c in bad.items():
+        with pytest.raises(WireError, match=reason.replace("+", r"\+")):
+            decode_drive(encode_drive(c), 80.0)
+    with pytest.raises(WireError, match="drive must be an array of 8"):
+        decode_drive(msgpack.packb([PROTOCOL_VERSION, 1, 0.0, 0.0]), 80.0)
+
+
+def _static_displacement(pd_loop, decoupler=True):
+    cfg = resolve_config("planar3r", pd_loop=pd_loop, decoupler=decoupler)
+    system = InProcessSystem(cfg)
+    system.run(200)
+    start, _ = system.sim.ee_pose()
+    system.sim.set_wrench(np.array([2.0, 0.0, 0.0]), np.zeros(3))
+    system.run(2500)
+    end, _ = system.sim.ee_pose()
+    return system, cfg, end - start
+
+
+def test_the_arm_on_its_drives_holds_the_same_stiffness_as_on_its_agents():
+    """planar3r, 2 N along x: drive and agent splits give the same tip displacement (within 0.5 %), about F/K_x,
+    and without the decoupler the same wrong one; every drive command was on time, one per decoupler period."""
+    drive, cfg, d_drive = _static_displacement("drive")
+    _, _, d_agent = _static_displacement("agent")
+    assert abs(d_drive[0] - d_agent[0]) < 0.005 * abs(d_agent[0])
+    assert d_drive[0] == pytest.approx(2.0 / cfg.stiffness[0], rel=0.03)
+    _, _, pd_drive = _static_displacement("drive", decoupler=False)
+    _, _, pd_agent = _static_displacement("agent", decoupler=False)
+    assert np.allclose(pd_drive, pd_agent, atol=2e-5) and abs(pd_drive[2]) > 5 * abs(d_drive[2])
+    assert drive.plant.late_commands == [0, 0, 0]
+    assert drive.plant.command_periods == [270, 270, 270]
+    assert all(a.steps == 270 for a in drive.agents)
