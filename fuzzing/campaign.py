@@ -31,7 +31,7 @@ from dic_common.config import SystemConfig
 from dic_common.errors import DicError
 from dic_common.keys import Keys
 from experiments.harness import launched, progress
-from fuzzing.forge import FLAWS, KINDS, Forged, Forger, expected_refusals
+from fuzzing.forge import FLAWS, KINDS, Forged, Forger, expected_refusals, kinds_for
 from launching.process_memory import rss_mb
 
 TIP_BOUND_M = 1e-4  # the tip may not move more than this while the forged messages arrive [m]
@@ -74,7 +74,7 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict
         raise DicError(f"--messages must be at least 1, got {messages}")
     cfg = replace(cfg, duration_s=None)
     n = len(cfg.q0)
-    forged = list(Forger(cfg.arm, n, seed).campaign(messages))
+    forged = list(Forger(cfg.arm, n, seed).campaign(messages, kinds_for(cfg.pd_loop)))
     expected = expected_refusals(forged)
     sent = Counter((m.kind, m.flaw) for m in forged)
     keys = Keys(cfg.arm)

@@ -38,6 +38,7 @@ from dic_common.wire import (
     PROTOCOL_VERSION,
     decode_angle,
     decode_command,
+    decode_drive,
     decode_ee,
     decode_gains,
     decode_sense,
@@ -46,8 +47,17 @@ from dic_common.wire import (
     decode_wrench,
 )
 
-KINDS = ("sense", "cmd", "angle", "gains", "wrench", "set", "state", "ee")
-PART_KINDS = KINDS[:6]  # what the parts listen on; state and ee are what clients read (a SystemClient counts them)
+KINDS = ("sense", "cmd", "angle", "gains", "wrench", "set", "state", "ee", "drive")
+# What the parts listen on; state and ee are what clients read (a SystemClient counts them). The plant
+# listens on cmd with --pd-loop agent, on drive with --pd-loop drive.
+PART_KINDS = KINDS[:6]
+DRIVE_PART_KINDS = ("sense", "drive", "angle", "gains", "wrench", "set")
+
+
+def kinds_for(pd_loop: str, clients: bool = True) -> tuple[str, ...]:
+    """The kinds a campaign forges for an arm whose PD loops run in ``pd_loop`` (with its client's, or not)."""
+    parts = DRIVE_PART_KINDS if pd_loop == "drive" else PART_KINDS
+    return (*parts, "state", "ee") if clients else parts
 FLAWS = ("garbage", "truncated", "bitflip", "version", "arity", "field", "bound", "stamp", "attachment", "ahead",
          "foreign")
 VECTORS = ("force", "torque", "q", "dq", "wrench", "pos", "quat", "q_d", "dq_d")  # map fields that are lists
@@ -107,6 +117,8 @@ class Forger:
             return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f(), self._f(), False]
         if kind == "cmd":
             return [PROTOCOL_VERSION, k, k / 1000, self._f()]
+        if kind == "drive":
+            return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f(), abs(self._f()), abs(self._f()), self._f()]
         if kind == "angle":
             return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f(), self._f()]
         if kind == "gains":
@@ -132,6 +144,8 @@ class Forger:
             return ((f"agent{joint}", keys.sense(joint)),)
         if kind == "cmd":
             return (("plant", keys.cmd("*") if flaw == "foreign" else keys.cmd(joint)),)
+        if kind == "drive":
+            return (("plant", keys.drive("*") if flaw == "foreign" else keys.drive(joint)),)
         if kind == "angle":
             if flaw == "foreign":  # no agent listens there; the orchestrator's wildcard does
                 return (("orchestrator", keys.angle("*")),)
@@ -157,8 +171,9 @@ class Forger:
             return keys.plant_state if kind == "state" else keys.plant_ee
         if flaw == "foreign":
             other = self.rng.choice([str(self.n + self.rng.randrange(8)), "x", "-1", "01"])
-            return keys.cmd(other) if kind == "cmd" else keys.angle(other)
-        return {"sense": keys.sense, "cmd": keys.cmd, "angle": keys.angle, "gains": keys.gains}[kind](joint)
+            return {"cmd": keys.cmd, "drive": keys.drive, "angle": keys.angle}[kind](other)
+        return {"sense": keys.sense, "cmd": keys.cmd, "drive": keys.drive, "angle": keys.angle,
+                "gains": keys.gains}[kind](joint)
 
     def flaws_of(self, kind: str) -> tuple[str, ...]:
         """The flaws that make sense for ``kind``."""
@@ -166,6 +181,7 @@ class Forger:
         return {
             "sense": (*common, "version", "arity", "stamp", "attachment"),
             "cmd": (*common, "version", "arity", "bound", "attachment", "ahead", "foreign"),
+            "drive": (*common, "version", "arity", "bound", "attachment", "ahead", "foreign"),
             "angle": (*common, "version", "arity", "attachment", "ahead", "foreign"),
             "gains": (*common, "version", "arity", "bound", "attachment", "ahead"),
             "wrench": (*common, "arity", "bound", "attachment"),
@@ -184,6 +200,8 @@ class Forger:
                 decode_sense(payload)
             elif kind == "cmd":
                 decode_command(payload, inf)
+            elif kind == "drive":
+                decode_drive(payload, inf, inf)
             elif kind == "angle":
                 decode_angle(payload)
             elif kind == "gains":
@@ -229,6 +247,9 @@ class Forger:
                     obj[i] = rng.choice((0, 1, None, "true", 0.0))  # brake: a boolean only
                 else:
                     obj[i] = rng.choice(NOT_A_STEP) if i == 1 else rng.choice(NOT_A_NUMBER)
+            elif flaw == "bound" and kind == "drive":  # a torque beyond any bound, a negative gain, a wild set-point
+                i, value = rng.choice(((7, 1e9), (7, -1e300), (5, -1.0), (6, -5.0), (5, 1e7), (3, 1e4), (4, -1e4)))
+                obj[i] = value
             elif flaw == "bound":  # cmd: beyond ten times any actuator's limit
                 obj[3] = rng.choice((1e9, -1e9, 1e300))
             elif flaw == "ahead":
@@ -299,14 +320,14 @@ class Forger:
         else:
             obj = self._structured_flaw(kind, joint, flaw)
             payload = _pack(obj)
-            if kind in ("cmd", "angle") and flaw == "ahead":
+            if kind in ("cmd", "drive", "angle") and flaw == "ahead":
                 attachment = _stamp(obj[1])
         if attachment is None and kind not in ("wrench", "set") and rng.random() < 0.5:
             attachment = _stamp(self._k())  # stamped like a part's message, or not, like a tool's
         return Forged(self._key(kind, joint, flaw), payload, attachment, kind, flaw,
                       self._receivers(kind, joint, flaw))
 
-    def campaign(self, count: int, kinds: tuple[str, ...] = KINDS) -> Iterator[Forged]:
+    def campaign(self, count: int, kinds: tuple[str, ...] = (*PART_KINDS, "state", "ee")) -> Iterator[Forged]:
         """``count`` messages: a kind (of ``kinds``), a joint and one of its flaws drawn uniformly for each."""
         for _ in range(count):
             kind = self.rng.choice(kinds)

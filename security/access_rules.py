@@ -40,7 +40,8 @@ def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
         return (["dic/*/joint/*/sense", "dic/*/plant/state", "dic/*/plant/ee", "dic/*/plant/status",
                  "dic/*/stats/plant/final", "dic/*/log/plant"], ["dic/*/stats/plant"], [])
     if role.startswith("agent"):
-        return ([f"dic/*/joint/{role[5:]}/cmd", f"dic/*/joint/{role[5:]}/angle", f"dic/*/stats/{role}/final",
+        return ([f"dic/*/joint/{role[5:]}/cmd", f"dic/*/joint/{role[5:]}/drive", f"dic/*/joint/{role[5:]}/angle",
+                 f"dic/*/stats/{role}/final",
                  f"dic/*/log/{role}"],
                 [f"dic/*/stats/{role}"], [])
     if role == "orchestrator":

@@ -13,7 +13,7 @@ import pytest
 from bus.interface import Message, received
 from bus.memory_bus import MemoryNetwork
 from dic_common.wire import MAX_STEP, decode_map
-from fuzzing.forge import FLAWS, PART_KINDS, Forger, expected_refusals
+from fuzzing.forge import DRIVE_PART_KINDS, FLAWS, PART_KINDS, Forger, expected_refusals
 from joint_agent.agent_part import AgentPart
 from orchestrator.orchestrator_part import Orchestrator
 from orchestrator.resolve import resolve_config
@@ -125,3 +125,36 @@ def test_a_lagging_agent_takes_its_peers_angles_in_real_time(mode, refused):
     arm.net.pump()
     counted = arm.agents[0].rejections.counts.get(arm.plant.keys.angle(1), 0)
     assert counted == (1 if refused else 0)
+
+
+def test_with_the_pd_loop_in_the_drives_every_forged_drive_command_is_refused_and_none_applied():
+    """--pd-loop drive, lockstep in one process: forged drive commands (and every other part's kinds) are each
+    refused and counted where expected; the arm stays where it was and its drives keep the agents' commands."""
+    from launching.in_process import InProcessSystem
+
+    system = InProcessSystem(resolve_config("planar3r", pd_loop="drive"))
+    system.run(300)
+    tip_before = system.plant.sim.ee_pose()[0].copy()
+    parts = {"plant": system.plant, "orchestrator": system.orchestrator, **{a.name: a for a in system.agents}}
+
+    def refusals():
+        return Counter({(name, key): n for name, p in parts.items() for key, n in p.rejections.counts.items()})
+
+    messages = list(Forger("arm", 3, seed=5).campaign(3000, DRIVE_PART_KINDS))
+    assert "drive" in {m.kind for m in messages} and "cmd" not in {m.kind for m in messages}
+    client = system.network.bus("fuzzer")
+    before = refusals()
+    for m in messages:
+        if m.kind == "set":
+            (reply,) = client.query(m.key, m.payload)
+            assert decode_map(reply.payload, "reply")["ok"] is False, m
+        else:
+            system.network.publish_attachment(m.key, m.payload, m.attachment)
+        system.network.pump()
+    assert refusals() - before == expected_refusals(messages)
+    assert sum(n for (part, key), n in (refusals() - before).items() if key.endswith("/drive")) > 300
+    system.run(500)
+    assert np.linalg.norm(system.plant.sim.ee_pose()[0] - tip_before) < 1e-4
+    # in force, the command an agent sent a period ago; waiting for its step, the one it sent last
+    assert all(system.plant.drive_pending[i] == {a.drive_stamp: a.last_drive} for i, a in enumerate(system.agents))
+    assert system.plant.late_commands == [0, 0, 0]
