@@ -34,6 +34,7 @@ log = logging.getLogger("dic.plant")
 
 RESEND_S = 0.25
 NOTE_EVERY_S = 5.0
+FIRST_COMMANDS_S = 5.0  # real time, drive mode: how long the clock waits for every joint's first drive command
 
 
 class _Resender:
@@ -132,6 +133,22 @@ def _ask_newest(plant: PlantPart, i: int, newest: dict[int, tuple[int, float]]) 
     return bool(replies)
 
 
+def _wait_first_commands(plant: PlantPart, timeout_s: float) -> None:
+    """Real time, drive mode: before the wall clock starts, wait for every joint's first drive command.
+
+    Each agent answers the first sensing with a command for that step (and the next period); once the
+    clock runs the plant never waits, so an agent still starting would only make the first periods late.
+    """
+    k = plant.k
+    deadline = time.monotonic() + timeout_s
+    while (missing := plant.commands_through(k)) and time.monotonic() < deadline:
+        if not plant.bus.poll():
+            time.sleep(0.001)
+    if missing:
+        log.warning("plant: no first drive command from joints %s within %.0f s; starting the clock anyway "
+                    "(their drives hold the joints with the brakes on)", missing, timeout_s)
+
+
 def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
     """Step until the configured duration (or forever); return the run's statistics.
 
@@ -190,6 +207,8 @@ def run_realtime(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     mark("sense_start", plant.k)
     plant.publish_sensing()
     mark("sense_end", plant.k)
+    if plant.drive_mode:
+        _wait_first_commands(plant, FIRST_COMMANDS_S)
     t0 = time.monotonic()
     k0 = plant.k  # 0, or the step a plant started again resumes at
     wall_start = time.perf_counter()
