@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import threading
 import time
@@ -28,12 +29,25 @@ class Shutdown(BaseException):
     """
 
 
+SUPERVISED_ENV = "DIC_SUPERVISED"  # set by the launcher in every part it starts
+
+
 def install_signal_handlers() -> None:
+    """SIGTERM (and SIGINT, unless a supervisor started this process) raise Shutdown in the main thread, once.
+
+    Once: a second signal while the process cleans up (a terminal's Ctrl-C and then its supervisor's
+    SIGTERM) is ignored, so that the cleanup (the final statistics, closing the session) completes
+    instead of being broken off where it stands. A part started by ``dic up`` ignores SIGINT: Ctrl-C
+    reaches the whole process group, and ``dic up`` stops its parts in order.
+    """
     def handler(signum: int, frame: FrameType | None) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         raise Shutdown(signal.Signals(signum).name)
 
     signal.signal(signal.SIGTERM, handler)
-    signal.signal(signal.SIGINT, handler)
+    supervised = os.environ.get(SUPERVISED_ENV) == "1"
+    signal.signal(signal.SIGINT, signal.SIG_IGN if supervised else handler)
 
 
 def fetch_config(bus: Bus, keys: Keys, timeout_s: float, part: str) -> SystemConfig:

@@ -24,6 +24,7 @@ from typing import IO, Any
 
 from dic_common.config import SystemConfig
 from dic_common.environment import ENVIRONMENT
+from dic_common.lifecycle import SUPERVISED_ENV
 from dic_common.errors import BusTimeout, DicError
 
 log = logging.getLogger("dic.launcher")
@@ -288,6 +289,9 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     # The parts get their endpoints, arm and Zenoh files from here, never from a container's variables.
     env = {k: v for k, v in os.environ.items() if k not in ENVIRONMENT.values()} | (extra_env or {})
     env.setdefault("PYTHONUNBUFFERED", "1")
+    # A terminal's Ctrl-C reaches the whole process group: the parts leave SIGINT to their supervisor, which
+    # stops them in order (the router last, so that every part's final statistics still get through).
+    env[SUPERVISED_ENV] = "1"
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     system = System(endpoint, log_file=out, env=env)
