@@ -24,8 +24,8 @@ from typing import IO, Any
 
 from dic_common.config import SystemConfig
 from dic_common.environment import ENVIRONMENT
-from dic_common.lifecycle import SUPERVISED_ENV
 from dic_common.errors import BusTimeout, DicError
+from dic_common.lifecycle import SUPERVISED_ENV
 
 log = logging.getLogger("dic.launcher")
 
