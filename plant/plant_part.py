@@ -255,8 +255,11 @@ class PlantPart:
     def publish_sensing(self, to_agents: bool = True) -> None:
         """Each joint's sensing to its agent (unless ``to_agents`` is False), and every state period the state."""
         sim = self.sim
-        q, dq, tau = sim.sense()
         k, t = sim.k, sim.t
+        state = k % self.cfg.state_period_steps == 0
+        if not (to_agents or state or self.record is not None):
+            return
+        q, dq, tau = sim.sense()
         if to_agents:
             brake = self.braked
             payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]), brake))
@@ -264,7 +267,7 @@ class PlantPart:
             self.current_sense = payloads
             for pub, payload in zip(self.pub_sense, payloads, strict=True):
                 pub.put(payload, stamp=k)
-        if k % self.cfg.state_period_steps == 0:
+        if state:
             self.pub_state.put(encode_state(k, t, q.tolist(), dq.tolist(), self.wrench_applied.tolist()), stamp=k)
             pos, quat = sim.ee_pose()
             self.pub_ee.put(encode_ee(k, t, pos.tolist(), quat.tolist()), stamp=k)

@@ -71,6 +71,11 @@ class ArmSimulation:
         self.wrench = np.zeros(6)
         self.free_damping = self.model.dof_damping.copy()  # the joints' own damping, without brakes
         self.k = 0
+        self._sensed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # sense() of step k
+        # The model's friction rows (one per dof with frictionloss): when these are all the constraint rows,
+        # the constraint force is the friction (sense()). Models with equality or tendon constraints: -1.
+        only_dofs = self.model.neq == 0 and self.model.ntendon == 0
+        self.friction_rows = int(np.count_nonzero(self.model.dof_frictionloss > 0)) if only_dofs else -1
         self.data.qpos[:] = cfg.start_posture
         mujoco.mj_forward(self.model, self.data)
         # Start in static equilibrium: the actuators' lag state already holds gravity,
@@ -84,14 +89,23 @@ class ArmSimulation:
         return self.k * self.dt
 
     def sense(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-joint sensing at step k: q [rad], dq [rad/s], transmitted torque [N m]."""
-        d = self.data
-        tau = d.qfrc_actuator + d.qfrc_passive + self.friction()
-        return d.qpos.copy(), d.qvel.copy(), tau
+        """Per-joint sensing at step k: q [rad], dq [rad/s], transmitted torque [N m]; each shape (n,).
+
+        Computed once per step (the drives and the publishing both read it); the arrays are shared: read only.
+        """
+        if self._sensed is None:
+            d = self.data
+            tau = d.qfrc_actuator + d.qfrc_passive + self.friction()
+            self._sensed = (d.qpos.copy(), d.qvel.copy(), tau)
+        return self._sensed
 
     def friction(self) -> np.ndarray:
         """Coulomb friction torque on each joint [N m], shape (n,): the friction rows of the constraint force."""
         d = self.data
+        if d.nefc == self.friction_rows:
+            # Only the joints' friction rows are active (no limit reached): their force is the whole
+            # constraint force, each row's Jacobian being 1 on its dof.
+            return d.qfrc_constraint.copy()
         rows = d.efc_type[:d.nefc] == FRICTION_DOF
         # a dof friction row's Jacobian is 1 on its dof: summing its force per dof is J^T f
         return np.bincount(d.efc_id[:d.nefc][rows], weights=d.efc_force[:d.nefc][rows], minlength=self.n)
@@ -123,6 +137,7 @@ class ArmSimulation:
         # Recompute forces at the new state so the sensors read step k+1 exactly.
         mujoco.mj_forward(self.model, self.data)
         self.k += 1
+        self._sensed = None
 
     def gravity(self) -> np.ndarray:
         """Gravity torque of the current posture [N m], shape (n,) (bias forces at rest)."""
@@ -149,6 +164,7 @@ class ArmSimulation:
         mujoco.mj_forward(self.model, self.data)
         self.data.act[:] = np.clip(self.data.qfrc_bias, -self.torque_limits, self.torque_limits)
         mujoco.mj_forward(self.model, self.data)
+        self._sensed = None
 
     def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """End-effector site position [m] and orientation quaternion [w, x, y, z], world frame."""
