@@ -17,15 +17,18 @@ from dic_common.errors import DicError
 from dic_common.hop_trace import ENV
 from launching.client import SystemClient
 from launching.launcher import free_tcp_endpoint, launch
+from launching.run_summary import late_share
 
 
 def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, direct: bool = True,
-              hops: bool = False) -> dict[str, Any]:
+              hops: bool = False, floor: bool = False) -> dict[str, Any]:
     """Run ``steps`` lockstep steps on a fresh system; the plant times every step.
 
     Also runs the same configuration in one process without the bus, right
     after, and reports the ratio of the two rates. With ``hops`` every part
     marks each hop of a step and the result has their breakdown (benchmark/hops.py).
+    With ``floor`` the bare Zenoh loop of the arm's shape runs right after too (benchmark/floor.py):
+    ``floor_steps_per_s`` and ``floor_over_steps``, how many of the floor's steps fit in one of ours.
     """
     if steps < 100:
         raise DicError(f"--steps must be at least 100, got {steps}")
@@ -52,17 +55,22 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
         "topology": "direct" if direct else "via-router",
         "steps_per_s": status["steps_per_s"], "step_p50_us": status["step_p50_us"],
         "step_p99_us": status["step_p99_us"],
-        "late_commands": status.get("late_commands"),
+        "late_commands": status.get("late_commands"), "command_periods": status.get("command_periods"),
+        "pd_loop": cfg.pd_loop,
         "zenoh_runtime": status.get("zenoh_runtime"),
-        # the fraction of (joint, step) pairs integrated with a held command: real-time mode's lateness
-        "late_fraction": sum(status["late_commands"]) / max(1, status["steps"] * len(cfg.q0))
-        if status.get("late_commands") is not None else None,
+        # the fraction of (joint, command period) pairs integrated with a held command: real-time lateness
+        "late_fraction": late_share(status),
     }
     if trace_dir is not None:
         traces = load(trace_dir, len(cfg.q0))
         skip = min(200, steps // 10)
         result["hops"] = realtime_breakdown(*traces, skip) if cfg.mode == "realtime" else breakdown(*traces, skip)
         shutil.rmtree(trace_dir, ignore_errors=True)
+    if floor:
+        from benchmark.floor import run_floor
+
+        result.update(run_floor(len(cfg.q0), steps))
+        result["floor_over_steps"] = result["floor_steps_per_s"] / result["steps_per_s"]
     result["local_steps_per_s"] = local_steps_per_s(cfg, steps)
     result["distributed_over_local"] = result["steps_per_s"] / result["local_steps_per_s"]
     if json_path is not None:

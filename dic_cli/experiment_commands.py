@@ -134,7 +134,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.robot is None:
         raise DicError("dic bench needs --robot R (or --sweep)")
     cfg = config_from_args(args)
-    result = run_bench(cfg, args.steps, args.json, direct=not args.via_router, hops=args.hops)
+    if args.floor and (cfg.pd_loop != "agent" or cfg.mode != "lockstep"):
+        raise DicError("--floor compares a lockstep step of --pd-loop agent with the bare loop of its shape; "
+                       f"this run is {cfg.mode} with --pd-loop {cfg.pd_loop}")
+    result = run_bench(cfg, args.steps, args.json, direct=not args.via_router, hops=args.hops, floor=args.floor)
+    if args.floor:
+        print(f"bench: {result['steps_per_s']:,.0f} steps/s against the bare loop's {result['floor_steps_per_s']:,.0f}"
+              f" ({result['floor_over_steps']:.2f}x the floor's step time)", file=sys.stderr)
     if args.hops:
         from benchmark.hops import realtime_table, table
 

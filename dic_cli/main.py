@@ -258,6 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--via-router", action="store_true", help="hot path through the router (as `dic up --via-router`)")
     p.add_argument("--json", type=Path, help="also write the result to this file")
+    p.add_argument("--floor", action="store_true",
+                   help="also run the bare Zenoh loop of the arm's shape (one process putting to N that answer "
+                        "at once: benchmark/floor.py) in the same run, and the ratio to it (--pd-loop agent)")
     p.add_argument("--hops", action="store_true",
                    help="also time each hop of a step (plant publish, agent wake and compute, return) and "
                         "print where a step's time goes")

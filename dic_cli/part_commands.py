@@ -81,6 +81,7 @@ def cmd_up(args: argparse.Namespace) -> int:
 
     cfg = config_from_args(args)
     endpoint = (args.listen or [DEFAULT_ENDPOINT])[0]
+    _warn_if_cores_short(cfg)
     secure = _secure_profile(args)
     mcap = _recording_path(args.record)
     viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
@@ -169,6 +170,18 @@ def cmd_up(args: argparse.Namespace) -> int:
         return 1
     log.info("down: %s", "duration reached" if finished else "stopped")
     return 0
+
+
+def _warn_if_cores_short(cfg: SystemConfig) -> None:
+    """Real time with every joint's loop in its agent needs a core per busy process; say so where there are fewer."""
+    import os
+
+    cores = len(os.sched_getaffinity(0))
+    busy = len(cfg.q0) + 1  # the agents and the plant, each woken every control step
+    if cfg.mode == "realtime" and cfg.pd_loop == "agent" and cores < busy:
+        log.warning("up: real time with --pd-loop agent wakes %d processes every %g ms on %d cores: expect late "
+                    "commands (each a delay on a joint's own loop); --pd-loop drive runs each joint's loop in "
+                    "its drive and the agents at the decoupler rate", busy, 1e3 * cfg.dt, cores)
 
 
 def _recording_path(record: Path | None) -> Path | None:

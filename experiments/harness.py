@@ -21,6 +21,7 @@ from dic_common.robots import get_robot
 from experiments.settle import is_settled
 from launching.client import SystemClient
 from launching.launcher import System, free_tcp_endpoint, launch
+from launching.run_summary import late_share
 
 
 def progress(text: str) -> None:
@@ -97,7 +98,8 @@ class Harness:
     def stats_summary(self) -> dict[str, Any]:
         """Late commands, and what each part's impaired links did, from ``part_stats``."""
         plant = self.part_stats.get("plant", {})
-        return {"late_commands": plant.get("late_commands"),
+        return {"late_commands": plant.get("late_commands"), "command_periods": plant.get("command_periods"),
+                "late_share": late_share(plant),
                 "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")}}
 
 

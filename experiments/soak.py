@@ -26,6 +26,7 @@ from dic_common.errors import DicError
 from experiments.figures import _pyplot, _save
 from experiments.harness import launched, progress
 from launching.process_memory import rss_mb
+from launching.run_summary import late_share
 
 FLAT_MB = 2.0  # growth allowed, at the second half's rate, over the length of the whole run [MB]
 WRENCH_PERIOD_S = 5.0  # the wrench goes on or off this often [s]
@@ -121,7 +122,7 @@ def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float, sample_s: float) 
     result = {
         "robot": cfg.robot, "mode": cfg.mode, "minutes": minutes, "sample_s": sample_s, "samples": len(times),
         "steps": steps[-1] if steps else 0, "steps_per_s": pace, "late_commands": late,
-        "late_fraction": (sum(late) / max(1, plant.get("k", 1) * len(late))) if late else None,
+        "command_periods": plant.get("command_periods"), "pd_loop": cfg.pd_loop, "late_fraction": late_share(plant),
         "safe_stop": plant.get("safe_stop"), "memory": growth, "checks": checks, "ok": all(checks.values()),
         "plant_deadline_misses": loop.get("deadline_misses"), "plant_period_us": loop.get("period_us"),
         "rejected": {part: s.get("rejected", {}) for part, s in sorted(final.items())},

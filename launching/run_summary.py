@@ -5,12 +5,27 @@ from __future__ import annotations
 from typing import Any
 
 
+def late_share(plant: dict[str, Any]) -> float | None:
+    """The share of command periods integrated with a held command, over every joint, from the plant's statistics.
+
+    A command period is a control step with ``--pd-loop agent`` and a decoupler period with ``drive``;
+    None when the statistics do not say.
+    """
+    late, periods = plant.get("late_commands"), plant.get("command_periods")
+    if not late or not periods:
+        return None
+    return sum(late) / max(1, sum(periods))
+
+
 def summarize(stats: dict[str, dict[str, Any]]) -> list[str]:
     """Readable lines from every part's final statistics (as ``dic up --stats-json`` writes them)."""
     lines = []
     plant = stats.get("plant")
     if plant is not None:
-        lines.append(f"plant: {plant.get('steps')} steps, late commands per joint {plant.get('late_commands')}")
+        share = late_share(plant)
+        lines.append(f"plant: {plant.get('steps')} steps, late commands per joint {plant.get('late_commands')} of "
+                     f"{(plant.get('command_periods') or ['?'])[0]} command periods each"
+                     + ("" if share is None else f" ({100 * share:.3g} %)"))
         brakes = [e for e in plant.get("events") or [] if e.get("event") in ("brake", "release")]
         if brakes or plant.get("braked_steps"):
             told = ", ".join(f"{e['event']} at step {e.get('step')}" + (f" ({e['reason']}, joints {e['joints']})"

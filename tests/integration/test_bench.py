@@ -52,3 +52,18 @@ def test_sweep_refuses_flags_of_one_robot(tmp_path):
     res = subprocess.run([sys.executable, "-m", "dic_cli.main", "bench", "--sweep", "--stiffness", "1,2",
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert res.returncode != 0 and "--stiffness belongs to one robot" in res.stderr
+
+
+def test_bench_floor_runs_the_bare_loop_of_the_same_shape_beside_it(tmp_path):
+    """--floor: the bare Zenoh loop (one process putting to N that answer) runs in the same invocation; the
+    ratio is in the JSON, and the floor outruns the arm (it has no control law, no physics); --floor refuses
+    the drive split, which it does not model."""
+    out = tmp_path / "bench.json"
+    res = _dic("bench", "--robot", "planar2r", "--steps", "400", "--floor", "--json", str(out))
+    result = json.loads(out.read_text())
+    assert result["joints"] == 2 and result["floor_steps_per_s"] > result["steps_per_s"] > 0
+    assert result["floor_over_steps"] == pytest.approx(result["floor_steps_per_s"] / result["steps_per_s"])
+    assert "against the bare loop's" in res.stderr
+    bad = subprocess.run([sys.executable, "-m", "dic_cli.main", "bench", "--robot", "planar2r", "--floor",
+                          "--pd-loop", "drive"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode != 0 and "--floor compares" in bad.stderr
