@@ -60,6 +60,9 @@ def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, dire
         "zenoh_runtime": status.get("zenoh_runtime"),
         # the fraction of (joint, command period) pairs integrated with a held command: real-time lateness
         "late_fraction": late_share(status),
+        # real time: the share of the plant's ticks it woke a whole period late for (then caught up)
+        "deadline_share": (status.get("loop") or {}).get("deadline_misses", 0) / max(1, status["steps"])
+        if cfg.mode == "realtime" else None,
     }
     if trace_dir is not None:
         traces = load(trace_dir, len(cfg.q0))

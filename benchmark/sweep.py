@@ -23,7 +23,7 @@ from dic_common.robots import get_robot
 
 NAMED = ("planar2r", "planar3r", "grla", "panda")
 CHAIN_SIZES = (2, 4, 6, 8, 10, 12, 14)
-METRICS = ("steps_per_s", "step_p50_us", "step_p99_us", "local_steps_per_s", "late_fraction")
+METRICS = ("steps_per_s", "step_p50_us", "step_p99_us", "local_steps_per_s", "late_fraction", "deadline_share")
 
 
 def sweep_systems(named: tuple[str, ...] = NAMED, chains: tuple[int, ...] = CHAIN_SIZES) -> list[str]:
@@ -75,7 +75,8 @@ def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: 
             result = run_bench(cfg, steps)
             result["repeat"] = rep
             runs.append(result)
-            report = {"mode": mode, "steps": steps, "repeats": repeats, "runs": runs, "summary": summarize(runs)}
+            report = {"mode": mode, "pd_loop": cfg.pd_loop, "steps": steps, "repeats": repeats, "runs": runs,
+                      "summary": summarize(runs)}
             (out / "sweep.json").write_text(json.dumps(report, indent=2))  # after every run: nothing lost
     plot_sweep(report, out / "sweep.png")
     return report
@@ -85,7 +86,7 @@ def table(report: dict[str, Any]) -> str:
     """The summary as a Markdown table (medians, spread in brackets)."""
     rt = report["mode"] == "realtime"
     head = "| system | joints | steps/s | step p50 [µs] | step p99 [µs] | in-process steps/s |"
-    head += " late commands |" if rt else ""
+    head += " late commands | plant ticks missed |" if rt else ""
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
 
     def cell(row: dict[str, Any], m: str, fmt: str = "{:.0f}", scale: float = 1.0) -> str:
@@ -98,7 +99,8 @@ def table(report: dict[str, Any]) -> str:
         line = (f"| {row['robot']} | {row['joints']} | {cell(row, 'steps_per_s')} | {cell(row, 'step_p50_us')} | "
                 f"{cell(row, 'step_p99_us')} | {cell(row, 'local_steps_per_s')} |")
         if rt:
-            line += f" {cell(row, 'late_fraction', '{:.2f}', 100.0)} % |"
+            line += (f" {cell(row, 'late_fraction', '{:.3f}', 100.0)} % |"
+                     f" {cell(row, 'deadline_share', '{:.1f}', 100.0)} % |")
         lines.append(line)
     return "\n".join(lines)
 
@@ -134,6 +136,6 @@ def plot_sweep(report: dict[str, Any], path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"dic bench --sweep ({report['mode']}, {report['steps']} steps, {report['repeats']} runs each, "
+    fig.suptitle(f"dic bench --sweep ({report['mode']}, --pd-loop {report.get('pd_loop', 'agent')}, {report['steps']} steps, {report['repeats']} runs each, "
                  "medians and min..max)")
     _save(plt, fig, path)
