@@ -136,6 +136,7 @@ def plot_sweep(report: dict[str, Any], path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"dic bench --sweep ({report['mode']}, --pd-loop {report.get('pd_loop', 'agent')}, {report['steps']} steps, {report['repeats']} runs each, "
+    fig.suptitle(f"dic bench --sweep ({report['mode']}, --pd-loop {report.get('pd_loop', 'agent')}, "
+                 f"{report['steps']} steps, {report['repeats']} runs each, "
                  "medians and min..max)")
     _save(plt, fig, path)
