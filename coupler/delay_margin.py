@@ -74,6 +74,9 @@ class Loop:
         physics_substeps: 0: the plant discretized exactly (zero-order hold); N > 0: as MuJoCo steps it,
             N substeps per control period of semi-implicit Euler with implicit joint damping and an
             Euler-integrated actuator filter whose force is the activation before the substep.
+        pd_loop: "agent" (this module's loop) or "drive" (the PD in the drives, the agents at the
+            decoupler rate: coupler/drive_delay_margin.py; there the sense and cmd delays act on the
+            agents' once-a-period sensing and drive commands, not on the drives' own loop).
     """
 
     K: np.ndarray
@@ -90,6 +93,7 @@ class Loop:
     peer_hold: str = "zero"
     gravity_compensation: bool = True
     physics_substeps: int = 0
+    pd_loop: str = "agent"
 
 
 def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -117,6 +121,13 @@ def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarra
     for _ in range(substeps):
         A, B = A1 @ A, A1 @ B + B1
     return A, B, Bv
+
+
+def plant_step(arm: LinearArm, loop: Loop) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant over one control period, x' = A x + B u (x = (q, dq, a)), and its joint damping diag(B_v)."""
+    if loop.physics_substeps > 0 and arm.actuator_lag_s > 0:
+        return _plant_substeps(arm, loop.dt, loop.physics_substeps)
+    return _plant_zoh(arm, loop.dt)
 
 
 def _plant_zoh(arm: LinearArm, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -177,10 +188,7 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
     n, R, dt = arm.n, loop.decoupler_period, loop.dt
     lay = _Layout(n, loop)
     at = lay.at
-    if loop.physics_substeps > 0 and arm.actuator_lag_s > 0:
-        Ap, Bp, Bv = _plant_substeps(arm, dt, loop.physics_substeps)
-    else:
-        Ap, Bp, Bv = _plant_zoh(arm, dt)
+    Ap, Bp, Bv = plant_step(arm, loop)
     # Sensor output y = (q, dq, tau_s) of plant state x = (q, dq, a): tau_s = a - B_v dq.
     Cy = np.zeros((3 * n, 3 * n))
     Cy[:2 * n, :2 * n] = np.eye(2 * n)
@@ -253,7 +261,12 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
 
 def spectral_radius(arm: LinearArm, loop: Loop) -> float:
     """Spectral radius of the monodromy over one decoupler period; the loop is stable iff it is < 1."""
-    mats = step_matrices(arm, loop)
+    if loop.pd_loop == "drive":
+        from coupler.drive_delay_margin import drive_step_matrices
+
+        mats = drive_step_matrices(arm, loop)
+    else:
+        mats = step_matrices(arm, loop)
     phi = np.eye(mats[0].shape[0])
     for A in mats:
         phi = A @ phi

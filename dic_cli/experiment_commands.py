@@ -68,6 +68,18 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                       f"(acceptance: within {MARGIN_TOLERANCE:.0%})", file=sys.stderr)
                 failed = True
         return 1 if failed else 0
+    if args.experiment == "splits":
+        from experiments.splits import run_splits, table
+
+        if cfg.pd_loop != "agent" or cfg.mode != "lockstep":
+            raise DicError("dic experiment splits runs both --pd-loop values, in lockstep and in real time itself: "
+                           "give neither --pd-loop nor --mode")
+        if not args.realtime_s > 0:
+            raise DicError(f"--realtime-s must be positive, got {args.realtime_s:g}")
+        result = run_splits(cfg, Path(args.out), realtime_s=args.realtime_s)
+        print(table(result))
+        print(f"splits: wrote {Path(args.out) / 'results.json'}, splits.md and splits.png", file=sys.stderr)
+        return 0
     if args.experiment == "decoupler-rate":
         from experiments.decoupler_rate import run_decoupler_rate
 

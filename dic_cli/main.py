@@ -208,6 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="angle: every peer link; local: each joint's own sense and cmd links; both (default)")
     e.add_argument("--max-delay", type=float, default=0.3, help="largest delay swept, s (default 0.3)")
 
+    e = experiment("splits", "each joint's loop in its agent or in its drive, side by side: stiffness, step response, "
+                             "delay margins, real-time late share and CPU per part")
+    e.add_argument("--realtime-s", type=float, default=20.0, help="wall seconds of each real-time run (default 20)")
+
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
     add_system(p, duration=False)
     p.add_argument("--arm", default=arm_default, help="arm id (default: $DIC_ARM or arm)")

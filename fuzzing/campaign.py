@@ -137,7 +137,9 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict
     result = {
         "robot": cfg.robot, "messages": messages, "seed": seed, "send_s": round(send_s, 2),
         "steps_during": k1 - k0, "tip_moved_m": tip_moved, "checks": checks, "ok": all(checks.values()),
-        "sent": {kind: {flaw: sent[(kind, flaw)] for flaw in FLAWS if sent[(kind, flaw)]} for kind in KINDS},
+        "pd_loop": cfg.pd_loop,
+        "sent": {kind: {flaw: sent[(kind, flaw)] for flaw in FLAWS if sent[(kind, flaw)]} for kind in KINDS
+                 if any(sent[(kind, flaw)] for flaw in FLAWS)},
         "counted": {f"{part} {key}": got[(part, key)] for part, key in sorted(got)},
         "expected": {f"{part} {key}": c for (part, key), c in sorted(expected.items())},
         "mismatched": mismatched,

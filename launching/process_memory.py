@@ -1,4 +1,4 @@
-"""A process's resident memory, from /proc (the fuzzing campaign and the soak report it)."""
+"""A process's resident memory and CPU time, from /proc (for the fuzzing campaign, the soak, the splits)."""
 
 from __future__ import annotations
 
@@ -14,3 +14,14 @@ def rss_mb(pid: int) -> float | None:
     except (OSError, ValueError, IndexError):
         return None
     return None
+
+
+def cpu_s(pid: int) -> float | None:
+    """CPU time process ``pid`` has used so far, user and system [s], or None once it is gone."""
+    import os
+
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None

@@ -207,10 +207,16 @@ class PlantPart:
         pending = self.drive_pending[i]
         if step <= self.u_step[i] or step in pending:
             return True  # a resend, or superseded: the one filed first stays
+        due = [s for s in pending if s <= self.sim.k]
+        if step <= self.sim.k and due and step < max(due):
+            return True  # older than one already due (a burst after the plant itself was late): superseded
         if len(pending) >= MAX_PENDING_DRIVE:
             self.rejections.reject(msg.key, f"drive command for step {step}: {MAX_PENDING_DRIVE} are waiting already")
             return False
         pending[step] = cmd
+        for s in due:
+            if s < step <= self.sim.k:
+                del pending[s]  # of the commands due now only the newest will apply
         return True
 
     def _promote_drive_commands(self, k: int) -> None:

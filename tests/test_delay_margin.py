@@ -24,7 +24,7 @@ def test_general_model_equals_the_closed_form_of_one_joint(link):
 
 
 def test_closed_form_agrees_with_the_continuous_time_margin():
-    """For a small period the discrete onset approaches the continuous delay margin of DESIGN-NOTES
+    """For a small period the discrete onset approaches the continuous delay margin
     (tau = [pi/2 + atan(B w / K) - atan(m w / b)] / w at the crossover; b = 0 here)."""
     T_small = 1e-4
     w = np.sqrt((B**2 + np.sqrt(B**4 + 4 * MASS**2 * K**2)) / (2 * MASS**2))  # K^2 + B^2 w^2 = m^2 w^4
@@ -126,3 +126,36 @@ def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, cap
     assert main(["experiment", "delay-margin", "--robot", "planar3r", "--link", "angle"]) == code
     err = capsys.readouterr().err
     assert (said in err) if said else "delay-margin:" not in err
+
+
+def test_the_drive_split_without_cross_terms_is_the_agent_split_with_its_loop_undelayed():
+    """No decoupler, no gravity compensation: both splits are each joint's PD and torque loop on fresh sensing,
+    so their radii agree; with the cross terms the drive split's feed-forward, a period later, changes it."""
+    from experiments.delay_margin import linear_arm
+    from orchestrator.resolve import resolve_config
+
+    cfg = resolve_config("planar3r")
+    arm = linear_arm(cfg)
+    Kj = np.array([[300.0, 40.0, 5.0], [40.0, 120.0, 8.0], [5.0, 8.0, 20.0]])
+    Bj = 0.05 * Kj
+    for R in (1, 10):
+        plain = dict(dt=1e-3, decoupler_period=R, physics_substeps=2, gravity_compensation=False)
+        agent = spectral_radius(arm, Loop(Kj, Bj, False, **plain))
+        drive = spectral_radius(arm, Loop(Kj, Bj, False, pd_loop="drive", angle_delay=7, sense_delay=3,
+                                          cmd_delay=12, **plain))  # the links carry nothing that acts
+        assert drive == pytest.approx(agent, rel=1e-9)
+    coupled = dict(dt=1e-3, decoupler_period=10, physics_substeps=2)
+    assert spectral_radius(arm, Loop(Kj, Bj, True, pd_loop="drive", **coupled)) != pytest.approx(
+        spectral_radius(arm, Loop(Kj, Bj, True, **coupled)), rel=1e-6)
+
+
+def test_with_the_pd_in_the_drives_the_measured_peer_link_onset_is_the_predicted_one(tmp_path):
+    """planar3r, --pd-loop drive, angle links: the in-process runs go unstable within 10 % of the drive
+    model's predicted delay."""
+    from experiments.delay_margin import run_delay_margin
+    from orchestrator.resolve import resolve_config
+
+    result = run_delay_margin(resolve_config("planar3r", pd_loop="drive"), tmp_path, "angle", max_delay_s=0.2,
+                              run_s=4.0, map_rates_hz=(100.0,))
+    assert result["predicted_margin_s"] is not None and result["measured_margin_s"] is not None
+    assert abs(result["relative_difference"]) <= 0.10, result["relative_difference"]

@@ -98,3 +98,25 @@ def test_the_arm_on_its_drives_holds_the_same_stiffness_as_on_its_agents():
     assert drive.plant.late_commands == [0, 0, 0]
     assert drive.plant.command_periods == [270, 270, 270]
     assert all(a.steps == 270 for a in drive.agents)
+
+
+def test_a_burst_of_drive_commands_after_the_plant_was_late_keeps_only_the_newest_due_one():
+    """Real time: a plant that woke late integrates several periods without hearing the agents, then receives
+    their commands at once; of those already due only the newest is kept (nothing refused), the next waits."""
+    from bus.interface import Message
+    from dic_common.wire import encode_drive
+
+    system = InProcessSystem(resolve_config("planar3r", pd_loop="drive"))
+    system.run(100)
+    plant = system.plant
+    for _ in range(30):  # catching up: no message is handled meanwhile
+        plant.integrate()
+    assert plant.k == 130 and plant.u_step[0] == 100  # the last command it had heard of
+    key = plant.keys.drive(0)
+    for stamp in (120, 130, 125, 140, 150):
+        cmd = DriveCommand(stamp, stamp / 1000, 0.5, 0.0, 10.0, 1.0, 0.0)
+        assert plant._on_drive(Message(key, encode_drive(cmd), stamp)) is (stamp <= 140)
+    assert sorted(plant.drive_pending[0]) == [130, 140]  # the newest due and the next period's
+    assert plant.rejections.counts[key] == 1  # 150: more than a period ahead
+    plant.integrate()
+    assert plant.u_step[0] == 130 and sorted(plant.drive_pending[0]) == [140]

@@ -12,11 +12,14 @@ from orchestrator.resolve import resolve_config
 pytestmark = pytest.mark.integration
 
 
-def test_a_short_campaign_passes_every_check(tmp_path):
-    result = run_fuzz(resolve_config("planar3r"), tmp_path, messages=3000, seed=5)
+@pytest.mark.parametrize("pd_loop, command", [("agent", "cmd"), ("drive", "drive")])
+def test_a_short_campaign_passes_every_check(tmp_path, pd_loop, command):
+    """With either split: the plant's command key (cmd, or the drive commands) forged over Zenoh with the rest."""
+    result = run_fuzz(resolve_config("planar3r", pd_loop=pd_loop), tmp_path, messages=3000, seed=5)
     print("\n".join(summary(result)))
     assert result["checks"] and all(result["checks"].values()), result["mismatched"]
     assert sum(result["counted"].values()) == sum(result["expected"].values()) > 3000  # angles reach 3 parts
-    assert {"sense", "cmd", "angle", "gains", "wrench", "set", "state", "ee"} == set(result["sent"])
+    assert {"sense", command, "angle", "gains", "wrench", "set", "state", "ee"} == set(result["sent"])
+    assert any(k.startswith("plant dic/arm/joint/") and k.endswith(f"/{command}") for k in result["counted"])
     assert any(k.startswith("client ") for k in result["counted"])  # the campaign's own client refused too
     assert (tmp_path / "fuzz.json").exists()

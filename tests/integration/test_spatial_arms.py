@@ -33,9 +33,11 @@ def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
 
 @pytest.mark.integration
 def test_panda_pose_stiffness_holds_a_force_and_a_torque(tmp_path):
-    """6-D pose impedance, decoupler on, probed along x and about z: K_x to 1 % on those two."""
-    result = run_static_stiffness(resolve_config("panda"), tmp_path, modes=(True,), coordinates=("x", "rz"),
-                                  magnitudes=QUICK)
+    """6-D pose impedance, decoupler on, probed along x and about z: K_x to 1 % on those two. With the PD in
+    the drives (--pd-loop drive: 7 agent processes at 100 Hz over Zenoh, the drives in the plant); the agent
+    split of the 3-D arms is grla's below and the report's."""
+    result = run_static_stiffness(resolve_config("panda", pd_loop="drive"), tmp_path, modes=(True,),
+                                  coordinates=("x", "rz"), magnitudes=QUICK)
     assert result["task"] == ["x", "rz"] and result["all_settled"]
     K = np.array(result["with_decoupler"]["K_eff"])
     np.testing.assert_allclose(np.diag(K), [800.0, 40.0], rtol=0.01)
@@ -47,8 +49,9 @@ def test_panda_pose_stiffness_holds_a_force_and_a_torque(tmp_path):
 
 @pytest.mark.integration
 def test_grla_nullspace_hold_gives_the_same_tip_stiffness(tmp_path):
-    """--redundancy nullspace: the self-motion held by N^T k N, the tip still sees K_x (1 %)."""
-    cfg = resolve_config("grla", redundancy="nullspace")
+    """--redundancy nullspace (and the PD in the drives): the self-motion held by N^T k N, the tip still sees
+    K_x (1 %)."""
+    cfg = resolve_config("grla", redundancy="nullspace", pd_loop="drive")
     result = run_static_stiffness(cfg, tmp_path, modes=(True,), coordinates=("x",), magnitudes=QUICK)
     assert result["redundancy"] == "nullspace"
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
