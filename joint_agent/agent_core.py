@@ -334,6 +334,18 @@ class AgentCore:
         return DriveCommand(k, sense.t + (k - sense.k) * self.cfg.dt, q_d[i], 0.0 if dq_d is None else dq_d[i],
                             k_row[i], b_row[i], tau_ff)
 
+    def start_command(self, k: int) -> DriveCommand:
+        """Drive mode, before any sensing has come (a delayed sensing link): hold the start posture.
+
+        The set-point is the own joint's start angle at rest, the gains the diagonal of the first row
+        (none yet: zero), the feed-forward gravity at the start posture. Observes nothing.
+        """
+        row = self.row if self.row is not None else (self.pending[0] if self.pending else None)
+        i = self.joint
+        kp, kd = (row.stiffness_row[i], row.damping_row[i]) if row is not None else (0.0, 0.0)
+        q = list(self.cfg.start_posture)
+        return DriveCommand(k, k * self.cfg.dt, q[i], 0.0, kp, kd, self.gravity(q))
+
     def _in_use(self, row: GainRow) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
         """Stiffness row, damping row and equilibrium this step uses: the row's, or on the way to them.
 

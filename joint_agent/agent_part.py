@@ -314,9 +314,9 @@ class AgentPart:
         elif self.last_drive is not None:
             cmd = self.last_drive
             self.held_commands += 1
-        else:
+        else:  # no sensing ever delivered (a delayed sensing link): hold the start posture
+            cmd = self.core.start_command(apply)
             self.held_commands += 1
-            return  # no sensing ever delivered: nothing to send; the plant's drive holds the joint still
         payload = encode_drive(cmd)
         stamps = [k, apply] if self.drive_stamp < k else [apply]
         for stamp in stamps:
