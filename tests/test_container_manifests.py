@@ -103,7 +103,7 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     (tmp_path / "links.yaml").write_text("- link: sense\n  loss: 1%\n")
     system.write_text("robot: planar3r\nstiffness: [300, 200, 10]\ndecoupler_rate: 200\nno-decoupler: false\n"
                       "stiffness-correction: true\nimpair: ['angle:delay=2ms', 'cmd:1:loss=1%']\n"
-                      "q0: [0.3, -1.2, 0.5]\nimpair_file: links.yaml\n")
+                      "q0: [0.3, -1.2, 0.5]\nimpair_file: links.yaml\npd_loop: drive\n")
     args = _orchestrator(["orchestrator", "--config", str(system), "--damping", "50,40,2"])
     assert (args.robot, args.stiffness, args.damping) == ("planar3r", (300.0, 200.0, 10.0), (50.0, 40.0, 2.0))
     assert args.decoupler_rate == 200.0 and args.stiffness_correction and not args.no_decoupler
@@ -112,6 +112,7 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     assert args.impair_file == tmp_path / "links.yaml"  # a relative path is the options file's neighbour
     cfg = config_from_args(args)
     assert cfg.decoupler_rate_hz == 200.0 and len(cfg.impairments) == 3  # the file's two and the impair file's
+    assert cfg.pd_loop == "drive"
     assert _orchestrator(["orchestrator", "--config", str(system), "--stiffness", "1,2,3"]).stiffness == (1.0, 2.0, 3.0)
 
 
@@ -125,6 +126,7 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     ("robot: planar3r\nmode: off\n", "mode takes a value, got False"),
     ("robot: planar3r\nmode: bogus\n", "mode must be one of lockstep, realtime"),
     ("robot: planar3r\nseed: 1.5\n", "seed: invalid literal for int"),
+    ("robot: planar3r\npd-loop: fpga\n", "pd-loop must be one of agent, drive"),
     ("robot: planar3r\nstiffness: abc\n", "stiffness: expected comma-separated numbers"),
 ])
 def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
