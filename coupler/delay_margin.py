@@ -77,6 +77,7 @@ class Loop:
         pd_loop: "agent" (this module's loop) or "drive" (the PD in the drives, the agents at the
             decoupler rate: coupler/drive_delay_margin.py; there the sense and cmd delays act on the
             agents' once-a-period sensing and drive commands, not on the drives' own loop).
+        drive_lead: "drive": steps D from a sensing to the step its command applies at; 0: R.
     """
 
     K: np.ndarray
@@ -94,6 +95,7 @@ class Loop:
     gravity_compensation: bool = True
     physics_substeps: int = 0
     pd_loop: str = "agent"
+    drive_lead: int = 0
 
 
 def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,7 +13,8 @@ saturation, stepped at the control period T), with the paper's split:
   T = R floor((s - d_a)/R) (the angle links' delay d_a: usable once arrived, the
   same step at best), which hold their sensing of R floor((T - d_s)/R); held
   flat or carried forward with their velocity to s + R;
-- f applies from s + R + d_c (the drive-command link's delay d_c) until a newer one.
+- f applies from s + D + d_c (D the drive lead, R by default; d_c the drive-command link's delay)
+  until a newer one.
 
 The state: the plant x = (q, dq, a), the drives' integrals I, the sensings of the
 last boundaries S (angle and velocity of every joint) and the feed-forwards of the
@@ -38,6 +39,9 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         raise ValueError(f"peer_hold {loop.peer_hold!r} has no linear model here; valid: zero, first")
     n, R, dt = arm.n, loop.decoupler_period, loop.dt
     d_a, d_s, d_c = loop.angle_delay, loop.sense_delay, loop.cmd_delay
+    D = loop.drive_lead or R
+    if not 1 <= D <= R:
+        raise ValueError(f"drive_lead {loop.drive_lead} must be from 1 to the decoupler period {R}")
     ms = _ceil_div(d_a, R) + _ceil_div(d_s, R) + 2  # boundary sensings kept
     mf = 2 + _ceil_div(d_c, R)  # boundary feed-forwards kept
     at = {"x": slice(0, 3 * n), "I": slice(3 * n, 4 * n), "S": slice(4 * n, 4 * n + 2 * n * ms)}
@@ -82,7 +86,7 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
             q_own, _ = boundary((s - b) // R, True)
             q_peer, dq_peer = boundary((s - b_peer) // R, True)
             if loop.peer_hold == "first":
-                q_peer = q_peer + (s + R - b_peer) * dt * dq_peer
+                q_peer = q_peer + (s + D - b_peer) * dt * dq_peer
             f_new = Gd @ q_own + (-Ko @ q_peer - Bo @ dq_peer + Go @ q_peer)
             F = at["F"]
             A[F.start:F.start + n] = f_new
@@ -90,9 +94,9 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         else:
             A[at["S"], at["S"]] = np.eye(at["S"].stop - at["S"].start)
             A[at["F"], at["F"]] = np.eye(at["F"].stop - at["F"].start)
-        # The feed-forward in force at step k: computed at s_a = R floor((k - R - d_c) / R).
+        # The feed-forward in force at step k: computed at s_a = R floor((k - D - d_c) / R).
         t_last = R * (k // R)
-        j = (t_last - R * ((k - R - d_c) // R)) // R
+        j = (t_last - R * ((k - D - d_c) // R)) // R
         f = np.zeros((n, size))
         jb = j - 1 if p == 0 else j  # at p = 0, F was shifted during this step
         base = at["F"].start + n * jb

@@ -91,6 +91,10 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
                    help="where each joint's PD and torque loops run: agent (its agent's process, every control "
                         "step, default) or drive (the joint's drive in the plant, as the paper's analog PD; the "
                         "agent sends set-point, gains and feed-forward at the decoupler rate)")
+    p.add_argument("--drive-lead", type=int, metavar="STEPS",
+                   help="with --pd-loop drive: control steps from the sensing a drive command is computed from to "
+                        "the step it applies at, 1 to a decoupler period (default: a whole period, the most time "
+                        "to arrive in real time; fewer: fresher data in the decoupler)")
     p.add_argument("--impair", action="append", default=[], metavar="LINK[:SELECTOR]:FIELD=VALUE,...",
                    help="impair a link (repeatable): links sense, cmd, angle, gains, wrench, state; selector "
                         "a joint (sense/cmd/gains) or SRC->DST (angle), * for all; fields delay, jitter (us/ms/s), "
@@ -138,11 +142,13 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         impairments=impairments_from_args(args), seed=args.seed, **_limits(args), **extra)
 
 
-def _limits(args: argparse.Namespace) -> dict[str, float | None]:
+def _limits(args: argparse.Namespace) -> dict[str, Any]:
     """The safety limits given on the command line (0 turns one off); absent ones keep the defaults."""
-    out: dict[str, float | None] = {}
+    out: dict[str, Any] = {}
     if getattr(args, "set_filter", None) is not None:
         out["set_filter_per_step"] = args.set_filter
+    if getattr(args, "drive_lead", None) is not None:
+        out["drive_lead_steps"] = args.drive_lead
     for flag, field in (("peer_timeout", "peer_timeout_s"), ("brake_release", "brake_release_s")):
         if getattr(args, flag, None) is not None:
             out[field] = getattr(args, flag)

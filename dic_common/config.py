@@ -44,6 +44,9 @@ class SystemConfig:
             every control step: a command per step over the bus) or ``"drive"`` (in the joint's
             drive, simulated by the plant every control step, as the paper's analog PD; the agent
             sends a drive command of set-point, gains and feed-forward every decoupler period).
+        drive_lead_steps: With ``pd_loop`` drive: control steps from the sensing a drive command is
+            computed from to the step it applies at, 1 to a decoupler period; None: a whole period (in
+            real time the command then has the period to arrive; fewer steps act on fresher data).
         rate_hz: Control rate of the PD and torque loops (the agents' or the drives'), [Hz].
         physics_rate_hz: MuJoCo integration rate, an integer multiple of rate_hz.
         decoupler_rate_hz: Rate at which agents publish their angle and refresh the
@@ -111,6 +114,7 @@ class SystemConfig:
     decoupler: bool = True
     mode: str = "lockstep"
     pd_loop: str = "agent"
+    drive_lead_steps: int | None = None
     rate_hz: float = 1000.0
     physics_rate_hz: float = 2000.0
     decoupler_rate_hz: float = 100.0
@@ -165,6 +169,11 @@ class SystemConfig:
             raise ConfigError(f"mode {self.mode!r} is not available; valid modes: {', '.join(MODES)}")
         if self.pd_loop not in PD_LOOPS:
             raise ConfigError(f"pd_loop {self.pd_loop!r} is not a place for the PD loop; valid: {', '.join(PD_LOOPS)}")
+        lead = self.drive_lead_steps
+        if lead is not None and (isinstance(lead, bool) or not isinstance(lead, int)
+                                 or not 1 <= lead <= self.decoupler_period_steps):
+            raise ConfigError(f"drive_lead_steps must be an integer from 1 to the decoupler period "
+                              f"({self.decoupler_period_steps} steps), got {lead!r}")
         if not self.arm or "/" in self.arm or "*" in self.arm:
             raise ConfigError(f"arm id {self.arm!r} must be non-empty without '/' or '*'")
         for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
@@ -272,6 +281,13 @@ class SystemConfig:
     def command_period_steps(self) -> int:
         """Control steps between two commands of one agent: 1 (``pd_loop`` agent) or a decoupler period (drive)."""
         return self.decoupler_period_steps if self.pd_loop == "drive" else 1
+
+    @property
+    def drive_lead(self) -> int:
+        """Steps from an agent's sensing to the step its command applies at: 0 (agent), else drive_lead_steps or R."""
+        if self.pd_loop != "drive":
+            return 0
+        return self.decoupler_period_steps if self.drive_lead_steps is None else self.drive_lead_steps
 
     @property
     def schedule_period_steps(self) -> int:

@@ -76,7 +76,7 @@ def loop_for(cfg: SystemConfig, K: np.ndarray, B: np.ndarray, link: str, delay_s
                 angle_delay=0 if local else delay_steps, sense_delay=delay_steps if local else 0,
                 cmd_delay=delay_steps if local else 0, torque_kp=cfg.torque_kp,
                 torque_ki_per_s=cfg.torque_ki_per_s, peer_hold=cfg.peer_hold, physics_substeps=cfg.substeps,
-                pd_loop=cfg.pd_loop)
+                pd_loop=cfg.pd_loop, drive_lead=cfg.drive_lead)
 
 
 def impairments_for(link: str, delay_steps: int, dt: float) -> tuple[dict[str, Any], ...]:

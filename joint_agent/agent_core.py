@@ -86,10 +86,11 @@ class AgentCore:
         self.R = cfg.decoupler_period_steps
         self.S = cfg.schedule_period_steps
         # Steps k below are those a command applies at. With the PD in the drive a command computed from
-        # the sensing of step s applies from s + R, and uses the peers' angles of step s: a latency of R.
+        # the sensing of step s applies from s + D (D = cfg.drive_lead, R by default), and uses the peers'
+        # angles of step s: a latency of D.
         self.drive_mode = cfg.pd_loop == "drive"
         self.P = cfg.command_period_steps  # steps between two commands: 1, or R in drive mode
-        self.L = self.R if self.drive_mode else cfg.peer_latency_steps
+        self.L = cfg.drive_lead if self.drive_mode else cfg.peer_latency_steps
         self.first_step = self.L if self.drive_mode else 0  # the first step a command of a run applies at
         self.lead = cfg.schedule_lead_steps
         # Extrapolation stops at the age a sample has just before its successor is due.
@@ -195,8 +196,9 @@ class AgentCore:
         missing: list[Need] = []
         if self.row is None and not any(r.k_apply <= k for r in self.pending):
             missing.append(Need("gains", 0, self.joint))
-        elif k > 0 and k % self.S == 0 and not self.has_row_for(k):
-            missing.append(Need("gains", k - self.lead, self.joint))
+        elif (m := (k // self.S) * self.S) > 0 and m > k - self.P and not self.has_row_for(m):
+            # a row applies within this command's first period (at k itself, unless the drive lead is short)
+            missing.append(Need("gains", m - self.lead, self.joint))
         joined = self._joined(k)
         s = self.scheduled_sample_step(k)
         # Joined mid-run (a restarted agent): the peers sent the samples up to the step it joined at

@@ -81,10 +81,10 @@ class AgentPart:
         # --pd-loop drive: a drive command per decoupler period on the drive key, instead of a command per step.
         self.drive_mode = cfg.pd_loop == "drive"
         self.pub_cmd = bus.publisher(self.keys.drive(joint) if self.drive_mode else self.keys.cmd(joint))
-        self.lead = cfg.decoupler_period_steps if self.drive_mode else 0  # apply step - sensed step
+        self.lead = cfg.drive_lead  # apply step - sensed step: 0, or the drive lead
         self.last_drive: DriveCommand | None = None
         self.drive_sent: list[int] = []  # the stamps the last drive command was sent with
-        self.drive_stamp = -1  # the newest stamp a drive command was sent with
+        self.drive_stamp: int | None = None  # the newest stamp a drive command was sent with
         self.pub_angle = bus.publisher(self.keys.angle(joint))
         self.decls.append(bus.serve(self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))]))
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
@@ -318,7 +318,10 @@ class AgentPart:
             cmd = self.core.start_command(apply)
             self.held_commands += 1
         payload = encode_drive(cmd)
-        stamps = [k, apply] if self.drive_stamp < k else [apply]
+        # The newest command sent is in force for a period from its stamp; if that does not reach step k
+        # (nothing sent yet, or long ago), the plant's step k has no command of ours either.
+        covered = self.drive_stamp is not None and self.drive_stamp + self.core.R > k
+        stamps = [apply] if covered else [k, apply]
         for stamp in stamps:
             self.pub_cmd.put(payload, stamp=stamp)
         self.last_drive, self.drive_sent, self.drive_stamp = cmd, stamps, apply

@@ -126,7 +126,7 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
         agent.extra_stats["loop"] = stats.snapshot()
 
 
-PEER_WAIT_SHARE = 0.5  # drive mode in real time: of a decoupler period, how long to wait for the peers' angles
+PEER_WAIT_SHARE = 0.5  # drive mode in real time: of the drive lead, how long to wait for the peers' angles
 
 
 def run_realtime_drive(agent: AgentPart, trace: HopTrace | None = None) -> None:
@@ -141,7 +141,7 @@ def run_realtime_drive(agent: AgentPart, trace: HopTrace | None = None) -> None:
     note = _IdleNote(agent)
     watchdog = Watchdog(1.0, note.check)
     stats = LoopStats(period_s=agent.cfg.dt * agent.core.R)
-    wait_s = agent.cfg.dt * agent.core.R * PEER_WAIT_SHARE
+    wait_s = agent.cfg.dt * agent.lead * PEER_WAIT_SHARE
     try:
         while True:
             bus.wait_hot()

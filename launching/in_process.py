@@ -54,6 +54,10 @@ class InProcessSystem:
         if not plant.senses_at(k):  # drive mode within a command period: the drives run on the commands in force
             plant.publish_sensing(to_agents=False)
             net.pump()
+            if plant.commands_due_at(k):
+                missing = plant.commands_through(k)
+                if missing:
+                    raise InProcessStall(f"step {k}: no drive command from joints {missing}")
             plant.bus.advance(k)
             plant.integrate()
             return
@@ -80,7 +84,7 @@ class InProcessSystem:
                 raise InProcessStall(f"step {k}: agents wait for what no part will send: {needs}")
             waiting = still
         net.pump()
-        missing = plant.commands_through(k)
+        missing = plant.commands_through(k) if plant.commands_due_at(k) else []
         if missing:
             raise InProcessStall(f"step {k}: no command from joints {missing}")
         plant.bus.advance(k)

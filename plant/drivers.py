@@ -161,7 +161,7 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     watchdog = Watchdog(RESEND_S / 2, resender.check)
     stats = LoopStats()
     plant.extra_stats.update(loop=stats, resends=0)  # inserted before any stats query can iterate them
-    k0 = plant.k
+    k0 = plant.first_step = plant.k
     wall_start: float | None = None
     try:
         while total is None or plant.k < total:
@@ -172,13 +172,14 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
                 plant.publish_sensing()
                 mark("sense_end", k)
                 resender.sent(k, plant.current_sense)
+            else:  # drive mode within a period: the drives run on the commands in force
+                plant.publish_sensing(to_agents=False)
+                bus.poll()
+            if plant.commands_due_at(k):
                 while plant.commands_through(k):
                     bus.wait_hot()
                     mark("cmd_wake", k)
                 mark("cmds_in", k)
-            else:  # drive mode within a period: the drives run on the commands in force
-                plant.publish_sensing(to_agents=False)
-                bus.poll()
             bus.advance(k)
             if wall_start is None:
                 wall_start = time.perf_counter()  # timing starts once every agent answered
@@ -210,7 +211,7 @@ def run_realtime(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     if plant.drive_mode:
         _wait_first_commands(plant, FIRST_COMMANDS_S)
     t0 = time.monotonic()
-    k0 = plant.k  # 0, or the step a plant started again resumes at
+    k0 = plant.first_step = plant.k  # 0, or the step a plant started again resumes at
     wall_start = time.perf_counter()
     while total is None or plant.k < total:
         tick = t0 + (plant.k - k0 + 1) * period

@@ -61,6 +61,8 @@ class PlantPart:
         # sends one per decoupler period (P steps), stamped with the step it applies from.
         self.drive_mode = cfg.pd_loop == "drive"
         self.P = cfg.command_period_steps
+        self.lead = cfg.drive_lead  # drive mode: commands apply this many steps after the sensing
+        self.first_step = 0  # the step this plant started or resumed at (its drivers set it)
         self.cmd_keys = [(self.keys.drive if self.drive_mode else self.keys.cmd)(i) for i in range(self.n)]
         self.cmd_index = {key: i for i, key in enumerate(self.cmd_keys)}
         self.u = np.zeros(self.n)  # newest command delivered per joint [N m] (agent mode)
@@ -233,6 +235,11 @@ class PlantPart:
         """Whether the agents are sensed at step k: every step, or (drive mode) every command period."""
         return k % self.P == 0
 
+    def commands_due_at(self, k: int) -> bool:
+        """Whether step k starts a command period (its commands are on time or late): every step, or (drive
+        mode) the drive lead after each sensing, and the first step (the commands an agent sends for it)."""
+        return (k - self.lead) % self.P == 0 or k == self.first_step
+
     def _on_alive(self, key: str, alive: bool, heard_at: float) -> None:
         joint = self.agent_keys.get(key)
         if joint is None:
@@ -294,7 +301,7 @@ class PlantPart:
         k = self.sim.k
         if self.drive_mode:
             self._promote_drive_commands(k)
-        if k % self.P == 0:  # a command period starts: each joint's command for it is on time or late
+        if (k - self.lead) % self.P == 0:  # a command period starts: each joint's command is on time or late
             with self.count_lock:
                 for i in range(self.n):
                     on_time = self.u_step[i] >= k

@@ -159,3 +159,16 @@ def test_with_the_pd_in_the_drives_the_measured_peer_link_onset_is_the_predicted
                               run_s=4.0, map_rates_hz=(100.0,))
     assert result["predicted_margin_s"] is not None and result["measured_margin_s"] is not None
     assert abs(result["relative_difference"]) <= 0.10, result["relative_difference"]
+
+
+def test_the_drive_models_lead_is_a_period_by_default_and_a_shorter_one_is_another_loop():
+    """drive_lead 0 (the default) and R are one loop; a lead of one step changes the radius."""
+    from experiments.delay_margin import linear_arm
+    from orchestrator.resolve import resolve_config
+
+    arm = linear_arm(resolve_config("planar3r"))
+    Kj = np.array([[300.0, 40.0, 5.0], [40.0, 120.0, 8.0], [5.0, 8.0, 20.0]])
+    loop = dict(dt=1e-3, decoupler_period=10, physics_substeps=2, pd_loop="drive", angle_delay=20)
+    default = spectral_radius(arm, Loop(Kj, 0.05 * Kj, True, **loop))
+    assert spectral_radius(arm, Loop(Kj, 0.05 * Kj, True, drive_lead=10, **loop)) == default
+    assert spectral_radius(arm, Loop(Kj, 0.05 * Kj, True, drive_lead=1, **loop)) != pytest.approx(default, rel=1e-6)

@@ -120,3 +120,21 @@ def test_a_burst_of_drive_commands_after_the_plant_was_late_keeps_only_the_newes
     assert plant.rejections.counts[key] == 1  # 150: more than a period ahead
     plant.integrate()
     assert plant.u_step[0] == 130 and sorted(plant.drive_pending[0]) == [140]
+
+
+def test_a_short_drive_lead_applies_each_command_that_many_steps_after_its_sensing():
+    """--drive-lead 3: the command computed from the sensing of step 10m applies from 10m + 3, on time, and the
+    plant counts its periods from there; a lead outside 1..R is refused."""
+    from dic_common.errors import ConfigError
+
+    system = InProcessSystem(resolve_config("planar3r", pd_loop="drive", drive_lead_steps=3))
+    in_force = []
+    for _ in range(40):
+        system.step()
+        in_force.append(system.plant.u_step[0])
+    # after step k is integrated, the command in force was stamped 0 (the bootstrap), then 3, 13, 23, 33
+    assert in_force[:3] == [0, 0, 0] and in_force[3:13] == [3] * 10 and in_force[13:23] == [13] * 10
+    assert system.plant.late_commands == [0, 0, 0] and system.plant.command_periods == [4, 4, 4]
+    for bad in (0, 11, True):
+        with pytest.raises(ConfigError, match="drive_lead_steps must be an integer from 1 to the decoupler period"):
+            resolve_config("planar3r", pd_loop="drive", drive_lead_steps=bad)

@@ -82,19 +82,21 @@ def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
 
 
 @pytest.mark.integration
-def test_drive_split_lockstep_runs_are_bit_for_bit_the_in_process_run(tmp_path):
+@pytest.mark.parametrize("lead", [None, 1])
+def test_drive_split_lockstep_runs_are_bit_for_bit_the_in_process_run(tmp_path, lead):
     """--pd-loop drive over real processes: the drives in the plant, a drive command per decoupler period from
-    each agent process over Zenoh; the trace equals the in-process run's bit for bit, and each agent computed
-    one command per period (61 in 0.6 s), not one per step."""
+    each agent process over Zenoh (applying a period later, or with --drive-lead 1 the next step); the trace
+    equals the in-process run's bit for bit, and each agent computed one command per period (61 in 0.6 s)."""
     rec, stats = tmp_path / "drive.npy", tmp_path / "stats.json"
     res = dic("up", "--robot", "planar3r", "--duration", "0.6", "--q-start", "0.6,-1.3,0.5", "--pd-loop", "drive",
+              *(() if lead is None else ("--drive-lead", str(lead))),
               "--listen", free_tcp_endpoint(), "--record", str(rec), "--stats-json", str(stats))
     assert res.returncode == 0, res.stderr[-2000:]
     trace = np.load(rec)
     assert trace.shape == (601, 10) and np.ptp(trace[:, 1:4], axis=0).max() > 0.02
     from orchestrator.resolve import resolve_config
 
-    cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5), pd_loop="drive")
+    cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5), pd_loop="drive", drive_lead_steps=lead)
     assert np.array_equal(_in_process_trace(cfg, 600), trace)
     final = json.loads(stats.read_text())
     assert final["plant"]["pd_loop"] == "drive" and final["plant"]["command_periods"] == [60, 60, 60]
