@@ -170,6 +170,9 @@ class SystemConfig:
         if self.pd_loop not in PD_LOOPS:
             raise ConfigError(f"pd_loop {self.pd_loop!r} is not a place for the PD loop; valid: {', '.join(PD_LOOPS)}")
         lead = self.drive_lead_steps
+        if lead is not None and self.pd_loop != "drive":
+            raise ConfigError(f"drive_lead_steps ({lead!r}) is the drives' lead: it needs pd_loop drive, not "
+                              f"{self.pd_loop!r}")
         if lead is not None and (isinstance(lead, bool) or not isinstance(lead, int)
                                  or not 1 <= lead <= self.decoupler_period_steps):
             raise ConfigError(f"drive_lead_steps must be an integer from 1 to the decoupler period "

@@ -138,3 +138,5 @@ def test_a_short_drive_lead_applies_each_command_that_many_steps_after_its_sensi
     for bad in (0, 11, True):
         with pytest.raises(ConfigError, match="drive_lead_steps must be an integer from 1 to the decoupler period"):
             resolve_config("planar3r", pd_loop="drive", drive_lead_steps=bad)
+    with pytest.raises(ConfigError, match="it needs pd_loop drive"):
+        resolve_config("planar3r", drive_lead_steps=3)
