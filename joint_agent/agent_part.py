@@ -299,10 +299,10 @@ class AgentPart:
         return sense if fresh else None
 
     def send_drive(self, k: int, sense: Sense | None) -> None:
-        """Drive mode: the drive command computed at step k (from ``sense``, or the last one held) for k + R.
+        """Drive mode: the drive command computed at step k (from ``sense``, or the last one held) for k + D.
 
         If nothing this agent sent covers step k itself (at the start, after this agent or the plant
-        started again), the same command goes out stamped k too, for the plant's step k.
+        started again), the same command goes out stamped k too, for the plant's step k. D: the drive lead.
         """
         apply = k + self.lead
         self.last_tick = k
