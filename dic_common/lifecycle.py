@@ -29,25 +29,49 @@ class Shutdown(BaseException):
     """
 
 
-SUPERVISED_ENV = "DIC_SUPERVISED"  # set by the launcher in every part it starts
+SUPERVISED_ENV = "DIC_SUPERVISED"  # set by the launcher in every part it starts: the launcher's pid
+PR_SET_PDEATHSIG = 1  # prctl(2)
 
 
 def install_signal_handlers() -> None:
     """SIGTERM (and SIGINT, unless a supervisor started this process) raise Shutdown in the main thread, once.
 
     Once: a second signal while the process cleans up (a terminal's Ctrl-C and then its supervisor's
-    SIGTERM) is ignored, so that the cleanup (the final statistics, closing the session) completes
-    instead of being broken off where it stands. A part started by ``dic up`` ignores SIGINT: Ctrl-C
-    reaches the whole process group, and ``dic up`` stops its parts in order.
+    SIGTERM) is logged and ignored, so that the cleanup (the final statistics, closing the session)
+    completes instead of being broken off where it stands; a third ends the process at once. A part
+    started by ``dic up`` ignores SIGINT (Ctrl-C reaches the whole process group, and ``dic up`` stops
+    its parts in order) and gets SIGTERM when its supervisor dies, whatever killed it.
     """
+    count = [0]
+
     def handler(signum: int, frame: FrameType | None) -> None:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        raise Shutdown(signal.Signals(signum).name)
+        count[0] += 1
+        if count[0] == 1:
+            raise Shutdown(signal.Signals(signum).name)
+        if count[0] == 2:
+            log.warning("%s: stopping already (a third signal ends the process at once)", signal.Signals(signum).name)
+            return
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
 
     signal.signal(signal.SIGTERM, handler)
-    supervised = os.environ.get(SUPERVISED_ENV) == "1"
-    signal.signal(signal.SIGINT, signal.SIG_IGN if supervised else handler)
+    supervisor = os.environ.get(SUPERVISED_ENV)
+    signal.signal(signal.SIGINT, signal.SIG_IGN if supervisor else handler)
+    if supervisor:
+        _die_with(supervisor)
+
+
+def _die_with(supervisor: str) -> None:
+    """SIGTERM to this process when the thread that started it exits (Linux); at once if it is gone already."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(ctypes.c_int(PR_SET_PDEATHSIG), ctypes.c_ulong(signal.SIGTERM),
+                                                ctypes.c_ulong(0), ctypes.c_ulong(0), ctypes.c_ulong(0))
+    except (OSError, AttributeError, TypeError):  # no prctl (not Linux): the supervisor stops its parts itself
+        return
+    if supervisor.isdigit() and os.getppid() != int(supervisor):
+        os.kill(os.getpid(), signal.SIGTERM)  # the supervisor died before prctl took effect
 
 
 def fetch_config(bus: Bus, keys: Keys, timeout_s: float, part: str) -> SystemConfig:

@@ -203,7 +203,8 @@ class AgentCore:
         s = self.scheduled_sample_step(k)
         # Joined mid-run (a restarted agent): the peers sent the samples up to the step it joined at
         # before it listened; they cannot come, and waiting for them would only stall the arm.
-        if s is not None and not (joined > self.first_step and s <= joined):
+        # (joined is a step commands apply at; the samples are of sensing steps, the lead earlier in drive mode)
+        if s is not None and not (joined > self.first_step and s <= joined - self.first_step):
             missing.extend(Need("angle", s, j) for j in self.samples if not self.has_sample(j, s))
         return missing
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import time
 from collections import deque
+from dataclasses import replace
 from typing import Any
 
 from bus.impaired_bus import delay_allowance_steps
@@ -34,6 +35,7 @@ from dic_common.wire import (
     encode_map,
 )
 from joint_agent.agent_core import AgentCore, Need
+from joint_agent.drive import setpoint
 from joint_agent.gravity import make_gravity
 
 log = logging.getLogger("dic.agent")
@@ -116,6 +118,7 @@ class AgentPart:
                             self.joint)
             elif self.plant_alive is False:
                 log.info("agent %d: a plant is back: following it", self.joint)
+                self.drive_stamp = None  # what this agent sent went to the plant that died
             self.plant_alive = alive
             self.events.append({"event": "plant_token", "alive": alive, "monotonic_s": now})
         elif key == self.keys.alive("orchestrator"):
@@ -311,8 +314,10 @@ class AgentPart:
             self.steps += 1
             if self.core.peer_events:
                 self._report_peer_events()
-        elif self.last_drive is not None:
-            cmd = self.last_drive
+        elif self.last_drive is not None:  # held: the last one, its set-point carried to where it applies now
+            last = self.last_drive
+            cmd = replace(last, k=apply, t=apply * self.cfg.dt,
+                          q_set=setpoint(last, apply, self.cfg.dt, self.core.limits[self.joint]))
             self.held_commands += 1
         else:  # no sensing ever delivered (a delayed sensing link): hold the start posture
             cmd = self.core.start_command(apply)

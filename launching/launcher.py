@@ -291,7 +291,7 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     env.setdefault("PYTHONUNBUFFERED", "1")
     # A terminal's Ctrl-C reaches the whole process group: the parts leave SIGINT to their supervisor, which
     # stops them in order (the router last, so that every part's final statistics still get through).
-    env[SUPERVISED_ENV] = "1"
+    env[SUPERVISED_ENV] = str(os.getpid())
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     system = System(endpoint, log_file=out, env=env)

@@ -45,7 +45,8 @@ class _Resender:
         self.lock = threading.Lock()
         self.sent_at = time.monotonic()
         self.payloads: list[bytes] = []
-        self.k = 0
+        self.k = 0  # the step sensed last
+        self.wait_k = 0  # the step whose commands the plant waits for (the lead after k in drive mode)
         self.resends = 0
         self.next_note = time.monotonic() + NOTE_EVERY_S
 
@@ -53,13 +54,18 @@ class _Resender:
         with self.lock:
             self.k, self.payloads, self.sent_at = k, payloads, time.monotonic()
 
+    def waiting(self, k: int) -> None:
+        """The plant waits for the commands of step k now (the watchdog's clock starts here)."""
+        with self.lock:
+            self.wait_k, self.sent_at = k, time.monotonic()
+
     def check(self) -> None:
         with self.lock:
             if not self.payloads or time.monotonic() - self.sent_at < RESEND_S:
                 return
             self.sent_at = time.monotonic()
-            k, payloads = self.k, self.payloads
-        missing = self.plant.commands_through(k)
+            k, payloads, wait_k = self.k, self.payloads, self.wait_k
+        missing = self.plant.commands_through(wait_k)
         if not missing:
             return
         self.resends += 1
@@ -176,6 +182,7 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
                 plant.publish_sensing(to_agents=False)
                 bus.poll()
             if plant.commands_due_at(k):
+                resender.waiting(k)
                 while plant.commands_through(k):
                     bus.wait_hot()
                     mark("cmd_wake", k)

@@ -206,6 +206,12 @@ class PlantPart:
             self.rejections.reject(msg.key, f"drive command for step {step}, more than a command period "
                                             f"({self.P} steps) ahead of the plant's step {self.sim.k}")
             return False
+        if not step <= cmd.k <= step + self.lead:
+            # its set-point moves from cmd.k: an agent stamps a command with the step it applies at, or
+            # (at a start) the lead earlier
+            self.rejections.reject(msg.key, f"drive command computed for step {cmd.k} stamped {step}: a command "
+                                            f"applies from its own step or at most {self.lead} steps before it")
+            return False
         pending = self.drive_pending[i]
         if step <= self.u_step[i] or step in pending:
             return True  # a resend, or superseded: the one filed first stays

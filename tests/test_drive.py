@@ -140,3 +140,25 @@ def test_a_short_drive_lead_applies_each_command_that_many_steps_after_its_sensi
             resolve_config("planar3r", pd_loop="drive", drive_lead_steps=bad)
     with pytest.raises(ConfigError, match="it needs pd_loop drive"):
         resolve_config("planar3r", drive_lead_steps=3)
+
+
+def test_a_drive_command_whose_own_step_is_not_its_stamps_is_refused_and_held_ones_are_rebased():
+    """The set-point moves from the command's own step: one stamped far from it is refused with the reason;
+    an agent holding its last command (its sensing lost) sends it again moved to the step it now applies at,
+    so that nothing it sends is refused; a plant back after one died makes it stamp the start again."""
+    from bus.impairments import parse_rule
+    from bus.interface import Message
+    from dic_common.wire import encode_drive
+
+    system = InProcessSystem(resolve_config("planar3r", pd_loop="drive", seed=3,
+                                            impairments=(parse_rule("sense:0:loss=30%").to_dict(),)))
+    system.run(400)
+    agent0, plant = system.agents[0], system.plant
+    assert agent0.held_commands > 5 and not plant.rejections.counts  # held ones went out, none refused
+    key = plant.keys.drive(0)
+    bad = DriveCommand(0, 0.0, 0.5, 2.0, 10.0, 1.0, 0.0)  # computed for step 0, stamped 405
+    assert plant._on_drive(Message(key, encode_drive(bad), plant.k + 5)) is False
+    assert "computed for step 0 stamped" in plant.rejections.last_reason[key]
+    agent0._on_alive(agent0.keys.alive("plant"), False, 0.0)
+    agent0._on_alive(agent0.keys.alive("plant"), True, 0.0)
+    assert agent0.drive_stamp is None

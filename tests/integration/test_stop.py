@@ -54,5 +54,37 @@ def test_up_stops_cleanly_on_every_signal_with_every_parts_statistics(tmp_path, 
     stats = json.loads(stats_path.read_text())
     assert PARTS <= set(stats), sorted(stats)
     assert stats["plant"]["steps"] > 0 and len(stats["plant"]["late_commands"]) == 3
-    alive = subprocess.run(["pgrep", "-f", f"--connect {endpoint}"], capture_output=True, text=True).stdout.split()
+    alive = subprocess.run(["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True,
+                           text=True).stdout.split()
     assert not alive, f"parts left running: {alive}"
+
+
+@pytest.mark.integration
+def test_the_parts_of_a_killed_dic_up_end_with_it(tmp_path):
+    """SIGKILL to `dic up` itself (no chance to stop its parts): each part gets SIGTERM from the kernel as its
+    supervisor dies (they ignore Ctrl-C, so nothing else would end them) and is gone within seconds."""
+    endpoint = free_tcp_endpoint()
+    log = open(tmp_path / "up.log", "w")
+    proc = subprocess.Popen([sys.executable, "-m", "dic_cli.main", "up", "--robot", "planar2r", "--listen", endpoint],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        wait_for_tcp(endpoint, timeout_s=30.0, proc=proc, what="dic up")
+        from bus.zenoh_bus import BusOptions
+
+        with SystemClient(BusOptions(connect=(endpoint,)), "arm", 2) as client:
+            client.wait_pair(200, 60.0)
+        parts = subprocess.run(["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True,
+                               text=True).stdout.split()
+        assert len(parts) >= 4, parts  # orchestrator, plant, two agents
+        proc.kill()
+        proc.wait()
+        deadline = time.monotonic() + 10.0
+        while (left := subprocess.run(["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True,
+                                      text=True).stdout.split()) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not left, f"parts outlived their supervisor: {left}"
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL) if proc.poll() is None else None
+        subprocess.run(["pkill", "-9", "-f", "--", f"--connect {endpoint}"], check=False)
+        subprocess.run(["pkill", "-9", "-f", "--", f"--listen {endpoint}"], check=False)
+        log.close()
