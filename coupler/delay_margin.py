@@ -125,6 +125,28 @@ def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarra
     return A, B, Bv
 
 
+def sensor_map(n: int, Bv: np.ndarray) -> np.ndarray:
+    """The sensors y = (q, dq, tau_s) of the plant state x = (q, dq, a), tau_s = a - B_v dq: shape (3n, 3n)."""
+    Cy = np.zeros((3 * n, 3 * n))
+    Cy[:2 * n, :2 * n] = np.eye(2 * n)
+    Cy[2 * n:, n:2 * n] = -Bv
+    Cy[2 * n:, 2 * n:] = np.eye(n)
+    return Cy
+
+
+def split_gains(arm: LinearArm, loop: Loop) -> tuple[np.ndarray, ...]:
+    """(K_d, B_d, K_o, B_o, G_d, G_o): the diagonals of K_theta, B_theta and G, and the rest (each (n, n)).
+
+    The off-diagonal K and B are zero without the decoupler, G's parts zero without gravity compensation.
+    """
+    n = arm.n
+    Kd, Bd = np.diag(np.diag(loop.K)), np.diag(np.diag(loop.B))
+    Ko, Bo = (loop.K - Kd, loop.B - Bd) if loop.decoupler else (np.zeros((n, n)), np.zeros((n, n)))
+    Gd = np.diag(np.diag(arm.G)) if loop.gravity_compensation else np.zeros((n, n))
+    Go = (arm.G - Gd) if loop.gravity_compensation else np.zeros((n, n))
+    return Kd, Bd, Ko, Bo, Gd, Go
+
+
 def plant_step(arm: LinearArm, loop: Loop) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plant over one control period, x' = A x + B u (x = (q, dq, a)), and its joint damping diag(B_v)."""
     if loop.physics_substeps > 0 and arm.actuator_lag_s > 0:
@@ -191,15 +213,8 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
     lay = _Layout(n, loop)
     at = lay.at
     Ap, Bp, Bv = plant_step(arm, loop)
-    # Sensor output y = (q, dq, tau_s) of plant state x = (q, dq, a): tau_s = a - B_v dq.
-    Cy = np.zeros((3 * n, 3 * n))
-    Cy[:2 * n, :2 * n] = np.eye(2 * n)
-    Cy[2 * n:, n:2 * n] = -Bv
-    Cy[2 * n:, 2 * n:] = np.eye(n)
-    Kd, Bd = np.diag(np.diag(loop.K)), np.diag(np.diag(loop.B))
-    Ko, Bo = (loop.K - Kd, loop.B - Bd) if loop.decoupler else (np.zeros((n, n)), np.zeros((n, n)))
-    Gd = np.diag(np.diag(arm.G)) if loop.gravity_compensation else np.zeros((n, n))
-    Go = (arm.G - np.diag(np.diag(arm.G))) if loop.gravity_compensation else np.zeros((n, n))
+    Cy = sensor_map(n, Bv)
+    Kd, Bd, Ko, Bo, Gd, Go = split_gains(arm, loop)
     mats = []
     for p in range(R):
         A = np.zeros((lay.size, lay.size))

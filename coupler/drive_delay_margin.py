@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from coupler.delay_margin import LinearArm, Loop, plant_step
+from coupler.delay_margin import LinearArm, Loop, plant_step, sensor_map, split_gains
 
 
 def _ceil_div(a: int, b: int) -> int:
@@ -48,14 +48,8 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
     at["F"] = slice(at["S"].stop, at["S"].stop + n * mf)
     size = at["F"].stop
     Ap, Bp, Bv = plant_step(arm, loop)
-    Cy = np.zeros((3 * n, 3 * n))  # sensor y = (q, dq, tau_s) of x = (q, dq, a)
-    Cy[:2 * n, :2 * n] = np.eye(2 * n)
-    Cy[2 * n:, n:2 * n] = -Bv
-    Cy[2 * n:, 2 * n:] = np.eye(n)
-    Kd, Bd = np.diag(np.diag(loop.K)), np.diag(np.diag(loop.B))
-    Ko, Bo = (loop.K - Kd, loop.B - Bd) if loop.decoupler else (np.zeros((n, n)), np.zeros((n, n)))
-    Gd = np.diag(np.diag(arm.G)) if loop.gravity_compensation else np.zeros((n, n))
-    Go = (arm.G - Gd) if loop.gravity_compensation else np.zeros((n, n))
+    Cy = sensor_map(n, Bv)
+    Kd, Bd, Ko, Bo, Gd, Go = split_gains(arm, loop)
 
     def boundary(i: int, after_shift: bool) -> tuple[np.ndarray, np.ndarray]:
         """Rows giving the sensing (q, dq) of the boundary ``i`` periods back, as maps from z(k)."""

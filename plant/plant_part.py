@@ -16,6 +16,7 @@ import logging
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -166,19 +167,26 @@ class PlantPart:
 
     # --- handlers (driver thread) -----------------------------------------------------------
 
-    def _on_cmd(self, msg: Message) -> bool:
+    def _decoded(self, msg: Message, decode: Callable[[bytes, float], Any]) -> tuple[int, Any] | None:
+        """(joint, decoded command) of a message on a command key, or None once refused and counted."""
         i = self.cmd_index.get(msg.key)
         if i is None:  # counted under the wildcard: foreign keys cannot grow the counters without bound
             wildcard = (self.keys.drive if self.drive_mode else self.keys.cmd)("*")
             self.rejections.reject(wildcard, f"{msg.key} is not a command key of this arm")
-            return False
+            return None
         if self.rejections.bad_stamp(msg):
-            return False
+            return None
         try:
-            cmd = decode_command(msg.payload, float(self.u_bound[i]))
+            return i, decode(msg.payload, float(self.u_bound[i]))
         except Exception as exc:  # WireError, or a decoder bug: either way never applied
             self.rejections.reject_error(msg.key, exc)
+            return None
+
+    def _on_cmd(self, msg: Message) -> bool:
+        got = self._decoded(msg, decode_command)
+        if got is None:
             return False
+        i, cmd = got
         step = cmd.k if msg.stamp is None else msg.stamp
         if step > self.sim.k:
             self.rejections.reject(msg.key, f"command for step {step}, ahead of the plant's step {self.sim.k}")
@@ -190,17 +198,10 @@ class PlantPart:
 
     def _on_drive(self, msg: Message) -> bool:
         """A drive command: filed under the step it applies from (its stamp), at most a period ahead."""
-        i = self.cmd_index.get(msg.key)
-        if i is None:
-            self.rejections.reject(self.keys.drive("*"), f"{msg.key} is not a drive key of this arm")
+        got = self._decoded(msg, decode_drive)
+        if got is None:
             return False
-        if self.rejections.bad_stamp(msg):
-            return False
-        try:
-            cmd = decode_drive(msg.payload, float(self.u_bound[i]))
-        except Exception as exc:  # WireError, or a decoder bug: either way never applied
-            self.rejections.reject_error(msg.key, exc)
-            return False
+        i, cmd = got
         step = cmd.k if msg.stamp is None else msg.stamp
         if step > self.sim.k + self.P:
             self.rejections.reject(msg.key, f"drive command for step {step}, more than a command period "
