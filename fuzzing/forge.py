@@ -181,7 +181,7 @@ class Forger:
         return {
             "sense": (*common, "version", "arity", "stamp", "attachment"),
             "cmd": (*common, "version", "arity", "bound", "attachment", "ahead", "foreign"),
-            "drive": (*common, "version", "arity", "bound", "attachment", "ahead", "foreign"),
+            "drive": (*common, "version", "arity", "bound", "stamp", "attachment", "ahead", "foreign"),
             "angle": (*common, "version", "arity", "attachment", "ahead", "foreign"),
             "gains": (*common, "version", "arity", "bound", "attachment", "ahead"),
             "wrench": (*common, "arity", "bound", "attachment"),
@@ -312,7 +312,7 @@ class Forger:
             obj = self._base(kind, joint)
             payload = _pack(obj)
             k = obj[1] if isinstance(obj, list) else self._k()
-            if flaw == "stamp":  # sense: a stamp that is not the payload's step
+            if flaw == "stamp":  # sense, drive: a stamp that is not the payload's step (a drive's after it)
                 attachment = _stamp(k + 1 + rng.randrange(1000))
             else:
                 attachment = rng.choice((bytes(rng.randrange(1, 8)), bytes(rng.randrange(9, 17)),
