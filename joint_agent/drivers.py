@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 
 from dic_common.hop_trace import HopTrace
 from dic_common.lifecycle import Watchdog, wait_for_tokens
@@ -94,19 +95,23 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
         agent.extra_stats["loop"] = stats.snapshot()
 
 
+PEER_WAIT_SHARE = 0.5  # drive mode in real time: of the drive lead, how long to wait for the peers' angles
+
+
 def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
     """Compute on each sensing as it comes, the newest only; the decoupler on whatever peer data is held.
 
+    With the PD in the drives (one sensing a decoupler period) the angle goes out first, then the
+    peers' angles of the same step are waited for up to PEER_WAIT_SHARE of the drive lead (they were
+    sensed at the same moment), whatever is held is used after that, and the drive command follows.
     ``trace`` marks when the driver woke and when the command went out (dic_common/hop_trace.py).
     """
-    if agent.drive_mode:
-        run_realtime_drive(agent, trace)
-        return
     bus = agent.bus
     mark = (trace or HopTrace(agent.name, None)).mark
     note = _IdleNote(agent)
     watchdog = Watchdog(1.0, note.check)
-    stats = LoopStats(period_s=agent.cfg.dt)
+    stats = LoopStats(period_s=agent.cfg.dt * agent.cfg.command_period_steps)
+    compute = _drive_step if agent.drive_mode else _agent_step
     try:
         while True:
             bus.wait_hot()
@@ -115,9 +120,8 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
             note.seen()
             bus.poll()  # anything else already here: only the newest sensing is used
             bus.advance(time.monotonic())
-            if agent.step_realtime():
-                k = agent.last_cmd.k if agent.last_cmd is not None else -1
-                mark("sense_in", k, woke)
+            k = compute(agent, mark, woke)
+            if k is not None:
                 mark("cmd_out", k)
                 stats.record(start, time.perf_counter() - start)
                 agent.extra_stats["loop"] = stats
@@ -126,46 +130,26 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
         agent.extra_stats["loop"] = stats.snapshot()
 
 
-PEER_WAIT_SHARE = 0.5  # drive mode in real time: of the drive lead, how long to wait for the peers' angles
+def _agent_step(agent: AgentPart, mark: Callable[..., None], woke: int) -> int | None:
+    """The command of the newest sensing, if it is new; its step, or None."""
+    if not agent.step_realtime():
+        return None
+    k = agent.last_cmd.k if agent.last_cmd is not None else -1
+    mark("sense_in", k, woke)
+    return k
 
 
-def run_realtime_drive(agent: AgentPart, trace: HopTrace | None = None) -> None:
-    """Drive mode in real time: on each sensing (one per decoupler period), the angle out, then the command.
-
-    The peers' angles of the same step are waited for up to PEER_WAIT_SHARE of the period (they were
-    sensed at the same moment); whatever is held is used after that. The command applies a period
-    after its sensing, so it has that whole period to reach the drive.
-    """
-    bus = agent.bus
-    mark = (trace or HopTrace(agent.name, None)).mark
-    note = _IdleNote(agent)
-    watchdog = Watchdog(1.0, note.check)
-    stats = LoopStats(period_s=agent.cfg.dt * agent.core.R)
-    wait_s = agent.cfg.dt * agent.lead * PEER_WAIT_SHARE
-    try:
-        while True:
-            bus.wait_hot()
-            woke = time.monotonic_ns()
-            start = time.perf_counter()
-            note.seen()
-            bus.poll()
-            bus.advance(time.monotonic())
-            sense = agent.newest_sense
-            last = agent.core.last_sense
-            if sense is None or (last is not None and sense.k <= last.k) \
-                    or not agent.core.has_gains(sense.k + agent.lead):
-                continue
-            k = sense.k
-            mark("sense_in", k, woke)
-            agent.sensed(k)
-            deadline = time.monotonic() + wait_s
-            while agent.unmet(k) and (left := deadline - time.monotonic()) > 0:
-                bus.wait(left)
-                bus.advance(time.monotonic())
-            agent.send_drive(k, sense)
-            mark("cmd_out", k)
-            stats.record(start, time.perf_counter() - start)
-            agent.extra_stats["loop"] = stats
-    finally:
-        watchdog.stop()
-        agent.extra_stats["loop"] = stats.snapshot()
+def _drive_step(agent: AgentPart, mark: Callable[..., None], woke: int) -> int | None:
+    """Drive mode: for a new sensing, the angle out, the peers' of its step awaited a while, the drive command."""
+    sense, last = agent.newest_sense, agent.core.last_sense
+    if sense is None or (last is not None and sense.k <= last.k) or not agent.core.has_gains(sense.k + agent.lead):
+        return None
+    k = sense.k
+    mark("sense_in", k, woke)
+    agent.sensed(k)
+    deadline = time.monotonic() + agent.cfg.dt * agent.lead * PEER_WAIT_SHARE
+    while agent.unmet(k) and (left := deadline - time.monotonic()) > 0:
+        agent.bus.wait(left)
+        agent.bus.advance(time.monotonic())
+    agent.send_drive(k, sense)
+    return k
