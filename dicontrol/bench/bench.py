@@ -12,6 +12,7 @@ from typing import Any
 
 from dicontrol.bench.hops import breakdown, load, realtime_breakdown
 from dicontrol.bus.zenoh_bus import BusOptions
+from dicontrol.common.command_defaults import BENCH_STEPS
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.common.hop_trace import ENV
@@ -20,7 +21,7 @@ from dicontrol.launch.launcher import free_tcp_endpoint, launch
 from dicontrol.launch.run_summary import late_share
 
 
-def run_bench(cfg: SystemConfig, steps: int, json_path: Path | None = None, direct: bool = True,
+def run_bench(cfg: SystemConfig, steps: int = BENCH_STEPS, json_path: Path | None = None, direct: bool = True,
               hops: bool = False, floor: bool = False) -> dict[str, Any]:
     """Run ``steps`` lockstep steps on a fresh system; the plant times every step.
 

@@ -17,17 +17,17 @@ from typing import Any
 
 import numpy as np
 
+from dicontrol.common.command_defaults import SWEEP_CHAIN_SIZES
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.robots import get_robot
+from dicontrol.common.robots import ROBOTS, get_robot
 
-NAMED = ("planar2r", "planar3r", "grla", "panda")
-CHAIN_SIZES = (2, 4, 6, 8, 10, 12, 14)
 METRICS = ("steps_per_s", "step_p50_us", "step_p99_us", "local_steps_per_s", "late_fraction", "deadline_share")
 
 
-def sweep_systems(named: tuple[str, ...] = NAMED, chains: tuple[int, ...] = CHAIN_SIZES) -> list[str]:
-    return [*named, *(f"chain{n}" for n in chains)]
+def sweep_systems(named: tuple[str, ...] | None = None, chains: tuple[int, ...] = SWEEP_CHAIN_SIZES) -> list[str]:
+    """The systems of a sweep: ``named`` arms (default: every arm of the catalogue), then a chain of each size."""
+    return [*(ROBOTS if named is None else named), *(f"chain{n}" for n in chains)]
 
 
 def summarize(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -46,7 +46,8 @@ def summarize(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: Path,
               mode: str = "lockstep") -> dict[str, Any]:
-    """Run every system ``repeats`` times, alternating; write ``sweep.json`` and ``sweep.png`` into ``out``.
+    """Run every system ``repeats`` times, alternating; write ``sweep.json``, ``sweep.md`` (the table) and
+    ``sweep.png`` into ``out``.
 
     Args:
         make_cfg: ``robot name -> SystemConfig`` (the command line's flags applied to that robot).
@@ -78,6 +79,7 @@ def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: 
             report = {"mode": mode, "pd_loop": cfg.pd_loop, "steps": steps, "repeats": repeats, "runs": runs,
                       "summary": summarize(runs)}
             (out / "sweep.json").write_text(json.dumps(report, indent=2))  # after every run: nothing lost
+    (out / "sweep.md").write_text(table(report) + "\n")
     plot_sweep(report, out / "sweep.png")
     return report
 

@@ -13,8 +13,6 @@ from dicontrol.cli.options import config_from_args
 from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
 
-MARGIN_TOLERANCE = 0.10  # dic experiment delay-margin: the measured onset within 10 % of the prediction (issue 7)
-
 _OVERRIDDEN = {
     "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
     "path": {"no_decoupler": "it runs with and without the decoupler",
@@ -39,34 +37,14 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     else:
         cfg = config_from_args(args)
     if args.experiment == "delay-margin":
-        from dicontrol.experiments.delay_margin import run_delay_margin
+        from dicontrol.experiments.delay_margin import LINKS, run_delay_margins
 
-        links = ("angle", "local") if args.link == "both" else (args.link,)
-        results = {}
-        for link in links:
-            results[link] = run_delay_margin(cfg, Path(args.out) / link if len(links) > 1 else Path(args.out), link,
-                                             max_delay_s=args.max_delay)
-        summary = {link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s", "relative_difference")}
-                   for link, r in results.items()}
-        if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
-            summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
-        print(json.dumps(summary, indent=2))
-        failed = False
-        for link, r in results.items():
-            d = r["relative_difference"]
-            if not r["resolved"]:
-                print(f"delay-margin: the {link} links' margin is one control step in theory and measured alike: "
-                      "the sweep over whole steps cannot compare them further", file=sys.stderr)
-            elif r["predicted_margin_s"] is None or r["measured_margin_s"] is None:
-                print(f"delay-margin: the {link} links: no onset within the sweep "
-                      f"({'predicted' if r['predicted_margin_s'] is None else 'measured'}); nothing to compare "
-                      "(--max-delay sweeps further)", file=sys.stderr)
-                failed = True
-            elif d is not None and abs(d) > MARGIN_TOLERANCE:
-                print(f"delay-margin: the {link} links' measured onset is {100 * d:+.1f} % from the prediction "
-                      f"(acceptance: within {MARGIN_TOLERANCE:.0%})", file=sys.stderr)
-                failed = True
-        return 1 if failed else 0
+        margins = run_delay_margins(cfg, Path(args.out), LINKS if args.link == "both" else (args.link,),
+                                    max_delay_s=args.max_delay)
+        print(json.dumps(margins["summary"], indent=2))
+        for line in margins["notes"] + margins["failures"]:
+            print(f"delay-margin: {line}", file=sys.stderr)
+        return 1 if margins["failures"] else 0
     if args.experiment == "splits":
         from dicontrol.experiments.splits import run_splits, table
 
@@ -204,9 +182,7 @@ def _bench_sweep(args: argparse.Namespace) -> int:
         return config_from_args(one)
 
     report = run_sweep(make_cfg, systems, args.steps, args.repeats, args.out, mode=args.mode or default_of("mode"))
-    text = table(report)
-    (args.out / "sweep.md").write_text(text + "\n")
-    print(text)
+    print(table(report))
     print(f"sweep: wrote {args.out / 'sweep.json'}, sweep.md and sweep.png", file=sys.stderr)
     return 0
 

@@ -34,6 +34,22 @@ from dicontrol.cli.part_commands import (
     cmd_status,
     cmd_up,
 )
+from dicontrol.common.command_defaults import (
+    BENCH_STEPS,
+    CERTS_DIR,
+    DECOUPLER_RATES_HZ,
+    FUZZ_MESSAGES,
+    LIVE_PORT,
+    MAX_DELAY_S,
+    REALTIME_S,
+    REPORT_ROBOTS,
+    ROUTER_PORT,
+    SOAK_MINUTES,
+    SOAK_SAMPLE_S,
+    STATUS_INTERVAL_S,
+    SWEEP_CHAIN_SIZES,
+    SWEEP_REPEATS,
+)
 from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
 from dicontrol.common.robots import CHAINS, ROBOTS
@@ -59,8 +75,9 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--record", type=Path, metavar="FILE",
                    help="FILE.mcap: every channel (joint states, tip pose, wrench, commands, gain rows, statistics, "
                         "log lines) for Foxglove and `dic plot`; FILE.npy: the plant's k, q, dq, tau per step")
-    p.add_argument("--live", type=int, nargs="?", const=8765, metavar="PORT",
-                   help="serve the same channels live on Foxglove's WebSocket at 127.0.0.1:PORT (default 8765)")
+    p.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
+                   help="serve the same channels live on Foxglove's WebSocket at 127.0.0.1:PORT "
+                        f"(default {LIVE_PORT})")
     p.add_argument("--via-router", action="store_true",
                    help="send the per-step plant-agent traffic through the router too (slower; by default "
                         "plant and agents are Zenoh peers with direct links)")
@@ -75,8 +92,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                    help="the secure profile: TLS with mutual authentication, a user and password per part, "
                         "and the router's access rules (only agent i may command joint i...); every link goes "
                         "through the router. Uses --certs DIR, made there first if it is not")
-    p.add_argument("--certs", type=Path, default=Path("dic-certs"), metavar="DIR",
-                   help="the secure profile's folder (`dic certs --out DIR`; default ./dic-certs)")
+    p.add_argument("--certs", type=Path, default=Path(CERTS_DIR), metavar="DIR",
+                   help=f"the secure profile's folder (`dic certs --out DIR`; default ./{CERTS_DIR})")
     add_scheduling(p, up=True)
     p.set_defaults(func=cmd_up)
 
@@ -84,8 +101,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                                       "--duration, or Ctrl-C)")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap")
     p.add_argument("--duration", type=float, metavar="S", help="wall seconds to record at most")
-    p.add_argument("--live", type=int, nargs="?", const=8765, metavar="PORT",
-                   help="also serve the channels live on Foxglove's WebSocket at 127.0.0.1:PORT")
+    p.add_argument("--live", type=int, nargs="?", const=LIVE_PORT, metavar="PORT",
+                   help=f"also serve the channels live on Foxglove's WebSocket at 127.0.0.1:PORT (default {LIVE_PORT})")
     add_bus(p)
     p.set_defaults(func=cmd_record)
 
@@ -142,7 +159,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                    help="writes DIR/compose.yaml, DIR/kube/system.yaml (ConfigMap), DIR/kube/arm.yaml and, "
                         "when FILE is elsewhere, a copy of it as DIR/system.yaml")
     p.add_argument("--image", default=DEFAULT_IMAGE, help=f"the image every part runs (default {DEFAULT_IMAGE})")
-    p.add_argument("--port", type=int, default=7447, help="the host port the router is published on (default 7447)")
+    p.add_argument("--port", type=int, default=ROUTER_PORT,
+                   help=f"the host port the router is published on (default {ROUTER_PORT})")
     p.add_argument("--secure", type=Path, metavar="CERTS",
                    help="a secure profile from `dic certs --host router --host 127.0.0.1 --owner 10001`: the "
                         "compose file then runs every part on TLS with its own role's files (mounted from "
@@ -164,7 +182,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                                       "commands, rejections)")
     add_bus(p)
     p.add_argument("--json", action="store_true", help="print every part's statistics once, as JSON")
-    p.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes (default 1)")
+    p.add_argument("--interval", type=float, default=STATUS_INTERVAL_S,
+                   help=f"seconds between refreshes (default {STATUS_INTERVAL_S:g})")
     p.add_argument("--count", type=int, help="stop after this many tables (default: until Ctrl-C)")
     p.set_defaults(func=cmd_status)
 
@@ -194,8 +213,9 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     attachable(experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True,
                           attach=True))
     e = experiment("decoupler-rate", "step response against eq. 24 for several decoupler rates", axis=True)
-    e.add_argument("--rates", type=floats, default=(50.0, 100.0, 200.0, 500.0, 1000.0),
-                   help="decoupler rates, Hz, comma-separated (each must divide --rate; default 50,100,200,500,1000)")
+    e.add_argument("--rates", type=floats, default=DECOUPLER_RATES_HZ,
+                   help="decoupler rates, Hz, comma-separated (each must divide --rate; default "
+                        f"{','.join(f'{r:g}' for r in DECOUPLER_RATES_HZ)})")
     e = experiment("path", "move the equilibrium along a line or circle; tracking and stiffness")
     e.add_argument("--shape", default="line", choices=["line", "circle"])
     e.add_argument("--amplitude", type=float,
@@ -207,11 +227,13 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     e = experiment("delay-margin", "smallest link delay that makes the arm unstable, measured and predicted")
     e.add_argument("--link", default="both", choices=["angle", "local", "both"],
                    help="angle: every peer link; local: each joint's own sense and cmd links; both (default)")
-    e.add_argument("--max-delay", type=float, default=0.3, help="largest delay swept, s (default 0.3)")
+    e.add_argument("--max-delay", type=float, default=MAX_DELAY_S,
+                   help=f"largest delay swept, s (default {MAX_DELAY_S:g})")
 
     e = experiment("splits", "each joint's loop in its agent or in its drive, side by side: stiffness, step response, "
                              "delay margins, real-time late share and CPU per part")
-    e.add_argument("--realtime-s", type=float, default=20.0, help="wall seconds of each real-time run (default 20)")
+    e.add_argument("--realtime-s", type=float, default=REALTIME_S,
+                   help=f"wall seconds of each real-time run (default {REALTIME_S:g})")
 
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
     add_system(p, duration=False)
@@ -225,8 +247,9 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.set_defaults(func=cmd_optimize_posture)
 
     p = sub.add_parser("report", help="run the paper's experiments and write a Markdown report")
-    p.add_argument("--robots", default="planar3r,grla,panda", help="comma-separated (default planar3r,grla,panda)")
-    p.add_argument("--out", default="out/report", help="output directory")
+    p.add_argument("--robots", default=",".join(REPORT_ROBOTS),
+                   help=f"comma-separated (default {','.join(REPORT_ROBOTS)})")
+    p.add_argument("--out", default="out/report", help="output directory (default out/report)")
     p.add_argument("--reuse", action="store_true",
                    help="keep the results an earlier report left in --out for the same configuration "
                         "(finishes an interrupted report; they were measured with the code of that run)")
@@ -236,7 +259,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                                     "refused and counted them, applied none and stayed alive")
     add_system(p, duration=False, seed_help="seed of the forged messages and of any impairments' draws")
     add_arm(p)
-    p.add_argument("--messages", type=int, default=100_000, help="forged messages to send (default 100,000)")
+    p.add_argument("--messages", type=int, default=FUZZ_MESSAGES,
+                   help=f"forged messages to send (default {FUZZ_MESSAGES:,})")
     p.add_argument("--out", type=Path, default=Path("out/fuzz"), help="output folder (fuzz.json, system.log)")
     p.set_defaults(func=cmd_fuzz)
 
@@ -244,15 +268,16 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                                     "memory: flat, or not")
     add_system(p, duration=False, mode_default="realtime")  # a soak is about real time
     add_arm(p)
-    p.add_argument("--minutes", type=float, default=10.0, help="how long (default 10)")
-    p.add_argument("--sample-s", type=float, default=5.0, help="seconds between memory samples (default 5)")
+    p.add_argument("--minutes", type=float, default=SOAK_MINUTES, help=f"how long (default {SOAK_MINUTES:g})")
+    p.add_argument("--sample-s", type=float, default=SOAK_SAMPLE_S,
+                   help=f"seconds between memory samples (default {SOAK_SAMPLE_S:g})")
     p.add_argument("--out", type=Path, default=Path("out/soak"), help="output folder (soak.json, soak.png)")
     p.set_defaults(func=cmd_soak)
 
     p = sub.add_parser("bench", help="measure the distributed loop rate (one system, or --sweep over many)")
     add_system(p, duration=False, robot_required=False)
     add_arm(p)
-    p.add_argument("--steps", type=int, default=5000)
+    p.add_argument("--steps", type=int, default=BENCH_STEPS, help=f"lockstep steps timed (default {BENCH_STEPS})")
     p.add_argument("--via-router", action="store_true", help="hot path through the router (as `dic up --via-router`)")
     p.add_argument("--json", type=Path, help="also write the result to this file")
     p.add_argument("--floor", action="store_true",
@@ -265,9 +290,10 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                    help="instead of --robot: every system of --systems, --repeats times each, alternating; "
                         "writes sweep.json, sweep.md and sweep.png into --out")
     p.add_argument("--systems", default=None, metavar="LIST",
-                   help="with --sweep: comma-separated robots (default planar2r,planar3r,grla,panda and "
-                        "chain2,chain4,...,chain14)")
-    p.add_argument("--repeats", type=int, default=3, help="with --sweep: runs per system (default 3)")
+                   help=f"with --sweep: comma-separated robots (default {','.join(ROBOTS)} and "
+                        f"{','.join(f'chain{n}' for n in SWEEP_CHAIN_SIZES)})")
+    p.add_argument("--repeats", type=int, default=SWEEP_REPEATS,
+                   help=f"with --sweep: runs per system (default {SWEEP_REPEATS})")
     p.add_argument("--out", type=Path, default=Path("bench-sweep"), help="with --sweep: output folder")
     p.set_defaults(func=cmd_bench)
     # Every command's parser by its full name ("up", "experiment splits"), for docs/cli.md (cli_doc.py).

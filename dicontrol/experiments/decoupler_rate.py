@@ -13,17 +13,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from dicontrol.common.command_defaults import DECOUPLER_RATES_HZ
 from dicontrol.common.config import PEER_HOLDS, SystemConfig
 from dicontrol.experiments.harness import progress
 from dicontrol.experiments.step_response import TOL_RMS, run_step_response
 
-RATES_HZ = (50.0, 100.0, 200.0, 500.0, 1000.0)
-
-
 HOLD_LABEL = {"zero": "held", "first": "first-order", "second": "second-order"}
 
 
-def run_decoupler_rate(cfg: SystemConfig, out_dir: Path, rates_hz: tuple[float, ...] = RATES_HZ,
+def run_decoupler_rate(cfg: SystemConfig, out_dir: Path, rates_hz: tuple[float, ...] = DECOUPLER_RATES_HZ,
                        axis: str = "x", holds: tuple[str, ...] = PEER_HOLDS) -> dict[str, Any]:
     """Step responses for every rate and peer hold; write results.json and decoupler_rate.png."""
     rows = []

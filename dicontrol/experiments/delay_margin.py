@@ -25,6 +25,7 @@ import numpy as np
 
 from coupler.delay_margin import LinearArm, Loop, growth_rate_per_s, spectral_radius
 from dicontrol.common.arm_model import ArmModel
+from dicontrol.common.command_defaults import MAX_DELAY_S
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.impairments import parse_rule
@@ -42,9 +43,9 @@ DIVERGED_RAD = 0.3  # |q - q0| beyond which the run is stopped: unstable
 GROWTH_THRESHOLD = 0.01  # [1/s] fitted growth above which a run counts as unstable (stable runs near a
 # margin fit about -0.02/s, growing ones track the predicted growth: grla, 0.014 against 0.030 at 243 ms)
 GREW_FACTOR = 2.0  # over the last second, |q - q0| above this many times the start offset: it grew
+MARGIN_TOLERANCE = 0.10  # acceptance: the measured onset within 10 % of the prediction
 SATURATED = 0.95  # share of an actuator's torque limit: a loop that drives an actuator there is unstable,
 # even when a heavy arm barely moves (a torque loop oscillating against its limits)
-MAX_DELAY_S = 0.3
 
 
 def linear_arm(cfg: SystemConfig) -> LinearArm:
@@ -229,3 +230,39 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
     plot_delay_margin(result, out_dir / "delay_margin.png")
     plot_stability_map(result, out_dir / "stability_map.png")
     return result
+
+
+def margin_verdict(results: dict[str, dict[str, Any]], tolerance: float = MARGIN_TOLERANCE
+                   ) -> tuple[list[str], list[str]]:
+    """Judge measured against predicted margins, per link class of ``results`` (run_delay_margin's results by
+    link); return (failures, notes): a failure is an onset outside ``tolerance`` (relative) or one found by
+    only one of the two; a note says a comparison is not possible (both at one control step)."""
+    failures, notes = [], []
+    for link, r in results.items():
+        d = r["relative_difference"]
+        if not r["resolved"]:
+            notes.append(f"the {link} links' margin is one control step in theory and measured alike: the sweep "
+                         "over whole steps cannot compare them further")
+        elif r["predicted_margin_s"] is None or r["measured_margin_s"] is None:
+            failures.append(f"the {link} links: no onset within the sweep "
+                            f"({'predicted' if r['predicted_margin_s'] is None else 'measured'}); nothing to "
+                            "compare (--max-delay sweeps further)")
+        elif d is not None and abs(d) > tolerance:
+            failures.append(f"the {link} links' measured onset is {100 * d:+.1f} % from the prediction "
+                            f"(acceptance: within {tolerance:.0%})")
+    return failures, notes
+
+
+def run_delay_margins(cfg: SystemConfig, out_dir: Path, links: tuple[str, ...] = LINKS,
+                      max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
+    """Run the sweep for each link class of ``links`` (each in its own folder of ``out_dir`` when there are
+    several); return ``results`` by link, their ``summary`` (margins and, for both, angle over local),
+    and margin_verdict's ``failures`` and ``notes``."""
+    results = {link: run_delay_margin(cfg, out_dir / link if len(links) > 1 else out_dir, link,
+                                      max_delay_s=max_delay_s) for link in links}
+    summary: dict[str, Any] = {link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s",
+                                                        "relative_difference")} for link, r in results.items()}
+    if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
+        summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
+    failures, notes = margin_verdict(results)
+    return {"results": results, "summary": summary, "failures": failures, "notes": notes}

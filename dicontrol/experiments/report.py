@@ -14,6 +14,7 @@ import numpy as np
 
 from coupler.impedance import cartesian_inertia
 from dicontrol.common.arm_model import ArmModel
+from dicontrol.common.command_defaults import REPORT_ROBOTS
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.arm_picture import render_arm
@@ -70,7 +71,8 @@ def _run_cached(sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[[System
     return result
 
 
-def run_report(robots: list[str], out_dir: Path, reuse: bool = False) -> Path:
+def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Path = Path("out/report"),
+               reuse: bool = False) -> Path:
     """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path.
 
     With ``reuse``, an experiment whose results an earlier report left in out_dir for the same

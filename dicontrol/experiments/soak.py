@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from coupler.task_space import task_to_wrench
+from dicontrol.common.command_defaults import SOAK_MINUTES, SOAK_SAMPLE_S
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.experiments.figures import _pyplot, _save
@@ -54,7 +55,8 @@ def memory_growth(t_s: np.ndarray, rss_mb: np.ndarray) -> dict[str, float]:
             "growth_over_run_mb": slope * float(t_s[-1] - t_s[0]) / 60.0}
 
 
-def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float, sample_s: float) -> dict[str, Any]:
+def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float = SOAK_MINUTES,
+             sample_s: float = SOAK_SAMPLE_S) -> dict[str, Any]:
     """Run ``cfg``'s arm for ``minutes``, sampling every part's memory every ``sample_s`` seconds."""
     if minutes <= 0:
         raise DicError(f"--minutes must be positive, got {minutes:g}")

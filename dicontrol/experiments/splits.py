@@ -17,6 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from dicontrol.common.command_defaults import REALTIME_S
 from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.experiments.delay_margin import run_delay_margin
@@ -25,8 +26,6 @@ from dicontrol.experiments.static_stiffness import run_static_stiffness
 from dicontrol.experiments.step_response import run_step_response
 from dicontrol.launch.process_memory import cpu_s
 from dicontrol.launch.run_summary import late_share
-
-REALTIME_S = 20.0
 
 
 def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S) -> dict[str, Any]:

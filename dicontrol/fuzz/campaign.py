@@ -27,6 +27,7 @@ import numpy as np
 import zenoh
 
 from dicontrol.bus.zenoh_bus import BusOptions, open_session
+from dicontrol.common.command_defaults import FUZZ_MESSAGES
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.common.keys import Keys
@@ -68,8 +69,11 @@ def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -
     return time.monotonic() - start
 
 
-def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int, seed: int) -> dict[str, Any]:
-    """Launch ``cfg``'s arm, send ``messages`` forged messages drawn from ``seed``; the checks and the counts."""
+def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, seed: int | None = None
+             ) -> dict[str, Any]:
+    """Launch ``cfg``'s arm, send ``messages`` forged messages drawn from ``seed`` (default: the system's);
+    the checks and the counts."""
+    seed = cfg.seed if seed is None else seed
     if messages < 1:
         raise DicError(f"--messages must be at least 1, got {messages}")
     cfg = replace(cfg, duration_s=None)

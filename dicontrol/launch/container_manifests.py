@@ -12,7 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-ROUTER_PORT = 7447
+from dicontrol.common.command_defaults import ROUTER_PORT
+
 CONFIG_MOUNT = "/etc/dic"  # where the orchestrator finds system.yaml inside its container
 SYSTEM_FILE = "system.yaml"
 GENERATED = ("# Made by `dic manifests --config {config} --out {out}`; change {config} and run it again\n"

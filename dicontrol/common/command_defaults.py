@@ -1,0 +1,19 @@
+"""The defaults of the commands' own parameters (a system's are SystemConfig's): one source for the code that
+uses them and for the help of `dic` that shows them. Plain values only: importing this costs nothing."""
+
+from __future__ import annotations
+
+DECOUPLER_RATES_HZ = (50.0, 100.0, 200.0, 500.0, 1000.0)  # `dic experiment decoupler-rate --rates` [Hz]
+MAX_DELAY_S = 0.3  # `dic experiment delay-margin --max-delay`: the largest link delay swept [s]
+REALTIME_S = 20.0  # `dic experiment splits --realtime-s`: wall seconds of each real-time run [s]
+REPORT_ROBOTS = ("planar3r", "grla", "panda")  # `dic report --robots`
+FUZZ_MESSAGES = 100_000  # `dic fuzz --messages`
+SOAK_MINUTES = 10.0  # `dic soak --minutes` [min]
+SOAK_SAMPLE_S = 5.0  # `dic soak --sample-s`: between memory samples [s]
+BENCH_STEPS = 5000  # `dic bench --steps`: lockstep steps timed
+SWEEP_REPEATS = 3  # `dic bench --sweep --repeats`: runs per system
+SWEEP_CHAIN_SIZES = (2, 4, 6, 8, 10, 12, 14)  # `dic bench --sweep`: the synthetic chains' numbers of joints
+STATUS_INTERVAL_S = 1.0  # `dic status --interval`: between refreshes [s]
+ROUTER_PORT = 7447  # Zenoh's port: the router's in containers, and `dic manifests --port` on the host
+LIVE_PORT = 8765  # Foxglove's WebSocket port: `dic up --live` and `dic record --live` without a number
+CERTS_DIR = "dic-certs"  # `dic up --certs`: the secure profile's folder

@@ -1,0 +1,147 @@
+"""`dic up` from start to end: launch every part, record if asked, supervise (restarts), stop, and log the
+run's summary. The command line parses and calls :func:`run_up`."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from dicontrol.bus.zenoh_bus import BusOptions
+from dicontrol.common.config import SystemConfig
+from dicontrol.launch.client import SystemClient
+from dicontrol.launch.launcher import describe_exit, launch
+from dicontrol.launch.run_summary import summarize
+from dicontrol.launch.supervisor import Supervision, supervise
+from dicontrol.recording.session import recording_path, start_recording, stop_recording
+from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers
+
+log = logging.getLogger("dic")
+
+
+@dataclass(frozen=True)
+class UpOptions:
+    """How `dic up` runs a system (everything but the system's own configuration).
+
+    Attributes:
+        endpoint: The router's listen endpoint, e.g. ``tcp/127.0.0.1:7447``.
+        record: ``--record``: FILE.mcap (every channel) or FILE.npy (the plant's trace), or None.
+        live: Port of the live Foxglove WebSocket, or None.
+        direct: The parts' hot path peer to peer (False: through the router, ``--via-router``).
+        rt_priority: SCHED_FIFO priority of the time-critical parts, or None.
+        cpus: CPUs to pin the parts to, or None.
+        secure: The secure profile's folder (made there if it holds none), or None: insecure.
+        restart: Start a part that dies again (at most MAX_RESTARTS times).
+        stats_json: File to write every part's final statistics to, or None.
+    """
+
+    endpoint: str
+    record: Path | None = None
+    live: int | None = None
+    direct: bool = True
+    rt_priority: int | None = None
+    cpus: Any = None
+    secure: Path | None = None
+    restart: bool = False
+    stats_json: Path | None = None
+
+
+def warn_if_cores_short(cfg: SystemConfig) -> None:
+    """Real time with every joint's loop in its agent needs a core per busy process; say so where there are fewer."""
+    cores = len(os.sched_getaffinity(0))
+    busy = len(cfg.q0) + 1  # the agents and the plant, each woken every control step
+    if cfg.mode == "realtime" and cfg.pd_loop == "agent" and cores < busy:
+        log.warning("up: real time with --pd-loop agent wakes %d processes every %g ms on %d cores: expect late "
+                    "commands (each a delay on a joint's own loop); --pd-loop drive runs each joint's loop in "
+                    "its drive and the agents at the decoupler rate", busy, 1e3 * cfg.dt, cores)
+
+
+def secure_profile(folder: Path) -> Path:
+    """The secure profile in ``folder``, made there first if it holds none."""
+    if not (folder / "ca.pem").exists():
+        from dicontrol.security.profile import make_profile
+
+        make_profile(folder)
+        log.info("up: made the secure profile in %s (`dic certs`)", folder)
+    return folder
+
+
+def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
+    """Run system ``cfg`` until its duration ends, a part dies that is not started again, or a stop signal;
+    return the exit status (0: the duration was reached or the run was stopped; 1: a part failed)."""
+    warn_if_cores_short(cfg)
+    mcap = recording_path(opts.record)
+    secure = None if opts.secure is None else secure_profile(opts.secure)
+    viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
+    recordings: list[Any] = []
+
+    def start(at: str) -> None:  # once the router listens, before the other parts start
+        if mcap is not None or opts.live:
+            recordings.append(start_recording(BusOptions(connect=(at,), config_file=viewer), cfg, mcap, opts.live))
+
+    install_signal_handlers()
+    try:
+        system = launch(cfg, opts.endpoint, record=None if mcap is not None else opts.record, direct=opts.direct,
+                        rt_priority=opts.rt_priority, cpus=opts.cpus, secure=secure, after_router=start)
+    except BaseException:  # stopped while starting: the recording's session and server must close too
+        for rec in recordings:
+            stop_recording(rec, set())
+        raise
+    recording = recordings[0] if recordings else None
+    endpoint = system.endpoint
+    log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
+             f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
+    if secure is None:
+        log.warning("up: INSECURE profile: any program on this bus can move a joint (fine on a laptop); "
+                    "`dic up --secure` for TLS, a password per part and the router's access rules")
+    else:
+        log.info("up: secure profile from %s; tools connect with --connect %s --zenoh-config %s", secure,
+                 endpoint, (secure / "operator.json5").resolve())
+    client: SystemClient | None = None
+    try:
+        client = SystemClient(BusOptions(connect=(endpoint,), config_file=viewer), cfg.arm, len(cfg.q0),
+                              watch_state=False)
+        run = supervise(system, opts.restart)
+    except Shutdown:  # while the watcher connected
+        run = Supervision(interrupted=True)
+    except BaseException:  # the watcher could not connect, or worse: nothing may be left running
+        system.stop()
+        if recording is not None:
+            stop_recording(recording, set())
+        raise
+    exited = system.exited()
+    finished = exited.get("plant") == 0 and not run.interrupted
+    early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}
+    codes = system.stop()
+    if recording is not None:
+        stop_recording(recording, {n for n in system.procs if n != "router"})
+    if client is not None:
+        _log_summary(client, run, opts.stats_json)
+    if early and not run.interrupted:
+        which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted(early.items()))
+        hint = "" if opts.restart else "; `dic up --restart` starts a part that dies again"
+        log.error("up: %s exited on its own; everything was stopped%s", which, hint)
+        return 1
+    bad = {n: c for n, c in codes.items() if c != 0}
+    if bad:
+        log.error("parts failed: %s", bad)
+        return 1
+    log.info("down: %s", "duration reached" if finished else "stopped")
+    return 0
+
+
+def _log_summary(client: SystemClient, run: Supervision, stats_json: Path | None) -> None:
+    """Log the parts' final statistics (and write them to ``stats_json``), then close the watcher."""
+    stats = dict(client.final_stats)
+    client.close()
+    stats["up"] = {"restarts": run.restarts, "deaths": run.deaths}
+    for line in summarize(stats):
+        log.info("%s", line)
+    if run.restarts:
+        log.info("restarts: %s", run.restarts)
+    if stats_json is not None:
+        stats_json.write_text(json.dumps(stats, indent=2, sort_keys=True))
+        log.info("statistics of %d parts in %s", len(stats) - 1, stats_json)
