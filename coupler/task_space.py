@@ -27,7 +27,7 @@ import re
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+import pinocchio as pin  # SO(3)'s exp and log: cheaper to import than scipy.spatial, in every part
 
 # Index of each loadable task coordinate in a 6-D wrench [fx, fy, fz, tx, ty, tz],
 # which is also its row in the world-aligned 6-D frame Jacobian [v; w].
@@ -58,12 +58,12 @@ def validate_task(names: tuple[str, ...], n_joints: int) -> None:
 def quat_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrix, shape (3, 3), of a unit quaternion [w, x, y, z]."""
     w, x, y, z = (float(v) for v in quat_wxyz)
-    return Rotation.from_quat([x, y, z, w]).as_matrix()
+    return np.asarray(pin.Quaternion(w, x, y, z).normalized().matrix())
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
     """Rotation vector [rad], shape (3,), of a rotation matrix, shape (3, 3); |angle| <= pi."""
-    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
+    return np.asarray(pin.log3(np.asarray(R, dtype=float)))
 
 
 def rotation_to_phi(R: np.ndarray) -> float:
@@ -151,7 +151,7 @@ class TaskSpace:
         d = self.difference(target, self.values(pos, R, q))
         rot = [self.names.index(c) for c in ("rx", "ry", "rz") if c in self.names]
         if len(rot) == 3:
-            R_t = Rotation.from_rotvec(np.asarray(target, dtype=float)[rot]).as_matrix() @ self.R_ref
+            R_t = pin.exp3(np.asarray(target, dtype=float)[rot]) @ self.R_ref
             d[rot] = rotation_vector(R_t @ np.asarray(R).T)
         return d
 

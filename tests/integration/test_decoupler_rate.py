@@ -14,9 +14,11 @@ def test_faster_decoupler_follows_eq24_more_closely(tmp_path):
     hold the rate hardly matters any more (both at the ~1.1 % floor, within run-to-run
     noise on planar2r), so no order is asserted between its two rates.
     """
-    result = run_decoupler_rate(resolve_config("planar2r"), tmp_path, rates_hz=(50.0, 1000.0),
-                                holds=("zero", "second"))
-    err = {(r["decoupler_rate_hz"], r["peer_hold"]): r["rms_error_relative"]["x"] for r in result["rows"]}
+    cfg = resolve_config("planar2r")
+    held = run_decoupler_rate(cfg, tmp_path / "held", rates_hz=(50.0, 1000.0), holds=("zero",))
+    extrapolated = run_decoupler_rate(cfg, tmp_path / "extrapolated", rates_hz=(50.0,), holds=("second",))
+    err = {(r["decoupler_rate_hz"], r["peer_hold"]): r["rms_error_relative"]["x"]
+           for r in held["rows"] + extrapolated["rows"]}
     assert err[(1000.0, "zero")] < err[(50.0, "zero")]
     assert err[(50.0, "second")] < err[(50.0, "zero")]
-    assert (tmp_path / "decoupler_rate.png").stat().st_size > 10_000
+    assert (tmp_path / "held" / "decoupler_rate.png").stat().st_size > 10_000

@@ -14,7 +14,10 @@ pytestmark = pytest.mark.integration
 def test_a_short_soak_samples_every_part_and_passes_its_run_checks(tmp_path):
     from dataclasses import replace
 
-    cfg = replace(resolve_config("planar3r"), mode="realtime")
+    # On its drives (--pd-loop drive): with each joint's PD in its agent, two cores running six processes in
+    # real time let a share of the 1 kHz commands arrive late, and a load step then and again drives a joint
+    # past its velocity limit into a safe stop (docs/robustness.md): a fact of the machine, not of the soak.
+    cfg = replace(resolve_config("planar3r", pd_loop="drive"), mode="realtime")
     result = run_soak(cfg, tmp_path, minutes=0.2, sample_s=1.0)
     print("\n".join(summary(result)))
     assert result["samples"] >= 8 and result["steps"] > 5000
