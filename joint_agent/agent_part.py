@@ -20,7 +20,8 @@ from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError, WireError
 from dicontrol.common.keys import Keys
-from dicontrol.common.robots import get_robot, joint_limits, torque_limits
+from dicontrol.common.mujoco_model import model_facts
+from dicontrol.common.robots import get_robot
 from dicontrol.common.wire import (
     Command,
     DriveCommand,
@@ -59,8 +60,8 @@ class AgentPart:
         self.n = spec.joints
         # A held peer sample may be carried forward by as much as the angle links may delay it.
         allowance = delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt, spec.joints)
-        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), torque_limits(spec)[joint], allowance,
-                              joint_limits(spec))
+        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), model_facts(spec).torque_limits[joint],
+                              allowance, model_facts(spec).joint_limits)
         self.rejections = Rejections(self.name)
         # How far ahead of this agent's newest sensing a peer's angle may be: a decoupler period and the
         # latency, plus what delays this agent's own sensing: its sense link's impairments and, in real

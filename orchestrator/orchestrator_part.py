@@ -19,7 +19,8 @@ from dicontrol.bus.interface import Bus, Message
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.keys import Keys
-from dicontrol.common.robots import get_robot, model_sha256
+from dicontrol.common.mujoco_model import model_sha256
+from dicontrol.common.robots import get_robot
 from dicontrol.common.wire import PROTOCOL_VERSION, GainRow, decode_angle, decode_set_request, encode_gains, encode_map
 from dicontrol.runtime.rejections import Rejections
 from orchestrator.gain_schedule import Desired, gain_rows

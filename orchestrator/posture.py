@@ -26,7 +26,7 @@ from coupler.redundancy import coupling_index
 from coupler.stiffness_fit import relative_error
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.robots import joint_limits
+from dicontrol.common.mujoco_model import model_facts
 from joint_agent.drive import LIMIT_MARGIN
 
 OBJECTIVES = ("pd-error", "coupling")
@@ -102,7 +102,7 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
     def index_at(q: np.ndarray) -> float:
         return posture_objectives(model, q, K_x)[objective]
 
-    limits = joint_limits(spec)
+    limits = model_facts(spec).joint_limits
     if not within_limits(q0, limits):
         raise ConfigError(f"the start posture {np.round(q0, 4).tolist()} is not {LIMIT_MARGIN} rad inside the "
                           f"joint limits {list(limits)}")

@@ -26,7 +26,8 @@ from dicontrol.bus.impaired_bus import delay_allowance_steps
 from dicontrol.bus.interface import Bus, Message
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.keys import Keys
-from dicontrol.common.robots import get_robot, joint_limits, torque_limits, velocity_limits
+from dicontrol.common.mujoco_model import model_facts
+from dicontrol.common.robots import get_robot, velocity_limits
 from dicontrol.common.wire import (
     DriveCommand,
     Sense,
@@ -70,7 +71,8 @@ class PlantPart:
         self.u_step = [-1] * self.n  # its step stamp; drive mode: the stamp of the drive command in force
         spec = get_robot(cfg.robot)
         self.drives = [Drive(DriveParams.from_config(cfg, u_max, lim))
-                       for u_max, lim in zip(torque_limits(spec), joint_limits(spec), strict=True)]
+                       for u_max, lim in zip(model_facts(spec).torque_limits, model_facts(spec).joint_limits,
+                                                                  strict=True)]
         self.drive_cmd: list[DriveCommand | None] = [None] * self.n  # the drive command in force per joint
         self.drive_pending: list[dict[int, DriveCommand]] = [{} for _ in range(self.n)]  # stamp -> command
         self.late_commands = [0] * self.n

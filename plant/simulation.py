@@ -19,33 +19,8 @@ import mujoco
 import numpy as np
 
 from dicontrol.common.config import SystemConfig
-from dicontrol.common.errors import ModelError
-from dicontrol.common.robots import RobotSpec, get_robot
-
-
-def load_mujoco_model(spec: RobotSpec) -> mujoco.MjModel:
-    """The robot's model file compiled by MuJoCo, with ``spec.locked`` joints removed (held at 0).
-
-    A removed joint welds its child body to its parent at the joint's zero, as
-    Pinocchio's buildReducedModel does with the neutral configuration.
-    """
-    try:
-        if not spec.locked:
-            return mujoco.MjModel.from_xml_path(str(spec.model_path))
-        mj = mujoco.MjSpec.from_file(str(spec.model_path))
-    except (ValueError, RuntimeError, OSError) as exc:  # MuJoCo's parser errors, or no such file
-        raise ModelError(f"MuJoCo cannot read the model file {spec.model_path}: {exc}") from None
-    names = {j.name for j in mj.joints}
-    missing = [j for j in spec.locked if j not in names]
-    if missing:
-        raise ModelError(f"{spec.model_path} has no joints {missing} to lock")
-    for act in list(mj.actuators):
-        if act.target in spec.locked:
-            mj.delete(act)
-    for name in spec.locked:
-        mj.delete(mj.joint(name))
-    return mj.compile()
-
+from dicontrol.common.mujoco_model import check_model, load_mujoco_model
+from dicontrol.common.robots import get_robot
 
 FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
 
@@ -58,16 +33,13 @@ class ArmSimulation:
         self.model = load_mujoco_model(spec)
         self.model.opt.timestep = 1.0 / cfg.physics_rate_hz
         self.data = mujoco.MjData(self.model)
-        n = self.model.nv
-        if n != spec.joints or self.model.nu != n:
-            raise ModelError(f"{spec.model_path}: expected {spec.joints} joints and actuators, "
-                             f"got nv={n}, nu={self.model.nu}")
-        self.n = n
+        facts = check_model(self.model, spec)
+        self.n = self.model.nv
         self.substeps = cfg.substeps
         self.dt = cfg.dt
         self.site = self.model.site(spec.ee_site).id
         self.body = int(self.model.site_bodyid[self.site])
-        self.torque_limits = np.abs(self.model.actuator_forcerange[:, 1]).copy()
+        self.torque_limits = np.array(facts.torque_limits)  # [N m], shape (n,)
         self.wrench = np.zeros(6)
         self._wrench_on = False  # set_wrench keeps it: no array test per substep
         self.free_damping = self.model.dof_damping.copy()  # the joints' own damping, without brakes

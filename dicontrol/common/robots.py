@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from dicontrol.common.chain_model import (
     MAX_JOINTS,
@@ -161,53 +160,3 @@ def get_robot(name: str) -> RobotSpec:
         raise ConfigError(
             f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}, {CHAINS}"
         ) from None
-
-
-def _active_joints(spec: RobotSpec) -> tuple[Any, list[Any]]:
-    """The model file's XML root and its joint elements in order, locked joints left out."""
-    import xml.etree.ElementTree as ET
-
-    root = ET.parse(spec.model_path).getroot()
-    joints = [j for j in root.find("worldbody").iter("joint")  # type: ignore[union-attr]
-              if j.get("name") not in spec.locked]
-    return root, joints
-
-
-def torque_limits(spec: RobotSpec) -> tuple[float, ...]:
-    """Actuator torque limit of each joint [N m], from the model's actuator forcerange."""
-    root, joints = _active_joints(spec)
-    joint_names = [j.get("name") for j in joints]
-    limits: dict[str, float] = {}
-    for act in root.iter("actuator"):
-        for a in act:
-            lo, hi = (float(v) for v in (a.get("forcerange") or "").split())
-            limits[str(a.get("joint"))] = max(abs(lo), abs(hi))
-    missing = [j for j in joint_names if j not in limits]
-    if missing:
-        raise ModelError(f"{spec.model_path}: joints {missing} have no actuator with a forcerange")
-    return tuple(limits[str(j)] for j in joint_names)
-
-
-def joint_limits(spec: RobotSpec) -> tuple[tuple[float, float] | None, ...]:
-    """Each active joint's position limits (low, high) [rad] from its ``range`` in the model file, or None."""
-    out: list[tuple[float, float] | None] = []
-    for j in _active_joints(spec)[1]:
-        text = j.get("range")
-        if text is None:
-            out.append(None)
-            continue
-        lo, hi = (float(v) for v in text.split())
-        if not lo < hi:
-            raise ModelError(f"{spec.model_path}: joint {j.get('name')} has range {text}, low not below high")
-        out.append((lo, hi))
-    return tuple(out)
-
-
-def model_sha256(spec: RobotSpec) -> str:
-    """SHA-256 of the robot's model file, hex: parts on other hosts check they simulate and control the same arm."""
-    import hashlib
-
-    try:
-        return hashlib.sha256(spec.model_path.read_bytes()).hexdigest()
-    except OSError as exc:
-        raise ModelError(f"cannot read the model file {spec.model_path}: {exc}") from None

@@ -54,9 +54,9 @@ def _render(robot: str, out: Path) -> None:
     import matplotlib.pyplot as plt
     import mujoco
 
+    from dicontrol.common.mujoco_model import load_mujoco_model
     from dicontrol.common.robots import get_robot
     from orchestrator.resolve import resolve_config
-    from plant.simulation import load_mujoco_model
 
     cfg = resolve_config(robot)
     model = load_mujoco_model(get_robot(robot))

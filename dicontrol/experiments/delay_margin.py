@@ -29,10 +29,10 @@ from dicontrol.common.command_defaults import MAX_DELAY_S
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.impairments import parse_rule
+from dicontrol.common.mujoco_model import load_mujoco_model
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.harness import progress
 from orchestrator.gain_schedule import Desired, joint_gains
-from plant.simulation import load_mujoco_model
 
 LINKS = ("angle", "local")
 OFFSET_RAD = 0.02  # start offset of every joint from q0: torques well above friction, small for linearity

@@ -31,10 +31,10 @@ TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay withi
 
 def static_torque_use(model: ArmModel, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     """|J6^T w + G(q)| / torque limit per joint [-]: how much of each actuator a held wrench needs at q."""
-    from dicontrol.common.robots import torque_limits
+    from dicontrol.common.mujoco_model import joint_torque_limits
 
     tau = model.jacobian6(q).T @ wrench + model.gravity(q)
-    return np.abs(tau) / np.array(torque_limits(model.spec))
+    return np.abs(tau) / joint_torque_limits(model.spec)
 
 
 def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",

@@ -70,8 +70,8 @@ def _stamp(t: float) -> Timestamp:
 
 def joint_names(cfg: SystemConfig) -> list[str]:
     """The model's joint names (what a robot description in Foxglove would call them)."""
+    from dicontrol.common.mujoco_model import load_mujoco_model
     from dicontrol.common.robots import get_robot
-    from plant.simulation import load_mujoco_model
 
     model = load_mujoco_model(get_robot(cfg.robot))
     return [model.joint(i).name or f"joint{i}" for i in range(model.njnt)]

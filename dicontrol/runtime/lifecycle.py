@@ -104,7 +104,8 @@ def check_served_config(served: dict[str, Any], part: str) -> SystemConfig:
     Raises ConfigError naming both versions, or both hashes and this host's model file: parts on
     separate hosts must run the same protocol on the same arm.
     """
-    from dicontrol.common.robots import get_robot, model_sha256
+    from dicontrol.common.mujoco_model import model_sha256
+    from dicontrol.common.robots import get_robot
     from dicontrol.common.wire import PROTOCOL_VERSION
 
     served = dict(served)

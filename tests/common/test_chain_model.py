@@ -6,7 +6,8 @@ import pytest
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.chain_model import chain_mjcf, chain_model_path
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot, torque_limits
+from dicontrol.common.mujoco_model import model_facts
+from dicontrol.common.robots import get_robot
 
 
 @pytest.mark.parametrize("n", [2, 3, 5, 14])
@@ -14,7 +15,7 @@ def test_chain_loads_in_mujoco_and_pinocchio_alike(n):
     import mujoco
 
     spec = get_robot(f"chain{n}")
-    assert spec.joints == n and len(spec.task) == n and len(torque_limits(spec)) == n
+    assert spec.joints == n and len(spec.task) == n and len(model_facts(spec).torque_limits) == n
     m = mujoco.MjModel.from_xml_path(str(spec.model_path))
     assert m.nq == n and m.nu == n
     d = mujoco.MjData(m)

@@ -6,8 +6,8 @@ import pytest
 
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import ROBOTS, get_robot, torque_limits
-from plant.simulation import load_mujoco_model
+from dicontrol.common.mujoco_model import load_mujoco_model, model_facts
+from dicontrol.common.robots import ROBOTS, get_robot
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
@@ -42,7 +42,7 @@ def test_task_jacobian_is_square_and_torque_limits_match_mujoco(name):
     model = ArmModel(spec)
     assert model.task_jacobian(np.array(spec.q0)).shape == (spec.joints, spec.joints)
     m = load_mujoco_model(spec)
-    assert torque_limits(spec) == tuple(m.actuator_forcerange[:, 1])
+    assert model_facts(spec).torque_limits == tuple(m.actuator_forcerange[:, 1])
 
 
 def test_unknown_robot_names_the_valid_ones():
@@ -56,7 +56,7 @@ def test_an_unreadable_model_file_is_a_model_error_naming_the_file(tmp_path):
     from dataclasses import replace
 
     from dicontrol.common.errors import DicError, ModelError
-    from plant.simulation import load_mujoco_model
+    from dicontrol.common.mujoco_model import load_mujoco_model
 
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body><joint></body></worldbody></mujoco>")

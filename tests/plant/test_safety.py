@@ -85,13 +85,14 @@ PANDA_LIMITS = ((-2.8973, 2.8973), (-1.7628, 1.7628), (-2.8973, 2.8973), (-3.071
 def test_panda_models_the_published_joint_limits():
     import mujoco
 
-    from dicontrol.common.robots import get_robot, joint_limits
+    from dicontrol.common.mujoco_model import model_facts
+    from dicontrol.common.robots import get_robot
 
     spec = get_robot("panda")
-    assert joint_limits(spec) == PANDA_LIMITS
+    assert model_facts(spec).joint_limits == PANDA_LIMITS
     m = mujoco.MjModel.from_xml_path(str(spec.model_path))
     assert np.allclose(m.jnt_range, PANDA_LIMITS) and m.jnt_limited.all()
-    assert joint_limits(get_robot("planar3r")) == (None, None, None)
+    assert model_facts(get_robot("planar3r")).joint_limits == (None, None, None)
 
 
 def test_end_stop_holds_the_joint_and_is_not_in_the_torque_reading():

@@ -3,7 +3,8 @@
 import pytest
 
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot, model_sha256
+from dicontrol.common.mujoco_model import model_sha256
+from dicontrol.common.robots import get_robot
 from dicontrol.common.wire import PROTOCOL_VERSION, decode_map
 from dicontrol.runtime.lifecycle import check_served_config
 from orchestrator.resolve import resolve_config
@@ -44,12 +45,21 @@ def test_another_version_or_model_is_refused_naming_both(change, reason):
         assert ours in str(exc.value) and "planar3r.xml" in str(exc.value)
 
 
-def test_the_hash_is_of_the_file_bytes(tmp_path):
+def test_the_hash_is_of_the_file_and_of_what_it_includes(tmp_path):
     import dataclasses
-    import hashlib
 
     spec = get_robot("planar3r")
     copy = tmp_path / "planar3r.xml"
+    copy.write_bytes(spec.model_path.read_bytes())
+    same = dataclasses.replace(spec, model_path=copy)
+    assert model_sha256(same) == model_sha256(spec)  # the bytes, not where the file is
     copy.write_bytes(spec.model_path.read_bytes() + b"<!-- edited -->")
-    edited = dataclasses.replace(spec, model_path=copy)
-    assert model_sha256(edited) == hashlib.sha256(copy.read_bytes()).hexdigest() != model_sha256(spec)
+    assert model_sha256(same) != model_sha256(spec)
+    # A model split in two: editing the included file changes the hash of the file that includes it.
+    (tmp_path / "body.xml").write_text("<mujoco><worldbody><body name='b'/></worldbody></mujoco>")
+    main = tmp_path / "main.xml"
+    main.write_text("<mujoco><include file='body.xml'/></mujoco>")
+    split = dataclasses.replace(spec, model_path=main)
+    before = model_sha256(split)
+    (tmp_path / "body.xml").write_text("<mujoco><worldbody><body name='c'/></worldbody></mujoco>")
+    assert model_sha256(split) != before
