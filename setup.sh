@@ -11,6 +11,9 @@ fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 echo "setup: installing dic and its dependencies (eclipse-zenoh, numpy, msgpack, mujoco, pin, matplotlib, scipy, pyyaml, cryptography, foxglove-sdk, mcap; pytest, ruff, mypy)"
 .venv/bin/python -m pip install --quiet -e '.[dev]'
+echo "setup: installing the published arms the importer's tests read (example-robot-data, about 130 MB)"
+.venv/bin/python -m pip install --quiet -e '.[dev,arms]' \
+  || echo "setup: example-robot-data could not be installed: the tests of published arms will be skipped"
 if [ "${1:-}" = "--no-demo" ]; then
   exit 0
 fi

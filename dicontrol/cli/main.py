@@ -19,6 +19,7 @@ from dicontrol.cli.experiment_commands import (
     cmd_report,
     cmd_soak,
 )
+from dicontrol.cli.model_commands import IMPORT_HELP, add_import_model
 from dicontrol.cli.options import add_arm, add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dicontrol.cli.options_file import with_options_file
 from dicontrol.cli.part_commands import (
@@ -63,9 +64,13 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     parser.add_argument("--log-level", default="INFO", choices=["DEBUG", "INFO", "WARNING", "ERROR"])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser)
 
-    p = sub.add_parser("robots", help="list the robots")
+    p = sub.add_parser("robots", help="list the robots (the catalogue, or the arms of settings files)")
+    p.add_argument("files", nargs="*", metavar="FILE.yaml", help="arms' settings files (dic import-model) to show "
+                                                                 "instead of the catalogue")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_robots)
+
+    add_import_model(sub.add_parser("import-model", help=IMPORT_HELP))
 
     p = sub.add_parser("up", help="start router, orchestrator, plant and one agent per joint")
     add_system(p)
@@ -142,7 +147,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
 
     p = sub.add_parser("orchestrator", help="serve the configuration and schedule the gains")
     add_bus(p, listen=True)
-    p.add_argument("--robot", help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}")
+    p.add_argument("--robot",
+                   help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}; or an arm's settings file FILE.yaml")
     p.add_argument("--config-json", help="a resolved configuration (as `dic up` passes it)")
     p.add_argument("--config", type=Path, metavar="FILE",
                    help="the arm's options from a YAML or JSON file (a mounted file, a Kubernetes ConfigMap): "

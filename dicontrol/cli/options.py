@@ -81,7 +81,9 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     says which it is). ``robot``: declare --robot (the orchestrator declares its own); ``mode_default`` a
     command's own default mode (a soak runs in real time); ``seed_help`` what else the seed draws."""
     if robot:
-        p.add_argument("--robot", required=robot_required, help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}")
+        p.add_argument("--robot", required=robot_required,
+                       help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}; or an arm's settings file FILE.yaml "
+                            f"(dic import-model)")
     p.add_argument("--stiffness", type=floats, help="diagonal K_x in task order, SI (N/m, N m/rad)")
     p.add_argument("--damping", type=floats, help="diagonal B_x in task order (default: critical)")
     p.add_argument("--q0", type=floats, help="start posture and equilibrium, rad")

@@ -18,7 +18,10 @@ log = logging.getLogger("dic")
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
-    robots: list[dict[str, Any]] = [spec.to_json() for _, spec in sorted(ROBOTS.items())]
+    from dicontrol.common.arm_file import read_arm_file
+
+    specs = [read_arm_file(f) for f in args.files] if args.files else [spec for _, spec in sorted(ROBOTS.items())]
+    robots: list[dict[str, Any]] = [spec.to_json() for spec in specs]
     if args.json:
         print(json.dumps({"robots": robots}, indent=2))
     else:

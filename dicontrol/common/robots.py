@@ -145,7 +145,12 @@ CHAINS = f"chainN (N = {MIN_JOINTS}..{MAX_JOINTS}, a synthetic planar chain for 
 
 
 def get_robot(name: str) -> RobotSpec:
-    """Return the catalogue entry for ``name`` (or a synthetic chain); raise ConfigError naming the valid robots."""
+    """Return the catalogue entry for ``name``, a synthetic chain, or the arm of a settings file (``FILE.yaml``,
+    dicontrol.common.arm_file); raise ConfigError naming the valid robots."""
+    from dicontrol.common.arm_file import is_arm_file, read_arm_file
+
+    if is_arm_file(name):
+        return read_arm_file(name)
     if is_chain(name):
         try:
             n = chain_joints(name)
@@ -158,5 +163,6 @@ def get_robot(name: str) -> RobotSpec:
         return ROBOTS[name]
     except KeyError:
         raise ConfigError(
-            f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}, {CHAINS}"
+            f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}, {CHAINS}, or an arm's settings "
+            f"file FILE.yaml (dic import-model)"
         ) from None

@@ -1,0 +1,105 @@
+"""An arm's settings file (``N.yaml``, written by ``dic import-model``): a catalogue entry of one's own.
+
+Every command that takes ``--robot NAME`` takes ``--robot FILE.yaml`` as well. The file names its model
+file (relative to itself), the end-effector site, the task coordinates, q0 [rad], the default stiffness
+[N/m, N m/rad], the joints held locked, each joint's velocity limit [rad/s], and which of these values
+the importer assumed rather than read (kept for people; the parts do not read ``assumed`` or
+``imported``).
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+from dicontrol.common.errors import ConfigError, ModelError
+from dicontrol.common.robots import RobotSpec
+
+SUFFIXES = (".yaml", ".yml")
+REQUIRED = ("name", "model", "ee_site", "task", "q0", "stiffness")
+OPTIONAL = ("extra", "locked", "max_velocity", "source", "assumed", "imported")
+
+
+def is_arm_file(robot: str) -> bool:
+    """Whether a ``--robot`` value names a settings file rather than a catalogue arm."""
+    return robot.lower().endswith(SUFFIXES)
+
+
+def _numbers(data: dict[str, Any], key: str, path: Path) -> tuple[float, ...]:
+    value = data[key]
+    if not isinstance(value, list) or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        raise ModelError(f"{path}: {key} must be a list of numbers, not {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def _names(data: dict[str, Any], key: str, path: Path) -> tuple[str, ...]:
+    value = data.get(key) or []
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ModelError(f"{path}: {key} must be a list of names, not {value!r}")
+    return tuple(value)
+
+
+def spec_from_dict(data: Any, path: Path) -> RobotSpec:
+    """The RobotSpec a settings file's content describes; ModelError naming the key at fault."""
+    if not isinstance(data, dict):
+        raise ModelError(f"{path}: an arm's settings are a mapping of {', '.join(REQUIRED)}, not {type(data).__name__}")
+    missing = [k for k in REQUIRED if k not in data]
+    unknown = sorted(set(data) - set(REQUIRED) - set(OPTIONAL))
+    if missing or unknown:
+        raise ModelError(f"{path}: " + "; ".join(
+            ([f"missing {', '.join(missing)}"] if missing else []) + ([f"unknown keys {unknown}"] if unknown else []))
+            + f" (keys: {', '.join(REQUIRED + OPTIONAL)})")
+    for key in ("name", "model", "ee_site"):
+        if not isinstance(data[key], str) or not data[key]:
+            raise ModelError(f"{path}: {key} must be a name, not {data[key]!r}")
+    if data.get("extra") is not None and not isinstance(data["extra"], str):
+        raise ModelError(f"{path}: extra must be a task coordinate's name or null, not {data['extra']!r}")
+    model = (path.parent / data["model"]).resolve()
+    if not model.is_file():
+        raise ModelError(f"{path}: its model file {model} does not exist (copy it beside {path.name})")
+    max_velocity = _numbers(data, "max_velocity", path) if data.get("max_velocity") is not None else None
+    return RobotSpec(name=data["name"], model_path=model, ee_site=data["ee_site"], task=_names(data, "task", path),
+                     q0=_numbers(data, "q0", path), stiffness=_numbers(data, "stiffness", path),
+                     extra=data.get("extra"), locked=_names(data, "locked", path),
+                     source=str(data.get("source") or f"settings file {path.name}"), max_velocity=max_velocity)
+
+
+@functools.lru_cache(maxsize=16)
+def _read(path: Path, mtime_ns: int) -> RobotSpec:
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ModelError(f"{path} is not valid YAML: {exc}") from None
+    return spec_from_dict(data, path)
+
+
+def read_arm_file(robot: str) -> RobotSpec:
+    """The RobotSpec of the settings file ``robot`` (a path, relative to the working directory)."""
+    path = Path(robot).expanduser().resolve()
+    try:
+        mtime = path.stat().st_mtime_ns
+    except OSError:
+        raise ConfigError(f"no arm settings file {robot} on this host (write one with `dic import-model`, or copy "
+                          f"it and its model file here)") from None
+    return _read(path, mtime)
+
+
+def write_arm_file(path: Path, spec: RobotSpec, assumed: dict[str, Any], imported: dict[str, Any]) -> None:
+    """Write ``spec`` as a settings file at ``path``, its model named relative to the file."""
+    import yaml
+
+    data: dict[str, Any] = {
+        "name": spec.name,
+        "model": Path(spec.model_path).resolve().relative_to(path.parent.resolve()).as_posix(),
+        "ee_site": spec.ee_site, "task": list(spec.task), "extra": spec.extra, "q0": list(spec.q0),
+        "stiffness": list(spec.stiffness), "locked": list(spec.locked),
+        "max_velocity": None if spec.max_velocity is None else list(spec.max_velocity),
+        "source": spec.source, "assumed": assumed, "imported": imported,
+    }
+    header = (f"# {spec.name}: an arm's settings for dic (`dic up --robot {path.name}`), written by dic import-model.\n"
+              "# q0 [rad]; stiffness [N/m] for x, y, z, [N m/rad] for rotations and joint angles; max_velocity "
+              "[rad/s].\n")
+    path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
