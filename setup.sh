@@ -10,10 +10,11 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 echo "setup: installing dic and its dependencies (eclipse-zenoh, numpy, msgpack, mujoco, pin, matplotlib, scipy, pyyaml, cryptography, foxglove-sdk, mcap; pytest, ruff, mypy)"
-.venv/bin/python -m pip install --quiet -e '.[dev]'
-echo "setup: installing the published arms the importer's tests read (example-robot-data, about 130 MB)"
-.venv/bin/python -m pip install --quiet -e '.[dev,arms]' \
-  || echo "setup: example-robot-data could not be installed: the tests of published arms will be skipped"
+echo "setup: and the published arms the importer's tests read (example-robot-data, about 130 MB)"
+if ! .venv/bin/python -m pip install --quiet -e '.[dev,arms]'; then
+  echo "setup: example-robot-data could not be installed: installing without it (the tests of published arms skip)"
+  .venv/bin/python -m pip install --quiet -e '.[dev]'
+fi
 if [ "${1:-}" = "--no-demo" ]; then
   exit 0
 fi

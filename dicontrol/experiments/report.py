@@ -16,6 +16,7 @@ from coupler.impedance import cartesian_inertia
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.command_defaults import REPORT_ROBOTS
 from dicontrol.common.config import SystemConfig
+from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.arm_picture import render_arm
 from dicontrol.experiments.delay_margin import run_delay_margin
@@ -89,8 +90,14 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
         counter[0] += 1
         progress(f"report [{counter[0]}/{total}] {robot}: {name} ({time.monotonic() - t0:.0f} s so far)")
 
+    folders: dict[str, str] = {}  # an arm's name (its folder and section) -> how it was named (a settings file's path)
     for robot in robots:
-        results[robot] = _run_robot(robot, out_dir / robot, reuse, functools.partial(announce, robot))
+        name = get_robot(robot).name
+        if name in folders:
+            raise ConfigError(f"the report's arms {folders[name]!r} and {robot!r} are both named {name!r}: rename one")
+        folders[name] = robot
+    for name, robot in folders.items():
+        results[name] = _run_robot(robot, out_dir / name, reuse, functools.partial(announce, name))
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
     path = out_dir / "report.md"
     path.write_text(render_report(results))
@@ -105,7 +112,7 @@ def _run_robot(robot: str, base: Path, reuse: bool, announce: Callable[[str], No
     announce("picture")
     base.mkdir(parents=True, exist_ok=True)
     picture, how = render_arm(robot, base / "arm.png")
-    r["picture"] = {"file": None if picture is None else f"{robot}/arm.png", "backend": how if picture else None,
+    r["picture"] = {"file": None if picture is None else f"{base.name}/arm.png", "backend": how if picture else None,
                     "reason": None if picture else how}
 
     def step(key: str, name: str, sub: str, run: Callable[..., dict[str, Any]], run_cfg: SystemConfig,

@@ -63,6 +63,9 @@ def _urdf_text(path: Path, notes: list[str], lock: tuple[str, ...]) -> str:
         for el in root.findall(tag):
             root.remove(el)
     for joint in root.iter("joint"):
+        if joint.get("type") in ("floating", "planar"):
+            raise ModelError(f"{path}: joint {joint.get('name')!r} is {joint.get('type')}: dic controls fixed-base "
+                             f"arms of one-angle joints")
         mimic = joint.find("mimic")
         if mimic is not None and joint.get("name") in lock:
             joint.remove(mimic)  # held at 0 like the joint it follows

@@ -1,4 +1,5 @@
-"""example-robot-data's URDFs (the `arms` extra: `pip install -e '.[arms]'`, which ./setup.sh tries)."""
+"""example-robot-data's URDFs, for the tests of imported arms (the `arms` extra: `pip install -e '.[arms]'`,
+which ./setup.sh tries)."""
 
 from pathlib import Path
 
