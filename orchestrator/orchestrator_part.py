@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from dicontrol.bus.interface import Bus, Message
+from dicontrol.common.arm_file import served_files
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.keys import Keys
@@ -51,8 +52,10 @@ class Orchestrator:
         self.set_count = 0  # dic set requests accepted; rows carry it so that agents smooth the change
         # What a part fetches at start: the configuration, the protocol version and the model's hash,
         # so that a part of another version, or with another model file, refuses to join.
+        copy = served_files(cfg.robot)  # a settings-file arm: its files, for hosts that have none
         self.served_config = encode_map({**cfg.to_dict(), "protocol": PROTOCOL_VERSION,
-                                         "model_sha256": model_sha256(self.spec)})
+                                         "model_sha256": model_sha256(self.spec),
+                                         **({"arm_files": copy} if copy else {})})
         self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt)
         # The row in force may be the one before the newest (which applies in the future):
         # a restarted agent is given both.

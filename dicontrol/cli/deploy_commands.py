@@ -68,6 +68,12 @@ def cmd_manifests(args: argparse.Namespace) -> int:
     parsed = with_options_file(parser, ["orchestrator", "--config", str(args.config)])
     if not parsed.robot:
         raise DicError(f"{args.config} must name the robot (robot: planar3r, ...)")
+    from dicontrol.common.arm_file import is_arm_file
+
+    if is_arm_file(parsed.robot):
+        raise DicError(f"{args.config} names the arm by its settings file {parsed.robot}: the containers' files do "
+                       f"not carry an imported arm yet (the catalogue arms only); run it with `dic up`, or the "
+                       f"parts by hand on each host (the orchestrator serves the arm's files to the others)")
     joints = len(config_from_args(parsed).q0)
     secure = None
     if args.secure is not None:

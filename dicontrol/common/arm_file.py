@@ -103,3 +103,57 @@ def write_arm_file(path: Path, spec: RobotSpec, assumed: dict[str, Any], importe
               "# q0 [rad]; stiffness [N/m] for x, y, z, [N m/rad] for rotations and joint angles; max_velocity "
               "[rad/s].\n")
     path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
+
+
+MAX_SERVED_BYTES = 1_000_000  # a settings file and its model, served with the configuration
+
+
+def served_files(robot: str) -> dict[str, Any] | None:
+    """The settings file and its one model file, for the orchestrator to serve with the configuration:
+    ``{"settings": {"name", "text"}, "model": {"name", "text"}}``; None when ``robot`` is not a settings file,
+    its model is not a single file beside it (includes or assets: those are copied by hand), or they are big."""
+    if not is_arm_file(robot):
+        return None
+    from dicontrol.common.mujoco_model import model_files
+
+    path = Path(robot).expanduser().resolve()
+    spec = read_arm_file(robot)
+    files = model_files(spec.model_path)
+    if len(files) != 1 or spec.model_path.parent != path.parent:
+        return None
+    settings, model = path.read_text(), spec.model_path.read_text()
+    if len(settings) + len(model) > MAX_SERVED_BYTES:
+        return None
+    return {"settings": {"name": path.name, "text": settings}, "model": {"name": spec.model_path.name, "text": model}}
+
+
+def local_robot(robot: str, served: Any, part: str) -> str:
+    """The ``--robot`` value this host uses for the served ``robot``: itself when this host has the file, else
+    the served copy written into a cache folder (``$DIC_MODEL_CACHE``, default the temp folder's
+    dic-models/), else a ConfigError naming the files to copy. The model hash is checked afterwards."""
+    if not is_arm_file(robot) or Path(robot).expanduser().is_file():
+        return robot
+    if not isinstance(served, dict):
+        raise ConfigError(f"{part}: this host has no {robot}, the arm's settings file, and the orchestrator serves no "
+                          f"copy (its model is not one file beside it): copy {robot} and its model file here")
+    try:
+        names = [str(served[k]["name"]) for k in ("settings", "model")]
+        texts = [str(served[k]["text"]) for k in ("settings", "model")]
+    except (KeyError, TypeError):
+        raise ConfigError(f"{part}: the orchestrator's copy of {robot} is malformed") from None
+    if any(Path(n).name != n or not is_arm_file(names[0]) for n in names):
+        raise ConfigError(f"{part}: the orchestrator's copy of {robot} names files {names}: refused")
+    import hashlib
+    import os
+    import tempfile
+
+    digest = hashlib.sha256("\0".join(texts).encode()).hexdigest()[:16]
+    folder = Path(os.environ.get("DIC_MODEL_CACHE", Path(tempfile.gettempdir()) / "dic-models")) / f"arm-{digest}"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in zip(names, texts, strict=True):
+        target = folder / name
+        if not target.exists() or target.read_text() != text:
+            tmp = target.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            tmp.replace(target)
+    return str(folder / names[0])

@@ -104,15 +104,19 @@ def check_served_config(served: dict[str, Any], part: str) -> SystemConfig:
     Raises ConfigError naming both versions, or both hashes and this host's model file: parts on
     separate hosts must run the same protocol on the same arm.
     """
+    from dicontrol.common.arm_file import local_robot
     from dicontrol.common.mujoco_model import model_sha256
     from dicontrol.common.robots import get_robot
     from dicontrol.common.wire import PROTOCOL_VERSION
 
     served = dict(served)
     protocol, theirs = served.pop("protocol", None), served.pop("model_sha256", None)
+    copy = served.pop("arm_files", None)
     if protocol != PROTOCOL_VERSION:
         raise ConfigError(f"{part}: the orchestrator speaks protocol version {protocol!r}, this {part} version "
                           f"{PROTOCOL_VERSION}: run the same version of dic on every host")
+    if isinstance(served.get("robot"), str):
+        served["robot"] = local_robot(served["robot"], copy, part)
     try:
         cfg = SystemConfig.from_dict(served)
     except ConfigError as exc:

@@ -94,6 +94,21 @@ def test_manifests_refuse_a_bad_options_file(tmp_path, capsys):
     assert not (tmp_path / "out").exists()  # nothing written for a configuration the orchestrator would refuse
 
 
+def test_manifests_refuse_an_imported_arm_for_now_and_say_how_to_run_it(tmp_path, capsys):
+    import shutil
+
+    from dicontrol.common.robots import get_robot
+
+    shutil.copy(get_robot("planar2r").model_path, tmp_path / "planar2r.xml")
+    (tmp_path / "mine.yaml").write_text("name: mine\nmodel: planar2r.xml\nee_site: ee\ntask: [x, z]\n"
+                                        "q0: [0.5, -1.3]\nstiffness: [400, 250]\n")
+    options = tmp_path / "system.yaml"
+    options.write_text(f"robot: {tmp_path / 'mine.yaml'}\n")
+    assert main(["manifests", "--config", str(options), "--out", str(tmp_path / "out")]) == 2
+    assert "the containers' files do not carry an imported arm yet" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
 def _orchestrator(argv: list[str]) -> argparse.Namespace:
     return with_options_file(build_parser(), argv)
 

@@ -1,0 +1,87 @@
+"""An arm's settings file: read with a reason for every bad key, and served to hosts that have no copy."""
+
+import shutil
+
+import pytest
+import yaml
+
+from dicontrol.common.arm_file import local_robot, read_arm_file, served_files, spec_from_dict
+from dicontrol.common.errors import ConfigError, ModelError
+from dicontrol.common.mujoco_model import model_sha256
+from dicontrol.common.robots import get_robot
+
+PLANAR2R = {"name": "mine", "model": "planar2r.xml", "ee_site": "ee", "task": ["x", "z"], "q0": [0.5, -1.3],
+            "stiffness": [400.0, 250.0]}
+
+
+def settings(tmp_path, **change):
+    """A settings file beside a copy of the catalogue's planar2r model."""
+    shutil.copy(get_robot("planar2r").model_path, tmp_path / "planar2r.xml")
+    path = tmp_path / "mine.yaml"
+    path.write_text(yaml.safe_dump({**PLANAR2R, **change}))
+    return path
+
+
+def test_a_settings_file_is_an_arm_like_the_catalogues(tmp_path):
+    spec = get_robot(str(settings(tmp_path)))
+    assert spec.name == "mine" and spec.model_path == (tmp_path / "planar2r.xml").resolve()
+    assert spec.task == ("x", "z") and spec.q0 == (0.5, -1.3) and spec.extra is None
+    assert model_sha256(spec) == model_sha256(get_robot("planar2r"))  # the same bytes
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"q0": "0.5"}, "q0 must be a list of numbers"),
+    ({"model": "other.xml"}, "its model file .*other.xml does not exist"),
+    ({"colour": "red"}, r"unknown keys \['colour'\]"),
+    ({"task": ["x"]}, "one entry per joint"),
+    ({"extra": 3}, "extra must be a task coordinate's name"),
+])
+def test_a_bad_settings_file_is_refused_naming_the_key(tmp_path, change, message):
+    with pytest.raises(ModelError, match=message):
+        read_arm_file(str(settings(tmp_path, **change)))
+
+
+def test_a_missing_key_and_a_missing_file_are_named(tmp_path):
+    with pytest.raises(ModelError, match="missing ee_site"):
+        spec_from_dict({k: v for k, v in PLANAR2R.items() if k != "ee_site"}, tmp_path / "x.yaml")
+    with pytest.raises(ConfigError, match="no arm settings file nowhere.yaml on this host"):
+        get_robot("nowhere.yaml")
+
+
+def test_a_host_without_the_files_gets_the_served_copy_and_the_same_hash(tmp_path, monkeypatch):
+    monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
+    here = settings(tmp_path)
+    copy = served_files(str(here))
+    assert copy is not None and copy["model"]["name"] == "planar2r.xml"
+    elsewhere = str(tmp_path / "other-host" / "mine.yaml")  # the path the orchestrator's host uses, absent here
+    local = local_robot(elsewhere, copy, "agent0")
+    assert local != elsewhere and get_robot(local).name == "mine"
+    assert model_sha256(get_robot(local)) == model_sha256(get_robot(str(here)))
+    assert local_robot(str(here), copy, "agent0") == str(here)  # a host with the file uses its own
+
+
+def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
+    with pytest.raises(ConfigError, match="copy /x/mine.yaml and its model file here"):
+        local_robot("/x/mine.yaml", None, "plant")
+    bad = {"settings": {"name": "../mine.yaml", "text": ""}, "model": {"name": "m.xml", "text": ""}}
+    with pytest.raises(ConfigError, match="names files"):
+        local_robot("/x/mine.yaml", bad, "plant")
+
+
+def test_the_served_configuration_carries_the_copy_and_a_part_elsewhere_joins_with_it(tmp_path, monkeypatch):
+    """What the orchestrator serves for a settings-file arm, checked as a part on another host checks it."""
+    from dicontrol.common.wire import PROTOCOL_VERSION
+    from dicontrol.runtime.lifecycle import check_served_config
+    from orchestrator.resolve import resolve_config
+
+    monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
+    here = settings(tmp_path)
+    cfg = resolve_config(str(here))
+    served = {**cfg.to_dict(), "protocol": PROTOCOL_VERSION, "model_sha256": model_sha256(get_robot(str(here))),
+              "arm_files": served_files(str(here))}
+    served["robot"] = str(tmp_path / "not-here" / "mine.yaml")
+    joined = check_served_config(served, "agent0")
+    assert get_robot(joined.robot).name == "mine" and joined.stiffness == cfg.stiffness
+    served["model_sha256"] = "0" * 64
+    with pytest.raises(ConfigError, match="every host must have the same model file"):
+        check_served_config(served, "agent0")
