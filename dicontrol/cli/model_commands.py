@@ -31,6 +31,8 @@ def add_import_model(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lock", type=names, default=(), metavar="J1,J2",
                    help="joints held at 0 (a gripper's fingers, a wrist to leave out); every other joint must "
                         "be a hinge")
+    p.add_argument("--keep", type=names, metavar="J1,J2",
+                   help="the joints to control, every other one held at 0 (instead of --lock)")
     p.add_argument("--task", type=names, metavar="C1,C2",
                    help="task coordinates, one per kept joint (x y z rx ry rz phi q<i>; default: the pose for 6 "
                         "joints, the pose and q2 for 7)")
@@ -54,7 +56,7 @@ def add_import_model(p: argparse.ArgumentParser) -> None:
 def cmd_import_model(args: argparse.Namespace) -> int:
     from dicontrol.importer.import_model import ImportOptions, import_model, summary
 
-    opts = ImportOptions(source=args.source, ee=args.ee, name=args.name, out=args.out, lock=args.lock,
+    opts = ImportOptions(source=args.source, ee=args.ee, name=args.name, out=args.out, lock=args.lock, keep=args.keep,
                          task=args.task, q0=args.q0, stiffness=args.stiffness, armature=args.armature,
                          damping=args.damping, friction=args.friction, lag_s=args.lag, effort=args.effort)
     print("\n".join(summary(import_model(opts))))

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import datetime
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,7 @@ class ImportOptions:
     name: str
     out: Path
     lock: tuple[str, ...] = ()
+    keep: tuple[str, ...] | None = None
     task: tuple[str, ...] | None = None
     q0: tuple[float, ...] | None = None
     stiffness: tuple[float, ...] | None = None
@@ -122,6 +123,18 @@ def _joints(source: Source, lock: tuple[str, ...]) -> tuple[list[str], list[str]
     return kept, names
 
 
+def _urdf_joint_names(path: Path) -> list[str]:
+    """Every joint of a URDF by name (read before MuJoCo, so that --keep may lock a mimic joint); [] for MJCF."""
+    if path.suffix.lower() != ".urdf":
+        return []
+    import xml.etree.ElementTree as ET
+
+    try:
+        return [str(j.get("name")) for j in ET.parse(path).getroot().iter("joint")]
+    except (OSError, ET.ParseError) as exc:
+        raise ModelError(f"cannot read the URDF {path}: {exc}") from None
+
+
 def _coupled(source: Source) -> list[str]:
     """What ties joints together in the source (equality constraints, tendons): not written."""
     model, dropped = source.model, []
@@ -138,6 +151,17 @@ def import_model(opts: ImportOptions) -> ImportResult:
         raise ModelError(f"--name {opts.name!r}: letters, digits, '-' and '_' only (it names the files)")
     if not opts.lag_s > 0:
         raise ModelError(f"--lag {opts.lag_s!r}: the actuators' time constant must be above 0 s")
+    if opts.keep is not None and opts.lock:
+        raise ModelError("give the joints to keep (--keep) or those to lock (--lock), not both")
+    lock = opts.lock
+    if opts.keep is not None:
+        everything = read_source(opts.source, tuple(_urdf_joint_names(opts.source)))
+        names = [everything.model.joint(j).name for j in range(everything.model.njnt)]
+        unknown = [j for j in opts.keep if j not in names]
+        if unknown:
+            raise ModelError(f"--keep {','.join(unknown)}: no such joint in {opts.source}; joints: {', '.join(names)}")
+        lock = tuple(n for n in names if n not in opts.keep)
+    opts = replace(opts, lock=lock, keep=None)
     source = read_source(opts.source, opts.lock)
     model = source.model
     kept, names = _joints(source, opts.lock)

@@ -142,3 +142,25 @@ def test_the_command_line_writes_both_files_and_prints_what_it_did(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "import-model", str(tmp_path / "none.urdf"),
                           "--ee", "tool", "--name", "x"], capture_output=True, text=True, timeout=60)
     assert bad.returncode != 0 and "no file" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_urdfs_joint_dynamics_are_read_and_only_the_missing_assumed(tmp_path):
+    source = urdf(tmp_path, joint("j1", "base", "l1", z=0.1),
+                  joint("j2", "l1", "l2", extra='<dynamics damping="0.7" friction="0.2"/>'))
+    result = run(tmp_path, source)
+    from dicontrol.common.mujoco_model import load_mujoco_model
+
+    m = load_mujoco_model(result.spec)
+    assert m.dof_damping[1] == 0.7 and m.dof_frictionloss[1] == 0.2
+    assert list(result.assumed["damping"]) == ["j1"] and list(result.assumed["frictionloss"]) == ["j1"]
+    assert m.dof_damping[0] == result.assumed["damping"]["j1"] == round(0.5 / 87 * 40, 6)
+
+
+def test_keep_locks_every_other_joint(tmp_path):
+    source = urdf(tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"),
+                  links=("base", "l1", "l2", "tool", "l3"))
+    assert run(tmp_path, source, keep=("j1", "j2")).spec.locked == ("slide",)
+    with pytest.raises(ModelError, match="--keep j7: no such joint"):
+        run(tmp_path, source, keep=("j1", "j7"))
+    with pytest.raises(ModelError, match="not both"):
+        run(tmp_path, source, keep=("j1", "j2"), lock=("slide",))
