@@ -53,6 +53,8 @@ def spec_from_dict(data: Any, path: Path) -> RobotSpec:
     for key in ("name", "model", "ee_site"):
         if not isinstance(data[key], str) or not data[key]:
             raise ModelError(f"{path}: {key} must be a name, not {data[key]!r}")
+    if not data["name"].replace("-", "").replace("_", "").isalnum():
+        raise ModelError(f"{path}: name {data['name']!r} must be letters, digits, '-' and '_' (it names folders)")
     if data.get("extra") is not None and not isinstance(data["extra"], str):
         raise ModelError(f"{path}: extra must be a task coordinate's name or null, not {data['extra']!r}")
     model = (path.parent / data["model"]).resolve()
@@ -70,7 +72,9 @@ def _read(path: Path, mtime_ns: int) -> RobotSpec:
     import yaml
 
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_bytes().decode())
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"cannot read the arm settings file {path}: {exc}") from None
     except yaml.YAMLError as exc:
         raise ModelError(f"{path} is not valid YAML: {exc}") from None
     return spec_from_dict(data, path)
@@ -78,10 +82,10 @@ def _read(path: Path, mtime_ns: int) -> RobotSpec:
 
 def read_arm_file(robot: str) -> RobotSpec:
     """The RobotSpec of the settings file ``robot`` (a path, relative to the working directory)."""
-    path = Path(robot).expanduser().resolve()
     try:
+        path = Path(robot).expanduser().resolve()
         mtime = path.stat().st_mtime_ns
-    except OSError:
+    except (OSError, RuntimeError):
         raise ConfigError(f"no arm settings file {robot} on this host (write one with `dic import-model`, or copy "
                           f"it and its model file here)") from None
     return _read(path, mtime)
@@ -110,50 +114,84 @@ MAX_SERVED_BYTES = 1_000_000  # a settings file and its model, served with the c
 
 def served_files(robot: str) -> dict[str, Any] | None:
     """The settings file and its one model file, for the orchestrator to serve with the configuration:
-    ``{"settings": {"name", "text"}, "model": {"name", "text"}}``; None when ``robot`` is not a settings file,
-    its model is not a single file beside it (includes or assets: those are copied by hand), or they are big."""
+    ``{"settings": {"name", "text"}, "model": {"name", "text"}}`` (the files' exact UTF-8 text); None when
+    ``robot`` is not a settings file, its model is not a single file beside it (includes or assets: those are
+    copied by hand), they are not UTF-8, or they are big."""
     if not is_arm_file(robot):
         return None
     from dicontrol.common.mujoco_model import model_files
 
     path = Path(robot).expanduser().resolve()
     spec = read_arm_file(robot)
-    files = model_files(spec.model_path)
-    if len(files) != 1 or spec.model_path.parent != path.parent:
+    if model_files(spec.model_path) != [spec.model_path] or spec.model_path.parent != path.parent:
         return None
-    settings, model = path.read_text(), spec.model_path.read_text()
+    try:
+        settings, model = path.read_bytes().decode(), spec.model_path.read_bytes().decode()
+    except (OSError, UnicodeDecodeError):
+        return None
     if len(settings) + len(model) > MAX_SERVED_BYTES:
         return None
     return {"settings": {"name": path.name, "text": settings}, "model": {"name": spec.model_path.name, "text": model}}
 
 
+def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str]:
+    """(settings name, settings text, model name, model text) of a served copy, each checked."""
+    def refuse(why: str) -> ConfigError:
+        return ConfigError(f"{part}: the orchestrator's copy of {robot} is refused: {why}")
+
+    try:
+        names = [served[k]["name"] for k in ("settings", "model")]
+        texts = [served[k]["text"] for k in ("settings", "model")]
+    except (KeyError, TypeError):
+        raise refuse("it is not a map of settings and model, each with a name and a text") from None
+    if not all(isinstance(v, str) for v in names + texts):
+        raise refuse("its names and texts must be text")
+    settings, model = names
+    if not (is_arm_file(settings) and model.endswith(".xml") and settings != model
+            and all(n and Path(n).name == n and not n.startswith(".") for n in names)):
+        raise refuse(f"it names the files {names}: a settings file FILE.yaml and a model FILE.xml beside it")
+    import yaml
+
+    try:
+        data = yaml.safe_load(texts[0])
+    except yaml.YAMLError as exc:
+        raise refuse(f"its settings are not valid YAML: {exc}") from None
+    if not isinstance(data, dict) or data.get("model") != model:
+        raise refuse(f"its settings name the model {data.get('model') if isinstance(data, dict) else None!r}, "
+                     f"not the file {model!r} served beside them")
+    return settings, texts[0], model, texts[1]
+
+
 def local_robot(robot: str, served: Any, part: str) -> str:
     """The ``--robot`` value this host uses for the served ``robot``: itself when this host has the file, else
-    the served copy written into a cache folder (``$DIC_MODEL_CACHE``, default the temp folder's
-    dic-models/), else a ConfigError naming the files to copy. The model hash is checked afterwards."""
-    if not is_arm_file(robot) or Path(robot).expanduser().is_file():
+    the served copy written into the model cache (dicontrol.common.model_cache), else a ConfigError naming
+    the files to copy. The caller checks the model hash afterwards."""
+    if not is_arm_file(robot):
         return robot
-    if not isinstance(served, dict):
+    try:
+        here = Path(robot).expanduser().is_file()
+    except (RuntimeError, OSError):
+        here = False
+    if here:
+        return robot
+    if served is None:
         raise ConfigError(f"{part}: this host has no {robot}, the arm's settings file, and the orchestrator serves no "
                           f"copy (its model is not one file beside it): copy {robot} and its model file here")
-    try:
-        names = [str(served[k]["name"]) for k in ("settings", "model")]
-        texts = [str(served[k]["text"]) for k in ("settings", "model")]
-    except (KeyError, TypeError):
-        raise ConfigError(f"{part}: the orchestrator's copy of {robot} is malformed") from None
-    if any(Path(n).name != n or not is_arm_file(names[0]) for n in names):
-        raise ConfigError(f"{part}: the orchestrator's copy of {robot} names files {names}: refused")
     import hashlib
-    import os
-    import tempfile
 
-    digest = hashlib.sha256("\0".join(texts).encode()).hexdigest()[:16]
-    folder = Path(os.environ.get("DIC_MODEL_CACHE", Path(tempfile.gettempdir()) / "dic-models")) / f"arm-{digest}"
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, text in zip(names, texts, strict=True):
-        target = folder / name
-        if not target.exists() or target.read_text() != text:
-            tmp = target.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text)
-            tmp.replace(target)
-    return str(folder / names[0])
+    from dicontrol.common.model_cache import cache_folder, write_atomic
+    from dicontrol.common.mujoco_model import model_files
+
+    settings, settings_text, model, model_text = _served_copy(served, robot, part)
+    digest = hashlib.sha256(f"{settings}\0{settings_text}\0{model}\0{model_text}".encode()).hexdigest()[:16]
+    folder = cache_folder(f"arm-{digest}")
+    write_atomic(folder / model, model_text.encode())
+    write_atomic(folder / settings, settings_text.encode())
+    try:
+        files = model_files(folder / model)
+    except ModelError as exc:
+        raise ConfigError(f"{part}: the orchestrator's copy of {robot} is refused: {exc}") from None
+    if files != [(folder / model).resolve()]:
+        raise ConfigError(f"{part}: the orchestrator's copy of {robot} is refused: its model names other files "
+                          f"({', '.join(map(str, files[1:]))})")
+    return str(folder / settings)

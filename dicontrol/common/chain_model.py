@@ -8,15 +8,13 @@ two joints and (x, z, phi, q3, …, q_{N-1}) beyond: the tip's position and
 angle, then each further joint's own angle, so the Jacobian stays square and
 well conditioned at the default posture.
 
-The model file is written, deterministically, into a cache folder on first use;
+The model file is written, deterministically, into the model cache (dicontrol.common.model_cache) on first use;
 every process (and every host) that asks for the same N writes the same bytes.
 """
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from pathlib import Path
 
 MIN_JOINTS, MAX_JOINTS = 2, 14
@@ -89,12 +87,8 @@ def chain_mjcf(n: int) -> str:
 
 def chain_model_path(n: int) -> Path:
     """Write the n-joint chain's MJCF into the cache folder (once) and return its path."""
-    folder = Path(os.environ.get("DIC_MODEL_CACHE", Path(tempfile.gettempdir()) / "dic-models"))
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"chain{n}.xml"
-    text = chain_mjcf(n)
-    if not path.exists() or path.read_text() != text:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        tmp.replace(path)  # atomic: a process reading it never sees half a file
+    from dicontrol.common.model_cache import cache_folder, write_atomic
+
+    path = cache_folder() / f"chain{n}.xml"
+    write_atomic(path, chain_mjcf(n).encode())
     return path

@@ -11,7 +11,7 @@ their limits from it, so a model is refused, with a ``ModelError`` naming the ru
 - each actuator has a first-order lag, ``dyntype="filter"`` (or ``filterexact``) with a time constant
   ``dynprm[0]`` > 0 [s]: the plant starts it holding gravity;
 - each joint has a torque limit [N m] > 0: the tightest of the actuator's ``forcerange``, its ``ctrlrange``
-  (with gain 1, the largest torque it can be asked for) and the joint's ``actuatorfrcrange``;
+  and ``actrange`` (with a filter and gain 1 the torque follows ctrl) and the joint's ``actuatorfrcrange``;
 - the end-effector site exists.
 """
 
@@ -124,14 +124,17 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
         bounds = []
         if model.actuator_forcelimited[i]:
             bounds.append(tuple(model.actuator_forcerange[i]))
-        if model.actuator_ctrllimited[i]:
+        if model.actuator_ctrllimited[i]:  # with a filter and gain 1 the torque follows ctrl: ctrlrange bounds it
             bounds.append(tuple(model.actuator_ctrlrange[i]))
+        if model.actuator_actlimited[i]:
+            bounds.append(tuple(model.actuator_actrange[i]))
         if model.jnt_actfrclimited[i]:
             bounds.append(tuple(model.jnt_actfrcrange[i]))
         limit = min((min(-lo, hi) for lo, hi in bounds), default=0.0)
         if not limit > 0:
             raise ModelError(f"{where}: joint {_name(model, joint_obj, i)!r} has no torque limit above zero "
-                             f"(rule: a forcerange, ctrlrange or actuatorfrcrange from below 0 to above 0 [N m])")
+                             f"(rule: a forcerange, ctrlrange, actrange or actuatorfrcrange from below 0 to above 0 "
+                             f"[N m])")
         limits.append(float(limit))
     ranges: list[tuple[float, float] | None] = []
     for j in range(n):
@@ -148,13 +151,20 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
 
 
 @functools.lru_cache(maxsize=32)
-def _facts(spec: RobotSpec) -> ModelFacts:
+def _facts(spec: RobotSpec, stamp: tuple[tuple[str, int], ...]) -> ModelFacts:
     return check_model(load_mujoco_model(spec), spec)
 
 
 def model_facts(spec: RobotSpec) -> ModelFacts:
-    """The checked facts of ``spec``'s model (compiled once per process and robot)."""
-    return _facts(spec)
+    """The checked facts of ``spec``'s model (compiled once per process and robot, again when one of its
+    files changes)."""
+    stamp = []
+    for p in model_files(spec.model_path):
+        try:
+            stamp.append((str(p), p.stat().st_mtime_ns))
+        except OSError:
+            stamp.append((str(p), -1))  # MuJoCo's reading says what is missing
+    return _facts(spec, tuple(stamp))
 
 
 def model_files(path: Path) -> list[Path]:
@@ -182,11 +192,16 @@ def model_files(path: Path) -> list[Path]:
             if el.tag == "include":
                 visit(base / file, base, dirs)
                 continue
-            folder = dirs.get("meshdir" if el.tag in ("mesh", "skin") else "texturedir" if el.tag == "texture"
-                              else "assetdir", dirs.get("assetdir", base))
+            kind = "meshdir" if el.tag in ("mesh", "skin", "hfield") else "texturedir" if el.tag == "texture" else ""
+            folder = dirs.get(kind, dirs.get("assetdir", base))
             asset = (folder / file).resolve()
             if asset not in seen:
                 seen.append(asset)
+        for el in root.iter("texture"):  # a cube texture's six faces
+            folder = dirs.get("texturedir", dirs.get("assetdir", base))
+            for side in ("fileright", "fileleft", "fileup", "filedown", "filefront", "fileback"):
+                if el.get(side) is not None and (folder / str(el.get(side))).resolve() not in seen:
+                    seen.append((folder / str(el.get(side))).resolve())
 
     visit(path, path.resolve().parent, {})
     return seen
@@ -194,10 +209,15 @@ def model_files(path: Path) -> list[Path]:
 
 def model_sha256(spec: RobotSpec) -> str:
     """SHA-256, hex, of everything the robot's model is made of (``model_files``: the file, its includes, its
-    assets), each file's name relative to the model's folder and its bytes: parts on other hosts check with it
-    that they simulate and control the same arm."""
+    assets), each file's name relative to the model's folder and its bytes, and of the arm's settings the
+    parts act on (ee site, task, extra coordinate, q0, stiffness, locked joints, velocity limits): parts on
+    other hosts check with it that they simulate and control the same arm."""
+    import json
+
     base = spec.model_path.resolve().parent
     digest = hashlib.sha256()
+    settings = {k: getattr(spec, k) for k in ("ee_site", "task", "extra", "q0", "stiffness", "locked", "max_velocity")}
+    digest.update(json.dumps(settings, sort_keys=True).encode() + b"\0")
     for p in model_files(spec.model_path):
         try:
             data = p.read_bytes()

@@ -105,6 +105,12 @@ def _joints(source: Source, lock: tuple[str, ...]) -> tuple[list[str], list[str]
     """(kept joints in order, all joints): every joint not locked must be a hinge."""
     model = source.model
     names = [model.joint(j).name for j in range(model.njnt)]
+    if "" in names or len(set(names)) != len(names):
+        unnamed = [j for j, n in enumerate(names) if not n]
+        twice = sorted({n for n in names if n and names.count(n) > 1})
+        raise ModelError(f"{source.path}: every joint needs a name of its own (the agents and the settings file "
+                         f"name them): " + "; ".join(([f"joints {unnamed} have none"] if unnamed else [])
+                                                    + ([f"{twice} are used twice"] if twice else [])))
     unknown = [j for j in lock if j not in names]
     if unknown:
         raise ModelError(f"--lock {','.join(unknown)}: no such joint in {source.path}; joints: {', '.join(names)}")

@@ -18,6 +18,8 @@ import numpy as np
 
 from dicontrol.common.errors import ModelError
 
+_LAGGED = (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))
+
 
 @dataclass
 class Source:
@@ -109,6 +111,14 @@ def _compile_mjcf(path: Path, notes: list[str]) -> mujoco.MjModel:
         except (ValueError, RuntimeError, OSError):
             raise ModelError(f"MuJoCo cannot read {path}: {first}") from None
         meshes = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]
+        if not meshes:
+            raise ModelError(f"MuJoCo cannot read {path}: {first}") from None
+        implicit = [b.name or "(unnamed)" for b in spec.bodies[1:] if not b.explicitinertial
+                    and any(g.type == mujoco.mjtGeom.mjGEOM_MESH for g in b.geoms)]
+        if implicit:
+            raise ModelError(f"MuJoCo cannot read {path} ({str(first).splitlines()[0][:120]}), and without its "
+                             f"meshes the bodies {implicit} would lose the mass their meshes give them (no "
+                             f"<inertial>): make the mesh files readable") from None
         for g in meshes:
             spec.delete(g)
         for m in list(spec.meshes):
@@ -126,7 +136,7 @@ def _describe(model: mujoco.MjModel, i: int) -> str:
     bias = int(model.actuator_biastype[i])
     if bias == int(mujoco.mjtBias.mjBIAS_AFFINE):
         return "a position servo (biastype affine)"
-    if int(model.actuator_dyntype[i]) in (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT)):
+    if int(model.actuator_dyntype[i]) in _LAGGED:
         return f"a lagged torque actuator (time constant {model.actuator_dynprm[i, 0]:g} s)"
     return "a torque motor without lag"
 
@@ -150,9 +160,16 @@ def _mjcf_limits(model: mujoco.MjModel) -> tuple[dict[str, float], dict[str, str
             bounds.setdefault(joint, []).append(min(-lo, hi) * gear)
         plain = (int(model.actuator_biastype[i]) == int(mujoco.mjtBias.mjBIAS_NONE)
                  and int(model.actuator_gaintype[i]) == int(mujoco.mjtGain.mjGAIN_FIXED))
-        if plain and model.actuator_ctrllimited[i]:  # a motor: ctrl times gain times gear is the torque
+        gain = abs(float(model.actuator_gainprm[i, 0])) * gear
+        # a motor (no dynamics, or a filter): ctrl, or its filtered activation, times gain and gear is the torque;
+        # with an integrator ctrl is the activation's rate, and only actrange bounds the torque
+        follows = int(model.actuator_dyntype[i]) in (int(mujoco.mjtDyn.mjDYN_NONE), *_LAGGED)
+        if plain and follows and model.actuator_ctrllimited[i]:
             lo, hi = model.actuator_ctrlrange[i]
-            bounds.setdefault(joint, []).append(min(-lo, hi) * abs(float(model.actuator_gainprm[i, 0])) * gear)
+            bounds.setdefault(joint, []).append(min(-lo, hi) * gain)
+        if plain and int(model.actuator_dyntype[i]) != int(mujoco.mjtDyn.mjDYN_NONE) and model.actuator_actlimited[i]:
+            lo, hi = model.actuator_actrange[i]
+            bounds.setdefault(joint, []).append(min(-lo, hi) * gain)
     return {j: min(b) for j, b in bounds.items() if min(b) > 0}, kinds
 
 

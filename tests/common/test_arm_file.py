@@ -63,9 +63,41 @@ def test_a_host_without_the_files_gets_the_served_copy_and_the_same_hash(tmp_pat
 def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
     with pytest.raises(ConfigError, match="copy /x/mine.yaml and its model file here"):
         local_robot("/x/mine.yaml", None, "plant")
-    bad = {"settings": {"name": "../mine.yaml", "text": ""}, "model": {"name": "m.xml", "text": ""}}
-    with pytest.raises(ConfigError, match="names files"):
-        local_robot("/x/mine.yaml", bad, "plant")
+
+
+
+@pytest.mark.parametrize("tamper, message", [
+    (lambda c: c["settings"].update(name="../mine.yaml"), "names the files"),
+    (lambda c: c["model"].update(name=""), "names the files"),
+    (lambda c: c["model"].update(name="mine.yaml"), "names the files"),
+    (lambda c: c["model"].update(text=b"<mujoco/>"), "must be text"),
+    (lambda c: c.pop("model"), "not a map of settings and model"),
+    (lambda c: c["settings"].update(text=c["settings"]["text"].replace("planar2r.xml", "/etc/some.xml")),
+     "name the model '/etc/some.xml', not the file 'planar2r.xml'"),
+    (lambda c: c["model"].update(text=c["model"]["text"].replace("<worldbody>",
+                                                                 '<asset><mesh file="/etc/hostname"/></asset><worldbody>')),
+     "its model names other files"),
+])
+def test_a_tampered_copy_is_refused_with_the_reason(tmp_path, monkeypatch, tamper, message):
+    monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
+    copy = served_files(str(settings(tmp_path)))
+    tamper(copy)
+    with pytest.raises(ConfigError, match=message):
+        local_robot("/x/mine.yaml", copy, "plant")
+
+
+def test_the_copy_keeps_the_bytes_and_the_hash_covers_the_settings(tmp_path, monkeypatch):
+    """A model with CRLF line ends arrives byte for byte (the same hash); two hosts whose settings files differ
+    (another task stiffness) have different hashes, so the one that differs refuses to join."""
+    monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
+    here = settings(tmp_path)
+    model = tmp_path / "planar2r.xml"
+    model.write_bytes(model.read_bytes().replace(b"\n", b"\r\n"))
+    local = local_robot("/x/mine.yaml", served_files(str(here)), "plant")
+    assert model_sha256(get_robot(local)) == model_sha256(get_robot(str(here)))
+    other = tmp_path / "other"
+    other.mkdir()
+    assert model_sha256(get_robot(str(settings(other, stiffness=[400.0, 251.0])))) != model_sha256(get_robot(local))
 
 
 def test_the_served_configuration_carries_the_copy_and_a_part_elsewhere_joins_with_it(tmp_path, monkeypatch):

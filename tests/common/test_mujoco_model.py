@@ -121,3 +121,26 @@ def test_the_catalogue_arms_pass_every_rule():
     for name in [*ROBOTS, "chain5"]:
         facts = model_facts(get_robot(name))
         assert len(facts.torque_limits) == get_robot(name).joints and min(facts.torque_limits) > 0
+
+
+def test_an_integrators_ctrlrange_is_no_torque_limit_its_actrange_is(tmp_path):
+    """dyntype integrator: ctrl is the activation's rate, so only actrange bounds the torque (the plant also
+    refuses such an actuator: no first-order lag)."""
+    from dicontrol.common.mujoco_model import load_mujoco_model
+    from dicontrol.importer.source import _mjcf_limits
+
+    spec = arm(tmp_path, '<general joint="j1" dyntype="integrator" gainprm="30" ctrlrange="-1 1"/>'
+                         '<general joint="j2" dyntype="integrator" gainprm="30" ctrlrange="-1 1" actlimited="true" '
+                         'actrange="-0.5 0.5"/>')
+    limits, _ = _mjcf_limits(load_mujoco_model(spec))
+    assert limits == {"j2": 15.0}
+
+
+def test_the_facts_follow_an_edited_file(tmp_path):
+    import os
+
+    spec = arm(tmp_path, GOOD)
+    assert model_facts(spec).torque_limits == (80.0, 50.0)
+    spec.model_path.write_text(spec.model_path.read_text().replace('forcerange="-80 80"', 'forcerange="-8 8"'))
+    os.utime(spec.model_path, ns=(1, 10**18))  # a distinct modification time, whatever the clock's resolution
+    assert model_facts(spec).torque_limits == (8.0, 50.0)

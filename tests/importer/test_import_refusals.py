@@ -164,3 +164,11 @@ def test_keep_locks_every_other_joint(tmp_path):
         run(tmp_path, source, keep=("j1", "j7"))
     with pytest.raises(ModelError, match="not both"):
         run(tmp_path, source, keep=("j1", "j2"), lock=("slide",))
+
+
+def test_an_mjcf_with_an_unnamed_joint_is_refused_naming_it(tmp_path):
+    source = tmp_path / "m.xml"
+    source.write_text(MENAGERIE_STYLE.replace('<joint name="j2"/>', "<joint/>").replace(
+        '<include file="acts.xml"/>', ""))
+    with pytest.raises(ModelError, match=r"every joint needs a name of its own .* joints \[1\] have none"):
+        run(tmp_path, source, ee="tip")
