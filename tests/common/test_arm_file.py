@@ -10,6 +10,7 @@ from dicontrol.common.errors import ConfigError, ModelError
 from dicontrol.common.mujoco_model import model_sha256
 from dicontrol.common.robots import get_robot
 
+OUTSIDE = '<asset><mesh file="/etc/hostname"/></asset><worldbody>'  # a model naming a file outside the copy
 PLANAR2R = {"name": "mine", "model": "planar2r.xml", "ee_site": "ee", "task": ["x", "z"], "q0": [0.5, -1.3],
             "stiffness": [400.0, 250.0]}
 
@@ -74,8 +75,7 @@ def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
     (lambda c: c.pop("model"), "not a map of settings and model"),
     (lambda c: c["settings"].update(text=c["settings"]["text"].replace("planar2r.xml", "/etc/some.xml")),
      "name the model '/etc/some.xml', not the file 'planar2r.xml'"),
-    (lambda c: c["model"].update(text=c["model"]["text"].replace("<worldbody>",
-                                                                 '<asset><mesh file="/etc/hostname"/></asset><worldbody>')),
+    (lambda c: c["model"].update(text=c["model"]["text"].replace("<worldbody>", OUTSIDE)),
      "its model names other files"),
 ])
 def test_a_tampered_copy_is_refused_with_the_reason(tmp_path, monkeypatch, tamper, message):
