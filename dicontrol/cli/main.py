@@ -43,7 +43,6 @@ from dicontrol.common.command_defaults import (
     LIVE_PORT,
     MAX_DELAY_S,
     REALTIME_S,
-    REPORT_ROBOTS,
     ROUTER_PORT,
     SOAK_MINUTES,
     SOAK_SAMPLE_S,
@@ -53,7 +52,7 @@ from dicontrol.common.command_defaults import (
 )
 from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
-from dicontrol.common.robots import CHAINS, ROBOTS
+from dicontrol.common.robots import CHAINS, REPORT_ROBOTS, ROBOTS
 from dicontrol.runtime.lifecycle import setup_logging
 from orchestrator.posture import MAX_CONDITION
 

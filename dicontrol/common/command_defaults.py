@@ -6,7 +6,6 @@ from __future__ import annotations
 DECOUPLER_RATES_HZ = (50.0, 100.0, 200.0, 500.0, 1000.0)  # `dic experiment decoupler-rate --rates` [Hz]
 MAX_DELAY_S = 0.3  # `dic experiment delay-margin --max-delay`: the largest link delay swept [s]
 REALTIME_S = 20.0  # `dic experiment splits --realtime-s`: wall seconds of each real-time run [s]
-REPORT_ROBOTS = ("planar3r", "grla", "panda")  # `dic report --robots`
 FUZZ_MESSAGES = 100_000  # `dic fuzz --messages`
 SOAK_MINUTES = 10.0  # `dic soak --minutes` [min]
 SOAK_SAMPLE_S = 5.0  # `dic soak --sample-s`: between memory samples [s]

@@ -39,6 +39,7 @@ class RobotSpec:
         source: Where the model's numbers come from (printed by ``dic robots``).
         max_velocity: Each joint's velocity limit [rad/s], shape (n,); beyond it the plant
             stops the arm (SystemConfig.velocity_limit_scale). None: DEFAULT_MAX_VELOCITY.
+        reported: Whether `dic report` runs it when not told which arms (REPORT_ROBOTS).
     """
 
     name: str
@@ -51,6 +52,7 @@ class RobotSpec:
     locked: tuple[str, ...] = ()
     source: str = ""
     max_velocity: tuple[float, ...] | None = None
+    reported: bool = True
 
     def __post_init__(self) -> None:
         from coupler.task_space import validate_task
@@ -96,6 +98,7 @@ ROBOTS: dict[str, RobotSpec] = {
         task=("x", "z"),
         q0=(0.5, -1.3),
         stiffness=(400.0, 250.0),
+        reported=False,  # the fast tests' arm; planar3r is the report's planar arm
     ),
     "planar3r": RobotSpec(
         name="planar3r",
@@ -130,6 +133,8 @@ ROBOTS: dict[str, RobotSpec] = {
     ),
 }
 
+
+REPORT_ROBOTS = tuple(name for name, spec in ROBOTS.items() if spec.reported)  # `dic report --robots`
 
 # Velocity limit of the arms without a published one [rad/s]: chosen well above what their
 # experiments reach (under 1 rad/s), well below what a runaway reaches within a second.

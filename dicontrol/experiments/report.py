@@ -14,10 +14,9 @@ import numpy as np
 
 from coupler.impedance import cartesian_inertia
 from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import REPORT_ROBOTS
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot
+from dicontrol.common.robots import REPORT_ROBOTS, get_robot
 from dicontrol.experiments.arm_picture import render_arm
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.figures import unit_of

@@ -5,6 +5,7 @@ from dataclasses import replace
 from dicontrol.cli.main import build_parser_and_commands
 from dicontrol.cli.options import config_from_args
 from dicontrol.common.config import default_of
+from dicontrol.common.robots import REPORT_ROBOTS
 from orchestrator.resolve import resolve_config
 
 
@@ -42,7 +43,7 @@ def test_the_commands_own_defaults_are_command_defaults():
             (["experiment", "delay-margin", "--robot", "planar3r"], "max_delay", d.MAX_DELAY_S),
             (["experiment", "splits", "--robot", "planar3r"], "realtime_s", d.REALTIME_S),
             (["experiment", "decoupler-rate", "--robot", "planar3r"], "rates", d.DECOUPLER_RATES_HZ),
-            (["report"], "robots", ",".join(d.REPORT_ROBOTS)),
+            (["report"], "robots", ",".join(REPORT_ROBOTS)),
             (["fuzz", "--robot", "planar3r"], "messages", d.FUZZ_MESSAGES),
             (["soak", "--robot", "planar3r"], "minutes", d.SOAK_MINUTES),
             (["bench", "--robot", "planar3r"], "steps", d.BENCH_STEPS),
