@@ -6,7 +6,9 @@ Channels (log time = the simulation time of the message, ns; the newest seen for
 | --- | --- | --- | --- |
 | /joint_states | foxglove.JointStates (position, velocity; effort: newest command) | plant/state, cmd | state rate |
 | /ee_pose | foxglove.PoseInFrame (frame "world") | plant/ee | state rate |
-| /tf | foxglove.FrameTransforms (world -> ee) | plant/ee | state rate |
+| /tf | foxglove.FrameTransforms: every body from its parent, ee from its body (scene.py) | plant/state | state rate |
+| /tf | and world -> equilibrium: the ee's pose at the equilibrium posture | gain rows | schedule rate |
+| /scene | foxglove.SceneUpdate: each body's geoms (each second), the wrench as an arrow | plant/state | state rate |
 | /wrench | JSON {k, t, force, torque}: the external wrench that acted | plant/state | state rate |
 | /commands | JSON {k, t, u: per joint, step: per joint}: each joint's newest command | joint/*/cmd | state rate |
 | /gains | JSON: each gain row as sent (joint, version, k_apply, rows, q_d, ...) | joint/*/gains | schedule rate |
@@ -26,8 +28,18 @@ import time
 from typing import Any
 
 import foxglove
-from foxglove.channels import FrameTransformsChannel, JointStatesChannel, LogChannel, PoseInFrameChannel
+from foxglove.channels import (
+    FrameTransformsChannel,
+    JointStatesChannel,
+    LogChannel,
+    PoseInFrameChannel,
+    SceneUpdateChannel,
+)
 from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
     FrameTransform,
     FrameTransforms,
     JointState,
@@ -37,6 +49,9 @@ from foxglove.messages import (
     Pose,
     PoseInFrame,
     Quaternion,
+    SceneEntity,
+    SceneUpdate,
+    SpherePrimitive,
     Timestamp,
     Vector3,
 )
@@ -53,6 +68,7 @@ from dicontrol.common.wire import (
     decode_map,
     decode_state,
 )
+from dicontrol.recording.scene import WORLD, ArmScene, Primitive, Transform, wrench_arrow
 from dicontrol.runtime.rejections import Rejections
 
 log = logging.getLogger("dic.record")
@@ -68,13 +84,52 @@ def _stamp(t: float) -> Timestamp:
     return Timestamp(sec=sec, nsec=min(999_999_999, int(round((t - sec) * 1e9))))
 
 
-def joint_names(cfg: SystemConfig) -> list[str]:
-    """The model's joint names (what a robot description in Foxglove would call them)."""
+SCENE_PERIOD_S = 1.0  # [s] of simulation time between two copies of the arm's geometry (for late viewers)
+
+
+def arm_scene(cfg: SystemConfig) -> ArmScene:
+    """The arm's frames and geometry, from the model the plant simulates."""
     from dicontrol.common.mujoco_model import load_mujoco_model
     from dicontrol.common.robots import get_robot
 
-    model = load_mujoco_model(get_robot(cfg.robot))
+    spec = get_robot(cfg.robot)
+    return ArmScene(load_mujoco_model(spec), spec.ee_site)
+
+
+def joint_names(cfg: SystemConfig) -> list[str]:
+    """The model's joint names (what a robot description in Foxglove would call them)."""
+    model = arm_scene(cfg).model
     return [model.joint(i).name or f"joint{i}" for i in range(model.njnt)]
+
+
+def _pose(position: tuple[float, float, float], rotation: tuple[float, float, float, float]) -> Pose:
+    w, x, y, z = rotation
+    return Pose(position=Vector3(x=position[0], y=position[1], z=position[2]),
+                orientation=Quaternion(x=x, y=y, z=z, w=w))
+
+
+def _frame(t: Transform, stamp: Timestamp) -> FrameTransform:
+    w, x, y, z = t.rotation
+    return FrameTransform(timestamp=stamp, parent_frame_id=t.parent, child_frame_id=t.child,
+                          translation=Vector3(x=t.translation[0], y=t.translation[1], z=t.translation[2]),
+                          rotation=Quaternion(x=x, y=y, z=z, w=w))
+
+
+def _entity(frame: str, shapes: list[Primitive], stamp: Timestamp) -> SceneEntity:
+    def color(p: Primitive) -> Color:
+        return Color(r=p.rgba[0], g=p.rgba[1], b=p.rgba[2], a=p.rgba[3])
+
+    def size(p: Primitive) -> Vector3:
+        return Vector3(x=p.size[0], y=p.size[1], z=p.size[2])
+
+    return SceneEntity(
+        timestamp=stamp, frame_id=frame, id=f"body:{frame}", frame_locked=True,
+        cubes=[CubePrimitive(pose=_pose(p.position, p.rotation), size=size(p), color=color(p))
+               for p in shapes if p.kind == "cube"],
+        spheres=[SpherePrimitive(pose=_pose(p.position, p.rotation), size=size(p), color=color(p))
+                 for p in shapes if p.kind == "sphere"],
+        cylinders=[CylinderPrimitive(pose=_pose(p.position, p.rotation), size=size(p), bottom_scale=1.0,
+                                     top_scale=1.0, color=color(p)) for p in shapes if p.kind == "cylinder"])
 
 
 class Recorder:
@@ -84,7 +139,11 @@ class Recorder:
         self.bus, self.cfg = bus, cfg
         self.keys = Keys(cfg.arm)
         self.n = len(cfg.q0)
-        self.names = joint_names(cfg)
+        self.scene = arm_scene(cfg)
+        self.names = [self.scene.model.joint(i).name or f"joint{i}" for i in range(self.scene.model.njnt)]
+        self.geometry = self.scene.primitives()
+        self.next_scene_t = 0.0  # simulation time at which the geometry is sent again [s]
+        self.equilibrium_version = -1  # the newest gain version whose equilibrium was logged
         self.rejections = Rejections("recorder")
         self.t = 0.0  # the newest simulation time seen [s]
         self.counts: dict[str, int] = {}
@@ -97,6 +156,7 @@ class Recorder:
         self.ch_joints = JointStatesChannel("/joint_states", context=ctx)
         self.ch_pose = PoseInFrameChannel("/ee_pose", context=ctx)
         self.ch_tf = FrameTransformsChannel("/tf", context=ctx)
+        self.ch_scene = SceneUpdateChannel("/scene", context=ctx)
         self.ch_log = LogChannel("/log", context=ctx)
         self.ch_json = {topic: foxglove.Channel(topic, message_encoding="json", context=ctx)
                         for topic in ("/wrench", "/commands", "/gains", "/stats")}
@@ -152,9 +212,29 @@ class Recorder:
                                      "torque": list(st.wrench[3:])}, log_time=ns)
         self.ch_json["/commands"].log({"k": st.k, "t": st.t, "u": list(self.u), "step": list(self.u_step)},
                                       log_time=ns)
-        for topic in ("/joint_states", "/wrench", "/commands"):
+        self.ch_tf.log(FrameTransforms(transforms=[_frame(t, stamp) for t in self.scene.transforms(st.q)]),
+                       log_time=ns)
+        self._log_scene(st.t, stamp, ns, st.wrench[:3])
+        for topic in ("/joint_states", "/wrench", "/commands", "/tf", "/scene"):
             self._count(topic)
         return True
+
+    def _log_scene(self, t: float, stamp: Timestamp, ns: int, force: tuple[float, ...]) -> None:
+        """The wrench's arrow at the end effector (none when no force acts) and, each second, the geometry."""
+        entities = []
+        if t >= self.next_scene_t:
+            entities = [_entity(frame, shapes, stamp) for frame, shapes in self.geometry.items()]
+            self.next_scene_t = t + SCENE_PERIOD_S
+        arrow = wrench_arrow(force)
+        arrows = []
+        if arrow is not None:
+            rotation, length = arrow
+            position = tuple(float(v) for v in self.scene.data.site_xpos[self.scene.site])  # at st.q (transforms)
+            arrows = [ArrowPrimitive(pose=_pose((position[0], position[1], position[2]), rotation),
+                                     shaft_length=0.8 * length, shaft_diameter=0.01, head_length=0.2 * length,
+                                     head_diameter=0.025, color=Color(r=1.0, g=0.3, b=0.1, a=1.0))]
+        entities.append(SceneEntity(timestamp=stamp, frame_id=WORLD, id="wrench", frame_locked=False, arrows=arrows))
+        self.ch_scene.log(SceneUpdate(entities=entities), log_time=ns)
 
     def _on_ee(self, msg: Message) -> bool:
         try:
@@ -170,11 +250,7 @@ class Recorder:
         rotation = Quaternion(x=x, y=y, z=z, w=w)
         self.ch_pose.log(PoseInFrame(timestamp=stamp, frame_id="world",
                                      pose=Pose(position=position, orientation=rotation)), log_time=ns)
-        self.ch_tf.log(FrameTransforms(transforms=[FrameTransform(
-            timestamp=stamp, parent_frame_id="world", child_frame_id="ee", translation=position,
-            rotation=rotation)]), log_time=ns)
         self._count("/ee_pose")
-        self._count("/tf")
         return True
 
     def _on_cmd(self, msg: Message) -> bool:
@@ -201,6 +277,11 @@ class Recorder:
                                     "inertia_row": list(row.inertia_row), "set_count": row.set_count},
                                    log_time=self._ns(row.t_apply))
         self._count("/gains")
+        if row.version > self.equilibrium_version:  # every joint's row carries the same q_d: once per version
+            self.equilibrium_version = row.version
+            t_eq = self.scene.equilibrium(row.q_d)
+            self.ch_tf.log(FrameTransforms(transforms=[_frame(t_eq, _stamp(row.t_apply))]),
+                           log_time=self._ns(row.t_apply))
         return True
 
     def _on_final_stats(self, msg: Message) -> bool:

@@ -21,7 +21,7 @@ from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
 
-TOPICS = {"/joint_states", "/ee_pose", "/tf", "/wrench", "/commands", "/gains", "/stats", "/log"}
+TOPICS = {"/joint_states", "/ee_pose", "/tf", "/scene", "/wrench", "/commands", "/gains", "/stats", "/log"}
 
 
 def _dic(*args, timeout=180):
@@ -72,6 +72,69 @@ def test_up_records_every_channel_at_simulation_time_and_the_states_are_the_runs
     made = sorted(p.name for p in out.glob("*.png"))
     assert made == ["run_commands.png", "run_joints.png", "run_tip.png"]
     assert all((out / m).stat().st_size > 10_000 for m in made)
+
+
+def _chain(frames, child):
+    """The world pose (position, rotation matrix) of ``child`` from the recorded parent -> child transforms."""
+    import mujoco
+
+    pos, R = np.zeros(3), np.eye(3)
+    while child != "world":
+        f = frames[child]
+        quat = np.array([f.rotation.w, f.rotation.x, f.rotation.y, f.rotation.z])
+        R_f = np.zeros(9)
+        mujoco.mju_quat2Mat(R_f, quat)
+        R_f = R_f.reshape(3, 3)
+        t = np.array([f.translation.x, f.translation.y, f.translation.z])
+        pos, R = R_f @ pos + t, R_f @ R
+        child = f.parent_frame_id
+    return pos, R
+
+
+def test_the_whole_arm_is_in_the_recording_its_frames_mujocos_kinematics(tmp_path):
+    """/tf holds every body of panda (and the ee under its body), chained back to world they are MuJoCo's
+    forward kinematics at the recorded joint state; /scene draws each body's geoms; the equilibrium frame is
+    the end effector at the equilibrium posture (the wrench's arrow: tests/recording/test_scene.py)."""
+    import mujoco
+
+    from dicontrol.common.mujoco_model import load_mujoco_model
+    from dicontrol.common.robots import get_robot
+
+    run = tmp_path / "run.mcap"
+    q0 = [0.2, -0.3, 0.2, -2.2, 0.3, 2.0, 0.5]  # not the catalogue's
+    res = _dic("up", "--robot", "panda", "--pd-loop", "drive", "--duration", "1.0", "--q0", ",".join(map(str, q0)),
+               "--listen", free_tcp_endpoint(), "--record", str(run))
+    assert res.returncode == 0, res.stderr[-2000:]
+    spec = get_robot("panda")
+    model = load_mujoco_model(spec)
+    data = mujoco.MjData(model)
+    states = {t: d for _, t, d in _messages(run, ["/joint_states"])}
+    tfs = [(t, d) for _, t, d in _messages(run, ["/tf"])]
+    bodies = {model.body(b).name for b in range(1, model.nbody)}
+    checked = 0
+    for t, d in tfs:
+        frames = {f.child_frame_id: f for f in d.transforms}
+        if "equilibrium" in frames or t not in states:
+            continue
+        assert set(frames) == bodies | {"ee"}
+        data.qpos[:] = [j.position for j in states[t].joints]
+        mujoco.mj_kinematics(model, data)
+        for b in range(1, model.nbody):
+            pos, R = _chain(frames, model.body(b).name)
+            assert np.abs(pos - data.xpos[b]).max() < 1e-12 and np.abs(R - data.xmat[b].reshape(3, 3)).max() < 1e-12
+        pos, R = _chain(frames, "ee")
+        site = model.site(spec.ee_site).id
+        assert np.abs(pos - data.site_xpos[site]).max() < 1e-12
+        checked += 1
+    assert checked > 150  # every state of the run
+    equilibria = [d.transforms[0] for _, d in tfs if d.transforms[0].child_frame_id == "equilibrium"]
+    data.qpos[:] = q0  # the equilibrium posture
+    mujoco.mj_kinematics(model, data)
+    last = equilibria[-1].translation
+    assert np.abs(np.array([last.x, last.y, last.z]) - data.site_xpos[site]).max() < 1e-12
+    scenes = [d for _, _, d in _messages(run, ["/scene"])]
+    geometry = {e.frame_id for s in scenes for e in s.entities if e.id.startswith("body:")}
+    assert geometry == {model.body(int(model.geom_bodyid[g])).name for g in range(model.ngeom)}
 
 
 def _raw(path, topic):
