@@ -30,6 +30,7 @@ from dicontrol.cli.part_commands import (
     cmd_plot,
     cmd_record,
     cmd_robots,
+    cmd_ros2_bridge,
     cmd_router,
     cmd_set,
     cmd_status,
@@ -109,6 +110,14 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                    help=f"also serve the channels live on Foxglove's WebSocket at 127.0.0.1:PORT (default {LIVE_PORT})")
     add_bus(p)
     p.set_defaults(func=cmd_record)
+
+    p = sub.add_parser("ros2-bridge", help="show a running arm to ROS 2 over rmw_zenoh: joint states, tf, the end "
+                                           "effector's pose; take wrenches (until --duration or Ctrl-C)")
+    p.add_argument("--domain", type=int, default=0, help="ROS domain id (default 0, ROS_DOMAIN_ID's default)")
+    p.add_argument("--namespace", default="/", help="ROS namespace of the node and its topics (default /)")
+    p.add_argument("--duration", type=float, metavar="S", help="wall seconds to run at most")
+    add_bus(p)
+    p.set_defaults(func=cmd_ros2_bridge)
 
     p = sub.add_parser("plot", help="the standard figures of an MCAP recording")
     p.add_argument("recording", type=Path, metavar="FILE.mcap")

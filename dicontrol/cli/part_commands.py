@@ -89,6 +89,14 @@ def cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_ros2_bridge(args: argparse.Namespace) -> int:
+    """`dic ros2-bridge`: the running arm as a ROS 2 node over rmw_zenoh, until --duration or Ctrl-C."""
+    from dicontrol.ros2.bridge import run_bridge
+
+    run_bridge(bus_options(args), args.arm, args.domain, args.namespace, args.duration)
+    return 0
+
+
 def cmd_plot(args: argparse.Namespace) -> int:
     from dicontrol.recording.plot import plot_recording
 

@@ -1,0 +1,178 @@
+"""`dic ros2-bridge`: a part of its own that attaches to a running arm, as `dic record` does, and speaks
+rmw_zenoh (dicontrol/ros2/rmw_zenoh.py) so that ROS 2 tools see it, never in the control path.
+
+Out, at the plant's state rate: ``sensor_msgs/JointState`` on ``joint_states`` (the model's joint names,
+angles, velocities), ``tf2_msgs/TFMessage`` on ``/tf`` (every body from its parent and ``ee``, as in
+recordings), ``geometry_msgs/PoseStamped`` of the end effector on ``ee_pose`` (frame ``world``). In:
+``geometry_msgs/WrenchStamped`` on ``wrench``, applied at the end effector in the world frame. Names
+without a leading '/' are in ``--namespace``. Every incoming sample is checked (its attachment, its CDR,
+its frame, finiteness, the plant's bounds): a bad one is refused with the reason and counted, never applied.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import zenoh
+
+from dicontrol.bus.interface import Message
+from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
+from dicontrol.common.config import SystemConfig
+from dicontrol.common.keys import Keys
+from dicontrol.common.wire import Wrench, decode_ee, decode_state, encode_wrench
+from dicontrol.recording.recorder import arm_scene
+from dicontrol.ros2 import messages as ros
+from dicontrol.ros2.rmw_zenoh import (
+    PUBLISHER,
+    SUBSCRIPTION,
+    Node,
+    attachment,
+    fully_qualified,
+    gid_of,
+    parse_attachment,
+    qos_string,
+    topic_key,
+)
+from dicontrol.runtime.rejections import Rejections
+
+log = logging.getLogger("dic.ros2")
+
+OUT = {"joint_states": ros.JOINT_STATE, "/tf": ros.TF_MESSAGE, "ee_pose": ros.POSE_STAMPED}
+IN = {"wrench": ros.WRENCH_STAMPED}
+
+
+@dataclass
+class _Out:
+    """One ROS publisher: its Zenoh publisher, GID and the next sequence number."""
+
+    publisher: Any
+    gid: bytes
+    sequence: int = 1
+
+
+class Ros2Bridge:
+    """The arm ``cfg.arm`` on ``bus`` as ROS 2 node ``node_name`` in ``namespace`` on ROS domain ``domain``."""
+
+    def __init__(self, bus: ZenohBus, cfg: SystemConfig, domain: int = 0, namespace: str = "/",
+                 node_name: str | None = None) -> None:
+        self.bus, self.cfg, self.keys = bus, cfg, Keys(cfg.arm)
+        self.scene = arm_scene(cfg)
+        self.names = [self.scene.model.joint(i).name for i in range(self.scene.model.njnt)]
+        self.rejections = Rejections("ros2-bridge")
+        session: zenoh.Session = bus.session
+        node = Node(domain, str(session.info.zid()), 0, namespace, node_name or f"dic_{cfg.arm}".replace("-", "_"))
+        self.tokens = [session.liveliness().declare_token(node.token())]
+        self.out: dict[str, _Out] = {}
+        self.topics: dict[str, str] = {}  # short name -> full name
+        entity = 1
+        for short, ros_type in {**OUT, **IN}.items():
+            full = fully_qualified(namespace, short)
+            self.topics[short] = full
+            token = node.entity_token(entity, PUBLISHER if short in OUT else SUBSCRIPTION, full, ros_type,
+                                      ros.type_hash(ros_type), qos_string(depth=10))
+            key = topic_key(domain, full, ros_type, ros.type_hash(ros_type))
+            if short in OUT:
+                self.out[short] = _Out(session.declare_publisher(key), gid_of(token))
+            else:
+                self.inbox: queue.SimpleQueue[tuple[bytes, bytes | None]] = queue.SimpleQueue()
+                self.wrench_key = key
+                self.ros_sub = session.declare_subscriber(key, self._on_ros_wrench)
+            self.tokens.append(session.liveliness().declare_token(token))
+            entity += 1
+        self.wrench_pub = bus.publisher(self.keys.plant_wrench)
+        self.decls = [bus.subscribe(self.keys.plant_state, self._on_state),
+                      bus.subscribe(self.keys.plant_ee, self._on_ee)]
+        self.sent = {short: 0 for short in OUT}
+        self.applied = 0
+        log.info("ros2-bridge: arm %s as node %s on ROS domain %d: %s", cfg.arm, node.name, domain,
+                 ", ".join(f"{self.topics[s]} ({t})" for s, t in {**OUT, **IN}.items()))
+
+    def _put(self, short: str, payload: bytes) -> None:
+        out = self.out[short]
+        out.publisher.put(payload, attachment=attachment(out.sequence, time.time_ns(), out.gid))
+        out.sequence += 1
+        self.sent[short] += 1
+
+    def _on_state(self, msg: Message) -> bool:
+        try:
+            st = decode_state(msg.payload, self.scene.model.nq)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        self._put("joint_states", ros.joint_state(st.t, self.names, st.q, st.dq, []))
+        self._put("/tf", ros.tf_message(st.t, self.scene.transforms(st.q)))
+        return True
+
+    def _on_ee(self, msg: Message) -> bool:
+        try:
+            ee = decode_ee(msg.payload)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        self._put("ee_pose", ros.pose_stamped(ee.t, "world", ee.pos, ee.quat))
+        return True
+
+    def _on_ros_wrench(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: hand it to the bridge's loop
+        extra = sample.attachment
+        self.inbox.put((sample.payload.to_bytes(), None if extra is None else extra.to_bytes()))
+
+    def _apply_wrenches(self) -> None:
+        while True:
+            try:
+                payload, extra = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                parse_attachment(extra)
+                force, torque = ros.parse_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
+            except ValueError as exc:
+                self.rejections.reject(self.wrench_key, str(exc))
+                continue
+            self.wrench_pub.put(encode_wrench(Wrench((force[0], force[1], force[2]),
+                                                     (torque[0], torque[1], torque[2]))))
+            self.applied += 1
+
+    def step(self, timeout_s: float = 0.1) -> None:
+        """Deliver what came from the arm and apply what came from ROS, waiting up to ``timeout_s``."""
+        self.bus.wait(timeout_s)
+        self._apply_wrenches()
+
+    def close(self) -> dict[str, Any]:
+        """Undeclare everything; return what was sent, applied and refused."""
+        for d in self.decls:
+            d.undeclare()
+        self.ros_sub.undeclare()
+        for out in self.out.values():
+            out.publisher.undeclare()
+        for token in self.tokens:
+            token.undeclare()
+        return {"sent": dict(self.sent), "wrenches_applied": self.applied,
+                "refused": dict(self.rejections.counts), "last_reasons": dict(self.rejections.last_reason)}
+
+
+def run_bridge(opts: BusOptions, arm: str, domain: int, namespace: str, duration_s: float | None) -> dict[str, Any]:
+    """`dic ros2-bridge`: attach to arm ``arm`` and bridge it until ``duration_s`` wall seconds or a stop signal."""
+    from dicontrol.launch.client import running_config
+    from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers
+
+    install_signal_handlers()
+    cfg = running_config(opts, arm, "ros2-bridge")
+    bus = ZenohBus.open(opts, "ros2-bridge")
+    bridge = Ros2Bridge(bus, cfg, domain, namespace)
+    deadline = None if duration_s is None else time.monotonic() + duration_s
+    try:
+        while deadline is None or time.monotonic() < deadline:
+            bridge.step()
+    except Shutdown:
+        pass
+    finally:
+        summary = bridge.close()
+        bus.close()
+    log.info("ros2-bridge: sent %s, applied %d wrenches, refused %s%s", summary["sent"], summary["wrenches_applied"],
+             summary["refused"] or "nothing",
+             f" (the last because: {'; '.join(summary['last_reasons'].values())})" if summary["refused"] else "")
+    return summary

@@ -1,0 +1,105 @@
+"""`dic ros2-bridge` on a running arm, read and pushed as a ROS 2 node over rmw_zenoh would: samples on
+rmw_zenoh's keys with its attachment, decoded by rosbags (not by dic's encoder); liveliness tokens that
+`ros2 topic list` reads; a WrenchStamped built by rosbags moves the arm, bad ones are refused and counted.
+(No ROS 2 installation here: a real `ros2 topic echo` was not run.)"""
+
+import math
+import queue
+import struct
+import subprocess
+import sys
+import time
+
+import pytest
+
+from dicontrol.bus.zenoh_bus import BusOptions, open_session
+
+pytestmark = pytest.mark.integration
+
+HASH = {"sensor_msgs/msg/JointState": "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+        "tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+        "geometry_msgs/msg/WrenchStamped": "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77"}
+JOINT_STATES = f"0/joint_states/sensor_msgs::msg::dds_::JointState_/{HASH['sensor_msgs/msg/JointState']}"
+TF = f"0/tf/tf2_msgs::msg::dds_::TFMessage_/{HASH['tf2_msgs/msg/TFMessage']}"
+WRENCH = f"0/wrench/geometry_msgs::msg::dds_::WrenchStamped_/{HASH['geometry_msgs/msg/WrenchStamped']}"
+
+
+def _wrench(ts, force, frame="world"):
+    t = ts.types
+    vec = t["geometry_msgs/msg/Vector3"]
+    msg = t["geometry_msgs/msg/WrenchStamped"](
+        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=frame),
+        wrench=t["geometry_msgs/msg/Wrench"](force=vec(x=force[0], y=force[1], z=force[2]), torque=vec(x=0, y=0, z=0)))
+    return bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/WrenchStamped"))
+
+
+def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_system):
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    for ros_type, digest in HASH.items():  # the keys above carry the distribution's hashes
+        assert ts.hash_rihs01(ros_type) == digest
+    cfg, system, client, endpoint = running_system
+    session = open_session(BusOptions(connect=(endpoint,)))
+    samples: queue.Queue = queue.Queue()
+    subs = [session.declare_subscriber(key, lambda s: samples.put(
+        (str(s.key_expr), s.payload.to_bytes(), s.attachment.to_bytes() if s.attachment else None)))
+        for key in (JOINT_STATES, TF)]
+    bridge = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
+                               "--duration", "12"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        seen: dict[str, list] = {JOINT_STATES: [], TF: []}
+        deadline = time.monotonic() + 30
+        while (len(seen[JOINT_STATES]) < 5 or not seen[TF]) and time.monotonic() < deadline:
+            try:
+                key, payload, extra = samples.get(timeout=1.0)
+            except queue.Empty:
+                continue
+            seen[key].append((payload, extra))
+        assert len(seen[JOINT_STATES]) >= 5 and seen[TF], "no sample on rmw_zenoh's keys"
+        js = ts.deserialize_cdr(seen[JOINT_STATES][-1][0], "sensor_msgs/msg/JointState")
+        assert list(js.name) == ["j1", "j2", "j3"] and len(js.position) == 3 and all(map(math.isfinite, js.position))
+        # the attachment: int64 sequence (one more each sample), int64 timestamp [ns], length 16, a 16-byte GID
+        parsed = [struct.unpack("<qqB16s", extra) for _, extra in seen[JOINT_STATES]]
+        assert all(n == 16 for _, _, n, _ in parsed) and len({gid for *_, gid in parsed}) == 1
+        sequences = [s for s, *_ in parsed]
+        assert sequences == list(range(sequences[0], sequences[0] + len(sequences)))
+        assert abs(parsed[-1][1] - time.time_ns()) < 60e9
+        tf = ts.deserialize_cdr(seen[TF][-1][0], "tf2_msgs/msg/TFMessage")
+        assert {t.child_frame_id for t in tf.transforms} == {"link1", "link2", "link3", "ee"}
+
+        tokens = {str(r.ok.key_expr) for r in session.liveliness().get("@ros2_lv/0/**", timeout=5.0) if r.ok}
+        assert any("/NN/%/%/dic_arm" in t for t in tokens), tokens
+        assert any("/MP/%/%/dic_arm/%joint_states/sensor_msgs::msg::dds_::JointState_/" in t for t in tokens)
+        assert any("/MS/%/%/dic_arm/%wrench/geometry_msgs::msg::dds_::WrenchStamped_/" in t for t in tokens)
+
+        gid = bytes(range(16))
+        k0 = client.wait_pair(0, 5.0)[0].k
+        publisher = session.declare_publisher(WRENCH)
+        for seq, (force, frame, extra) in enumerate([
+                ((0.0, 0.0, float("nan")), "world", True),  # refused: not finite
+                ((0.0, 0.0, -5.0), "tool0", True),  # refused: another frame
+                ((0.0, 0.0, -5.0), "world", False),  # refused: no attachment
+                ((0.0, 0.0, -5.0), "world", True)], start=1):  # applied
+            att = struct.pack("<qqB", seq, time.time_ns(), 16) + gid
+            publisher.put(_wrench(ts, force, frame), attachment=att if extra else None)
+        applied = None
+        deadline = time.monotonic() + 20
+        while applied is None and time.monotonic() < deadline:
+            applied = next((st for st, _ in client.pairs_since(k0) if st.wrench[2] == -5.0), None)
+            time.sleep(0.2)
+        assert applied is not None and applied.wrench[:3] == (0.0, 0.0, -5.0)
+        publisher.undeclare()
+        _, err = bridge.communicate(timeout=60)
+        assert bridge.returncode == 0, err[-3000:]
+        assert "applied 1 wrenches" in err, err[-2000:]
+        assert "refused {'" + WRENCH + "': 3}" in err, err[-2000:]
+        # the first refusal is logged with its reason (then at most one a second), the last in the summary
+        assert "the wrench is not finite" in err and "(the last because: no attachment" in err
+    finally:
+        if bridge.poll() is None:
+            bridge.terminate()
+            bridge.wait(timeout=30)
+        for s in subs:
+            s.undeclare()
+        session.close()
