@@ -100,6 +100,9 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--certs", type=Path, default=Path(CERTS_DIR), metavar="DIR",
                    help=f"the secure profile's folder (`dic certs --out DIR`; default ./{CERTS_DIR})")
     add_scheduling(p, up=True)
+    p.add_argument("--ros2", action="store_true",
+                   help="also run the ROS 2 bridge on the arm (dic ros2-bridge; docs/ros2.md)")
+    p.add_argument("--ros2-domain", type=int, default=0, metavar="D", help="with --ros2: the ROS domain id (default 0)")
     p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("record", help="record a running arm into an MCAP file (until its plant finishes, "

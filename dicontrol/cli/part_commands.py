@@ -78,7 +78,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     return run_up(config_from_args(args), UpOptions(
         endpoint=(args.listen or [DEFAULT_ENDPOINT])[0], record=args.record, live=args.live,
         direct=not args.via_router, rt_priority=args.rt_priority, cpus=args.cpus,
-        secure=args.certs if args.secure else None, restart=args.restart, stats_json=args.stats_json))
+        secure=args.certs if args.secure else None, restart=args.restart, stats_json=args.stats_json,
+        ros2=args.ros2, ros2_domain=args.ros2_domain))
 
 
 def cmd_record(args: argparse.Namespace) -> int:

@@ -6,12 +6,14 @@ from __future__ import annotations
 import json
 import logging
 import os
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import BusOptions
 from dicontrol.common.config import SystemConfig
+from dicontrol.common.errors import DicError
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import describe_exit, launch
 from dicontrol.launch.run_summary import summarize
@@ -36,6 +38,7 @@ class UpOptions:
         secure: The secure profile's folder (made there if it holds none), or None: insecure.
         restart: Start a part that dies again (at most MAX_RESTARTS times).
         stats_json: File to write every part's final statistics to, or None.
+        ros2: Also run `dic ros2-bridge` on the arm (ROS domain ``ros2_domain``), stopped with it.
     """
 
     endpoint: str
@@ -47,6 +50,8 @@ class UpOptions:
     secure: Path | None = None
     restart: bool = False
     stats_json: Path | None = None
+    ros2: bool = False
+    ros2_domain: int = 0
 
 
 def warn_if_cores_short(cfg: SystemConfig) -> None:
@@ -69,10 +74,33 @@ def secure_profile(folder: Path) -> Path:
     return folder
 
 
+def _start_bridge(endpoint: str, arm: str, domain: int) -> subprocess.Popen[bytes]:
+    """`dic ros2-bridge` on the arm, a process beside the parts (not one of them: its end stops nothing)."""
+    import sys
+
+    log.info("up: the ROS 2 bridge on ROS domain %d (docs/ros2.md)", domain)
+    return subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
+                             "--arm", arm, "--domain", str(domain)], stdin=subprocess.DEVNULL)
+
+
+def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:
+    if bridge.poll() is None:
+        bridge.terminate()
+    try:
+        code = bridge.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        bridge.kill()
+        code = bridge.wait()
+    if code != 0:
+        log.warning("up: the ROS 2 bridge exited with %s", describe_exit(code))
+
+
 def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     """Run system ``cfg`` until its duration ends, a part dies that is not started again, or a stop signal;
     return the exit status (0: the duration was reached or the run was stopped; 1: a part failed)."""
     warn_if_cores_short(cfg)
+    if opts.ros2 and opts.secure is not None:
+        raise DicError("--ros2 with --secure: the ROS 2 bridge has no role in the secure profile yet")
     mcap = recording_path(opts.record)
     secure = None if opts.secure is None else secure_profile(opts.secure)
     viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
@@ -92,6 +120,7 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
         raise
     recording = recordings[0] if recordings else None
     endpoint = system.endpoint
+    bridge = _start_bridge(endpoint, cfg.arm, opts.ros2_domain) if opts.ros2 else None
     log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
              f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
     if secure is None:
@@ -108,10 +137,14 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     except Shutdown:  # while the watcher connected
         run = Supervision(interrupted=True)
     except BaseException:  # the watcher could not connect, or worse: nothing may be left running
+        if bridge is not None:
+            _stop_bridge(bridge)
         system.stop()
         if recording is not None:
             stop_recording(recording, set())
         raise
+    if bridge is not None:
+        _stop_bridge(bridge)
     exited = system.exited()
     finished = exited.get("plant") == 0 and not run.interrupted
     early = {n: c for n, c in exited.items() if c != 0 or (n != "plant")}

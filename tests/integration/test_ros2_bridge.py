@@ -103,3 +103,34 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
         for s in subs:
             s.undeclare()
         session.close()
+
+
+def test_up_with_ros2_runs_the_bridge_beside_the_arm_and_stops_it(tmp_path):
+    from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
+
+    endpoint = free_tcp_endpoint()
+    up = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--mode",
+                           "realtime", "--pd-loop", "drive", "--duration", "8", "--listen", endpoint, "--ros2"],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_tcp(endpoint, 60.0, up)
+        session = open_session(BusOptions(connect=(endpoint,)))
+        got: queue.Queue = queue.Queue()
+        sub = session.declare_subscriber(JOINT_STATES, lambda s: got.put(s.payload.to_bytes()))
+        from rosbags.typesys import Stores, get_typestore
+
+        js = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(got.get(timeout=30), "sensor_msgs/msg/JointState")
+        assert list(js.name) == ["j1", "j2"]
+        sub.undeclare()
+        session.close()
+        _, err = up.communicate(timeout=60)
+    finally:
+        if up.poll() is None:
+            up.terminate()
+            up.wait(timeout=30)
+    assert up.returncode == 0, err[-3000:]
+    assert "ros2-bridge: sent {'joint_states':" in err and "down: duration reached" in err
+    with pytest.raises(subprocess.CalledProcessError) as refused:
+        subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--ros2", "--secure",
+                        "--certs", str(tmp_path / "certs")], capture_output=True, text=True, timeout=60, check=True)
+    assert "the ROS 2 bridge has no role in the secure profile yet" in refused.value.stderr
