@@ -14,3 +14,14 @@ def test_the_committed_report_is_its_committed_results_rendered():
     text = (REPORT / "report.md").read_text()
     assert render_report(results) == text, "docs/report/report.md differs from its results rendered"
     assert set(results) == {"planar3r", "grla", "panda"} and all("splits" in r for r in results.values())
+
+
+def test_the_committed_report_of_an_imported_ur5_is_its_results_rendered():
+    """docs/report-ur5: `dic report` on a UR5 imported from example-robot-data's URDF (docs/arms.md)."""
+    folder = REPORT.parent / "report-ur5"
+    results = json.loads((folder / "report.json").read_text())
+    assert render_report(results) == (folder / "report.md").read_text()
+    assert set(results) == {"ur5"}
+    for line in (folder / "report.md").read_text().splitlines():
+        if line.startswith("![") and "](" in line:
+            assert (folder / line.split("](")[1].rstrip(")")).is_file(), line
