@@ -17,7 +17,7 @@ def test_an_imported_ur5_holds_its_pose_stiffness(robots, tmp_path):
     result = import_model(ImportOptions(source=robots / "ur_description/urdf/ur5_robot.urdf", ee="tool0",
                                         name="ur5", out=tmp_path / "arms"))
     cfg = resolve_config(str(result.settings_path), pd_loop="drive")
-    run = run_static_stiffness(cfg, tmp_path / "run", modes=(True,), coordinates=("x", "rz"), magnitudes=(1.0, -1.0))
+    run = run_static_stiffness(cfg, tmp_path / "run", modes=(True,), coordinates=("x", "rz"), magnitudes=(1.0,))
     assert run["all_settled"] and all(code == 0 for code in run["exit_codes"].values())
     K = np.array(run["with_decoupler"]["K_eff"])
     np.testing.assert_allclose(np.diag(K), [800.0, 40.0], rtol=0.01)

@@ -5,6 +5,7 @@ rmw_zenoh's keys with its attachment, decoded by rosbags (not by dic's encoder);
 
 import math
 import queue
+import signal
 import struct
 import subprocess
 import sys
@@ -46,7 +47,7 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
         (str(s.key_expr), s.payload.to_bytes(), s.attachment.to_bytes() if s.attachment else None)))
         for key in (JOINT_STATES, TF)]
     bridge = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
-                               "--duration", "12"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         seen: dict[str, list] = {JOINT_STATES: [], TF: []}
         deadline = time.monotonic() + 30
@@ -90,6 +91,7 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
             time.sleep(0.2)
         assert applied is not None and applied.wrench[:3] == (0.0, 0.0, -5.0)
         publisher.undeclare()
+        bridge.send_signal(signal.SIGTERM)  # a stop signal ends it as Ctrl-C would, with its summary
         _, err = bridge.communicate(timeout=60)
         assert bridge.returncode == 0, err[-3000:]
         assert "applied 1 wrenches" in err, err[-2000:]
@@ -110,7 +112,7 @@ def test_up_with_ros2_runs_the_bridge_beside_the_arm_and_stops_it(tmp_path):
 
     endpoint = free_tcp_endpoint()
     up = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--mode",
-                           "realtime", "--pd-loop", "drive", "--duration", "8", "--listen", endpoint, "--ros2"],
+                           "realtime", "--pd-loop", "drive", "--duration", "5", "--listen", endpoint, "--ros2"],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for_tcp(endpoint, 60.0, up)
