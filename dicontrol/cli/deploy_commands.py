@@ -48,6 +48,26 @@ def _check_router_name(path: Path) -> None:
                        f"profile with `dic certs --host router --host 127.0.0.1 ...`")
 
 
+def _arm_files(config: Path, robot: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """An imported arm's settings file and model (paths as the options file names them, relative to its
+    folder, which the orchestrator's container runs in) and their texts; () for a catalogue arm."""
+    from dicontrol.common.arm_file import is_arm_file, served_files
+
+    if not is_arm_file(robot):
+        return (), ()
+    rel = Path(robot)
+    if rel.is_absolute() or ".." in rel.parts:
+        raise DicError(f"{config}: robot {robot} must be a path below the options file's folder (the containers "
+                       f"mount it there), not an absolute one or one with '..'")
+    where = config.parent / rel
+    copy = served_files(str(where))
+    if copy is None:
+        raise DicError(f"{where}: an arm whose model is one file beside its settings file (as `dic import-model` "
+                       f"writes it) can go into the containers; this one's model has includes or assets")
+    model = rel.parent / copy["model"]["name"]
+    return (rel.as_posix(), model.as_posix()), (copy["settings"]["text"], copy["model"]["text"])
+
+
 def cmd_manifests(args: argparse.Namespace) -> int:
     import yaml
 
@@ -68,12 +88,9 @@ def cmd_manifests(args: argparse.Namespace) -> int:
     parsed = with_options_file(parser, ["orchestrator", "--config", str(args.config)])
     if not parsed.robot:
         raise DicError(f"{args.config} must name the robot (robot: planar3r, ...)")
-    from dicontrol.common.arm_file import is_arm_file
-
-    if is_arm_file(parsed.robot):
-        raise DicError(f"{args.config} names the arm by its settings file {parsed.robot}: the containers' files do "
-                       f"not carry an imported arm yet (the catalogue arms only); run it with `dic up`, or the "
-                       f"parts by hand on each host (the orchestrator serves the arm's files to the others)")
+    arm_files, arm_texts = _arm_files(args.config, parsed.robot)
+    if arm_files:  # the orchestrator reads it from the options file's folder: so does the check here
+        parsed.robot = str(args.config.parent / parsed.robot)
     joints = len(config_from_args(parsed).q0)
     secure = None
     if args.secure is not None:
@@ -107,17 +124,21 @@ def cmd_manifests(args: argparse.Namespace) -> int:
 
     if copy.resolve() != args.config.resolve():
         write(copy, system_text)
+        for name, text in zip(arm_files, arm_texts, strict=True):  # beside it, as the options file names them
+            write(out / name, text)
     if secure is not None:
-        write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address, secure)))
+        write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address, secure,
+                                                               arm_files)))
         at = "127.0.0.1" if args.address == "0.0.0.0" else args.address
         print(f"{parsed.robot}: {joints} agents on TLS; tools connect with --connect tls/{at}:{args.port} "
               f"--zenoh-config {args.secure.resolve()}/operator.json5 (Kubernetes files not written: mount each "
               f"role's files from a Secret, deploy/README.md)")
         return 0
-    write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address)))
-    write(out / "kube" / "system.yaml", header + dump(kube_config_map(system_text)))
-    write(out / "kube" / "arm.yaml",
-          header + "---\n".join(dump(d) for d in kube_workloads(joints, args.image, args.port, args.address)))
+    write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address,
+                                                           arm_files=arm_files)))
+    write(out / "kube" / "system.yaml", header + dump(kube_config_map(system_text, arm_texts=arm_texts)))
+    write(out / "kube" / "arm.yaml", header + "---\n".join(
+        dump(d) for d in kube_workloads(joints, args.image, args.port, args.address, arm_files)))
     print(f"{parsed.robot}: {joints} agents; `podman-compose -f {out / 'compose.yaml'} up` or "
           f"`kubectl apply -f {out / 'kube'}` (deploy/README.md)")
     return 0

@@ -30,7 +30,7 @@ def part_commands(joints: int, scheme: str = "tcp") -> list[tuple[str, list[str]
 
 
 def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1",
-                 secure: dict[str, list[Path]] | None = None) -> dict[str, Any]:
+                 secure: dict[str, list[Path]] | None = None, arm_files: tuple[str, ...] = ()) -> dict[str, Any]:
     """A compose file (compose specification; podman-compose and docker compose) for an arm of ``joints``
     joints: a service per part, each in its own container on the project's network, the router's port
     published on the host's ``address``:``port`` for tools (loopback by default: without the secure
@@ -38,7 +38,11 @@ def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str 
 
     With ``secure`` (role -> its files, absolute: dicontrol.security.profile.role_files) every link is TLS: each
     part's own files are mounted read-only at the same path, its Zenoh configuration named by
-    DIC_ZENOH_CONFIG, the router listening with the access rules."""
+    DIC_ZENOH_CONFIG, the router listening with the access rules.
+
+    ``arm_files``: an imported arm's settings file and model, paths relative to the options file's folder
+    as its ``robot:`` names them; mounted into the orchestrator, which runs in CONFIG_MOUNT and serves
+    them to the other parts with the configuration."""
     services: dict[str, Any] = {}
     previous: str | None = None
     scheme = "tcp" if secure is None else "tls"
@@ -57,7 +61,10 @@ def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str 
         if environment:
             service["environment"] = environment
         if name == "orchestrator":
-            volumes.insert(0, f"./{SYSTEM_FILE}:{CONFIG_MOUNT}/{SYSTEM_FILE}:ro")
+            volumes[:0] = [f"./{SYSTEM_FILE}:{CONFIG_MOUNT}/{SYSTEM_FILE}:ro"] + [
+                f"./{f}:{CONFIG_MOUNT}/{f}:ro" for f in arm_files]
+            if arm_files:
+                service["working_dir"] = CONFIG_MOUNT
         if volumes:
             service["volumes"] = volumes
         services[name] = service
@@ -65,14 +72,18 @@ def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str 
     return {"services": services}
 
 
-def kube_config_map(system_text: str, router_host: str = "dic-router") -> dict[str, Any]:
-    """The ConfigMap ``dic-system``: the arm's options file and the endpoint every part connects to."""
+def kube_config_map(system_text: str, router_host: str = "dic-router",
+                    arm_texts: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The ConfigMap ``dic-system``: the arm's options file, the endpoint every part connects to, and an
+    imported arm's settings and model texts (``arm-file-0``, ``arm-file-1``)."""
+    data = {"connect": f"tcp/{router_host}:{ROUTER_PORT}", SYSTEM_FILE: system_text}
+    data |= {f"arm-file-{i}": text for i, text in enumerate(arm_texts)}
     return {"apiVersion": "v1", "kind": "ConfigMap", "metadata": {"name": "dic-system", "labels": _labels("config")},
-            "data": {"connect": f"tcp/{router_host}:{ROUTER_PORT}", SYSTEM_FILE: system_text}}
+            "data": data}
 
 
-def kube_workloads(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1"
-                   ) -> list[dict[str, Any]]:
+def kube_workloads(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1",
+                   arm_files: tuple[str, ...] = ()) -> list[dict[str, Any]]:
     """One Deployment per part (one replica, updated by Recreate: a new agent of a joint is not started
     beside the old one during a rollout), then the Service ``dic-router`` in front of the router. Agents
     prefer nodes without another agent (the paper's one computer per joint); the router's port is also
@@ -90,8 +101,11 @@ def kube_workloads(joints: int, image: str, port: int = ROUTER_PORT, address: st
                                  "valueFrom": {"configMapKeyRef": {"name": "dic-system", "key": "connect"}}}]
         if name == "orchestrator":
             container["volumeMounts"] = [{"name": "system", "mountPath": CONFIG_MOUNT, "readOnly": True}]
-            pod["volumes"] = [{"name": "system", "configMap": {"name": "dic-system",
-                                                               "items": [{"key": SYSTEM_FILE, "path": SYSTEM_FILE}]}}]
+            items = [{"key": SYSTEM_FILE, "path": SYSTEM_FILE}] + [
+                {"key": f"arm-file-{i}", "path": f} for i, f in enumerate(arm_files)]
+            pod["volumes"] = [{"name": "system", "configMap": {"name": "dic-system", "items": items}}]
+            if arm_files:
+                container["workingDir"] = CONFIG_MOUNT
         if role == "agent":
             pod["affinity"] = {"podAntiAffinity": {"preferredDuringSchedulingIgnoredDuringExecution": [{
                 "weight": 100, "podAffinityTerm": {"topologyKey": "kubernetes.io/hostname",

@@ -94,19 +94,35 @@ def test_manifests_refuse_a_bad_options_file(tmp_path, capsys):
     assert not (tmp_path / "out").exists()  # nothing written for a configuration the orchestrator would refuse
 
 
-def test_manifests_refuse_an_imported_arm_for_now_and_say_how_to_run_it(tmp_path, capsys):
+def test_an_imported_arm_goes_into_the_containers_with_its_files(tmp_path, capsys):
+    """The options file names the arm's settings file below its folder: the files are copied beside the
+    compose file, mounted into the orchestrator (which runs there and serves them to the others), and put in
+    the ConfigMap for Kubernetes; an absolute path is refused."""
     import shutil
 
     from dicontrol.common.robots import get_robot
 
-    shutil.copy(get_robot("planar2r").model_path, tmp_path / "planar2r.xml")
-    (tmp_path / "mine.yaml").write_text("name: mine\nmodel: planar2r.xml\nee_site: ee\ntask: [x, z]\n"
-                                        "q0: [0.5, -1.3]\nstiffness: [400, 250]\n")
+    (tmp_path / "arms").mkdir()
+    shutil.copy(get_robot("planar2r").model_path, tmp_path / "arms" / "two.xml")
+    (tmp_path / "arms" / "two.yaml").write_text("name: two\nmodel: two.xml\nee_site: ee\ntask: [x, z]\n"
+                                                "q0: [0.5, -1.3]\nstiffness: [400, 250]\n")
     options = tmp_path / "system.yaml"
-    options.write_text(f"robot: {tmp_path / 'mine.yaml'}\n")
-    assert main(["manifests", "--config", str(options), "--out", str(tmp_path / "out")]) == 2
-    assert "the containers' files do not carry an imported arm yet" in capsys.readouterr().err
-    assert not (tmp_path / "out").exists()
+    options.write_text("robot: arms/two.yaml\n")
+    out = tmp_path / "out"
+    assert main(["manifests", "--config", str(options), "--out", str(out)]) == 0
+    assert (out / "arms" / "two.yaml").read_bytes() == (tmp_path / "arms" / "two.yaml").read_bytes()
+    assert (out / "arms" / "two.xml").read_bytes() == (tmp_path / "arms" / "two.xml").read_bytes()
+    orchestrator = yaml.safe_load((out / "compose.yaml").read_text())["services"]["orchestrator"]
+    assert orchestrator["working_dir"] == "/etc/dic"
+    assert orchestrator["volumes"] == ["./system.yaml:/etc/dic/system.yaml:ro",
+                                       "./arms/two.yaml:/etc/dic/arms/two.yaml:ro",
+                                       "./arms/two.xml:/etc/dic/arms/two.xml:ro"]
+    assert len(yaml.safe_load((out / "compose.yaml").read_text())["services"]) == 5  # router, orch., plant, 2 agents
+    config_map = yaml.safe_load((out / "kube" / "system.yaml").read_text())
+    assert config_map["data"]["arm-file-1"] == (tmp_path / "arms" / "two.xml").read_text()
+    options.write_text(f"robot: {tmp_path / 'arms' / 'two.yaml'}\n")
+    assert main(["manifests", "--config", str(options), "--out", str(tmp_path / "out2")]) == 2
+    assert "must be a path below the options file's folder" in capsys.readouterr().err
 
 
 def _orchestrator(argv: list[str]) -> argparse.Namespace:
