@@ -61,8 +61,12 @@ def _rejoined(client, part, after_k):
 
 
 def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_stiffness(tmp_path):
-    """SIGKILL agent 1, the plant, the orchestrator and the router in turn, each restarted by `dic up --restart`."""
-    proc, endpoint = _up(tmp_path, 26)
+    """SIGKILL agent 1, the plant, the orchestrator and the router in turn, each restarted by `dic up --restart`.
+
+    On the drives (--pd-loop drive): with each joint's PD in its agent, six processes on two cores hold real
+    time only while the machine is otherwise idle (a loaded full-suite run saw a 12.9 mm excursion); the
+    drive split holds it (docs/performance.md)."""
+    proc, endpoint = _up(tmp_path, 26, "--pd-loop", "drive")
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
             client.wait_pair(2000, 60.0)
