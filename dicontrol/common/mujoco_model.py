@@ -29,7 +29,7 @@ import numpy as np
 from dicontrol.common.errors import ModelError
 from dicontrol.common.robots import RobotSpec
 
-_LAGGED = {int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT)}
+LAGGED = (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))  # first-order lag dynamics
 
 
 @dataclass(frozen=True)
@@ -116,7 +116,7 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
                              f"{model.actuator_gear[i, 0]:g} (rule: each actuator is a plain torque, gain 1 and "
                              f"gear 1)")
         lag = float(model.actuator_dynprm[i, 0])
-        if int(model.actuator_dyntype[i]) not in _LAGGED or not lag > 0:
+        if int(model.actuator_dyntype[i]) not in LAGGED or not lag > 0:
             raise ModelError(f"{where}: actuator {act} has no first-order lag (rule: dyntype=\"filter\" with "
                              f"dynprm > 0, the actuator's time constant; e.g. <general dyntype=\"filter\" "
                              f"dynprm=\"0.002\" .../>)")

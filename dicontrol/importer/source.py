@@ -17,8 +17,7 @@ import mujoco
 import numpy as np
 
 from dicontrol.common.errors import ModelError
-
-_LAGGED = (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))
+from dicontrol.common.mujoco_model import LAGGED
 
 
 @dataclass
@@ -136,7 +135,7 @@ def _describe(model: mujoco.MjModel, i: int) -> str:
     bias = int(model.actuator_biastype[i])
     if bias == int(mujoco.mjtBias.mjBIAS_AFFINE):
         return "a position servo (biastype affine)"
-    if int(model.actuator_dyntype[i]) in _LAGGED:
+    if int(model.actuator_dyntype[i]) in LAGGED:
         return f"a lagged torque actuator (time constant {model.actuator_dynprm[i, 0]:g} s)"
     return "a torque motor without lag"
 
@@ -163,7 +162,7 @@ def _mjcf_limits(model: mujoco.MjModel) -> tuple[dict[str, float], dict[str, str
         gain = abs(float(model.actuator_gainprm[i, 0])) * gear
         # a motor (no dynamics, or a filter): ctrl, or its filtered activation, times gain and gear is the torque;
         # with an integrator ctrl is the activation's rate, and only actrange bounds the torque
-        follows = int(model.actuator_dyntype[i]) in (int(mujoco.mjtDyn.mjDYN_NONE), *_LAGGED)
+        follows = int(model.actuator_dyntype[i]) in (int(mujoco.mjtDyn.mjDYN_NONE), *LAGGED)
         if plain and follows and model.actuator_ctrllimited[i]:
             lo, hi = model.actuator_ctrlrange[i]
             bounds.setdefault(joint, []).append(min(-lo, hi) * gain)

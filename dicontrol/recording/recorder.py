@@ -96,12 +96,6 @@ def arm_scene(cfg: SystemConfig) -> ArmScene:
     return ArmScene(load_mujoco_model(spec), spec.ee_site)
 
 
-def joint_names(cfg: SystemConfig) -> list[str]:
-    """The model's joint names (what a robot description in Foxglove would call them)."""
-    model = arm_scene(cfg).model
-    return [model.joint(i).name or f"joint{i}" for i in range(model.njnt)]
-
-
 def _pose(position: tuple[float, float, float], rotation: tuple[float, float, float, float]) -> Pose:
     w, x, y, z = rotation
     return Pose(position=Vector3(x=position[0], y=position[1], z=position[2]),
@@ -140,7 +134,7 @@ class Recorder:
         self.keys = Keys(cfg.arm)
         self.n = len(cfg.q0)
         self.scene = arm_scene(cfg)
-        self.names = [self.scene.model.joint(i).name or f"joint{i}" for i in range(self.scene.model.njnt)]
+        self.names = self.scene.joint_names
         self.geometry = self.scene.primitives()
         self.next_scene_t = 0.0  # simulation time at which the geometry is sent again [s]
         self.equilibrium_version = -1  # the newest gain version whose equilibrium was logged

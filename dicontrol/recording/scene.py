@@ -59,12 +59,14 @@ def _t4(v: np.ndarray) -> tuple[float, float, float, float]:
 
 
 class ArmScene:
-    """The frames and the geometry of one model (``load_mujoco_model``'s, locked joints removed)."""
+    """The frames and the geometry of one model (``load_mujoco_model``'s, locked joints removed); ``names``
+    are its frames (bodies), ``joint_names`` its joints in order."""
 
     def __init__(self, model: mujoco.MjModel, ee_site: str) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
         self.names = [WORLD] + [model.body(b).name or f"body{b}" for b in range(1, model.nbody)]
+        self.joint_names = [model.joint(j).name or f"joint{j}" for j in range(model.njnt)]
         self.site = model.site(ee_site).id
         self.site_body = int(model.site_bodyid[self.site])
 

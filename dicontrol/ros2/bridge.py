@@ -61,7 +61,7 @@ class Ros2Bridge:
                  node_name: str | None = None) -> None:
         self.bus, self.cfg, self.keys = bus, cfg, Keys(cfg.arm)
         self.scene = arm_scene(cfg)
-        self.names = [self.scene.model.joint(i).name for i in range(self.scene.model.njnt)]
+        self.names = self.scene.joint_names
         self.rejections = Rejections("ros2-bridge")
         session: zenoh.Session = bus.session
         node = Node(domain, str(session.info.zid()), 0, namespace, node_name or f"dic_{cfg.arm}".replace("-", "_"))
