@@ -22,7 +22,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from dicontrol.common.config import SystemConfig
-from dicontrol.common.wire import Angle, Command, DriveCommand, GainRow, Sense
+from dicontrol.common.wire import Angle, Command, DriveCommand, ExternalTorque, GainRow, Sense
 from joint_agent.control_law import (
     clamp_to_limits,
     decoupler_torque,
@@ -374,6 +374,17 @@ class AgentCore:
             moved = target
         self.in_use = moved
         return moved
+
+    def external_torque(self) -> ExternalTorque:
+        """The own joint's external torque at the newest sensing: the model's gravity torque at the posture held
+        (own angle, peers' as the decoupler holds them) minus the torque sensor's reading [N m] (quasi-static).
+
+        Before any sensing: zero at the start posture, as step 0.
+        """
+        s = self.last_sense
+        if s is None:
+            return ExternalTorque(0, 0.0, self.cfg.start_posture[self.joint], 0.0)
+        return ExternalTorque(s.k, s.t, s.q, self.gravity(self.q) - s.tau)
 
     def own_angle(self) -> Angle:
         """This joint's newest sample (step, time, angle, velocity, acceleration).

@@ -32,6 +32,7 @@ from dicontrol.common.wire import (
     encode_angle,
     encode_command,
     encode_drive,
+    encode_external_torque,
     encode_map,
 )
 from dicontrol.runtime.rejections import Rejections
@@ -90,6 +91,7 @@ class AgentPart:
         self.drive_stamp: int | None = None  # the newest stamp a drive command was sent with
         self.pub_angle = bus.publisher(self.keys.angle(joint))
         self.pub_basis_angle = bus.publisher(self.keys.basis_angle(joint))
+        self.pub_external = bus.publisher(self.keys.external_torque(joint))
         self.decls.append(bus.serve(self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))]))
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
         # What this agent saw of the other parts coming and going, with the monotonic time it saw it [s].
@@ -174,6 +176,7 @@ class AgentPart:
         self.pub_cmd.undeclare()
         self.pub_angle.undeclare()
         self.pub_basis_angle.undeclare()
+        self.pub_external.undeclare()
 
     # --- handlers (driver thread) -------------------------------------------------------
 
@@ -305,7 +308,8 @@ class AgentPart:
         return sense if fresh else None
 
     def publish_angle(self, k: int) -> None:
-        """The newest own angle, stamped k: to the peers, and at a basis step to the orchestrator as well.
+        """The newest own angle, stamped k: to the peers, and at a basis step to the orchestrator as well; and the
+        own external torque to the orchestrator (its wrench estimate).
 
         The orchestrator computes gain rows from basis steps only; sending it no other angle spares it
         and the router nine messages in ten (at the default 100 Hz decoupler and 10 Hz schedule).
@@ -314,6 +318,7 @@ class AgentPart:
         self.pub_angle.put(payload, stamp=k)
         if self.cfg.is_basis_step(k):
             self.pub_basis_angle.put(payload, stamp=k)
+        self.pub_external.put(encode_external_torque(self.core.external_torque()), stamp=k)
 
     def send_drive(self, k: int, sense: Sense | None) -> None:
         """Drive mode: the drive command computed at step k (from ``sense``, or the last one held) for k + D.

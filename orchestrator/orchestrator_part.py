@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from coupler.wrench_estimate import estimate_wrench
 from dicontrol.bus.interface import Bus, Message
 from dicontrol.common.arm_file import served_files
 from dicontrol.common.arm_model import ArmModel
@@ -22,7 +23,18 @@ from dicontrol.common.config import SystemConfig
 from dicontrol.common.keys import Keys
 from dicontrol.common.mujoco_model import model_sha256
 from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import PROTOCOL_VERSION, GainRow, decode_angle, decode_set_request, encode_gains, encode_map
+from dicontrol.common.wire import (
+    PROTOCOL_VERSION,
+    ExternalTorque,
+    GainRow,
+    WrenchEstimate,
+    decode_angle,
+    decode_external_torque,
+    decode_set_request,
+    encode_gains,
+    encode_map,
+    encode_wrench_estimate,
+)
 from dicontrol.runtime.rejections import Rejections
 from orchestrator.gain_schedule import Desired, gain_rows
 
@@ -64,6 +76,14 @@ class Orchestrator:
         self.pubs = [bus.publisher(self.keys.gains(i)) for i in range(self.n)]
         self.angle_index = {self.keys.basis_angle(i): i for i in range(self.n)}
         self.decls: list[Any] = [bus.subscribe(self.keys.basis_angle("*"), self.on_angle)]
+        # The wrench estimate: every joint's external torque of one step, combined (J^-T tau_ext).
+        self.external_index = {self.keys.external_torque(i): i for i in range(self.n)}
+        self.external: dict[int, dict[int, ExternalTorque]] = {}  # step -> the joints' in so far
+        self.estimate: WrenchEstimate | None = None
+        self.estimate_residual: list[float] = []
+        self.estimates = 0
+        self.pub_estimate = bus.publisher(self.keys.wrench_estimate)
+        self.decls.append(bus.subscribe(self.keys.external_torque("*"), self.on_external_torque))
         self.decls.append(bus.serve(self.keys.config, self._on_config))
         self.decls += [bus.serve(self.keys.gains(i), self._on_gains_query) for i in range(self.n)]
         self.decls.append(bus.serve(self.keys.set_request, self._on_set))
@@ -75,7 +95,10 @@ class Orchestrator:
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
         snap.update(version=self.version, distributions=self.distributions, set_count=self.set_count,
-                    pending_bases=len(self.samples), evicted_bases=self.evicted_bases,
+                    pending_bases=len(self.samples), evicted_bases=self.evicted_bases, estimates=self.estimates,
+                    wrench_estimate=None if self.estimate is None else {
+                        "k": self.estimate.k, "force": list(self.estimate.force), "torque": list(self.estimate.torque),
+                        "residual_nm": self.estimate_residual},
                     desired={"stiffness": list(self.desired.stiffness), "damping": list(self.desired.damping),
                              "q0": list(self.desired.q_d), "decoupler": self.desired.decoupler})
         return snap
@@ -83,7 +106,7 @@ class Orchestrator:
     def close(self) -> None:
         for d in self.decls:
             d.undeclare()
-        for p in self.pubs:
+        for p in [*self.pubs, self.pub_estimate]:
             p.undeclare()
 
     # --- queryables (transport threads: never block) -------------------------------------
@@ -170,6 +193,46 @@ class Orchestrator:
                                       self.set_count)
                 self.distributions += 1
             self._publish(self.rows, step)
+        return True
+
+    def on_external_torque(self, msg: Message) -> bool:
+        """A joint's external torque; once every joint's of one step is in, the wrench estimate is published."""
+        joint = self.external_index.get(msg.key)
+        if joint is None:
+            self.rejections.reject(self.keys.external_torque("*"), f"{msg.key} is not an external torque key of "
+                                                                     "this arm")
+            return False
+        if self.rejections.bad_stamp(msg):
+            return False
+        try:
+            e = decode_external_torque(msg.payload)
+        except Exception as exc:  # WireError, or a decoder bug: never used
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        ahead = self.rows[0].k_apply + 4 * self.S  # rows apply at most a schedule period after their posture
+        if e.k > ahead:
+            self.rejections.reject(msg.key, f"external torque for step {e.k}, beyond step {ahead}: further ahead of "
+                                            "the newest gain rows than any agent's sensing can be")
+            return False
+        got = self.external.pop(e.k, {})
+        got[joint] = e
+        self.external[e.k] = got
+        if len(self.external) > MAX_PENDING_BASES:  # as for the bases: a step that never completes goes
+            del self.external[next(iter(self.external))]
+        if len(got) < self.n:
+            return True
+        for old in [s for s in self.external if s <= e.k]:
+            del self.external[old]
+        if self.estimate is not None and e.k <= self.estimate.k:
+            return True  # an older step completed late: the newer estimate stands
+        q = np.array([got[i].q for i in range(self.n)])
+        tau = np.array([got[i].tau for i in range(self.n)])
+        wrench, residual = estimate_wrench(self.model.task_jacobian(q), self.model.task_space, tau)
+        est = WrenchEstimate(e.k, e.t, (float(wrench[0]), float(wrench[1]), float(wrench[2])),
+                             (float(wrench[3]), float(wrench[4]), float(wrench[5])))
+        self.estimate, self.estimate_residual = est, residual.tolist()
+        self.estimates += 1
+        self.pub_estimate.put(encode_wrench_estimate(est), stamp=e.k)
         return True
 
     def run(self) -> None:

@@ -29,11 +29,13 @@ from dicontrol.common.keys import Keys
 from dicontrol.common.mujoco_model import model_facts
 from dicontrol.common.robots import get_robot, velocity_limits
 from dicontrol.common.wire import (
+    ContactState,
     DriveCommand,
     Sense,
     decode_command,
     decode_drive,
     decode_wrench,
+    encode_contact,
     encode_ee,
     encode_map,
     encode_sense,
@@ -108,6 +110,7 @@ class PlantPart:
         self.pub_sense = [bus.publisher(self.keys.sense(i)) for i in range(self.n)]
         self.pub_state = bus.publisher(self.keys.plant_state)
         self.pub_ee = bus.publisher(self.keys.plant_ee)
+        self.pub_contact = bus.publisher(self.keys.plant_contact) if cfg.environment else None
         self.decls.append(bus.serve(self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))]))
         self.decls.append(bus.declare_token(self.keys.alive("plant")))
         self.decls.append(bus.watch_alive(self.keys.alive("*"), self._on_alive))
@@ -164,7 +167,7 @@ class PlantPart:
     def close(self) -> None:
         for d in self.decls:
             d.undeclare()
-        for pub in [*self.pub_sense, self.pub_state, self.pub_ee]:
+        for pub in [*self.pub_sense, self.pub_state, self.pub_ee, *([self.pub_contact] if self.pub_contact else [])]:
             pub.undeclare()
 
     # --- handlers (driver thread) -----------------------------------------------------------
@@ -293,6 +296,12 @@ class PlantPart:
             self.pub_state.put(encode_state(k, t, q.tolist(), dq.tolist(), self.wrench_applied.tolist()), stamp=k)
             pos, quat = sim.ee_pose()
             self.pub_ee.put(encode_ee(k, t, pos.tolist(), quat.tolist()), stamp=k)
+            if self.pub_contact is not None:
+                wrench, depth, contacts = sim.contact()
+                self.pub_contact.put(encode_contact(ContactState(
+                    k, t, (float(wrench[0]), float(wrench[1]), float(wrench[2])),
+                    (float(wrench[3]), float(wrench[4]), float(wrench[5])), tuple(depth.tolist()), contacts)),
+                    stamp=k)
         if self.record is not None:
             self.trace.append(np.concatenate([[k], q, dq, tau]))
 

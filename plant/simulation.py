@@ -10,7 +10,8 @@ joint transmits to the link, actuator torque minus friction,
 tau_s = qfrc_actuator + qfrc_passive + the Coulomb friction (the constraint
 force of the joints' friction rows). A joint's position limit (its end stop,
 modelled where the model file gives a range) acts on the link side and is not
-in the reading, as on a real arm.
+in the reading, as on a real arm. Nor is a surface's contact (--environment), which acts on the links:
+what the sensors feel of it is the torque the actuators add to hold against it.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import mujoco
 import numpy as np
 
 from dicontrol.common.config import SystemConfig
+from dicontrol.common.contact_model import SURFACE_GEOM, TIP_GEOM, contact_wrench
 from dicontrol.common.mujoco_model import check_model, load_mujoco_model
 from dicontrol.common.robots import get_robot
 
@@ -30,8 +32,9 @@ class ArmSimulation:
 
     def __init__(self, cfg: SystemConfig) -> None:
         spec = get_robot(cfg.robot)
-        self.model = load_mujoco_model(spec)
-        self.model.opt.timestep = 1.0 / cfg.physics_rate_hz
+        self.surfaces = cfg.surfaces
+        self.tip_radius = cfg.tip_radius_m
+        self.model = load_mujoco_model(spec, self.surfaces, cfg.tip_radius_m, timestep=1.0 / cfg.physics_rate_hz)
         self.data = mujoco.MjData(self.model)
         facts = check_model(self.model, spec)
         self.n = self.model.nv
@@ -82,6 +85,24 @@ class ArmSimulation:
         rows = d.efc_type[:d.nefc] == FRICTION_DOF
         # a dof friction row's Jacobian is 1 on its dof: summing its force per dof is J^T f
         return np.bincount(d.efc_id[:d.nefc][rows], weights=d.efc_force[:d.nefc][rows], minlength=self.n)
+
+    def contact(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """The surfaces' wrench on the tip's body at the end-effector site, world frame, [N, N m], shape (6,);
+        the tip sphere's penetration into each surface [m] (negative: its gap; a box: MuJoCo's distance when
+        near), shape (surfaces,); and how many contacts there are (links included)."""
+        d = self.data
+        wrench = contact_wrench(self.model, d, self.body, self.site) if d.ncon else np.zeros(6)
+        centre = d.site_xpos[self.site]
+        depth = np.array([s.penetration(centre, self.tip_radius) if s.normal is not None
+                          else self._box_penetration(i) for i, s in enumerate(self.surfaces)])
+        return wrench, depth, int(d.ncon)
+
+    def _box_penetration(self, surface: int) -> float:
+        """The tip sphere's penetration into box ``surface`` [m]: from MuJoCo's distance of the two geoms."""
+        fromto = np.zeros(6)
+        geom = self.model.geom(SURFACE_GEOM.format(surface)).id
+        tip = self.model.geom(TIP_GEOM).id
+        return -float(mujoco.mj_geomDistance(self.model, self.data, geom, tip, 1.0, fromto))
 
     def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
         """Hold an external wrench (world frame) at the end-effector site from now on."""

@@ -14,6 +14,7 @@ from typing import Any
 from coupler.path import PathSpec
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import get_robot
+from dicontrol.common.surfaces import DEFAULT_TIP_RADIUS, Surface, parse_surfaces
 
 MODES = ("lockstep", "realtime")
 PD_LOOPS = ("agent", "drive")
@@ -102,6 +103,9 @@ class SystemConfig:
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as dicontrol.common.impairments.Rule dicts, applied in order.
+        environment: Surfaces the arm can touch, as dicontrol.common.surfaces specifications
+            (``wall:normal=-x,offset=0.52,stiffness=20000,damping=50,friction=0.3``), in order.
+        tip_radius_m: Radius of the sphere at the end-effector site that touches them [m].
         seed: Seed of every impairment's random draws (one generator per link).
     """
 
@@ -150,6 +154,8 @@ class SystemConfig:
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
     impairments: tuple[dict[str, Any], ...] = ()
+    environment: tuple[str, ...] = ()
+    tip_radius_m: float = DEFAULT_TIP_RADIUS
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -222,6 +228,10 @@ class SystemConfig:
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)!r}")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise ConfigError(f"duration_s must be positive, got {self.duration_s!r}")
+        self.surfaces  # noqa: B018 (checks every specification)
+        r = self.tip_radius_m
+        if isinstance(r, bool) or not isinstance(r, int | float) or not (math.isfinite(r) and 0 < r <= 0.1):
+            raise ConfigError(f"tip_radius_m must be in (0, 0.1] m, got {r!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
         rules = self.impairment_rules
@@ -242,6 +252,11 @@ class SystemConfig:
         from dicontrol.common.impairments import Rule
 
         return tuple(Rule.from_dict(d) for d in self.impairments)
+
+    @property
+    def surfaces(self) -> tuple[Surface, ...]:
+        """The environment's surfaces, parsed (ConfigError naming a bad specification)."""
+        return parse_surfaces(self.environment)
 
     @property
     def controlled_task(self) -> tuple[int, ...]:
@@ -342,6 +357,7 @@ class SystemConfig:
             if d[key] is not None:
                 d[key] = list(d[key])
         d["impairments"] = [dict(r) for r in self.impairments]
+        d["environment"] = list(self.environment)
         return d
 
     @classmethod
@@ -360,6 +376,8 @@ class SystemConfig:
                     values[key] = tuple(float(v) for v in values[key])
             if "impairments" in values:
                 values["impairments"] = tuple(dict(r) for r in values["impairments"])
+            if isinstance(values.get("environment"), list):
+                values["environment"] = tuple(values["environment"])
             return cls(**values)
         except (TypeError, ValueError) as exc:
             if isinstance(exc, ConfigError):

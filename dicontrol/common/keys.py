@@ -38,6 +38,20 @@ class Keys:
         return f"{self.prefix}/config"
 
     @property
+    def plant_contact(self) -> str:
+        """Plant -> anyone: the surfaces' wrench on the tip and the tip's penetration (arms with surfaces)."""
+        return f"{self.prefix}/plant/contact"
+
+    @property
+    def wrench_estimate(self) -> str:
+        """Orchestrator -> anyone: the external wrench estimated from the joints' torque sensors."""
+        return f"{self.prefix}/orchestrator/wrench_estimate"
+
+    def external_torque(self, joint: int | str) -> str:
+        """Agent ``joint`` -> orchestrator: its angle and external torque, every decoupler period."""
+        return f"{self.prefix}/joint/{joint}/external_torque"
+
+    @property
     def set_request(self) -> str:
         return f"{self.prefix}/orchestrator/set"
 

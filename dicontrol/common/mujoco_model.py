@@ -26,8 +26,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from dicontrol.common.contact_model import add_surfaces, tune_pairs
 from dicontrol.common.errors import ModelError
 from dicontrol.common.robots import RobotSpec
+from dicontrol.common.surfaces import DEFAULT_TIP_RADIUS, Surface
 
 LAGGED = (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))  # first-order lag dynamics
 
@@ -49,15 +51,21 @@ class ModelFacts:
     actuator_lag_s: tuple[float, ...]
 
 
-def load_mujoco_model(spec: RobotSpec) -> mujoco.MjModel:
-    """The robot's model file compiled by MuJoCo, with ``spec.locked`` joints removed (held at 0).
+def load_mujoco_model(spec: RobotSpec, surfaces: tuple[Surface, ...] = (),
+                      tip_radius: float = DEFAULT_TIP_RADIUS, timestep: float | None = None) -> mujoco.MjModel:
+    """The robot's model file compiled by MuJoCo, with ``spec.locked`` joints removed (held at 0), and the
+    ``surfaces`` the arm may touch with a tip sphere of ``tip_radius`` [m] and its links (contact_model.py),
+    integrated at ``timestep`` [s] (None: the file's; the contacts are tuned to it).
 
     A removed joint welds its child body to its parent at the joint's zero, as
     Pinocchio's buildReducedModel does with the neutral configuration.
     """
     try:
-        if not spec.locked:
-            return mujoco.MjModel.from_xml_path(str(spec.model_path))
+        if not spec.locked and not surfaces:
+            plain = mujoco.MjModel.from_xml_path(str(spec.model_path))
+            if timestep is not None:
+                plain.opt.timestep = timestep
+            return plain
         mj = mujoco.MjSpec.from_file(str(spec.model_path))
     except (ValueError, RuntimeError, OSError) as exc:  # MuJoCo's parser errors, or no such file
         raise ModelError(f"MuJoCo cannot read the model file {spec.model_path}: {exc}") from None
@@ -71,9 +79,15 @@ def load_mujoco_model(spec: RobotSpec) -> mujoco.MjModel:
     for name in spec.locked:
         mj.delete(mj.joint(name))
     try:
-        return mj.compile()
+        if timestep is not None:
+            mj.option.timestep = timestep
+        pairs = add_surfaces(mj, surfaces, tip_radius, spec.ee_site)
+        model = mj.compile()
     except (ValueError, RuntimeError) as exc:
-        raise ModelError(f"MuJoCo cannot compile {spec.model_path} with {list(spec.locked)} locked: {exc}") from None
+        what = [f"{list(spec.locked)} locked"] * bool(spec.locked) + [f"{len(surfaces)} surfaces"] * bool(surfaces)
+        raise ModelError(f"MuJoCo cannot compile {spec.model_path} with {' and '.join(what)}: {exc}") from None
+    tune_pairs(model, surfaces, pairs)
+    return model
 
 
 def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int) -> str:

@@ -215,6 +215,28 @@ def decode_angle(payload: bytes) -> Angle:
     return Angle(_step(a[1]), _num(a[2], "t"), _num(a[3], "q"), _num(a[4], "dq"), _num(a[5], "ddq"))
 
 
+@dataclass(frozen=True, slots=True)
+class ExternalTorque:
+    """Agent -> orchestrator, every decoupler period: its joint's angle q [rad] and external torque tau [N m]
+    at step k: the model's gravity torque at the posture the agent holds minus its torque sensor's reading
+    (quasi-static: a fast motion adds the link's inertial torques). The orchestrator combines the joints'
+    into the wrench estimate."""
+
+    k: int
+    t: float
+    q: float
+    tau: float
+
+
+def encode_external_torque(e: ExternalTorque) -> bytes:
+    return _pack([PROTOCOL_VERSION, e.k, e.t, e.q, e.tau])
+
+
+def decode_external_torque(payload: bytes) -> ExternalTorque:
+    a = _array(payload, 5, "external_torque")
+    return ExternalTorque(_step(a[1]), _num(a[2], "t"), _num(a[3], "q"), _num(a[4], "tau"))
+
+
 # --- gains -------------------------------------------------------------------------
 
 
@@ -354,6 +376,54 @@ def decode_ee(payload: bytes) -> EePose:
     return EePose(_step(m["k"]), _num(m["t"], "t"), (p[0], p[1], p[2]), (q[0], q[1], q[2], q[3]))
 
 
+@dataclass(frozen=True)
+class ContactState:
+    """Plant, every state period when the arm has surfaces: the surfaces' wrench on the tip's body at step k,
+    at the end-effector site, world frame (force [N], torque [N m]); how deep the tip sphere is in each
+    surface [m] (negative: its gap), in the configuration's order; how many contacts there are in all
+    (links included)."""
+
+    k: int
+    t: float
+    force: tuple[float, float, float]
+    torque: tuple[float, float, float]
+    penetration: tuple[float, ...]
+    contacts: int
+
+
+def encode_contact(c: ContactState) -> bytes:
+    return _pack({"k": c.k, "t": c.t, "force": list(c.force), "torque": list(c.torque),
+                  "penetration": list(c.penetration), "contacts": c.contacts})
+
+
+def decode_contact(payload: bytes, surfaces: int) -> ContactState:
+    m = _map(payload, ("k", "t", "force", "torque", "penetration", "contacts"), "plant/contact")
+    f, tq = _vec(m["force"], 3, "force"), _vec(m["torque"], 3, "torque")
+    return ContactState(_step(m["k"]), _num(m["t"], "t"), (f[0], f[1], f[2]), (tq[0], tq[1], tq[2]),
+                        _vec(m["penetration"], surfaces, "penetration"), _step(m["contacts"], "contacts"))
+
+
+@dataclass(frozen=True)
+class WrenchEstimate:
+    """Orchestrator, every decoupler period: the external wrench on the arm at the end-effector site estimated
+    from the joints' torque sensors at step k (J^-T tau_ext), world frame: force [N], torque [N m]."""
+
+    k: int
+    t: float
+    force: tuple[float, float, float]
+    torque: tuple[float, float, float]
+
+
+def encode_wrench_estimate(w: WrenchEstimate) -> bytes:
+    return _pack({"k": w.k, "t": w.t, "force": list(w.force), "torque": list(w.torque)})
+
+
+def decode_wrench_estimate(payload: bytes) -> WrenchEstimate:
+    m = _map(payload, ("k", "t", "force", "torque"), "orchestrator/wrench_estimate")
+    f, tq = _vec(m["force"], 3, "force"), _vec(m["torque"], 3, "torque")
+    return WrenchEstimate(_step(m["k"]), _num(m["t"], "t"), (f[0], f[1], f[2]), (tq[0], tq[1], tq[2]))
+
+
 # --- control-plane maps ----------------------------------------------------------------
 
 
@@ -367,17 +437,23 @@ def decode_map(payload: bytes, kind: str) -> dict[str, Any]:
     return _str_keyed(_unpack(payload), kind)
 
 
-SET_FIELDS = ("stiffness", "damping", "q0", "decoupler")
+SET_FIELDS = ("stiffness", "damping", "q0", "pose", "decoupler")
 
 
 def decode_set_request(payload: bytes) -> dict[str, Any]:
-    """A ``dic set`` request: any subset of stiffness, damping, q0 (lists), decoupler (bool)."""
+    """A ``dic set`` request: any subset of stiffness, damping, q0 (lists), pose (the end effector's position
+    [m] and optionally its orientation as a world-frame rotation vector [rad]: 3 or 6 numbers; not with q0),
+    decoupler (bool)."""
     m = _map(payload, (), "set request", optional=SET_FIELDS)
     if not m:
         raise WireError(f"set request is empty; give one of {list(SET_FIELDS)}")
     if "decoupler" in m and not isinstance(m["decoupler"], bool):
         raise WireError("decoupler must be true or false")
-    for key in ("stiffness", "damping", "q0"):
+    if "pose" in m and "q0" in m:
+        raise WireError("give a pose or q0, not both: each says where the equilibrium goes")
+    if "pose" in m and (not isinstance(m["pose"], list) or len(m["pose"]) not in (3, 6)):
+        raise WireError("pose must be a list of 3 numbers (x, y, z [m]) or 6 (and rx, ry, rz [rad])")
+    for key in ("stiffness", "damping", "q0", "pose"):
         if key in m:
             if not isinstance(m[key], list):
                 raise WireError(f"{key} must be a list of numbers")

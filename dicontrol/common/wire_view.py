@@ -63,12 +63,18 @@ def _decode(kind: str, joint: int | None, payload: bytes) -> Any:
             return wire.decode_angle(payload)
         if kind == "gains":
             return wire.decode_gains(payload, _raw_len(payload, "stiffness_row"), joint, VIEW_BOUND)
+        if kind == "external_torque":
+            return wire.decode_external_torque(payload)
     elif kind == "plant/state":
         return wire.decode_state(payload, _raw_len(payload, "q"))
     elif kind == "plant/ee":
         return wire.decode_ee(payload)
     elif kind == "plant/wrench":
         return wire.decode_wrench(payload, VIEW_BOUND, VIEW_BOUND)
+    elif kind == "plant/contact":
+        return wire.decode_contact(payload, _raw_len(payload, "penetration"))
+    elif kind == "orchestrator/wrench_estimate":
+        return wire.decode_wrench_estimate(payload)
     elif kind == "orchestrator/set":  # the query's request, or the orchestrator's reply {ok, ...}
         reply = _is_reply(payload)
         return wire.decode_map(payload, "set reply") if reply else wire.decode_set_request(payload)

@@ -41,6 +41,7 @@ from dicontrol.common.wire import (
     decode_command,
     decode_drive,
     decode_ee,
+    decode_external_torque,
     decode_gains,
     decode_sense,
     decode_set_request,
@@ -48,11 +49,11 @@ from dicontrol.common.wire import (
     decode_wrench,
 )
 
-KINDS = ("sense", "cmd", "angle", "basis_angle", "gains", "wrench", "set", "state", "ee", "drive")
+KINDS = ("sense", "cmd", "angle", "basis_angle", "gains", "wrench", "set", "state", "ee", "drive", "external_torque")
 # What the parts listen on; state and ee are what clients read (a SystemClient counts them). The plant
 # listens on cmd with --pd-loop agent, on drive with --pd-loop drive.
-PART_KINDS = ("sense", "cmd", "angle", "basis_angle", "gains", "wrench", "set")
-DRIVE_PART_KINDS = ("sense", "drive", "angle", "basis_angle", "gains", "wrench", "set")
+PART_KINDS = ("sense", "cmd", "angle", "basis_angle", "gains", "wrench", "set", "external_torque")
+DRIVE_PART_KINDS = ("sense", "drive", "angle", "basis_angle", "gains", "wrench", "set", "external_torque")
 
 
 def kinds_for(pd_loop: str, clients: bool = True) -> tuple[str, ...]:
@@ -122,6 +123,8 @@ class Forger:
             return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f(), abs(self._f()), abs(self._f()), self._f()]
         if kind in ("angle", "basis_angle"):
             return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f(), self._f()]
+        if kind == "external_torque":
+            return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f()]
         if kind == "gains":
             row = [0.0] * self.n
             return {"v": PROTOCOL_VERSION, "version": 1 + self.rng.randrange(100), "k_apply": k, "t_apply": k / 1000,
@@ -154,6 +157,8 @@ class Forger:
             return (("orchestrator", keys.basis_angle("*") if flaw == "foreign" else keys.basis_angle(joint)),)
         if kind == "gains":
             return ((f"agent{joint}", keys.gains(joint)),)
+        if kind == "external_torque":  # the orchestrator: a foreign joint's under its wildcard
+            return (("orchestrator", keys.external_torque("*") if flaw == "foreign" else keys.external_torque(joint)),)
         if kind == "wrench":
             return (("plant", keys.plant_wrench),)
         if kind in ("state", "ee"):
@@ -170,9 +175,11 @@ class Forger:
             return keys.plant_state if kind == "state" else keys.plant_ee
         if flaw == "foreign":
             other = self.rng.choice([str(self.n + self.rng.randrange(8)), "x", "-1", "01"])
-            return {"cmd": keys.cmd, "drive": keys.drive, "basis_angle": keys.basis_angle}[kind](other)
+            return {"cmd": keys.cmd, "drive": keys.drive, "basis_angle": keys.basis_angle,
+                    "external_torque": keys.external_torque}[kind](other)
         return {"sense": keys.sense, "cmd": keys.cmd, "drive": keys.drive, "angle": keys.angle,
-                "basis_angle": keys.basis_angle, "gains": keys.gains}[kind](joint)
+                "basis_angle": keys.basis_angle, "gains": keys.gains,
+                "external_torque": keys.external_torque}[kind](joint)
 
     def flaws_of(self, kind: str) -> tuple[str, ...]:
         """The flaws that make sense for ``kind``."""
@@ -183,6 +190,7 @@ class Forger:
             "drive": (*common, "version", "arity", "bound", "stamp", "attachment", "ahead", "foreign"),
             "angle": (*common, "version", "arity", "attachment", "ahead"),
             "basis_angle": (*common, "version", "arity", "attachment", "foreign"),
+            "external_torque": (*common, "version", "arity", "attachment", "ahead", "foreign"),
             "gains": (*common, "version", "arity", "bound", "attachment", "ahead"),
             "wrench": (*common, "arity", "bound", "attachment"),
             "set": (*common, "arity", "bound"),
@@ -204,6 +212,8 @@ class Forger:
                 decode_drive(payload, inf, inf)
             elif kind in ("angle", "basis_angle"):
                 decode_angle(payload)
+            elif kind == "external_torque":
+                decode_external_torque(payload)
             elif kind == "gains":
                 decode_gains(payload, self.n, joint, inf)
             elif kind == "wrench":

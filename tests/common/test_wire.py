@@ -135,3 +135,39 @@ def test_a_shutdown_signal_inside_a_decoder_is_not_taken_for_bad_input(monkeypat
     monkeypatch.setattr(wire.msgpack, "unpackb", interrupted)
     with pytest.raises(Shutdown):
         decode_angle(b"\x95\x01\x00\x00\x00\x00")
+
+
+def test_contact_estimate_and_external_torque():
+    """The contact, wrench-estimate and external-torque messages round-trip and refuse bad content."""
+    from dicontrol.common.wire import (
+        ContactState,
+        ExternalTorque,
+        WrenchEstimate,
+        decode_contact,
+        decode_external_torque,
+        decode_wrench_estimate,
+        encode_contact,
+        encode_external_torque,
+        encode_wrench_estimate,
+    )
+
+    c = ContactState(10, 0.01, (-3.9, 0.0, 0.1), (0.0, 0.02, 0.0), (0.0002, -0.3), 1)
+    assert decode_contact(encode_contact(c), 2) == c
+    with pytest.raises(WireError, match="penetration must have 1 elements"):
+        decode_contact(encode_contact(c), 1)
+    w = WrenchEstimate(10, 0.01, (1.0, 2.0, 3.0), (0.1, 0.2, 0.3))
+    assert decode_wrench_estimate(encode_wrench_estimate(w)) == w
+    with pytest.raises(WireError, match="force must be a list of 3 numbers"):
+        decode_wrench_estimate(msgpack.packb({"k": 1, "t": 0.0, "force": 1.0, "torque": [0, 0, 0]}))
+    e = ExternalTorque(20, 0.02, 0.3, -1.25)
+    assert decode_external_torque(encode_external_torque(e)) == e
+    with pytest.raises(WireError, match="tau must be finite"):
+        decode_external_torque(msgpack.packb([PROTOCOL_VERSION, 1, 0.0, 0.0, math.inf]))
+
+
+def test_set_request_pose():
+    assert decode_set_request(msgpack.packb({"pose": [0.5, 0, 0.3]}))["pose"] == (0.5, 0.0, 0.3)
+    with pytest.raises(WireError, match="pose must be a list of 3 numbers"):
+        decode_set_request(msgpack.packb({"pose": [0.5, 0.3]}))
+    with pytest.raises(WireError, match="a pose or q0, not both"):
+        decode_set_request(msgpack.packb({"pose": [0.5, 0, 0.3], "q0": [0, 0, 0]}))
