@@ -20,8 +20,9 @@ from dicontrol.bus.interface import Bus, Message
 from dicontrol.common.arm_file import served_files
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.config import SystemConfig
+from dicontrol.common.errors import DicError
 from dicontrol.common.keys import Keys
-from dicontrol.common.mujoco_model import model_sha256
+from dicontrol.common.mujoco_model import model_facts, model_sha256
 from dicontrol.common.robots import get_robot
 from dicontrol.common.wire import (
     PROTOCOL_VERSION,
@@ -37,6 +38,7 @@ from dicontrol.common.wire import (
 )
 from dicontrol.runtime.rejections import Rejections
 from orchestrator.gain_schedule import Desired, gain_rows
+from orchestrator.posture import solve_pose
 
 log = logging.getLogger("dic.orchestrator")
 
@@ -125,6 +127,12 @@ class Orchestrator:
             request = decode_set_request(payload)
             with self.lock:
                 d = self.desired
+            if "pose" in request:  # solved outside the lock (Newton solves): the rows go on meanwhile
+                solved = solve_pose(self.model, request["pose"], np.array(d.q_d), model_facts(self.spec).joint_limits)
+                request["q0"] = tuple(float(v) for v in solved)
+            with self.lock:
+                if self.desired is not d:
+                    raise DicError("another dic set request changed the arm meanwhile: send this one again")
                 candidate = replace(self.cfg, stiffness=request.get("stiffness", d.stiffness),
                                     damping=request.get("damping", d.damping), q0=request.get("q0", d.q_d),
                                     decoupler=request.get("decoupler", d.decoupler))
@@ -135,7 +143,8 @@ class Orchestrator:
             a = self.cfg.set_filter_per_step
             # the agents reach a change through their first-order filter: 63 % after 1/a steps
             reply = {"ok": True, "effective_k": effective_k, "filter_per_step": a,
-                     "time_constant_s": self.cfg.dt / a if a < 1 else 0.0}
+                     "time_constant_s": self.cfg.dt / a if a < 1 else 0.0,
+                     **({"q0": list(request["q0"])} if "pose" in request else {})}
         except Exception as exc:  # WireError/ConfigError, or anything unforeseen: refused, with the reason
             self.rejections.reject_error(self.keys.set_request, exc)
             reply = {"ok": False, "error": self.rejections.last_reason[self.keys.set_request]}

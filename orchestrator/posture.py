@@ -20,10 +20,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
 from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
 from coupler.redundancy import coupling_index
 from coupler.stiffness_fit import relative_error
+from coupler.task_space import rotation_to_phi, rotation_vector
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import ConfigError, DicError
 from dicontrol.common.mujoco_model import model_facts
@@ -126,3 +128,68 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
     before, after = posture_objectives(model, q0, K_x), posture_objectives(model, best_q, K_x)
     return PostureChoice(q0.copy(), best_q, float(x0[i_extra]), best_extra, before["coupling"], after["coupling"],
                          before["pd-error"], after["pd-error"])
+
+
+POSE_TOLERANCE_M = 1e-4  # [m]: a pose coordinate outside the task must come out this close to what was asked
+POSE_TOLERANCE_RAD = 1e-3  # [rad]
+POSE_STEPS = 10  # a pose is reached from the current one in this many Newton solves (one branch of the IK)
+
+
+def solve_pose(model: ArmModel, pose: tuple[float, ...], q_from: np.ndarray,
+               limits: tuple[tuple[float, float] | None, ...], max_condition: float = MAX_CONDITION) -> np.ndarray:
+    """The posture [rad], shape (n,), that puts the end effector at ``pose``, from the posture ``q_from``.
+
+    Args:
+        model: The arm.
+        pose: Position (x, y, z) [m], world frame, and optionally the orientation as a world-frame rotation
+            vector (rx, ry, rz) [rad] (R = exp(r)); without it the orientation the task controls stays as
+            at ``q_from``.
+        q_from: The current equilibrium [rad], shape (n,): the path starts there, and a redundant arm's
+            extra coordinate (a joint angle) keeps its value.
+        limits: Each joint's position limits [rad] (None: none); the posture must be LIMIT_MARGIN inside.
+        max_condition: The largest cond(J) accepted at the posture.
+
+    Raises DicError naming why no such posture is accepted: out of reach (Newton finds none), a coordinate
+    the arm's task cannot set (a planar arm's y) asked for another value than the arm reaches, a joint
+    limit, or a near singularity.
+    """
+    if len(pose) not in (3, 6) or not all(np.isfinite(pose)):
+        raise DicError(f"a pose is 3 numbers (x, y, z [m]) or 6 (and rx, ry, rz [rad]), finite; got {list(pose)}")
+    task = model.task_space
+    q_from = np.asarray(q_from, dtype=float)
+    start = model.task_pose(q_from)
+    goal = start.copy()
+    R_goal = pin.exp3(np.array(pose[3:], dtype=float)) if len(pose) == 6 else None
+    for i, c in enumerate(task.names):
+        if c in ("x", "y", "z"):
+            goal[i] = pose["xyz".index(c)]
+        elif R_goal is not None and c == "phi":
+            goal[i] = rotation_to_phi(R_goal)
+        elif R_goal is not None and c in ("rx", "ry", "rz"):
+            goal[i] = rotation_vector(R_goal @ task.R_ref.T)["xyz".index(c[1])]
+    q = q_from.copy()
+    where = f"the pose {np.round(pose, 6).tolist()}"
+    try:
+        for s in np.linspace(0.0, 1.0, POSE_STEPS + 1)[1:]:
+            q = solve_task_pose(model, start + s * task.difference(goal, start), q)
+    except (DicError, np.linalg.LinAlgError):
+        raise DicError(f"{where} is out of reach: no posture puts the end effector there from "
+                       f"{np.round(q_from, 4).tolist()}") from None
+    reached, R = model.ee_position(q), model.ee_rotation(q)
+    off = np.abs(reached - np.array(pose[:3]))
+    if off.max() > POSE_TOLERANCE_M:
+        c = "xyz"[int(off.argmax())]
+        raise DicError(f"{where}: {model.spec.name}'s task ({', '.join(task.names)}) does not set {c}; the arm "
+                       f"reaches {c} = {reached['xyz'.index(c)]:.6g} m there, not {pose['xyz'.index(c)]:.6g}")
+    if R_goal is not None:
+        angle = float(np.linalg.norm(rotation_vector(R_goal @ R.T)))
+        if angle > POSE_TOLERANCE_RAD:
+            raise DicError(f"{where}: {model.spec.name}'s task ({', '.join(task.names)}) cannot set that "
+                           f"orientation; the closest it reaches is {angle:.4g} rad away")
+    if not within_limits(q, limits):
+        raise DicError(f"{where} needs the posture {np.round(q, 4).tolist()}, not {LIMIT_MARGIN} rad inside the "
+                       f"joint limits {list(limits)}")
+    cond = float(np.linalg.cond(model.task_jacobian(q)))
+    if cond > max_condition:
+        raise DicError(f"{where} is too near a singularity: cond(J) = {cond:.1f} there, above {max_condition:g}")
+    return q

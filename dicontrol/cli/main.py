@@ -192,6 +192,13 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--stiffness", type=floats)
     p.add_argument("--damping", type=floats)
     p.add_argument("--q0", type=floats, help="new equilibrium posture, rad")
+    p.add_argument("--pose", type=floats, action="append", metavar="X,Y,Z[,RX,RY,RZ]",
+                   help="new equilibrium of the end effector: position, m, world frame, and optionally orientation "
+                        "as a world-frame rotation vector, rad (without it the orientation stays); the orchestrator "
+                        "solves the posture (a redundant arm keeps its extra coordinate) or refuses with the reason. "
+                        "Repeat for a path of poses, one every --every seconds of simulation time")
+    p.add_argument("--every", type=float, metavar="S", default=2.0,
+                   help="with several --pose: simulation seconds between them (default 2)")
     p.add_argument("--decoupler", choices=["on", "off"])
     p.set_defaults(func=cmd_set)
 

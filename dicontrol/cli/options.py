@@ -123,6 +123,15 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     p.add_argument("--impair-file", type=Path, metavar="FILE",
                    help="impairments from a YAML or JSON file: a list of maps with link, selector and fields "
                         "(applied before any --impair)")
+    p.add_argument("--environment", action="append", default=[], metavar="KIND:FIELD=VALUE,...",
+                   help="a surface the arm can touch (repeatable): wall:normal=-x,offset=0.52 is the plane x = 0.52 m "
+                        "facing -x (solid where x > 0.52; normal one of +-x, +-y, +-z); table:height=H is the plane "
+                        "z = H facing up; box:x=,y=,z=,sx=,sy=,sz= a box (centre and edges, m). Each takes "
+                        "stiffness (N/m; omitted: rigid), damping (N s/m, default 0), friction (default 0.3). E.g. "
+                        "wall:normal=-x,offset=0.52,stiffness=20000,damping=50,friction=0.3")
+    p.add_argument("--tip-radius", type=float, metavar="M",
+                   help=f"radius of the sphere at the end effector that touches the surfaces, m (default "
+                        f"{_hz('tip_radius_m')})")
     p.add_argument("--seed", type=int,
                    help=(seed_help or "seed of the impairments' random draws") + f" (default {default_of('seed')})")
     p.add_argument("--rate", type=float, help=f"control rate, Hz (default {_hz('rate_hz')})")
@@ -157,7 +166,7 @@ GIVEN = {  # option dest -> SystemConfig field, passed on only when given (Syste
     "peer_hold": "peer_hold", "redundancy": "redundancy", "mode": "mode", "pd_loop": "pd_loop", "seed": "seed",
     "rate": "rate_hz", "physics_rate": "physics_rate_hz", "decoupler_rate": "decoupler_rate_hz",
     "schedule_rate": "schedule_rate_hz", "set_filter": "set_filter_per_step", "drive_lead": "drive_lead_steps",
-    "peer_timeout": "peer_timeout_s", "brake_release": "brake_release_s",
+    "peer_timeout": "peer_timeout_s", "brake_release": "brake_release_s", "tip_radius": "tip_radius_m",
 }
 OFF_AT_ZERO = {  # likewise, 0 turning the limit off
     "torque_rate_limit": "torque_rate_limit_nm_per_s", "velocity_limit_scale": "velocity_limit_scale",
@@ -172,7 +181,8 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
         args.robot, stiffness=args.stiffness, damping=args.damping, q0=args.q0, arm=args.arm, q_start=args.q_start,
         decoupler=not args.no_decoupler, duration_s=getattr(args, "duration", None),
         stiffness_correction=args.stiffness_correction, inertia=args.inertia,
-        impairments=impairments_from_args(args), **_given(args), **_limits(args), **extra)
+        impairments=impairments_from_args(args), environment=tuple(getattr(args, "environment", None) or ()),
+        **_given(args), **_limits(args), **extra)
 
 
 def _given(args: argparse.Namespace) -> dict[str, Any]:

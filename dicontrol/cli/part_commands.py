@@ -142,11 +142,28 @@ def cmd_set(args: argparse.Namespace) -> int:
             request[name] = list(getattr(args, name))
     if args.decoupler is not None:
         request["decoupler"] = args.decoupler == "on"
-    if not request:
-        raise DicError("dic set needs at least one of --stiffness, --damping, --q0, --decoupler")
-    with SystemClient(bus_options(args), args.arm) as client:
-        reply = client.set(**request)
-    print(json.dumps(reply))
+    poses = args.pose or []
+    if not request and not poses:
+        raise DicError("dic set needs at least one of --stiffness, --damping, --q0, --pose, --decoupler")
+    if poses and args.q0 is not None:
+        raise DicError("give --pose or --q0, not both: each says where the equilibrium goes")
+    for pose in poses:
+        if len(pose) not in (3, 6):
+            raise DicError(f"--pose takes 3 numbers (x, y, z, m) or 6 (and rx, ry, rz, rad), got {list(pose)}")
+    if len(poses) > 1 and not (args.every > 0):
+        raise DicError(f"--every must be positive, got {args.every}")
+    with SystemClient(bus_options(args), args.arm, watch_state=len(poses) > 1) as client:
+        if not poses:
+            print(json.dumps(client.set(**request)))
+            return 0
+        t_next = None
+        for i, pose in enumerate(poses):
+            if t_next is not None:  # a path: the next pose once the simulation has run --every seconds more
+                client.wait_sim_time(t_next, timeout_s=60.0 + 10.0 * args.every)
+            reply = client.set(**request, pose=list(pose)) if i == 0 else client.set(pose=list(pose))
+            print(json.dumps({"pose": list(pose), **reply}), flush=True)
+            if i + 1 < len(poses):
+                t_next = client.wait_pair(0, timeout_s=10.0)[0].t + args.every
     return 0
 
 

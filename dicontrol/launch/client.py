@@ -210,6 +210,14 @@ class SystemClient:
         with self.cond:
             return self.pairs[-1]
 
+    def wait_sim_time(self, t: float, timeout_s: float) -> PlantState:
+        """Wait until the plant's state says its simulation time has reached ``t`` [s]."""
+        self._wait_until(lambda: bool(self.pairs) and self.pairs[-1][0].t >= t, timeout_s, None,
+                         f"the simulation did not reach t = {t:.3f} s on {self.keys.plant_state}: is the plant "
+                         "running? Waited")
+        with self.cond:
+            return self.pairs[-1][0]
+
     def pairs_since(self, k: int) -> list[tuple[PlantState, EePose]]:
         with self.cond:
             return [p for p in self.pairs if p[0].k >= k]
