@@ -40,12 +40,29 @@ class LinearArm:
         G: Derivative of the gravity torque g(q) (M ddq + g = tau) at q0 [N m/rad], shape (n, n).
         viscous: Joint viscous friction B_v [N m s/rad], shape (n,).
         actuator_lag_s: Actuator time constant tau_a [s]; 0 for an ideal actuator (a = u).
+        contact_K: A surface pressed at the tip, in joint space [N m/rad], shape (n, n): J_c^T n k_w n^T J_c
+            (coupler/contact.py); it acts on the links, so neither the torque sensors nor the gravity
+            compensation see it. None: no contact.
+        contact_B: Its damping, J_c^T n b_w n^T J_c [N m s/rad], shape (n, n); None: none.
     """
 
     M: np.ndarray
     G: np.ndarray
     viscous: np.ndarray
     actuator_lag_s: float
+    contact_K: np.ndarray | None = None
+    contact_B: np.ndarray | None = None
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """What pulls the links back besides the actuators, G + contact_K [N m/rad], shape (n, n)."""
+        return self.G if self.contact_K is None else self.G + self.contact_K
+
+    @property
+    def link_damping(self) -> np.ndarray:
+        """The joints' viscous friction and the contact's damping, diag(B_v) + contact_B [N m s/rad], (n, n)."""
+        Bv = np.diag(self.viscous)
+        return Bv if self.contact_B is None else Bv + self.contact_B
 
     @property
     def n(self) -> int:
@@ -101,6 +118,7 @@ def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarra
     """Plant over one control period as MuJoCo integrates it (implicitfast, filter actuator), x = (q, dq, a).
 
     Per substep h: (M + h B_v) (v' - v) = h (a - B_v v - G q); q' = q + h v'; a' = a + h (u - a) / tau_a.
+    A contact adds - contact_K q - contact_B v, explicitly (MuJoCo's constraint force of the substep's state).
     """
     n = arm.n
     h = dt / substeps
@@ -109,8 +127,8 @@ def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarra
     A1 = np.zeros((3 * n, 3 * n))
     B1 = np.zeros((3 * n, n))
     # v' = v + W (a - B v - G q)
-    A1[n:2 * n, :n] = -W @ arm.G
-    A1[n:2 * n, n:2 * n] = np.eye(n) - W @ Bv
+    A1[n:2 * n, :n] = -W @ arm.stiffness
+    A1[n:2 * n, n:2 * n] = np.eye(n) - W @ arm.link_damping
     A1[n:2 * n, 2 * n:] = W
     # q' = q + h v'
     A1[:n] = h * A1[n:2 * n]
@@ -161,8 +179,8 @@ def _plant_zoh(arm: LinearArm, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     if arm.actuator_lag_s > 0:
         Ac = np.zeros((3 * n, 3 * n))
         Ac[:n, n:2 * n] = np.eye(n)
-        Ac[n:2 * n, :n] = -Minv @ arm.G
-        Ac[n:2 * n, n:2 * n] = -Minv @ Bv
+        Ac[n:2 * n, :n] = -Minv @ arm.stiffness
+        Ac[n:2 * n, n:2 * n] = -Minv @ arm.link_damping
         Ac[n:2 * n, 2 * n:] = Minv
         Ac[2 * n:, 2 * n:] = -np.eye(n) / arm.actuator_lag_s
         Bc = np.zeros((3 * n, n))
@@ -170,8 +188,8 @@ def _plant_zoh(arm: LinearArm, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     else:  # ideal actuator: a = u, kept as a state equal to the last command
         Ac = np.zeros((3 * n, 3 * n))
         Ac[:n, n:2 * n] = np.eye(n)
-        Ac[n:2 * n, :n] = -Minv @ arm.G
-        Ac[n:2 * n, n:2 * n] = -Minv @ Bv
+        Ac[n:2 * n, :n] = -Minv @ arm.stiffness
+        Ac[n:2 * n, n:2 * n] = -Minv @ arm.link_damping
         Bc = np.zeros((3 * n, n))
         Bc[n:2 * n] = Minv
     big = np.zeros((4 * n, 4 * n))

@@ -45,6 +45,13 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         for line in margins["notes"] + margins["failures"]:
             print(f"delay-margin: {line}", file=sys.stderr)
         return 1 if margins["failures"] else 0
+    if args.experiment == "contact":
+        from dicontrol.experiments.contact import run_contact
+
+        result = run_contact(cfg, Path(args.out), depth=args.depth, gap=args.gap, margins=not args.no_margin,
+                             max_delay_s=args.max_delay)
+        print(f"contact: wrote {Path(args.out) / 'results.json'}, contact.png and margin_*.png", file=sys.stderr)
+        return 0 if result["passed"] else 3
     if args.experiment == "splits":
         from dicontrol.experiments.splits import run_splits, table
 

@@ -39,6 +39,8 @@ from dicontrol.cli.part_commands import (
 from dicontrol.common.command_defaults import (
     BENCH_STEPS,
     CERTS_DIR,
+    CONTACT_DEPTH_M,
+    CONTACT_GAP_M,
     DECOUPLER_RATES_HZ,
     FUZZ_MESSAGES,
     LIVE_PORT,
@@ -253,6 +255,17 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                    help="angle: every peer link; local: each joint's own sense and cmd links; both (default)")
     e.add_argument("--max-delay", type=float, default=MAX_DELAY_S,
                    help=f"largest delay swept, s (default {MAX_DELAY_S:g})")
+
+    e = experiment("contact", "press into a surface: force against theory with and without the decoupler, the "
+                              "approach, the wrench estimate, and the contact's delay margin")
+    e.add_argument("--depth", type=float, default=CONTACT_DEPTH_M,
+                   help=f"equilibrium behind the surface, m (default {CONTACT_DEPTH_M:g})")
+    e.add_argument("--gap", type=float, default=CONTACT_GAP_M,
+                   help=f"without --environment: the default soft wall's gap in front of the tip at the start, m "
+                        f"(default {CONTACT_GAP_M:g})")
+    e.add_argument("--no-margin", action="store_true", help="skip the contact delay margin (its sweep of runs)")
+    e.add_argument("--max-delay", type=float, default=MAX_DELAY_S,
+                   help=f"largest delay the margin sweeps, s (default {MAX_DELAY_S:g})")
 
     e = experiment("splits", "each joint's loop in its agent or in its drive, side by side: stiffness, step response, "
                              "delay margins, real-time late share and CPU per part")

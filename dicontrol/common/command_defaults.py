@@ -16,3 +16,5 @@ STATUS_INTERVAL_S = 1.0  # `dic status --interval`: between refreshes [s]
 ROUTER_PORT = 7447  # Zenoh's port: the router's in containers, and `dic manifests --port` on the host
 LIVE_PORT = 8765  # Foxglove's WebSocket port: `dic up --live` and `dic record --live` without a number
 CERTS_DIR = "dic-certs"  # `dic up --certs`: the secure profile's folder
+CONTACT_DEPTH_M = 0.005  # `dic experiment contact --depth`: the equilibrium behind the surface [m]
+CONTACT_GAP_M = 0.005  # `dic experiment contact --gap`: the default wall's gap in front of the tip [m]

@@ -18,7 +18,8 @@ surface pushes back with ``stiffness * penetration + damping * penetration rate`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 from dicontrol.common.errors import ConfigError
 
@@ -67,7 +68,7 @@ class Surface:
 
     @property
     def axis(self) -> int:
-        """The normal's axis: 0, 1, 2 for x, y, z (a wall or table)."""
+        """The normal's axis: 0, 1, 2 for x, y, z (a wall or table, or a box's face: ``facing``)."""
         if self.normal is None:
             raise ValueError("a box has no single normal")
         return "xyz".index(self.normal[1])
@@ -85,10 +86,22 @@ class Surface:
         v[self.axis] = self.sign
         return v[0], v[1], v[2]
 
-    def penetration(self, point: tuple[float, float, float] | list[float], radius: float) -> float:
+    def penetration(self, point: Sequence[float], radius: float) -> float:
         """How deep a sphere of ``radius`` [m] centred at ``point`` [m], shape (3,), is in a wall or table [m]
         (negative: its gap to the surface). Counts from the sphere's surface."""
         return radius - self.sign * (float(point[self.axis]) - self.offset)
+
+
+def facing(surface: Surface, point: Sequence[float]) -> Surface:
+    """A wall or table as it is; a box as its face that ``point`` [m] (outside it) looks at: the same surface
+    with that face's outward normal and plane coordinate, so that ``penetration`` measures against it."""
+    if surface.normal is not None:
+        return surface
+    rel = [(float(point[i]) - surface.centre[i]) / (surface.size[i] / 2) for i in range(3)]
+    axis = max(range(3), key=lambda i: abs(rel[i]))
+    sign = 1.0 if rel[axis] >= 0 else -1.0
+    normal = ("+" if sign > 0 else "-") + "xyz"[axis]
+    return replace(surface, normal=normal, offset=surface.centre[axis] + sign * surface.size[axis] / 2)
 
 
 def parse_surface(text: str) -> Surface:

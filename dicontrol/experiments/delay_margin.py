@@ -16,6 +16,7 @@ smallest delay whose monodromy spectral radius reaches 1.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -101,14 +102,21 @@ def fitted_growth(t: np.ndarray, amplitude: np.ndarray) -> float:
     return float(slope)
 
 
-def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S) -> dict[str, Any]:
-    """One in-process lockstep run with ``delay_steps`` on ``link``: its fitted growth rate [1/s]."""
+def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S,
+            rest: np.ndarray | None = None, start: np.ndarray | None = None) -> dict[str, Any]:
+    """One in-process lockstep run with ``delay_steps`` on ``link``: its fitted growth rate [1/s].
+
+    The arm starts at ``start`` [rad] (default: every joint OFFSET_RAD from q0) and its motion is measured
+    from ``rest`` [rad] (default q0), the posture it rests at when the loop is stable.
+    """
     from dicontrol.launch.in_process import InProcessSystem
 
-    q0 = np.array(cfg.q0)
+    q0 = np.array(cfg.q0) if rest is None else np.asarray(rest, dtype=float)
+    q_start = q0 + OFFSET_RAD if start is None else np.asarray(start, dtype=float)
+    offset = float(np.max(np.abs(q_start - q0)))
     # The plant's safe stop is off: this measures the loop itself, and a brake that trips on the
     # velocity limit would hide the very growth it measures.
-    run_cfg = replace(cfg, q_start=tuple((q0 + OFFSET_RAD).tolist()),
+    run_cfg = replace(cfg, q_start=tuple(q_start.tolist()),
                       impairments=impairments_for(link, delay_steps, cfg.dt), velocity_limit_scale=None)
     system = InProcessSystem(run_cfg)
     steps = round(run_s / cfg.dt)
@@ -133,10 +141,27 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
     # A limit cycle (the linear loop unstable, held by the nonlinearities) ends far above the offset it
     # started from without a positive fitted growth: it grew all the same.
     late = amp[t >= t[-1] - 1.0] if len(amp) else amp
-    grew = bool(len(late) and late.max() > GREW_FACTOR * OFFSET_RAD)
+    grew = bool(len(late) and late.max() > GREW_FACTOR * offset)
     return {"delay_steps": delay_steps, "growth_per_s": growth, "diverged": diverged, "saturated": saturated,
             "limit_cycle": grew and not diverged, "final_amplitude_rad": float(amp[-1]),
             "unstable": diverged or grew or growth > GROWTH_THRESHOLD}
+
+
+def bisect_onset(unstable: Callable[[int], bool], max_steps: int) -> int | None:
+    """The smallest delay [steps] in 0..max_steps at which ``unstable`` holds, by bisection over whole steps
+    (assuming stable below it and unstable above); None if stable at max_steps."""
+    lo, hi = 0, max_steps
+    if unstable(lo):
+        return 0
+    if not unstable(hi):
+        return None
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if unstable(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: float = MAX_DELAY_S,
@@ -175,20 +200,7 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
                      f"{'unstable' if r['unstable'] else 'stable'}")
         return bool(runs[d]["unstable"])
 
-    # The measured onset by bisection over whole steps (stable at lo, unstable at hi).
-    lo, hi = 0, max_steps
-    if measured_unstable(lo):
-        measured: int | None = 0
-    elif not measured_unstable(hi):
-        measured = None
-    else:
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if measured_unstable(mid):
-                hi = mid
-            else:
-                lo = mid
-        measured = hi
+    measured = bisect_onset(measured_unstable, max_steps)
     # A coarse grid around the onset for the figure (measured and predicted growth).
     top = max(predicted or 0, measured or 0, 2) * 2
     grid = sorted(set(np.unique(np.linspace(0, min(top, max_steps), 9).round().astype(int)).tolist()))

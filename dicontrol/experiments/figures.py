@@ -226,3 +226,29 @@ def plot_stability_map(result: dict[str, Any], path: Path) -> None:
     ax.set_title(f"{result['robot']}: predicted growth rate (black: 0, the margin; red: unstable)")
     fig.colorbar(mesh, ax=ax, label="growth rate [1/s], clipped at +-5")
     _save(plt, fig, path)
+
+
+def plot_contact(result: dict[str, Any], phases: dict[str, dict[str, np.ndarray]], path: Path) -> None:
+    """The normal force against time after each change (decoupler on, then off): the plant's ground truth,
+    the torque sensors' estimate, the theory's steady force; and the tip's penetration."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex="col", gridspec_kw={"height_ratios": [2, 1]})
+    titles = {"decoupler": "with the decoupler", "pd_only": "PD loops alone"}
+    for col, (name, ph) in enumerate(phases.items()):
+        ax, ax2 = axes[0][col], axes[1][col]
+        r = result[name]
+        ax.plot(ph["t"], ph["force"], color="C0", lw=1.2, label="measured (plant/contact)")
+        if len(ph["estimate"]):
+            ax.plot(ph["t_estimate"], ph["estimate"], ".", color="C1", ms=2.5,
+                    label="estimated (torque sensors, J^-T tau_ext)")
+        ax.axhline(r["force_predicted_n"], ls="--", color="k", lw=1,
+                   label=f"theory {r['force_predicted_n']:.3g} N (measured {r['force_measured_n']:.3g} N)")
+        ax.set_ylabel("normal force [N]")
+        ax.set_title(f"{result['robot']}: {titles[name]}")
+        ax.legend(fontsize=7, loc="lower right")
+        ax2.plot(ph["t"], np.asarray(ph["penetration"]) * 1e3, color="C2", lw=1)
+        ax2.axhline(0.0, color="0.5", lw=0.8)
+        ax2.set_ylabel("tip penetration [mm]")
+        ax2.set_xlabel("time after the change [s]")
+    fig.suptitle(f"{result['surface']}: equilibrium {result['depth_m'] * 1e3:g} mm behind the surface", fontsize=9)
+    _save(plt, fig, path)

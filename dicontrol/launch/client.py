@@ -14,18 +14,29 @@ from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout, DicError, WireError
 from dicontrol.common.keys import Keys
 from dicontrol.common.wire import (
+    ContactState,
     EePose,
     PlantState,
     Wrench,
+    WrenchEstimate,
+    decode_contact,
     decode_ee,
     decode_map,
     decode_state,
+    decode_wrench_estimate,
     encode_map,
     encode_wrench,
 )
 from dicontrol.runtime.rejections import Rejections
 
 MAX_HALVES = 2000  # state or tip pose messages waiting for the other half of their step, kept at most
+
+
+def _append_bounded(items: list[Any], item: Any, keep: int = 200_000) -> None:
+    """Append, dropping the oldest half once ``keep`` are held."""
+    items.append(item)
+    if len(items) > keep:
+        del items[:keep // 2]
 
 
 def _file_half(pending: dict[int, Any], k: int, half: Any) -> None:
@@ -75,6 +86,13 @@ class SystemClient:
         if watch_state:
             self.subs += [self.bus.subscribe(self.keys.plant_state, self._on_state),
                           self.bus.subscribe(self.keys.plant_ee, self._on_ee)]
+        # An arm with surfaces: the plant's contact ground truth and the orchestrator's wrench estimate too.
+        self.surfaces = len(cfg.environment) if cfg is not None and watch_state else 0
+        self.contacts: list[ContactState] = []
+        self.estimates: list[WrenchEstimate] = []
+        if self.surfaces:
+            self.subs += [self.bus.subscribe(self.keys.plant_contact, self._on_contact),
+                          self.bus.subscribe(self.keys.wrench_estimate, self._on_estimate)]
         self.pub_wrench = self.bus.publisher(self.keys.plant_wrench)
         self._stop = threading.Event()
         self._pump = threading.Thread(target=self._deliver, daemon=True, name="dic-client")
@@ -140,6 +158,38 @@ class SystemClient:
             else:
                 self._pair(st, ee)
             self.cond.notify_all()
+
+    def _on_contact(self, msg: Message) -> None:
+        if self.rejections.bad_stamp(msg):
+            return
+        try:
+            contact = decode_contact(msg.payload, self.surfaces)
+        except WireError as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return
+        with self.cond:
+            _append_bounded(self.contacts, contact)
+
+    def _on_estimate(self, msg: Message) -> None:
+        if self.rejections.bad_stamp(msg):
+            return
+        try:
+            estimate = decode_wrench_estimate(msg.payload)
+        except WireError as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return
+        with self.cond:
+            _append_bounded(self.estimates, estimate)
+
+    def contacts_since(self, k: int) -> list[ContactState]:
+        """The plant's contact messages of steps >= k received so far (an arm with surfaces)."""
+        with self.cond:
+            return [c for c in self.contacts if c.k >= k]
+
+    def estimates_since(self, k: int) -> list[WrenchEstimate]:
+        """The orchestrator's wrench estimates of steps >= k received so far (an arm with surfaces)."""
+        with self.cond:
+            return [e for e in self.estimates if e.k >= k]
 
     def _pair(self, st: PlantState, ee: EePose) -> None:
         """File a matched state/ee pair (state and ee of one step may arrive in either order)."""
