@@ -86,13 +86,15 @@ class SystemClient:
         if watch_state:
             self.subs += [self.bus.subscribe(self.keys.plant_state, self._on_state),
                           self.bus.subscribe(self.keys.plant_ee, self._on_ee)]
-        # An arm with surfaces: the plant's contact ground truth and the orchestrator's wrench estimate too.
+        # With the configuration known: the orchestrator's wrench estimate, and on an arm with surfaces the
+        # plant's contact ground truth.
         self.surfaces = len(cfg.environment) if cfg is not None and watch_state else 0
         self.contacts: list[ContactState] = []
         self.estimates: list[WrenchEstimate] = []
+        if cfg is not None and watch_state:
+            self.subs.append(self.bus.subscribe(self.keys.wrench_estimate, self._on_estimate))
         if self.surfaces:
-            self.subs += [self.bus.subscribe(self.keys.plant_contact, self._on_contact),
-                          self.bus.subscribe(self.keys.wrench_estimate, self._on_estimate)]
+            self.subs.append(self.bus.subscribe(self.keys.plant_contact, self._on_contact))
         self.pub_wrench = self.bus.publisher(self.keys.plant_wrench)
         self._stop = threading.Event()
         self._pump = threading.Thread(target=self._deliver, daemon=True, name="dic-client")
@@ -187,7 +189,7 @@ class SystemClient:
             return [c for c in self.contacts if c.k >= k]
 
     def estimates_since(self, k: int) -> list[WrenchEstimate]:
-        """The orchestrator's wrench estimates of steps >= k received so far (an arm with surfaces)."""
+        """The orchestrator's wrench estimates of steps >= k received so far (a client given the configuration)."""
         with self.cond:
             return [e for e in self.estimates if e.k >= k]
 
