@@ -8,8 +8,10 @@ Channels (log time = the simulation time of the message, ns; the newest seen for
 | /ee_pose | foxglove.PoseInFrame (frame "world") | plant/ee | state rate |
 | /tf | foxglove.FrameTransforms: every body from its parent, ee from its body (scene.py) | plant/state | state rate |
 | /tf | and world -> equilibrium: the ee's pose at the equilibrium posture | gain rows | schedule rate |
-| /scene | foxglove.SceneUpdate: each body's geoms (each second), the wrench as an arrow | plant/state | state rate |
+| /scene | foxglove.SceneUpdate: bodies' geoms, surfaces (each second), the wrench's arrow | plant/state | state rate |
 | /wrench | JSON {k, t, force, torque}: the external wrench that acted | plant/state | state rate |
+| /contact | JSON {k, t, force, torque, penetration, contacts}; /scene: an arrow | plant/contact | state rate |
+| /wrench_estimate | JSON {k, t, force, torque}: from the torque sensors | orchestrator/wrench_estimate | 100 Hz |
 | /commands | JSON {k, t, u: per joint, step: per joint}: each joint's newest command | joint/*/cmd | state rate |
 | /gains | JSON: each gain row as sent (joint, version, k_apply, rows, q_d, ...) | joint/*/gains | schedule rate |
 | /stats | JSON {part, stats}: every part's counters, each second, and the final ones | stats/** | 1 Hz |
@@ -63,10 +65,12 @@ from dicontrol.common.wire import (
     EePose,
     PlantState,
     decode_command,
+    decode_contact,
     decode_ee,
     decode_gains,
     decode_map,
     decode_state,
+    decode_wrench_estimate,
 )
 from dicontrol.recording.scene import WORLD, ArmScene, Primitive, Transform, wrench_arrow
 from dicontrol.runtime.rejections import Rejections
@@ -93,7 +97,7 @@ def arm_scene(cfg: SystemConfig) -> ArmScene:
     from dicontrol.common.robots import get_robot
 
     spec = get_robot(cfg.robot)
-    return ArmScene(load_mujoco_model(spec), spec.ee_site)
+    return ArmScene(load_mujoco_model(spec, cfg.surfaces, cfg.tip_radius_m), spec.ee_site)
 
 
 def _pose(position: tuple[float, float, float], rotation: tuple[float, float, float, float]) -> Pose:
@@ -153,7 +157,8 @@ class Recorder:
         self.ch_scene = SceneUpdateChannel("/scene", context=ctx)
         self.ch_log = LogChannel("/log", context=ctx)
         self.ch_json = {topic: foxglove.Channel(topic, message_encoding="json", context=ctx)
-                        for topic in ("/wrench", "/commands", "/gains", "/stats")}
+                        for topic in ("/wrench", "/commands", "/gains", "/stats", "/contact", "/wrench_estimate")}
+        self.surfaces = len(cfg.environment)
         self.pending_ee: dict[int, EePose] = {}
         self.decls = [
             bus.subscribe(self.keys.plant_state, self._on_state),
@@ -162,7 +167,10 @@ class Recorder:
             bus.subscribe(f"{self.keys.prefix}/joint/*/gains", self._on_gains),
             bus.subscribe(self.keys.final_stats("*"), self._on_final_stats),
             bus.subscribe(f"{self.keys.prefix}/log/*", self._on_log),
+            bus.subscribe(self.keys.wrench_estimate, self._on_estimate),
         ]
+        if self.surfaces:
+            self.decls.append(bus.subscribe(self.keys.plant_contact, self._on_contact))
         self.finals: set[str] = set()
         self.failures = 0  # messages that raised while being recorded (logged), beside those rejected
 
@@ -229,6 +237,43 @@ class Recorder:
                                      head_diameter=0.025, color=Color(r=1.0, g=0.3, b=0.1, a=1.0))]
         entities.append(SceneEntity(timestamp=stamp, frame_id=WORLD, id="wrench", frame_locked=False, arrows=arrows))
         self.ch_scene.log(SceneUpdate(entities=entities), log_time=ns)
+
+    def _on_contact(self, msg: Message) -> bool:
+        try:
+            c = decode_contact(msg.payload, self.surfaces)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        if not self._time(msg.key, c.t):
+            return False
+        ns, stamp = self._ns(c.t), _stamp(c.t)
+        self.ch_json["/contact"].log({"k": c.k, "t": c.t, "force": list(c.force), "torque": list(c.torque),
+                                      "penetration": list(c.penetration), "contacts": c.contacts}, log_time=ns)
+        arrow = wrench_arrow(c.force)
+        arrows = []
+        if arrow is not None:  # the surface's push, at the tip (the site where the newest state put it)
+            rotation, length = arrow
+            p = tuple(float(v) for v in self.scene.data.site_xpos[self.scene.site])
+            arrows = [ArrowPrimitive(pose=_pose((p[0], p[1], p[2]), rotation), shaft_length=0.8 * length,
+                                     shaft_diameter=0.01, head_length=0.2 * length, head_diameter=0.025,
+                                     color=Color(r=0.1, g=0.5, b=1.0, a=1.0))]
+        self.ch_scene.log(SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=WORLD, id="contact",
+                                                            frame_locked=False, arrows=arrows)]), log_time=ns)
+        self._count("/contact")
+        return True
+
+    def _on_estimate(self, msg: Message) -> bool:
+        try:
+            e = decode_wrench_estimate(msg.payload)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        if not self._time(msg.key, e.t):
+            return False
+        self.ch_json["/wrench_estimate"].log({"k": e.k, "t": e.t, "force": list(e.force), "torque": list(e.torque)},
+                                             log_time=self._ns(e.t))
+        self._count("/wrench_estimate")
+        return True
 
     def _on_ee(self, msg: Message) -> bool:
         try:

@@ -1,6 +1,8 @@
 """The arm for a 3-D view: chained frames are MuJoCo's kinematics, geoms become primitives, the wrench an
 arrow; and the recorder writes them (memory bus, an MCAP file read back)."""
 
+import json
+
 import mujoco
 import numpy as np
 import pytest
@@ -107,3 +109,50 @@ def test_the_recorder_writes_the_frames_the_geometry_the_arrow_and_the_equilibri
     assert len(equilibrium) == 1
     e = equilibrium[0].translation
     assert [e.x, e.y, e.z] == pytest.approx(list(scene.ee_pose(q_d)[0]), abs=1e-12)
+
+
+def test_surfaces_contact_and_estimate_are_recorded(tmp_path):
+    """An arm with a wall: the wall is drawn in the world frame at its size, the tip sphere on the end
+    effector's body; the surface's push is an arrow, and /contact and /wrench_estimate hold the messages."""
+    import foxglove
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from dicontrol.bus.memory_bus import MemoryNetwork
+    from dicontrol.common import wire
+    from dicontrol.common.keys import Keys
+    from dicontrol.recording.recorder import Recorder
+    from orchestrator.resolve import resolve_config
+
+    cfg = resolve_config("planar3r", environment=("wall:normal=-x,offset=1.2,stiffness=5000",))
+    net = MemoryNetwork()
+    bus, sender = net.bus("recorder"), net.bus("plant")
+    context = foxglove.Context()
+    writer = foxglove.open_mcap(str(tmp_path / "r.mcap"), context=context)
+    recorder = Recorder(bus, cfg, context)
+    keys = Keys(cfg.arm)
+    q = [0.4, -1.0, 0.5]
+    sender.publisher(keys.plant_state).put(wire.encode_state(5, 0.005, q, [0.0] * 3, [0.0] * 6))
+    sender.publisher(keys.plant_contact).put(wire.encode_contact(
+        wire.ContactState(5, 0.005, (-3.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0006,), 1)))
+    sender.publisher(keys.wrench_estimate).put(wire.encode_wrench_estimate(
+        wire.WrenchEstimate(10, 0.01, (-2.9, 0.0, 0.1), (0.0, 0.0, 0.0))))
+    sender.publisher(keys.wrench_estimate).put(b"\x01not an estimate")
+    net.pump()
+    recorder.close()
+    writer.close()
+    with (tmp_path / "r.mcap").open("rb") as f:
+        got = [(c.topic, d) for _, c, _, d in make_reader(f, decoder_factories=[DecoderFactory()])
+               .iter_decoded_messages(topics=["/scene"])]
+    with (tmp_path / "r.mcap").open("rb") as f:
+        raw = [(c.topic, json.loads(m.data)) for _, c, m in make_reader(f).iter_messages(
+            topics=["/contact", "/wrench_estimate"])]
+    entities = [e for _, d in got for e in d.entities]
+    world = next(e for e in entities if e.id == "body:world")
+    assert any(c.size.x == pytest.approx(0.2) and c.size.y == pytest.approx(4.0) for c in world.cubes)
+    contact = next(e for e in entities if e.id == "contact")
+    assert contact.arrows and contact.arrows[0].shaft_length + contact.arrows[0].head_length == pytest.approx(
+        3.0 * ARROW_M_PER_N)
+    assert [t for t, _ in raw] == ["/contact", "/wrench_estimate"]
+    assert raw[1][1]["force"] == [-2.9, 0.0, 0.1]
+    assert recorder.rejections.snapshot()["rejected"] == {keys.wrench_estimate: 1}
