@@ -24,6 +24,11 @@ def _row(part: str, alive: bool, s: dict[str, Any] | None, rate: float | None) -
             extra.append(f"peer data up to {max(ages):.0f} ms old")
     if "version" in s:
         extra.append(f"rows v{s['version']}")
+    est = s.get("wrench_estimate")
+    if isinstance(est, dict) and isinstance(est.get("force"), list):
+        f = ", ".join(f"{v:.2f}" for v in est["force"])
+        t = ", ".join(f"{v:.2f}" for v in est.get("torque") or [])
+        extra.append(f"wrench felt: force [{f}] N, torque [{t}] N m")
     return [part, "yes" if alive else "NO", "-" if step is None else str(step),
             "-" if rate is None else f"{rate:,.0f}", "-" if late is None else ",".join(map(str, late)),
             str(rejected), "; ".join(extra)]

@@ -60,6 +60,9 @@ def test_status_lists_every_part_alive_with_its_statistics(running_system):
                             "status", "--connect", endpoint, "--count", "1"],
                            capture_output=True, text=True, timeout=60).stdout
     assert "late commands" in table and "orchestrator" in table
+    est = snap["parts"]["orchestrator"]["wrench_estimate"]  # at rest, nothing pushes: the estimate is ~0
+    assert est is not None and max(abs(v) for v in est["force"]) < 0.5, est
+    assert "wrench felt: force [" in table
 
 
 def test_a_part_reaches_the_bus_through_a_zenoh_configuration_file(running_system, tmp_path):
