@@ -3,27 +3,44 @@ rmw_zenoh (dicontrol/ros2/rmw_zenoh.py) so that ROS 2 tools see it, never in the
 
 Out, at the plant's state rate: ``sensor_msgs/JointState`` on ``joint_states`` (the model's joint names,
 angles, velocities), ``tf2_msgs/TFMessage`` on ``/tf`` (every body from its parent and ``ee``, as in
-recordings), ``geometry_msgs/PoseStamped`` of the end effector on ``ee_pose`` (frame ``world``). In:
-``geometry_msgs/WrenchStamped`` on ``wrench``, applied at the end effector in the world frame. Names
-without a leading '/' are in ``--namespace``. Every incoming sample is checked (its attachment, its CDR,
-its frame, finiteness, the plant's bounds): a bad one is refused with the reason and counted, never applied.
+recordings), ``geometry_msgs/PoseStamped`` of the end effector on ``ee_pose`` (frame ``world``); at the
+decoupler rate ``geometry_msgs/WrenchStamped`` on ``external_wrench``, the wrench the joints' torque
+sensors estimate (world frame, at the end effector; franka_ros's F_ext). In: ``geometry_msgs/WrenchStamped``
+on ``wrench``, applied at the end effector in the world frame; ``geometry_msgs/PoseStamped`` on
+``equilibrium_pose`` (franka_ros's name), the end effector's equilibrium in the world frame, solved to a
+posture by the orchestrator (a `dic set` pose request; the newest of each EQUILIBRIUM_PERIOD_S). Names without
+a leading '/' are in ``--namespace``. Every incoming sample is checked (its attachment, its CDR, its frame,
+finiteness, the plant's bounds, a unit quaternion; the orchestrator's own refusals of a pose): a bad one is
+refused with the reason and counted, never applied.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import queue
 import time
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import zenoh
 
+from coupler.task_space import quat_to_matrix, rotation_vector
 from dicontrol.bus.interface import Message
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.config import SystemConfig
+from dicontrol.common.errors import WireError
 from dicontrol.common.keys import Keys
-from dicontrol.common.wire import Wrench, decode_ee, decode_state, encode_wrench
+from dicontrol.common.wire import (
+    Wrench,
+    decode_ee,
+    decode_map,
+    decode_state,
+    decode_wrench_estimate,
+    encode_map,
+    encode_wrench,
+)
 from dicontrol.recording.recorder import arm_scene
 from dicontrol.ros2 import messages as ros
 from dicontrol.ros2.rmw_zenoh import (
@@ -41,8 +58,10 @@ from dicontrol.runtime.rejections import Rejections
 
 log = logging.getLogger("dic.ros2")
 
-OUT = {"joint_states": ros.JOINT_STATE, "/tf": ros.TF_MESSAGE, "ee_pose": ros.POSE_STAMPED}
-IN = {"wrench": ros.WRENCH_STAMPED}
+OUT = {"joint_states": ros.JOINT_STATE, "/tf": ros.TF_MESSAGE, "ee_pose": ros.POSE_STAMPED,
+       "external_wrench": ros.WRENCH_STAMPED}
+IN = {"wrench": ros.WRENCH_STAMPED, "equilibrium_pose": ros.POSE_STAMPED}
+EQUILIBRIUM_PERIOD_S = 0.1  # [s]: the bridge sends the orchestrator at most one pose this often (the newest)
 
 
 @dataclass
@@ -67,6 +86,9 @@ class Ros2Bridge:
         node = Node(domain, str(session.info.zid()), 0, namespace, node_name or f"dic_{cfg.arm}".replace("-", "_"))
         self.tokens = [session.liveliness().declare_token(node.token())]
         self.out: dict[str, _Out] = {}
+        self.in_keys: dict[str, str] = {}  # short name -> Zenoh key of each ROS input
+        self.ros_subs: list[Any] = []
+        self.inbox: queue.SimpleQueue[tuple[str, bytes, bytes | None]] = queue.SimpleQueue()
         self.topics: dict[str, str] = {}  # short name -> full name
         entity = 1
         for short, ros_type in {**OUT, **IN}.items():
@@ -78,16 +100,19 @@ class Ros2Bridge:
             if short in OUT:
                 self.out[short] = _Out(session.declare_publisher(key), gid_of(token))
             else:
-                self.inbox: queue.SimpleQueue[tuple[bytes, bytes | None]] = queue.SimpleQueue()
-                self.wrench_key = key
-                self.ros_sub = session.declare_subscriber(key, self._on_ros_wrench)
+                self.in_keys[short] = key
+                self.ros_subs.append(session.declare_subscriber(key, functools.partial(self._on_ros, short)))
             self.tokens.append(session.liveliness().declare_token(token))
             entity += 1
         self.wrench_pub = bus.publisher(self.keys.plant_wrench)
         self.decls = [bus.subscribe(self.keys.plant_state, self._on_state),
-                      bus.subscribe(self.keys.plant_ee, self._on_ee)]
+                      bus.subscribe(self.keys.plant_ee, self._on_ee),
+                      bus.subscribe(self.keys.wrench_estimate, self._on_estimate)]
         self.sent = {short: 0 for short in OUT}
         self.applied = 0
+        self.poses_sent = 0
+        self.pending_pose: tuple[float, ...] | None = None  # the newest pose not yet sent to the orchestrator
+        self.next_pose_s = 0.0  # monotonic time from which the next may go
         log.info("ros2-bridge: arm %s as node %s on ROS domain %d: %s", cfg.arm, node.name, domain,
                  ", ".join(f"{self.topics[s]} ({t})" for s, t in {**OUT, **IN}.items()))
 
@@ -116,41 +141,78 @@ class Ros2Bridge:
         self._put("ee_pose", ros.pose_stamped(ee.t, "world", ee.pos, ee.quat))
         return True
 
-    def _on_ros_wrench(self, sample: zenoh.Sample) -> None:  # Zenoh's thread: hand it to the bridge's loop
-        extra = sample.attachment
-        self.inbox.put((sample.payload.to_bytes(), None if extra is None else extra.to_bytes()))
+    def _on_estimate(self, msg: Message) -> bool:
+        try:
+            e = decode_wrench_estimate(msg.payload)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        self._put("external_wrench", ros.wrench_stamped(e.t, "world", e.force, e.torque))
+        return True
 
-    def _apply_wrenches(self) -> None:
+    def _on_ros(self, short: str, sample: zenoh.Sample) -> None:  # Zenoh's thread: hand it to the bridge's loop
+        extra = sample.attachment
+        self.inbox.put((short, sample.payload.to_bytes(), None if extra is None else extra.to_bytes()))
+
+    def _apply_inputs(self) -> None:
         while True:
             try:
-                payload, extra = self.inbox.get_nowait()
+                short, payload, extra = self.inbox.get_nowait()
             except queue.Empty:
-                return
+                break
             try:
                 parse_attachment(extra)
-                force, torque = ros.parse_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
+                if short == "wrench":
+                    force, torque = ros.parse_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
+                else:
+                    position, quat = ros.parse_pose(payload)
             except ValueError as exc:
-                self.rejections.reject(self.wrench_key, str(exc))
+                self.rejections.reject(self.in_keys[short], str(exc))
                 continue
-            self.wrench_pub.put(encode_wrench(Wrench((force[0], force[1], force[2]),
-                                                     (torque[0], torque[1], torque[2]))))
-            self.applied += 1
+            if short == "wrench":
+                self.wrench_pub.put(encode_wrench(Wrench((force[0], force[1], force[2]),
+                                                         (torque[0], torque[1], torque[2]))))
+                self.applied += 1
+            else:
+                self.pending_pose = (*position, *rotation_vector(quat_to_matrix(np.array(quat))).tolist())
+        if self.pending_pose is not None and time.monotonic() >= self.next_pose_s:
+            self._send_pose(self.pending_pose)
+
+    def _send_pose(self, pose: tuple[float, ...]) -> None:
+        """A `dic set` pose request to the orchestrator; its refusal is counted on the ROS input, with its reason."""
+        self.pending_pose = None
+        self.next_pose_s = time.monotonic() + EQUILIBRIUM_PERIOD_S
+        replies = self.bus.query(self.keys.set_request, payload=encode_map({"pose": list(pose)}), timeout_s=2.0)
+        if not replies:
+            self.rejections.reject(self.in_keys["equilibrium_pose"], "the orchestrator did not answer within 2 s")
+            return
+        try:
+            reply = decode_map(replies[0].payload, "set reply")
+        except WireError as exc:
+            self.rejections.reject_error(self.keys.set_request, exc)
+            return
+        if not reply.get("ok"):
+            self.rejections.reject(self.in_keys["equilibrium_pose"],
+                                   f"the orchestrator refused it: {reply.get('error')}")
+            return
+        self.poses_sent += 1
 
     def step(self, timeout_s: float = 0.1) -> None:
         """Deliver what came from the arm and apply what came from ROS, waiting up to ``timeout_s``."""
         self.bus.wait(timeout_s)
-        self._apply_wrenches()
+        self._apply_inputs()
 
     def close(self) -> dict[str, Any]:
         """Undeclare everything; return what was sent, applied and refused."""
         for d in self.decls:
             d.undeclare()
-        self.ros_sub.undeclare()
+        for sub in self.ros_subs:
+            sub.undeclare()
         for out in self.out.values():
             out.publisher.undeclare()
         for token in self.tokens:
             token.undeclare()
-        return {"sent": dict(self.sent), "wrenches_applied": self.applied,
+        return {"sent": dict(self.sent), "wrenches_applied": self.applied, "poses_sent": self.poses_sent,
                 "refused": dict(self.rejections.counts), "last_reasons": dict(self.rejections.last_reason)}
 
 

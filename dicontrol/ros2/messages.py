@@ -103,3 +103,28 @@ def parse_wrench(payload: bytes, max_force_n: float,
     if max(abs(v) for v in force) > max_force_n or max(abs(v) for v in torque) > max_torque_nm:
         raise ValueError(f"the wrench is beyond the bounds {max_force_n:g} N and {max_torque_nm:g} N m per component")
     return force, torque
+
+
+POSE_NORM_TOLERANCE = 1e-3  # an incoming orientation's quaternion must have a norm this close to 1
+
+
+def parse_pose(payload: bytes) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    """(position [m], orientation [w, x, y, z], normalized) of a PoseStamped in the world frame; ValueError with
+    the reason for one that does not decode, is in another frame, is not finite or whose quaternion is not a
+    unit one."""
+    try:
+        msg = typestore().deserialize_cdr(payload, POSE_STAMPED)
+    except Exception as exc:  # rosbags raises several types on malformed CDR
+        raise ValueError(f"not a CDR {POSE_STAMPED} ({type(exc).__name__}: {exc})") from None
+    if msg.header.frame_id not in WORLD_FRAMES:
+        raise ValueError(f"the pose is in frame {msg.header.frame_id!r}: dic takes the end effector's equilibrium in "
+                         f"the world frame ('world' or '')")
+    p, o = msg.pose.position, msg.pose.orientation
+    position, quat = (p.x, p.y, p.z), (o.w, o.x, o.y, o.z)
+    if not all(math.isfinite(v) for v in position + quat):
+        raise ValueError(f"the pose is not finite: position {position}, orientation {quat}")
+    norm = math.sqrt(sum(v * v for v in quat))
+    if abs(norm - 1.0) > POSE_NORM_TOLERANCE:
+        raise ValueError(f"the orientation's quaternion has norm {norm:.6g}, not 1")
+    w, x, y, z = (v / norm for v in quat)
+    return position, (w, x, y, z)

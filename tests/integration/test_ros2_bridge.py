@@ -136,3 +136,64 @@ def test_up_with_ros2_runs_the_bridge_beside_the_arm_and_stops_it(tmp_path):
         subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--ros2", "--secure",
                         "--certs", str(tmp_path / "certs")], capture_output=True, text=True, timeout=60, check=True)
     assert "the ROS 2 bridge has no role in the secure profile yet" in refused.value.stderr
+
+
+def _pose(ts, position, quat_wxyz, frame="world"):
+    t = ts.types
+    w, x, y, z = quat_wxyz
+    msg = t["geometry_msgs/msg/PoseStamped"](
+        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=frame),
+        pose=t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=position[0], y=position[1],
+                                                                               z=position[2]),
+                                         orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w)))
+    return bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped"))
+
+
+def test_an_equilibrium_pose_from_ros_moves_the_arm_and_the_felt_wrench_goes_out(running_system):
+    """A PoseStamped on equilibrium_pose (franka_ros's name), built by rosbags, moves the equilibrium there (the
+    orchestrator solves it); a non-unit quaternion and an unreachable pose are refused with their reasons; the
+    torque sensors' wrench estimate comes out as a WrenchStamped rosbags decodes."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    pose_hash = ts.hash_rihs01("geometry_msgs/msg/PoseStamped")
+    pose_key = f"0/equilibrium_pose/geometry_msgs::msg::dds_::PoseStamped_/{pose_hash}"
+    felt_key = f"0/external_wrench/geometry_msgs::msg::dds_::WrenchStamped_/{HASH['geometry_msgs/msg/WrenchStamped']}"
+    cfg, system, client, endpoint = running_system
+    session = open_session(BusOptions(connect=(endpoint,)))
+    felt: queue.Queue = queue.Queue()
+    sub = session.declare_subscriber(felt_key, lambda s: felt.put(s.payload.to_bytes()))
+    bridge = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
+                               "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wrench = ts.deserialize_cdr(felt.get(timeout=30), "geometry_msgs/msg/WrenchStamped")
+        assert wrench.header.frame_id == "world" and abs(wrench.wrench.force.x) < 1.0  # at rest: ~0
+        st, ee = client.wait_pair(0, 5.0)
+        target = (ee.pos[0] + 0.02, ee.pos[1], ee.pos[2] - 0.01)
+        publisher = session.declare_publisher(pose_key)
+        gid = bytes(range(16))
+        for seq, (position, quat) in enumerate([
+                (target, (2.0 * ee.quat[0], *ee.quat[1:])),  # refused: not a unit quaternion
+                ((5.0, 0.0, 0.0), ee.quat),  # refused by the orchestrator: out of reach
+                (target, ee.quat)], start=1):  # reached
+            publisher.put(_pose(ts, position, quat), attachment=struct.pack("<qqB", seq, time.time_ns(), 16) + gid)
+            time.sleep(0.3)  # one pose per EQUILIBRIUM_PERIOD_S reaches the orchestrator: the newest
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            _, ee = client.wait_pair(0, 5.0)
+            if max(abs(a - b) for a, b in zip(ee.pos, target, strict=True)) < 5e-4:
+                break
+            time.sleep(0.2)
+        assert max(abs(a - b) for a, b in zip(ee.pos, target, strict=True)) < 5e-4, (ee.pos, target)
+        publisher.undeclare()
+        bridge.send_signal(signal.SIGTERM)
+        _, err = bridge.communicate(timeout=60)
+        assert bridge.returncode == 0, err[-3000:]
+        assert "norm" in err and "out of reach" in err, err[-3000:]
+        assert "refused {'" + pose_key + "': 2}" in err, err[-2000:]
+    finally:
+        if bridge.poll() is None:
+            bridge.terminate()
+            bridge.wait(timeout=30)
+        sub.undeclare()
+        session.close()
