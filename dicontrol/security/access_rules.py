@@ -6,8 +6,9 @@ common name together (both must match). Everything is denied unless allowed:
 
 - every authenticated role may subscribe, watch liveliness, query the configuration, the statistics
   and the gain rows, and have messages delivered to it (egress);
-- only the plant puts sensing and the plant's state; only agent i puts joint i's command, drive command and angles;
-  only the orchestrator puts gain rows and serves the configuration, the rows and ``dic set``; only
+- only the plant puts sensing, the plant's state and its contact; only agent i puts joint i's command, drive
+  command, angles and external torque; only the orchestrator puts gain rows and the wrench estimate and serves
+  the configuration, the rows and ``dic set``; only
   the operator puts wrenches and queries ``orchestrator/set``; each part serves its own statistics
   and declares its own liveliness token.
 
@@ -37,16 +38,17 @@ def _rule(rule_id: str, flows: list[str], messages: list[str], keys: list[str]) 
 def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
     """What ``role`` alone may (put, serve and reply on, query) beyond the common reads."""
     if role == "plant":
-        return (["dic/*/joint/*/sense", "dic/*/plant/state", "dic/*/plant/ee", "dic/*/plant/status",
-                 "dic/*/stats/plant/final", "dic/*/log/plant"], ["dic/*/stats/plant"], [])
+        return (["dic/*/joint/*/sense", "dic/*/plant/state", "dic/*/plant/ee", "dic/*/plant/contact",
+                 "dic/*/plant/status", "dic/*/stats/plant/final", "dic/*/log/plant"], ["dic/*/stats/plant"], [])
     if role.startswith("agent"):
         return ([f"dic/*/joint/{role[5:]}/cmd", f"dic/*/joint/{role[5:]}/drive", f"dic/*/joint/{role[5:]}/angle",
-                 f"dic/*/joint/{role[5:]}/basis_angle",
+                 f"dic/*/joint/{role[5:]}/basis_angle", f"dic/*/joint/{role[5:]}/external_torque",
                  f"dic/*/stats/{role}/final",
                  f"dic/*/log/{role}"],
                 [f"dic/*/stats/{role}"], [])
     if role == "orchestrator":
-        return (["dic/*/joint/*/gains", "dic/*/stats/orchestrator/final", "dic/*/log/orchestrator"],
+        return (["dic/*/joint/*/gains", "dic/*/orchestrator/wrench_estimate", "dic/*/stats/orchestrator/final",
+                 "dic/*/log/orchestrator"],
                 ["dic/*/config", "dic/*/joint/*/gains", "dic/*/orchestrator/set", "dic/*/stats/orchestrator"], [])
     if role == "operator":
         return (["dic/*/plant/wrench"], [], ["dic/*/orchestrator/set"])

@@ -120,6 +120,16 @@ def test_only_the_operator_pushes_the_arm_and_changes_its_impedance(secure_syste
         assert reply["ok"] and operator.stats("orchestrator")["set_count"] == 1
 
 
+def test_the_wrench_estimate_flows_under_the_access_rules(secure_system):
+    """Every agent's external torque reaches the orchestrator, whose estimate reaches a viewer."""
+    cfg, system, certs, watcher = secure_system
+    with SystemClient(_as(certs, "viewer", system.endpoint), cfg.arm, 3, cfg=cfg) as viewer:
+        k = viewer.wait_pair(0, 30.0)[0].k
+        viewer.wait_pair(k + 300, 60.0)
+        assert len(viewer.estimates_since(k)) >= 20  # 100 Hz
+        assert viewer.stats("orchestrator")["estimates"] > 20
+
+
 def test_the_insecure_default_says_so(tmp_path):
     import subprocess
     import sys

@@ -61,8 +61,9 @@ def test_each_key_has_its_writers_only():
                       if "put" in rules[rid]["messages"])
 
     assert puts("agent1") == ["dic/*/joint/1/angle", "dic/*/joint/1/basis_angle", "dic/*/joint/1/cmd",
-                              "dic/*/joint/1/drive", "dic/*/log/agent1",
+                              "dic/*/joint/1/drive", "dic/*/joint/1/external_torque", "dic/*/log/agent1",
                               "dic/*/stats/agent1/final"]
+    assert "dic/*/orchestrator/wrench_estimate" in puts("orchestrator") and "dic/*/plant/contact" in puts("plant")
     assert puts("operator") == ["dic/*/plant/wrench"]
     assert "dic/*/joint/*/gains" in puts("orchestrator") and "dic/*/joint/*/sense" in puts("plant")
     assert "viewer" not in policies  # read only: the common rules
