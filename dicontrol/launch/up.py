@@ -20,6 +20,7 @@ from dicontrol.launch.run_summary import summarize
 from dicontrol.launch.supervisor import Supervision, supervise
 from dicontrol.recording.session import recording_path, start_recording, stop_recording
 from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers
+from dicontrol.security.access_rules import BRIDGE
 
 log = logging.getLogger("dic")
 
@@ -74,13 +75,15 @@ def secure_profile(folder: Path) -> Path:
     return folder
 
 
-def _start_bridge(endpoint: str, arm: str, domain: int) -> subprocess.Popen[bytes]:
-    """`dic ros2-bridge` on the arm, a process beside the parts (not one of them: its end stops nothing)."""
+def _start_bridge(endpoint: str, arm: str, domain: int, secure: Path | None) -> subprocess.Popen[bytes]:
+    """`dic ros2-bridge` on the arm, a process beside the parts (not one of them: its end stops nothing); with the
+    secure profile ``secure``, as its role ros2-bridge."""
     import sys
 
     log.info("up: the ROS 2 bridge on ROS domain %d (docs/ros2.md)", domain)
+    config = [] if secure is None else ["--zenoh-config", str(secure / f"{BRIDGE}.json5")]
     return subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
-                             "--arm", arm, "--domain", str(domain)], stdin=subprocess.DEVNULL)
+                             "--arm", arm, "--domain", str(domain), *config], stdin=subprocess.DEVNULL)
 
 
 def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:
@@ -99,10 +102,11 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     """Run system ``cfg`` until its duration ends, a part dies that is not started again, or a stop signal;
     return the exit status (0: the duration was reached or the run was stopped; 1: a part failed)."""
     warn_if_cores_short(cfg)
-    if opts.ros2 and opts.secure is not None:
-        raise DicError("--ros2 with --secure: the ROS 2 bridge has no role in the secure profile yet")
     mcap = recording_path(opts.record)
     secure = None if opts.secure is None else secure_profile(opts.secure)
+    if opts.ros2 and secure is not None and not (secure / f"{BRIDGE}.json5").exists():
+        raise DicError(f"--ros2 with --secure: the profile in {secure} has no {BRIDGE} role (it was made before "
+                       "the bridge had one): make a new one with `dic certs --out DIR --force`")
     viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
     recordings: list[Any] = []
 
@@ -120,7 +124,7 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
         raise
     recording = recordings[0] if recordings else None
     endpoint = system.endpoint
-    bridge = _start_bridge(endpoint, cfg.arm, opts.ros2_domain) if opts.ros2 else None
+    bridge = _start_bridge(endpoint, cfg.arm, opts.ros2_domain, secure) if opts.ros2 else None
     log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
              f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
     if secure is None:

@@ -54,13 +54,11 @@ from dicontrol.ros2.rmw_zenoh import (
     qos_string,
     topic_key,
 )
+from dicontrol.ros2.topics import IN, OUT
 from dicontrol.runtime.rejections import Rejections
 
 log = logging.getLogger("dic.ros2")
 
-OUT = {"joint_states": ros.JOINT_STATE, "/tf": ros.TF_MESSAGE, "ee_pose": ros.POSE_STAMPED,
-       "external_wrench": ros.WRENCH_STAMPED}
-IN = {"wrench": ros.WRENCH_STAMPED, "equilibrium_pose": ros.POSE_STAMPED}
 EQUILIBRIUM_PERIOD_S = 0.1  # [s]: the bridge sends the orchestrator at most one pose this often (the newest)
 
 

@@ -11,11 +11,8 @@ from typing import Any
 import numpy as np
 
 from dicontrol.recording.scene import Transform
+from dicontrol.ros2.topics import JOINT_STATE, POSE_STAMPED, TF_MESSAGE, WRENCH_STAMPED
 
-JOINT_STATE = "sensor_msgs/msg/JointState"
-TF_MESSAGE = "tf2_msgs/msg/TFMessage"
-POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
-WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 WORLD_FRAMES = ("world", "")  # the frames an incoming wrench may be in (dic applies it in the world frame)
 
 

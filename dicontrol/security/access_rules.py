@@ -1,8 +1,9 @@
 """Who may write what: the router's access control, one role per part, every key with its writers only.
 
 Roles: ``plant``, ``agent<i>``, ``orchestrator``, ``operator`` (a person's tools: wrenches and
-``dic set``) and ``viewer`` (read only). Each role's subject is its user name and its certificate's
-common name together (both must match). Everything is denied unless allowed:
+``dic set``, and their ROS 2 nodes' wrenches and equilibrium poses to the bridge), ``viewer`` (read only) and
+``ros2-bridge`` (the arm's ROS 2 topics; what ROS sends, put as the operator would). Each role's subject is
+its user name and its certificate's common name together (both must match). Everything is denied unless allowed:
 
 - every authenticated role may subscribe, watch liveliness, query the configuration, the statistics
   and the gain rows, and have messages delivered to it (egress);
@@ -23,12 +24,15 @@ from __future__ import annotations
 
 from typing import Any
 
-EVERYTHING = ["dic/**"]
+from dicontrol.ros2.topics import IN, LIVELINESS, OUT, sample_keys
+
+EVERYTHING = ["dic/**", "*/**", LIVELINESS]  # dic's keys, and the ROS 2 bridge's samples and tokens (read only)
+BRIDGE = "ros2-bridge"
 
 
 def roles(joints: int) -> list[str]:
     """Every role of an arm with up to ``joints`` joints."""
-    return ["router", "orchestrator", "plant", *[f"agent{i}" for i in range(joints)], "operator", "viewer"]
+    return ["router", "orchestrator", "plant", *[f"agent{i}" for i in range(joints)], "operator", "viewer", BRIDGE]
 
 
 def _rule(rule_id: str, flows: list[str], messages: list[str], keys: list[str]) -> dict[str, Any]:
@@ -50,8 +54,10 @@ def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
         return (["dic/*/joint/*/gains", "dic/*/orchestrator/wrench_estimate", "dic/*/stats/orchestrator/final",
                  "dic/*/log/orchestrator"],
                 ["dic/*/config", "dic/*/joint/*/gains", "dic/*/orchestrator/set", "dic/*/stats/orchestrator"], [])
-    if role == "operator":
-        return (["dic/*/plant/wrench"], [], ["dic/*/orchestrator/set"])
+    if role == "operator":  # and a person's ROS 2 nodes: the bridge's inputs
+        return (["dic/*/plant/wrench", *sample_keys(IN)], [], ["dic/*/orchestrator/set"])
+    if role == BRIDGE:  # the arm's ROS 2 topics out; ROS's wrenches and equilibrium poses in, as the operator
+        return (["dic/*/plant/wrench", *sample_keys(OUT), "dic/*/log/ros2-bridge"], [], ["dic/*/orchestrator/set"])
     return ([], [], [])
 
 
@@ -80,9 +86,12 @@ def access_control(joints: int) -> dict[str, Any]:
         if queries:
             rules.append(_rule(f"{role}-query", ["ingress"], ["query"], queries))
             own.append(f"{role}-query")
-        if role not in ("operator", "viewer"):
+        if role not in ("operator", "viewer", BRIDGE):
             rules.append(_rule(f"{role}-alive", ["ingress"], ["liveliness_token"], [f"dic/*/alive/{role}"]))
             own.append(f"{role}-alive")
+        if role in ("operator", BRIDGE):  # rmw_zenoh's tokens: how ROS 2 tools find a node and its topics
+            rules.append(_rule(f"{role}-ros-alive", ["ingress"], ["liveliness_token"], [LIVELINESS]))
+            own.append(f"{role}-ros-alive")
         if own:
             subjects.append({"id": role, "usernames": [role], "cert_common_names": [role]})
             policies.append({"id": role, "rules": own, "subjects": [role]})

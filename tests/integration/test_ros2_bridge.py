@@ -132,10 +132,63 @@ def test_up_with_ros2_runs_the_bridge_beside_the_arm_and_stops_it(tmp_path):
             up.wait(timeout=30)
     assert up.returncode == 0, err[-3000:]
     assert "ros2-bridge: sent {'joint_states':" in err and "down: duration reached" in err
-    with pytest.raises(subprocess.CalledProcessError) as refused:
-        subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--ros2", "--secure",
-                        "--certs", str(tmp_path / "certs")], capture_output=True, text=True, timeout=60, check=True)
-    assert "the ROS 2 bridge has no role in the secure profile yet" in refused.value.stderr
+
+
+def test_the_bridge_has_its_own_role_in_the_secure_profile(tmp_path):
+    """`dic up --secure --ros2`: the bridge speaks as its role ros2-bridge over TLS; a viewer reads its ROS
+    samples; the operator's ROS wrench is applied, a viewer's never reaches the bridge (the router's rules)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
+    from dicontrol.security.profile import make_profile, tls_endpoint
+
+    certs = tmp_path / "certs"
+    make_profile(certs)
+    endpoint = free_tcp_endpoint()
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    up = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--mode",
+                           "realtime", "--pd-loop", "drive", "--duration", "60", "--listen", endpoint, "--ros2",
+                           "--secure", "--certs", str(certs)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True)
+    tls = tls_endpoint(endpoint)
+    try:
+        wait_for_tcp(endpoint, 60.0, up)
+        viewer = open_session(BusOptions(connect=(tls,), config_file=certs / "viewer.json5"))
+        operator = open_session(BusOptions(connect=(tls,), config_file=certs / "operator.json5"))
+        got: queue.Queue = queue.Queue()
+        sub = viewer.declare_subscriber(JOINT_STATES, lambda s: got.put(s.payload.to_bytes()))
+        assert list(ts.deserialize_cdr(got.get(timeout=40), "sensor_msgs/msg/JointState").name) == ["j1", "j2"]
+        states: queue.Queue = queue.Queue()
+        watch = viewer.declare_subscriber("dic/arm/plant/state", lambda s: states.put(s.payload.to_bytes()))
+        gid = bytes(range(16))
+        for seq, (session, fz) in enumerate([(viewer, -7.0), (operator, -3.0)], start=1):
+            pub = session.declare_publisher(WRENCH)
+            for _ in range(3):
+                pub.put(_wrench(ts, (0.0, 0.0, fz)), attachment=struct.pack("<qqB", seq, time.time_ns(), 16) + gid)
+                time.sleep(0.2)
+            pub.undeclare()
+        from dicontrol.common.wire import decode_state
+
+        seen = set()
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and -3.0 not in seen:
+            try:
+                seen.add(decode_state(states.get(timeout=1.0), 2).wrench[2])
+            except queue.Empty:
+                pass
+        assert -3.0 in seen and -7.0 not in seen, seen
+        for s in (sub, watch):
+            s.undeclare()
+        viewer.close()
+        operator.close()
+        up.send_signal(signal.SIGTERM)  # stopped as Ctrl-C would: the bridge stops with the arm, with its summary
+        _, err = up.communicate(timeout=90)
+    finally:
+        if up.poll() is None:
+            up.terminate()
+            up.wait(timeout=30)
+    assert up.returncode == 0, err[-3000:]
+    assert "applied 3 wrenches" in err, err[-3000:]  # the operator's three; the viewer's never arrived
 
 
 def _pose(ts, position, quat_wxyz, frame="world"):

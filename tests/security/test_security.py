@@ -64,7 +64,11 @@ def test_each_key_has_its_writers_only():
                               "dic/*/joint/1/drive", "dic/*/joint/1/external_torque", "dic/*/log/agent1",
                               "dic/*/stats/agent1/final"]
     assert "dic/*/orchestrator/wrench_estimate" in puts("orchestrator") and "dic/*/plant/contact" in puts("plant")
-    assert puts("operator") == ["dic/*/plant/wrench"]
+    assert puts("operator") == ["*/**/equilibrium_pose/geometry_msgs::msg::dds_::PoseStamped_/*",
+                                "*/**/wrench/geometry_msgs::msg::dds_::WrenchStamped_/*", "dic/*/plant/wrench"]
+    bridge = puts("ros2-bridge")  # its ROS topics out, and what ROS sends it put as the operator would
+    assert "dic/*/plant/wrench" in bridge and "*/**/joint_states/sensor_msgs::msg::dds_::JointState_/*" in bridge
+    assert not any(k.startswith("dic/") and k not in ("dic/*/plant/wrench", "dic/*/log/ros2-bridge") for k in bridge)
     assert "dic/*/joint/*/gains" in puts("orchestrator") and "dic/*/joint/*/sense" in puts("plant")
     assert "viewer" not in policies  # read only: the common rules
     everyone = [rules[r] for r in policies["everyone"]["rules"]]
