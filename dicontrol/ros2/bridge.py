@@ -32,6 +32,7 @@ from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import WireError
 from dicontrol.common.keys import Keys
+from dicontrol.common.ros2_topics import IN, OUT
 from dicontrol.common.wire import (
     Wrench,
     decode_ee,
@@ -54,7 +55,6 @@ from dicontrol.ros2.rmw_zenoh import (
     qos_string,
     topic_key,
 )
-from dicontrol.ros2.topics import IN, OUT
 from dicontrol.runtime.rejections import Rejections
 
 log = logging.getLogger("dic.ros2")

@@ -20,17 +20,11 @@ import hashlib
 import struct
 from dataclasses import dataclass
 
+from dicontrol.common.ros2_topics import dds_type
+
 GID_BYTES = 16
 ATTACHMENT_BYTES = 8 + 8 + 1 + GID_BYTES
 PUBLISHER, SUBSCRIPTION, NODE = "MP", "MS", "NN"
-
-
-def dds_type(ros_type: str) -> str:
-    """``sensor_msgs/msg/JointState`` -> ``sensor_msgs::msg::dds_::JointState_``."""
-    parts = ros_type.split("/")
-    if len(parts) != 3 or parts[1] != "msg" or not all(parts):
-        raise ValueError(f"{ros_type!r} is not a message type name (pkg/msg/Name)")
-    return f"{parts[0]}::msg::dds_::{parts[2]}_"
 
 
 def fully_qualified(namespace: str, topic: str) -> str:

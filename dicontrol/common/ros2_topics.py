@@ -1,9 +1,8 @@
-"""The ROS 2 bridge's topics and their types, and the key expressions of their samples (for the secure
-profile's access rules): plain names only, so that importing this costs nothing."""
+"""The ROS 2 bridge's topics and their types (dicontrol/ros2/bridge.py), their DDS type names, and the key
+expressions of their samples (for the secure profile's access rules): plain names only, so that importing
+this costs nothing and the secure profile needs nothing of the bridge."""
 
 from __future__ import annotations
-
-from dicontrol.ros2.rmw_zenoh import dds_type
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 TF_MESSAGE = "tf2_msgs/msg/TFMessage"
@@ -13,6 +12,14 @@ WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
 OUT = {"joint_states": JOINT_STATE, "/tf": TF_MESSAGE, "ee_pose": POSE_STAMPED, "external_wrench": WRENCH_STAMPED}
 IN = {"wrench": WRENCH_STAMPED, "equilibrium_pose": POSE_STAMPED}
 LIVELINESS = "@ros2_lv/**"  # rmw_zenoh's node and endpoint tokens
+
+
+def dds_type(ros_type: str) -> str:
+    """``sensor_msgs/msg/JointState`` -> ``sensor_msgs::msg::dds_::JointState_`` (as rmw_zenoh's keys carry it)."""
+    parts = ros_type.split("/")
+    if len(parts) != 3 or parts[1] != "msg" or not all(parts):
+        raise ValueError(f"{ros_type!r} is not a message type name (pkg/msg/Name)")
+    return f"{parts[0]}::msg::dds_::{parts[2]}_"
 
 
 def sample_keys(topics: dict[str, str]) -> list[str]:
