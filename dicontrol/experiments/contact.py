@@ -202,9 +202,17 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
     measured = bisect_onset(unstable, max_steps)
     for d in np.unique(np.linspace(0, min(2 * max(predicted or 0, measured or 0, 2), max_steps), 7).round()):
         unstable(int(d))  # a few more for the figure
+
+    def predicted_growth(d: int) -> float | None:
+        # The local links' model carries every delayed sensing and command in its state (4n per step): far
+        # beyond the onset it would take gigabytes for a number nobody needs (as in delay_margin.py).
+        if link == "local" and d > 4 * max(predicted or 1, 1) + 8:
+            return None
+        return growth_rate_per_s(arm, loop_for(at, K, B, link, d))
+
     curve = [{"delay_s": d * cfg.dt, "measured_growth_per_s": r["growth_per_s"],
-              "predicted_growth_per_s": growth_rate_per_s(arm, loop_for(at, K, B, link, d)),
-              "measured_unstable": r["unstable"]} for d, r in sorted(runs.items())]
+              "predicted_growth_per_s": predicted_growth(d), "measured_unstable": r["unstable"]}
+             for d, r in sorted(runs.items())]
     rel = ((measured - predicted) / predicted if predicted and measured and max(predicted, measured) > 1
            else None)
     both_beyond = predicted is None and measured is None  # stable across the sweep, in theory and measured
