@@ -18,6 +18,7 @@ from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import REPORT_ROBOTS, get_robot
 from dicontrol.experiments.arm_picture import render_arm
+from dicontrol.experiments.contact import run_contact
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.figures import unit_of
 from dicontrol.experiments.harness import progress
@@ -35,7 +36,7 @@ EXPERIMENTS = ("picture", "static-stiffness", "step-response", "step-response wi
                "step-response with inertia shaping", "large-displacement", "path (line)", "path (circle)",
                "delay margin of the peer links", "delay margin of the local links",
                "step-response under a typical impairment", "step-response under it, second-order hold",
-               "both splits side by side",
+               "both splits side by side", "contact",
                "optimize-posture", "static-stiffness at the optimized posture",
                "static-stiffness with the nullspace hold")
 
@@ -141,6 +142,7 @@ def _run_robot(robot: str, base: Path, reuse: bool, announce: Callable[[str], No
     step("step_impaired_soh", "step-response under it, second-order hold", "step-response-impaired-second-order",
          run_step_response, replace(impaired, peer_hold="second"))
     step("splits", "both splits side by side", "splits", run_splits, cfg)
+    step("contact", "contact", "contact", run_contact, cfg)
     if get_robot(robot).extra is not None:
         announce("optimize-posture")
         r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
@@ -296,6 +298,39 @@ def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
     if "posture" in r:
         out += _redundancy_section(r)
     out += _splits_section(robot, r)
+    out += _contact_section(robot, r)
+    return out
+
+
+def _contact_section(robot: str, r: dict[str, Any]) -> list[str]:
+    """The arm pressed into a surface: the force and the contact's delay margins, each beside its theory."""
+    if "contact" not in r:
+        return []
+    c = r["contact"]
+    out = ["### Contact: pressing a surface", "",
+           f"`{c['surface']}`, the equilibrium {1e3 * c['depth_m']:g} mm behind it (docs/theory.md, contact). The "
+           "force is the plant's ground truth in steady state; the estimate, the joints' torque sensors' "
+           "(J^-T tau_ext); the theory, k_n k_w / (k_n + k_w) depth with k_n the arm's stiffness along the "
+           "normal.", "",
+           "| | measured | predicted | difference | estimated | settled in |", "| --- | --- | --- | --- | --- | --- |"]
+    for key, label in (("decoupler", "with the decoupler"), ("pd_only", "PD loops alone")):
+        p = c[key]
+        est = "-" if p.get("force_estimated_n") is None else f"{p['force_estimated_n']:.3f} N"
+        settle = "-" if p.get("settle_s") is None else f"{p['settle_s']:.2f} s"
+        out.append(f"| {label} | {p['force_measured_n']:.3f} N | {p['force_predicted_n']:.3f} N "
+                   f"| {_pct(p['relative_error'])} | {est} | {settle} |")
+    a = c["decoupler"]
+    if a.get("touch_s") is not None:
+        out += ["", f"The approach: touched {a['touch_s']:.2f} s after the pose request, peak force "
+                f"{a['peak_over_steady']:.2f} times the steady one, {a['bounces']} bounces."]
+    if c.get("margins"):
+        out += ["", "The contact's delay margin (the pressed arm, linearized with the surface at the tip):", "",
+                "| links | predicted | measured |", "| --- | --- | --- |"]
+        for m in c["margins"]:
+            name = "peer angles (decoupler)" if m["link"] == "angle" else "own sense and cmd (PD and torque loops)"
+            out.append(f"| {name} | {_ms(m['predicted_s'])} | {_ms(m['measured_s'])} |")
+        out += ["", *[f"![contact margin, {m['link']}]({robot}/contact/margin_{m['link']}.png)" for m in c["margins"]]]
+    out += ["", f"![contact force]({robot}/contact/contact.png)", ""]
     return out
 
 

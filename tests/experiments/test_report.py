@@ -88,3 +88,19 @@ def test_report_compares_the_two_splits_with_their_figure():
     assert "| real time: CPU per simulated second, plant / one agent (mean) | 310 / 240 ms | 420 / 35 ms |" in md
     assert "](planar2r/splits/splits.png)" in md
     assert "`--pd-loop`" not in render_report(_results())  # not measured: no section
+
+
+def test_report_has_the_contact_section():
+    """The pressed arm's force with and without the decoupler beside the theory, the approach, the margins."""
+    r = _results()["planar2r"]
+    phase = {"force_measured_n": 1.864, "force_predicted_n": 1.852, "relative_error": 0.0065,
+             "force_estimated_n": 1.8641, "settle_s": 1.02, "touch_s": 0.51, "peak_over_steady": 1.58, "bounces": 0}
+    contact = {"surface": "box:x=1", "depth_m": 0.005, "decoupler": phase,
+               "pd_only": {**phase, "force_measured_n": 5.417, "force_predicted_n": 5.511, "relative_error": -0.0171},
+               "margins": [{"link": "angle", "predicted_s": 0.049, "measured_s": 0.05}]}
+    md = render_report({"planar2r": {**r, "contact": contact}})
+    assert "| with the decoupler | 1.864 N | 1.852 N | 0.65 % | 1.864 N | 1.02 s |" in md
+    assert "| PD loops alone | 5.417 N | 5.511 N | -1.71 % |" in md
+    assert "peak force 1.58 times the steady one, 0 bounces" in md
+    assert "| peer angles (decoupler) | 49 ms | 50 ms |" in md
+    assert "](planar2r/contact/contact.png)" in md and "](planar2r/contact/margin_angle.png)" in md
