@@ -28,6 +28,7 @@ from dicontrol.common.ros2_topics import IN, LIVELINESS, OUT, sample_keys
 
 EVERYTHING = ["dic/**", "*/**", LIVELINESS]  # dic's keys, and the ROS 2 bridge's samples and tokens (read only)
 BRIDGE = "ros2-bridge"
+TOOL_ROLES = ("operator", "viewer", BRIDGE)  # roles of programs beside the arm's parts (not in its containers)
 
 
 def roles(joints: int) -> list[str]:
@@ -86,7 +87,7 @@ def access_control(joints: int) -> dict[str, Any]:
         if queries:
             rules.append(_rule(f"{role}-query", ["ingress"], ["query"], queries))
             own.append(f"{role}-query")
-        if role not in ("operator", "viewer", BRIDGE):
+        if role not in TOOL_ROLES:
             rules.append(_rule(f"{role}-alive", ["ingress"], ["liveliness_token"], [f"dic/*/alive/{role}"]))
             own.append(f"{role}-alive")
         if role in ("operator", BRIDGE):  # rmw_zenoh's tokens: how ROS 2 tools find a node and its topics

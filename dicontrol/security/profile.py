@@ -21,7 +21,7 @@ from typing import Any
 
 from dicontrol.bus.zenoh_bus import RECONNECT
 from dicontrol.common.errors import DicError
-from dicontrol.security.access_rules import access_control, roles
+from dicontrol.security.access_rules import TOOL_ROLES, access_control, roles
 from dicontrol.security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
 
 MAX_JOINTS = 14  # the longest catalogue arm (chain14): one folder serves every robot
@@ -77,10 +77,10 @@ def give_to(out: Path, uid: int, gid: int) -> int:
     """Hand the parts' private files in the profile at ``out`` (their keys, their Zenoh configurations with
     the passwords, the router's users.txt) to ``uid``:``gid``, for containers whose parts run as that user.
     Certificates stay their owner's (they are readable by all, and a part must not be able to replace the
-    CA's); so do ca.key and the tools' roles (operator, viewer). Every part then shares one uid: what keeps
+    CA's); so do ca.key and the tools' roles (operator, viewer, ros2-bridge). Every part then shares one uid: what keeps
     a container from another role's key is that only its own files are mounted into it. Returns how many
     files; DicError where not allowed."""
-    parts = [r for r in roles(MAX_JOINTS) if r not in ("operator", "viewer")]  # those two are for the host's tools
+    parts = [r for r in roles(MAX_JOINTS) if r not in TOOL_ROLES]  # those are for the host's tools
     files = sorted({f for role in parts for f in role_files(out, role) if f.suffix != ".pem"})
     try:
         for f in files:

@@ -21,7 +21,8 @@ from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
 
-TOPICS = {"/joint_states", "/ee_pose", "/tf", "/scene", "/wrench", "/commands", "/gains", "/stats", "/log"}
+TOPICS = {"/joint_states", "/ee_pose", "/tf", "/scene", "/wrench", "/commands", "/gains", "/stats", "/log",
+          "/wrench_estimate"}
 
 
 def _dic(*args, timeout=180):
