@@ -137,10 +137,11 @@ def approach_metrics(t: np.ndarray, force: np.ndarray, steady: float) -> dict[st
             "bounces": bounces, "settle_s": float(t[last_out + 1]) if settled else None}
 
 
-def _window(client: Any, run: Any, cfg: SystemConfig, surface: Surface, k_from: int) -> dict[str, np.ndarray]:
-    """Record WINDOW_S of simulation from step k_from: normal force, estimate, penetration, posture."""
+def _window(client: Any, run: Any, cfg: SystemConfig, surface: Surface, k_from: int,
+            window_s: float) -> dict[str, np.ndarray]:
+    """Record ``window_s`` of simulation from step k_from: normal force, estimate, penetration, posture."""
     last = k_from
-    horizon = round(WINDOW_S / cfg.dt)
+    horizon = round(window_s / cfg.dt)
     while last < k_from + horizon:
         run.check()
         last = run.wait_pair(last + 1)[0].k
@@ -229,8 +230,9 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
 
 
 def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: float = GAP_M,
-                margins: bool = True, max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
-    """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png."""
+                margins: bool = True, max_delay_s: float = MAX_DELAY_S, window_s: float = WINDOW_S) -> dict[str, Any]:
+    """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png. Each
+    phase (the approach, then without the decoupler) is recorded for ``window_s`` of simulation."""
     if not (0 < depth <= 0.1) or not (0 < gap <= 0.1):
         raise ConfigError(f"--depth and --gap must be in (0, 0.1] m, got {depth:g} and {gap:g}")
     if not cfg.decoupler:
@@ -266,11 +268,11 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
                  f"it (pose {np.round(pose, 4).tolist()})")
         k0 = run.wait_pair(0)[0].k
         client.set(pose=list(pose))
-        phases["decoupler"] = _window(client, run, cfg, surface, k0)
+        phases["decoupler"] = _window(client, run, cfg, surface, k0, window_s)
         progress("  without the decoupler (the PD loops alone)")
         k1 = run.wait_pair(0)[0].k
         client.set(decoupler=False)
-        phases["pd_only"] = _window(client, run, cfg, surface, k1)
+        phases["pd_only"] = _window(client, run, cfg, surface, k1, window_s)
         h_stats = h.stats_summary()
     result: dict[str, Any] = {"experiment": "contact", "robot": cfg.robot, "surface": surface.text,
                               "depth_m": depth, "start_gap_m": start_gap, "pose": list(pose),

@@ -41,7 +41,7 @@ def test_contact_experiment_on_planar3r(tmp_path):
 @pytest.mark.integration
 def test_contact_force_on_panda(tmp_path):
     """panda pressed into a block below its tip: the force K_x k_w / (K_x + k_w) depth, and the PD-only one."""
-    result = run_contact(resolve_config("panda", pd_loop="drive"), tmp_path, margins=False)
+    result = run_contact(resolve_config("panda", pd_loop="drive"), tmp_path, margins=False, window_s=2.0)
     assert result["passed"], result
     assert abs(result["decoupler"]["relative_error"]) < 0.01
     assert abs(result["pd_only"]["relative_error"]) < 0.01
@@ -63,14 +63,14 @@ def test_pose_target_and_wrench_estimate(tmp_path):
         assert done.returncode == 0, done.stderr
         assert len(json.loads(done.stdout.splitlines()[-1])["q0"]) == 7
         k = h.run.wait_pair(0)[0].k
-        pair = h.run.wait_pair(k + 3000)
+        pair = h.run.wait_pair(k + 1500)  # the set filter's time constant is 0.2 s
         assert np.allclose(pair[1].pos, target, atol=5e-4), (pair[1].pos, target)
         refused = subprocess.run([*cli, "--pose", "3,0,0.4"], capture_output=True, text=True, timeout=60)
         assert refused.returncode != 0 and "out of reach" in refused.stderr, refused.stderr
         force, torque = np.array([5.0, -4.0, 6.0]), np.array([0.0, 0.3, 0.0])
         h.client.set_wrench(force, torque)
         k = h.run.wait_pair(0)[0].k
-        h.run.wait_pair(k + 2000)
+        h.run.wait_pair(k + 2000)  # at rest again: in motion the estimate carries the links' inertial torques
         est = h.client.estimates_since(k + 1500)
         assert len(est) > 20  # every decoupler period
         f = np.mean([e.force for e in est], axis=0)
