@@ -308,8 +308,8 @@ class AgentPart:
         return sense if fresh else None
 
     def publish_angle(self, k: int) -> None:
-        """The newest own angle, stamped k: to the peers, and at a basis step to the orchestrator as well; and the
-        own external torque to the orchestrator (its wrench estimate).
+        """The newest own angle, stamped k: to the peers, and at a basis step to the orchestrator as well; and,
+        every estimate period, the own external torque to the orchestrator (its wrench estimate).
 
         The orchestrator computes gain rows from basis steps only; sending it no other angle spares it
         and the router nine messages in ten (at the default 100 Hz decoupler and 10 Hz schedule).
@@ -318,7 +318,9 @@ class AgentPart:
         self.pub_angle.put(payload, stamp=k)
         if self.cfg.is_basis_step(k):
             self.pub_basis_angle.put(payload, stamp=k)
-        self.pub_external.put(encode_external_torque(self.core.external_torque()), stamp=k)
+        E = self.cfg.estimate_period_steps
+        if E is not None and k % E == 0:
+            self.pub_external.put(encode_external_torque(self.core.external_torque()), stamp=k)
 
     def send_drive(self, k: int, sense: Sense | None) -> None:
         """Drive mode: the drive command computed at step k (from ``sense``, or the last one held) for k + D.

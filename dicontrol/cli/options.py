@@ -123,6 +123,9 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
     p.add_argument("--impair-file", type=Path, metavar="FILE",
                    help="impairments from a YAML or JSON file: a list of maps with link, selector and fields "
                         "(applied before any --impair)")
+    p.add_argument("--estimate-rate", type=float, metavar="HZ",
+                   help="rate of the wrench estimate from the joints' torque sensors, a divisor of the decoupler "
+                        f"rate (default {_hz('estimate_rate_hz')}; 0: none)")
     p.add_argument("--environment", action="append", default=[], metavar="KIND:FIELD=VALUE,...",
                    help="a surface the arm can touch (repeatable): wall:normal=-x,offset=0.52 is the plane x = 0.52 m "
                         "facing -x (solid where x > 0.52; normal one of +-x, +-y, +-z); table:height=H is the plane "
@@ -170,7 +173,7 @@ GIVEN = {  # option dest -> SystemConfig field, passed on only when given (Syste
 }
 OFF_AT_ZERO = {  # likewise, 0 turning the limit off
     "torque_rate_limit": "torque_rate_limit_nm_per_s", "velocity_limit_scale": "velocity_limit_scale",
-    "cmd_timeout": "cmd_timeout_s",
+    "cmd_timeout": "cmd_timeout_s", "estimate_rate": "estimate_rate_hz",
 }
 
 

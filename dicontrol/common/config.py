@@ -103,6 +103,10 @@ class SystemConfig:
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as dicontrol.common.impairments.Rule dicts, applied in order.
+        estimate_rate_hz: Rate of the wrench estimate [Hz]: each agent sends its external torque, and the
+            orchestrator its estimate, at this rate (a divisor of decoupler_rate_hz); None: no estimate.
+            10 Hz by default: at the decoupler's 100 Hz the extra messages doubled the late share of
+            panda's drives in real time on two cores (1.5 to 3.0 %, 6.8 to 14.2 %, side by side).
         environment: Surfaces the arm can touch, as dicontrol.common.surfaces specifications
             (``wall:normal=-x,offset=0.52,stiffness=20000,damping=50,friction=0.3``), in order.
         tip_radius_m: Radius of the sphere at the end-effector site that touches them [m].
@@ -154,6 +158,7 @@ class SystemConfig:
     max_force_n: float = 500.0
     max_torque_nm: float = 100.0
     impairments: tuple[dict[str, Any], ...] = ()
+    estimate_rate_hz: float | None = 10.0
     environment: tuple[str, ...] = ()
     tip_radius_m: float = DEFAULT_TIP_RADIUS
     seed: int = 0
@@ -206,6 +211,11 @@ class SystemConfig:
         _check_multiple("rate_hz", self.rate_hz, "decoupler_rate_hz", self.decoupler_rate_hz)
         _check_multiple("decoupler_rate_hz", self.decoupler_rate_hz, "schedule_rate_hz",
                         self.schedule_rate_hz)
+        e = self.estimate_rate_hz
+        if e is not None:
+            if isinstance(e, bool) or not isinstance(e, int | float) or not (math.isfinite(e) and e > 0):
+                raise ConfigError(f"estimate_rate_hz must be a positive number or None (no estimate), got {e!r}")
+            _check_multiple("decoupler_rate_hz", self.decoupler_rate_hz, "estimate_rate_hz", e)
         if self.state_rate_hz > self.rate_hz:
             raise ConfigError(f"state_rate_hz {self.state_rate_hz} exceeds rate_hz {self.rate_hz}")
         if not (isinstance(self.peer_latency_steps, int) and 1 <= self.peer_latency_steps):
@@ -306,6 +316,11 @@ class SystemConfig:
         if self.pd_loop != "drive":
             return 0
         return self.decoupler_period_steps if self.drive_lead_steps is None else self.drive_lead_steps
+
+    @property
+    def estimate_period_steps(self) -> int | None:
+        """Control steps between two external torques of an agent (a multiple of the decoupler period), or None."""
+        return None if self.estimate_rate_hz is None else round(self.rate_hz / self.estimate_rate_hz)
 
     @property
     def schedule_period_steps(self) -> int:

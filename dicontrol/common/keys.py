@@ -48,7 +48,7 @@ class Keys:
         return f"{self.prefix}/orchestrator/wrench_estimate"
 
     def external_torque(self, joint: int | str) -> str:
-        """Agent ``joint`` -> orchestrator: its angle and external torque, every decoupler period."""
+        """Agent ``joint`` -> orchestrator: its angle and external torque, every estimate period."""
         return f"{self.prefix}/joint/{joint}/external_torque"
 
     @property

@@ -217,10 +217,10 @@ def decode_angle(payload: bytes) -> Angle:
 
 @dataclass(frozen=True, slots=True)
 class ExternalTorque:
-    """Agent -> orchestrator, every decoupler period: its joint's angle q [rad] and external torque tau [N m]
-    at step k: the model's gravity torque at the posture the agent holds minus its torque sensor's reading
-    (quasi-static: a fast motion adds the link's inertial torques). The orchestrator combines the joints'
-    into the wrench estimate."""
+    """Agent -> orchestrator, every estimate period (``estimate_rate_hz``): its joint's angle q [rad] and
+    external torque tau [N m] at step k: the model's gravity torque at the posture the agent holds minus its
+    torque sensor's reading (quasi-static: a fast motion adds the link's inertial torques). The orchestrator
+    combines the joints' into the wrench estimate."""
 
     k: int
     t: float
@@ -405,7 +405,7 @@ def decode_contact(payload: bytes, surfaces: int) -> ContactState:
 
 @dataclass(frozen=True)
 class WrenchEstimate:
-    """Orchestrator, every decoupler period: the external wrench on the arm at the end-effector site estimated
+    """Orchestrator, every estimate period: the external wrench on the arm at the end-effector site estimated
     from the joints' torque sensors at step k (J^-T tau_ext), world frame: force [N], torque [N m]."""
 
     k: int

@@ -257,7 +257,8 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
     except DicError as exc:
         raise ConfigError(f"the equilibrium {depth * 1e3:g} mm behind {surface.text}: {exc}") from None
     theory = predictions(cfg, surface, depth, q_touch)
-    cfg = replace(cfg, state_rate_hz=cfg.rate_hz)  # every step: the approach's bounces are a few ms long
+    # Ground truth every step (the approach's bounces are a few ms long), the estimate every decoupler period.
+    cfg = replace(cfg, state_rate_hz=cfg.rate_hz, estimate_rate_hz=cfg.decoupler_rate_hz)
     out_dir.mkdir(parents=True, exist_ok=True)
     wall0 = time.monotonic()
     phases: dict[str, dict[str, np.ndarray]] = {}

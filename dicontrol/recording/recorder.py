@@ -11,7 +11,7 @@ Channels (log time = the simulation time of the message, ns; the newest seen for
 | /scene | foxglove.SceneUpdate: bodies' geoms, surfaces (each second), the wrench's arrow | plant/state | state rate |
 | /wrench | JSON {k, t, force, torque}: the external wrench that acted | plant/state | state rate |
 | /contact | JSON {k, t, force, torque, penetration, contacts}; /scene: an arrow | plant/contact | state rate |
-| /wrench_estimate | JSON {k, t, force, torque}: from the torque sensors | orchestrator/wrench_estimate | 100 Hz |
+| /wrench_estimate | JSON {k, t, force, torque}: from the torque sensors | orchestrator/wrench_estimate | 10 Hz |
 | /commands | JSON {k, t, u: per joint, step: per joint}: each joint's newest command | joint/*/cmd | state rate |
 | /gains | JSON: each gain row as sent (joint, version, k_apply, rows, q_d, ...) | joint/*/gains | schedule rate |
 | /stats | JSON {part, stats}: every part's counters, each second, and the final ones | stats/** | 1 Hz |

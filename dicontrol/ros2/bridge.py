@@ -4,7 +4,7 @@ rmw_zenoh (dicontrol/ros2/rmw_zenoh.py) so that ROS 2 tools see it, never in the
 Out, at the plant's state rate: ``sensor_msgs/JointState`` on ``joint_states`` (the model's joint names,
 angles, velocities), ``tf2_msgs/TFMessage`` on ``/tf`` (every body from its parent and ``ee``, as in
 recordings), ``geometry_msgs/PoseStamped`` of the end effector on ``ee_pose`` (frame ``world``); at the
-decoupler rate ``geometry_msgs/WrenchStamped`` on ``external_wrench``, the wrench the joints' torque
+estimate rate ``geometry_msgs/WrenchStamped`` on ``external_wrench``, the wrench the joints' torque
 sensors estimate (world frame, at the end effector; franka_ros's F_ext). In: ``geometry_msgs/WrenchStamped``
 on ``wrench``, applied at the end effector in the world frame; ``geometry_msgs/PoseStamped`` on
 ``equilibrium_pose`` (franka_ros's name), the end effector's equilibrium in the world frame, solved to a

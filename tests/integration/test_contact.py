@@ -51,7 +51,7 @@ def test_contact_force_on_panda(tmp_path):
 def test_pose_target_and_wrench_estimate(tmp_path):
     """panda: `dic set --pose` reaches the pose (and an unreachable one is refused with the reason); a wrench
     applied at the tip is what the orchestrator estimates from the joints' torque sensors."""
-    cfg = resolve_config("panda", pd_loop="drive")
+    cfg = resolve_config("panda", pd_loop="drive", estimate_rate_hz=100.0)  # every decoupler period
     arm = ArmModel(get_robot("panda"))
     start = arm.ee_position(np.array(cfg.q0))
     target = start + np.array([0.03, -0.02, 0.04])

@@ -126,8 +126,8 @@ def test_the_wrench_estimate_flows_under_the_access_rules(secure_system):
     with SystemClient(_as(certs, "viewer", system.endpoint), cfg.arm, 3, cfg=cfg) as viewer:
         k = viewer.wait_pair(0, 30.0)[0].k
         viewer.wait_pair(k + 300, 60.0)
-        assert len(viewer.estimates_since(k)) >= 20  # 100 Hz
-        assert viewer.stats("orchestrator")["estimates"] > 20
+        assert len(viewer.estimates_since(k)) >= 2  # 10 Hz by default
+        assert viewer.stats("orchestrator")["estimates"] > 2
 
 
 def test_the_insecure_default_says_so(tmp_path):
