@@ -16,6 +16,7 @@ filter: 63 % in 0.2 s at the defaults). Measured on the distributed system, from
   at the pressed posture with the surface's stiffness and damping at the tip (J_c^T n k_w n^T J_c in joint
   space: coupler/contact.py, coupler/delay_margin.py); measured by bisection over in-process lockstep runs
   started a third of the penetration out of the pressed posture (dicontrol/experiments/delay_margin.py).
+  ``--impair`` rules act on the force's run, not on the margin's (each of its runs sets its own delays).
 """
 
 from __future__ import annotations
@@ -296,6 +297,10 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
     result.update(force_measured_n=on["force_measured_n"], force_predicted_n=on["force_predicted_n"])
     q_pressed = phases["decoupler"]["q"][-round(STEADY_S / cfg.dt):].mean(axis=0)
     margin_links = (("angle", "local") if cfg.pd_loop == "agent" else ("angle",)) if margins else ()
+    if margin_links and cfg.impairments:
+        progress("  the margins are swept without the --impair rules (each run sets its own delays); the force "
+                 "above was measured with them")
+    result["margins_impaired"] = False  # the sweep's runs carry only their own delays
     result["margins"] = [contact_margin(cfg, surface, q_target, q_pressed, max(on["penetration_measured_m"], 1e-5),
                                         link, max_delay_s) for link in margin_links]
     angle = next((m for m in result["margins"] if m["link"] == "angle"), None)

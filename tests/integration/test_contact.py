@@ -58,10 +58,14 @@ def test_pose_target_and_wrench_estimate(tmp_path):
     with launched(cfg, tmp_path, "pose and estimate") as h:
         endpoint = h.system.endpoint
         cli = [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint]
-        done = subprocess.run([*cli, "--pose", ",".join(f"{v:.6f}" for v in target)], capture_output=True,
-                              text=True, timeout=60)
+        via = (start + target) / 2
+        done = subprocess.run([*cli, "--pose", ",".join(f"{v:.6f}" for v in via), "--pose",
+                               ",".join(f"{v:.6f}" for v in target), "--every", "0.5"],
+                              capture_output=True, text=True, timeout=60)  # a path of two poses
         assert done.returncode == 0, done.stderr
-        assert len(json.loads(done.stdout.splitlines()[-1])["q0"]) == 7
+        replies = [json.loads(line) for line in done.stdout.splitlines()]
+        assert np.allclose([r["pose"] for r in replies], [via, target], atol=1e-6)
+        assert all(len(r["q0"]) == 7 for r in replies) and replies[1]["effective_k"] > replies[0]["effective_k"]
         k = h.run.wait_pair(0)[0].k
         pair = h.run.wait_pair(k + 1500)  # the set filter's time constant is 0.2 s
         assert np.allclose(pair[1].pos, target, atol=5e-4), (pair[1].pos, target)

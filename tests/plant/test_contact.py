@@ -46,3 +46,24 @@ def test_estimate_of_an_applied_wrench():
     assert np.allclose(est.torque, torque, atol=0.02), est
     residual = system.orchestrator.estimate_residual
     assert len(residual) == 1 and abs(residual[0]) < 0.05  # nothing on joint 2 but the tip wrench's share
+
+
+def test_press_a_rigid_wall_after_an_approach():
+    """A rigid wall (no stiffness): the equilibrium moved 5 mm behind it from 5 mm in front, through the set
+    filter; the force is K_x depth (the arm alone is the spring) and the tip barely enters the wall."""
+    from dicontrol.common.wire import decode_map, encode_map
+
+    spec = get_robot("planar3r")
+    tip = ArmModel(spec).ee_position(np.array(spec.q0))
+    wall = f"wall:normal=-x,offset={tip[0] + 0.005 + 0.005},friction=0"
+    cfg = resolve_config("planar3r", pd_loop="drive", stiffness_correction=True, environment=(wall,))
+    system = InProcessSystem(cfg)
+    system.run(100)
+    # the sphere 5 mm in front: its centre to 5 mm behind that, its surface 5 mm into the wall
+    [(_, reply)] = system.orchestrator._on_set("set", encode_map({"pose": [tip[0] + 0.010, tip[1], tip[2]]}))
+    assert decode_map(reply, "reply")["ok"]
+    system.run(3000)
+    wrench, depth, contacts = system.sim.contact()
+    assert contacts == 1
+    assert -wrench[0] == pytest.approx(cfg.stiffness[0] * 0.005, rel=5e-3), wrench
+    assert 0 < depth[0] < 1e-4  # rigid: a fraction of a tenth of a millimetre
