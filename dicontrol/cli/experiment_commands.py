@@ -49,7 +49,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         from dicontrol.experiments.contact import run_contact
 
         result = run_contact(cfg, Path(args.out), depth=args.depth, gap=args.gap, margins=not args.no_margin,
-                             max_delay_s=args.max_delay)
+                             max_delay_s=args.max_delay, approach_s=args.approach)
         print(f"contact: wrote {Path(args.out) / 'results.json'}, contact.png and margin_*.png", file=sys.stderr)
         return 0 if result["passed"] else 3
     if args.experiment == "splits":

@@ -39,6 +39,7 @@ from dicontrol.cli.part_commands import (
 from dicontrol.common.command_defaults import (
     BENCH_STEPS,
     CERTS_DIR,
+    CONTACT_APPROACH_S,
     CONTACT_DEPTH_M,
     CONTACT_GAP_M,
     DECOUPLER_RATES_HZ,
@@ -263,6 +264,9 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     e.add_argument("--gap", type=float, default=CONTACT_GAP_M,
                    help=f"without --environment: the default soft wall's gap in front of the tip at the start, m "
                         f"(default {CONTACT_GAP_M:g})")
+    e.add_argument("--approach", type=float, default=CONTACT_APPROACH_S, metavar="S",
+                   help=f"seconds the equilibrium takes along the line into the surface (default "
+                        f"{CONTACT_APPROACH_S:g}; 0: at once)")
     e.add_argument("--no-margin", action="store_true", help="skip the contact delay margin (its sweep of runs)")
     e.add_argument("--max-delay", type=float, default=MAX_DELAY_S,
                    help=f"largest delay the margin sweeps, s (default {MAX_DELAY_S:g})")

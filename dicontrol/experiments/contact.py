@@ -1,11 +1,12 @@
 """`dic experiment contact`: the arm pressed into a surface, the force and the contact's delay margin beside
 the theory.
 
-The arm starts with its tip sphere a gap in front of the surface (the first ``--environment``, a wall or a
-table; without one, a soft wall the tip alone reaches first); then a `dic set` pose request moves its
-equilibrium ``depth`` behind the surface, reached through the agents' set filter (franka_ros's first-order
-filter: 63 % in 0.2 s at the defaults). Measured on the distributed system, from the plant's ground truth
-(plant/contact) and the orchestrator's wrench estimate:
+The arm starts with its tip sphere a gap in front of the surface (the first ``--environment``: a wall, a
+table, or a box's face; without one, a soft block the tip alone reaches first); then `dic set` pose requests
+move its equilibrium along the line into the surface, to ``depth`` behind it, in ``--approach`` seconds (one
+request every 50 ms, smoothed by the agents' set filter, franka_ros's first-order filter: 63 % in 0.2 s).
+Measured on the distributed system, from the plant's ground truth (plant/contact) and the orchestrator's
+wrench estimate:
 
 - the steady normal force against coupler.contact's k_n k_w / (k_n + k_w) depth, with the decoupler and then
   without it (the PD loops alone: k_n from the PD-only stiffness);
@@ -34,7 +35,7 @@ from coupler.contact import contact_force, contact_joint_impedance, normal_stiff
 from coupler.delay_margin import LinearArm, growth_rate_per_s, spectral_radius
 from coupler.impedance import pd_only_cartesian_stiffness
 from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import CONTACT_DEPTH_M, CONTACT_GAP_M, MAX_DELAY_S
+from dicontrol.common.command_defaults import CONTACT_APPROACH_S, CONTACT_DEPTH_M, CONTACT_GAP_M, MAX_DELAY_S
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.contact_model import SURFACE_GEOM, TIP_GEOM
 from dicontrol.common.errors import ConfigError, DicError
@@ -61,6 +62,8 @@ STEADY_S = 0.3  # the steady force: the mean over the last this many seconds
 SETTLE_BAND = 0.02  # the approach has settled once the force stays within this share of its final value
 FORCE_TOLERANCE = 0.03  # acceptance: the steady force within 3 % of the theory (decoupler on and off)
 MARGIN_RUN_S = 4.0  # simulated seconds of each margin run
+APPROACH_S = CONTACT_APPROACH_S  # the equilibrium's move along the line into the surface [s] ...
+APPROACH_STEP_S = 0.05  # ... one pose request every this many seconds (the agents' set filter smooths them)
 
 
 def default_surface(cfg: SystemConfig, gap: float = GAP_M) -> str:
@@ -231,11 +234,15 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
 
 
 def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: float = GAP_M,
-                margins: bool = True, max_delay_s: float = MAX_DELAY_S, window_s: float = WINDOW_S) -> dict[str, Any]:
-    """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png. Each
-    phase (the approach, then without the decoupler) is recorded for ``window_s`` of simulation."""
+                margins: bool = True, max_delay_s: float = MAX_DELAY_S, window_s: float = WINDOW_S,
+                approach_s: float = APPROACH_S) -> dict[str, Any]:
+    """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png. The
+    equilibrium moves along the line to its target in ``approach_s`` [s]; each phase (the approach, then
+    without the decoupler) is recorded for ``window_s`` of simulation."""
     if not (0 < depth <= 0.1) or not (0 < gap <= 0.1):
         raise ConfigError(f"--depth and --gap must be in (0, 0.1] m, got {depth:g} and {gap:g}")
+    if not (0 <= approach_s < window_s):
+        raise ConfigError(f"--approach must be in [0, {window_s:g}) s (the window recorded), got {approach_s:g}")
     if not cfg.decoupler:
         raise ConfigError("the contact experiment runs with the decoupler and then without it: give no --no-decoupler")
     if not cfg.environment:
@@ -269,7 +276,12 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
         progress(f"  tip {start_gap * 1e3:.2f} mm in front of the surface; equilibrium to {depth * 1e3:g} mm behind "
                  f"it (pose {np.round(pose, 4).tolist()})")
         k0 = run.wait_pair(0)[0].k
-        client.set(pose=list(pose))
+        # Along the line from the tip to the target: a pose request every APPROACH_STEP_S of simulation.
+        steps = max(1, round(approach_s / APPROACH_STEP_S))
+        for i in range(1, steps + 1):
+            if i > 1:
+                run.wait_pair(k0 + round((i - 1) * APPROACH_STEP_S / cfg.dt))
+            client.set(pose=(tip + inward * (start_gap + depth) * i / steps).tolist())
         phases["decoupler"] = _window(client, run, cfg, surface, k0, window_s)
         progress("  without the decoupler (the PD loops alone)")
         k1 = run.wait_pair(0)[0].k
@@ -293,6 +305,7 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
         metrics = approach_metrics(ph["t"], ph["force"], steady)
         # the approach is the first phase's; the second starts in contact: only its settling means anything
         result[name].update(metrics if name == "decoupler" else {"settle_s": metrics["settle_s"]})
+    result["decoupler"]["approach_s"] = approach_s
     on = result["decoupler"]
     result.update(force_measured_n=on["force_measured_n"], force_predicted_n=on["force_predicted_n"])
     q_pressed = phases["decoupler"]["q"][-round(STEADY_S / cfg.dt):].mean(axis=0)
