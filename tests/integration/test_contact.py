@@ -1,4 +1,5 @@
-"""Contact on the distributed system: real processes, a real router, real MuJoCo."""
+"""Contact on the distributed system: real processes, a real router, real MuJoCo (planar3r's experiment; panda
+pressed, moved to poses and pushed; an unstable contact stopped)."""
 
 import json
 import subprocess
@@ -10,9 +11,11 @@ import pytest
 
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.impairments import parse_rule
+from dicontrol.common.mujoco_model import model_facts
 from dicontrol.common.robots import get_robot
-from dicontrol.experiments.contact import FORCE_TOLERANCE, default_surface, run_contact
+from dicontrol.experiments.contact import FORCE_TOLERANCE, default_surface, predictions, pressed_surface
 from dicontrol.experiments.harness import launched
+from orchestrator.posture import solve_pose
 from orchestrator.resolve import resolve_config
 
 
@@ -22,7 +25,8 @@ def test_contact_experiment_on_planar3r(tmp_path):
     beside its theory; the torque sensors' estimate equal to the plant's ground truth."""
     out = tmp_path / "contact"
     run = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "experiment", "contact", "--robot", "planar3r",
-                          "--pd-loop", "drive", "--out", str(out)], capture_output=True, text=True, timeout=300)
+                          "--pd-loop", "drive", "--approach", "0.5", "--max-delay", "0.06", "--out", str(out)],
+                         capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr[-3000:]
     result = json.loads((out / "results.json").read_text())
     for phase in ("decoupler", "pd_only"):
@@ -39,23 +43,17 @@ def test_contact_experiment_on_planar3r(tmp_path):
 
 
 @pytest.mark.integration
-def test_contact_force_on_panda(tmp_path):
-    """panda pressed into a block below its tip: the force K_x k_w / (K_x + k_w) depth, and the PD-only one."""
-    result = run_contact(resolve_config("panda", pd_loop="drive"), tmp_path, margins=False, window_s=2.0)
-    assert result["passed"], result
-    assert abs(result["decoupler"]["relative_error"]) < 0.01
-    assert abs(result["pd_only"]["relative_error"]) < 0.01
-
-
-@pytest.mark.integration
-def test_pose_target_and_wrench_estimate(tmp_path):
-    """panda: `dic set --pose` reaches the pose (and an unreachable one is refused with the reason); a wrench
-    applied at the tip is what the orchestrator estimates from the joints' torque sensors."""
+def test_pose_target_contact_force_and_wrench_estimate(tmp_path):
+    """panda with a soft block under its tip: `dic set --pose` moves it along a path of two poses (and an
+    unreachable one is refused with the reason); a pose 5 mm into the block presses it with the force
+    K_x k_w / (K_x + k_w) depth; the orchestrator's estimate from the joints' torque sensors is that force,
+    and a wrench applied at the tip."""
     cfg = resolve_config("panda", pd_loop="drive", estimate_rate_hz=100.0)  # every decoupler period
+    cfg = replace(cfg, environment=(default_surface(cfg),))
     arm = ArmModel(get_robot("panda"))
     start = arm.ee_position(np.array(cfg.q0))
-    target = start + np.array([0.03, -0.02, 0.04])
-    with launched(cfg, tmp_path, "pose and estimate") as h:
+    target = start + np.array([0.03, -0.02, 0.04])  # up and away from the block, 5 mm under the tip at q0
+    with launched(cfg, tmp_path, "pose, contact and estimate") as h:
         endpoint = h.system.endpoint
         cli = [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint]
         via = (start + target) / 2
@@ -71,12 +69,29 @@ def test_pose_target_and_wrench_estimate(tmp_path):
         assert np.allclose(pair[1].pos, target, atol=5e-4), (pair[1].pos, target)
         refused = subprocess.run([*cli, "--pose", "3,0,0.4"], capture_output=True, text=True, timeout=60)
         assert refused.returncode != 0 and "out of reach" in refused.stderr, refused.stderr
+        # Into the block: its face is 5 mm under the tip sphere at q0; the sphere's centre to 5 mm beyond the
+        # posture at which it touches (penetration counts from the sphere's surface).
+        surface = pressed_surface(cfg)
+        touch = start - np.array([0.0, 0.0, 0.005])
+        q_touch = solve_pose(arm, tuple(touch.tolist()), np.array(cfg.q0), model_facts(arm.spec).joint_limits)
+        h.client.set(pose=(touch - np.array([0.0, 0.0, 0.005])).tolist())
+        k = h.run.wait_pair(0)[0].k
+        h.run.wait_pair(k + 2500)
+        normal = np.array(surface.normal_vector())
+        pressed = [float(np.dot(c.force, normal)) for c in h.client.contacts_since(k + 2000)]
+        felt = [float(np.dot(e.force, normal)) for e in h.client.estimates_since(k + 2000)]
+        theory = predictions(cfg, surface, 0.005, q_touch)["decoupler"]["force_n"]
+        assert np.mean(pressed) == pytest.approx(theory, rel=0.01), (np.mean(pressed), theory)
+        assert np.mean(felt) == pytest.approx(np.mean(pressed), abs=0.01)
+        h.client.set(pose=target.tolist())  # off the block again, and at rest there
+        h.run.wait_pair(h.run.wait_pair(0)[0].k + 1500)
         force, torque = np.array([5.0, -4.0, 6.0]), np.array([0.0, 0.3, 0.0])
         h.client.set_wrench(force, torque)
         k = h.run.wait_pair(0)[0].k
         h.run.wait_pair(k + 2000)  # at rest again: in motion the estimate carries the links' inertial torques
         est = h.client.estimates_since(k + 1500)
         assert len(est) > 20  # every decoupler period
+        assert not any(c.contacts for c in h.client.contacts_since(k + 1500))
         f = np.mean([e.force for e in est], axis=0)
         tq = np.mean([e.torque for e in est], axis=0)
         assert np.allclose(f, force, atol=0.02 * np.linalg.norm(force)), f
