@@ -289,6 +289,9 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     # The parts get their endpoints, arm and Zenoh files from here, never from a container's variables.
     env = {k: v for k, v in os.environ.items() if k not in ENVIRONMENT.values()} | (extra_env or {})
     env.setdefault("PYTHONUNBUFFERED", "1")
+    # The parts never draw: without MuJoCo's OpenGL bindings its import takes 0.32 s instead of 0.47 s here,
+    # paid by every part of every launch.
+    env.setdefault("MUJOCO_GL", "disable")
     # A terminal's Ctrl-C reaches the whole process group: the parts leave SIGINT to their supervisor, which
     # stops them in order (the router last, so that every part's final statistics still get through).
     env[SUPERVISED_ENV] = str(os.getpid())
