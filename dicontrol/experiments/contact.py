@@ -248,6 +248,9 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
     if not cfg.environment:
         cfg = replace(cfg, environment=(default_surface(cfg, gap),))
     surface = pressed_surface(cfg)
+    if margins and surface.stiffness is None:
+        raise ConfigError(f"{surface.text} is rigid: the contact delay margin needs a soft surface (a stiffness), "
+                          "a rigid one has no linear model; give it a stiffness, or --no-margin")
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     limits = model_facts(spec).joint_limits
@@ -343,6 +346,11 @@ def summary(result: dict[str, Any]) -> list[str]:
         est = "" if r["force_estimated_n"] is None else f"; estimated {r['force_estimated_n']:.3f} N"
         lines.append(f"  {label}: {r['force_measured_n']:.3f} N measured, {r['force_predicted_n']:.3f} N predicted "
                      f"({100 * r['relative_error']:+.2f} %){est}")
+        th = result["theory"][name]
+        if not th["within_friction_cone"]:
+            lines.append(f"    the theory holds the tip by friction ({th['tangential_force_n']:.3f} N along the "
+                         "surface), more than the friction cone gives: the tip slides, and the stick theory does not "
+                         "apply")
         settle = "not within the window" if r["settle_s"] is None else f"{r['settle_s']:.2f} s"
         if "bounces" in r:
             peak = "-" if r["peak_over_steady"] is None else f"{r['peak_over_steady']:.2f}"
