@@ -227,14 +227,7 @@ class Recorder:
         if t >= self.next_scene_t:
             entities = [_entity(frame, shapes, stamp) for frame, shapes in self.geometry.items()]
             self.next_scene_t = t + SCENE_PERIOD_S
-        arrow = wrench_arrow(force)
-        arrows = []
-        if arrow is not None:
-            rotation, length = arrow
-            position = tuple(float(v) for v in self.scene.data.site_xpos[self.scene.site])  # at st.q (transforms)
-            arrows = [ArrowPrimitive(pose=_pose((position[0], position[1], position[2]), rotation),
-                                     shaft_length=0.8 * length, shaft_diameter=0.01, head_length=0.2 * length,
-                                     head_diameter=0.025, color=Color(r=1.0, g=0.3, b=0.1, a=1.0))]
+        arrows = self._tip_arrow(force, Color(r=1.0, g=0.3, b=0.1, a=1.0))  # at st.q (transforms)
         entities.append(SceneEntity(timestamp=stamp, frame_id=WORLD, id="wrench", frame_locked=False, arrows=arrows))
         self.ch_scene.log(SceneUpdate(entities=entities), log_time=ns)
 
@@ -249,14 +242,8 @@ class Recorder:
         ns, stamp = self._ns(c.t), _stamp(c.t)
         self.ch_json["/contact"].log({"k": c.k, "t": c.t, "force": list(c.force), "torque": list(c.torque),
                                       "penetration": list(c.penetration), "contacts": c.contacts}, log_time=ns)
-        arrow = wrench_arrow(c.force)
-        arrows = []
-        if arrow is not None:  # the surface's push, at the tip (the site where the newest state put it)
-            rotation, length = arrow
-            p = tuple(float(v) for v in self.scene.data.site_xpos[self.scene.site])
-            arrows = [ArrowPrimitive(pose=_pose((p[0], p[1], p[2]), rotation), shaft_length=0.8 * length,
-                                     shaft_diameter=0.01, head_length=0.2 * length, head_diameter=0.025,
-                                     color=Color(r=0.1, g=0.5, b=1.0, a=1.0))]
+        # the surface's push, at the tip (the site where the newest state put it)
+        arrows = self._tip_arrow(c.force, Color(r=0.1, g=0.5, b=1.0, a=1.0))
         self.ch_scene.log(SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=WORLD, id="contact",
                                                             frame_locked=False, arrows=arrows)]), log_time=ns)
         self._count("/contact")
@@ -274,6 +261,16 @@ class Recorder:
                                              log_time=self._ns(e.t))
         self._count("/wrench_estimate")
         return True
+
+    def _tip_arrow(self, force: tuple[float, ...], color: Color) -> list[ArrowPrimitive]:
+        """A force [N] as an arrow at the end effector, where the newest state put it (none for no force)."""
+        arrow = wrench_arrow(force)
+        if arrow is None:
+            return []
+        rotation, length = arrow
+        p = self.scene.data.site_xpos[self.scene.site]
+        return [ArrowPrimitive(pose=_pose((float(p[0]), float(p[1]), float(p[2])), rotation), shaft_length=0.8 * length,
+                               shaft_diameter=0.01, head_length=0.2 * length, head_diameter=0.025, color=color)]
 
     def _on_ee(self, msg: Message) -> bool:
         try:

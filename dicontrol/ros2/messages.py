@@ -82,17 +82,23 @@ def wrench_stamped(t: float, frame: str, force: Sequence[float], torque: Sequenc
     return _serialize(msg, WRENCH_STAMPED)
 
 
+def _in_world(payload: bytes, ros_type: str, what: str, why: str) -> Any:
+    """A stamped message of ``ros_type`` decoded from CDR; ValueError with the reason for one that does not
+    decode or whose header is not in the world frame."""
+    try:
+        msg = typestore().deserialize_cdr(payload, ros_type)
+    except Exception as exc:  # rosbags raises several types on malformed CDR
+        raise ValueError(f"not a CDR {ros_type} ({type(exc).__name__}: {exc})") from None
+    if msg.header.frame_id not in WORLD_FRAMES:
+        raise ValueError(f"{what} is in frame {msg.header.frame_id!r}: {why} ('world' or '')")
+    return msg
+
+
 def parse_wrench(payload: bytes, max_force_n: float,
                  max_torque_nm: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(force [N], torque [N m]) of a WrenchStamped in the world frame; ValueError with the reason for one that
     does not decode, is in another frame, is not finite or is beyond the bounds."""
-    try:
-        msg = typestore().deserialize_cdr(payload, WRENCH_STAMPED)
-    except Exception as exc:  # rosbags raises several types on malformed CDR
-        raise ValueError(f"not a CDR {WRENCH_STAMPED} ({type(exc).__name__}: {exc})") from None
-    if msg.header.frame_id not in WORLD_FRAMES:
-        raise ValueError(f"the wrench is in frame {msg.header.frame_id!r}: dic applies it at the end effector in the "
-                         f"world frame ('world' or '')")
+    msg = _in_world(payload, WRENCH_STAMPED, "the wrench", "dic applies it at the end effector in the world frame")
     f, tq = msg.wrench.force, msg.wrench.torque
     force, torque = (f.x, f.y, f.z), (tq.x, tq.y, tq.z)
     if not all(math.isfinite(v) for v in force + torque):
@@ -109,13 +115,7 @@ def parse_pose(payload: bytes) -> tuple[tuple[float, float, float], tuple[float,
     """(position [m], orientation [w, x, y, z], normalized) of a PoseStamped in the world frame; ValueError with
     the reason for one that does not decode, is in another frame, is not finite or whose quaternion is not a
     unit one."""
-    try:
-        msg = typestore().deserialize_cdr(payload, POSE_STAMPED)
-    except Exception as exc:  # rosbags raises several types on malformed CDR
-        raise ValueError(f"not a CDR {POSE_STAMPED} ({type(exc).__name__}: {exc})") from None
-    if msg.header.frame_id not in WORLD_FRAMES:
-        raise ValueError(f"the pose is in frame {msg.header.frame_id!r}: dic takes the end effector's equilibrium in "
-                         f"the world frame ('world' or '')")
+    msg = _in_world(payload, POSE_STAMPED, "the pose", "dic takes the end effector's equilibrium in the world frame")
     p, o = msg.pose.position, msg.pose.orientation
     position, quat = (p.x, p.y, p.z), (o.w, o.x, o.y, o.z)
     if not all(math.isfinite(v) for v in position + quat):
