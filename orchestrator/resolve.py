@@ -47,6 +47,8 @@ def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
     cfg = replace(probe, damping=tuple(damping))
     check_path_reachable(cfg)
     warn_if_shaping_is_risky(cfg)
+    if cfg.estimate_rate_note is not None:
+        logging.getLogger("dic.config").warning("%s", cfg.estimate_rate_note)
     return cfg
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from dicontrol.common.errors import DicError
+from dicontrol.launch.import_path import with_import_path
 
 KEY = "dic-floor"
 
@@ -91,14 +93,15 @@ def run_floor(joints: int, steps: int) -> dict[str, Any]:
     from dicontrol.launch.launcher import free_tcp_endpoint
 
     endpoint = free_tcp_endpoint()
+    env = with_import_path(dict(os.environ))
     base = [sys.executable, "-m", "dicontrol.bench.floor"]
     driver = subprocess.Popen([*base, "drive", "--joints", str(joints), "--steps", str(steps), "--listen", endpoint],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     echoes: list[subprocess.Popen[str]] = []
     try:
         time.sleep(0.3)  # the driver listens before the echoes connect (they retry, but that costs seconds)
         echoes = [subprocess.Popen([*base, "echo", "--joint", str(i), "--connect", endpoint],
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
                   for i in range(joints)]
         out, err = driver.communicate(timeout=120.0 + steps / 100.0)
     finally:

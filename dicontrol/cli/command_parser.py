@@ -4,8 +4,16 @@ same declarations as the flags, with argparse's public interface only."""
 from __future__ import annotations
 
 import argparse
+import re
+import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
+
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+# A value that argparse would take for an option because it begins with a minus: a negative number, alone or
+# first in a comma-separated list (``-0.1,-0.2,0.1``). argparse itself lets a lone negative number through only.
+NEGATIVE_VALUE = re.compile(rf"^-{_NUMBER}(?:,\s*-?{_NUMBER})*$")
 
 
 @dataclass(frozen=True)
@@ -44,3 +52,32 @@ class CommandParser(argparse.ArgumentParser):
                 self.options[flag[2:]] = Option(flag, kind if isinstance(kind, str) else "store",
                                                 kwargs.get("type"), kwargs.get("choices"))
         return action
+
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
+        """argparse's, after joining each option that takes a value to a next word that begins with a minus and is a
+        number or a list of numbers (``--q0 -0.1,-0.2`` reads as ``--q0=-0.1,-0.2``, as users type it)."""
+        words = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(self._join_negative_values(words), namespace)
+
+    def _takes_value(self, name: str) -> bool:
+        """Whether long option ``name`` takes a value, in this parser or any of its commands' (at any depth)."""
+        own = self.options.get(name)
+        return (own is not None and not own.switch) or any(c._takes_value(name) for c in self.commands.values())
+
+    def _join_negative_values(self, words: list[str]) -> list[str]:
+        joined: list[str] = []
+        i = 0
+        while i < len(words):
+            word = words[i]
+            if word == "--":
+                joined.extend(words[i:])
+                break
+            if (word.startswith("--") and "=" not in word and i + 1 < len(words)
+                    and NEGATIVE_VALUE.match(words[i + 1]) and self._takes_value(word[2:])):
+                joined.append(f"{word}={words[i + 1]}")
+                i += 2
+                continue
+            joined.append(word)
+            i += 1
+        return joined

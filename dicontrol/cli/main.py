@@ -339,6 +339,7 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.set_defaults(func=cmd_bench)
     # Every command's parser by its full name ("up", "experiment splits"), for docs/cli.md (cli_doc.py).
     parser.commands = {name: cmd for name, cmd in sub.choices.items()}
+    parser.commands["experiment"].commands = dict(esub.choices)
     commands = {name: cmd for name, cmd in sub.choices.items() if name != "experiment"}
     commands.update({f"experiment {name}": cmd for name, cmd in esub.choices.items()})
     return parser, commands

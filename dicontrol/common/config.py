@@ -103,8 +103,10 @@ class SystemConfig:
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
         impairments: Link impairments, as dicontrol.common.impairments.Rule dicts, applied in order.
-        estimate_rate_hz: Rate of the wrench estimate [Hz]: each agent sends its external torque, and the
-            orchestrator its estimate, at this rate (a divisor of decoupler_rate_hz); None: no estimate.
+        estimate_rate_hz: Rate of the wrench estimate asked for [Hz]: each agent sends its external torque,
+            and the orchestrator its estimate, at ``estimate_rate_fitted_hz``, the rate nearest this one
+            that divides decoupler_rate_hz (``estimate_rate_note`` says when the two differ); None: no
+            estimate.
             10 Hz by default: at the decoupler's 100 Hz the extra messages doubled the late share of
             panda's drives in real time on two cores (1.5 to 3.0 %, 6.8 to 14.2 %, side by side).
         environment: Surfaces the arm can touch, as dicontrol.common.surfaces specifications
@@ -215,7 +217,6 @@ class SystemConfig:
         if e is not None:
             if isinstance(e, bool) or not isinstance(e, int | float) or not (math.isfinite(e) and e > 0):
                 raise ConfigError(f"estimate_rate_hz must be a positive number or None (no estimate), got {e!r}")
-            _check_multiple("decoupler_rate_hz", self.decoupler_rate_hz, "estimate_rate_hz", e)
         if self.state_rate_hz > self.rate_hz:
             raise ConfigError(f"state_rate_hz {self.state_rate_hz} exceeds rate_hz {self.rate_hz}")
         if not (isinstance(self.peer_latency_steps, int) and 1 <= self.peer_latency_steps):
@@ -318,9 +319,26 @@ class SystemConfig:
         return self.decoupler_period_steps if self.drive_lead_steps is None else self.drive_lead_steps
 
     @property
+    def estimate_rate_fitted_hz(self) -> float | None:
+        """The wrench estimate's rate [Hz]: the one asked for where it divides the decoupler's, else the nearest
+        that does (``fitted_estimate_rate_hz``); None: no estimate."""
+        e = self.estimate_rate_hz
+        return None if e is None else fitted_estimate_rate_hz(self.decoupler_rate_hz, e)
+
+    @property
+    def estimate_rate_note(self) -> str | None:
+        """A sentence saying that the estimate runs at another rate than the one asked for, or None."""
+        asked, fitted = self.estimate_rate_hz, self.estimate_rate_fitted_hz
+        if asked is None or fitted is None or fitted == asked:
+            return None
+        return (f"the wrench estimate runs at {fitted:.4g} Hz, the rate nearest estimate_rate_hz ({asked:g} Hz) "
+                f"that divides decoupler_rate_hz ({self.decoupler_rate_hz:g} Hz)")
+
+    @property
     def estimate_period_steps(self) -> int | None:
         """Control steps between two external torques of an agent (a multiple of the decoupler period), or None."""
-        return None if self.estimate_rate_hz is None else round(self.rate_hz / self.estimate_rate_hz)
+        fitted = self.estimate_rate_fitted_hz
+        return None if fitted is None else self.decoupler_period_steps * round(self.decoupler_rate_hz / fitted)
 
     @property
     def schedule_period_steps(self) -> int:
@@ -423,6 +441,23 @@ def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple
             raise ConfigError(f"{name} for {label} must be > 0, got {v}")
         if upper is not None and v > upper:
             raise ConfigError(f"{name} for {label} must be at most {upper:g}, got {v:g}")
+
+
+def fitted_estimate_rate_hz(decoupler_rate_hz: float, estimate_rate_hz: float) -> float:
+    """The rate nearest ``estimate_rate_hz`` that divides ``decoupler_rate_hz`` [Hz].
+
+    The estimate is sent once every m decoupler periods, m an integer >= 1, so its rate is
+    ``decoupler_rate_hz / m``: the asked rate where it is one of these (to 1e-9 of a period), else
+    the nearer of its two neighbours (on a tie the lower, fewer messages); the decoupler's own rate
+    where more was asked. Both rates positive, in [Hz].
+    """
+    ratio = decoupler_rate_hz / estimate_rate_hz
+    if ratio <= 1:
+        return float(decoupler_rate_hz)
+    if abs(ratio - round(ratio)) <= 1e-9:
+        return float(estimate_rate_hz)
+    faster, slower = decoupler_rate_hz / math.floor(ratio), decoupler_rate_hz / math.ceil(ratio)
+    return slower if abs(slower - estimate_rate_hz) <= abs(faster - estimate_rate_hz) else faster
 
 
 def _check_multiple(big_name: str, big: float, small_name: str, small: float) -> None:

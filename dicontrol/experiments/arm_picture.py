@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from dicontrol.launch.import_path import with_import_path
+
 BACKENDS = ("egl", "osmesa")
 LIBRARIES = {"egl": "EGL", "osmesa": "OSMesa"}  # what each backend loads (Debian: libegl1, libosmesa6)
 
@@ -32,7 +34,7 @@ def render_arm(robot: str, out: Path, timeout_s: float = 60.0) -> tuple[Path | N
     """
     reasons = []
     for backend in BACKENDS:
-        env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
+        env = with_import_path(dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend))
         try:
             res = subprocess.run([sys.executable, "-m", "dicontrol.experiments.arm_picture", robot, str(out)], env=env,
                                  capture_output=True, text=True, timeout=timeout_s)

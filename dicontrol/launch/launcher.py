@@ -25,6 +25,7 @@ from typing import IO, Any
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.environment import ENVIRONMENT
 from dicontrol.common.errors import BusTimeout, DicError
+from dicontrol.launch.import_path import with_import_path
 from dicontrol.runtime.lifecycle import SUPERVISED_ENV
 
 log = logging.getLogger("dic.launcher")
@@ -264,6 +265,21 @@ def describe_exit(code: int) -> str:
     return f"exit code {code}"
 
 
+def part_environment(extra_env: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment every launched part runs in: this process's, less the container variables, plus
+    ``extra_env``, the import path of the installed packages and the settings below."""
+    # The parts get their endpoints, arm and Zenoh files from here, never from a container's variables.
+    env = {k: v for k, v in os.environ.items() if k not in ENVIRONMENT.values()} | (extra_env or {})
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    # The parts never draw: without MuJoCo's OpenGL bindings its import takes 0.32 s instead of 0.47 s here,
+    # paid by every part of every launch.
+    env.setdefault("MUJOCO_GL", "disable")
+    # A terminal's Ctrl-C reaches the whole process group: the parts leave SIGINT to their supervisor, which
+    # stops them in order (the router last, so that every part's final statistics still get through).
+    env[SUPERVISED_ENV] = str(os.getpid())
+    return with_import_path(env)
+
+
 def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
            start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
            cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None,
@@ -286,17 +302,7 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
     reach everything through the router.
     """
     out: IO[bytes] | None = open(log_path, "ab") if log_path is not None else None
-    # The parts get their endpoints, arm and Zenoh files from here, never from a container's variables.
-    env = {k: v for k, v in os.environ.items() if k not in ENVIRONMENT.values()} | (extra_env or {})
-    env.setdefault("PYTHONUNBUFFERED", "1")
-    # The parts never draw: without MuJoCo's OpenGL bindings its import takes 0.32 s instead of 0.47 s here,
-    # paid by every part of every launch.
-    env.setdefault("MUJOCO_GL", "disable")
-    # A terminal's Ctrl-C reaches the whole process group: the parts leave SIGINT to their supervisor, which
-    # stops them in order (the router last, so that every part's final statistics still get through).
-    env[SUPERVISED_ENV] = str(os.getpid())
-    root = str(Path(__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env = part_environment(extra_env)
     system = System(endpoint, log_file=out, env=env)
     spawn = system.spawn
 

@@ -15,6 +15,7 @@ from dicontrol.bus.zenoh_bus import BusOptions
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.launch.client import SystemClient
+from dicontrol.launch.import_path import with_import_path
 from dicontrol.launch.launcher import describe_exit, launch
 from dicontrol.launch.run_summary import summarize
 from dicontrol.launch.supervisor import Supervision, supervise
@@ -83,7 +84,8 @@ def _start_bridge(endpoint: str, arm: str, domain: int, secure: Path | None) -> 
     log.info("up: the ROS 2 bridge on ROS domain %d (docs/ros2.md)", domain)
     config = [] if secure is None else ["--zenoh-config", str(secure / f"{BRIDGE}.json5")]
     return subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
-                             "--arm", arm, "--domain", str(domain), *config], stdin=subprocess.DEVNULL)
+                             "--arm", arm, "--domain", str(domain), *config], stdin=subprocess.DEVNULL,
+                            env=with_import_path(dict(os.environ)))
 
 
 def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:

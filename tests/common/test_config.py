@@ -48,3 +48,26 @@ def test_a_path_out_of_reach_is_refused_before_anything_starts():
     with pytest.raises(ConfigError, match="leaves the workspace|singular"):
         resolve_config("planar3r", path="circle", path_amplitude_m=5.0)
     assert resolve_config("planar3r", path="line", path_amplitude_m=0.05).path_spec is not None
+
+
+@pytest.mark.parametrize(("decoupler_hz", "asked_hz", "fitted_hz"), [
+    (100.0, 10.0, 10.0),        # divides: kept
+    (25.0, 10.0, 25.0 / 3),     # 12.5 or 8.33: 8.33 is nearer 10
+    (100.0, 30.0, 100.0 / 3),   # 33.3 or 25: 33.3 is nearer
+    (100.0, 40.0, 100.0 / 3),   # 50 or 33.3: a tie goes to the lower rate
+    (50.0, 200.0, 50.0),        # faster than the decoupler: the decoupler's rate
+])
+def test_the_estimate_takes_the_nearest_rate_that_divides_the_decoupler(decoupler_hz, asked_hz, fitted_hz):
+    """fitted_estimate_rate_hz picks decoupler/m nearest the asked rate, ties to the lower one."""
+    from dicontrol.common.config import fitted_estimate_rate_hz
+
+    assert fitted_estimate_rate_hz(decoupler_hz, asked_hz) == pytest.approx(fitted_hz, rel=1e-12)
+
+
+def test_a_decoupler_rate_the_estimate_cannot_divide_is_accepted_and_the_change_is_said(caplog):
+    """A 25 Hz decoupler with the 10 Hz estimate resolves: the estimate every 3 decoupler periods, and a warning."""
+    cfg = resolve_config("planar3r", decoupler_rate_hz=25.0, schedule_rate_hz=25.0)
+    assert cfg.estimate_rate_hz == 10.0 and cfg.estimate_period_steps == 3 * cfg.decoupler_period_steps == 120
+    assert cfg.estimate_rate_note is not None and "8.333 Hz" in cfg.estimate_rate_note
+    assert any("8.333 Hz" in r.getMessage() for r in caplog.records)
+    assert resolve_config("planar3r").estimate_rate_note is None  # the default divides: nothing to say
