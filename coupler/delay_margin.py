@@ -20,7 +20,9 @@ Coulomb friction, no saturation), stepped at the control period T:
 
 The loop is periodic with period R steps (the decoupler's sample-and-hold), so
 it is stable iff the spectral radius of its monodromy matrix (R one-step maps
-multiplied) is below 1. Growth rate [1/s] = ln(radius) / (R T).
+multiplied) is below 1. Growth rate [1/s] = ln(radius) / (R T). This module builds the one-step maps of
+the agent split; coupler.drive_delay_margin those of the drive split; coupler.loop_stability picks one and
+multiplies them.
 """
 
 from __future__ import annotations
@@ -291,25 +293,6 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
             A[P, P] = np.eye(P.stop - P.start)
         mats.append(A)
     return mats
-
-
-def spectral_radius(arm: LinearArm, loop: Loop) -> float:
-    """Spectral radius of the monodromy over one decoupler period; the loop is stable iff it is < 1."""
-    if loop.pd_loop == "drive":
-        from coupler.drive_delay_margin import drive_step_matrices
-
-        mats = drive_step_matrices(arm, loop)
-    else:
-        mats = step_matrices(arm, loop)
-    phi = np.eye(mats[0].shape[0])
-    for A in mats:
-        phi = A @ phi
-    return float(np.max(np.abs(np.linalg.eigvals(phi))))
-
-
-def growth_rate_per_s(arm: LinearArm, loop: Loop) -> float:
-    """Exponential growth rate [1/s] of the slowest-decaying mode: ln(radius) / (R T); > 0 is unstable."""
-    return float(np.log(spectral_radius(arm, loop)) / (loop.decoupler_period * loop.dt))
 
 
 def single_joint_radius(mass: float, stiffness: float, damping: float, dt: float, delay_steps: int) -> float:

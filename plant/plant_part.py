@@ -27,7 +27,8 @@ from dicontrol.bus.interface import Bus, Message
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.keys import Keys
 from dicontrol.common.mujoco_model import model_facts
-from dicontrol.common.robots import get_robot, velocity_limits
+from dicontrol.common.robot_spec import velocity_limits
+from dicontrol.common.robots import get_robot
 from dicontrol.common.wire import (
     ContactState,
     DriveCommand,

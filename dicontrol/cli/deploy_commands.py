@@ -6,6 +6,7 @@ import argparse
 from importlib.metadata import version
 from pathlib import Path
 
+from dicontrol.cli.command_parser import CommandParser
 from dicontrol.common.errors import DicError
 
 DEFAULT_IMAGE = f"localhost/dic:{version('dicontrol')}"  # what deploy/build-image tags
@@ -68,10 +69,10 @@ def _arm_files(config: Path, robot: str) -> tuple[tuple[str, ...], tuple[str, ..
     return (rel.as_posix(), model.as_posix()), (copy["settings"]["text"], copy["model"]["text"])
 
 
-def cmd_manifests(args: argparse.Namespace) -> int:
+def cmd_manifests(args: argparse.Namespace, parser: CommandParser) -> int:
+    """`dic manifests`; ``parser`` is `dic`'s, which reads the options file as the orchestrator will."""
     import yaml
 
-    from dicontrol.cli.main import build_parser
     from dicontrol.cli.options import config_from_args
     from dicontrol.cli.options_file import with_options_file
     from dicontrol.launch.container_manifests import (
@@ -84,7 +85,6 @@ def cmd_manifests(args: argparse.Namespace) -> int:
 
     if not 0 < args.port < 65536:
         raise DicError(f"--port must be a TCP port 1..65535, got {args.port}")
-    parser = build_parser()  # the options file is checked as the orchestrator in a container will read it
     parsed = with_options_file(parser, ["orchestrator", "--config", str(args.config)])
     if not parsed.robot:
         raise DicError(f"{args.config} must name the robot (robot: planar3r, ...)")

@@ -4,6 +4,7 @@ experiment_commands.py, shared flags in options.py)."""
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -188,7 +189,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--address", default="127.0.0.1",
                    help="the host address the router is published on (default 127.0.0.1: this host's tools only; "
                         "0.0.0.0 for other hosts, better with the secure profile)")
-    p.set_defaults(func=cmd_manifests)
+    # The options file is checked as the orchestrator in a container will read it: with this parser.
+    p.set_defaults(func=functools.partial(cmd_manifests, parser=parser))
 
     p = sub.add_parser("set", help="change stiffness, damping, equilibrium or decoupler of a running arm")
     add_bus(p)

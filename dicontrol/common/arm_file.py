@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.common.errors import ConfigError, ModelError
-from dicontrol.common.robots import RobotSpec
+from dicontrol.common.robot_spec import RobotSpec
 
 SUFFIXES = (".yaml", ".yml")
 REQUIRED = ("name", "model", "ee_site", "task", "q0", "stiffness")

@@ -32,8 +32,9 @@ import mujoco
 import numpy as np
 
 from coupler.contact import contact_force, contact_joint_impedance, normal_stiffness
-from coupler.delay_margin import LinearArm, growth_rate_per_s, spectral_radius
+from coupler.delay_margin import LinearArm
 from coupler.impedance import pd_only_cartesian_stiffness
+from coupler.loop_stability import growth_rate_per_s, spectral_radius
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.command_defaults import CONTACT_APPROACH_S, CONTACT_DEPTH_M, CONTACT_GAP_M, MAX_DELAY_S
 from dicontrol.common.config import SystemConfig

@@ -24,7 +24,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from coupler.delay_margin import LinearArm, Loop, growth_rate_per_s, spectral_radius
+from coupler.delay_margin import LinearArm, Loop
+from coupler.loop_stability import growth_rate_per_s, spectral_radius
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.command_defaults import MAX_DELAY_S
 from dicontrol.common.config import SystemConfig

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from dicontrol.common.errors import ModelError
-from dicontrol.common.robots import RobotSpec
+from dicontrol.common.robot_spec import RobotSpec
 from dicontrol.importer.arm_choices import choose_posture, default_stiffness
 from dicontrol.importer.mjcf_writer import Actuator, JointDynamics, write_mjcf
 from dicontrol.importer.source import Source, read_source

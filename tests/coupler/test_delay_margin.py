@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from coupler.delay_margin import LinearArm, Loop, growth_rate_per_s, single_joint_radius, spectral_radius
+from coupler.delay_margin import LinearArm, Loop, single_joint_radius
+from coupler.loop_stability import growth_rate_per_s, spectral_radius
 
 MASS, K, B, T = 0.05, 400.0, 4.0, 1e-3
 
