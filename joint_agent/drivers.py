@@ -13,6 +13,7 @@ from dicontrol.common.hop_trace import HopTrace
 from dicontrol.common.loop_stats import LoopStats
 from dicontrol.runtime.lifecycle import Watchdog, wait_for_tokens
 from joint_agent.agent_part import AgentPart
+from joint_agent.lockstep_step import AgentLockstepStep
 
 log = logging.getLogger("dic.agent")
 
@@ -68,12 +69,11 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
                 continue
             start = time.perf_counter()
             mark("sense_in", k)
-            bus.advance(k)
-            sense = agent.sensed(k) if agent.drive_mode else None  # drive mode: the angle goes out first
+            step = AgentLockstepStep(agent, k)
             deadline = time.monotonic() + PEER_WAIT_S
-            while unmet := agent.unmet(k):
+            while unmet := step.unmet():
                 bus.wait(0.5)
-                bus.advance(k)
+                step.received()
                 if time.monotonic() > deadline:
                     if not agent.core.has_gains(k):  # without any row nothing can be computed: wait on
                         log.warning("agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` "
@@ -83,10 +83,7 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
                         log.warning("agent %d: step %d proceeds without %s (held values used; the run is "
                                     "no longer reproducible)", agent.joint, k, ", ".join(n.describe() for n in unmet))
                         break
-            if agent.drive_mode:
-                agent.send_drive(k, sense)
-            else:
-                agent.step_lockstep(k)
+            step.finish()
             mark("cmd_out", k)
             stats.record(start, time.perf_counter() - start)
             agent.extra_stats["loop"] = stats

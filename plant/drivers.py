@@ -28,6 +28,7 @@ from dicontrol.common.hop_trace import HopTrace
 from dicontrol.common.loop_stats import LoopStats
 from dicontrol.common.wire import MAX_STEP, decode_map
 from dicontrol.runtime.lifecycle import Watchdog, wait_for_tokens
+from plant.lockstep_step import plant_lockstep_step
 from plant.plant_part import PlantPart
 
 log = logging.getLogger("dic.plant")
@@ -169,29 +170,23 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
     plant.extra_stats.update(loop=stats, resends=0)  # inserted before any stats query can iterate them
     k0 = plant.first_step = plant.k
     wall_start: float | None = None
+
+    def answered(k: int) -> None:
+        resender.sent(k, plant.current_sense)
+
+    def await_commands(k: int) -> None:
+        resender.waiting(k)
+        while plant.commands_through(k):
+            bus.wait_hot()
+            mark("cmd_wake", k)
+
     try:
         while total is None or plant.k < total:
             start = time.perf_counter()
-            k = plant.k
-            if plant.senses_at(k):  # every step; in drive mode every command period
-                mark("sense_start", k)
-                plant.publish_sensing()
-                mark("sense_end", k)
-                resender.sent(k, plant.current_sense)
-            else:  # drive mode within a period: the drives run on the commands in force
-                plant.publish_sensing(to_agents=False)
-                bus.poll()
-            if plant.commands_due_at(k):
-                resender.waiting(k)
-                while plant.commands_through(k):
-                    bus.wait_hot()
-                    mark("cmd_wake", k)
-                mark("cmds_in", k)
-            bus.advance(k)
+            plant_lockstep_step(plant, answered=answered, received=bus.poll, await_commands=await_commands,
+                                mark=mark)
             if wall_start is None:
-                wall_start = time.perf_counter()  # timing starts once every agent answered
-            plant.integrate()
-            mark("step_end", k)
+                wall_start = time.perf_counter()  # timing starts once every agent answered the first step
             stats.record(start, time.perf_counter() - start)
             plant.extra_stats["resends"] = resender.resends
     finally:

@@ -1,8 +1,8 @@
 """The whole system in one process: the real parts on the in-memory bus, stepped in lockstep.
 
 Orchestrator, plant and one AgentPart per joint, exactly the classes the
-processes run, talk over a MemoryNetwork; this driver plays the lockstep
-rules of the distributed drivers (plant/drivers.py, joint_agent/drivers.py)
+processes run, talk over a MemoryNetwork; this driver runs the same lockstep
+steps as the distributed drivers (plant/lockstep_step.py, joint_agent/lockstep_step.py)
 in one thread, so a distributed lockstep run and an in-process run of one
 configuration produce the same trajectory, bit for bit (tested), impairments
 included. Fast tests of the logic and the benchmark's reference use it.
@@ -18,7 +18,9 @@ from dicontrol.bus.memory_bus import InProcessStall, MemoryNetwork
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from joint_agent.agent_part import AgentPart
+from joint_agent.lockstep_step import AgentLockstepStep
 from orchestrator.orchestrator_part import Orchestrator
+from plant.lockstep_step import plant_lockstep_step
 from plant.plant_part import PlantPart
 
 
@@ -48,47 +50,42 @@ class InProcessSystem:
         return self.plant.sim
 
     def step(self) -> None:
-        """Sense step k, let every agent answer as its lockstep driver would, integrate."""
-        plant, net = self.plant, self.network
-        k = plant.k
-        if not plant.senses_at(k):  # drive mode within a command period: the drives run on the commands in force
-            plant.publish_sensing(to_agents=False)
-            net.pump()
-            if plant.commands_due_at(k):
-                missing = plant.commands_through(k)
-                if missing:
-                    raise InProcessStall(f"step {k}: no drive command from joints {missing}")
-            plant.bus.advance(k)
-            plant.integrate()
-            return
-        plant.publish_sensing()
+        """Run lockstep step k: the plant's step (plant/lockstep_step.py), every agent answering its sensing
+        with its own step (joint_agent/lockstep_step.py), passed over in turn until each has answered."""
+        net = self.network
+        plant_lockstep_step(self.plant, answered=self._agents_answer, received=net.pump,
+                            await_commands=self._commands_in)
+
+    def _agents_answer(self, k: int) -> None:
+        """Every agent's step k, each finished as soon as its needs are met; raise if none can progress."""
+        net = self.network
         waiting = list(self.agents)
-        sensed: dict[int, Any] = {}
+        steps: dict[int, AgentLockstepStep] = {}
         while waiting:
             net.pump()
             still = []
             progress = False
             for agent in waiting:
-                agent.bus.advance(k)
-                if agent.drive_mode and agent.joint not in sensed:
-                    sensed[agent.joint] = agent.sensed(k)  # the angle out first, as its driver does
-                    progress = True
-                if agent.unmet(k):
-                    still.append(agent)
-                elif agent.drive_mode:
-                    agent.send_drive(k, sensed[agent.joint])
+                step = steps.get(agent.joint)
+                if step is None:
+                    step = steps[agent.joint] = AgentLockstepStep(agent, k)
+                    progress = progress or step.published
                 else:
-                    agent.step_lockstep(k)
+                    step.received()
+                if step.unmet():
+                    still.append(agent)
+                else:
+                    step.finish()
             if len(still) == len(waiting) and not progress:
                 needs = {a.name: [n.describe() for n in a.unmet(k)] for a in still}
                 raise InProcessStall(f"step {k}: agents wait for what no part will send: {needs}")
             waiting = still
         net.pump()
-        missing = plant.commands_through(k) if plant.commands_due_at(k) else []
+
+    def _commands_in(self, k: int) -> None:
+        missing = self.plant.commands_through(k)
         if missing:
             raise InProcessStall(f"step {k}: no command from joints {missing}")
-        plant.bus.advance(k)
-        plant.integrate()
 
     def run(self, steps: int, on_step: Callable[[InProcessSystem], None] | None = None) -> None:
         for _ in range(steps):
