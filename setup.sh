@@ -9,7 +9,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-echo "setup: installing dic and its dependencies (eclipse-zenoh, numpy, msgpack, mujoco, pin, matplotlib, scipy, pyyaml, cryptography, foxglove-sdk, mcap; pytest, ruff, mypy, zenoh-cli)"
+echo "setup: installing dic and its dependencies (eclipse-zenoh, numpy, msgpack, mujoco, pin, matplotlib, scipy, pyyaml, cryptography, foxglove-sdk, mcap, dask distributed; pytest, ruff, mypy, zenoh-cli)"
 echo "setup: and the published arms the importer's tests read (example-robot-data, about 130 MB)"
 if ! .venv/bin/python -m pip install --quiet -e '.[dev,arms]'; then
   echo "setup: example-robot-data could not be installed: installing without it (the tests of published arms skip)"

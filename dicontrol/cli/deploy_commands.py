@@ -6,8 +6,8 @@ import argparse
 from importlib.metadata import version
 from pathlib import Path
 
-from dicontrol.cli.command_parser import CommandParser
 from dicontrol.common.errors import DicError
+from dicontrol.options.command_parser import CommandParser
 
 DEFAULT_IMAGE = f"localhost/dic:{version('dicontrol')}"  # what deploy/build-image tags
 
@@ -73,8 +73,6 @@ def cmd_manifests(args: argparse.Namespace, parser: CommandParser) -> int:
     """`dic manifests`; ``parser`` is `dic`'s, which reads the options file as the orchestrator will."""
     import yaml
 
-    from dicontrol.cli.options import config_from_args
-    from dicontrol.cli.options_file import with_options_file
     from dicontrol.launch.container_manifests import (
         GENERATED,
         SYSTEM_FILE,
@@ -82,6 +80,8 @@ def cmd_manifests(args: argparse.Namespace, parser: CommandParser) -> int:
         kube_config_map,
         kube_workloads,
     )
+    from dicontrol.options.options_file import with_options_file
+    from dicontrol.options.system_options import config_from_args
 
     if not 0 < args.port < 65536:
         raise DicError(f"--port must be a TCP port 1..65535, got {args.port}")

@@ -9,9 +9,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.cli.options import config_from_args
 from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
+from dicontrol.options.system_options import config_from_args
 
 _OVERRIDDEN = {
     "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},

@@ -1,16 +1,14 @@
 """The `dic` command line: launch, run single parts, steer, measure (commands in part_commands.py and
-experiment_commands.py, shared flags in options.py)."""
+experiment_commands.py; the options themselves in dicontrol.options)."""
 
 from __future__ import annotations
 
-import argparse
 import functools
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
-from dicontrol.cli.command_parser import CommandParser
 from dicontrol.cli.deploy_commands import DEFAULT_IMAGE, cmd_manifests
 from dicontrol.cli.experiment_commands import (
     cmd_bench,
@@ -21,8 +19,6 @@ from dicontrol.cli.experiment_commands import (
     cmd_soak,
 )
 from dicontrol.cli.model_commands import IMPORT_HELP, add_import_model
-from dicontrol.cli.options import add_arm, add_bus, add_scheduling, add_system, add_zenoh_config, floats
-from dicontrol.cli.options_file import with_options_file
 from dicontrol.cli.part_commands import (
     cmd_agent,
     cmd_certs,
@@ -37,17 +33,12 @@ from dicontrol.cli.part_commands import (
     cmd_status,
     cmd_up,
 )
+from dicontrol.cli.study_commands import add_study
 from dicontrol.common.command_defaults import (
     BENCH_STEPS,
     CERTS_DIR,
-    CONTACT_APPROACH_S,
-    CONTACT_DEPTH_M,
-    CONTACT_GAP_M,
-    DECOUPLER_RATES_HZ,
     FUZZ_MESSAGES,
     LIVE_PORT,
-    MAX_DELAY_S,
-    REALTIME_S,
     ROUTER_PORT,
     SOAK_MINUTES,
     SOAK_SAMPLE_S,
@@ -55,9 +46,12 @@ from dicontrol.common.command_defaults import (
     SWEEP_CHAIN_SIZES,
     SWEEP_REPEATS,
 )
-from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
 from dicontrol.common.robots import CHAINS, REPORT_ROBOTS, ROBOTS
+from dicontrol.options.command_parser import CommandParser
+from dicontrol.options.experiment_options import add_experiment_parsers
+from dicontrol.options.options_file import with_options_file
+from dicontrol.options.system_options import add_arm, add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dicontrol.runtime.lifecycle import setup_logging
 from orchestrator.posture import MAX_CONDITION
 
@@ -216,67 +210,11 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--count", type=int, help="stop after this many tables (default: until Ctrl-C)")
     p.set_defaults(func=cmd_status)
 
-    p = sub.add_parser("experiment", help="run an experiment on the distributed system")
-    esub = p.add_subparsers(dest="experiment", required=True, parser_class=CommandParser)
-    def experiment(name: str, help_text: str, axis: bool = False, attach: bool = False) -> argparse.ArgumentParser:
-        e = esub.add_parser(name, help=help_text)
-        add_system(e, duration=False, robot_required=not attach)  # attached, the running arm says which robot
-        add_arm(e)
-        if axis:
-            e.add_argument("--axis", default="x", help="task coordinate of the force (default x)")
-        e.add_argument("--out", default=f"out/{name}", help=f"output directory (default out/{name})")
+    esub = add_experiment_parsers(sub)
+    for e in esub.choices.values():
         e.set_defaults(func=cmd_experiment)
-        return e
 
-    def attachable(e: argparse.ArgumentParser) -> None:
-        e.add_argument("--connect", metavar="ENDPOINT",
-                       help="run on the arm already running there (its own configuration; other hosts, "
-                            "containers) instead of launching one; system flags other than --robot (optional then) "
-                            "are refused")
-        add_zenoh_config(e)
-
-    e = experiment("static-stiffness", "effective stiffness with and without decoupler (figs. 4-5)", attach=True)
-    e.add_argument("--coordinates", type=lambda s: tuple(c.strip() for c in s.split(",") if c.strip()),
-                   help="probe and fit only these task coordinates, comma-separated (default: all loadable)")
-    attachable(e)
-    attachable(experiment("step-response", "step force against the theory of eq. 24 (figs. 6-7)", axis=True,
-                          attach=True))
-    e = experiment("decoupler-rate", "step response against eq. 24 for several decoupler rates", axis=True)
-    e.add_argument("--rates", type=floats, default=DECOUPLER_RATES_HZ,
-                   help="decoupler rates, Hz, comma-separated (each must divide --rate; default "
-                        f"{','.join(f'{r:g}' for r in DECOUPLER_RATES_HZ)})")
-    e = experiment("path", "move the equilibrium along a line or circle; tracking and stiffness")
-    e.add_argument("--shape", default="line", choices=["line", "circle"])
-    e.add_argument("--amplitude", type=float,
-                   help=f"line length / circle radius, m (default {default_of('path_amplitude_m'):g})")
-    e.add_argument("--period", type=float, help=f"duration of the path, s (default {default_of('path_period_s'):g})")
-    e.add_argument("--no-feedforward", action="store_true",
-                   help="rows carry no equilibrium velocity (theta_dot_d = 0): the arm lags the path")
-    experiment("large-displacement", "stiffness error against displacement, with/without eq. 41", axis=True)
-    e = experiment("delay-margin", "smallest link delay that makes the arm unstable, measured and predicted")
-    e.add_argument("--link", default="both", choices=["angle", "local", "both"],
-                   help="angle: every peer link; local: each joint's own sense and cmd links; both (default)")
-    e.add_argument("--max-delay", type=float, default=MAX_DELAY_S,
-                   help=f"largest delay swept, s (default {MAX_DELAY_S:g})")
-
-    e = experiment("contact", "press into a surface: force against theory with and without the decoupler, the "
-                              "approach, the wrench estimate, and the contact's delay margin")
-    e.add_argument("--depth", type=float, default=CONTACT_DEPTH_M,
-                   help=f"equilibrium behind the surface, m (default {CONTACT_DEPTH_M:g})")
-    e.add_argument("--gap", type=float, default=CONTACT_GAP_M,
-                   help=f"without --environment: the default soft wall's gap in front of the tip at the start, m "
-                        f"(default {CONTACT_GAP_M:g})")
-    e.add_argument("--approach", type=float, default=CONTACT_APPROACH_S, metavar="S",
-                   help=f"seconds the equilibrium takes along the line into the surface (default "
-                        f"{CONTACT_APPROACH_S:g}; 0: at once)")
-    e.add_argument("--no-margin", action="store_true", help="skip the contact delay margin (its sweep of runs)")
-    e.add_argument("--max-delay", type=float, default=MAX_DELAY_S,
-                   help=f"largest delay the margin sweeps, s (default {MAX_DELAY_S:g})")
-
-    e = experiment("splits", "each joint's loop in its agent or in its drive, side by side: stiffness, step response, "
-                             "delay margins, real-time late share and CPU per part")
-    e.add_argument("--realtime-s", type=float, default=REALTIME_S,
-                   help=f"wall seconds of each real-time run (default {REALTIME_S:g})")
+    add_study(sub)
 
     p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
     add_system(p, duration=False)

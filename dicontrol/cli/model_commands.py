@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dicontrol.cli.options import floats
+from dicontrol.options.system_options import floats
 
 
 def names(text: str) -> tuple[str, ...]:

@@ -9,10 +9,10 @@ import os
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
-from dicontrol.cli.options import bus_options, config_from_args
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.common.robots import ROBOTS
+from dicontrol.options.system_options import bus_options, config_from_args
 
 log = logging.getLogger("dic")
 

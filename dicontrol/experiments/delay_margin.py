@@ -74,12 +74,38 @@ def linear_arm(cfg: SystemConfig) -> LinearArm:
 
 
 def loop_for(cfg: SystemConfig, K: np.ndarray, B: np.ndarray, link: str, delay_steps: int) -> Loop:
+    """The linear loop of ``cfg`` with ``delay_steps`` on every link of class ``link`` (angle or local)."""
     local = link != "angle"
+    return loop_with_delays(cfg, K, B, angle_steps=0 if local else delay_steps,
+                            sense_steps=delay_steps if local else 0, cmd_steps=delay_steps if local else 0)
+
+
+def loop_with_delays(cfg: SystemConfig, K: np.ndarray, B: np.ndarray, angle_steps: int, sense_steps: int,
+                     cmd_steps: int) -> Loop:
+    """The linear loop of ``cfg`` (joint gains K, B [N m/rad], [N m s/rad], shape (n, n)) with these delays
+    [control steps] on every angle, sensing and command link."""
     return Loop(K, B, cfg.decoupler, cfg.dt, cfg.decoupler_period_steps, cfg.peer_latency_steps,
-                angle_delay=0 if local else delay_steps, sense_delay=delay_steps if local else 0,
-                cmd_delay=delay_steps if local else 0, torque_kp=cfg.torque_kp,
+                angle_delay=angle_steps, sense_delay=sense_steps, cmd_delay=cmd_steps, torque_kp=cfg.torque_kp,
                 torque_ki_per_s=cfg.torque_ki_per_s, peer_hold=cfg.peer_hold, physics_substeps=cfg.substeps,
                 pd_loop=cfg.pd_loop, drive_lead=cfg.drive_lead)
+
+
+def check_linear_model(cfg: SystemConfig) -> None:
+    """ConfigError unless the delay-margin model holds ``cfg``: the plain impedance at rest, a zero or first-order
+    peer hold (what coupler/delay_margin.py models)."""
+    if cfg.peer_hold not in ("zero", "first"):
+        raise ConfigError(f"--peer-hold {cfg.peer_hold} has no linear model in the theory yet; valid: zero, first")
+    if cfg.inertia is not None or cfg.redundancy != "augmented" or cfg.path is not None:
+        raise ConfigError("delay-margin models the plain impedance at rest: no --inertia, --redundancy or path")
+
+
+def check_delay_margin(cfg: SystemConfig, link: str) -> None:
+    """ConfigError naming what `dic experiment delay-margin --link LINK` cannot run for ``cfg``."""
+    if link not in LINKS:
+        raise ConfigError(f"--link {link!r} is not a link class; valid: {', '.join(LINKS)}")
+    check_linear_model(cfg)
+    if cfg.impairments:
+        raise ConfigError("delay-margin sets the delays itself: give no --impair")
 
 
 def impairments_for(link: str, delay_steps: int, dt: float) -> tuple[dict[str, Any], ...]:
@@ -169,14 +195,7 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
                      run_s: float = RUN_S, map_rates_hz: tuple[float, ...] = (25.0, 50.0, 100.0, 200.0, 500.0)
                      ) -> dict[str, Any]:
     """Sweep the delay on ``link``; write results.json, delay_margin.png and stability_map.png."""
-    if link not in LINKS:
-        raise ConfigError(f"--link {link!r} is not a link class; valid: {', '.join(LINKS)}")
-    if cfg.peer_hold not in ("zero", "first"):
-        raise ConfigError(f"--peer-hold {cfg.peer_hold} has no linear model in the theory yet; valid: zero, first")
-    if cfg.inertia is not None or cfg.redundancy != "augmented" or cfg.path is not None:
-        raise ConfigError("delay-margin models the plain impedance at rest: no --inertia, --redundancy or path")
-    if cfg.impairments:
-        raise ConfigError("delay-margin sets the delays itself: give no --impair")
+    check_delay_margin(cfg, link)
     out_dir.mkdir(parents=True, exist_ok=True)
     model = ArmModel(get_robot(cfg.robot))
     K, B = joint_gains(model, Desired.from_config(cfg), np.array(cfg.q0))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -41,6 +40,9 @@ def run_task_space(cfg: SystemConfig) -> TaskSpace:
     return replace(model.task_space, R_ref=model.ee_rotation(np.array(cfg.q0, dtype=float)))
 
 
+SETTLE_CHECK_S = 0.02  # how often, in simulated time, a wait for rest looks at the poses [s]
+
+
 class Run:
     """Drives one experiment through a SystemClient; all times in simulation seconds."""
 
@@ -62,25 +64,33 @@ class Run:
 
     def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
                max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
-        """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled."""
+        """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled.
+
+        Rest is checked once every SETTLE_CHECK_S of simulated time (not of the wall clock), on the poses
+        of every step since the wait began, each computed once.
+        """
         start = self.wait_pair(0)[0].k
         last = start
         dt = self.cfg.dt
+        every = max(1, round(SETTLE_CHECK_S / dt))
+        times: list[float] = []
+        poses: list[np.ndarray] = []
+        seen = start - 1
         while True:
             self.check()
-            latest = self.wait_pair(last + 1)[0]
+            latest = self.wait_pair(last + every)[0]
             last = latest.k
             elapsed = (latest.k - start) * dt
-            pairs = self.client.pairs_since(start)
-            times = np.array([p[0].t for p in pairs])
-            poses = np.array([self.pose_of(p) for p in pairs])
-            if elapsed >= min_s and is_settled(times, poses, reference, scale, 0.3, rel_tol):
-                break
+            for pair in self.client.pairs_since(seen + 1):
+                if pair[0].k > seen:
+                    times.append(pair[0].t)
+                    poses.append(self.pose_of(pair))
+                    seen = pair[0].k
+            t, x = np.array(times), np.array(poses)
+            if elapsed >= min_s and is_settled(t, x, reference, scale, 0.3, rel_tol):
+                return x[t >= t[-1] - 0.1].mean(axis=0), elapsed, True
             if elapsed > max_s:
-                return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, False
-            time.sleep(0.02)
-        return poses[times >= times[-1] - 0.1].mean(axis=0), elapsed, True
-
+                return x[t >= t[-1] - 0.1].mean(axis=0), elapsed, False
 
 
 @dataclass
@@ -99,12 +109,13 @@ class Harness:
         """Late commands, and what each part's impaired links did, from ``part_stats``."""
         plant = self.part_stats.get("plant", {})
         return {"late_commands": plant.get("late_commands"), "command_periods": plant.get("command_periods"),
-                "late_share": late_share(plant),
+                "late_share": late_share(plant), "safe_stop": plant.get("safe_stop"),
                 "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")}}
 
 
 @contextmanager
-def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | None = None) -> Iterator[Harness]:
+def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | None = None,
+             in_process: bool = False) -> Iterator[Harness]:
     """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
 
     The system log goes to ``out_dir/system.log``; any part exiting during the
@@ -115,7 +126,15 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     must be ``cfg``: see ``dicontrol.launch.client.running_config``, the configuration it was started
     with; a `dic set` made since is not seen); nothing is launched or stopped, a part whose token vanishes stops the
     experiment, and the decoupler setting and the wrench are put back as they were at the end.
+
+    With ``in_process`` the same parts run in this process on the in-memory bus (lockstep only), the
+    client stepping them as it waits (dicontrol.launch.in_process): the run's trajectory is then fixed
+    in simulated time alone, whatever the machine's load.
     """
+    if in_process:
+        with _in_process(cfg, title) as in_process_run:
+            yield in_process_run
+        return
     out_dir.mkdir(parents=True, exist_ok=True)
     if attach is not None:
         with _attached(cfg, attach, title) as on_running:
@@ -143,6 +162,19 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
         codes = system.stop()
         if harness is not None:
             harness.exit_codes.update(codes)
+
+
+@contextmanager
+def _in_process(cfg: SystemConfig, title: str) -> Iterator[Harness]:
+    from dicontrol.launch.in_process import InProcessSystem
+
+    progress(f"{title}: in this process, on the in-memory bus")
+    system = InProcessSystem(cfg)
+    with SystemClient(system.network.bus("client"), cfg.arm, len(cfg.q0), cfg=cfg, step=system.step) as client:
+        harness = Harness(cfg, None, client, Run(client, cfg, lambda: None), Path("-"))
+        client.wait_pair(50, 60.0)
+        yield harness
+        harness.part_stats = client.all_stats()
 
 
 @contextmanager

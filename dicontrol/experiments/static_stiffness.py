@@ -95,14 +95,28 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                          modes: tuple[bool, ...] = (True, False),
                          coordinates: tuple[str, ...] | None = None,
                          attach: BusOptions | None = None,
-                         magnitudes: tuple[float, ...] = PROBE_MAGNITUDES) -> dict[str, Any]:
-    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG.
+                         magnitudes: tuple[float, ...] = PROBE_MAGNITUDES, in_process: bool = False) -> dict[str, Any]:
+    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG; print the summary.
 
     ``coordinates`` probes and fits only those task coordinates (default: every one that can be);
     ``magnitudes`` are the probes of each, in units of the probe force (the tests use +1 and -1 only:
     still more probes than the fit has unknowns, with the all-at-once probe).
     """
     out_dir.mkdir(parents=True, exist_ok=True)
+    result = measure_static_stiffness(cfg, out_dir, displacement, modes, coordinates, attach, magnitudes, in_process)
+    _write(out_dir, cfg, result)
+    _print_summary(result)
+    return result
+
+
+def measure_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
+                             modes: tuple[bool, ...] = (True, False),
+                             coordinates: tuple[str, ...] | None = None,
+                             attach: BusOptions | None = None,
+                             magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
+                             in_process: bool = False) -> dict[str, Any]:
+    """Load and fit for each decoupler setting of ``modes``, on a launched system (its log in ``out_dir``), the
+    running arm at ``attach``, or ``in_process``; return results.json's fields, write nothing else."""
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     q0 = np.array(cfg.q0)
@@ -115,7 +129,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     samples: list[dict[str, Any]] = []
     fits: dict[str, Any] = {}
     wall0 = time.monotonic()
-    with launched(cfg, out_dir, f"static-stiffness on {cfg.robot}", attach) as h:
+    with launched(cfg, out_dir, f"static-stiffness on {cfg.robot}", attach, in_process) as h:
         client, run = h.client, h.run
         total = len(probes) * len(modes)
         done = 0
@@ -157,8 +171,6 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0,
                       [spec.task[i] for i in L])
     result.update(h.stats_summary())
-    _write(out_dir, cfg, result)
-    _print_summary(result)
     return result
 
 

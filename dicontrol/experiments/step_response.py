@@ -12,7 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,10 +40,73 @@ def rms_relative(measured: np.ndarray, theory: np.ndarray, steady: float) -> flo
     return float(np.sqrt(np.mean((measured - theory) ** 2)) / abs(steady))
 
 
+@dataclass(frozen=True)
+class StepResponseResult:
+    """One step response: results.json's fields, and the time series they were computed from.
+
+    Attributes:
+        fields: What results.json holds (``rms_error_relative`` per task coordinate, ``passed``, ...).
+        t: Time from the step's onset [s], shape (n,).
+        measured: Task displacement from the rest pose, shape (n, m), SI units.
+        theory: Eq. 24's response to the same step, shape (n, m).
+    """
+
+    fields: dict[str, Any]
+    t: np.ndarray
+    measured: np.ndarray
+    theory: np.ndarray
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.fields["passed"])
+
+    @property
+    def rms_error(self) -> float:
+        """RMS(measured - eq. 24) along the step's axis over the window, a fraction of the steady state."""
+        return float(self.fields["rms_error_relative"][self.fields["axis"]])
+
+    def summary(self) -> str:
+        """The lines `dic experiment step-response` prints."""
+        f = self.fields
+        axis, window_s = f["axis"], f["window_s"]
+        lines = [f"\nstep response, {f['robot']}, step along {axis} at q0={f['q0']}"]
+        for c, e in f["rms_error_relative"].items():
+            if c == axis:
+                lines.append(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {100 * e:.2f} % of the "
+                             "steady state")
+            else:
+                lines.append(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: "
+                             f"{1e3 * f['rms_error'][c]:.3f} {unit_of(c, milli=True)}")
+        lines.append(f"  acceptance (<{100 * TOL_RMS:.0f} % along {axis}, this project's target): "
+                     f"{'PASS' if self.passed else 'FAIL'}")
+        return "\n".join(lines)
+
+
 def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                       displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
-                      attach: BusOptions | None = None) -> dict[str, Any]:
-    """Run the experiment on a freshly launched system; write results.json, response.csv, PNG."""
+                      attach: BusOptions | None = None, in_process: bool = False) -> dict[str, Any]:
+    """Run the experiment on a freshly launched system; write results.json, response.csv, PNG; print the summary."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    r = measure_step_response(cfg, out_dir, axis, displacement, window_s, attach, in_process)
+    (out_dir / "results.json").write_text(json.dumps(r.fields, indent=2))
+    task = r.fields["task"]
+    with open(out_dir / "response.csv", "w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["t", *[f"{c}_measured" for c in task], *[f"{c}_theory" for c in task]])
+        for row in zip(r.t, r.measured, r.theory, strict=True):
+            wr.writerow([f"{row[0]:.4f}", *row[1], *row[2]])
+    from dicontrol.experiments.figures import plot_step_response
+
+    plot_step_response(r.fields, r.t, r.measured, r.theory, out_dir / "step_response.png")
+    print(r.summary())
+    return r.fields
+
+
+def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
+                          displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
+                          attach: BusOptions | None = None, in_process: bool = False) -> StepResponseResult:
+    """Apply the step once the arm rests and record the response, on a launched system (its log in ``out_dir``),
+    the running arm at ``attach``, or ``in_process``; write nothing else."""
     spec = get_robot(cfg.robot)
     if axis not in spec.task:
         raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
@@ -52,7 +115,6 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     if i_axis not in model.task_space.loadable:
         raise ConfigError(f"axis {axis!r} is a joint angle of {cfg.robot}: no end-effector wrench steps it")
     cfg = replace(cfg, state_rate_hz=cfg.rate_hz)  # ground truth every step: the onset is exact
-    out_dir.mkdir(parents=True, exist_ok=True)
     q0 = np.array(cfg.start_posture)
     J = model.task_jacobian(q0)
     D_x = cartesian_inertia(J, model.mass_matrix(q0))
@@ -62,7 +124,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     force[i_axis] = cfg.stiffness[i_axis] * displacement
     wall0 = time.monotonic()
     with launched(cfg, out_dir, f"step-response on {cfg.robot}, step of {force[i_axis]:g} along {axis}",
-                  attach) as h:
+                  attach, in_process) as h:
         client, run, check = h.client, h.run, h.run.check
         base, _, _ = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
         progress(f"  at rest; applying the step and recording {window_s + 0.5:g} s of simulation")
@@ -104,21 +166,4 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),
         **h.stats_summary(),
     }
-    (out_dir / "results.json").write_text(json.dumps(result, indent=2))
-    with open(out_dir / "response.csv", "w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(["t", *[f"{c}_measured" for c in spec.task], *[f"{c}_theory" for c in spec.task]])
-        for row in zip(t, measured, theory, strict=True):
-            wr.writerow([f"{row[0]:.4f}", *row[1], *row[2]])
-    from dicontrol.experiments.figures import plot_step_response
-
-    plot_step_response(result, t, measured, theory, out_dir / "step_response.png")
-    print(f"\nstep response, {cfg.robot}, step along {axis} at q0={list(cfg.q0)}")
-    for c, e in errors.items():
-        if c == axis:
-            print(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {100 * e:.2f} % of the steady state")
-        else:
-            print(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {1e3 * errors_abs[c]:.3f} "
-                  f"{unit_of(c, milli=True)}")
-    print(f"  acceptance (<{100 * TOL_RMS:.0f} % along {axis}): {'PASS' if result['passed'] else 'FAIL'}")
-    return result
+    return StepResponseResult(result, t, measured, theory)

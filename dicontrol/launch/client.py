@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.bus.interface import Message
+from dicontrol.bus.interface import Bus, Message
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout, DicError, WireError
 from dicontrol.common.keys import Keys
@@ -54,10 +54,14 @@ class SystemClient:
             while ``recording`` is True.
     """
 
-    def __init__(self, bus: BusOptions, arm: str, joints: int | None = None, cfg: Any = None,
-                 watch_state: bool = True) -> None:
+    def __init__(self, bus: BusOptions | Bus, arm: str, joints: int | None = None, cfg: Any = None,
+                 watch_state: bool = True, step: Callable[[], None] | None = None) -> None:
         """``cfg``: the system's configuration, if known; its impairments of the ``state`` link then act
         on what this client observes (plant/state and plant/ee delayed, lost... as configured).
+
+        ``bus``: where to reach the arm, or an opened bus of an in-process system (a MemoryNetwork's), with
+        ``step`` its lockstep step (InProcessSystem.step): waiting is then stepping the arm, on this
+        thread, and every wait's timeout counts simulated seconds, not the wall clock's.
 
         ``watch_state=False``: only the status and the final statistics (``dic up``, ``dic bench``). The
         plant's state then reaches no one who does not use it: each copy costs the plant a put, the
@@ -66,7 +70,10 @@ class SystemClient:
 
         self.keys = Keys(arm)
         self.joints = joints
-        self.raw_bus = ZenohBus.open(bus, "client")
+        self.step, self.dt = step, (cfg.dt if cfg is not None else None)
+        if step is not None and (isinstance(bus, BusOptions) or cfg is None):
+            raise DicError("a client that steps an in-process arm needs that arm's bus and configuration")
+        self.raw_bus: Any = ZenohBus.open(bus, "client") if isinstance(bus, BusOptions) else bus
         self.bus: Any = self.raw_bus if cfg is None else impaired_for(self.raw_bus, cfg, "client")
         self.lockstep_clock = cfg is not None and cfg.mode == "lockstep"
         self.cond = threading.Condition()
@@ -98,16 +105,21 @@ class SystemClient:
         self.pub_wrench = self.bus.publisher(self.keys.plant_wrench)
         self._stop = threading.Event()
         self._pump = threading.Thread(target=self._deliver, daemon=True, name="dic-client")
-        self._pump.start()
+        if step is None:
+            self._pump.start()
+
+    def _advance_clock(self) -> None:
+        """The impairment layer's clock: the plant's newest step seen (lockstep), or the wall clock."""
+        if self.bus is not self.raw_bus:
+            now = self.bus.passed(self.keys.plant_state) if self.lockstep_clock else time.monotonic()
+            if now is not None:
+                self.bus.advance(now)
 
     def _deliver(self) -> None:
         """The client's driver: hands messages to the handlers below, on this one thread."""
         while not self._stop.is_set():
             self.bus.wait(0.1)
-            if self.bus is not self.raw_bus:  # the impairment layer's clock: the plant's newest step seen
-                now = self.bus.passed(self.keys.plant_state) if self.lockstep_clock else time.monotonic()
-                if now is not None:
-                    self.bus.advance(now)
+            self._advance_clock()
 
     def __enter__(self) -> SystemClient:
         return self
@@ -117,7 +129,8 @@ class SystemClient:
 
     def close(self) -> None:
         self._stop.set()
-        self._pump.join(timeout=2.0)
+        if self._pump.is_alive():
+            self._pump.join(timeout=2.0)
         for s in self.subs:
             s.undeclare()
         self.pub_wrench.undeclare()
@@ -230,8 +243,12 @@ class SystemClient:
 
         ``check`` (which raises when a part the wait depends on has exited) is called about every
         0.5 s meanwhile, outside the lock (it may itself wait on the bus), so a dead part ends the
-        wait at once with its own error, not at the timeout.
+        wait at once with its own error, not at the timeout. On an in-process arm the wait steps it, for
+        at most ``timeout_s`` of simulated time.
         """
+        if self.step is not None:
+            self._step_until(ready, timeout_s, what)
+            return
         deadline = time.monotonic() + timeout_s
         while True:
             with self.cond:
@@ -250,6 +267,20 @@ class SystemClient:
                 refused = "; ".join(f"{n} refused on {key} ({snap['last_reason'].get(key)})"
                                     for key, n in snap["rejected"].items())
                 raise BusTimeout(f"{what} for {timeout_s:.0f} s" + (f"; this client {refused}" if refused else ""))
+
+    def _step_until(self, ready: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """In process: step the arm until ``ready()``; BusTimeout after ``timeout_s`` of simulated time."""
+        assert self.step is not None and self.dt is not None
+        for _ in range(max(1, round(timeout_s / self.dt))):
+            self.raw_bus.poll()
+            self._advance_clock()
+            if ready():
+                return
+            self.step()
+        self.raw_bus.poll()
+        self._advance_clock()
+        if not ready():
+            raise BusTimeout(f"{what} for {timeout_s:.0f} s of simulated time (in process)")
 
     def wait_pair(self, min_k: int, timeout_s: float,
                   check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:

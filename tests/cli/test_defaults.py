@@ -3,9 +3,9 @@
 from dataclasses import replace
 
 from dicontrol.cli.main import build_parser_and_commands
-from dicontrol.cli.options import config_from_args
 from dicontrol.common.config import default_of
 from dicontrol.common.robots import REPORT_ROBOTS
+from dicontrol.options.system_options import config_from_args
 from orchestrator.resolve import resolve_config
 
 

@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from dicontrol.cli.main import build_parser, main
-from dicontrol.cli.options import bus_options, config_from_args
-from dicontrol.cli.options_file import OWN, file_arguments, with_options_file
 from dicontrol.common.errors import DicError
+from dicontrol.options.options_file import OWN, file_arguments, with_options_file
+from dicontrol.options.system_options import bus_options, config_from_args
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
 

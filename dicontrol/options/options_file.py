@@ -9,8 +9,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from dicontrol.cli.command_parser import CommandParser, Option
 from dicontrol.common.errors import DicError
+from dicontrol.options.command_parser import CommandParser, Option
 
 OWN = ("config", "config-json")  # the options that name a configuration cannot come from one
 
@@ -51,6 +51,13 @@ def file_arguments(path: Path, parser: CommandParser, not_allowed: tuple[str, ..
         return []
     if not isinstance(data, dict):
         raise DicError(f"{path} must hold a map of option: value, got {type(data).__name__}")
+    return mapping_arguments(data, str(path), parser, not_allowed, base=path.parent)
+
+
+def mapping_arguments(data: dict[Any, Any], where: str, parser: CommandParser, not_allowed: tuple[str, ...] = (),
+                      base: Path | None = None) -> list[str]:
+    """The arguments a map of option: value stands for, as in an options file (``file_arguments``); errors name
+    ``where`` and the key; a relative file path is taken from ``base`` (default: as given)."""
     options = parser.options
     out: list[str] = []
     for key, value in data.items():
@@ -58,40 +65,40 @@ def file_arguments(path: Path, parser: CommandParser, not_allowed: tuple[str, ..
         option = options.get(name)
         if option is None or name in not_allowed or name == "help":
             valid = sorted(k for k in options if k not in not_allowed and k != "help")
-            raise DicError(f"{path}: unknown option {key!r}; valid: {', '.join(valid)}")
+            raise DicError(f"{where}: unknown option {key!r}; valid: {', '.join(valid)}")
         flag = option.flag
         if option.switch:
             if not isinstance(value, bool) and value is not None:
-                raise DicError(f"{path}: {key} is a switch: give true or false, got {value!r}")
+                raise DicError(f"{where}: {key} is a switch: give true or false, got {value!r}")
             if value:
                 out.append(flag)
             continue
         if value is None:
             continue
         if isinstance(value, bool):  # YAML reads yes/no/on/off as booleans: never what a value option meant
-            raise DicError(f"{path}: {key} takes a value, got {value!r} (quote it if it is text)")
+            raise DicError(f"{where}: {key} takes a value, got {value!r} (quote it if it is text)")
         items = (value if isinstance(value, list) else [value]) if option.repeatable \
-            else [",".join(_scalar(path, key, v) for v in value) if isinstance(value, list) else value]
+            else [",".join(_scalar(where, key, v) for v in value) if isinstance(value, list) else value]
         for item in items:
-            text_value = _scalar(path, key, item)
-            _check(path, key, option, text_value)
+            text_value = _scalar(where, key, item)
+            _check(where, key, option, text_value)
             if option.type is Path and not Path(text_value).is_absolute():
-                text_value = str(path.parent / text_value)
+                text_value = str((base or Path()) / text_value)
             out.append(f"{flag}={text_value}")  # one token: a value may start with '-' (q0: [-0.5, ...])
     return out
 
 
-def _scalar(path: Path, key: Any, value: Any) -> str:
+def _scalar(where: str, key: Any, value: Any) -> str:
     if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise DicError(f"{path}: {key} takes a number or text (or a list of them), got {value!r}")
+        raise DicError(f"{where}: {key} takes a number or text (or a list of them), got {value!r}")
     return str(value)
 
 
-def _check(path: Path, key: Any, option: Option, text: str) -> None:
+def _check(where: str, key: Any, option: Option, text: str) -> None:
     """The option's own conversion and choices, with the error naming the file and the key."""
     try:
         converted = option.type(text) if callable(option.type) else text
     except (argparse.ArgumentTypeError, ValueError, TypeError, DicError) as exc:
-        raise DicError(f"{path}: {key}: {exc}") from None
+        raise DicError(f"{where}: {key}: {exc}") from None
     if option.choices is not None and converted not in option.choices:
-        raise DicError(f"{path}: {key} must be one of {', '.join(map(str, option.choices))}, got {text!r}")
+        raise DicError(f"{where}: {key} must be one of {', '.join(map(str, option.choices))}, got {text!r}")

@@ -3,7 +3,7 @@
 import pytest
 
 from dicontrol.cli.main import build_parser_and_commands
-from dicontrol.cli.options import floats
+from dicontrol.options.system_options import floats
 
 PARSER, COMMANDS = build_parser_and_commands()
 # What each command needs besides the option under test, by the destination argparse requires.

@@ -1,0 +1,157 @@
+"""Running a study's points on Dask distributed: a local cluster on this machine's cores, or one already up.
+
+Dask, not a scheduler of our own: its scheduler and workers start as plain commands on any host
+(``dask scheduler``, ``dask worker ADDRESS``), on Kubernetes with its own operator or Helm chart, and
+a local cluster in a second (docs/studies.md; docs/design.md says why Dask rather than Ray). Each worker
+runs one point at a time (one thread: a point is a single-threaded simulation), in its own process.
+
+Before its first point every worker is asked which code it runs (code_version) and whether it can read
+the study's arm: a worker that differs is refused, with the reason, and given no point.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from dicontrol.common.errors import DicError
+from dicontrol.studies.code_version import code_version
+from dicontrol.studies.point_run import PointResult, PointTask, run_point
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def worker_fingerprint(robot: str) -> dict[str, str]:
+    """What a worker runs: its code version and the sha256 of the study's arm model as it reads it."""
+    from dicontrol.common.mujoco_model import model_sha256
+    from dicontrol.common.robots import get_robot
+
+    try:
+        arm = model_sha256(get_robot(robot))
+    except DicError as exc:
+        arm = f"cannot read the arm: {exc}"
+    return {"code": code_version(), "arm": arm}
+
+
+@dataclass(frozen=True)
+class Workers:
+    """The cluster's workers: those that may run points, and those refused with the reason."""
+
+    accepted: tuple[str, ...]
+    refused: dict[str, str]
+
+
+def check_workers(client: Any, robot: str) -> Workers:
+    """Ask every worker for its fingerprint; accept those equal to this process's."""
+    here = worker_fingerprint(robot)
+    theirs = client.run(worker_fingerprint, robot)
+    accepted, refused = [], {}
+    for address, fp in sorted(theirs.items()):
+        if fp["code"] != here["code"]:
+            refused[address] = f"it runs code {fp['code']}, this study's is {here['code']}"
+        elif fp["arm"] != here["arm"]:
+            refused[address] = f"its arm {robot} is not this study's ({fp['arm'][:60]} against {here['arm'][:16]})"
+        else:
+            accepted.append(address)
+    return Workers(tuple(accepted), refused)
+
+
+class Progress:
+    """One line on stderr: points done of the total, failures, and the time left at the rate so far."""
+
+    def __init__(self, total: int, already: int, stream: Any = None) -> None:
+        self.total, self.done, self.failed = total, already, 0
+        self.first = already
+        self.stream = stream or sys.stderr
+        self.start = time.monotonic()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.last_line = 0.0
+
+    def advance(self, result: PointResult) -> None:
+        self.done += 1
+        self.failed += int(result.error is not None)
+        self.show()
+
+    def line(self) -> str:
+        width = 30
+        filled = round(width * self.done / self.total) if self.total else width
+        ran = self.done - self.first
+        elapsed = time.monotonic() - self.start
+        left = (self.total - self.done) * elapsed / ran if ran else None
+        eta = "" if left is None else f", {int(left // 60)}:{int(left % 60):02d} left"
+        fails = f", {self.failed} failed" if self.failed else ""
+        return f"study: [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} points{fails}{eta}"
+
+    def show(self, final: bool = False) -> None:
+        now = time.monotonic()
+        if self.tty:
+            print("\r" + self.line(), end="\n" if final else "", file=self.stream, flush=True)
+        elif final or now - self.last_line > 5.0 or self.done == self.total:
+            print(self.line(), file=self.stream, flush=True)
+            self.last_line = now
+
+
+def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[PointResult], None],
+              jobs: int | None = None, cluster: str | None = None, progress: Progress | None = None) -> Workers:
+    """Run ``tasks`` on a Dask cluster, calling ``on_result`` (in this thread) as each finishes.
+
+    ``cluster``: the scheduler's address (``tcp://HOST:PORT``); without it a local cluster of ``jobs`` worker
+    processes (default: the usable cores) is started and stopped here. Ctrl-C cancels what has not finished
+    and stops the local cluster's workers (the points they run end with them); what finished is kept.
+    """
+    from distributed import Client, LocalCluster, as_completed
+
+    tasks = list(tasks)
+    if not tasks:
+        return Workers((), {})
+    local = None
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        if cluster is None:
+            n = min(jobs or usable_cores(), len(tasks))
+            local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                 silence_logs=logging.ERROR, host="127.0.0.1")
+            client = Client(local)
+        else:
+            try:
+                client = Client(cluster, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise DicError(f"no Dask scheduler answers at {cluster}: {exc} (start one with `dask scheduler`, "
+                               "see docs/studies.md)") from None
+        try:
+            workers = check_workers(client, robot)
+            for address, why in workers.refused.items():
+                print(f"study: worker {address} refused: {why}", file=sys.stderr)
+            if not workers.accepted:
+                raise DicError(f"no worker of the cluster can run this study ({len(workers.refused)} refused)")
+            futures = [client.submit(run_point, task, key=f"dic-point-{task.key}", pure=False,
+                                     workers=list(workers.accepted), allow_other_workers=False) for task in tasks]
+            try:
+                for future in as_completed(futures):
+                    result = future.result()
+                    on_result(result)
+                    if progress is not None:
+                        progress.advance(result)
+            except BaseException:
+                client.cancel(futures, force=True)
+                raise
+            return workers
+        finally:
+            client.close()
+    finally:
+        if local is not None:
+            local.close(timeout=10)
+        quiet.setLevel(level)

@@ -1,0 +1,173 @@
+"""One study point, run where a worker runs it: the experiment's own code on the point's configuration.
+
+A lockstep point runs in the worker's process on the in-memory bus (dicontrol/launch/in_process.py),
+or, ``distributed``, as real processes on a Zenoh router on loopback. What the experiment prints goes
+into the point's record, not to the worker's terminal. A point that goes unstable, makes a safe stop
+or raises is a result that says so, never a failed study.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import socket
+import tempfile
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dicontrol.studies.code_version import code_version, commit
+
+# The headline metrics of each experiment, in the table's column order.
+METRICS = {
+    "step-response": ("rms_error",),
+    "static-stiffness": ("stiffness_error",),
+    "delay-margin": ("margin_measured_s", "margin_predicted_s"),
+}
+PREDICTIONS = ("growth_predicted_per_s", "stable_predicted")
+OUTPUT_KEPT = 4000  # characters of a point's printed output kept in its record (the end of it)
+
+
+@dataclass(frozen=True)
+class PointTask:
+    """What a worker needs to run a point: its experiment and options, its key, the code version it was checked with."""
+
+    key: str
+    experiment: str
+    argv: tuple[str, ...]
+    code_version: str
+    distributed: bool = False
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """A point's outcome, as stored (one JSON file per point) and tabled.
+
+    Attributes:
+        key: The point's key (StudyPoint.key).
+        experiment: The experiment it ran.
+        passed: The experiment's own acceptance.
+        stable: Measured: the arm came to rest without a safe stop (None where the experiment does not say).
+        metrics: The experiment's headline metrics (METRICS), SI units or fractions; None where not measured.
+        growth_predicted_per_s: The linear model's growth rate with the point's delays [1/s] (None: no model).
+        stable_predicted: growth_predicted_per_s < 0, or None.
+        nominal_prediction: Whether the point has only fixed delays (else the prediction leaves out its jitter,
+            loss, duplicates or reordering).
+        error: Why the point did not finish (its exception), or None.
+        wall_s: The point's wall time on its worker [s].
+        worker: Host and process that ran it.
+        commit: The code's git commit there ("" without a repository).
+        output: The end of what the experiment printed.
+    """
+
+    key: str
+    experiment: str
+    passed: bool
+    stable: bool | None
+    metrics: dict[str, float | None]
+    growth_predicted_per_s: float | None
+    stable_predicted: bool | None
+    nominal_prediction: bool
+    error: str | None
+    wall_s: float
+    worker: str
+    commit: str
+    output: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self), indent=1, default=_jsonable)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PointResult:
+        return cls(**data)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON: {type(value).__name__}")
+
+
+def _finite(value: Any) -> float | None:
+    return float(value) if isinstance(value, int | float) and math.isfinite(value) else None
+
+
+def run_point(task: PointTask) -> PointResult:
+    """Run one point; every outcome, an exception included, is a PointResult."""
+    from dicontrol.studies.prediction import model_delays, predicted_growth_per_s
+    from dicontrol.studies.study_file import parse_point
+
+    worker = f"{socket.gethostname()}:{__import__('os').getpid()}"
+    start = time.perf_counter()
+    experiment = task.experiment
+    if task.code_version != code_version():
+        return PointResult(task.key, experiment, False, None, {}, None, None, False,
+                           f"this worker runs code {code_version()}, the study was checked with {task.code_version}",
+                           0.0, worker, commit())
+    out = io.StringIO()
+    growth, delays = None, None
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            args, cfg = parse_point(experiment, task.argv)
+            delays = model_delays(cfg)
+            growth = predicted_growth_per_s(cfg) if experiment != "delay-margin" else None
+            passed, stable, metrics, extra = _MEASURE[experiment](args, cfg, task.distributed)
+        error = None
+    except Exception as exc:  # a point's failure is its row: the study goes on
+        passed, stable, metrics, extra = False, None, {}, {}
+        error = f"{type(exc).__name__}: {exc}"
+        out.write(traceback.format_exc())
+    text = out.getvalue()
+    return PointResult(
+        task.key, experiment, bool(passed), stable, {m: _finite(metrics.get(m)) for m in METRICS[experiment]},
+        growth, None if growth is None else bool(growth < 0), bool(delays is not None and delays.nominal), error,
+        time.perf_counter() - start, worker, commit(), text[-OUTPUT_KEPT:], extra)
+
+
+def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
+    from dicontrol.experiments.step_response import measure_step_response
+
+    with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
+        r = measure_step_response(cfg, Path(tmp), axis=args.axis, in_process=not distributed)
+    axis = r.fields["task"].index(args.axis)
+    steady = abs(r.fields["steady_state_theory"][axis])
+    late = r.t >= r.t[-1] - 0.5
+    # Stable: no safe stop, and over the last 0.5 s the response stays within one steady state of eq. 24's
+    # (an arm that oscillates or runs away is far beyond it; a stable one is within a few percent).
+    bounded = bool(np.all(np.isfinite(r.measured)) and late.any()
+                   and np.max(np.abs(r.measured[late, axis] - r.theory[late, axis])) < steady)
+    stopped = r.fields.get("safe_stop") is not None
+    return r.passed, bounded and not stopped, {"rms_error": r.rms_error}, {"late_share": r.fields.get("late_share")}
+
+
+def _static_stiffness(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
+    from dicontrol.experiments.static_stiffness import measure_static_stiffness
+
+    with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
+        r = measure_static_stiffness(cfg, Path(tmp), modes=(cfg.decoupler,), coordinates=args.coordinates,
+                                     in_process=not distributed)
+    fit = r["with_decoupler" if cfg.decoupler else "without_decoupler"]
+    error = fit["error_vs_desired"]
+    return bool(r["passed"]), bool(r["all_settled"] and r.get("safe_stop") is None), {"stiffness_error": error}, {}
+
+
+def _delay_margin(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
+    from dicontrol.experiments.delay_margin import margin_verdict, run_delay_margin
+
+    if distributed:
+        raise ValueError("the delay-margin experiment runs in process only (its sweep is of lockstep runs)")
+    with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
+        r = run_delay_margin(cfg, Path(tmp), args.link, max_delay_s=args.max_delay)
+    failures, _ = margin_verdict({args.link: r})
+    return not failures, None, {"margin_measured_s": r["measured_margin_s"],
+                                "margin_predicted_s": r["predicted_margin_s"]}, {}
+
+
+_MEASURE = {"step-response": _step_response, "static-stiffness": _static_stiffness, "delay-margin": _delay_margin}

@@ -1,0 +1,91 @@
+"""`dic study FILE.yaml`: check every point, run the missing ones, write the table and the page."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from dicontrol.studies.code_version import code_version
+from dicontrol.studies.engine import Progress, run_tasks
+from dicontrol.studies.point_run import PointResult, PointTask
+from dicontrol.studies.store import PointStore
+from dicontrol.studies.study_file import Study, load_study
+
+
+@dataclass(frozen=True)
+class StudyOutcome:
+    """What a study run leaves: every point's result (None where it has not run), and the files written.
+
+    Attributes:
+        ran: Points run this time.
+        reused: Points found in the folder from an earlier run.
+        interrupted: Whether Ctrl-C stopped it before every point ran.
+    """
+
+    study: Study
+    results: tuple[PointResult | None, ...]
+    ran: int
+    reused: int
+    interrupted: bool
+    table: Path
+    page: Path
+
+    @property
+    def failed(self) -> int:
+        return sum(1 for r in self.results if r is not None and r.error is not None)
+
+    def summary(self) -> str:
+        done = sum(r is not None for r in self.results)
+        missing = len(self.results) - done
+        parts = [f"{done} of {len(self.results)} points ({self.ran} run now, {self.reused} from earlier runs)"]
+        if self.failed:
+            parts.append(f"{self.failed} did not finish (their error is in the table)")
+        if missing:
+            parts.append(f"{missing} missing: run the same command again to run only them")
+        return f"study {self.study.path}: " + "; ".join(parts) + f"\n  table: {self.table}\n  page:  {self.page}"
+
+
+def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | None = None,
+              distributed: bool = False) -> StudyOutcome:
+    """Run the study of ``path`` into ``out``: only its points not already stored there."""
+    from dicontrol.studies.study_report import write_page, write_table
+
+    study = load_study(path)
+    store = PointStore(out)
+    results: dict[str, PointResult] = {}
+    for point in study.points:
+        found = store.load(point.key)
+        if found is not None and found.error is None:
+            results[point.key] = found
+    reused = len({p.key for p in study.points if p.key in results})
+    missing: dict[str, PointTask] = {}
+    for point in study.points:
+        if point.key not in results and point.key not in missing:
+            missing[point.key] = PointTask(point.key, study.experiment, point.argv, code_version(), distributed)
+    unique = len({p.key for p in study.points})
+    print(f"study: {len(study.points)} points ({unique} distinct), {reused} already in {store.folder}, "
+          f"{len(missing)} to run", file=sys.stderr)
+    progress = Progress(unique, reused)
+    ran = 0
+
+    def keep(result: PointResult) -> None:
+        nonlocal ran
+        store.save(result)
+        results[result.key] = result
+        ran += 1
+
+    interrupted = False
+    try:
+        run_tasks(missing.values(), study.robot, keep, jobs=jobs, cluster=cluster, progress=progress)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("\nstudy: stopped; every finished point is kept", file=sys.stderr)
+    finally:
+        if missing:
+            progress.show(final=True)
+        out.mkdir(parents=True, exist_ok=True)
+        rows = tuple(results.get(p.key) for p in study.points)
+        table = write_table(study, rows, out / "results.csv")
+        page = write_page(study, rows, out)
+    return StudyOutcome(study, rows, ran, reused, interrupted, table, page)
