@@ -160,7 +160,7 @@ def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         "experiment": "step-response", "robot": cfg.robot, "task": list(spec.task), "axis": axis,
         "q0": list(cfg.q0), "force": force.tolist(), "steady_state_theory": steady.tolist(),
         "cartesian_inertia": D_x.tolist(), "added_inertia": M_x.tolist(), "K_x": K_x.tolist(), "B_x": B_x.tolist(),
-        "window_s": window_s,
+        "window_s": window_s, "onset_step": int(onset) - 1,  # the first loaded step
         "rms_error_relative": errors, "rms_error": errors_abs, "tolerance": TOL_RMS,
         "passed": bool(errors[axis] < TOL_RMS and len(t) > 0 and t[-1] >= window_s),
         "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),

@@ -16,7 +16,7 @@ import socket
 import tempfile
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,8 @@ METRICS = {
     "static-stiffness": ("stiffness_error",),
     "delay-margin": ("margin_measured_s", "margin_predicted_s"),
 }
-PREDICTIONS = ("growth_predicted_per_s", "stable_predicted")
+# The metrics a model predicts for each experiment (the table's METRIC_predicted columns).
+PREDICTED = {"step-response": ("rms_error",), "static-stiffness": (), "delay-margin": ()}
 OUTPUT_KEPT = 4000  # characters of a point's printed output kept in its record (the end of it)
 
 
@@ -55,6 +56,7 @@ class PointResult:
         passed: The experiment's own acceptance.
         stable: Measured: the arm came to rest without a safe stop (None where the experiment does not say).
         metrics: The experiment's headline metrics (METRICS), SI units or fractions; None where not measured.
+        predicted: What the linear model predicts of those (PREDICTED), by metric; None where it does not hold.
         growth_predicted_per_s: The linear model's growth rate with the point's delays [1/s] (None: no model).
         stable_predicted: growth_predicted_per_s < 0, or None.
         nominal_prediction: Whether the point has only fixed delays (else the prediction leaves out its jitter,
@@ -71,6 +73,7 @@ class PointResult:
     passed: bool
     stable: bool | None
     metrics: dict[str, float | None]
+    predicted: dict[str, float | None]
     growth_predicted_per_s: float | None
     stable_predicted: bool | None
     nominal_prediction: bool
@@ -79,7 +82,6 @@ class PointResult:
     worker: str
     commit: str
     output: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=1, default=_jsonable)
@@ -108,7 +110,7 @@ def run_point(task: PointTask) -> PointResult:
     start = time.perf_counter()
     experiment = task.experiment
     if task.code_version != code_version():
-        return PointResult(task.key, experiment, False, None, {}, None, None, False,
+        return PointResult(task.key, experiment, False, None, {}, {}, None, None, False,
                            f"this worker runs code {code_version()}, the study was checked with {task.code_version}",
                            0.0, worker, commit())
     out = io.StringIO()
@@ -118,21 +120,23 @@ def run_point(task: PointTask) -> PointResult:
             args, cfg = parse_point(experiment, task.argv)
             delays = model_delays(cfg)
             growth = predicted_growth_per_s(cfg) if experiment != "delay-margin" else None
-            passed, stable, metrics, extra = _MEASURE[experiment](args, cfg, task.distributed)
+            passed, stable, metrics, predicted = _MEASURE[experiment](args, cfg, task.distributed)
         error = None
     except Exception as exc:  # a point's failure is its row: the study goes on
-        passed, stable, metrics, extra = False, None, {}, {}
+        passed, stable, metrics, predicted = False, None, {}, {}
         error = f"{type(exc).__name__}: {exc}"
         out.write(traceback.format_exc())
     text = out.getvalue()
     return PointResult(
         task.key, experiment, bool(passed), stable, {m: _finite(metrics.get(m)) for m in METRICS[experiment]},
-        growth, None if growth is None else bool(growth < 0), bool(delays is not None and delays.nominal), error,
-        time.perf_counter() - start, worker, commit(), text[-OUTPUT_KEPT:], extra)
+        {m: _finite(predicted.get(m)) for m in PREDICTED[experiment]}, growth,
+        None if growth is None else bool(growth < 0), bool(delays is not None and delays.nominal), error,
+        time.perf_counter() - start, worker, commit(), text[-OUTPUT_KEPT:])
 
 
 def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
     from dicontrol.experiments.step_response import measure_step_response
+    from dicontrol.studies.prediction import predicted_rms_error
 
     with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
         r = measure_step_response(cfg, Path(tmp), axis=args.axis, in_process=not distributed)
@@ -144,7 +148,8 @@ def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool |
     bounded = bool(np.all(np.isfinite(r.measured)) and late.any()
                    and np.max(np.abs(r.measured[late, axis] - r.theory[late, axis])) < steady)
     stopped = r.fields.get("safe_stop") is not None
-    return r.passed, bounded and not stopped, {"rms_error": r.rms_error}, {"late_share": r.fields.get("late_share")}
+    return r.passed, bounded and not stopped, {"rms_error": r.rms_error}, \
+        {"rms_error": predicted_rms_error(cfg, r.fields)}
 
 
 def _static_stiffness(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:

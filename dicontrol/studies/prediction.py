@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -81,6 +82,42 @@ def predicted_growth_per_s(cfg: SystemConfig) -> float | None:
     arm, K, B = _arm_and_gains(base)
     loop = loop_with_delays(cfg, K, B, delays.angle_steps, delays.sense_steps, delays.cmd_steps)
     return growth_rate_per_s(arm, loop)  # type: ignore[arg-type]
+
+
+def predicted_rms_error(cfg: SystemConfig, step: dict[str, Any]) -> float | None:
+    """The step response's RMS against eq. 24 along its axis, as a fraction of the steady state, on the linear
+    loop with the point's fixed delays (coupler/loop_response.py), or None where the model does not hold it
+    or the point has jitter, loss, duplicates or reordering (not modelled).
+
+    ``step``: the experiment's results (measure_step_response's fields): its force, axis, onset step (the
+    loop's phase at the step matters), window and eq. 24's terms.
+    """
+    from coupler.loop_response import torque_step_response
+    from coupler.step_response import model_step_response
+    from dicontrol.common.arm_model import ArmModel
+    from dicontrol.common.robots import get_robot
+    from dicontrol.experiments.delay_margin import check_linear_model, loop_with_delays
+
+    delays = model_delays(cfg)
+    if delays is None or not delays.nominal:
+        return None
+    try:
+        check_linear_model(cfg)
+    except ConfigError:
+        return None
+    arm, K, B = _arm_and_gains(_model_key(cfg))
+    loop = loop_with_delays(cfg, K, B, delays.angle_steps, delays.sense_steps, delays.cmd_steps)
+    J = ArmModel(get_robot(cfg.robot)).task_jacobian(np.array(cfg.q0, dtype=float))  # (m, n)
+    force = np.array(step["force"], dtype=float)
+    steps = round(step["window_s"] / cfg.dt)
+    q = torque_step_response(arm, loop, J.T @ force, steps, first_phase=step["onset_step"] % loop.decoupler_period)  # type: ignore[arg-type]
+    t = np.arange(steps + 1) * cfg.dt
+    theory = model_step_response(np.array(step["cartesian_inertia"]) + np.array(step["added_inertia"]),
+                                 np.array(step["B_x"]), np.array(step["K_x"]), force, t)
+    axis = step["task"].index(step["axis"])
+    steady = float(np.linalg.solve(np.array(step["K_x"]), force)[axis])
+    x = q @ J.T
+    return float(np.sqrt(np.mean((x[:, axis] - theory[:, axis]) ** 2)) / abs(steady))
 
 
 def _model_key(cfg: SystemConfig) -> SystemConfig:

@@ -7,6 +7,7 @@ options: {pd-loop: drive}     # any option of `dic experiment EXPERIMENT`, spell
 axes:                         # the study is the product of the axes, in this order
   impair: ["angle:delay=0ms", "angle:delay=10ms,jitter=5ms", ["angle:delay=20ms", "cmd:loss=1%"]]
   pd-loop: [agent, drive]
+  angle:jitter: [0ms, 5ms]    # LINK[:SELECTOR]:FIELD: one impairment field, added after the impair rules
 seeds: [1, 2, 3]              # default [0]
 ```
 
@@ -22,12 +23,14 @@ import functools
 import hashlib
 import itertools
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError, DicError
+from dicontrol.common.impairments import FIELDS, LINKS
 from dicontrol.options.command_parser import CommandParser
 
 EXPERIMENTS = ("step-response", "static-stiffness", "delay-margin")
@@ -35,6 +38,9 @@ EXPERIMENTS = ("step-response", "static-stiffness", "delay-margin")
 NOT_IN_A_POINT = ("robot", "seed", "out", "connect", "zenoh-config", "arm", "mode")
 KEYS = ("experiment", "robot", "options", "axes", "seeds")
 MAX_POINTS = 100_000
+# An axis over one field of one link's impairment (``angle:delay``, ``cmd:1:loss``): each value adds the rule
+# ``LINK[:SELECTOR]:FIELD=VALUE`` after the point's own impair rules (rules apply in order).
+FIELD_AXIS = re.compile(rf"^(?:{'|'.join(LINKS)})(?::[^:=,]+)?:(?:{'|'.join(FIELDS)})$")
 
 
 class StudyError(DicError, ValueError):
@@ -149,6 +155,16 @@ def parse_point(experiment: str, argv: tuple[str, ...]) -> tuple[argparse.Namesp
     return args, point_config(args)
 
 
+def _point_options(options: dict[str, Any], chosen: dict[str, Any]) -> dict[str, Any]:
+    """A point's options: the study's, its axis values over them, its field axes' rules after its impair rules."""
+    merged = {**options, **{k: v for k, v in chosen.items() if not FIELD_AXIS.match(k)}}
+    rules = [f"{k}={v}" for k, v in chosen.items() if FIELD_AXIS.match(k)]
+    if rules:
+        given = merged.get("impair") or []
+        merged["impair"] = [*(given if isinstance(given, list) else [given]), *rules]
+    return merged
+
+
 def load_study(path: Path) -> Study:
     """Read and check a study file: every point is parsed, configured and checked before anything runs.
 
@@ -216,8 +232,8 @@ def load_study(path: Path) -> Study:
         label = StudyPoint(index, tuple(chosen.items()), seed, (), "").label()
         at = f"{where}: point {index} ({label})"
         try:
-            argv = ("--robot", robot, *mapping_arguments({**options, **chosen}, at, command, NOT_IN_A_POINT,
-                                                         base=path.parent), f"--seed={seed}")
+            argv = ("--robot", robot, *mapping_arguments(_point_options(options, chosen), at, command,
+                                                         NOT_IN_A_POINT, base=path.parent), f"--seed={seed}")
             args, cfg = parse_point(experiment, argv)
             check_point(experiment, args, cfg)
         except DicError as exc:

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.studies.point_run import METRICS, PointResult
+from dicontrol.studies.point_run import METRICS, PREDICTED, PointResult
 from dicontrol.studies.study_file import Study, StudyPoint
 
 UNITS = {"rms_error": "fraction of the steady state", "stiffness_error": "fraction of ‖K_x‖",
@@ -33,8 +33,8 @@ def _cell(value: Any) -> str:
 
 def columns(study: Study) -> list[str]:
     return ["point", *study.axis_names, "seed", "experiment", "passed", "stable", *METRICS[study.experiment],
-            "stable_predicted", "growth_predicted_per_s", "nominal_prediction", "error", "commit", "wall_s",
-            "worker", "key"]
+            *(f"{m}_predicted" for m in PREDICTED[study.experiment]), "stable_predicted", "growth_predicted_per_s",
+            "nominal_prediction", "error", "commit", "wall_s", "worker", "key"]
 
 
 def row(study: Study, point: StudyPoint, result: PointResult | None) -> list[str]:
@@ -43,8 +43,9 @@ def row(study: Study, point: StudyPoint, result: PointResult | None) -> list[str
         return [str(point.index), *axes, str(point.seed), study.experiment, *[""] * (len(columns(study)) - 5
                                                                                   - len(axes) - 1), point.key]
     metrics = [_cell(result.metrics.get(m)) for m in METRICS[study.experiment]]
+    predicted = [_cell(result.predicted.get(m)) for m in PREDICTED[study.experiment]]
     return [str(point.index), *axes, str(point.seed), study.experiment, _cell(result.passed), _cell(result.stable),
-            *metrics, _cell(result.stable_predicted), _cell(result.growth_predicted_per_s),
+            *metrics, *predicted, _cell(result.stable_predicted), _cell(result.growth_predicted_per_s),
             _cell(result.nominal_prediction), result.error or "", result.commit, f"{result.wall_s:.2f}",
             result.worker, point.key]
 
@@ -59,10 +60,11 @@ def write_table(study: Study, results: Sequence[PointResult | None], path: Path)
     return path
 
 
-def _value(result: PointResult | None, metric: str) -> float:
-    if result is None or result.metrics.get(metric) is None:
-        return math.nan
-    return float(result.metrics[metric])  # type: ignore[arg-type]
+def _value(result: PointResult | None, metric: str, predicted: bool = False) -> float:
+    """A point's measured ``metric`` (or the model's prediction of it), NaN where there is none."""
+    values = None if result is None else result.predicted if predicted else result.metrics
+    value = None if values is None else values.get(metric)
+    return math.nan if value is None else float(value)
 
 
 def _groups(study: Study, results: Sequence[PointResult | None], on: tuple[int, ...]
@@ -99,10 +101,12 @@ def plot_lines(study: Study, results: Sequence[PointResult | None], metric: str,
     fig, ax = plt.subplots(figsize=(max(5.5, 1.5 + 0.9 * len(values)), 4.0))
     xs = np.arange(len(values))
     for n, combo in enumerate(lines):
-        med, lo, hi = [], [], []
+        med, lo, hi, model = [], [], [], []
         for i in range(len(values)):
             members = [m for where, ms in groups.items() if where[0] == i and (combo is None or where[1:] == combo)
                        for m in ms]
+            p = np.array([_value(r, metric, predicted=True) for _, r in members])
+            model.append(np.median(p[np.isfinite(p)]) if np.isfinite(p).any() else np.nan)
             v = np.array([_value(r, metric) for _, r in members])
             v = v[np.isfinite(v)]
             med.append(np.median(v) if len(v) else np.nan)
@@ -120,11 +124,14 @@ def plot_lines(study: Study, results: Sequence[PointResult | None], metric: str,
                            for o, c in zip(others, combo, strict=True)) or "median")
         ax.fill_between(xs, lo, hi, color=f"C{n}", alpha=0.15)
         ax.plot(xs, med, "-o", color=f"C{n}", ms=3, label=label)
+        if np.isfinite(model).any():
+            ax.plot(xs, model, "--", color=f"C{n}", lw=1, label=f"{label}: linear model" if per_line else "model")
     ax.set_xticks(xs, [_label(v) for v in values], fontsize=7)
     ax.set_xlabel(name)
     ax.set_ylabel(f"{metric} ({UNITS.get(metric, '')})")
     ax.set_title(f"{study.experiment} on {Path(study.robot).stem}: {metric} against {name}; band: the seeds' "
-                 "range\nred circle: predicted unstable by the linear model; ×: measured unstable", fontsize=8)
+                 "range; dashed: the linear model\nred circle: predicted unstable by the linear model; "
+                 "×: measured unstable", fontsize=8)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()

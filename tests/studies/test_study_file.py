@@ -66,3 +66,14 @@ def test_an_experiment_a_study_cannot_run_is_refused_with_the_valid_ones(tmp_pat
     """`experiment: path` names the experiments a study can run."""
     with pytest.raises(StudyError, match="valid: step-response, static-stiffness, delay-margin"):
         load_study(_study(tmp_path, "experiment: path\nrobot: planar2r\n"))
+
+
+def test_an_impairment_field_axis_adds_its_rule_after_the_points_impair_rules(tmp_path):
+    """`angle:jitter: [0ms, 5ms]` with `impair: angle:delay=20ms`: the point's rules are the delay, then the jitter
+    (rules apply in order); a field that does not exist is refused as an unknown option."""
+    study = load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\noptions: {impair: "
+                                        "'angle:delay=20ms'}\naxes:\n  angle:jitter: [0ms, 5ms]\n"))
+    assert [a for a in study.points[1].argv if a.startswith("--impair")] == ["--impair=angle:delay=20ms",
+                                                                              "--impair=angle:jitter=5ms"]
+    with pytest.raises(StudyError, match="unknown option 'angle:wobble'"):
+        load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\naxes:\n  angle:wobble: [1]\n"))
