@@ -12,7 +12,8 @@ def model_step_response(M: np.ndarray, B: np.ndarray, K: np.ndarray, force: np.n
 
     Eq. 24 with M = D + M_x (D the arm's task-space inertia, eq. 21), B = B_x,
     K = K_x. Computed with the matrix exponential of the state-space system,
-    so it is exact at every requested time.
+    so it is exact at every requested time; at evenly spaced times (a run's samples) one exponential of
+    the spacing is applied from sample to sample (a few ulps from the exact value per step).
 
     Args:
         M: Task-space inertia, shape (m, m).
@@ -34,4 +35,14 @@ def model_step_response(M: np.ndarray, B: np.ndarray, K: np.ndarray, force: np.n
     A_aug[: 2 * m, 2 * m] = b
     z0 = np.zeros(2 * m + 1)
     z0[-1] = 1.0
-    return np.array([(expm(A_aug * t) @ z0)[:m] for t in np.asarray(times, dtype=float)])
+    t = np.asarray(times, dtype=float)
+    steps = np.diff(t)
+    if len(t) > 2 and steps[0] > 0 and np.all(np.abs(steps - steps[0]) <= 1e-9 * steps[0]):
+        phi = expm(A_aug * steps[0])
+        z = expm(A_aug * t[0]) @ z0
+        out = np.empty((len(t), m))
+        for i in range(len(t)):
+            out[i] = z[:m]
+            z = phi @ z
+        return out
+    return np.array([(expm(A_aug * ti) @ z0)[:m] for ti in t])

@@ -67,6 +67,19 @@ def check_workers(client: Any, robot: str) -> Workers:
     return Workers(tuple(accepted), refused)
 
 
+# A local cluster's workers run the points as plain processes would. Dask's nanny starts each worker with
+# MALLOC_TRIM_THRESHOLD_=65536, which made glibc hand memory back to the kernel at every turn of a point's
+# many small allocations: a point took 1.1 s in a worker against 0.8 s in a plain process (0.15 s of it in
+# the kernel); without it, 0.84 s. The statistical profiler (a thread sampling every stack each 10 ms) is
+# off, and the memory and system monitors look less often than the defaults (100 and 500 ms).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    "distributed.worker.profile.enabled": False,
+    "distributed.worker.memory.monitor-interval": "2s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
+
 class Progress:
     """One line on stderr: points done of the total, failures, and the time left at the rate so far."""
 
@@ -110,6 +123,7 @@ def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[Point
     processes (default: the usable cores) is started and stopped here. Ctrl-C cancels what has not finished
     and stops the local cluster's workers (the points they run end with them); what finished is kept.
     """
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     tasks = list(tasks)
@@ -122,8 +136,9 @@ def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[Point
     try:
         if cluster is None:
             n = min(jobs or usable_cores(), len(tasks))
-            local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                 silence_logs=logging.ERROR, host="127.0.0.1")
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                     silence_logs=logging.ERROR, host="127.0.0.1")
             client = Client(local)
         else:
             try:

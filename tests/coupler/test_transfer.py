@@ -80,3 +80,19 @@ def test_model_step_response_settles_at_k_inverse_f_and_matches_a_1dof_closed_fo
     f = np.array([1.0, -0.5, 0.02])
     np.testing.assert_allclose(model_step_response(M3, B3, K3, f, np.array([60.0]))[0], np.linalg.solve(K3, f),
                                rtol=1e-6)
+
+
+def test_the_step_response_at_even_times_is_the_exponential_at_each_time():
+    """At evenly spaced times the response propagated sample to sample equals expm at every time (to 1e-12 of
+    its size), and uneven times still take the exact exponential of each."""
+    import numpy as np
+
+    from coupler.step_response import model_step_response
+
+    M, B, K = np.diag([0.5, 0.3]), np.array([[20.0, 1.0], [1.0, 12.0]]), np.diag([400.0, 250.0])
+    force = np.array([4.0, -1.0])
+    even = np.arange(2001) * 1e-3
+    each = np.array([model_step_response(M, B, K, force, np.array([t]))[0] for t in even])
+    assert np.abs(model_step_response(M, B, K, force, even) - each).max() <= 1e-12 * np.abs(each).max()
+    uneven = np.array([0.0, 0.01, 0.5, 2.0])
+    assert np.allclose(model_step_response(M, B, K, force, uneven)[-1], np.linalg.solve(K, force), rtol=1e-6)
