@@ -241,5 +241,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     for r in robots:
         get_robot(r)  # an unknown name fails here, before anything is launched
-    print(run_report(robots, Path(args.out), reuse=args.reuse))
+    if args.jobs is not None and args.jobs < 1:
+        raise DicError(f"--jobs must be at least 1, got {args.jobs}")
+    print(run_report(robots, Path(args.out), reuse=args.reuse, jobs=args.jobs, cluster=args.cluster))
     return 0

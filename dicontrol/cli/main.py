@@ -234,6 +234,12 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--reuse", action="store_true",
                    help="keep the results an earlier report left in --out for the same configuration "
                         "(finishes an interrupted report; they were measured with the code of that run)")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes of the local Dask cluster for the lockstep experiments (default: the cores "
+                        "this process may use)")
+    p.add_argument("--cluster", metavar="ADDRESS",
+                   help="a running Dask scheduler, tcp://HOST:PORT, whose workers (sharing --out's folder) run the "
+                        "lockstep experiments instead (docs/studies.md)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("fuzz", help="send forged messages on every key of a launched arm and check that every part "

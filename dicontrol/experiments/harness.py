@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -113,9 +114,24 @@ class Harness:
                 "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")}}
 
 
+# Where a lockstep experiment runs when its caller does not say: over real processes (the default), or in
+# this process (``in_process_runs``: `dic report`'s workers set it for every experiment they run).
+_IN_PROCESS: ContextVar[bool] = ContextVar("dic_experiments_in_process", default=False)
+
+
+@contextmanager
+def in_process_runs() -> Iterator[None]:
+    """Within it, every lockstep experiment launched without ``attach`` runs in this process (``launched``)."""
+    token = _IN_PROCESS.set(True)
+    try:
+        yield
+    finally:
+        _IN_PROCESS.reset(token)
+
+
 @contextmanager
 def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | None = None,
-             in_process: bool = False) -> Iterator[Harness]:
+             in_process: bool | None = None) -> Iterator[Harness]:
     """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
 
     The system log goes to ``out_dir/system.log``; any part exiting during the
@@ -129,8 +145,11 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
 
     With ``in_process`` the same parts run in this process on the in-memory bus (lockstep only), the
     client stepping them as it waits (dicontrol.launch.in_process): the run's trajectory is then fixed
-    in simulated time alone, whatever the machine's load.
+    in simulated time alone, whatever the machine's load. Without it (None), as ``in_process_runs`` says, for
+    lockstep runs.
     """
+    if in_process is None:
+        in_process = _IN_PROCESS.get() and attach is None and cfg.mode == "lockstep"
     if in_process:
         with _in_process(cfg, title) as in_process_run:
             yield in_process_run

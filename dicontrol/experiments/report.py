@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import functools
+import contextlib
 import json
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -14,31 +14,23 @@ import numpy as np
 
 from coupler.impedance import cartesian_inertia
 from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
+from dicontrol.common.command_defaults import REALTIME_S
+from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import REPORT_ROBOTS, get_robot
 from dicontrol.experiments.arm_picture import render_arm
 from dicontrol.experiments.contact import run_contact
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.figures import unit_of
-from dicontrol.experiments.harness import progress
+from dicontrol.experiments.harness import in_process_runs, progress
 from dicontrol.experiments.large_displacement import run_large_displacement
 from dicontrol.experiments.path_following import run_path
-from dicontrol.experiments.splits import run_splits
+from dicontrol.experiments.splits import realtime_cost, split_lockstep, write_splits
 from dicontrol.experiments.splits import table as splits_table
 from dicontrol.experiments.static_stiffness import run_static_stiffness
 from dicontrol.experiments.step_response import run_step_response
 from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
-
-EXPERIMENTS = ("picture", "static-stiffness", "step-response", "step-response with peer extrapolation",
-               "step-response with second-order peer extrapolation",
-               "step-response with inertia shaping", "large-displacement", "path (line)", "path (circle)",
-               "delay margin of the peer links", "delay margin of the local links",
-               "step-response under a typical impairment", "step-response under it, second-order hold",
-               "both splits side by side", "contact",
-               "optimize-posture", "static-stiffness at the optimized posture",
-               "static-stiffness with the nullspace hold")
 
 # The report's typical impairment of the peer links (issue: 10 ms +- 5 ms with 5 % loss).
 TYPICAL_IMPAIRMENT = "angle:delay=10ms,jitter=5ms,loss=5%"
@@ -53,7 +45,7 @@ def shaping_inertia(robot: str, q0: tuple[float, ...]) -> tuple[float, ...]:
 
 def _reusable(sub: Path, key: dict[str, Any], reuse: bool) -> dict[str, Any] | None:
     """The results an earlier report left in ``sub`` for the same inputs, if ``reuse`` and they are there."""
-    marker, saved = sub / "report_input.json", sub / "results.json"
+    marker, saved = sub / "report_input.json", sub / "report_result.json"
     if reuse and marker.exists() and saved.exists() and json.loads(marker.read_text()) == key:
         progress(f"  reusing {saved}: an earlier run with the same configuration")
         return dict(json.loads(saved.read_text()))
@@ -68,36 +60,77 @@ def _run_cached(sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[[System
     if cached is not None:
         return cached
     result = run(cfg, sub, **kwargs)
+    (sub / "report_result.json").write_text(json.dumps(result, default=_jsonable))
     (sub / "report_input.json").write_text(json.dumps(key))
     return result
 
 
+@dataclass(frozen=True)
+class ReportStep:
+    """One experiment of the report: ``run(cfg, folder, **kwargs)``, its results filed under ``key``.
+
+    Attributes:
+        arm: The arm's folder and section (its name).
+        key: Where render_report reads the results.
+        title: What the progress line calls it.
+        sub: Its folder, under the arm's.
+        realtime: Whether it runs in real time: then alone, after every lockstep step, on cores of its own.
+    """
+
+    arm: str
+    key: str
+    title: str
+    sub: str
+    run: Callable[..., dict[str, Any]]
+    cfg: SystemConfig
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    realtime: bool = False
+
+
 def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Path = Path("out/report"),
-               reuse: bool = False) -> Path:
+               reuse: bool = False, jobs: int | None = None, cluster: str | None = None) -> Path:
     """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path.
 
-    With ``reuse``, an experiment whose results an earlier report left in out_dir for the same
-    configuration is not run again (to finish an interrupted report; the code may have changed since).
+    The lockstep experiments run in process on a Dask cluster (a local one of ``jobs`` workers, or the one
+    at ``cluster``, whose workers must share this folder), each writing its own folder; the real-time
+    measurements run afterwards, one at a time, here. With ``reuse``, an experiment whose results an earlier
+    report left in out_dir for the same configuration is not run again (the code may have changed since).
     """
+    from dicontrol.cluster.engine import run_on_cluster
+
     out_dir.mkdir(parents=True, exist_ok=True)
-    results: dict[str, dict[str, Any]] = {}
-    redundant = [r for r in robots if get_robot(r).extra is not None]
-    total = len(robots) * (len(EXPERIMENTS) - 3) + 3 * len(redundant)
-    counter = [0]
     t0 = time.monotonic()
-
-    def announce(robot: str, name: str) -> None:
-        counter[0] += 1
-        progress(f"report [{counter[0]}/{total}] {robot}: {name} ({time.monotonic() - t0:.0f} s so far)")
-
     folders: dict[str, str] = {}  # an arm's name (its folder and section) -> how it was named (a settings file's path)
     for robot in robots:
         name = get_robot(robot).name
         if name in folders:
             raise ConfigError(f"the report's arms {folders[name]!r} and {robot!r} are both named {name!r}: rename one")
         folders[name] = robot
+    results: dict[str, dict[str, Any]] = {name: {} for name in folders}
+    steps: list[ReportStep] = []
     for name, robot in folders.items():
-        results[name] = _run_robot(robot, out_dir / name, reuse, functools.partial(announce, name))
+        progress(f"report {name}: the picture and the optimized postures")
+        results[name].update(_here(robot, out_dir / name))
+        steps += report_steps(robot, name, results[name].get("posture"))
+    lockstep = [s for s in steps if not s.realtime]
+    total = len(steps)
+    done = [0]
+
+    def filed(step: ReportStep, result: dict[str, Any]) -> None:
+        results[step.arm][step.key] = result
+        done[0] += 1
+        progress(f"report [{done[0]}/{total}] {step.arm}: {step.title} ({time.monotonic() - t0:.0f} s so far)")
+
+    run_on_cluster(run_report_step, [(s, out_dir, reuse) for s in lockstep], list(folders.values()),
+                   lambda item, result: filed(item[0], result), jobs=jobs, cluster=cluster)
+    for step in (s for s in steps if s.realtime):
+        filed(step, run_report_step((step, out_dir, reuse), in_process=False))
+    for name, robot in folders.items():
+        r = results[name]
+        r["lockstep_runs"] = "in process"
+        rows = {split: {**r.pop(f"splits_{split}"), "realtime": r.pop(f"splits_{split}_realtime")}
+                for split in PD_LOOPS}
+        r["splits"] = write_splits(resolve_config(robot), out_dir / name / "splits", rows)
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
     path = out_dir / "report.md"
     path.write_text(render_report(results))
@@ -105,53 +138,82 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
     return path
 
 
-def _run_robot(robot: str, base: Path, reuse: bool, announce: Callable[[str], None]) -> dict[str, Any]:
-    """Every experiment of the report on one robot, results keyed as render_report reads them."""
-    cfg = resolve_config(robot)
+def run_report_step(item: tuple[ReportStep, Path, bool], in_process: bool = True) -> dict[str, Any]:
+    """One step of the report in its folder (in this process where it is lockstep), what it prints kept in
+    the folder's ``output.log``; its results (or the saved ones, with ``reuse``, for the same inputs)."""
+    step, out_dir, reuse = item
+    sub = out_dir / step.arm / step.sub
+    sub.mkdir(parents=True, exist_ok=True)
+    with open(sub / "output.log", "w") as log, contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+        with in_process_runs() if in_process else contextlib.nullcontext():
+            return _run_cached(sub, step.cfg, reuse, step.run, **step.kwargs)
+
+
+def _here(robot: str, base: Path) -> dict[str, Any]:
+    """What the report computes in its own process: the arm's picture, and its postures (a redundant arm)."""
     r: dict[str, Any] = {}
-    announce("picture")
     base.mkdir(parents=True, exist_ok=True)
     picture, how = render_arm(robot, base / "arm.png")
     r["picture"] = {"file": None if picture is None else f"{base.name}/arm.png", "backend": how if picture else None,
                     "reason": None if picture else how}
+    if get_robot(robot).extra is not None:
+        cfg = resolve_config(robot)
+        r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
+    return r
 
-    def step(key: str, name: str, sub: str, run: Callable[..., dict[str, Any]], run_cfg: SystemConfig,
-             **kwargs: Any) -> None:
-        announce(name)
-        r[key] = _run_cached(base / sub, run_cfg, reuse, run, **kwargs)
 
-    step("static", "static-stiffness", "static-stiffness", run_static_stiffness, cfg)
-    step("step", "step-response", "step-response", run_step_response, cfg)
-    step("step_foh", "step-response with peer extrapolation", "step-response-extrapolated", run_step_response,
-         replace(cfg, peer_hold="first"))
-    step("step_soh", "step-response with second-order peer extrapolation", "step-response-second-order",
-         run_step_response, replace(cfg, peer_hold="second"))
-    step("step_inertia", "step-response with inertia shaping", "step-response-inertia", run_step_response,
-         resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0)))
-    step("large", "large-displacement", "large-displacement", run_large_displacement, cfg)
-    for shape in ("line", "circle"):
-        step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
-    for link in ("angle", "local"):
-        step(f"margin_{link}", f"delay margin of the {'peer' if link == 'angle' else 'local'} links",
-             f"delay-margin-{link}", run_delay_margin, cfg, link=link)
+def _lockstep_split(cfg: SystemConfig, folder: Path, split: str) -> dict[str, Any]:
+    """The splits experiment's lockstep part for ``split``, in ``folder`` = the experiment's folder / split."""
+    return split_lockstep(cfg, folder.parent, split)
+
+
+def _realtime_split(cfg: SystemConfig, folder: Path, split: str) -> dict[str, Any]:
+    """Its real-time part, in ``folder`` = the experiment's folder / split / realtime."""
+    return realtime_cost(replace(cfg, pd_loop=split, mode="lockstep"), folder, REALTIME_S)
+
+
+def report_steps(robot: str, name: str, posture: dict[str, Any] | None) -> list[ReportStep]:
+    """Every experiment of the report on one robot (``posture``: its optimized postures, a redundant arm)."""
     from dicontrol.common.impairments import parse_rule
 
+    cfg = resolve_config(robot)
     impaired = replace(cfg, impairments=(parse_rule(TYPICAL_IMPAIRMENT).to_dict(),), seed=1)
-    step("step_impaired", "step-response under a typical impairment", "step-response-impaired", run_step_response,
-         impaired)
-    step("step_impaired_soh", "step-response under it, second-order hold", "step-response-impaired-second-order",
-         run_step_response, replace(impaired, peer_hold="second"))
-    step("splits", "both splits side by side", "splits", run_splits, cfg)
-    step("contact", "contact", "contact", run_contact, cfg)
-    if get_robot(robot).extra is not None:
-        announce("optimize-posture")
-        r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
-        q_opt = tuple(float(v) for v in r["posture"]["pd-error"]["q_after"])
-        step("static_optimized", "static-stiffness at the optimized posture", "static-stiffness-optimized",
-             run_static_stiffness, resolve_config(robot, q0=q_opt))
-        step("static_nullspace", "static-stiffness with the nullspace hold", "static-stiffness-nullspace",
-             run_static_stiffness, resolve_config(robot, redundancy="nullspace"))
-    return r
+
+    def step(key: str, title: str, sub: str, run: Callable[..., dict[str, Any]], run_cfg: SystemConfig,
+             realtime: bool = False, **kwargs: Any) -> ReportStep:
+        return ReportStep(name, key, title, sub, run, run_cfg, kwargs, realtime)
+
+    steps = [
+        step("static", "static-stiffness", "static-stiffness", run_static_stiffness, cfg),
+        step("step", "step-response", "step-response", run_step_response, cfg),
+        step("step_foh", "step-response with peer extrapolation", "step-response-extrapolated", run_step_response,
+             replace(cfg, peer_hold="first")),
+        step("step_soh", "step-response with second-order peer extrapolation", "step-response-second-order",
+             run_step_response, replace(cfg, peer_hold="second")),
+        step("step_inertia", "step-response with inertia shaping", "step-response-inertia", run_step_response,
+             resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0))),
+        step("large", "large-displacement", "large-displacement", run_large_displacement, cfg),
+        *(step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
+          for shape in ("line", "circle")),
+        *(step(f"margin_{link}", f"delay margin of the {'peer' if link == 'angle' else 'local'} links",
+               f"delay-margin-{link}", run_delay_margin, cfg, link=link) for link in ("angle", "local")),
+        step("step_impaired", "step-response under a typical impairment", "step-response-impaired",
+             run_step_response, impaired),
+        step("step_impaired_soh", "step-response under it, second-order hold", "step-response-impaired-second-order",
+             run_step_response, replace(impaired, peer_hold="second")),
+        *(step(f"splits_{split}", f"both splits: --pd-loop {split}, lockstep", f"splits/{split}", _lockstep_split,
+               cfg, split=split) for split in PD_LOOPS),
+        *(step(f"splits_{split}_realtime", f"both splits: --pd-loop {split}, real time", f"splits/{split}/realtime",
+               _realtime_split, cfg, realtime=True, split=split) for split in PD_LOOPS),
+        step("contact", "contact", "contact", run_contact, cfg),
+    ]
+    if posture is not None:
+        q_opt = tuple(float(v) for v in posture["pd-error"]["q_after"])
+        steps += [step("static_optimized", "static-stiffness at the optimized posture", "static-stiffness-optimized",
+                       run_static_stiffness, resolve_config(robot, q0=q_opt)),
+                  step("static_nullspace", "static-stiffness with the nullspace hold", "static-stiffness-nullspace",
+                       run_static_stiffness, resolve_config(robot, redundancy="nullspace"))]
+    return steps
 
 
 def _postures(robot: str, q0: tuple[float, ...], stiffness: tuple[float, ...]) -> dict[str, Any]:
@@ -188,11 +250,16 @@ def _matrix(K: Any) -> str:
 
 def render_report(results: dict[str, dict[str, Any]]) -> str:
     """The Markdown report from the experiments' results (figures linked by relative path)."""
+    in_process = all(r.get("lockstep_runs") == "in process" for r in results.values())
+    where = ("the lockstep experiments with the real parts (one per joint, the orchestrator, the MuJoCo plant) in "
+             "one process on the in-memory bus, each in a worker of a Dask cluster; the real-time measurements over "
+             "real processes on a Zenoh router, one at a time" if in_process else
+             "on the distributed system (one process per joint over Zenoh, MuJoCo plant)")
     out = ["# Decentralized impedance control: the paper's experiments, measured", "",
-           "Every number below was measured on the distributed system (one process per joint over Zenoh, "
-           "MuJoCo plant) by `dic report`; theory is set beside it where the paper gives one. Step-response "
-           "bound: RMS over 2 s below 3 % of the steady state; static bounds: 1 % with the decoupler, 2 % "
-           "(compliance) from the PD-only prediction without.", "",
+           f"Every number below was measured by `dic report`, {where}. Theory is set beside them where the paper "
+           "gives one. This project's targets (the paper states no number): the step response's RMS over 2 s "
+           "below 3 % of the steady state; the static stiffness within 1 % with the decoupler, the compliance "
+           "within 2 % of the PD-only prediction without.", "",
            "## Summary", "",
            "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "
            "| step RMS vs eq. 24 (held / first / second-order extrapolation) | with inertia shaping (held) "

@@ -17,7 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.command_defaults import REALTIME_S
+from dicontrol.common.command_defaults import MAX_DELAY_S, REALTIME_S
 from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.experiments.delay_margin import run_delay_margin
@@ -61,33 +61,45 @@ def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S)
 
 
 def run_splits(cfg: SystemConfig, out_dir: Path, realtime_s: float = REALTIME_S,
-               delay_max_s: float = 0.3) -> dict[str, Any]:
+               max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
     """Every measurement above for both splits of ``cfg``'s arm; write results.json, splits.md, splits.png."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    result: dict[str, Any] = {"robot": cfg.robot, "splits": {}}
+    rows = {}
     for split in PD_LOOPS:
-        one = replace(cfg, pd_loop=split, mode="lockstep")
-        sub = out_dir / split
-        progress(f"splits on {cfg.robot}: --pd-loop {split}")
-        static = run_static_stiffness(one, sub / "static-stiffness", modes=(True,))
-        step = run_step_response(one, sub / "step-response")
-        second = run_step_response(replace(one, peer_hold="second"), sub / "step-response-second-order")
-        margins = {link: run_delay_margin(one, sub / f"delay-margin-{link}", link, max_delay_s=delay_max_s,
-                                          map_rates_hz=(100.0,))
-                   for link in ("angle", "local")}
-        rt = realtime_cost(one, sub / "realtime", realtime_s)
-        result["splits"][split] = {
-            "static_error_vs_desired": static["with_decoupler"]["error_vs_desired"],
-            "step_rms_relative": step["rms_error_relative"][step["axis"]] if "axis" in step
-            else next(iter(step["rms_error_relative"].values())),
-            "step_passed": step["passed"],
-            "step_second_order_rms_relative": second["rms_error_relative"][second["axis"]],
-            "step_second_order_passed": second["passed"],
-            "delay_margin": {link: {"predicted_s": m["predicted_margin_s"], "measured_s": m["measured_margin_s"],
-                                    "relative_difference": m["relative_difference"]} for link, m in margins.items()},
-            "realtime": rt,
-        }
-        (out_dir / "results.json").write_text(json.dumps(result, indent=2, default=str))
+        rows[split] = split_lockstep(cfg, out_dir, split, max_delay_s)
+        rows[split]["realtime"] = realtime_cost(replace(cfg, pd_loop=split, mode="lockstep"),
+                                                out_dir / split / "realtime", realtime_s)
+    return write_splits(cfg, out_dir, rows)
+
+
+def split_lockstep(cfg: SystemConfig, out_dir: Path, split: str,
+                   max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
+    """The lockstep measurements of one split (stiffness, step responses, delay margins), in ``out_dir/split``."""
+    one = replace(cfg, pd_loop=split, mode="lockstep")
+    sub = out_dir / split
+    progress(f"splits on {cfg.robot}: --pd-loop {split}")
+    static = run_static_stiffness(one, sub / "static-stiffness", modes=(True,))
+    step = run_step_response(one, sub / "step-response")
+    second = run_step_response(replace(one, peer_hold="second"), sub / "step-response-second-order")
+    margins = {link: run_delay_margin(one, sub / f"delay-margin-{link}", link, max_delay_s=max_delay_s,
+                                      map_rates_hz=(100.0,))
+               for link in ("angle", "local")}
+    return {
+        "static_error_vs_desired": static["with_decoupler"]["error_vs_desired"],
+        "step_rms_relative": step["rms_error_relative"][step["axis"]] if "axis" in step
+        else next(iter(step["rms_error_relative"].values())),
+        "step_passed": step["passed"],
+        "step_second_order_rms_relative": second["rms_error_relative"][second["axis"]],
+        "step_second_order_passed": second["passed"],
+        "delay_margin": {link: {"predicted_s": m["predicted_margin_s"], "measured_s": m["measured_margin_s"],
+                                "relative_difference": m["relative_difference"]} for link, m in margins.items()},
+    }
+
+
+def write_splits(cfg: SystemConfig, out_dir: Path, rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """results.json, splits.md and splits.png of both splits' rows (each with its ``realtime`` cost)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result: dict[str, Any] = {"robot": cfg.robot, "splits": {split: rows[split] for split in PD_LOOPS}}
+    (out_dir / "results.json").write_text(json.dumps(result, indent=2, default=str))
     (out_dir / "splits.md").write_text(table(result) + "\n")
     plot_splits(result, out_dir / "splits.png")
     return result

@@ -95,7 +95,8 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                          modes: tuple[bool, ...] = (True, False),
                          coordinates: tuple[str, ...] | None = None,
                          attach: BusOptions | None = None,
-                         magnitudes: tuple[float, ...] = PROBE_MAGNITUDES, in_process: bool = False) -> dict[str, Any]:
+                         magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
+                         in_process: bool | None = None) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG; print the summary.
 
     ``coordinates`` probes and fits only those task coordinates (default: every one that can be);
@@ -114,7 +115,7 @@ def measure_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: flo
                              coordinates: tuple[str, ...] | None = None,
                              attach: BusOptions | None = None,
                              magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
-                             in_process: bool = False) -> dict[str, Any]:
+                             in_process: bool | None = None) -> dict[str, Any]:
     """Load and fit for each decoupler setting of ``modes``, on a launched system (its log in ``out_dir``), the
     running arm at ``attach``, or ``in_process``; return results.json's fields, write nothing else."""
     spec = get_robot(cfg.robot)

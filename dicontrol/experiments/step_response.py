@@ -84,7 +84,7 @@ class StepResponseResult:
 
 def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                       displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
-                      attach: BusOptions | None = None, in_process: bool = False) -> dict[str, Any]:
+                      attach: BusOptions | None = None, in_process: bool | None = None) -> dict[str, Any]:
     """Run the experiment on a freshly launched system; write results.json, response.csv, PNG; print the summary."""
     out_dir.mkdir(parents=True, exist_ok=True)
     r = measure_step_response(cfg, out_dir, axis, displacement, window_s, attach, in_process)
@@ -104,7 +104,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
 
 def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                           displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
-                          attach: BusOptions | None = None, in_process: bool = False) -> StepResponseResult:
+                          attach: BusOptions | None = None, in_process: bool | None = None) -> StepResponseResult:
     """Apply the step once the arm rests and record the response, on a launched system (its log in ``out_dir``),
     the running arm at ``attach``, or ``in_process``; write nothing else."""
     spec = get_robot(cfg.robot)

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.studies.code_version import code_version, commit
+from dicontrol.cluster.code_version import code_version, commit
 
 # The headline metrics of each experiment, in the table's column order.
 METRICS = {
@@ -141,15 +141,22 @@ def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool |
     with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
         r = measure_step_response(cfg, Path(tmp), axis=args.axis, in_process=not distributed)
     axis = r.fields["task"].index(args.axis)
-    steady = abs(r.fields["steady_state_theory"][axis])
-    late = r.t >= r.t[-1] - 0.5
-    # Stable: no safe stop, and over the last 0.5 s the response stays within one steady state of eq. 24's
-    # (an arm that oscillates or runs away is far beyond it; a stable one is within a few percent).
-    bounded = bool(np.all(np.isfinite(r.measured)) and late.any()
-                   and np.max(np.abs(r.measured[late, axis] - r.theory[late, axis])) < steady)
-    stopped = r.fields.get("safe_stop") is not None
-    return r.passed, bounded and not stopped, {"rms_error": r.rms_error}, \
-        {"rms_error": predicted_rms_error(cfg, r.fields)}
+    return r.passed, response_stable(r.t, r.measured[:, axis], r.theory[:, axis], r.fields), \
+        {"rms_error": r.rms_error}, {"rms_error": predicted_rms_error(cfg, r.fields)}
+
+
+def response_stable(t: np.ndarray, measured: np.ndarray, theory: np.ndarray, fields: dict[str, Any]) -> bool:
+    """Whether a step response stayed bounded: no safe stop, every sample finite, and over the record's last
+    0.5 s (t [s]; measured and theory along the step's axis, shape (n,)) within one steady state of eq. 24's
+    response. A record of 2.5 s shows an arm that runs away or oscillates ever wider; it does not show a mode
+    that grows by a few percent in that time (tried on planar3r against the linear model: neither the error's
+    envelope over the record nor over its last second tracks growth rates under about 1/s). The delay margin
+    experiment measures stability itself."""
+    if fields.get("safe_stop") is not None or not np.all(np.isfinite(measured)):
+        return False
+    steady = abs(fields["steady_state_theory"][fields["task"].index(fields["axis"])])
+    late = t >= t[-1] - 0.5
+    return bool(late.any() and np.max(np.abs(measured[late] - theory[late])) < steady)
 
 
 def _static_stiffness(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:

@@ -6,9 +6,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from dicontrol.studies.code_version import code_version
-from dicontrol.studies.engine import Progress, run_tasks
+from dicontrol.cluster.code_version import code_version
 from dicontrol.studies.point_run import PointResult, PointTask
+from dicontrol.studies.run_points import Progress, run_tasks
 from dicontrol.studies.store import PointStore
 from dicontrol.studies.study_file import Study, load_study
 

@@ -134,9 +134,9 @@ def check_point(experiment: str, args: argparse.Namespace, cfg: SystemConfig) ->
 
 def point_key(experiment: str, cfg: SystemConfig, params: dict[str, Any]) -> str:
     """sha256 of what decides a point's result (see StudyPoint.key)."""
+    from dicontrol.cluster.code_version import code_version
     from dicontrol.common.mujoco_model import model_sha256
     from dicontrol.common.robots import get_robot
-    from dicontrol.studies.code_version import code_version
 
     config = cfg.to_dict()
     config.pop("arm", None)  # a name on the bus, nothing the physics sees

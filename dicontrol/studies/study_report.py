@@ -186,6 +186,11 @@ def plot_heatmap(study: Study, results: Sequence[PointResult | None], metric: st
     return path
 
 
+def _file_name(*parts: str) -> str:
+    """A figure's file name from its metric and axes, with only letters, digits, ``-`` and ``_``."""
+    return "-".join("".join(c if c.isalnum() or c in "-_" else "_" for c in part) for part in parts) + ".png"
+
+
 def write_page(study: Study, results: Sequence[PointResult | None], out: Path) -> Path:
     """study.md and its figures in ``out``: counts, agreement of measured and predicted stability, the figures."""
     done = [r for r in results if r is not None]
@@ -201,9 +206,22 @@ def write_page(study: Study, results: Sequence[PointResult | None], out: Path) -
         agree = sum(r.stable == r.stable_predicted for r in judged)
         nominal = [r for r in judged if r.nominal_prediction]
         agree_nominal = sum(r.stable == r.stable_predicted for r in nominal)
-        lines += [f"Measured and predicted stability agree on {agree} of {len(judged)} points"
+        measured = ("stayed bounded over its record (a slowly growing mode does not show in a step response's "
+                    "2.5 s; the delay-margin experiment measures stability)" if study.experiment == "step-response"
+                    else "was stable")
+        lines += [f"Whether a point {measured} and the linear model's verdict agree on {agree} of {len(judged)} "
+                  "points"
                   + (f" ({agree_nominal} of {len(nominal)} with fixed delays only; the model leaves out jitter, "
                      "loss, duplicates and reordering)" if len(nominal) != len(judged) else "") + ".", ""]
+    for metric in PREDICTED[study.experiment]:
+        pairs = [(_value(r, metric), _value(r, metric, predicted=True)) for r in done
+                 if r.stable and r.nominal_prediction]
+        pairs = [(m, p) for m, p in pairs if np.isfinite(m) and np.isfinite(p) and m != 0]
+        if pairs:
+            rel = np.array([abs(p - m) / abs(m) for m, p in pairs])
+            lines += [f"On the {len(pairs)} points with fixed delays only that stayed bounded, the linear model's "
+                      f"{metric} is within {100 * np.median(rel):.1f} % of the measured one at the median and "
+                      f"{100 * rel.max():.1f} % at most; {int(np.sum(rel <= 0.1))} of them within 10 %.", ""]
     failed = [r for r in done if r.error is not None]
     if failed:
         lines += [f"{len(failed)} points did not finish; their errors are in the table's `error` column.", ""]
@@ -215,13 +233,13 @@ def write_page(study: Study, results: Sequence[PointResult | None], out: Path) -
         for a, (name, values) in enumerate(study.axes):
             if len(values) < 2:
                 continue
-            png = plot_lines(study, results, metric, a, figures / f"{metric}-{name}.png")
+            png = plot_lines(study, results, metric, a, figures / _file_name(metric, name))
             lines += [f"![{metric} against {name}](figures/{png.name})", ""]
         for a, b in itertools.combinations(range(len(study.axes)), 2):
             if len(study.axes[a][1]) < 2 or len(study.axes[b][1]) < 2:
                 continue
             png = plot_heatmap(study, results, metric, (a, b),
-                               figures / f"{metric}-{study.axes[a][0]}-{study.axes[b][0]}.png")
+                               figures / _file_name(metric, study.axes[a][0], study.axes[b][0]))
             lines += [f"![{metric} over {study.axes[a][0]} and {study.axes[b][0]}](figures/{png.name})", ""]
     page = out / "study.md"
     page.write_text("\n".join(lines))

@@ -1,12 +1,13 @@
-"""Running a study's points on Dask distributed: a local cluster on this machine's cores, or one already up.
+"""Work on Dask distributed: a local cluster on this machine's cores, or one already up.
 
 Dask, not a scheduler of our own: its scheduler and workers start as plain commands on any host
 (``dask scheduler``, ``dask worker ADDRESS``), on Kubernetes with its own operator or Helm chart, and
 a local cluster in a second (docs/studies.md; docs/design.md says why Dask rather than Ray). Each worker
-runs one point at a time (one thread: a point is a single-threaded simulation), in its own process.
+runs one item at a time (one thread: a point or an experiment is a single-threaded simulation), in its
+own process.
 
-Before its first point every worker is asked which code it runs (code_version) and whether it can read
-the study's arm: a worker that differs is refused, with the reason, and given no point.
+Before its first item every worker is asked which code it runs (code_version) and whether it reads the
+arms of the work alike: a worker that differs is refused, with the reason, and given nothing.
 """
 
 from __future__ import annotations
@@ -14,14 +15,12 @@ from __future__ import annotations
 import logging
 import os
 import sys
-import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from dicontrol.cluster.code_version import code_version
 from dicontrol.common.errors import DicError
-from dicontrol.studies.code_version import code_version
-from dicontrol.studies.point_run import PointResult, PointTask, run_point
 
 
 def usable_cores() -> int:
@@ -80,54 +79,21 @@ LOCAL_CLUSTER_CONFIG = {
 }
 
 
-class Progress:
-    """One line on stderr: points done of the total, failures, and the time left at the rate so far."""
-
-    def __init__(self, total: int, already: int, stream: Any = None) -> None:
-        self.total, self.done, self.failed = total, already, 0
-        self.first = already
-        self.stream = stream or sys.stderr
-        self.start = time.monotonic()
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.last_line = 0.0
-
-    def advance(self, result: PointResult) -> None:
-        self.done += 1
-        self.failed += int(result.error is not None)
-        self.show()
-
-    def line(self) -> str:
-        width = 30
-        filled = round(width * self.done / self.total) if self.total else width
-        ran = self.done - self.first
-        elapsed = time.monotonic() - self.start
-        left = (self.total - self.done) * elapsed / ran if ran else None
-        eta = "" if left is None else f", {int(left // 60)}:{int(left % 60):02d} left"
-        fails = f", {self.failed} failed" if self.failed else ""
-        return f"study: [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} points{fails}{eta}"
-
-    def show(self, final: bool = False) -> None:
-        now = time.monotonic()
-        if self.tty:
-            print("\r" + self.line(), end="\n" if final else "", file=self.stream, flush=True)
-        elif final or now - self.last_line > 5.0 or self.done == self.total:
-            print(self.line(), file=self.stream, flush=True)
-            self.last_line = now
-
-
-def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[PointResult], None],
-              jobs: int | None = None, cluster: str | None = None, progress: Progress | None = None) -> Workers:
-    """Run ``tasks`` on a Dask cluster, calling ``on_result`` (in this thread) as each finishes.
+def run_on_cluster(fn: Callable[[Any], Any], items: list[Any], robots: list[str],
+                   on_result: Callable[[Any, Any], None], jobs: int | None = None, cluster: str | None = None,
+                   names: list[str] | None = None) -> Workers:
+    """``fn(item)`` for every item on a Dask cluster, ``on_result(item, result)`` in this thread as each finishes.
 
     ``cluster``: the scheduler's address (``tcp://HOST:PORT``); without it a local cluster of ``jobs`` worker
-    processes (default: the usable cores) is started and stopped here. Ctrl-C cancels what has not finished
-    and stops the local cluster's workers (the points they run end with them); what finished is kept.
+    processes (default: the usable cores) is started and stopped here. Only workers that run this code and
+    read every arm of ``robots`` alike get work. Ctrl-C cancels what has not finished and stops the local
+    cluster's workers (what they run ends with them); what finished is kept. ``fn`` must not raise for an
+    item's own failure: an exception here ends the whole run.
     """
     import dask
     from distributed import Client, LocalCluster, as_completed
 
-    tasks = list(tasks)
-    if not tasks:
+    if not items:
         return Workers((), {})
     local = None
     quiet = logging.getLogger("distributed")
@@ -135,7 +101,7 @@ def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[Point
     quiet.setLevel(logging.ERROR)
     try:
         if cluster is None:
-            n = min(jobs or usable_cores(), len(tasks))
+            n = min(jobs or usable_cores(), len(items))
             with dask.config.set(LOCAL_CLUSTER_CONFIG):
                 local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                                      silence_logs=logging.ERROR, host="127.0.0.1")
@@ -147,21 +113,23 @@ def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[Point
                 raise DicError(f"no Dask scheduler answers at {cluster}: {exc} (start one with `dask scheduler`, "
                                "see docs/studies.md)") from None
         try:
-            workers = check_workers(client, robot)
+            workers = Workers(tuple(client.scheduler_info()["workers"]), {})
+            for robot in robots:
+                checked = check_workers(client, robot)
+                workers = Workers(tuple(w for w in workers.accepted if w in checked.accepted),
+                                  {**workers.refused, **checked.refused})
             for address, why in workers.refused.items():
-                print(f"study: worker {address} refused: {why}", file=sys.stderr)
+                print(f"dic: worker {address} refused: {why}", file=sys.stderr)
             if not workers.accepted:
-                raise DicError(f"no worker of the cluster can run this study ({len(workers.refused)} refused)")
-            futures = [client.submit(run_point, task, key=f"dic-point-{task.key}", pure=False,
-                                     workers=list(workers.accepted), allow_other_workers=False) for task in tasks]
+                raise DicError(f"no worker of the cluster can run this ({len(workers.refused)} refused)")
+            futures = {client.submit(fn, item, key=None if names is None else names[i], pure=False,
+                                     workers=list(workers.accepted), allow_other_workers=False): item
+                       for i, item in enumerate(items)}
             try:
                 for future in as_completed(futures):
-                    result = future.result()
-                    on_result(result)
-                    if progress is not None:
-                        progress.advance(result)
+                    on_result(futures[future], future.result())
             except BaseException:
-                client.cancel(futures, force=True)
+                client.cancel(list(futures), force=True)
                 raise
             return workers
         finally:
