@@ -63,8 +63,9 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     sub = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser)
 
     p = sub.add_parser("robots", help="list the robots (the catalogue, or the arms of settings files)")
-    p.add_argument("files", nargs="*", metavar="FILE.yaml", help="arms' settings files (dic import-model) to show "
-                                                                 "instead of the catalogue")
+    p.add_argument("files", nargs="*", metavar="NAME", help="arms to show instead of the whole catalogue: catalogue "
+                                                            "names, chainN, or settings files FILE.yaml (dic "
+                                                            "import-model)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_robots)
 
@@ -199,6 +200,7 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--every", type=float, metavar="S", default=2.0,
                    help="with several --pose: simulation seconds between them (default 2)")
     p.add_argument("--decoupler", choices=["on", "off"])
+    p.add_argument("--json", action="store_true", help="print the orchestrator's reply as JSON, one line per pose")
     p.set_defaults(func=cmd_set)
 
     p = sub.add_parser("status", help="a live table of every part on the bus (liveliness, step, rates, late "

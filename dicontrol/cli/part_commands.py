@@ -18,9 +18,10 @@ log = logging.getLogger("dic")
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
-    from dicontrol.common.arm_file import read_arm_file
+    from dicontrol.common.robots import get_robot
 
-    specs = [read_arm_file(f) for f in args.files] if args.files else [spec for _, spec in sorted(ROBOTS.items())]
+    # A name is a catalogue arm (or a synthetic chain) or an arm's settings file, as --robot takes it.
+    specs = [get_robot(f) for f in args.files] if args.files else [spec for _, spec in sorted(ROBOTS.items())]
     robots: list[dict[str, Any]] = [spec.to_json() for spec in specs]
     if args.json:
         print(json.dumps({"robots": robots}, indent=2))
@@ -152,19 +153,35 @@ def cmd_set(args: argparse.Namespace) -> int:
             raise DicError(f"--pose takes 3 numbers (x, y, z, m) or 6 (and rx, ry, rz, rad), got {list(pose)}")
     if len(poses) > 1 and not (args.every > 0):
         raise DicError(f"--every must be positive, got {args.every}")
+    def show(reply: dict[str, Any], pose: list[float] | None = None) -> None:
+        print(json.dumps(reply if pose is None else {"pose": pose, **reply}) if args.json else
+              set_reply_text(reply, pose), flush=True)
+
     with SystemClient(bus_options(args), args.arm, watch_state=len(poses) > 1) as client:
         if not poses:
-            print(json.dumps(client.set(**request)))
+            show(client.set(**request))
             return 0
         t_next = None
         for i, pose in enumerate(poses):
             if t_next is not None:  # a path: the next pose once the simulation has run --every seconds more
                 client.wait_sim_time(t_next, timeout_s=60.0 + 10.0 * args.every)
             reply = client.set(**request, pose=list(pose)) if i == 0 else client.set(pose=list(pose))
-            print(json.dumps({"pose": list(pose), **reply}), flush=True)
+            show(reply, list(pose))
             if i + 1 < len(poses):
                 t_next = client.wait_pair(0, timeout_s=10.0)[0].t + args.every
     return 0
+
+
+def set_reply_text(reply: dict[str, Any], pose: list[float] | None = None) -> str:
+    """`dic set`'s answer for people: when the change takes effect, how fast it is reached, the posture solved."""
+    lines = [("pose " + ", ".join(f"{v:g}" for v in pose) + ": " if pose is not None else "")
+             + f"accepted, in effect from step {reply['effective_k']}"]
+    tau = reply.get("time_constant_s")
+    if tau:
+        lines.append(f"  reached through the agents' filter: 63 % after {1e3 * tau:.0f} ms")
+    if "q0" in reply:
+        lines.append("  equilibrium posture solved: " + ", ".join(f"{v:.4f}" for v in reply["q0"]) + " rad")
+    return "\n".join(lines)
 
 
 def cmd_status(args: argparse.Namespace) -> int:

@@ -96,6 +96,7 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
     measurements run afterwards, one at a time, here. With ``reuse``, an experiment whose results an earlier
     report left in out_dir for the same configuration is not run again (the code may have changed since).
     """
+    from dicontrol.cluster.code_version import code_version, commit
     from dicontrol.cluster.engine import run_on_cluster
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -132,6 +133,9 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
                 for split in PD_LOOPS}
         r["splits"] = write_splits(resolve_config(robot), out_dir / name / "splits", rows)
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
+    (out_dir / "run.json").write_text(json.dumps({"commit": commit(), "code_version": code_version(),
+                                                  "robots": list(folders), "wall_s": time.monotonic() - t0,
+                                                  "jobs": jobs, "cluster": cluster}, indent=2))
     path = out_dir / "report.md"
     path.write_text(render_report(results))
     progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from dicontrol.cluster.code_version import code_version
+from dicontrol.cluster.code_version import code_version, commit
+from dicontrol.cluster.engine import usable_cores
 from dicontrol.studies.point_run import PointResult, PointTask
 from dicontrol.studies.run_points import Progress, run_tasks
 from dicontrol.studies.store import PointStore
@@ -76,6 +79,7 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
         ran += 1
 
     interrupted = False
+    started = time.monotonic()
     try:
         run_tasks(missing.values(), study.robot, keep, jobs=jobs, cluster=cluster, progress=progress)
     except KeyboardInterrupt:
@@ -88,4 +92,9 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
         rows = tuple(results.get(p.key) for p in study.points)
         table = write_table(study, rows, out / "results.csv")
         page = write_page(study, rows, out)
+        if missing and not interrupted:  # how the points were made, for the pages that quote the study
+            (out / "run.json").write_text(json.dumps({
+                "commit": commit(), "code_version": code_version(), "wall_s": time.monotonic() - started,
+                "workers": None if cluster else min(jobs or usable_cores(), len(missing)), "cluster": cluster,
+                "ran": ran, "reused": reused}, indent=2))
     return StudyOutcome(study, rows, ran, reused, interrupted, table, page)

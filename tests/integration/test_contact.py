@@ -57,7 +57,7 @@ def test_pose_target_contact_force_and_wrench_estimate(tmp_path):
         endpoint = h.system.endpoint
         cli = [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint]
         via = (start + target) / 2
-        done = subprocess.run([*cli, "--pose", ",".join(f"{v:.6f}" for v in via), "--pose",
+        done = subprocess.run([*cli, "--json", "--pose", ",".join(f"{v:.6f}" for v in via), "--pose",
                                ",".join(f"{v:.6f}" for v in target), "--every", "0.5"],
                               capture_output=True, text=True, timeout=60)  # a path of two poses
         assert done.returncode == 0, done.stderr

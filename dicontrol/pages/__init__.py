@@ -1,0 +1,1 @@
+"""The project's pages: the measured numbers they quote, rendered from the committed result files."""

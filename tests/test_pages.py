@@ -1,0 +1,45 @@
+"""The pages' measured numbers are their committed result files rendered: a block that differs, a quoted file
+that is missing, or a measured figure typed outside the blocks of README.md fails here."""
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from dicontrol.common.errors import DicError
+from dicontrol.pages.render import BLOCK, pages, render_text, stale
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_every_rendered_block_of_every_page_is_its_result_files_rendered():
+    """`python -m dicontrol.pages.render --check` has nothing to say: no page is stale."""
+    assert stale(ROOT) == [], "stale pages: run `python -m dicontrol.pages.render`"
+    assert any(BLOCK.search(p.read_text()) for p in pages(ROOT))  # there are blocks to check
+
+
+def test_a_block_follows_its_result_file(tmp_path):
+    """Change one number of the committed report: README's block renders it; a missing file is an error."""
+    root = tmp_path / "repo"
+    (root / "docs" / "report").mkdir(parents=True)
+    report = json.loads((ROOT / "docs" / "report" / "report.json").read_text())
+    report["planar3r"]["static"]["with_decoupler"]["error_vs_desired"] = 0.123456
+    (root / "docs" / "report" / "report.json").write_text(json.dumps(report))
+    block = "<!-- dic:render report-summary -->\nold\n<!-- /dic:render -->\n"
+    assert "| planar3r | 12.35 % |" in render_text(block, root)
+    shutil.rmtree(root / "docs" / "report")
+    with pytest.raises(DicError, match="docs/report/report.json, which cannot be read"):
+        render_text(block, root)
+    with pytest.raises(DicError, match="unknown rendered block 'nonsense'"):
+        render_text("<!-- dic:render nonsense -->\n<!-- /dic:render -->", root)
+
+
+def test_the_readme_states_no_measured_figure_outside_its_rendered_blocks():
+    """Outside the blocks and the code, a percentage is only a target, and no duration in ms appears."""
+    text = re.sub(r"```.*?```", "", BLOCK.sub("", (ROOT / "README.md").read_text()), flags=re.S)
+    for line in text.splitlines():
+        if re.search(r"\d\s?%", line):
+            assert "target" in line, f"a measured figure typed into README.md: {line!r}"
+        assert not re.search(r"\d\s?ms\b", line), f"a measured duration typed into README.md: {line!r}"
