@@ -39,6 +39,8 @@ from dicontrol.common.command_defaults import (
     CERTS_DIR,
     FUZZ_MESSAGES,
     LIVE_PORT,
+    REPORT_OUT,
+    ROS_DOMAIN,
     ROUTER_PORT,
     SOAK_MINUTES,
     SOAK_SAMPLE_S,
@@ -48,6 +50,7 @@ from dicontrol.common.command_defaults import (
 )
 from dicontrol.common.errors import DicError
 from dicontrol.common.robots import CHAINS, REPORT_ROBOTS, ROBOTS
+from dicontrol.launch.supervisor import MAX_RESTARTS
 from dicontrol.options.command_parser import CommandParser
 from dicontrol.options.experiment_options import add_experiment_parsers
 from dicontrol.options.options_file import with_options_file
@@ -89,7 +92,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
                    help="write every part's final statistics to FILE when the run ends")
     p.add_argument("--restart", action="store_true",
                    help="start an agent, the orchestrator, the plant or the router again when it dies, as a "
-                        "supervisor would (at most 5 times each; a new plant resumes where the agents are, "
+                        f"supervisor would (at most {MAX_RESTARTS} times each; a new plant resumes where the agents "
+                        "are, "
                         "braked until their commands come); without it everything stops and the part that "
                         "died is named")
     p.add_argument("--secure", action="store_true",
@@ -101,7 +105,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     add_scheduling(p, up=True)
     p.add_argument("--ros2", action="store_true",
                    help="also run the ROS 2 bridge on the arm (dic ros2-bridge; docs/ros2.md)")
-    p.add_argument("--ros2-domain", type=int, default=0, metavar="D", help="with --ros2: the ROS domain id (default 0)")
+    p.add_argument("--ros2-domain", type=int, default=ROS_DOMAIN, metavar="D",
+                   help=f"with --ros2: the ROS domain id (default {ROS_DOMAIN})")
     p.set_defaults(func=cmd_up)
 
     p = sub.add_parser("record", help="record a running arm into an MCAP file (until its plant finishes, "
@@ -115,7 +120,8 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
 
     p = sub.add_parser("ros2-bridge", help="show a running arm to ROS 2 over rmw_zenoh: joint states, tf, the end "
                                            "effector's pose; take wrenches (until --duration or Ctrl-C)")
-    p.add_argument("--domain", type=int, default=0, help="ROS domain id (default 0, ROS_DOMAIN_ID's default)")
+    p.add_argument("--domain", type=int, default=ROS_DOMAIN,
+                   help=f"ROS domain id (default {ROS_DOMAIN}, ROS_DOMAIN_ID's default)")
     p.add_argument("--namespace", default="/", help="ROS namespace of the node and its topics (default /)")
     p.add_argument("--duration", type=float, metavar="S", help="wall seconds to run at most")
     add_bus(p)
@@ -232,7 +238,7 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p = sub.add_parser("report", help="run the paper's experiments and write a Markdown report")
     p.add_argument("--robots", default=",".join(REPORT_ROBOTS),
                    help=f"comma-separated (default {','.join(REPORT_ROBOTS)})")
-    p.add_argument("--out", default="out/report", help="output directory (default out/report)")
+    p.add_argument("--out", default=REPORT_OUT, help=f"output directory (default {REPORT_OUT})")
     p.add_argument("--reuse", action="store_true",
                    help="keep the results an earlier report left in --out for the same configuration "
                         "(finishes an interrupted report; they were measured with the code of that run)")

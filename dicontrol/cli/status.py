@@ -7,6 +7,7 @@ import sys
 import time
 from typing import Any
 
+from dicontrol.common.command_defaults import STATUS_INTERVAL_S
 from dicontrol.launch.client import SystemClient
 
 
@@ -41,7 +42,8 @@ def snapshot(client: SystemClient) -> dict[str, Any]:
     return {"alive": sorted(alive), "parts": stats}
 
 
-def run_status(client: SystemClient, as_json: bool, interval_s: float = 1.0, count: int | None = None) -> int:
+def run_status(client: SystemClient, as_json: bool, interval_s: float = STATUS_INTERVAL_S,
+               count: int | None = None) -> int:
     if as_json:
         print(json.dumps(snapshot(client), indent=2, sort_keys=True))
         return 0

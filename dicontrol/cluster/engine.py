@@ -81,14 +81,15 @@ LOCAL_CLUSTER_CONFIG = {
 
 def run_on_cluster(fn: Callable[[Any], Any], items: list[Any], robots: list[str],
                    on_result: Callable[[Any, Any], None], jobs: int | None = None, cluster: str | None = None,
-                   names: list[str] | None = None) -> Workers:
+                   names: list[str] | None = None, priorities: list[int] | None = None) -> Workers:
     """``fn(item)`` for every item on a Dask cluster, ``on_result(item, result)`` in this thread as each finishes.
 
     ``cluster``: the scheduler's address (``tcp://HOST:PORT``); without it a local cluster of ``jobs`` worker
     processes (default: the usable cores) is started and stopped here. Only workers that run this code and
     read every arm of ``robots`` alike get work. Ctrl-C cancels what has not finished and stops the local
     cluster's workers (what they run ends with them); what finished is kept. ``fn`` must not raise for an
-    item's own failure: an exception here ends the whole run.
+    item's own failure: an exception here ends the whole run. ``priorities``: higher first (the longest
+    work first, so that no long item starts last and runs alone).
     """
     import dask
     from distributed import Client, LocalCluster, as_completed
@@ -123,7 +124,8 @@ def run_on_cluster(fn: Callable[[Any], Any], items: list[Any], robots: list[str]
             if not workers.accepted:
                 raise DicError(f"no worker of the cluster can run this ({len(workers.refused)} refused)")
             futures = {client.submit(fn, item, key=None if names is None else names[i], pure=False,
-                                     workers=list(workers.accepted), allow_other_workers=False): item
+                                     workers=list(workers.accepted), allow_other_workers=False,
+                                     priority=0 if priorities is None else priorities[i]): item
                        for i, item in enumerate(items)}
             try:
                 for future in as_completed(futures):

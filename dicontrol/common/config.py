@@ -13,6 +13,7 @@ from typing import Any
 
 from coupler.path import PathSpec
 from dicontrol.common.errors import ConfigError
+from dicontrol.common.keys import DEFAULT_ARM
 from dicontrol.common.robots import get_robot
 from dicontrol.common.surfaces import DEFAULT_TIP_RADIUS, Surface, parse_surfaces
 
@@ -119,7 +120,7 @@ class SystemConfig:
     stiffness: tuple[float, ...]
     damping: tuple[float, ...]
     q0: tuple[float, ...]
-    arm: str = "arm"
+    arm: str = DEFAULT_ARM
     q_start: tuple[float, ...] | None = None
     decoupler: bool = True
     mode: str = "lockstep"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 
+from dicontrol.common.keys import DEFAULT_ARM
+
 ENVIRONMENT = {  # flag: the variable read when the flag is not given
     "connect": "DIC_CONNECT",  # comma-separated endpoints
     "zenoh_config": "DIC_ZENOH_CONFIG",
@@ -17,5 +19,5 @@ def environment_default(flag: str) -> str | None:
 
 
 def default_arm() -> str:
-    """Every command's --arm default: $DIC_ARM, else ``arm``."""
-    return environment_default("arm") or "arm"
+    """Every command's --arm default: $DIC_ARM, else DEFAULT_ARM."""
+    return environment_default("arm") or DEFAULT_ARM

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+DEFAULT_ARM = "arm"  # the arm id when none is given: keys dic/arm/...
+
 
 @dataclass(frozen=True)
 class Keys:
     """Every key of one arm. Public: plant/state, plant/ee, plant/wrench."""
 
-    arm: str = "arm"
+    arm: str = DEFAULT_ARM
 
     @property
     def prefix(self) -> str:

@@ -14,7 +14,7 @@ import numpy as np
 
 from coupler.impedance import cartesian_inertia
 from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import REALTIME_S
+from dicontrol.common.command_defaults import REALTIME_S, REPORT_OUT
 from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import REPORT_ROBOTS, get_robot
@@ -87,7 +87,7 @@ class ReportStep:
     realtime: bool = False
 
 
-def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Path = Path("out/report"),
+def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Path = Path(REPORT_OUT),
                reuse: bool = False, jobs: int | None = None, cluster: str | None = None) -> Path:
     """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path.
 
@@ -123,7 +123,8 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
         progress(f"report [{done[0]}/{total}] {step.arm}: {step.title} ({time.monotonic() - t0:.0f} s so far)")
 
     run_on_cluster(run_report_step, [(s, out_dir, reuse) for s in lockstep], list(folders.values()),
-                   lambda item, result: filed(item[0], result), jobs=jobs, cluster=cluster)
+                   lambda item, result: filed(item[0], result), jobs=jobs, cluster=cluster,
+                   priorities=[expected_cost(s) for s in lockstep])
     for step in (s for s in steps if s.realtime):
         filed(step, run_report_step((step, out_dir, reuse), in_process=False))
     for name, robot in folders.items():
@@ -140,6 +141,18 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
     path.write_text(render_report(results))
     progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")
     return path
+
+
+# Rough relative CPU of the report's experiments per joint, read off the progress lines of the report run on
+# 271379c (the static-stiffness runs took longest, then the splits' lockstep parts, the contact and the large
+# displacement; a step response least), not measured one by one: only their order matters here.
+_COST = {"static": 6, "static_optimized": 6, "static_nullspace": 6, "splits_agent": 5, "splits_drive": 4,
+         "contact": 4, "large": 3, "path_line": 2, "path_circle": 2, "margin_angle": 2, "margin_local": 2}
+
+
+def expected_cost(step: ReportStep) -> int:
+    """A step's expected CPU, in units of a step response per joint: the cluster starts the longest first."""
+    return _COST.get(step.key, 1) * len(step.cfg.q0)
 
 
 def run_report_step(item: tuple[ReportStep, Path, bool], in_process: bool = True) -> dict[str, Any]:

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import BusOptions
+from dicontrol.common.command_defaults import ROS_DOMAIN
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.launch.client import SystemClient
@@ -53,7 +54,7 @@ class UpOptions:
     restart: bool = False
     stats_json: Path | None = None
     ros2: bool = False
-    ros2_domain: int = 0
+    ros2_domain: int = ROS_DOMAIN
 
 
 def warn_if_cores_short(cfg: SystemConfig) -> None:

@@ -11,6 +11,7 @@ from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
 from dicontrol.common.config import MODES, PD_LOOPS, PEER_HOLDS, REDUNDANCY, SystemConfig, default_of
 from dicontrol.common.environment import default_arm, environment_default
 from dicontrol.common.robots import CHAINS, ROBOTS
+from dicontrol.common.surfaces import DEFAULT_FRICTION
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -130,7 +131,8 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
                    help="a surface the arm can touch (repeatable): wall:normal=-x,offset=0.52 is the plane x = 0.52 m "
                         "facing -x (solid where x > 0.52; normal one of +-x, +-y, +-z); table:height=H is the plane "
                         "z = H facing up; box:x=,y=,z=,sx=,sy=,sz= a box (centre and edges, m). Each takes "
-                        "stiffness (N/m; omitted: rigid), damping (N s/m, default 0), friction (default 0.3). E.g. "
+                        "stiffness (N/m; omitted: rigid), damping (N s/m, default 0), friction (default "
+                        f"{DEFAULT_FRICTION:g}). E.g. "
                         "wall:normal=-x,offset=0.52,stiffness=20000,damping=50,friction=0.3")
     p.add_argument("--tip-radius", type=float, metavar="M",
                    help=f"radius of the sphere at the end effector that touches the surfaces, m (default "

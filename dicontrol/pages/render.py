@@ -133,6 +133,8 @@ def study_summary(root: Path) -> str:
 
 def report_run(root: Path) -> str:
     """docs/performance.md: how long the committed report took, on which commit, with how many workers."""
+    if not (root / "docs/report/run.json").is_file():
+        return "The committed report has no record of its run (docs/report/run.json): its time is not known."
     run = _load(root, "docs/report/run.json")
     workers = f"{run['jobs']} worker processes" if run.get("jobs") else "one worker process per core"
     return (f"The committed report (docs/report/, arms {', '.join(run['robots'])}) took "
@@ -176,8 +178,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.check:
         old = stale(args.root)
-        for page in old:
-            print(f"stale: {page}", file=sys.stderr)
+        for name in old:
+            print(f"stale: {name}", file=sys.stderr)
         return 1 if old else 0
     for page in pages(args.root):
         text = page.read_text()

@@ -29,6 +29,7 @@ import zenoh
 from coupler.task_space import quat_to_matrix, rotation_vector
 from dicontrol.bus.interface import Message
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
+from dicontrol.common.command_defaults import ROS_DOMAIN
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import WireError
 from dicontrol.common.keys import Keys
@@ -74,7 +75,7 @@ class _Out:
 class Ros2Bridge:
     """The arm ``cfg.arm`` on ``bus`` as ROS 2 node ``node_name`` in ``namespace`` on ROS domain ``domain``."""
 
-    def __init__(self, bus: ZenohBus, cfg: SystemConfig, domain: int = 0, namespace: str = "/",
+    def __init__(self, bus: ZenohBus, cfg: SystemConfig, domain: int = ROS_DOMAIN, namespace: str = "/",
                  node_name: str | None = None) -> None:
         self.bus, self.cfg, self.keys = bus, cfg, Keys(cfg.arm)
         self.scene = arm_scene(cfg)

@@ -111,8 +111,7 @@ def test_a_rerun_runs_no_point_and_gives_the_same_table(local_run, tmp_path):
 def test_ctrl_c_stops_within_seconds_keeps_the_finished_points_and_a_rerun_runs_only_the_rest(tmp_path):
     """SIGINT in the middle: exit 130 within 10 s, no process of the study left, the finished points kept; the
     rerun runs only the missing ones."""
-    text = STUDY.replace('["angle:delay=0ms", "angle:delay=30ms"]', '["angle:delay=0ms", "angle:delay=10ms", '
-                         '"angle:delay=20ms", "angle:delay=30ms"]') + "seeds: [1, 2]\n"
+    text = STUDY + "seeds: [1, 2]\n"  # 8 points
     path, out = _study(tmp_path, text), tmp_path / "out"
     proc = subprocess.Popen([*DIC, "study", str(path), "--out", str(out), "--jobs", "1"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -129,12 +128,12 @@ def test_ctrl_c_stops_within_seconds_keeps_the_finished_points_and_a_rerun_runs_
     time.sleep(0.5)
     assert not _session_alive(proc.pid), _session_alive(proc.pid)
     kept = len(list(points.glob("*.json")))
-    assert 2 <= kept < 16
+    assert 2 <= kept < 8
     rerun = subprocess.run([*DIC, "study", str(path), "--out", str(out), "--jobs", "2"], capture_output=True,
                            text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr[-2000:]
-    assert f"{kept} already in" in rerun.stderr and f"{16 - kept} to run" in rerun.stderr
-    assert f"16 of 16 points ({16 - kept} run now, {kept} from earlier runs)" in rerun.stdout
+    assert f"{kept} already in" in rerun.stderr and f"{8 - kept} to run" in rerun.stderr
+    assert f"8 of 8 points ({8 - kept} run now, {kept} from earlier runs)" in rerun.stdout
 
 
 def _other_code(tmp_path: Path) -> Path:
@@ -157,8 +156,7 @@ def test_a_real_cluster_gives_the_local_table_and_refuses_a_worker_with_other_co
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(package_roots()))
     procs = [subprocess.Popen([*DASK, "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
-    worker = [*DASK, "worker", address, "--host", "127.0.0.1", "--nworkers", "1", "--nthreads", "1",
-              "--no-dashboard"]
+    worker = [*DASK, "worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard", "--no-nanny"]
     try:
         time.sleep(1.0)
         for name in ("one", "two"):
