@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from dataclasses import replace
@@ -23,6 +24,15 @@ _OVERRIDDEN = {
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
+    from dicontrol.experiments.harness import in_process_runs
+
+    if args.in_process and getattr(args, "connect", None):
+        raise DicError("--in-process runs the parts here; --connect runs on an arm already running: give one")
+    with in_process_runs() if args.in_process else contextlib.nullcontext():
+        return _run_experiment(args)
+
+
+def _run_experiment(args: argparse.Namespace) -> int:
     for name, why in _OVERRIDDEN.get(args.experiment, {}).items():
         if getattr(args, name) not in (None, False):  # given (options default to not given)
             raise DicError(f"--{name.replace('_', '-')} does not apply to {args.experiment}: {why}")

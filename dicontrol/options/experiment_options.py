@@ -30,6 +30,9 @@ def add_experiment_parsers(sub: Any) -> Any:
         if axis:
             e.add_argument("--axis", default="x", help="task coordinate of the force (default x)")
         e.add_argument("--out", default=f"out/{name}", help=f"output directory (default out/{name})")
+        e.add_argument("--in-process", action="store_true",
+                       help="run the lockstep parts in this process on the in-memory bus instead of launching "
+                            "them (the same parts and trajectory; real-time measurements still launch processes)")
         return e
 
     def attachable(e: argparse.ArgumentParser) -> None:

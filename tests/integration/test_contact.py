@@ -25,7 +25,8 @@ def test_contact_experiment_on_planar3r(tmp_path):
     beside its theory; the torque sensors' estimate equal to the plant's ground truth."""
     out = tmp_path / "contact"
     run = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "experiment", "contact", "--robot", "planar3r",
-                          "--pd-loop", "drive", "--approach", "0.5", "--max-delay", "0.06", "--out", str(out)],
+                          "--pd-loop", "drive", "--approach", "0.5", "--max-delay", "0.06", "--out", str(out),
+                          "--in-process"],  # the experiment's logic; test_pose_target_... presses over processes
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr[-3000:]
     result = json.loads((out / "results.json").read_text())

@@ -1,8 +1,9 @@
-"""A faster decoupler brings the distributed arm closer to eq. 24 (reduced: planar2r, two rates)."""
+"""A faster decoupler brings the arm closer to eq. 24 (reduced: planar2r, two rates, in process)."""
 
 import pytest
 
 from dicontrol.experiments.decoupler_rate import run_decoupler_rate
+from dicontrol.experiments.harness import in_process_runs
 from orchestrator.resolve import resolve_config
 
 
@@ -15,8 +16,9 @@ def test_faster_decoupler_follows_eq24_more_closely(tmp_path):
     noise on planar2r), so no order is asserted between its two rates.
     """
     cfg = resolve_config("planar2r")
-    held = run_decoupler_rate(cfg, tmp_path / "held", rates_hz=(50.0, 1000.0), holds=("zero",))
-    extrapolated = run_decoupler_rate(cfg, tmp_path / "extrapolated", rates_hz=(50.0,), holds=("second",))
+    with in_process_runs():  # the sweep's logic: the parts in this process, as `--in-process` runs them
+        held = run_decoupler_rate(cfg, tmp_path / "held", rates_hz=(50.0, 1000.0), holds=("zero",))
+        extrapolated = run_decoupler_rate(cfg, tmp_path / "extrapolated", rates_hz=(50.0,), holds=("second",))
     err = {(r["decoupler_rate_hz"], r["peer_hold"]): r["rms_error_relative"]["x"]
            for r in held["rows"] + extrapolated["rows"]}
     assert err[(1000.0, "zero")] < err[(50.0, "zero")]

@@ -1,9 +1,11 @@
 """The paper's static experiment (figs. 4-5) on the distributed system, with the issue's bounds."""
 
+import contextlib
 import json
 
 import pytest
 
+from dicontrol.experiments.harness import in_process_runs
 from dicontrol.experiments.static_stiffness import run_static_stiffness
 from orchestrator.resolve import resolve_config
 
@@ -18,8 +20,10 @@ def test_static_stiffness_with_and_without_decoupler(robot, coordinates, pd_loop
     full 3x3 is measured by `dic experiment static-stiffness` and the report. planar2r runs on its
     agents, planar3r on its drives (--pd-loop drive, about three times faster in lockstep).
     """
-    result = run_static_stiffness(resolve_config(robot, pd_loop=pd_loop), tmp_path, coordinates=coordinates,
-                                  magnitudes=(1.0, -1.0))  # the report also loads each at half the force
+    # planar2r in process (the experiment's logic), planar3r over real processes (the distributed path)
+    with in_process_runs() if robot == "planar2r" else contextlib.nullcontext():
+        result = run_static_stiffness(resolve_config(robot, pd_loop=pd_loop), tmp_path, coordinates=coordinates,
+                                      magnitudes=(1.0, -1.0))  # the report also loads each at half the force
     assert result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["error_vs_pd_only_prediction"] < 0.02
