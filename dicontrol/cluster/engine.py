@@ -123,10 +123,12 @@ def run_on_cluster(fn: Callable[[Any], Any], items: list[Any], robots: list[str]
                 print(f"dic: worker {address} refused: {why}", file=sys.stderr)
             if not workers.accepted:
                 raise DicError(f"no worker of the cluster can run this ({len(workers.refused)} refused)")
-            futures = {client.submit(fn, item, key=None if names is None else names[i], pure=False,
+            # In priority order: a worker takes the first item submitted at once, before the others are known.
+            order = sorted(range(len(items)), key=lambda i: -(0 if priorities is None else priorities[i]))
+            futures = {client.submit(fn, items[i], key=None if names is None else names[i], pure=False,
                                      workers=list(workers.accepted), allow_other_workers=False,
-                                     priority=0 if priorities is None else priorities[i]): item
-                       for i, item in enumerate(items)}
+                                     priority=0 if priorities is None else priorities[i]): items[i]
+                       for i in order}
             try:
                 for future in as_completed(futures):
                     on_result(futures[future], future.result())
