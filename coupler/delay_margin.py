@@ -116,32 +116,42 @@ class Loop:
     drive_lead: int = 0
 
 
-def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Plant over one control period as MuJoCo integrates it (implicitfast, filter actuator), x = (q, dq, a).
+def substep_matrices(arm: LinearArm, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One physics substep h [s] as MuJoCo takes it (implicitfast, filter actuator), x = (q, dq, a):
+    x' = A1 x + B1 u + E1 tau, u the actuators' command and tau a joint torque acting on the links [N m].
 
-    Per substep h: (M + h B_v) (v' - v) = h (a - B_v v - G q); q' = q + h v'; a' = a + h (u - a) / tau_a.
+    Per substep: (M + h B_v) (v' - v) = h (a - B_v v - G q + tau); q' = q + h v'; a' = a + h (u - a) / tau_a.
     A contact adds - contact_K q - contact_B v, explicitly (MuJoCo's constraint force of the substep's state).
+    Shapes (3n, 3n), (3n, n), (3n, n).
     """
     n = arm.n
-    h = dt / substeps
-    Bv = np.diag(arm.viscous)
-    W = np.linalg.solve(arm.M + h * Bv, np.eye(n)) * h  # (M + h B)^-1 h
+    W = np.linalg.solve(arm.M + h * np.diag(arm.viscous), np.eye(n)) * h  # (M + h B)^-1 h
     A1 = np.zeros((3 * n, 3 * n))
     B1 = np.zeros((3 * n, n))
-    # v' = v + W (a - B v - G q)
+    E1 = np.zeros((3 * n, n))
+    # v' = v + W (a - B v - G q + tau)
     A1[n:2 * n, :n] = -W @ arm.stiffness
     A1[n:2 * n, n:2 * n] = np.eye(n) - W @ arm.link_damping
     A1[n:2 * n, 2 * n:] = W
+    E1[n:2 * n] = W
     # q' = q + h v'
     A1[:n] = h * A1[n:2 * n]
     A1[:n, :n] += np.eye(n)
+    E1[:n] = h * W
     # a' = a + h (u - a) / tau
     A1[2 * n:, 2 * n:] = np.eye(n) * (1.0 - h / arm.actuator_lag_s)
     B1[2 * n:] = np.eye(n) * (h / arm.actuator_lag_s)
+    return A1, B1, E1
+
+
+def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plant over one control period as MuJoCo integrates it: ``substeps`` of ``substep_matrices``."""
+    n = arm.n
+    A1, B1, _ = substep_matrices(arm, dt / substeps)
     A, B = np.eye(3 * n), np.zeros((3 * n, n))
     for _ in range(substeps):
         A, B = A1 @ A, A1 @ B + B1
-    return A, B, Bv
+    return A, B, np.diag(arm.viscous)
 
 
 def sensor_map(n: int, Bv: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from coupler.delay_margin import LinearArm, Loop
+from coupler.delay_margin import LinearArm, Loop, substep_matrices
 from coupler.loop_stability import one_step_maps
 
 
@@ -23,19 +23,7 @@ def torque_input(arm: LinearArm, loop: Loop) -> np.ndarray:
     discretized as ``coupler.delay_margin.plant_step`` discretizes the plant (MuJoCo's substeps, or exact)."""
     n, dt = arm.n, loop.dt
     if loop.physics_substeps > 0 and arm.actuator_lag_s > 0:
-        h = dt / loop.physics_substeps
-        Bv = np.diag(arm.viscous)
-        W = np.linalg.solve(arm.M + h * Bv, np.eye(n)) * h
-        A1 = np.zeros((3 * n, 3 * n))
-        A1[n:2 * n, :n] = -W @ arm.stiffness
-        A1[n:2 * n, n:2 * n] = np.eye(n) - W @ arm.link_damping
-        A1[n:2 * n, 2 * n:] = W
-        A1[:n] = h * A1[n:2 * n]
-        A1[:n, :n] += np.eye(n)
-        A1[2 * n:, 2 * n:] = np.eye(n) * (1.0 - h / arm.actuator_lag_s)
-        E1 = np.zeros((3 * n, n))
-        E1[n:2 * n] = W  # v' = v + W (a - B v - G q + tau)
-        E1[:n] = h * W  # q' = q + h v'
+        A1, _, E1 = substep_matrices(arm, dt / loop.physics_substeps)
         E = np.zeros((3 * n, n))
         for _ in range(loop.physics_substeps):
             E = A1 @ E + E1
