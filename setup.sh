@@ -16,8 +16,10 @@ if ! .venv/bin/python -m pip install --quiet -e '.[dev,arms]'; then
   .venv/bin/python -m pip install --quiet -e '.[dev]'
 fi
 if [ "${1:-}" = "--no-demo" ]; then
+  echo "setup: \`. .venv/bin/activate\` puts dic on this shell's path (or call .venv/bin/dic)"
   exit 0
 fi
 echo "setup: running the demo: dic experiment static-stiffness --robot planar3r --out out/demo"
 .venv/bin/dic experiment static-stiffness --robot planar3r --out out/demo
 echo "setup: figure in out/demo/force_displacement.png, numbers in out/demo/results.json"
+echo "setup: \`. .venv/bin/activate\` puts dic on this shell's path (or call .venv/bin/dic)"
