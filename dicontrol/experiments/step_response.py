@@ -82,6 +82,17 @@ class StepResponseResult:
         return "\n".join(lines)
 
 
+def step_axis(cfg: SystemConfig, axis: str, model: ArmModel | None = None) -> int:
+    """The task index of the step's ``axis``; ConfigError unless it is a coordinate an end-effector wrench loads."""
+    spec = get_robot(cfg.robot)
+    if axis not in spec.task:
+        raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
+    i_axis = spec.task.index(axis)
+    if i_axis not in (model or ArmModel(spec)).task_space.loadable:
+        raise ConfigError(f"axis {axis!r} is a joint angle of {cfg.robot}: no end-effector wrench steps it")
+    return i_axis
+
+
 def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                       displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
                       attach: BusOptions | None = None, in_process: bool | None = None) -> dict[str, Any]:
@@ -108,12 +119,8 @@ def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     """Apply the step once the arm rests and record the response, on a launched system (its log in ``out_dir``),
     the running arm at ``attach``, or ``in_process``; write nothing else."""
     spec = get_robot(cfg.robot)
-    if axis not in spec.task:
-        raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
-    i_axis = spec.task.index(axis)
     model = ArmModel(spec)
-    if i_axis not in model.task_space.loadable:
-        raise ConfigError(f"axis {axis!r} is a joint angle of {cfg.robot}: no end-effector wrench steps it")
+    i_axis = step_axis(cfg, axis, model)
     cfg = replace(cfg, state_rate_hz=cfg.rate_hz)  # ground truth every step: the onset is exact
     q0 = np.array(cfg.start_posture)
     J = model.task_jacobian(q0)

@@ -118,14 +118,13 @@ def experiment_params(experiment: str, args: argparse.Namespace) -> dict[str, An
 
 def check_point(experiment: str, args: argparse.Namespace, cfg: SystemConfig) -> None:
     """What `dic experiment` would refuse before it runs, and what a study point cannot do; ConfigError says why."""
-    from dicontrol.common.robots import get_robot
     from dicontrol.experiments.delay_margin import check_delay_margin
+    from dicontrol.experiments.step_response import step_axis
 
-    spec = get_robot(cfg.robot)
     if cfg.redundancy != "augmented" and experiment != "static-stiffness":
         raise ConfigError(f"redundancy {cfg.redundancy} applies to static-stiffness only")
-    if experiment == "step-response" and args.axis not in spec.task:
-        raise ConfigError(f"axis {args.axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
+    if experiment == "step-response":
+        step_axis(cfg, args.axis)
     if experiment == "delay-margin":
         if args.link not in ("angle", "local"):
             raise ConfigError(f"a delay-margin point measures one link class: link angle or local, not {args.link}")

@@ -77,3 +77,10 @@ def test_an_impairment_field_axis_adds_its_rule_after_the_points_impair_rules(tm
                                                                               "--impair=angle:jitter=5ms"]
     with pytest.raises(StudyError, match="unknown option 'angle:wobble'"):
         load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\naxes:\n  angle:wobble: [1]\n"))
+
+
+def test_a_step_along_a_joint_angle_is_refused_before_anything_runs(tmp_path):
+    """panda's q2 is a task coordinate no end-effector wrench loads: the study names the point, as the
+    experiment itself would refuse it."""
+    with pytest.raises(StudyError, match="point 0 .*axis 'q2' is a joint angle of panda"):
+        load_study(_study(tmp_path, "experiment: step-response\nrobot: panda\naxes:\n  axis: [q2]\n"))
