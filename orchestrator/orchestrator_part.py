@@ -48,6 +48,9 @@ log = logging.getLogger("dic.orchestrator")
 MAX_PENDING_BASES = 64
 
 
+MAX_PENDING_SETS = 64  # accepted dic set requests waiting for the step they name, kept at most
+
+
 class Orchestrator:
     def __init__(self, bus: Bus, cfg: SystemConfig) -> None:
         self.bus, self.cfg = bus, cfg
@@ -58,7 +61,11 @@ class Orchestrator:
         self.S = cfg.schedule_period_steps
         self.lead = cfg.schedule_lead_steps
         self.lock = threading.Lock()
-        self.desired = Desired.from_config(cfg)
+        self.desired = Desired.from_config(cfg)  # the newest requested (a request changes what it says)
+        self.in_force = (self.desired, 0)  # what the rows are computed with, and the set_count they carry
+        # Accepted requests not in force yet: (the first basis step they apply from, desired, set_count).
+        self.pending_sets: list[tuple[int, Desired, int]] = []
+        self.late_sets = 0  # requests that named a step whose rows were already out (applied from the next)
         self.rejections = Rejections("orchestrator")
         self.samples: dict[int, dict[int, float]] = {}  # basis step -> the joints' angles in so far
         self.evicted_bases = 0  # basis steps given up (beyond MAX_PENDING_BASES, least recently added to first)
@@ -97,7 +104,8 @@ class Orchestrator:
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
         snap.update(version=self.version, distributions=self.distributions, set_count=self.set_count,
-                    pending_bases=len(self.samples), evicted_bases=self.evicted_bases, estimates=self.estimates,
+                    pending_bases=len(self.samples), pending_sets=len(self.pending_sets), late_sets=self.late_sets,
+                    evicted_bases=self.evicted_bases, estimates=self.estimates,
                     wrench_estimate=None if self.estimate is None else {
                         "k": self.estimate.k, "force": list(self.estimate.force), "torque": list(self.estimate.torque),
                         "residual_nm": self.estimate_residual},
@@ -133,12 +141,15 @@ class Orchestrator:
             with self.lock:
                 if self.desired is not d:
                     raise DicError("another dic set request changed the arm meanwhile: send this one again")
+                if len(self.pending_sets) >= MAX_PENDING_SETS:
+                    raise DicError(f"{MAX_PENDING_SETS} accepted requests already wait for their steps")
                 candidate = replace(self.cfg, stiffness=request.get("stiffness", d.stiffness),
                                     damping=request.get("damping", d.damping), q0=request.get("q0", d.q_d),
                                     decoupler=request.get("decoupler", d.decoupler))
                 self.desired = Desired.from_config(candidate)  # keeps the correction and path settings
                 self.set_count += 1
-                effective_k = self.rows[0].k_apply + self.S
+                from_basis, effective_k = self._first_basis(request.get("at_k"))
+                self.pending_sets.append((from_basis, self.desired, self.set_count))
             log.info("set %s: effective from step %d", request, effective_k)
             a = self.cfg.set_filter_per_step
             # the agents reach a change through their first-order filter: 63 % after 1/a steps
@@ -149,6 +160,27 @@ class Orchestrator:
             self.rejections.reject_error(self.keys.set_request, exc)
             reply = {"ok": False, "error": self.rejections.last_reason[self.keys.set_request]}
         return [(self.keys.set_request, encode_map(reply))]
+
+    def _first_basis(self, at_k: int | None) -> tuple[int, int]:
+        """The basis step a request applies from, and the step its rows apply at (under the lock).
+
+        With ``at_k`` (the plant step the request names): the first basis step at or after it, unless the
+        rows of that basis are already out (a late request, counted): then, as without it, the next basis.
+        """
+        newest = self.rows[0].k_apply
+        if at_k is not None:
+            basis = -(-(at_k + self.lead) // self.S) * self.S - self.lead
+            if basis + self.lead > newest:
+                return basis, basis + self.lead
+            self.late_sets += 1
+        return 0, newest + self.S
+
+    def _promote_sets(self, step: int) -> tuple[Desired, int]:
+        """What the rows of basis ``step`` are computed with: every pending request due by then (under the lock)."""
+        while self.pending_sets and self.pending_sets[0][0] <= step:
+            _, desired, count = self.pending_sets.pop(0)
+            self.in_force = (desired, count)
+        return self.in_force
 
     # --- main loop -----------------------------------------------------------------
 
@@ -198,8 +230,8 @@ class Orchestrator:
             with self.lock:
                 self.version += 1
                 self.previous_rows = self.rows
-                self.rows = gain_rows(self.model, self.desired, q, self.version, step + self.lead, self.cfg.dt,
-                                      self.set_count)
+                desired, count = self._promote_sets(step)
+                self.rows = gain_rows(self.model, desired, q, self.version, step + self.lead, self.cfg.dt, count)
                 self.distributions += 1
             self._publish(self.rows, step)
         return True

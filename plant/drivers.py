@@ -182,6 +182,8 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
 
     try:
         while total is None or plant.k < total:
+            while plant.held_at(plant.k):  # an experiment's client decides what this step gets
+                bus.wait(0.05)
             start = time.perf_counter()
             plant_lockstep_step(plant, answered=answered, received=bus.poll, await_commands=await_commands,
                                 mark=mark)

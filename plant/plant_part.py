@@ -33,8 +33,10 @@ from dicontrol.common.wire import (
     ContactState,
     DriveCommand,
     Sense,
+    StepLimit,
     decode_command,
     decode_drive,
+    decode_step_limit,
     decode_wrench,
     encode_contact,
     encode_ee,
@@ -51,6 +53,8 @@ log = logging.getLogger("dic.plant")
 
 SUCCESS_WINDOW = 100  # command periods over which the command success rate is reported (libfranka's window)
 EVENTS_KEPT = 100
+MAX_SCHEDULED_PUSHES = 64  # pushes waiting for the step they name, kept at most (more are refused)
+STEP_LIMIT_LEASE_S = 10.0  # a step limit not renewed for this long [s, wall clock] lapses: the plant runs on
 MAX_PENDING_DRIVE = 4  # drive commands per joint waiting for their step (an agent has one or two ahead)
 
 
@@ -84,7 +88,13 @@ class PlantPart:
         self.longest_late_streak = [0] * self.n
         self.recent_on_time: list[deque[bool]] = [deque(maxlen=SUCCESS_WINDOW) for _ in range(self.n)]
         self.count_lock = threading.Lock()  # integrate() counts while a stats query may read
-        self.pending_wrench: tuple[np.ndarray, np.ndarray] | None = None
+        self.pending_wrench: tuple[np.ndarray, np.ndarray] | None = None  # the newest push without a step
+        self.scheduled_pushes: list[tuple[int, np.ndarray, np.ndarray]] = []  # (step, force, torque), in arrival order
+        self.late_pushes = 0  # pushes that came after the step they named (applied at the next step)
+        # Lockstep: an experiment's client may hold the plant at a step (plant/step_limit), renewed as it waits.
+        self.step_limit: StepLimit | None = None
+        self.step_limit_heard = 0.0  # when the limit in force came [s, time.monotonic()]
+        self.step_limit_lapses = 0
         scale = cfg.velocity_limit_scale
         self.velocity_limits = None if scale is None else np.array(velocity_limits(get_robot(cfg.robot))) * scale
         self.safe_stop: Violation | None = None  # latched once a joint exceeds its velocity limit
@@ -108,6 +118,8 @@ class PlantPart:
                           self._on_drive if self.drive_mode else self._on_cmd, hot=True),
             bus.subscribe(self.keys.plant_wrench, self._on_wrench),
         ]
+        if cfg.mode == "lockstep":
+            self.decls.append(bus.subscribe(self.keys.plant_step_limit, self._on_step_limit))
         self.pub_sense = [bus.publisher(self.keys.sense(i)) for i in range(self.n)]
         self.pub_state = bus.publisher(self.keys.plant_state)
         self.pub_ee = bus.publisher(self.keys.plant_ee)
@@ -161,7 +173,9 @@ class PlantPart:
                     lost_brake=self.lost_brake, braked_steps=self.braked_steps, events=events,
                     cmd_timeout_steps=self.cmd_timeout,
                     command_success_rate=[sum(r) / len(r) if r else None for r in recent],
-                    wrench=self.sim.wrench.tolist(), links=self.bus.counters(),
+                    wrench=self.sim.wrench.tolist(), links=self.bus.counters(), late_pushes=self.late_pushes,
+                    step_limit=None if self.step_limit is None else self.step_limit.through,
+                    step_limit_lapses=self.step_limit_lapses,
                     **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
         return snap
 
@@ -273,7 +287,50 @@ class PlantPart:
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
             return False
-        self.pending_wrench = (np.array(w.force), np.array(w.torque))
+        force, torque = np.array(w.force), np.array(w.torque)
+        if w.k is None:
+            self.pending_wrench = (force, torque)
+        elif w.k < self.sim.k:  # named a step already integrated: from the next one, counted
+            self.late_pushes += 1
+            log.warning("plant: a push for step %d came at step %d; applied from this step", w.k, self.sim.k)
+            self.pending_wrench = (force, torque)
+        elif len(self.scheduled_pushes) >= MAX_SCHEDULED_PUSHES:
+            self.rejections.reject(msg.key, f"{MAX_SCHEDULED_PUSHES} pushes already wait for their steps")
+            return False
+        else:
+            self.scheduled_pushes.append((w.k, force, torque))
+        return True
+
+    def _on_step_limit(self, msg: Message) -> bool:
+        try:
+            limit = decode_step_limit(msg.payload)
+        except Exception as exc:
+            self.rejections.reject_error(msg.key, exc)
+            return False
+        self.step_limit = None if limit.through is None else limit
+        self.step_limit_heard = time.monotonic()
+        return True
+
+    def held_at(self, k: int) -> bool:
+        """Lockstep: whether a client's step limit keeps the plant from running step k now.
+
+        It does while k is beyond the limit, or the push sent before the limit has not come through yet.
+        A limit not renewed for STEP_LIMIT_LEASE_S lapses (counted, logged): a client that died does not
+        hold the arm for good.
+        """
+        limit = self.step_limit
+        if limit is None:
+            return False
+        assert limit.through is not None
+        push_missing = limit.push_k is not None and (self.bus.passed(self.keys.plant_wrench) or -1) < limit.push_k
+        if not (push_missing or k > limit.through):
+            return False
+        if time.monotonic() - self.step_limit_heard > STEP_LIMIT_LEASE_S:
+            self.step_limit = None
+            self.step_limit_lapses += 1
+            log.warning("plant: held at step %d by a step limit not renewed for %.0f s; running on", k,
+                        STEP_LIMIT_LEASE_S)
+            return False
         return True
 
     # --- one step ------------------------------------------------------------------------------
@@ -348,6 +405,11 @@ class PlantPart:
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
             self.pending_wrench = None
+        if self.scheduled_pushes:
+            due = [p for p in self.scheduled_pushes if p[0] <= k]
+            if due:
+                self.scheduled_pushes = [p for p in self.scheduled_pushes if p[0] > k]
+                self.sim.set_wrench(*sorted(due, key=lambda p: p[0])[-1][1:])  # latest step named; last in
         self.wrench_applied = self.sim.wrench.copy()
         if self.safe_stop is None and self.velocity_limits is not None:
             violation = velocity_violation(k, self.sim.data.qvel, self.velocity_limits)

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+VERIFY_DISTRIBUTED = 1  # points of a study run again over real processes, by default
+
 
 def add_study(sub: Any) -> None:
     """`dic study` under ``sub``, the command line's subparsers."""
@@ -22,6 +24,10 @@ def add_study(sub: Any) -> None:
                         "(docs/studies.md)")
     p.add_argument("--distributed", action="store_true",
                    help="run every point as real processes on a Zenoh router on loopback, not in one process")
+    p.add_argument("--verify-distributed", type=int, default=VERIFY_DISTRIBUTED, metavar="K",
+                   help="then run K of the points, drawn at random, again over real processes and compare their "
+                        f"metrics bit for bit; the study fails if one differs (default {VERIFY_DISTRIBUTED}; 0: "
+                        "none)")
     p.set_defaults(func=cmd_study)
 
 
@@ -31,12 +37,18 @@ def cmd_study(args: argparse.Namespace) -> int:
 
     if args.jobs is not None and args.jobs < 1:
         raise DicError(f"--jobs must be at least 1, got {args.jobs}")
+    if args.verify_distributed < 0:
+        raise DicError(f"--verify-distributed must be 0 or more, got {args.verify_distributed}")
     if args.jobs is not None and args.cluster is not None:
         raise DicError("--jobs sizes the local cluster; with --cluster the cluster's own workers run the points")
     out = args.out if args.out is not None else Path("out/study") / args.file.stem
-    outcome = run_study(args.file, out, jobs=args.jobs, cluster=args.cluster, distributed=args.distributed)
+    outcome = run_study(args.file, out, jobs=args.jobs, cluster=args.cluster, distributed=args.distributed,
+                        verify_distributed=args.verify_distributed)
     print(outcome.summary())
     if outcome.interrupted:
         print("dic study: stopped by Ctrl-C", file=sys.stderr)
         return 130
+    if not outcome.passed:
+        print("dic study: a point ran over real processes did not give its in-process metrics", file=sys.stderr)
+        return 1
     return 0

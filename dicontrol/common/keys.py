@@ -32,6 +32,11 @@ class Keys:
 
     # Internal keys.
     @property
+    def plant_step_limit(self) -> str:
+        """An experiment's client -> a lockstep plant: the step it may integrate through."""
+        return f"{self.prefix}/plant/step_limit"
+
+    @property
     def plant_status(self) -> str:
         return f"{self.prefix}/plant/status"
 

@@ -16,9 +16,10 @@ import msgpack
 
 from dicontrol.common.errors import WireError
 
+# 7: a push and a set request may name the step they apply at; the plant's step limit (lockstep);
 # 6: the drive command (--pd-loop drive); 5: sensing says whether the brakes are on;
 # 4: gain rows carry set_count; 3: every per-step message is stamped; 2: angle ddq, inertia_row
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 MAX_STEP = 2**62
 
 
@@ -313,25 +314,59 @@ def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_
 
 @dataclass(frozen=True)
 class Wrench:
-    """External wrench at the end-effector site, world frame: force [N], torque [N m]."""
+    """External wrench at the end-effector site, world frame: force [N], torque [N m].
+
+    ``k``: the plant step it applies from (it acts over that step and on), or None: from the step the
+    plant integrates next. An experiment's client names the step, so that what it does to the arm is
+    fixed in simulated time, the same in one process and over real processes.
+    """
 
     force: tuple[float, float, float]
     torque: tuple[float, float, float]
+    k: int | None = None
 
 
 def encode_wrench(w: Wrench) -> bytes:
-    return _pack({"force": list(w.force), "torque": list(w.torque)})
+    m: dict[str, Any] = {"force": list(w.force), "torque": list(w.torque)}
+    if w.k is not None:
+        m["k"] = w.k
+    return _pack(m)
 
 
 def decode_wrench(payload: bytes, max_force_n: float, max_torque_nm: float) -> Wrench:
-    m = _map(payload, ("force", "torque"), "wrench")
+    m = _map(payload, ("force", "torque"), "wrench", optional=("k",))
     f = _vec(m["force"], 3, "force")
     t = _vec(m["torque"], 3, "torque")
     if max(abs(v) for v in f) > max_force_n:
         raise WireError(f"force {list(f)} N beyond the bound {max_force_n:g} N per component")
     if max(abs(v) for v in t) > max_torque_nm:
         raise WireError(f"torque {list(t)} N m beyond the bound {max_torque_nm:g} N m per component")
-    return Wrench((f[0], f[1], f[2]), (t[0], t[1], t[2]))
+    k = m.get("k")
+    return Wrench((f[0], f[1], f[2]), (t[0], t[1], t[2]), None if k is None else _step(k))
+
+
+@dataclass(frozen=True)
+class StepLimit:
+    """An experiment's client -> a lockstep plant: integrate no step beyond ``through`` (None: no limit).
+
+    ``push_k``: the step of the newest push the client sent before this limit (None: none); the limit holds
+    only once that push is in, so a push always reaches the plant before the step it names. Over real
+    processes this keeps the plant from running ahead of what the client has decided, which in one
+    process the client's own stepping does.
+    """
+
+    through: int | None
+    push_k: int | None = None
+
+
+def encode_step_limit(s: StepLimit) -> bytes:
+    return _pack({"through": s.through, "push_k": s.push_k})
+
+
+def decode_step_limit(payload: bytes) -> StepLimit:
+    m = _map(payload, ("through", "push_k"), "step limit")
+    return StepLimit(None if m["through"] is None else _step(m["through"], "through"),
+                     None if m["push_k"] is None else _step(m["push_k"], "push_k"))
 
 
 def encode_state(k: int, t: float, q: list[float], dq: list[float], wrench: list[float]) -> bytes:
@@ -443,10 +478,13 @@ SET_FIELDS = ("stiffness", "damping", "q0", "pose", "decoupler")
 def decode_set_request(payload: bytes) -> dict[str, Any]:
     """A ``dic set`` request: any subset of stiffness, damping, q0 (lists), pose (the end effector's position
     [m] and optionally its orientation as a world-frame rotation vector [rad]: 3 or 6 numbers; not with q0),
-    decoupler (bool)."""
-    m = _map(payload, (), "set request", optional=SET_FIELDS)
-    if not m:
+    decoupler (bool); and optionally ``at_k``, the plant step from which on the change may apply (the rows
+    of the first posture sampled at or after it carry it; without it, the next rows)."""
+    m = _map(payload, (), "set request", optional=(*SET_FIELDS, "at_k"))
+    if not set(m) - {"at_k"}:
         raise WireError(f"set request is empty; give one of {list(SET_FIELDS)}")
+    if "at_k" in m:
+        m["at_k"] = _step(m["at_k"], "at_k")
     if "decoupler" in m and not isinstance(m["decoupler"], bool):
         raise WireError("decoupler must be true or false")
     if "pose" in m and "q0" in m:

@@ -69,8 +69,11 @@ def _decode(kind: str, joint: int | None, payload: bytes) -> Any:
         return wire.decode_state(payload, _raw_len(payload, "q"))
     elif kind == "plant/ee":
         return wire.decode_ee(payload)
-    elif kind == "plant/wrench":
-        return wire.decode_wrench(payload, VIEW_BOUND, VIEW_BOUND)
+    elif kind == "plant/wrench":  # a step only where the push names one
+        w = wire.decode_wrench(payload, VIEW_BOUND, VIEW_BOUND)
+        return {"force": list(w.force), "torque": list(w.torque), **({} if w.k is None else {"k": w.k})}
+    elif kind == "plant/step_limit":
+        return wire.decode_step_limit(payload)
     elif kind == "plant/contact":
         return wire.decode_contact(payload, _raw_len(payload, "penetration"))
     elif kind == "orchestrator/wrench_estimate":

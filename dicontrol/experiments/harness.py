@@ -167,7 +167,8 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     system = launch(cfg, endpoint, log_path=log_path)
     harness: Harness | None = None
     try:
-        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg) as client:
+        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg,
+                          paced=cfg.mode == "lockstep") as client:
             def check() -> None:
                 exited = system.exited()
                 if exited:
@@ -189,7 +190,8 @@ def _in_process(cfg: SystemConfig, title: str) -> Iterator[Harness]:
 
     progress(f"{title}: in this process, on the in-memory bus")
     system = InProcessSystem(cfg)
-    with SystemClient(system.network.bus("client"), cfg.arm, len(cfg.q0), cfg=cfg, step=system.step) as client:
+    with SystemClient(system.network.bus("client"), cfg.arm, len(cfg.q0), cfg=cfg, step=system.step,
+                      paced=True) as client:
         harness = Harness(cfg, None, client, Run(client, cfg, lambda: None), Path("-"))
         client.wait_pair(50, 60.0)
         yield harness
@@ -203,7 +205,7 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
     keys = Keys(cfg.arm)
     parts = {keys.alive(p) for p in ["plant", "orchestrator", *[f"agent{i}" for i in range(len(cfg.q0))]]}
     progress(f"{title}: on the arm running at {list(opts.connect)}")
-    with SystemClient(opts, cfg.arm, len(cfg.q0), cfg=cfg) as client:
+    with SystemClient(opts, cfg.arm, len(cfg.q0), cfg=cfg, paced=cfg.mode == "lockstep") as client:
         def check() -> None:
             missing = parts - client.bus.alive(keys.alive("*"))
             if missing:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -17,6 +18,7 @@ from dicontrol.common.wire import (
     ContactState,
     EePose,
     PlantState,
+    StepLimit,
     Wrench,
     WrenchEstimate,
     decode_contact,
@@ -25,11 +27,30 @@ from dicontrol.common.wire import (
     decode_state,
     decode_wrench_estimate,
     encode_map,
+    encode_step_limit,
     encode_wrench,
 )
 from dicontrol.runtime.rejections import Rejections
 
 MAX_HALVES = 2000  # state or tip pose messages waiting for the other half of their step, kept at most
+PACE_LEAD_S = 0.05  # a paced client's push or set applies this long after the step it was decided at [s, sim]
+
+
+def pace_lead_steps(cfg: Any) -> int:
+    """Steps between the plant step a paced client decides at and the step its push or set applies at.
+
+    Over real processes the plant may run this far ahead of the client's decision, less one step, and no
+    further: enough for the next state the client waits for to reach it through the state link's delays.
+    """
+    return max(round(PACE_LEAD_S / cfg.dt), cfg.state_period_steps) + state_reach_steps(cfg)
+
+
+def state_reach_steps(cfg: Any) -> int:
+    """Steps the plant must run past step k for a state at or after k to reach a client, at most: a state
+    period, and the state link's largest delay."""
+    from dicontrol.bus.impaired_bus import delay_allowance_steps
+
+    return cfg.state_period_steps + delay_allowance_steps(cfg.impairment_rules, "state", cfg.dt, len(cfg.q0)) + 1
 
 
 def _append_bounded(items: list[Any], item: Any, keep: int = 200_000) -> None:
@@ -55,7 +76,7 @@ class SystemClient:
     """
 
     def __init__(self, bus: BusOptions | Bus, arm: str, joints: int | None = None, cfg: Any = None,
-                 watch_state: bool = True, step: Callable[[], None] | None = None) -> None:
+                 watch_state: bool = True, step: Callable[[], None] | None = None, paced: bool = False) -> None:
         """``cfg``: the system's configuration, if known; its impairments of the ``state`` link then act
         on what this client observes (plant/state and plant/ee delayed, lost... as configured).
 
@@ -65,7 +86,13 @@ class SystemClient:
 
         ``watch_state=False``: only the status and the final statistics (``dic up``, ``dic bench``). The
         plant's state then reaches no one who does not use it: each copy costs the plant a put, the
-        router a forward and this process a wake, on a machine whose cores the arm needs."""
+        router a forward and this process a wake, on a machine whose cores the arm needs.
+
+        ``paced`` (an experiment's client, on a lockstep arm given ``cfg``): what it does to the arm is fixed
+        in simulated time. A wait for step k makes step k the client's horizon: it sees the states through
+        it and no further, and its pushes and sets name the step ``pace_lead_steps`` after it. Over real
+        processes it also holds the plant there (plant/step_limit), so a push always comes before the step it
+        names; in one process its own stepping does. So one experiment gives the same numbers both ways."""
         from dicontrol.bus.impaired_bus import impaired_for
 
         self.keys = Keys(arm)
@@ -103,6 +130,15 @@ class SystemClient:
         if self.surfaces:
             self.subs.append(self.bus.subscribe(self.keys.plant_contact, self._on_contact))
         self.pub_wrench = self.bus.publisher(self.keys.plant_wrench)
+        self.paced = paced and self.lockstep_clock
+        if paced and not self.paced:
+            raise DicError("only a client given a lockstep arm's configuration can pace it")
+        self.lead = pace_lead_steps(cfg) if self.paced else 0
+        self.reach = state_reach_steps(cfg) if self.paced else 0
+        self.horizon: int | None = None  # paced: the newest step this client has waited for and sees
+        self.last_push_k: int | None = None  # paced: the step the newest push names
+        self.granted = -1  # paced, over real processes: the step limit sent last
+        self.pub_limit = self.raw_bus.publisher(self.keys.plant_step_limit) if self.paced and step is None else None
         self._stop = threading.Event()
         self._pump = threading.Thread(target=self._deliver, daemon=True, name="dic-client")
         if step is None:
@@ -131,6 +167,11 @@ class SystemClient:
         self._stop.set()
         if self._pump.is_alive():
             self._pump.join(timeout=2.0)
+        if self.pub_limit is not None:
+            try:  # the arm runs on without this client
+                self.pub_limit.put(encode_step_limit(StepLimit(None)))
+            finally:
+                self.pub_limit.undeclare()
         for s in self.subs:
             s.undeclare()
         self.pub_wrench.undeclare()
@@ -197,14 +238,18 @@ class SystemClient:
             _append_bounded(self.estimates, estimate)
 
     def contacts_since(self, k: int) -> list[ContactState]:
-        """The plant's contact messages of steps >= k received so far (an arm with surfaces)."""
+        """The plant's contact messages of steps >= k received so far (an arm with surfaces; paced: through
+        the horizon)."""
+        last = self._last_seen()
         with self.cond:
-            return [c for c in self.contacts if c.k >= k]
+            return [c for c in self.contacts if k <= c.k <= last]
 
     def estimates_since(self, k: int) -> list[WrenchEstimate]:
-        """The orchestrator's wrench estimates of steps >= k received so far (a client given the configuration)."""
+        """The orchestrator's wrench estimates of steps >= k received so far (a client given the configuration;
+        paced: through the horizon)."""
+        last = self._last_seen()
         with self.cond:
-            return [e for e in self.estimates if e.k >= k]
+            return [e for e in self.estimates if k <= e.k <= last]
 
     def _pair(self, st: PlantState, ee: EePose) -> None:
         """File a matched state/ee pair (state and ee of one step may arrive in either order)."""
@@ -284,17 +329,71 @@ class SystemClient:
 
     def wait_pair(self, min_k: int, timeout_s: float,
                   check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:
-        """Wait for a state/ee pair at step >= min_k (``check``: see ``_wait_until``)."""
+        """Wait for a state/ee pair at step >= min_k (``check``: see ``_wait_until``).
+
+        Paced: the first such pair to come, which becomes the horizon; at once the horizon's pair if
+        min_k is at or before it."""
         if not self.watch_state:
             raise DicError("this client was opened with watch_state=False: it receives no plant/state")
+        if self.paced:
+            return self._wait_paced(min_k, timeout_s, check)
         self._wait_until(lambda: bool(self.pairs) and self.pairs[-1][0].k >= min_k, timeout_s, check,
                          f"no plant/state at step >= {min_k} on {self.keys.plant_state}: "
                          "is `dic plant` running and connected to the router? Waited")
         with self.cond:
             return self.pairs[-1]
 
+    def _wait_paced(self, min_k: int, timeout_s: float,
+                    check: Callable[[], None] | None) -> tuple[PlantState, EePose]:
+        with self.cond:
+            if self.horizon is not None and min_k <= self.horizon:
+                return next(p for p in reversed(self.pairs) if p[0].k == self.horizon)
+        def ready() -> bool:
+            return bool(self.pairs) and self.pairs[-1][0].k >= min_k
+
+        what = (f"no plant/state at step >= {min_k} on {self.keys.plant_state}: is `dic plant` running and "
+                "connected to the router? Waited")
+        if self.pub_limit is None:  # in one process: the wait steps the arm
+            self._wait_until(ready, timeout_s, check, what)
+        if self.granted < min_k + self.reach:  # else the plant may go far enough already: one limit per stretch
+            self._grant(min_k + self.lead - 1)
+        deadline = time.monotonic() + timeout_s
+        while self.pub_limit is not None:
+            try:
+                self._wait_until(ready, max(0.0, min(1.0, deadline - time.monotonic())), check, what)
+                break
+            except BusTimeout:
+                if time.monotonic() >= deadline:
+                    raise
+                # Over real processes, the state link lost or held every state up to the limit: let the
+                # plant go on (a push decided next may then come late: the plant counts it, late_pushes).
+                reached = self.raw_bus.passed(self.keys.plant_state)
+                if self.pub_limit is not None and reached is not None and reached >= self.granted:
+                    self._grant(self.granted + self.lead)
+        with self.cond:
+            first = self.pairs[-1]
+            for pair in reversed(self.pairs):  # the first to come of those at or after min_k
+                if pair[0].k < min_k:
+                    break
+                first = pair
+            self.horizon = first[0].k
+            return first
+
+    def _grant(self, through: int) -> None:
+        """Over real processes: let the plant run through step ``through`` (once it has the newest push)."""
+        if self.pub_limit is not None and through > self.granted:
+            self.granted = through
+            self.pub_limit.put(encode_step_limit(StepLimit(through, self.last_push_k)))
+
+    def _named_step(self) -> int | None:
+        """Paced: the step a push or set decided now applies at (None before the first wait: at once)."""
+        return None if not self.paced or self.horizon is None else self.horizon + self.lead
+
     def wait_sim_time(self, t: float, timeout_s: float) -> PlantState:
         """Wait until the plant's state says its simulation time has reached ``t`` [s]."""
+        if self.paced:
+            assert self.dt is not None  # a paced client has the configuration
+            return self.wait_pair(math.ceil(t / self.dt - 1e-9), timeout_s)[0]
         self._wait_until(lambda: bool(self.pairs) and self.pairs[-1][0].t >= t, timeout_s, None,
                          f"the simulation did not reach t = {t:.3f} s on {self.keys.plant_state}: is the plant "
                          "running? Waited")
@@ -302,8 +401,13 @@ class SystemClient:
             return self.pairs[-1][0]
 
     def pairs_since(self, k: int) -> list[tuple[PlantState, EePose]]:
+        """The (state, ee) pairs of steps >= k received so far (paced: through the horizon only)."""
+        last = self._last_seen()
         with self.cond:
-            return [p for p in self.pairs if p[0].k >= k]
+            return [p for p in self.pairs if k <= p[0].k <= last]
+
+    def _last_seen(self) -> float:
+        return math.inf if not self.paced or self.horizon is None else self.horizon
 
     def wait_finished(self, timeout_s: float, check: Callable[[], None] | None = None) -> dict[str, Any]:
         """Wait for the plant's final status (``check``: see ``_wait_until``)."""
@@ -316,9 +420,13 @@ class SystemClient:
     # --- commands -----------------------------------------------------------------
 
     def set_wrench(self, force: np.ndarray | list[float], torque: np.ndarray | list[float]) -> None:
+        """Push the arm: from now on, or (paced) from ``pace_lead_steps`` after the horizon."""
         f = [float(v) for v in force]
         t = [float(v) for v in torque]
-        self.pub_wrench.put(encode_wrench(Wrench((f[0], f[1], f[2]), (t[0], t[1], t[2]))))
+        k = self._named_step()
+        if k is not None:
+            self.last_push_k = k
+        self.pub_wrench.put(encode_wrench(Wrench((f[0], f[1], f[2]), (t[0], t[1], t[2]), k)), stamp=k)
 
     def set(self, **request: Any) -> dict[str, Any]:
         """Send a `dic set` request; return the reply, raise DicError if it was refused or nobody can answer."""
@@ -326,6 +434,9 @@ class SystemClient:
             raise DicError(f"the orchestrator is not running (no liveliness token {self.keys.alive('orchestrator')}): "
                            "the agents keep their last rows meanwhile; start it again (`dic orchestrator`; "
                            "`dic up --restart` does it by itself) and repeat the request")
+        at_k = self._named_step()
+        if at_k is not None:
+            request = {**request, "at_k": at_k}
         replies = self.bus.query(self.keys.set_request, payload=encode_map(request), timeout_s=5.0)
         if not replies:
             raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running? (Under "

@@ -55,8 +55,8 @@ def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
         return (["dic/*/joint/*/gains", "dic/*/orchestrator/wrench_estimate", "dic/*/stats/orchestrator/final",
                  "dic/*/log/orchestrator"],
                 ["dic/*/config", "dic/*/joint/*/gains", "dic/*/orchestrator/set", "dic/*/stats/orchestrator"], [])
-    if role == "operator":  # and a person's ROS 2 nodes: the bridge's inputs
-        return (["dic/*/plant/wrench", *sample_keys(IN)], [], ["dic/*/orchestrator/set"])
+    if role == "operator":  # and a person's ROS 2 nodes: the bridge's inputs; an experiment's step limit
+        return (["dic/*/plant/wrench", "dic/*/plant/step_limit", *sample_keys(IN)], [], ["dic/*/orchestrator/set"])
     if role == BRIDGE:  # the arm's ROS 2 topics out; ROS's wrenches and equilibrium poses in, as the operator
         return (["dic/*/plant/wrench", *sample_keys(OUT), "dic/*/log/ros2-bridge"], [], ["dic/*/orchestrator/set"])
     return ([], [], [])

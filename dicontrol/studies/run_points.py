@@ -14,8 +14,9 @@ from dicontrol.studies.point_run import PointResult, PointTask, run_point
 class Progress:
     """One line on stderr: points done of the total, failures, and the time left at the rate so far."""
 
-    def __init__(self, total: int, already: int, stream: Any = None) -> None:
+    def __init__(self, total: int, already: int, stream: Any = None, label: str = "study") -> None:
         self.total, self.done, self.failed = total, already, 0
+        self.label = label
         self.first = already
         self.stream = stream or sys.stderr
         self.start = time.monotonic()
@@ -35,7 +36,7 @@ class Progress:
         left = (self.total - self.done) * elapsed / ran if ran else None
         eta = "" if left is None else f", {int(left // 60)}:{int(left % 60):02d} left"
         fails = f", {self.failed} failed" if self.failed else ""
-        return f"study: [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} points{fails}{eta}"
+        return f"{self.label}: [{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} points{fails}{eta}"
 
     def show(self, final: bool = False) -> None:
         now = time.monotonic()

@@ -14,6 +14,7 @@ from dicontrol.studies.point_run import PointResult, PointTask
 from dicontrol.studies.run_points import Progress, run_tasks
 from dicontrol.studies.store import PointStore
 from dicontrol.studies.study_file import Study, load_study
+from dicontrol.studies.verify import Verification, verify
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,7 @@ class StudyOutcome:
     interrupted: bool
     table: Path
     page: Path
+    verification: Verification | None = None
 
     @property
     def failed(self) -> int:
@@ -46,12 +48,20 @@ class StudyOutcome:
             parts.append(f"{self.failed} did not finish (their error is in the table)")
         if missing:
             parts.append(f"{missing} missing: run the same command again to run only them")
-        return f"study {self.study.path}: " + "; ".join(parts) + f"\n  table: {self.table}\n  page:  {self.page}"
+        text = f"study {self.study.path}: " + "; ".join(parts) + f"\n  table: {self.table}\n  page:  {self.page}"
+        return text if self.verification is None else text + "\n" + self.verification.summary()
+
+    @property
+    def passed(self) -> bool:
+        """No verified point differed (a point that went unstable or failed is a row, not a failed study)."""
+        return self.verification is None or self.verification.passed
 
 
 def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | None = None,
-              distributed: bool = False) -> StudyOutcome:
-    """Run the study of ``path`` into ``out``: only its points not already stored there."""
+              distributed: bool = False, verify_distributed: int = 0) -> StudyOutcome:
+    """Run the study of ``path`` into ``out``: only its points not already stored there; then, unless every
+    point ran over real processes already, ``verify_distributed`` of them again that way (dicontrol/studies/
+    verify.py), kept in ``out/verified/``."""
     from dicontrol.studies.study_report import write_page, write_table
 
     study = load_study(path)
@@ -79,22 +89,43 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
         ran += 1
 
     interrupted = False
+    verification: Verification | None = None
     started = time.monotonic()
     try:
         run_tasks(missing.values(), study.robot, keep, jobs=jobs, cluster=cluster, progress=progress)
+        if missing:
+            progress.show(final=True)
+        if verify_distributed > 0 and not distributed:
+            verification = _verify(study, results, verify_distributed, out, jobs, cluster)
     except KeyboardInterrupt:
         interrupted = True
         print("\nstudy: stopped; every finished point is kept", file=sys.stderr)
     finally:
-        if missing:
-            progress.show(final=True)
         out.mkdir(parents=True, exist_ok=True)
         rows = tuple(results.get(p.key) for p in study.points)
         table = write_table(study, rows, out / "results.csv")
-        page = write_page(study, rows, out)
+        page = write_page(study, rows, out, verification)
         if missing and not interrupted:  # how the points were made, for the pages that quote the study
             (out / "run.json").write_text(json.dumps({
                 "commit": commit(), "code_version": code_version(), "wall_s": time.monotonic() - started,
                 "workers": None if cluster else min(jobs or usable_cores(), len(missing)), "cluster": cluster,
                 "ran": ran, "reused": reused}, indent=2))
-    return StudyOutcome(study, rows, ran, reused, interrupted, table, page)
+        if verification is not None:
+            (out / "verification.json").write_text(json.dumps(verification.to_dict(), indent=2))
+    return StudyOutcome(study, rows, ran, reused, interrupted, table, page, verification)
+
+
+def _verify(study: Study, results: dict[str, PointResult], k: int, out: Path, jobs: int | None,
+            cluster: str | None) -> Verification:
+    """``k`` finished points run again over real processes on the same engine, compared bit for bit."""
+    labels = {p.key: p.label() for p in study.points}
+    argvs = {p.key: p.argv for p in study.points}
+    finished = [results[key] for key in dict.fromkeys(p.key for p in study.points) if key in results]
+
+    def run(tasks: list[PointTask], keep: object) -> None:
+        print(f"study: {len(tasks)} points again over real processes, to compare", file=sys.stderr)
+        progress = Progress(len(tasks), 0, label="verify")
+        run_tasks(tasks, study.robot, keep, jobs=jobs, cluster=cluster, progress=progress)  # type: ignore[arg-type]
+        progress.show(final=True)
+
+    return verify(study.experiment, finished, labels, argvs, k, out / "verified", run, code_version())

@@ -14,6 +14,7 @@ import numpy as np
 
 from dicontrol.studies.point_run import METRICS, PREDICTED, PointResult
 from dicontrol.studies.study_file import Study, StudyPoint
+from dicontrol.studies.verify import Verification
 
 UNITS = {"rms_error": "fraction of the steady state", "stiffness_error": "fraction of ‖K_x‖",
          "margin_measured_s": "s", "margin_predicted_s": "s"}
@@ -191,7 +192,8 @@ def _file_name(*parts: str) -> str:
     return "-".join("".join(c if c.isalnum() or c in "-_" else "_" for c in part) for part in parts) + ".png"
 
 
-def write_page(study: Study, results: Sequence[PointResult | None], out: Path) -> Path:
+def write_page(study: Study, results: Sequence[PointResult | None], out: Path,
+               verification: Verification | None = None) -> Path:
     """study.md and its figures in ``out``: counts, agreement of measured and predicted stability, the figures."""
     done = [r for r in results if r is not None]
     commits = sorted({r.commit for r in done if r.commit})
@@ -225,6 +227,12 @@ def write_page(study: Study, results: Sequence[PointResult | None], out: Path) -
     failed = [r for r in done if r.error is not None]
     if failed:
         lines += [f"{len(failed)} points did not finish; their errors are in the table's `error` column.", ""]
+    if verification is not None and verification.checks:
+        same = sum(c.equal for c in verification.checks)
+        lines += [f"Of {len(verification.checks)} points drawn at random and run again over real processes "
+                  f"([verification.json](verification.json)), {same} gave the same metrics bit for bit"
+                  + ("." if same == len(verification.checks) else
+                     ": " + "; ".join(c.label for c in verification.checks if not c.equal) + " did not."), ""]
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
     metrics = [m for m in METRICS[study.experiment] if any(np.isfinite(_value(r, m)) for r in done)]

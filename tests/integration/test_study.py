@@ -82,6 +82,14 @@ def test_a_study_gives_the_table_and_the_page_with_its_figures(local_run):
     figures = [line[line.index("(") + 1:-1] for line in page.splitlines() if line.startswith("![")]
     assert len(figures) == 3 and all((out / f).stat().st_size > 5000 for f in figures)
     assert "4 of 4 points (4 run now, 0 from earlier runs)" in run.stdout
+    # By default one point, drawn at random, ran again over real processes: the same metrics, bit for bit.
+    import json
+
+    verification = json.loads((out / "verification.json").read_text())
+    assert verification["passed"] and len(verification["checks"]) == 1, verification
+    (check,) = verification["checks"]
+    assert check["distributed"] == check["in_process"] and check["in_process"]["rms_error"] > 0
+    assert "1 of 1 points drawn at random" in run.stdout and "gave the same metrics bit for bit" in page
 
 
 def test_a_point_in_a_study_is_the_experiment_run_in_process(local_run):
@@ -105,6 +113,7 @@ def test_a_rerun_runs_no_point_and_gives_the_same_table(local_run, tmp_path):
     again = subprocess.run([*DIC, "study", str(path), "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr[-2000:]
     assert "4 already in" in again.stderr and "0 to run" in again.stderr
+    assert "again over real processes" not in again.stderr  # the verified point is read back, not run again
     assert _rows(out / "results.csv") == before
 
 
@@ -113,7 +122,8 @@ def test_ctrl_c_stops_within_seconds_keeps_the_finished_points_and_a_rerun_runs_
     rerun runs only the missing ones."""
     text = STUDY + "seeds: [1, 2]\n"  # 8 points
     path, out = _study(tmp_path, text), tmp_path / "out"
-    proc = subprocess.Popen([*DIC, "study", str(path), "--out", str(out), "--jobs", "1"], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([*DIC, "study", str(path), "--out", str(out), "--jobs", "1", "--verify-distributed", "0"],
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     points = out / "points"
     deadline = time.monotonic() + 120
@@ -129,7 +139,8 @@ def test_ctrl_c_stops_within_seconds_keeps_the_finished_points_and_a_rerun_runs_
     assert not _session_alive(proc.pid), _session_alive(proc.pid)
     kept = len(list(points.glob("*.json")))
     assert 2 <= kept < 8
-    rerun = subprocess.run([*DIC, "study", str(path), "--out", str(out), "--jobs", "2"], capture_output=True,
+    rerun = subprocess.run([*DIC, "study", str(path), "--out", str(out), "--jobs", "2", "--verify-distributed", "0"],
+                           capture_output=True,
                            text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr[-2000:]
     assert f"{kept} already in" in rerun.stderr and f"{8 - kept} to run" in rerun.stderr
@@ -173,7 +184,8 @@ def test_a_real_cluster_gives_the_local_table_and_refuses_a_worker_with_other_co
         run = subprocess.run([*DIC, "study", str(path), "--out", str(out), "--cluster", address],
                              capture_output=True, text=True, timeout=300)
         assert run.returncode == 0, run.stderr[-3000:]
-        assert "refused: it runs code" in run.stderr and run.stderr.count("refused") == 1, run.stderr[-2000:]
+        refusals = {line for line in run.stderr.splitlines() if "refused" in line}
+        assert len(refusals) == 1 and "refused: it runs code" in refusals.pop(), run.stderr[-2000:]  # one worker
         local, remote = _rows(local_out / "results.csv"), _rows(out / "results.csv")
         assert [{c: r[c] for c in METRIC_COLUMNS} for r in remote] == [{c: r[c] for c in METRIC_COLUMNS}
                                                                         for r in local]

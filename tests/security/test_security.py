@@ -65,7 +65,8 @@ def test_each_key_has_its_writers_only():
                               "dic/*/stats/agent1/final"]
     assert "dic/*/orchestrator/wrench_estimate" in puts("orchestrator") and "dic/*/plant/contact" in puts("plant")
     assert puts("operator") == ["*/**/equilibrium_pose/geometry_msgs::msg::dds_::PoseStamped_/*",
-                                "*/**/wrench/geometry_msgs::msg::dds_::WrenchStamped_/*", "dic/*/plant/wrench"]
+                                "*/**/wrench/geometry_msgs::msg::dds_::WrenchStamped_/*", "dic/*/plant/step_limit",
+                                "dic/*/plant/wrench"]
     bridge = puts("ros2-bridge")  # its ROS topics out, and what ROS sends it put as the operator would
     assert "dic/*/plant/wrench" in bridge and "*/**/joint_states/sensor_msgs::msg::dds_::JointState_/*" in bridge
     assert not any(k.startswith("dic/") and k not in ("dic/*/plant/wrench", "dic/*/log/ros2-bridge") for k in bridge)
