@@ -253,5 +253,13 @@ def cmd_report(args: argparse.Namespace) -> int:
         get_robot(r)  # an unknown name fails here, before anything is launched
     if args.jobs is not None and args.jobs < 1:
         raise DicError(f"--jobs must be at least 1, got {args.jobs}")
-    print(run_report(robots, Path(args.out), reuse=args.reuse, jobs=args.jobs, cluster=args.cluster))
+    if args.verify_distributed < 0:
+        raise DicError(f"--verify-distributed must be 0 or more, got {args.verify_distributed}")
+    outcome = run_report(robots, Path(args.out), reuse=args.reuse, jobs=args.jobs, cluster=args.cluster,
+                         verify_distributed=args.verify_distributed)
+    print(outcome.summary())
+    if not outcome.passed:
+        print("dic report: an experiment run over real processes did not give its in-process results",
+              file=sys.stderr)
+        return 1
     return 0

@@ -40,6 +40,7 @@ from dicontrol.common.command_defaults import (
     FUZZ_MESSAGES,
     LIVE_PORT,
     REPORT_OUT,
+    REPORT_VERIFIED,
     ROS_DOMAIN,
     ROUTER_PORT,
     SOAK_MINUTES,
@@ -248,6 +249,10 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
     p.add_argument("--cluster", metavar="ADDRESS",
                    help="a running Dask scheduler, tcp://HOST:PORT, whose workers (sharing --out's folder) run the "
                         "lockstep experiments instead (docs/studies.md)")
+    p.add_argument("--verify-distributed", type=int, default=REPORT_VERIFIED, metavar="K",
+                   help="then run K of the lockstep experiments, drawn at random, again over real processes and "
+                        f"compare every result bit for bit; the report fails if one differs (default {REPORT_VERIFIED};"
+                        " 0: none)")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("fuzz", help="send forged messages on every key of a launched arm and check that every part "

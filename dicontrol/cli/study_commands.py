@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-VERIFY_DISTRIBUTED = 1  # points of a study run again over real processes, by default
+from dicontrol.common.command_defaults import STUDY_VERIFIED as VERIFY_DISTRIBUTED
 
 
 def add_study(sub: Any) -> None:

@@ -25,6 +25,7 @@ from dicontrol.experiments.figures import unit_of
 from dicontrol.experiments.harness import in_process_runs, progress
 from dicontrol.experiments.large_displacement import run_large_displacement
 from dicontrol.experiments.path_following import run_path
+from dicontrol.experiments.report_verify import VERIFIABLE, ReportVerification, StepCheck, differing, draw_steps
 from dicontrol.experiments.splits import realtime_cost, split_lockstep, write_splits
 from dicontrol.experiments.splits import table as splits_table
 from dicontrol.experiments.static_stiffness import run_static_stiffness
@@ -87,14 +88,32 @@ class ReportStep:
     realtime: bool = False
 
 
+@dataclass(frozen=True)
+class ReportOutcome:
+    """The report written, and what its verification over real processes found (None: not asked)."""
+
+    path: Path
+    verification: ReportVerification | None
+
+    @property
+    def passed(self) -> bool:
+        return self.verification is None or self.verification.passed
+
+    def summary(self) -> str:
+        return str(self.path) + ("" if self.verification is None else "\n" + self.verification.summary())
+
+
 def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Path = Path(REPORT_OUT),
-               reuse: bool = False, jobs: int | None = None, cluster: str | None = None) -> Path:
-    """Run every experiment for each robot with its defaults; write out_dir/report.md and return its path.
+               reuse: bool = False, jobs: int | None = None, cluster: str | None = None,
+               verify_distributed: int = 0) -> ReportOutcome:
+    """Run every experiment for each robot with its defaults; write out_dir/report.md.
 
     The lockstep experiments run in process on a Dask cluster (a local one of ``jobs`` workers, or the one
-    at ``cluster``, whose workers must share this folder), each writing its own folder; the real-time
-    measurements run afterwards, one at a time, here. With ``reuse``, an experiment whose results an earlier
-    report left in out_dir for the same configuration is not run again (the code may have changed since).
+    at ``cluster``, whose workers must share this folder), each writing its own folder; then
+    ``verify_distributed`` of them, drawn at random, run again over real processes on the same cluster
+    (under out_dir/verify/) and are compared with their in-process run (dicontrol/experiments/report_verify.py);
+    the real-time measurements run last, one at a time, here. With ``reuse``, an experiment whose results an
+    earlier report left in out_dir for the same configuration is not run again (the code may have changed since).
     """
     from dicontrol.cluster.code_version import code_version, commit
     from dicontrol.cluster.engine import run_on_cluster
@@ -125,6 +144,10 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
     run_on_cluster(run_report_step, [(s, out_dir, reuse) for s in lockstep], list(folders.values()),
                    lambda item, result: filed(item[0], result), jobs=jobs, cluster=cluster,
                    priorities=[expected_cost(s) for s in lockstep])
+    verification = None
+    if verify_distributed > 0:
+        verification = _verify(lockstep, results, out_dir, verify_distributed, list(folders.values()), jobs, cluster)
+        progress(verification.summary())
     for step in (s for s in steps if s.realtime):
         filed(step, run_report_step((step, out_dir, reuse), in_process=False))
     for name, robot in folders.items():
@@ -134,13 +157,49 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
                 for split in PD_LOOPS}
         r["splits"] = write_splits(resolve_config(robot), out_dir / name / "splits", rows)
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
-    (out_dir / "run.json").write_text(json.dumps({"commit": commit(), "code_version": code_version(),
-                                                  "robots": list(folders), "wall_s": time.monotonic() - t0,
-                                                  "jobs": jobs, "cluster": cluster}, indent=2))
+    (out_dir / "run.json").write_text(json.dumps({
+        "commit": commit(), "code_version": code_version(), "robots": list(folders), "wall_s": time.monotonic() - t0,
+        "jobs": jobs, "cluster": cluster,
+        "verification": None if verification is None else verification.to_dict()}, indent=2))
     path = out_dir / "report.md"
-    path.write_text(render_report(results))
+    path.write_text(render_report(results, verification))
     progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")
-    return path
+    return ReportOutcome(path, verification)
+
+
+def _verify(lockstep: list[ReportStep], results: dict[str, dict[str, Any]], out_dir: Path, k: int,
+            robots: list[str], jobs: int | None, cluster: str | None) -> ReportVerification:
+    """``k`` of the lockstep experiments drawn at random, run again over real processes, compared."""
+    from dicontrol.cluster.engine import run_on_cluster
+
+    by_id = {(s.arm, s.key): s for s in lockstep if s.run.__name__ in VERIFIABLE}
+    chosen, seed = draw_steps(list(by_id), k)
+    steps = [by_id[c] for c in chosen]
+    progress(f"report: {len(steps)} experiments again over real processes, to compare: "
+             + ", ".join(f"{s.arm} {s.title}" for s in steps))
+    again: dict[tuple[str, str], dict[str, Any] | str] = {}
+
+    def filed(item: tuple[ReportStep, Path], result: dict[str, Any] | str) -> None:
+        again[(item[0].arm, item[0].key)] = result
+
+    run_on_cluster(run_distributed_step, [(s, out_dir / "verify") for s in steps], robots, filed, jobs=jobs,
+                   cluster=cluster, priorities=[expected_cost(s) for s in steps])
+    checks = []
+    for s in steps:
+        got = again.get((s.arm, s.key), "it did not run")
+        error = got if isinstance(got, str) else None
+        differs = () if isinstance(got, str) else differing(results[s.arm][s.key], got)
+        checks.append(StepCheck(s.arm, s.key, s.title, differs, error))
+    return ReportVerification(k, seed, tuple(checks))
+
+
+def run_distributed_step(item: tuple[ReportStep, Path]) -> dict[str, Any] | str:
+    """One lockstep step of the report over real processes, in ``folder/ARM/SUB``: its results, or why it failed."""
+    step, folder = item
+    try:
+        return run_report_step((step, folder, False), in_process=False)
+    except Exception as exc:  # the check says so; the report goes on
+        return f"{type(exc).__name__}: {exc}"
 
 
 # Rough relative CPU of the report's experiments per joint, read off the progress lines of the report run on
@@ -265,7 +324,7 @@ def _matrix(K: Any) -> str:
     return np.array2string(np.array(K), precision=2, suppress_small=True, max_line_width=140)
 
 
-def render_report(results: dict[str, dict[str, Any]]) -> str:
+def render_report(results: dict[str, dict[str, Any]], verification: ReportVerification | None = None) -> str:
     """The Markdown report from the experiments' results (figures linked by relative path)."""
     in_process = all(r.get("lockstep_runs") == "in process" for r in results.values())
     where = ("the lockstep experiments with the real parts (one per joint, the orchestrator, the MuJoCo plant) in "
@@ -295,9 +354,23 @@ def render_report(results: dict[str, dict[str, Any]]) -> str:
                    f"| {_step_cell(st)} / {_step_cell(sf)}{second} | {shaped} "
                    f"| {_pct(un['error'])} / {_pct(co['error'])} at {biggest:g} |")
     out.append("")
+    if verification is not None:
+        out += _verification_section(verification)
     for robot, r in results.items():
         out += _robot_section(robot, r)
     return "\n".join(out) + "\n"
+
+
+def _verification_section(v: ReportVerification) -> list[str]:
+    same = sum(c.equal for c in v.checks)
+    out = ["## Verified over real processes", "",
+           f"{len(v.checks)} lockstep experiments drawn at random (seed {v.seed}) ran again as real processes on a "
+           f"Zenoh router (folder `verify/`): {same} gave every result the same, bit for bit (the wall clock's and "
+           "the processes' fields left out).", "", "| robot | experiment | same bit for bit |", "| --- | --- | --- |"]
+    for c in v.checks:
+        verdict = "yes" if c.equal else "NO: " + (c.error or ", ".join(f"`{d}`" for d in c.differs[:6]))
+        out.append(f"| {c.arm} | {c.title} | {verdict} |")
+    return [*out, ""]
 
 
 def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:

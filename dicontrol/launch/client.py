@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time
@@ -32,7 +33,10 @@ from dicontrol.common.wire import (
 )
 from dicontrol.runtime.rejections import Rejections
 
+log = logging.getLogger("dic.client")
+
 MAX_HALVES = 2000  # state or tip pose messages waiting for the other half of their step, kept at most
+AWAIT_S = 5.0  # paced, over real processes: how long a read waits for the messages through the horizon [s]
 PACE_LEAD_S = 0.05  # a paced client's push or set applies this long after the step it was decided at [s, sim]
 
 
@@ -123,6 +127,7 @@ class SystemClient:
         # With the configuration known: the orchestrator's wrench estimate, and on an arm with surfaces the
         # plant's contact ground truth.
         self.surfaces = len(cfg.environment) if cfg is not None and watch_state else 0
+        self.estimate_period = cfg.estimate_period_steps if cfg is not None else None
         self.contacts: list[ContactState] = []
         self.estimates: list[WrenchEstimate] = []
         if cfg is not None and watch_state:
@@ -241,6 +246,8 @@ class SystemClient:
         """The plant's contact messages of steps >= k received so far (an arm with surfaces; paced: through
         the horizon)."""
         last = self._last_seen()
+        if self.pub_limit is not None and self.horizon is not None:  # they come beside the states
+            self._await_through(self.contacts, self.horizon, "contact")
         with self.cond:
             return [c for c in self.contacts if k <= c.k <= last]
 
@@ -248,8 +255,19 @@ class SystemClient:
         """The orchestrator's wrench estimates of steps >= k received so far (a client given the configuration;
         paced: through the horizon)."""
         last = self._last_seen()
+        period = self.estimate_period
+        if self.pub_limit is not None and self.horizon is not None and period:  # agent, orchestrator, then here
+            self._await_through(self.estimates, self.horizon // period * period, "wrench estimate")
         with self.cond:
             return [e for e in self.estimates if k <= e.k <= last]
+
+    def _await_through(self, items: list[Any], k: int, what: str) -> None:
+        """Paced, over real processes: wait (up to AWAIT_S) until ``items`` hold one of step k or later, which
+        in one process are there by then; what does not come is left out, and said."""
+        try:
+            self._wait_until(lambda: bool(items) and items[-1].k >= k, AWAIT_S, None, "")
+        except BusTimeout:
+            log.warning("client: no %s of step %d or later within %.0f s; reading what came", what, k, AWAIT_S)
 
     def _pair(self, st: PlantState, ee: EePose) -> None:
         """File a matched state/ee pair (state and ee of one step may arrive in either order)."""

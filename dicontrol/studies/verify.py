@@ -10,13 +10,12 @@ Zenoh router on loopback. Any metric that differs in one bit fails the check.
 
 from __future__ import annotations
 
-import hashlib
 import json
-import random
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from dicontrol.cluster.draw import draw
 from dicontrol.studies.point_run import PointResult, PointTask
 
 # Experiments whose points can run over real processes (the delay-margin sweep runs in process only).
@@ -82,13 +81,6 @@ class Verification:
     def to_dict(self) -> dict:
         return {"asked": self.asked, "seed": self.seed, "note": self.note, "passed": self.passed,
                 "checks": [{**asdict(c), "equal": c.equal} for c in self.checks]}
-
-
-def draw(keys: Sequence[str], k: int) -> tuple[list[str], int]:
-    """``k`` of ``keys`` at random, and the seed: taken from the keys themselves, so a rerun draws the same."""
-    seed = int.from_bytes(hashlib.sha256("\n".join(sorted(keys)).encode()).digest()[:4], "little")
-    chosen = random.Random(seed).sample(sorted(keys), min(k, len(keys)))
-    return chosen, seed
 
 
 def verify(experiment: str, results: Sequence[PointResult], labels: dict[str, str], argvs: dict[str, tuple[str, ...]],
