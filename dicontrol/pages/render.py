@@ -142,7 +142,44 @@ def report_run(root: Path) -> str:
             f"local Dask cluster ({workers}), its real-time ones alone afterwards (docs/report/run.json).")
 
 
+def _from_report(root: Path) -> str:
+    return f"*From docs/report/report.json (`dic report` on {_run_commit(root, 'docs/report')}).*"
+
+
+def margins_table(root: Path) -> str:
+    """docs/robustness.md, docs/theory.md: each report arm's delay margins, predicted and measured."""
+    report = _load(root, "docs/report/report.json")
+    rows = ["| robot | links | predicted | measured | difference |", "| --- | --- | --- | --- | --- |"]
+    what = {"angle": "angle (every peer link)", "local": "local (each joint's own sense and cmd)"}
+
+    def ms(x: float) -> str:
+        return "below 1 ms" if x <= 0.001 else f"{1e3 * x:.0f} ms"
+
+    for arm, r in report.items():
+        for link in ("angle", "local"):
+            m = r.get(f"margin_{link}")
+            if m is None:
+                continue
+            diff = (f"{100 * m['relative_difference']:+.1f} %".replace("-", "−") if m["resolved"]
+                    and m["relative_difference"] is not None else "not resolved (one step)")
+            rows.append(f"| {arm} | {what[link]} | {ms(m['predicted_margin_s'])} | {ms(m['measured_margin_s'])} "
+                        f"| {diff} |")
+    return "\n".join([*rows, "", _from_report(root)])
+
+
+def impaired_step_table(root: Path) -> str:
+    """docs/robustness.md: the step response of each report arm unimpaired and under the typical impairment."""
+    report = _load(root, "docs/report/report.json")
+    rows = ["| robot | held decoupler (the paper) | `--peer-hold second` |", "| --- | --- | --- |"]
+    for arm, r in report.items():
+        rows.append(f"| {arm} | {_step(r['step'])} → {_step(r['step_impaired'])} "
+                    f"| {_step(r['step_soh'])} → {_step(r['step_impaired_soh'])} |")
+    return "\n".join([*rows, "", _from_report(root)])
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "impaired-step-table": impaired_step_table,
+    "margins-table": margins_table,
     "report-run": report_run,
     "report-summary": report_summary,
     "splits-summary": splits_summary,
