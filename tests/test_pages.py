@@ -1,5 +1,5 @@
 """The pages' measured numbers are their committed result files rendered: a block that differs, a quoted file
-that is missing, or a measured figure typed outside the blocks of README.md fails here."""
+that is missing, or a measured figure typed outside the blocks of README.md or docs/results.md fails here."""
 
 import json
 import re
@@ -43,3 +43,19 @@ def test_the_readme_states_no_measured_figure_outside_its_rendered_blocks():
         if re.search(r"\d\s?%", line):
             assert "target" in line, f"a measured figure typed into README.md: {line!r}"
         assert not re.search(r"\d\s?ms\b", line), f"a measured duration typed into README.md: {line!r}"
+
+
+def test_the_results_page_states_no_measured_percentage_outside_its_rendered_blocks():
+    """docs/results.md outside its blocks and code: a percentage is a target, or stands under the note that it is
+    not yet rendered from a committed file (on the note's own line, or in the table right below it)."""
+    text = BLOCK.sub("", (ROOT / "docs" / "results.md").read_text())
+    text = re.sub(r"`[^`]*`", "", re.sub(r"```.*?```", "", text, flags=re.S))
+    noted = False  # under a "not yet rendered" note: until the next line that is neither blank nor a table row
+    for line in text.splitlines():
+        if "not yet rendered" in line.lower():
+            noted = True
+            continue
+        if line.strip() and not line.lstrip().startswith("|"):
+            noted = False
+        if re.search(r"\d\s?%", line) and not noted:
+            assert "target" in line, f"a measured figure typed into docs/results.md: {line!r}"

@@ -20,6 +20,7 @@ _OVERRIDDEN = {
              "schedule_rate": "it reschedules at 50 Hz"},
     "decoupler-rate": {"decoupler_rate": "it sweeps --rates", "peer_hold": "it runs every hold"},
     "large-displacement": {"stiffness_correction": "it runs with and without the correction"},
+    "realtime-hold": {"mode": "it runs in real time"},
 }
 
 
@@ -74,6 +75,14 @@ def _run_experiment(args: argparse.Namespace) -> int:
         print(table(result))
         print(f"splits: wrote {Path(args.out) / 'results.json'}, splits.md and splits.png", file=sys.stderr)
         return 0
+    if args.experiment == "realtime-hold":
+        from dicontrol.experiments.realtime_hold import run_realtime_hold
+
+        if args.in_process:
+            raise DicError("realtime-hold runs in real time: its parts are processes, never in one process")
+        hold = run_realtime_hold(cfg, Path(args.out), duration_s=args.duration, pushes=args.pushes, axis=args.axis)
+        print(hold.summary())
+        return 0 if hold.passed else 3
     if args.experiment == "decoupler-rate":
         from dicontrol.experiments.decoupler_rate import run_decoupler_rate
 

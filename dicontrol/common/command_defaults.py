@@ -23,3 +23,5 @@ CERTS_DIR = "dic-certs"  # `dic up --certs`: the secure profile's folder
 CONTACT_DEPTH_M = 0.005  # `dic experiment contact --depth`: the equilibrium behind the surface [m]
 CONTACT_GAP_M = 0.005  # `dic experiment contact --gap`: the default wall's gap in front of the tip [m]
 CONTACT_APPROACH_S = 1.0  # `dic experiment contact --approach`: the equilibrium's move into the surface [s]
+HOLD_S = 10.0  # `dic experiment realtime-hold --duration`: wall seconds the arm is held [s]
+HOLD_PUSHES = 2  # `dic experiment realtime-hold --pushes`

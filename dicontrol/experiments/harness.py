@@ -131,7 +131,7 @@ def in_process_runs() -> Iterator[None]:
 
 @contextmanager
 def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | None = None,
-             in_process: bool | None = None) -> Iterator[Harness]:
+             in_process: bool | None = None, paced: bool = True) -> Iterator[Harness]:
     """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
 
     The system log goes to ``out_dir/system.log``; any part exiting during the
@@ -147,6 +147,11 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     client stepping them as it waits (dicontrol.launch.in_process): the run's trajectory is then fixed
     in simulated time alone, whatever the machine's load. Without it (None), as ``in_process_runs`` says, for
     lockstep runs.
+
+    ``paced`` (lockstep): the experiment's client fixes what it does to the arm in simulated time and, over real
+    processes, holds the plant at the step it last waited for (dicontrol/launch/client.py): the arm then moves
+    only as the experiment waits. ``paced=False`` for a harness whose arm others drive meanwhile (`dic set` from
+    another process): its waits see the newest state, and its pushes apply when they arrive.
     """
     if in_process is None:
         in_process = _IN_PROCESS.get() and attach is None and cfg.mode == "lockstep"
@@ -168,7 +173,7 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     harness: Harness | None = None
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg,
-                          paced=cfg.mode == "lockstep") as client:
+                          paced=paced and cfg.mode == "lockstep") as client:
             def check() -> None:
                 exited = system.exited()
                 if exited:

@@ -11,6 +11,8 @@ from dicontrol.common.command_defaults import (
     CONTACT_DEPTH_M,
     CONTACT_GAP_M,
     DECOUPLER_RATES_HZ,
+    HOLD_PUSHES,
+    HOLD_S,
     MAX_DELAY_S,
     REALTIME_S,
 )
@@ -84,6 +86,13 @@ def add_experiment_parsers(sub: Any) -> Any:
                              "delay margins, real-time late share and CPU per part")
     e.add_argument("--realtime-s", type=float, default=REALTIME_S,
                    help=f"wall seconds of each real-time run (default {REALTIME_S:g})")
+
+    e = experiment("realtime-hold", "the arm held in real time under a few pushes: the late share of command periods "
+                                    "and the stiffness along the pushed axis", axis=True)
+    e.add_argument("--duration", type=float, default=HOLD_S, metavar="S",
+                   help=f"wall seconds the arm is held (default {HOLD_S:g})")
+    e.add_argument("--pushes", type=int, default=HOLD_PUSHES,
+                   help=f"pushes along --axis, each held for half a push cycle (default {HOLD_PUSHES})")
 
     return esub
 

@@ -46,8 +46,13 @@ def _pct(x: float, digits: int = 2) -> str:
     return f"{100 * x:.{digits}f} %".replace("-", "−")
 
 
+def _rms(st: dict[str, Any]) -> float:
+    """A step response's RMS error along its step's axis, relative to the steady-state displacement."""
+    return float(st["rms_error_relative"][st["axis"]])
+
+
 def _step(st: dict[str, Any]) -> str:
-    return _pct(st["rms_error_relative"][st["axis"]])
+    return _pct(_rms(st))
 
 
 def _large(lg: dict[str, Any]) -> str:
@@ -177,12 +182,245 @@ def impaired_step_table(root: Path) -> str:
     return "\n".join([*rows, "", _from_report(root)])
 
 
+def _signed_pct(x: float, digits: int = 2) -> str:
+    """A relative error with its sign ("+0.03 %", "−0.4 %"), and none when it rounds to zero."""
+    return _pct(0.0, digits) if round(100 * x, digits) == 0 else f"{100 * x:+.{digits}f} %".replace("-", "−")
+
+
+def _tuple(q: list[float], fmt: str = "g") -> str:
+    return "(" + ", ".join(format(x, fmt) for x in q).replace("-", "−") + ")"
+
+
+def _length(metres: float) -> str:
+    return f"{1e3 * metres:g} mm" if metres < 0.01 else f"{1e2 * metres:g} cm"
+
+
+def static_stiffness_table(root: Path) -> str:
+    """docs/results.md: each report arm's stiffness with and without the decoupler, and the error of the PD-only
+    prediction without it, from the ``static`` experiment of docs/report/report.json."""
+    import numpy as np
+
+    report = _load(root, "docs/report/report.json")
+    rows = ["| robot | ‖K_eff − K_x‖/‖K_x‖ with decoupler | same, without | without, against PD-only prediction "
+            "J⁻ᵀ diag(Z_θ) J⁻¹ (stiffness / compliance) |", "| --- | --- | --- | --- |"]
+    conditions = []
+    for arm, r in report.items():
+        st = r["static"]
+        wo = st["without_decoupler"]
+        loads = sum(1 for s in st["samples"] if s["decoupler"])
+        rows.append(f"| {arm} ({', '.join(st['task'])}; q0 = {_tuple(st['q0'])}; {loads} loads per setting) "
+                    f"| {_pct(st['with_decoupler']['error_vs_desired'])} | {_pct(wo['error_vs_desired'], 0)} "
+                    f"| {_pct(wo['error_vs_pd_only_prediction'])} / "
+                    f"{_pct(wo['compliance_error_vs_pd_only_prediction'])} |")
+        conditions.append(f"{arm} {np.linalg.cond(np.array(st['K_pd_only_prediction'])):.0f}")
+    return "\n".join([*rows, "", f"Condition number of the PD-only stiffness, cond(K_pd): {', '.join(conditions)}.",
+                      "", "*From the static-stiffness experiment of docs/report/report.json (`dic report` on "
+                          f"{_run_commit(root, 'docs/report')}).*"])
+
+
+def step_holds_table(root: Path) -> str:
+    """docs/results.md: each report arm's step response against eq. 24 with each peer hold (``step``,
+    ``step_foh``, ``step_soh`` of docs/report/report.json), and whether the report's second run of the held and
+    the second-order steps (its splits section, ``--pd-loop agent``) measured the same."""
+    report = _load(root, "docs/report/report.json")
+    rows = ["| robot | decoupler between its 100 Hz refreshes | x |", "| --- | --- | --- |"]
+    for arm, r in report.items():
+        if arm == "planar3r":  # the arm the page studies closest: one row per hold, said in full
+            rows += [f"| {arm} | peer data held (the paper) | {_step(r['step'])} |",
+                     f"| {arm} | `--peer-hold first`: angles extrapolated with the velocity | {_step(r['step_foh'])} |",
+                     f"| {arm} | `--peer-hold second`: angles and velocities extrapolated with the acceleration "
+                     f"| **{_step(r['step_soh'])}** |"]
+        else:
+            rows.append(f"| {arm} | held / first / second | {_step(r['step'])} / {_step(r['step_foh'])} / "
+                        f"{_step(r['step_soh'])} |")
+    split = [(r, r["splits"]["splits"]["agent"]) for r in report.values() if "splits" in r]
+    again = [*((_rms(r["step"]), s["step_rms_relative"]) for r, s in split),
+             *((_rms(r["step_soh"]), s["step_second_order_rms_relative"]) for r, s in split)]
+    worst = max((abs(a - b) for a, b in again), default=None)
+    rerun = ("" if worst is None else "Run again with the same settings by the report's splits section "
+             "(`--pd-loop agent`, the default), the held and the second-order steps measured "
+             + ("the same RMS to the last digit on every arm." if worst == 0 else
+                f"an RMS up to {100 * worst:.3f} percentage points apart."))
+    return "\n".join([*rows, "", *([rerun, ""] if rerun else []), _from_report(root)])
+
+
+_EQ39_MEANINGLESS = 0.5  # eq. 39 is a linearization: flagged when it is this share or more off the measured K_eff
+
+
+def large_displacement_table(root: Path) -> str:
+    """docs/results.md: planar3r's K_eff = F/Δx for growing loads, without and with eq. 41, beside eq. 39 (the
+    ``large`` experiment of docs/report/report.json)."""
+    lg = _load(root, "docs/report/report.json")["planar3r"]["large"]
+    rows = ["| target Δx | K_eff without correction | eq. 39 | K_eff with eq. 41 |", "| --- | --- | --- | --- |"]
+
+    def unsettled(row: dict[str, Any]) -> str:
+        return "" if row.get("settled", True) else " (not settled)"
+
+    targets = sorted({row["displacement_target"] for row in lg["rows"]})
+    for target in targets:
+        un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == target)
+        co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == target)
+        eq39 = f"{un['K_eq39']:.1f}"
+        if abs(un["K_eq39"] / un["K_eff"] - 1) >= _EQ39_MEANINGLESS:
+            joint = max(range(len(un["dtheta"])), key=lambda j: abs(un["dtheta"][j]))
+            eq39 += (f" (linearization meaningless: joint {joint} (0-based) moved "
+                     f"{abs(un['dtheta'][joint]):.1f} rad)")
+        rows.append(f"| {_length(target)} | {un['K_eff']:.1f} ({_signed_pct(un['error'], 1)}){unsettled(un)} "
+                    f"| {eq39} | {co['K_eff']:.1f} ({_signed_pct(co['error'])}){unsettled(co)} |")
+    for skip in lg["skipped"]:
+        rows.append(f"| {_length(skip['displacement_target'])} | not run: joint {skip['joint']} would need "
+                    f"{_pct(skip['torque_share'], 0)} of its torque limit | | |")
+    return "\n".join([*rows, "", f"*K_x = {lg['K_desired']:g} N/m along {lg['axis']}. " + _from_report(root)[1:]])
+
+
+def posture_table(root: Path) -> str:
+    """docs/results.md: planar3r's postures from `dic optimize-posture` (both objectives) with their coupling
+    index and predicted PD-only error, and the stiffness measured at those the report measured (``posture``,
+    ``static`` and ``static_optimized`` of docs/report/report.json)."""
+    r = _load(root, "docs/report/report.json")["planar3r"]
+    measured = {tuple(r[key]["q0"]): r[key] for key in ("static", "static_optimized")}
+    po = r["posture"]
+    postures = [("q0 = " + _tuple(po["pd-error"]["q_before"]), po["pd-error"]["q_before"],
+                 po["pd-error"]["coupling_before"], po["pd-error"]["pd_error_before"]),
+                ("least PD-only error: " + _tuple(po["pd-error"]["q_after"], ".4f"), po["pd-error"]["q_after"],
+                 po["pd-error"]["coupling_after"], po["pd-error"]["pd_error_after"]),
+                ("least coupling (the paper's criterion): " + _tuple(po["coupling"]["q_after"], ".4f"),
+                 po["coupling"]["q_after"], po["coupling"]["coupling_after"], po["coupling"]["pd_error_after"])]
+    rows = ["| posture | coupling index ‖offdiag K_θ‖/‖K_θ‖ | PD-only error, predicted | measured without decoupler "
+            "| measured with decoupler |", "| --- | --- | --- | --- | --- |"]
+    for label, q, coupling, predicted in postures:
+        st = measured.get(tuple(q))
+        cells = ("not measured by `dic report`",) * 2 if st is None else (
+            _pct(st["without_decoupler"]["error_vs_desired"], 1), _pct(st["with_decoupler"]["error_vs_desired"]))
+        rows.append(f"| {label} | {coupling:.3f} | {100 * predicted:,.1f} % | {cells[0]} | {cells[1]} |")
+    return "\n".join([*rows, "", _from_report(root)])
+
+
+def path_table(root: Path) -> str:
+    """docs/results.md: planar3r following a line and a circle, its tracking error and its stiffness along the
+    way (``path_line`` and ``path_circle`` of docs/report/report.json)."""
+    r = _load(root, "docs/report/report.json")["planar3r"]
+    rows = ["| path | velocity feed-forward | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
+            "| without decoupler: K_x | without, vs PD-only prediction (mean / max) |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for key in ("path_line", "path_circle"):
+        p = r[key]
+        low, high = p["without_decoupler_K_x_range"]
+        w, wo = p["with_decoupler_K_x_rel_error"], p["without_decoupler_vs_prediction_rel_error"]
+        rows.append(f"| {p['shape']} | {'on (default)' if p['feedforward'] else 'off'} "
+                    f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
+                    f"| {_pct(w['mean'], 1)} / {_pct(w['max'], 1)} | {low:,.0f} to {high:,.0f} N/m "
+                    f"| {_pct(wo['mean'], 1)} / {_pct(wo['max'], 1)} |")
+    return "\n".join([*rows, "", _from_report(root)])
+
+
+def report_results_table(root: Path) -> str:
+    """docs/results.md: the summary of docs/report/report.json, each arm's stiffness, step response with every
+    peer hold and with inertia shaping, and large displacement."""
+    report = _load(root, "docs/report/report.json")
+    rows = ["| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction (compliance) "
+            "| step RMS vs eq. 24, peer hold zero (paper) / first / second | with inertia shaping (held) "
+            "| K_eff at the largest load, uncorrected / eq. 41 |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for arm, r in report.items():
+        st = r["static"]
+        rows.append(f"| {arm} | {_pct(st['with_decoupler']['error_vs_desired'])} "
+                    f"| {_pct(st['without_decoupler']['error_vs_desired'], 1)} "
+                    f"| {_pct(st['without_decoupler']['compliance_error_vs_pd_only_prediction'])} "
+                    f"| {_step(r['step'])} / {_step(r['step_foh'])} / {_step(r['step_soh'])} "
+                    f"| {_step(r['step_inertia'])} | {_large(r['large'])} |")
+    return "\n".join([*rows, "", _from_report(root)])
+
+
+def redundancy_table(root: Path) -> str:
+    """docs/results.md: each report arm's stiffness without the decoupler under the three redundancy choices
+    (``static``, ``static_optimized``, ``static_nullspace`` of docs/report/report.json), the worst error with the
+    decoupler among them, and how much the optimized posture lowers the error without it."""
+    report = _load(root, "docs/report/report.json")
+    keys = ("static", "static_optimized", "static_nullspace")
+    rows = ["| robot | start posture, extra coordinate held | posture from `optimize-posture` (pd-error) "
+            "| start posture, self-motion held in the nullspace (`--redundancy nullspace`) |",
+            "| --- | --- | --- | --- |"]
+    for arm, r in report.items():
+        ns = r["static_nullspace"]
+        free = [c for c in r["static"]["task"] if c not in ns["task"]]  # a task coordinate the hold frees
+        only = f" ({', '.join(ns['task'])} only: {', '.join(free)} is then free)" if free else ""
+        rows.append(f"| {arm} | " + " | ".join(_pct(r[k]["without_decoupler"]["error_vs_desired"], 1) for k in keys)
+                    + f"{only} |")
+    worst = max(r[k]["with_decoupler"]["error_vs_desired"] for r in report.values() for k in keys)
+    gains = [1 - r["static_optimized"]["without_decoupler"]["error_vs_desired"]
+             / r["static"]["without_decoupler"]["error_vs_desired"] for r in report.values()]
+    return "\n".join([*rows, "", f"With the decoupler every choice is within {_pct(worst)} of K_x. The posture from "
+                      f"`optimize-posture` lowers the error without the decoupler by {_pct(min(gains), 1)} to "
+                      f"{_pct(max(gains), 1)} of it.", "", _from_report(root)])
+
+
+def contact_table(root: Path) -> str:
+    """docs/results.md: each arm pressed into a block with either split, the steady force against theory, the
+    wrench estimate's error, the contact's delay margins and the approach (docs/contact/<arm>-<split>/results.json),
+    beside each split's free-space peer-link margin predicted by the report (docs/report/report.json)."""
+    from dicontrol.experiments.contact import SETTLE_BAND
+
+    report = _load(root, "docs/report/report.json")
+    folders = [(arm, split) for arm in ARMS for split in ("drive", "agent")
+               if (root / f"docs/contact/{arm}-{split}/results.json").is_file()]
+    runs = [(arm, split, _load(root, f"docs/contact/{arm}-{split}/results.json")) for arm, split in folders]
+    rows = ["| robot | split | with the decoupler: measured / theory | PD loops alone: measured / theory "
+            "| estimate error | peer links' margin, measured / predicted (free space) | own links' margin |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+
+    def force(f: dict[str, Any]) -> str:
+        return (f"{f['force_measured_n']:.3f} / {f['force_predicted_n']:.3f} N "
+                f"({_signed_pct(f['relative_error'])})")
+
+    def ms(x: float | None) -> str:
+        return "none" if x is None else f"{1e3 * x:.0f}"
+
+    def margin(m: dict[str, Any] | None) -> str:
+        if m is None:
+            return "no link"
+        if m["measured_s"] is None and m["predicted_s"] is None:
+            return f"none up to {ms(m['max_delay_s'])} ms, both"
+        return f"{ms(m['measured_s'])} / {ms(m['predicted_s'])} ms"
+
+    for arm, split, c in runs:
+        margins = {m["link"]: m for m in c["margins"]}
+        estimate = max(abs(c[mode]["estimate_error_n"]) for mode in ("decoupler", "pd_only"))
+        free = report[arm]["splits"]["splits"][split]["delay_margin"]["angle"]["predicted_s"] if arm in report \
+            else None
+        rows.append(f"| {arm} | {split} | {force(c['decoupler'])} | {force(c['pd_only'])} "
+                    f"| {'< 1 mN' if estimate < 1e-3 else f'{1e3 * estimate:.0f} mN'} "
+                    f"| {margin(margins.get('angle'))} ({ms(free)} ms) | {margin(margins.get('local'))} |")
+    approach = [c["decoupler"] for _, _, c in runs]
+    touched = [a["touch_s"] for a in approach if a["touch_s"] is not None]
+    peaks = [a["peak_over_steady"] for a in approach if a["peak_over_steady"] is not None]
+    settled = [a["settle_s"] for a in approach]
+    bounces = sum(a["bounces"] for a in approach)
+    said = (f"With the decoupler every approach touched after {min(touched):.2f} to {max(touched):.2f} s, "
+            + ("without a bounce" if bounces == 0 else f"with {bounces} bounces in all")
+            + f"; its peak force was {min(peaks):.2f} to {max(peaks):.2f} times the steady one, and the force stayed "
+            f"within {_pct(SETTLE_BAND, 0)} of it from "
+            + (f"{max(settled):.2f} s on." if None not in settled else "when it settled (not every run settled)."))
+    commits = sorted({_run_commit(root, f"docs/contact/{arm}-{split}") for arm, split in folders})
+    return "\n".join([*rows, "", said, "", f"*From docs/contact/<robot>-<split>/results.json (`dic experiment contact "
+                      f"--robot R --pd-loop S`, on {', '.join(commits)}); the free-space margins in parentheses from "
+                      f"the splits section of docs/report/report.json (`dic report` on "
+                      f"{_run_commit(root, 'docs/report')}).*"])
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
+    "contact-table": contact_table,
     "impaired-step-table": impaired_step_table,
+    "large-displacement-table": large_displacement_table,
     "margins-table": margins_table,
+    "path-table": path_table,
+    "posture-table": posture_table,
+    "redundancy-table": redundancy_table,
+    "report-results-table": report_results_table,
     "report-run": report_run,
     "report-summary": report_summary,
     "splits-summary": splits_summary,
+    "static-stiffness-table": static_stiffness_table,
+    "step-holds-table": step_holds_table,
     "study-summary": study_summary,
 }
 

@@ -29,9 +29,12 @@ METRICS = {
     "step-response": ("rms_error",),
     "static-stiffness": ("stiffness_error",),
     "delay-margin": ("margin_measured_s", "margin_predicted_s"),
+    "contact": ("force_error",),
+    "realtime-hold": ("late_share", "stiffness_error"),
 }
 # The metrics a model predicts for each experiment (the table's METRIC_predicted columns).
-PREDICTED = {"step-response": ("rms_error",), "static-stiffness": (), "delay-margin": ()}
+PREDICTED: dict[str, tuple[str, ...]] = {"step-response": ("rms_error",), "static-stiffness": (), "delay-margin": (),
+                                         "contact": (), "realtime-hold": ()}
 OUTPUT_KEPT = 4000  # characters of a point's printed output kept in its record (the end of it)
 
 
@@ -182,4 +185,27 @@ def _delay_margin(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | 
                                 "margin_predicted_s": r["predicted_margin_s"]}, {}
 
 
-_MEASURE = {"step-response": _step_response, "static-stiffness": _static_stiffness, "delay-margin": _delay_margin}
+def _contact(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
+    """force_error: the steady contact force with the decoupler against its theory, (measured - predicted) /
+    predicted."""
+    from dicontrol.experiments.contact import run_contact
+    from dicontrol.experiments.harness import in_process_runs
+
+    with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp, \
+            contextlib.nullcontext() if distributed else in_process_runs():
+        r = run_contact(cfg, Path(tmp), depth=args.depth, gap=args.gap, margins=not args.no_margin,
+                        max_delay_s=args.max_delay, approach_s=args.approach)
+    return bool(r["passed"]), r.get("safe_stop") is None, {"force_error": r["decoupler"]["relative_error"]}, {}
+
+
+def _realtime_hold(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
+    """Always over real processes, in real time (the study runs such points one at a time, on every core)."""
+    from dicontrol.experiments.realtime_hold import measure_realtime_hold
+
+    with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
+        r = measure_realtime_hold(cfg, Path(tmp), duration_s=args.duration, pushes=args.pushes, axis=args.axis)
+    return r.passed, r.safe_stop is None, {"late_share": r.late_share, "stiffness_error": r.stiffness_error}, {}
+
+
+_MEASURE = {"step-response": _step_response, "static-stiffness": _static_stiffness, "delay-margin": _delay_margin,
+            "contact": _contact, "realtime-hold": _realtime_hold}

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from dicontrol.cluster.code_version import code_version, commit
 from dicontrol.cluster.engine import usable_cores
-from dicontrol.studies.point_run import PointResult, PointTask
+from dicontrol.studies.point_run import PointResult, PointTask, run_point
 from dicontrol.studies.run_points import Progress, run_tasks
 from dicontrol.studies.store import PointStore
 from dicontrol.studies.study_file import Study, load_study
@@ -73,9 +73,11 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
             results[point.key] = found
     reused = len({p.key for p in study.points if p.key in results})
     missing: dict[str, PointTask] = {}
+    realtime = {p.key for p in study.points if p.realtime}
     for point in study.points:
         if point.key not in results and point.key not in missing:
-            missing[point.key] = PointTask(point.key, study.experiment, point.argv, code_version(), distributed)
+            missing[point.key] = PointTask(point.key, study.experiment, point.argv, code_version(),
+                                           distributed or point.realtime)
     unique = len({p.key for p in study.points})
     print(f"study: {len(study.points)} points ({unique} distinct), {reused} already in {store.folder}, "
           f"{len(missing)} to run", file=sys.stderr)
@@ -92,7 +94,12 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
     verification: Verification | None = None
     started = time.monotonic()
     try:
-        run_tasks(missing.values(), study.robot, keep, jobs=jobs, cluster=cluster, progress=progress)
+        run_tasks([t for t in missing.values() if t.key not in realtime], study.robot, keep, jobs=jobs,
+                  cluster=cluster, progress=progress)
+        for task in (t for t in missing.values() if t.key in realtime):  # alone, on every core this process has
+            result = run_point(task)
+            keep(result)
+            progress.advance(result)
         if missing:
             progress.show(final=True)
         if verify_distributed > 0 and not distributed:
@@ -108,8 +115,11 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
         if missing and not interrupted:  # how the points were made, for the pages that quote the study
             (out / "run.json").write_text(json.dumps({
                 "commit": commit(), "code_version": code_version(), "wall_s": time.monotonic() - started,
-                "workers": None if cluster else min(jobs or usable_cores(), len(missing)), "cluster": cluster,
-                "ran": ran, "reused": reused}, indent=2))
+                "workers": None if cluster else min(jobs or usable_cores(), len(set(missing) - realtime)),
+                "cluster": cluster,
+                "ran": ran, "reused": reused,
+                "realtime_points": {"ran": sum(k in realtime for k in missing), "one_at_a_time": True,
+                                    "cores_each": usable_cores()}}, indent=2))
         if verification is not None:
             (out / "verification.json").write_text(json.dumps(verification.to_dict(), indent=2))
     return StudyOutcome(study, rows, ran, reused, interrupted, table, page, verification)
@@ -119,7 +129,7 @@ def _verify(study: Study, results: dict[str, PointResult], k: int, out: Path, jo
             cluster: str | None) -> Verification:
     """``k`` finished points run again over real processes on the same engine, compared bit for bit."""
     labels = {p.key: p.label() for p in study.points}
-    argvs = {p.key: p.argv for p in study.points}
+    argvs = {p.key: p.argv for p in study.points if not p.realtime}  # real-time points ran over processes
     finished = [results[key] for key in dict.fromkeys(p.key for p in study.points) if key in results]
 
     def run(tasks: list[PointTask], keep: object) -> None:

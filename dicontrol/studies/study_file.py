@@ -1,7 +1,7 @@
 """A study file: one experiment on one arm over the product of its axes and seeds, every point checked first.
 
 ```yaml
-experiment: step-response     # step-response, static-stiffness, delay-margin
+experiment: step-response     # step-response, static-stiffness, delay-margin, contact, realtime-hold
 robot: planar3r               # a catalogue name or an imported arm's FILE.yaml (from the study file's folder)
 options: {pd-loop: drive}     # any option of `dic experiment EXPERIMENT`, spelled as in options files
 axes:                         # the study is the product of the axes, in this order
@@ -24,7 +24,7 @@ import hashlib
 import itertools
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,9 +33,9 @@ from dicontrol.common.errors import ConfigError, DicError
 from dicontrol.common.impairments import FIELDS, LINKS
 from dicontrol.options.command_parser import CommandParser
 
-EXPERIMENTS = ("step-response", "static-stiffness", "delay-margin")
+EXPERIMENTS = ("step-response", "static-stiffness", "delay-margin", "contact", "realtime-hold")
 # Options a point cannot take: the study sets them (robot, seed), or they name a place to run or write.
-NOT_IN_A_POINT = ("robot", "seed", "out", "connect", "zenoh-config", "arm", "mode")
+NOT_IN_A_POINT = ("robot", "seed", "out", "connect", "zenoh-config", "arm", "in-process")
 KEYS = ("experiment", "robot", "options", "axes", "seeds")
 MAX_POINTS = 100_000
 # An axis over one field of one link's impairment (``angle:delay``, ``cmd:1:loss``): each value adds the rule
@@ -65,6 +65,7 @@ class StudyPoint:
     seed: int
     argv: tuple[str, ...]
     key: str
+    realtime: bool = False  # a real-time point: real processes on cores of their own, one point at a time
 
     def label(self) -> str:
         """``impair=angle:delay=10ms pd-loop=drive seed=1``."""
@@ -113,6 +114,11 @@ def experiment_params(experiment: str, args: argparse.Namespace) -> dict[str, An
         return {"axis": args.axis}
     if experiment == "static-stiffness":
         return {"coordinates": list(args.coordinates) if args.coordinates else None}
+    if experiment == "contact":
+        return {"depth_m": args.depth, "gap_m": args.gap, "approach_s": args.approach, "margins": not args.no_margin,
+                "max_delay_s": args.max_delay}
+    if experiment == "realtime-hold":
+        return {"duration_s": args.duration, "pushes": args.pushes, "axis": args.axis}
     return {"link": args.link, "max_delay_s": args.max_delay}
 
 
@@ -125,6 +131,10 @@ def check_point(experiment: str, args: argparse.Namespace, cfg: SystemConfig) ->
         raise ConfigError(f"redundancy {cfg.redundancy} applies to static-stiffness only")
     if experiment == "step-response":
         step_axis(cfg, args.axis)
+    if experiment == "realtime-hold":
+        from dicontrol.experiments.realtime_hold import check_hold
+
+        check_hold(cfg, args.duration, args.pushes, args.axis)
     if experiment == "delay-margin":
         if args.link not in ("angle", "local"):
             raise ConfigError(f"a delay-margin point measures one link class: link angle or local, not {args.link}")
@@ -151,7 +161,8 @@ def parse_point(experiment: str, argv: tuple[str, ...]) -> tuple[argparse.Namesp
         args = experiment_parser(experiment).parse_args(list(argv))
     except SystemExit:  # argparse has printed its reason
         raise DicError(f"the options {' '.join(argv)} do not parse (see the message above)") from None
-    return args, point_config(args)
+    cfg = point_config(args)
+    return args, replace(cfg, mode="realtime") if experiment == "realtime-hold" else cfg
 
 
 def _point_options(options: dict[str, Any], chosen: dict[str, Any]) -> dict[str, Any]:
@@ -208,7 +219,7 @@ def load_study(path: Path) -> Study:
     for name in [*options, *axes_in]:
         if str(name).replace("_", "-") in NOT_IN_A_POINT:
             raise StudyError(f"{path}: {name} cannot be set in a study's options or axes (the study sets the robot "
-                             "and seeds; points run in lockstep and write only into the study's folder)")
+                             "and seeds; it runs lockstep points in process; points write only into its folder)")
     axes: list[tuple[str, tuple[Any, ...]]] = []
     for name, values in axes_in.items():
         if not isinstance(values, list) or not values:
@@ -238,8 +249,8 @@ def load_study(path: Path) -> Study:
         except DicError as exc:
             text = str(exc)
             raise StudyError(text if text.startswith(at) else f"{at}: {text}") from None
-        if cfg.mode != "lockstep":
-            raise StudyError(f"{at}: a study point runs in lockstep")
+        if cfg.mode != "lockstep" and experiment == "delay-margin":
+            raise StudyError(f"{at}: a delay-margin point sweeps lockstep runs; it has no real-time form")
         key = point_key(experiment, cfg, experiment_params(experiment, args))
-        points.append(StudyPoint(index, tuple(chosen.items()), seed, argv, key))
+        points.append(StudyPoint(index, tuple(chosen.items()), seed, argv, key, cfg.mode == "realtime"))
     return Study(path, experiment, robot, dict(options), tuple(axes), tuple(seeds_in), tuple(points))

@@ -203,6 +203,10 @@ def write_page(study: Study, results: Sequence[PointResult | None], out: Path,
              + f" × seeds ({len(study.seeds)}); {len(done)} finished"
              + (f", on commit {', '.join(commits)}" if commits else "") + ". The table is "
              "[results.csv](results.csv), one row per point.", ""]
+    realtime = sum(p.realtime for p in study.points)
+    if realtime:
+        lines += [f"{realtime} of the points ran in real time: each over real processes, one at a time after the "
+                  "lockstep ones, on every core the study's process may use (run.json: `realtime_points`).", ""]
     judged = [r for r in done if r.stable is not None and r.stable_predicted is not None]
     if judged:
         agree = sum(r.stable == r.stable_predicted for r in judged)

@@ -18,8 +18,9 @@ from pathlib import Path
 from dicontrol.cluster.draw import draw
 from dicontrol.studies.point_run import PointResult, PointTask
 
-# Experiments whose points can run over real processes (the delay-margin sweep runs in process only).
-VERIFIABLE = ("step-response", "static-stiffness")
+# Experiments whose lockstep points can run over real processes as in one process (the delay-margin sweep runs in
+# process only; a real-time point runs over processes anyway).
+VERIFIABLE = ("step-response", "static-stiffness", "contact")
 
 
 @dataclass(frozen=True)
@@ -90,8 +91,10 @@ def verify(experiment: str, results: Sequence[PointResult], labels: dict[str, st
     engine: it calls back with each result); their results are kept in ``folder/KEY.json`` and read back on a
     rerun. Returns what each gave."""
     if experiment not in VERIFIABLE:
-        return Verification(k, 0, (), f"{experiment} points run in process only")
-    finished = {r.key: r for r in results if r.error is None}
+        why = ("its points ran over real processes already" if experiment == "realtime-hold" else
+               f"{experiment} points run in process only")
+        return Verification(k, 0, (), why)
+    finished = {r.key: r for r in results if r.error is None and r.key in argvs}
     chosen, seed = draw(list(finished), k)
     note = f"only {len(finished)} points finished" if len(chosen) < k else ""
     done: dict[str, PointResult] = {}

@@ -54,7 +54,7 @@ def test_pose_target_contact_force_and_wrench_estimate(tmp_path):
     arm = ArmModel(get_robot("panda"))
     start = arm.ee_position(np.array(cfg.q0))
     target = start + np.array([0.03, -0.02, 0.04])  # up and away from the block, 5 mm under the tip at q0
-    with launched(cfg, tmp_path, "pose, contact and estimate") as h:
+    with launched(cfg, tmp_path, "pose, contact and estimate", paced=False) as h:  # `dic set` drives it too
         endpoint = h.system.endpoint
         cli = [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint]
         via = (start + target) / 2

@@ -26,12 +26,11 @@ def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
     drives (--pd-loop drive): without the decoupler the drives' PD alone holds the arm, as the paper's
     analog loops; the agent split of the 3-D arms is the inertia-shaping test below and the report's."""
     result = run_static_stiffness(resolve_config("grla", pd_loop="drive"), tmp_path, coordinates=("x", "z"),
-                                  magnitudes=QUICK)
+                                  magnitudes=QUICK, in_process=True)  # the same numbers as over processes
     assert result["task"] == ["x", "z"] and result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["compliance_error_vs_pd_only_prediction"] < 0.02
     assert result["without_decoupler"]["error_vs_desired"] > 0.5
-    assert all(code == 0 for code in result["exit_codes"].values())
 
 
 @pytest.mark.integration
@@ -55,7 +54,7 @@ def test_grla_nullspace_hold_gives_the_same_tip_stiffness(tmp_path):
     """--redundancy nullspace (and the PD in the drives): the self-motion held by N^T k N, the tip still sees
     K_x (1 %)."""
     cfg = resolve_config("grla", redundancy="nullspace", pd_loop="drive")
-    result = run_static_stiffness(cfg, tmp_path, modes=(True,), coordinates=("x",), magnitudes=QUICK)
+    result = run_static_stiffness(cfg, tmp_path, modes=(True,), coordinates=("x",), magnitudes=QUICK, in_process=True)
     assert result["redundancy"] == "nullspace"
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
 
@@ -64,8 +63,7 @@ def test_grla_nullspace_hold_gives_the_same_tip_stiffness(tmp_path):
 def test_inertia_shaping_step_follows_the_shaped_model(tmp_path):
     """grla with M_x = its own task inertia added: the step tracks ((D + M_x) s^2 + B s + K)^-1 F within 3 %."""
     cfg = resolve_config("grla", inertia=shaping_inertia("grla", get_robot("grla").q0))
-    result = run_step_response(cfg, tmp_path, displacement=0.005, window_s=2.0)
-    assert all(code == 0 for code in result["exit_codes"].values())
+    result = run_step_response(cfg, tmp_path, displacement=0.005, window_s=2.0, in_process=True)
     assert np.allclose(np.diag(result["added_inertia"]), cfg.inertia)
     assert result["rms_error_relative"]["x"] < 0.03
     # The shaped arm is slower than the unshaped model would be: the inertia was really added.

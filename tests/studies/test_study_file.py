@@ -84,3 +84,24 @@ def test_a_step_along_a_joint_angle_is_refused_before_anything_runs(tmp_path):
     experiment itself would refuse it."""
     with pytest.raises(StudyError, match="point 0 .*axis 'q2' is a joint angle of panda"):
         load_study(_study(tmp_path, "experiment: step-response\nrobot: panda\naxes:\n  axis: [q2]\n"))
+
+
+def test_contact_and_real_time_points_are_studies_too_and_a_real_time_point_says_so(tmp_path):
+    """contact points run in lockstep; realtime-hold points, and any point of `mode: realtime`, run in real time."""
+    contact = load_study(_study(tmp_path, "experiment: contact\nrobot: planar3r\noptions: {no-margin: true}\n"
+                                          "axes:\n  depth: [0.002, 0.005]\n"))
+    assert [p.realtime for p in contact.points] == [False, False]
+    assert contact.points[0].key != contact.points[1].key  # the depth is the experiment's own parameter
+    hold = load_study(_study(tmp_path, "experiment: realtime-hold\nrobot: planar3r\n"
+                                       "axes:\n  pd-loop: [agent, drive]\n"))
+    assert [p.realtime for p in hold.points] == [True, True]
+    step = load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\naxes:\n"
+                                       "  mode: [lockstep, realtime]\n"))
+    assert [p.realtime for p in step.points] == [False, True]
+    with pytest.raises(StudyError, match="too short for 3 pushes"):
+        load_study(_study(tmp_path, "experiment: realtime-hold\nrobot: planar3r\noptions: {duration: 4, pushes: 3}\n"))
+    with pytest.raises(StudyError, match="delay-margin point sweeps lockstep runs"):
+        load_study(_study(tmp_path, "experiment: delay-margin\nrobot: planar3r\noptions: {link: angle, "
+                                    "mode: realtime}\n"))
+    with pytest.raises(StudyError, match="in-process cannot be set"):
+        load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\noptions: {in-process: true}\n"))
