@@ -52,15 +52,16 @@ def _run_experiment(args: argparse.Namespace) -> int:
 
         margins = run_delay_margins(cfg, Path(args.out), LINKS if args.link == "both" else (args.link,),
                                     max_delay_s=args.max_delay)
-        print(json.dumps(margins["summary"], indent=2))
+        print(margins.summary())
         for line in margins["notes"] + margins["failures"]:
             print(f"delay-margin: {line}", file=sys.stderr)
-        return 1 if margins["failures"] else 0
+        return 0 if margins.passed else 1
     if args.experiment == "contact":
         from dicontrol.experiments.contact import run_contact
 
         result = run_contact(cfg, Path(args.out), depth=args.depth, gap=args.gap, margins=not args.no_margin,
                              max_delay_s=args.max_delay, approach_s=args.approach)
+        print(result.summary())
         print(f"contact: wrote {Path(args.out) / 'results.json'}, contact.png and margin_*.png", file=sys.stderr)
         return 0 if result["passed"] else 3
     if args.experiment == "splits":
@@ -71,8 +72,8 @@ def _run_experiment(args: argparse.Namespace) -> int:
                            "give neither --pd-loop nor --mode")
         if not args.realtime_s > 0:
             raise DicError(f"--realtime-s must be positive, got {args.realtime_s:g}")
-        result = run_splits(cfg, Path(args.out), realtime_s=args.realtime_s)
-        print(table(result))
+        splits = run_splits(cfg, Path(args.out), realtime_s=args.realtime_s)
+        print(table(splits))
         print(f"splits: wrote {Path(args.out) / 'results.json'}, splits.md and splits.png", file=sys.stderr)
         return 0
     if args.experiment == "realtime-hold":
@@ -86,19 +87,20 @@ def _run_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "decoupler-rate":
         from dicontrol.experiments.decoupler_rate import run_decoupler_rate
 
-        run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis)
+        print(run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis).summary())
         return 0  # a sweep has no pass/fail: it reports
     if args.experiment == "path":
         from dicontrol.experiments.path_following import run_path
 
         given = {f: v for f, v in (("path_amplitude_m", args.amplitude), ("path_period_s", args.period))
                  if v is not None}
-        run_path(replace(cfg, **given, path_feedforward=not args.no_feedforward), Path(args.out), shape=args.shape)
+        print(run_path(replace(cfg, **given, path_feedforward=not args.no_feedforward), Path(args.out),
+                       shape=args.shape).summary())
         return 0
     if args.experiment == "large-displacement":
         from dicontrol.experiments.large_displacement import run_large_displacement
 
-        run_large_displacement(cfg, Path(args.out), axis=args.axis)
+        print(run_large_displacement(cfg, Path(args.out), axis=args.axis).summary())
         return 0
     from dicontrol.experiments.impaired import run_beside_unimpaired
 
@@ -115,7 +117,8 @@ def _run_experiment(args: argparse.Namespace) -> int:
         result = run(cfg, Path(args.out), attach=attach, **kwargs)
     else:
         result = run_beside_unimpaired(run, cfg, Path(args.out), **kwargs)
-    return 0 if result["passed"] else 3
+    print(result.summary())
+    return 0 if result.passed else 3
 
 
 def _attach(args: argparse.Namespace) -> tuple[Any, Any]:

@@ -45,6 +45,7 @@ from dicontrol.common.robots import get_robot
 from dicontrol.common.surfaces import Surface, facing, parse_surface
 from dicontrol.experiments.delay_margin import MARGIN_TOLERANCE, bisect_onset, linear_arm, loop_for, measure
 from dicontrol.experiments.harness import launched, progress
+from dicontrol.experiments.result import ExperimentResult
 from orchestrator.gain_schedule import Desired, joint_gains
 from orchestrator.posture import solve_pose
 
@@ -236,7 +237,7 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
 
 def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: float = GAP_M,
                 margins: bool = True, max_delay_s: float = MAX_DELAY_S, window_s: float = WINDOW_S,
-                approach_s: float = APPROACH_S) -> dict[str, Any]:
+                approach_s: float = APPROACH_S) -> ExperimentResult:
     """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png. The
     equilibrium moves along the line to its target in ``approach_s`` [s]; each phase (the approach, then
     without the decoupler) is recorded for ``window_s`` of simulation."""
@@ -333,9 +334,7 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
     for m in result["margins"]:
         plot_delay_margin({**m, "predicted_margin_s": m["predicted_s"], "measured_margin_s": m["measured_s"],
                            "link": f"{m['link']} (pressed into the surface)"}, out_dir / f"margin_{m['link']}.png")
-    for line in summary(result):
-        print(line)
-    return result
+    return ExperimentResult("contact", result, bool(result["passed"]), tuple(summary(result)))
 
 
 def summary(result: dict[str, Any]) -> list[str]:

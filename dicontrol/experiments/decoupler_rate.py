@@ -11,18 +11,18 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 from dicontrol.common.command_defaults import DECOUPLER_RATES_HZ
 from dicontrol.common.config import PEER_HOLDS, SystemConfig
 from dicontrol.experiments.harness import progress
+from dicontrol.experiments.result import ExperimentResult
 from dicontrol.experiments.step_response import TOL_RMS, run_step_response
 
 HOLD_LABEL = {"zero": "held", "first": "first-order", "second": "second-order"}
 
 
 def run_decoupler_rate(cfg: SystemConfig, out_dir: Path, rates_hz: tuple[float, ...] = DECOUPLER_RATES_HZ,
-                       axis: str = "x", holds: tuple[str, ...] = PEER_HOLDS) -> dict[str, Any]:
+                       axis: str = "x", holds: tuple[str, ...] = PEER_HOLDS) -> ExperimentResult:
     """Step responses for every rate and peer hold; write results.json and decoupler_rate.png."""
     rows = []
     total = len(holds) * len(rates_hz)
@@ -41,10 +41,10 @@ def run_decoupler_rate(cfg: SystemConfig, out_dir: Path, rates_hz: tuple[float, 
     from dicontrol.experiments.figures import plot_decoupler_rate
 
     plot_decoupler_rate(result, out_dir / "decoupler_rate.png")
-    print(f"\ndecoupler rate against the step response of eq. 24, {cfg.robot}, step along {axis}")
-    print(f"  {'rate':>8s} " + " ".join(f"{HOLD_LABEL[h]:>13s}" for h in holds)
-          + f"   (RMS along {axis}, bound {100 * TOL_RMS:.0f} %)")
+    lines = [f"\ndecoupler rate against the step response of eq. 24, {cfg.robot}, step along {axis}",
+             f"  {'rate':>8s} " + " ".join(f"{HOLD_LABEL[h]:>13s}" for h in holds)
+             + f"   (RMS along {axis}, this project's target {100 * TOL_RMS:.0f} %)"]
     for rate in rates_hz:
         cells = [next(x for x in rows if x["decoupler_rate_hz"] == rate and x["peer_hold"] == h) for h in holds]
-        print(f"  {rate:6g} Hz " + " ".join(f"{100 * c['rms_error_relative'][axis]:11.2f} %" for c in cells))
-    return result
+        lines.append(f"  {rate:6g} Hz " + " ".join(f"{100 * c['rms_error_relative'][axis]:11.2f} %" for c in cells))
+    return ExperimentResult("decoupler-rate", result, True, tuple(lines))  # a sweep has no pass/fail: it reports

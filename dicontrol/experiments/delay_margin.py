@@ -34,6 +34,7 @@ from dicontrol.common.impairments import parse_rule
 from dicontrol.common.mujoco_model import load_mujoco_model
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.harness import progress
+from dicontrol.experiments.result import ExperimentResult
 from orchestrator.gain_schedule import Desired, joint_gains
 
 LINKS = ("angle", "local")
@@ -286,10 +287,10 @@ def margin_verdict(results: dict[str, dict[str, Any]], tolerance: float = MARGIN
 
 
 def run_delay_margins(cfg: SystemConfig, out_dir: Path, links: tuple[str, ...] = LINKS,
-                      max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
+                      max_delay_s: float = MAX_DELAY_S) -> ExperimentResult:
     """Run the sweep for each link class of ``links`` (each in its own folder of ``out_dir`` when there are
-    several); return ``results`` by link, their ``summary`` (margins and, for both, angle over local),
-    and margin_verdict's ``failures`` and ``notes``."""
+    several); its fields: ``results`` by link, their ``summary`` (margins and, for both, angle over local),
+    and margin_verdict's ``failures`` and ``notes``; passed without a failure."""
     results = {link: run_delay_margin(cfg, out_dir / link if len(links) > 1 else out_dir, link,
                                       max_delay_s=max_delay_s) for link in links}
     summary: dict[str, Any] = {link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s",
@@ -297,4 +298,6 @@ def run_delay_margins(cfg: SystemConfig, out_dir: Path, links: tuple[str, ...] =
     if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
         summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
     failures, notes = margin_verdict(results)
-    return {"results": results, "summary": summary, "failures": failures, "notes": notes}
+    lines = (json.dumps(summary, indent=2),)  # the notes and failures: the command says them on stderr
+    return ExperimentResult("delay-margin", {"results": results, "summary": summary, "failures": failures,
+                                             "notes": notes}, not failures, lines)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -70,7 +71,7 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
     _save(plt, fig, path)
 
 
-def plot_step_response(result: dict[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray,
+def plot_step_response(result: Mapping[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray,
                        path: Path) -> None:
     """Measured task coordinates after a step force, with eq. 24 beside them (figs. 6-7)."""
     plt = _pyplot()

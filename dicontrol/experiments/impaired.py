@@ -9,16 +9,17 @@ both and what the impaired links did.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from dicontrol.common.config import SystemConfig
 from dicontrol.experiments.harness import progress
+from dicontrol.experiments.result import ExperimentResult
 
 
-def headline(result: dict[str, Any]) -> dict[str, Any]:
+def headline(result: Mapping[str, Any]) -> dict[str, Any]:
     """The numbers an experiment is judged by."""
     if result.get("experiment") == "step-response":
         axis = result["axis"]
@@ -31,10 +32,10 @@ def headline(result: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def run_beside_unimpaired(run: Callable[..., dict[str, Any]], cfg: SystemConfig, out_dir: Path,
-                          **kwargs: Any) -> dict[str, Any]:
+def run_beside_unimpaired(run: Callable[..., ExperimentResult], cfg: SystemConfig, out_dir: Path,
+                          **kwargs: Any) -> ExperimentResult:
     """``run(cfg, dir, **kwargs)`` without the impairments and with them; return the impaired result,
-    with the comparison under ``"beside_unimpaired"``."""
+    with the comparison under ``"beside_unimpaired"`` and in its summary."""
     if not cfg.impairments:
         return run(cfg, out_dir, **kwargs)
     progress(f"first without the {len(cfg.impairments)} impairment rule(s), then with them (seed {cfg.seed})")
@@ -45,10 +46,10 @@ def run_beside_unimpaired(run: Callable[..., dict[str, Any]], cfg: SystemConfig,
                   "impaired_links": impaired.get("part_stats_links", {}),
                   "impaired_late_commands": impaired.get("late_commands")}
     (out_dir / "comparison.json").write_text(json.dumps(comparison, indent=2))
-    print(f"\nbeside the unimpaired run ({out_dir / 'comparison.json'}):")
+    lines = [f"\nbeside the unimpaired run ({out_dir / 'comparison.json'}):"]
     for key in comparison["impaired"]:
         a, b = comparison["unimpaired"][key], comparison["impaired"][key]
         fmt = (lambda v: f"{100 * v:.2f} %") if isinstance(a, float) else str
-        print(f"  {key}: unimpaired {fmt(a)}, impaired {fmt(b)}")
-    impaired["beside_unimpaired"] = comparison
-    return impaired
+        lines.append(f"  {key}: unimpaired {fmt(a)}, impaired {fmt(b)}")
+    return replace(impaired, fields={**impaired.fields, "beside_unimpaired": comparison},
+                   lines=("without the impairments:", *clean.lines, "with them:", *impaired.lines, *lines))

@@ -24,6 +24,7 @@ from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.harness import launched, progress
+from dicontrol.experiments.result import ExperimentResult
 
 DISPLACEMENTS = (0.003, 0.01, 0.03, 0.06, 0.1)  # desired displacement along the axis [m] or [rad]
 TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay within this share of the limits
@@ -38,7 +39,7 @@ def static_torque_use(model: ArmModel, q: np.ndarray, wrench: np.ndarray) -> np.
 
 
 def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
-                           displacements: tuple[float, ...] = DISPLACEMENTS) -> dict[str, Any]:
+                           displacements: tuple[float, ...] = DISPLACEMENTS) -> ExperimentResult:
     """Run both settings on freshly launched systems; write results.json and a PNG."""
     spec = get_robot(cfg.robot)
     if axis not in spec.task:
@@ -106,11 +107,12 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     from dicontrol.experiments.figures import plot_large_displacement
 
     plot_large_displacement(result, out_dir / "large_displacement.png")
-    print(f"\nlarge displacement, {cfg.robot}, along {axis}, K_desired = {k_des:g}")
-    print(f"  {'d target':>9s} {'K_eff uncorrected':>18s} {'eq. 39':>8s} {'K_eff corrected':>16s}")
+    lines = [f"\nlarge displacement, {cfg.robot}, along {axis}, K_desired = {k_des:g}",
+             f"  {'d target':>9s} {'K_eff uncorrected':>18s} {'eq. 39':>8s} {'K_eff corrected':>16s}"]
     for d in displacements:
-        un = next(r for r in rows if not r["correction"] and r["displacement_target"] == d)
-        co = next(r for r in rows if r["correction"] and r["displacement_target"] == d)
-        print(f"  {d:9.3f} {un['K_eff']:12.1f} ({100 * un['error']:+5.1f} %) {un['K_eq39']:8.1f} "
-              f"{co['K_eff']:10.1f} ({100 * co['error']:+5.2f} %)")
-    return result
+        un = next((r for r in rows if not r["correction"] and r["displacement_target"] == d), None)
+        co = next((r for r in rows if r["correction"] and r["displacement_target"] == d), None)
+        if un is not None and co is not None:
+            lines.append(f"  {d:9.3f} {un['K_eff']:12.1f} ({100 * un['error']:+5.1f} %) {un['K_eq39']:8.1f} "
+                         f"{co['K_eff']:10.1f} ({100 * co['error']:+5.2f} %)")
+    return ExperimentResult("large-displacement", result, True, tuple(lines))  # a sweep: it reports

@@ -27,6 +27,7 @@ from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.harness import launched, progress, run_task_space
+from dicontrol.experiments.result import ExperimentResult
 from orchestrator.resolve import check_path_reachable
 
 PROBE_DISPLACEMENT = 3e-3
@@ -49,7 +50,7 @@ def _record(cfg: SystemConfig, out_dir: Path, label: str, force: np.ndarray | No
     return pairs
 
 
-def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str, Any]:
+def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> ExperimentResult:
     """Run the four runs; write results.json and path.png; return the results."""
     if shape not in SHAPES:
         raise ConfigError(f"unknown path shape {shape!r}; valid: {', '.join(SHAPES)}")
@@ -111,15 +112,15 @@ def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> dict[str,
     plot_path(result, t, desired, free_on, err, k_on / kx, k_pd / kx, k_pred_arr / kx, spec.task,
               out_dir / "path.png")
     progress("")
-    print(f"path ({shape}, {cfg.path_amplitude_m * 100:g} cm, {cfg.path_period_s:g} s) on {cfg.robot}, "
-          f"rescheduled at {cfg.schedule_rate_hz:g} Hz, "
-          f"velocity feed-forward {'on' if cfg.path_feedforward else 'off'}")
-    print(f"  tracking error (with decoupler): RMS {result['tracking_rms_m'] * 1e3:.2f} mm, "
-          f"max {result['tracking_max_m'] * 1e3:.2f} mm")
     e = result["with_decoupler_K_x_rel_error"]
-    print(f"  K_x along the path with decoupler: mean |error| {100 * e['mean']:.2f} %, max {100 * e['max']:.2f} %")
-    e = result["without_decoupler_vs_prediction_rel_error"]
+    p = result["without_decoupler_vs_prediction_rel_error"]
     lo, hi = result["without_decoupler_K_x_range"]
-    print(f"  without decoupler: K_x from {lo:.0f} to {hi:.0f} N/m along the path; against the PD-only "
-          f"prediction mean |error| {100 * e['mean']:.2f} %, max {100 * e['max']:.2f} %")
-    return result
+    lines = (f"path ({shape}, {cfg.path_amplitude_m * 100:g} cm, {cfg.path_period_s:g} s) on {cfg.robot}, "
+             f"rescheduled at {cfg.schedule_rate_hz:g} Hz, "
+             f"velocity feed-forward {'on' if cfg.path_feedforward else 'off'}",
+             f"  tracking error (with decoupler): RMS {result['tracking_rms_m'] * 1e3:.2f} mm, "
+             f"max {result['tracking_max_m'] * 1e3:.2f} mm",
+             f"  K_x along the path with decoupler: mean |error| {100 * e['mean']:.2f} %, max {100 * e['max']:.2f} %",
+             f"  without decoupler: K_x from {lo:.0f} to {hi:.0f} N/m along the path; against the PD-only "
+             f"prediction mean |error| {100 * p['mean']:.2f} %, max {100 * p['max']:.2f} %")
+    return ExperimentResult("path", result, True, lines)  # it reports; the tests and the docs judge

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -26,6 +26,7 @@ from dicontrol.experiments.harness import in_process_runs, progress
 from dicontrol.experiments.large_displacement import run_large_displacement
 from dicontrol.experiments.path_following import run_path
 from dicontrol.experiments.report_verify import VERIFIABLE, ReportVerification, StepCheck, differing, draw_steps
+from dicontrol.experiments.result import fields_of
 from dicontrol.experiments.splits import realtime_cost, split_lockstep, write_splits
 from dicontrol.experiments.splits import table as splits_table
 from dicontrol.experiments.static_stiffness import run_static_stiffness
@@ -53,14 +54,14 @@ def _reusable(sub: Path, key: dict[str, Any], reuse: bool) -> dict[str, Any] | N
     return None
 
 
-def _run_cached(sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[[SystemConfig, Path], dict[str, Any]],
+def _run_cached(sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[..., Mapping[str, Any]],
                 **kwargs: Any) -> dict[str, Any]:
     """run(cfg, sub, **kwargs), or its saved results when ``reuse`` finds the same inputs there."""
     key = {"config": cfg.to_dict(), "kwargs": kwargs, "experiment": run.__name__}
     cached = _reusable(sub, key, reuse)
     if cached is not None:
         return cached
-    result = run(cfg, sub, **kwargs)
+    result = fields_of(run(cfg, sub, **kwargs))
     (sub / "report_result.json").write_text(json.dumps(result, default=_jsonable))
     (sub / "report_input.json").write_text(json.dumps(key))
     return result
@@ -82,7 +83,7 @@ class ReportStep:
     key: str
     title: str
     sub: str
-    run: Callable[..., dict[str, Any]]
+    run: Callable[..., Mapping[str, Any]]
     cfg: SystemConfig
     kwargs: dict[str, Any] = field(default_factory=dict)
     realtime: bool = False
@@ -255,7 +256,7 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None) -> list[
     cfg = resolve_config(robot)
     impaired = replace(cfg, impairments=(parse_rule(TYPICAL_IMPAIRMENT).to_dict(),), seed=1)
 
-    def step(key: str, title: str, sub: str, run: Callable[..., dict[str, Any]], run_cfg: SystemConfig,
+    def step(key: str, title: str, sub: str, run: Callable[..., Mapping[str, Any]], run_cfg: SystemConfig,
              realtime: bool = False, **kwargs: Any) -> ReportStep:
         return ReportStep(name, key, title, sub, run, run_cfg, kwargs, realtime)
 

@@ -37,6 +37,7 @@ from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.harness import launched, progress
+from dicontrol.experiments.result import ExperimentResult
 from orchestrator.gain_schedule import Desired, joint_gains
 
 log = logging.getLogger("dic.experiment")
@@ -96,8 +97,8 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
                          coordinates: tuple[str, ...] | None = None,
                          attach: BusOptions | None = None,
                          magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
-                         in_process: bool | None = None) -> dict[str, Any]:
-    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG; print the summary.
+                         in_process: bool | None = None) -> ExperimentResult:
+    """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG.
 
     ``coordinates`` probes and fits only those task coordinates (default: every one that can be);
     ``magnitudes`` are the probes of each, in units of the probe force (the tests use +1 and -1 only:
@@ -106,8 +107,7 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     out_dir.mkdir(parents=True, exist_ok=True)
     result = measure_static_stiffness(cfg, out_dir, displacement, modes, coordinates, attach, magnitudes, in_process)
     _write(out_dir, cfg, result)
-    _print_summary(result)
-    return result
+    return ExperimentResult("static-stiffness", result, bool(result["passed"]), tuple(summary_lines(result)))
 
 
 def measure_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
@@ -221,23 +221,24 @@ def _write(out_dir: Path, cfg: SystemConfig, result: dict[str, Any]) -> None:
     plot_force_displacement(result, out_dir / "force_displacement.png")
 
 
-def _print_summary(result: dict[str, Any]) -> None:
+def summary_lines(result: dict[str, Any]) -> list[str]:
+    """What `dic experiment static-stiffness` prints of its results."""
     task = result["task"]
-    print(f"\nstatic stiffness, {result['robot']} at q0={result['q0']} (task {', '.join(task)}; SI units)")
-    print(f"  desired K_x diag:          {np.round(np.diag(result['K_desired']), 2).tolist()}")
+    lines = [f"\nstatic stiffness, {result['robot']} at q0={result['q0']} (task {', '.join(task)}; SI units)",
+             f"  desired K_x diag:          {np.round(np.diag(result['K_desired']), 2).tolist()}"]
     for key, label in (("with_decoupler", "with decoupler"), ("without_decoupler", "without decoupler")):
         if key in result:
             K = np.array(result[key]["K_eff"])
-            print(f"  {label} K_eff:\n{_indent(K)}")
-            print(f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
-                  f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} % (compliance "
-                  f"{100 * result[key]['compliance_error_vs_pd_only_prediction']:.2f} %)")
-    print("  PD-only prediction (J diag(K_theta)^-1 J^T)^-1 (= J^-T diag(K_theta) J^-1 for a square J):")
-    print(_indent(np.array(result["K_pd_only_prediction"])))
-    print(f"  acceptance (stiffness <{100 * TOL_DECOUPLED:.0f} % from desired with the decoupler, compliance "
-          f"<{100 * TOL_PD_ONLY:.0f} % from the PD-only prediction without; cond(K_pd) = "
-          f"{np.linalg.cond(np.array(result['K_pd_only_prediction'])):.0f}): "
-          f"{'PASS' if result['passed'] else 'FAIL'}")
+            lines += [f"  {label} K_eff:\n{_indent(K)}",
+                      f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
+                      f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} % (compliance "
+                      f"{100 * result[key]['compliance_error_vs_pd_only_prediction']:.2f} %)"]
+    return [*lines, "  PD-only prediction (J diag(K_theta)^-1 J^T)^-1 (= J^-T diag(K_theta) J^-1 for a square J):",
+            _indent(np.array(result["K_pd_only_prediction"])),
+            f"  acceptance, this project's targets (stiffness <{100 * TOL_DECOUPLED:.0f} % from desired with the "
+            f"decoupler, compliance <{100 * TOL_PD_ONLY:.0f} % from the PD-only prediction without; cond(K_pd) = "
+            f"{np.linalg.cond(np.array(result['K_pd_only_prediction'])):.0f}): "
+            f"{'PASS' if result['passed'] else 'FAIL'}"]
 
 
 def _indent(K: np.ndarray) -> str:

@@ -12,9 +12,8 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -28,6 +27,7 @@ from dicontrol.common.errors import ConfigError, DicError
 from dicontrol.common.robots import get_robot
 from dicontrol.experiments.figures import unit_of
 from dicontrol.experiments.harness import launched, progress
+from dicontrol.experiments.result import ExperimentResult
 
 TOL_RMS = 0.03  # acceptance: RMS(x_measured - x_theory) over the window / |x_ss|
 WINDOW_S = 2.0
@@ -41,7 +41,7 @@ def rms_relative(measured: np.ndarray, theory: np.ndarray, steady: float) -> flo
 
 
 @dataclass(frozen=True)
-class StepResponseResult:
+class StepResponseResult(ExperimentResult):
     """One step response: results.json's fields, and the time series they were computed from.
 
     Attributes:
@@ -51,14 +51,9 @@ class StepResponseResult:
         theory: Eq. 24's response to the same step, shape (n, m).
     """
 
-    fields: dict[str, Any]
-    t: np.ndarray
-    measured: np.ndarray
-    theory: np.ndarray
-
-    @property
-    def passed(self) -> bool:
-        return bool(self.fields["passed"])
+    t: np.ndarray = field(default_factory=lambda: np.empty(0))
+    measured: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
+    theory: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
 
     @property
     def rms_error(self) -> float:
@@ -95,11 +90,11 @@ def step_axis(cfg: SystemConfig, axis: str, model: ArmModel | None = None) -> in
 
 def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                       displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
-                      attach: BusOptions | None = None, in_process: bool | None = None) -> dict[str, Any]:
-    """Run the experiment on a freshly launched system; write results.json, response.csv, PNG; print the summary."""
+                      attach: BusOptions | None = None, in_process: bool | None = None) -> StepResponseResult:
+    """Run the experiment on a freshly launched system; write results.json, response.csv, PNG."""
     out_dir.mkdir(parents=True, exist_ok=True)
     r = measure_step_response(cfg, out_dir, axis, displacement, window_s, attach, in_process)
-    (out_dir / "results.json").write_text(json.dumps(r.fields, indent=2))
+    (out_dir / "results.json").write_text(json.dumps(r.to_dict(), indent=2))
     task = r.fields["task"]
     with open(out_dir / "response.csv", "w", newline="") as fh:
         wr = csv.writer(fh)
@@ -109,8 +104,7 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     from dicontrol.experiments.figures import plot_step_response
 
     plot_step_response(r.fields, r.t, r.measured, r.theory, out_dir / "step_response.png")
-    print(r.summary())
-    return r.fields
+    return r
 
 
 def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
@@ -173,4 +167,4 @@ def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),
         **h.stats_summary(),
     }
-    return StepResponseResult(result, t, measured, theory)
+    return StepResponseResult("step-response", result, bool(result["passed"]), (), t, measured, theory)

@@ -16,6 +16,7 @@ import socket
 import tempfile
 import time
 import traceback
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -148,7 +149,7 @@ def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool |
         {"rms_error": r.rms_error}, {"rms_error": predicted_rms_error(cfg, r.fields)}
 
 
-def response_stable(t: np.ndarray, measured: np.ndarray, theory: np.ndarray, fields: dict[str, Any]) -> bool:
+def response_stable(t: np.ndarray, measured: np.ndarray, theory: np.ndarray, fields: Mapping[str, Any]) -> bool:
     """Whether a step response stayed bounded: no safe stop, every sample finite, and over the record's last
     0.5 s (t [s]; measured and theory along the step's axis, shape (n,)) within one steady state of eq. 24's
     response. A record of 2.5 s shows an arm that runs away or oscillates ever wider; it does not show a mode

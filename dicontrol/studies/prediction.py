@@ -11,6 +11,7 @@ says so (``nominal`` false).
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -84,7 +85,7 @@ def predicted_growth_per_s(cfg: SystemConfig) -> float | None:
     return growth_rate_per_s(arm, loop)  # type: ignore[arg-type]
 
 
-def predicted_rms_error(cfg: SystemConfig, step: dict[str, Any]) -> float | None:
+def predicted_rms_error(cfg: SystemConfig, step: Mapping[str, Any]) -> float | None:
     """The step response's RMS against eq. 24 along its axis, as a fraction of the steady state, on the linear
     loop with the point's fixed delays (coupler/loop_response.py), or None where the model does not hold it
     or the point has jitter, loss, duplicates or reordering (not modelled).
