@@ -84,12 +84,12 @@ class AgentCore:
         self.gravity = gravity
         self.u_max = u_max
         self.R = cfg.decoupler_period_steps
-        self.S = cfg.schedule_period_steps
+        self.schedule_period = cfg.schedule_period_steps
         # Steps k below are those a command applies at. With the PD in the drive a command computed from
         # the sensing of step s applies from s + D (D = cfg.drive_lead, R by default), and uses the peers'
         # angles of step s: a latency of D.
         self.drive_mode = cfg.pd_loop == "drive"
-        self.P = cfg.command_period_steps  # steps between two commands: 1, or R in drive mode
+        self.command_period = cfg.command_period_steps  # steps between two commands: 1, or R in drive mode
         self.L = cfg.drive_lead if self.drive_mode else cfg.peer_latency_steps
         self.first_step = self.L if self.drive_mode else 0  # the first step a command of a run applies at
         self.lead = cfg.schedule_lead_steps
@@ -97,7 +97,7 @@ class AgentCore:
         self.max_age_steps = self.R + self.L + peer_delay_allowance_steps
         # Drive mode: a command's feed-forward is held over the P steps it applies to, so peers are carried
         # forward to the middle of them (the time that makes a linear extrapolation's error least on average).
-        self.horizon_steps = (self.P - 1) / 2
+        self.horizon_steps = (self.command_period - 1) / 2
         self.q = list(cfg.start_posture)
         self.dq = [0.0] * self.n
         self.ddq = [0.0] * self.n  # own: filtered estimate; peers: as last received
@@ -120,7 +120,7 @@ class AgentCore:
         # --pd-loop agent; with drive, the plant runs the same Drive class and this one stays idle.
         self.drive = Drive(DriveParams.from_config(cfg, u_max, self.limits[joint]))
         # dic set changes move set_filter_per_step of the way per control step; per command, P of those.
-        self.set_filter = 1.0 - (1.0 - cfg.set_filter_per_step) ** self.P
+        self.set_filter = 1.0 - (1.0 - cfg.set_filter_per_step) ** self.command_period
         self.joined_at: int | None = None  # the first step this agent computed or was asked about
         self.unseen_peer_steps = 0  # (step, peer) pairs computed without that peer's decoupler terms
         self.ramping = False  # reaching a dic set change through the filter
@@ -199,7 +199,8 @@ class AgentCore:
         missing: list[Need] = []
         if self.row is None and not any(r.k_apply <= k for r in self.pending):
             missing.append(Need("gains", 0, self.joint))
-        elif (m := (k // self.S) * self.S) > 0 and m > k - self.P and not self.has_row_for(m):
+        elif ((m := (k // self.schedule_period) * self.schedule_period) > 0 and m > k - self.command_period
+              and not self.has_row_for(m)):
             # a row applies within this command's first period (at k itself, unless the drive lead is short)
             missing.append(Need("gains", m - self.lead, self.joint))
         joined = self._joined(k)
@@ -236,7 +237,7 @@ class AgentCore:
                 for old in [old for old in buf if old <= s]:
                     del buf[old]
             if expected is not None and self.held_sent[j] < expected:
-                self.stale_peer_steps += self.P
+                self.stale_peer_steps += self.command_period
 
     @property
     def integral(self) -> float:
@@ -327,16 +328,16 @@ class AgentCore:
             if reason is not None:
                 self.q[j] = q_d[j]
                 self.dq[j] = dq_d[j] if dq_d is not None else 0.0
-                self.dropped_peer_steps[j] += self.P
+                self.dropped_peer_steps[j] += self.command_period
                 if reason == "unseen":
-                    self.unseen_peer_steps += self.P
+                    self.unseen_peer_steps += self.command_period
         tau_ff = self.gravity(self.q)
         if row.decoupler:
             tau_ff += decoupler_torque(i, k_row, b_row, q_d, self.q, self.dq, dq_d)
         if any(row.inertia_row):
             tau_ff += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
         if sense.brake:
-            self.braked_steps += self.P
+            self.braked_steps += self.command_period
         return DriveCommand(k, sense.t + (k - sense.k) * self.cfg.dt, q_d[i], 0.0 if dq_d is None else dq_d[i],
                             k_row[i], b_row[i], tau_ff)
 

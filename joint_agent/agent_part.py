@@ -205,7 +205,7 @@ class AgentPart:
         try:
             row = decode_gains(msg.payload, self.n, self.joint)
             through = self.bus.passed(self.sense_key)  # the plant's newest step seen here
-            if through is not None and row.k_apply > through + self.core.lead + self.core.S:
+            if through is not None and row.k_apply > through + self.core.lead + self.core.schedule_period:
                 raise WireError(f"gain row for step {row.k_apply}, too far ahead of the plant's step {through} "
                                 f"(an orchestrator's rows apply at most {self.core.lead} steps after the "
                                 "posture they come from)")

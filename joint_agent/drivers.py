@@ -116,7 +116,7 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
             start = time.perf_counter()
             note.seen()
             bus.poll()  # anything else already here: only the newest sensing is used
-            bus.advance(time.monotonic())
+            bus.advance_to_time(time.monotonic())
             k = compute(agent, mark, woke)
             if k is not None:
                 mark("cmd_out", k)
@@ -147,6 +147,6 @@ def _drive_step(agent: AgentPart, mark: Callable[..., None], woke: int) -> int |
     deadline = time.monotonic() + agent.cfg.dt * agent.lead * PEER_WAIT_SHARE
     while agent.unmet(k) and (left := deadline - time.monotonic()) > 0:
         agent.bus.wait(left)
-        agent.bus.advance(time.monotonic())
+        agent.bus.advance_to_time(time.monotonic())
     agent.send_drive(k, sense)
     return k

@@ -22,7 +22,7 @@ class AgentLockstepStep:
 
     def __init__(self, agent: AgentPart, k: int) -> None:
         self.agent, self.k = agent, k
-        agent.bus.advance(k)
+        agent.bus.advance_to_step(k)
         self._sense = agent.sensed(k) if agent.drive_mode else None  # drive mode: the angle goes out first
         self.published = agent.drive_mode
 
@@ -32,7 +32,7 @@ class AgentLockstepStep:
 
     def received(self) -> None:
         """Something has come since: release what the links hold for k."""
-        self.agent.bus.advance(self.k)
+        self.agent.bus.advance_to_step(self.k)
 
     def finish(self) -> None:
         """Compute and send step k's command (its needs met, or given up on: held values are used)."""

@@ -58,7 +58,7 @@ class Orchestrator:
         self.spec = get_robot(cfg.robot)
         self.model = ArmModel(self.spec)
         self.n = self.spec.joints
-        self.S = cfg.schedule_period_steps
+        self.schedule_period = cfg.schedule_period_steps
         self.lead = cfg.schedule_lead_steps
         self.lock = threading.Lock()
         self.desired = Desired.from_config(cfg)  # the newest requested (a request changes what it says)
@@ -169,11 +169,11 @@ class Orchestrator:
         """
         newest = self.rows[0].k_apply
         if at_k is not None:
-            basis = -(-(at_k + self.lead) // self.S) * self.S - self.lead
+            basis = -(-(at_k + self.lead) // self.schedule_period) * self.schedule_period - self.lead
             if basis + self.lead > newest:
                 return basis, basis + self.lead
             self.late_sets += 1
-        return 0, newest + self.S
+        return 0, newest + self.schedule_period
 
     def _promote_sets(self, step: int) -> tuple[Desired, int]:
         """What the rows of basis ``step`` are computed with: every pending request due by then (under the lock)."""
@@ -209,7 +209,7 @@ class Orchestrator:
             return False
         step = a.k if msg.stamp is None else msg.stamp
         if not self.cfg.is_basis_step(step):
-            self.rejections.reject(msg.key, f"step {step} is not a basis step (every {self.S} steps, "
+            self.rejections.reject(msg.key, f"step {step} is not a basis step (every {self.schedule_period} steps, "
                                             f"{self.lead} before a multiple)")
             return False
         if step + self.lead <= self.rows[0].k_apply:  # a basis already scheduled from (a duplicate, a late one)
@@ -250,7 +250,8 @@ class Orchestrator:
         except Exception as exc:  # WireError, or a decoder bug: never used
             self.rejections.reject_error(msg.key, exc)
             return False
-        ahead = self.rows[0].k_apply + 4 * self.S  # rows apply at most a schedule period after their posture
+        # rows apply at most a schedule period after their posture
+        ahead = self.rows[0].k_apply + 4 * self.schedule_period
         if e.k > ahead:
             self.rejections.reject(msg.key, f"external torque for step {e.k}, beyond step {ahead}: further ahead of "
                                             "the newest gain rows than any agent's sensing can be")

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from coupler.impedance import cartesian_inertia, critical_damping
 from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
+from dicontrol.common.config import SystemConfig, check_impedance
 from dicontrol.common.errors import ConfigError, DicError
 from dicontrol.common.robots import get_robot
 
@@ -40,11 +39,10 @@ def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
     spec = get_robot(robot)
     q0 = tuple(spec.q0) if q0 is None else tuple(q0)
     stiffness = tuple(spec.stiffness) if stiffness is None else tuple(stiffness)
-    # Validate lengths and signs before using them to compute the damping.
-    probe = SystemConfig(robot=robot, stiffness=stiffness, damping=stiffness, q0=q0, **overrides)
-    if damping is None:
+    if damping is None:  # from values checked first (lengths, signs), then every field by SystemConfig
+        check_impedance(robot, stiffness, q0, overrides.get("inertia"))
         damping = default_damping(robot, stiffness, q0, inertia=overrides.get("inertia"))
-    cfg = replace(probe, damping=tuple(damping))
+    cfg = SystemConfig(robot=robot, stiffness=stiffness, damping=tuple(damping), q0=q0, **overrides)
     check_path_reachable(cfg)
     warn_if_shaping_is_risky(cfg)
     if cfg.estimate_rate_note is not None:

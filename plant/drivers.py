@@ -112,7 +112,8 @@ def resume_if_running(plant: PlantPart, timeout_s: float = 3.0) -> int | None:
         log.info("plant: a fresh start (no agent has sensed a step yet)")
         return None
     k = max(step for step, _ in newest.values()) + 1
-    k = -(-k // plant.P) * plant.P  # drive mode: at the start of a command period (the agents sense there)
+    # drive mode: at the start of a command period (the agents sense there)
+    k = -(-k // plant.command_period) * plant.command_period
     q = np.array(plant.cfg.start_posture, dtype=float)
     for i, (_, angle) in newest.items():
         q[i] = angle
@@ -226,7 +227,7 @@ def run_realtime(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
         now = time.monotonic()
         mark("cmds_in", plant.k)
         bus.poll()  # first what has come, then release what is due (a message may be due on arrival)
-        bus.advance(now)
+        bus.advance_to_time(now)
         behind = int((now - tick) / period)  # whole periods the process woke late
         if total is not None:
             behind = min(behind, total - plant.k - 1)

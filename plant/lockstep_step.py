@@ -44,7 +44,7 @@ def plant_lockstep_step(plant: PlantPart, *, answered: Callable[[int], object], 
     if plant.commands_due_at(k):
         await_commands(k)
         mark("cmds_in", k)
-    plant.bus.advance(k)
+    plant.bus.advance_to_step(k)
     plant.integrate()
     mark("step_end", k)
     return k

@@ -69,7 +69,7 @@ class PlantPart:
         # --pd-loop drive: each joint's drive runs here every step on the drive command in force; an agent
         # sends one per decoupler period (P steps), stamped with the step it applies from.
         self.drive_mode = cfg.pd_loop == "drive"
-        self.P = cfg.command_period_steps
+        self.command_period = cfg.command_period_steps
         self.lead = cfg.drive_lead  # drive mode: commands apply this many steps after the sensing
         self.first_step = 0  # the step this plant started or resumed at (its drivers set it)
         self.cmd_keys = [(self.keys.drive if self.drive_mode else self.keys.cmd)(i) for i in range(self.n)]
@@ -223,9 +223,9 @@ class PlantPart:
             return False
         i, cmd = got
         step = cmd.k if msg.stamp is None else msg.stamp
-        if step > self.sim.k + self.P:
+        if step > self.sim.k + self.command_period:
             self.rejections.reject(msg.key, f"drive command for step {step}, more than a command period "
-                                            f"({self.P} steps) ahead of the plant's step {self.sim.k}")
+                                            f"({self.command_period} steps) ahead of the plant's step {self.sim.k}")
             return False
         if not step <= cmd.k <= step + self.lead:
             # its set-point moves from cmd.k: an agent stamps a command with the step it applies at, or
@@ -260,12 +260,12 @@ class PlantPart:
 
     def senses_at(self, k: int) -> bool:
         """Whether the agents are sensed at step k: every step, or (drive mode) every command period."""
-        return k % self.P == 0
+        return k % self.command_period == 0
 
     def commands_due_at(self, k: int) -> bool:
         """Whether step k starts a command period (its commands are on time or late): every step, or (drive
         mode) the drive lead after each sensing, and the first step (the commands an agent sends for it)."""
-        return (k - self.lead) % self.P == 0 or k == self.first_step
+        return (k - self.lead) % self.command_period == 0 or k == self.first_step
 
     def _on_alive(self, key: str, alive: bool, heard_at: float) -> None:
         joint = self.agent_keys.get(key)
@@ -377,7 +377,8 @@ class PlantPart:
         k = self.sim.k
         if self.drive_mode:
             self._promote_drive_commands(k)
-        if (k - self.lead) % self.P == 0:  # a command period starts: each joint's command is on time or late
+        # a command period starts: each joint's command is on time or late
+        if (k - self.lead) % self.command_period == 0:
             with self.count_lock:
                 for i in range(self.n):
                     on_time = self.u_step[i] >= k
@@ -391,7 +392,7 @@ class PlantPart:
                         self.late_streak[i] = 0
         # A command's age: steps since the end of the period it was computed for, or since the step (agent
         # mode); a delayed link makes every one older.
-        slack = self.P - 1
+        slack = self.command_period - 1
         oldest = max(0, k - min(self.u_step) - slack)  # the oldest command's age
         self.steady_steps = self.steady_steps + 1 if oldest <= self.steady_age else 0
         if self.safe_stop is None:

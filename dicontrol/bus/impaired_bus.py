@@ -107,7 +107,18 @@ class ImpairedBus:
 
     # --- the Bus interface --------------------------------------------------------------------
 
-    def advance(self, now: float) -> None:
+    def advance_to_step(self, k: int) -> None:
+        if self.unit_s is None:
+            raise TypeError("a real-time impairment layer keeps the wall clock: advance_to_time(time.monotonic())")
+        self._release(k)
+
+    def advance_to_time(self, t_s: float) -> None:
+        if self.unit_s is not None:
+            raise TypeError("a lockstep impairment layer keeps the control step: advance_to_step(k)")
+        self._release(t_s)
+
+    def _release(self, now: float) -> None:
+        """Deliver what is due by ``now`` (the layer's clock: a step, or monotonic seconds)."""
         self.now = now
         held = self.held
         while held and held[0][0] <= now:

@@ -126,8 +126,12 @@ class Bus(Protocol):
         """The largest stamp received on the exact ``key`` so far (None: nothing stamped yet)."""
         ...
 
-    def advance(self, now: float) -> None:
-        """Tell time-dependent layers the receiver's clock (steps in lockstep, seconds in real time)."""
+    def advance_to_step(self, k: int) -> None:
+        """Lockstep: tell time-dependent layers the receiver's control step ``k`` (what is due by then is delivered)."""
+        ...
+
+    def advance_to_time(self, t_s: float) -> None:
+        """Real time: tell time-dependent layers the receiver's clock, ``time.monotonic()`` [s]."""
         ...
 
     def counters(self) -> dict[str, dict[str, int]]:

@@ -23,7 +23,10 @@ class Watermarks:
     def passed(self, key: str) -> int | None:
         return self._passed.get(key)
 
-    def advance(self, now: float) -> None:
+    def advance_to_step(self, k: int) -> None:
+        """No layer here keeps time."""
+
+    def advance_to_time(self, t_s: float) -> None:
         """No layer here keeps time."""
 
     def counters(self) -> dict[str, dict[str, int]]:

@@ -1,1 +1,2 @@
-"""Pieces shared by every dic process: wire protocol, keys, configuration, robots, bus."""
+"""Pieces shared by every dic process: the wire protocol and keys, the configuration and its defaults, the arms
+(catalogue, arm files, models), the impairments and surfaces, errors, and loop statistics."""

@@ -168,15 +168,9 @@ class SystemConfig:
 
     def __post_init__(self) -> None:
         spec = get_robot(self.robot)
-        n, m = spec.joints, len(spec.task)
-        _check_list("stiffness", self.stiffness, m, spec.task, positive=True, upper=MAX_STIFFNESS)
-        _check_list("damping", self.damping, m, spec.task, positive=True, upper=MAX_DAMPING)
-        _check_list("q0", self.q0, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
-        if self.inertia is not None:
-            _check_list("inertia", self.inertia, m, spec.task, positive=False, upper=MAX_INERTIA)
-            if min(self.inertia) < 0:
-                raise ConfigError(f"inertia must be >= 0 on every task coordinate (an added mass), got "
-                                  f"{list(self.inertia)}")
+        n = spec.joints
+        check_impedance(self.robot, self.stiffness, self.q0, self.inertia)
+        _check_list("damping", self.damping, len(spec.task), spec.task, positive=True, upper=MAX_DAMPING)
         if self.q_start is not None:
             _check_list("q_start", self.q_start, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
         if self.mode not in MODES:
@@ -427,6 +421,21 @@ def default_of(name: str) -> Any:
                 raise KeyError(f"SystemConfig.{name} has no default")
             return f.default
     raise KeyError(f"SystemConfig has no field {name!r}")
+
+
+def check_impedance(robot: str, stiffness: tuple[float, ...], q0: tuple[float, ...],
+                    inertia: tuple[float, ...] | None = None) -> None:
+    """What a damping is computed from: one positive stiffness per task coordinate [N/m, N m/rad], one angle
+    per joint [rad], one added inertia >= 0 per task coordinate [kg, kg m^2] if any; ConfigError says what
+    is wrong."""
+    spec = get_robot(robot)
+    n, m = spec.joints, len(spec.task)
+    _check_list("stiffness", stiffness, m, spec.task, positive=True, upper=MAX_STIFFNESS)
+    _check_list("q0", q0, n, tuple(f"q{i + 1}" for i in range(n)), positive=False)
+    if inertia is not None:
+        _check_list("inertia", inertia, m, spec.task, positive=False, upper=MAX_INERTIA)
+        if min(inertia) < 0:
+            raise ConfigError(f"inertia must be >= 0 on every task coordinate (an added mass), got {list(inertia)}")
 
 
 def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple[str, ...],

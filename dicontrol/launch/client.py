@@ -152,9 +152,10 @@ class SystemClient:
     def _advance_clock(self) -> None:
         """The impairment layer's clock: the plant's newest step seen (lockstep), or the wall clock."""
         if self.bus is not self.raw_bus:
-            now = self.bus.passed(self.keys.plant_state) if self.lockstep_clock else time.monotonic()
-            if now is not None:
-                self.bus.advance(now)
+            if not self.lockstep_clock:
+                self.bus.advance_to_time(time.monotonic())
+            elif (k := self.bus.passed(self.keys.plant_state)) is not None:
+                self.bus.advance_to_step(k)
 
     def _deliver(self) -> None:
         """The client's driver: hands messages to the handlers below, on this one thread."""

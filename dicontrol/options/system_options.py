@@ -72,7 +72,8 @@ def bus_options(args: argparse.Namespace) -> BusOptions:
                       mode="peer" if getattr(args, "peer", False) else "client", config_file=config_file)
 
 
-def _hz(name: str) -> str:
+def _default(name: str) -> str:
+    """A SystemConfig field's default as the help text shows it (a rate, a time, a ratio: its own unit)."""
     return f"{default_of(name):g}"
 
 
@@ -126,7 +127,7 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
                         "(applied before any --impair)")
     p.add_argument("--estimate-rate", type=float, metavar="HZ",
                    help="rate of the wrench estimate from the joints' torque sensors, a divisor of the decoupler "
-                        f"rate (default {_hz('estimate_rate_hz')}; 0: none)")
+                        f"rate (default {_default('estimate_rate_hz')}; 0: none)")
     p.add_argument("--environment", action="append", default=[], metavar="KIND:FIELD=VALUE,...",
                    help="a surface the arm can touch (repeatable): wall:normal=-x,offset=0.52 is the plane x = 0.52 m "
                         "facing -x (solid where x > 0.52; normal one of +-x, +-y, +-z); table:height=H is the plane "
@@ -136,33 +137,33 @@ def add_system(p: argparse.ArgumentParser, duration: bool = True, robot_required
                         "wall:normal=-x,offset=0.52,stiffness=20000,damping=50,friction=0.3")
     p.add_argument("--tip-radius", type=float, metavar="M",
                    help=f"radius of the sphere at the end effector that touches the surfaces, m (default "
-                        f"{_hz('tip_radius_m')})")
+                        f"{_default('tip_radius_m')})")
     p.add_argument("--seed", type=int,
                    help=(seed_help or "seed of the impairments' random draws") + f" (default {default_of('seed')})")
-    p.add_argument("--rate", type=float, help=f"control rate, Hz (default {_hz('rate_hz')})")
-    p.add_argument("--physics-rate", type=float, help=f"physics rate, Hz (default {_hz('physics_rate_hz')})")
-    p.add_argument("--decoupler-rate", type=float, help=f"decoupler rate, Hz (default {_hz('decoupler_rate_hz')})")
+    p.add_argument("--rate", type=float, help=f"control rate, Hz (default {_default('rate_hz')})")
+    p.add_argument("--physics-rate", type=float, help=f"physics rate, Hz (default {_default('physics_rate_hz')})")
+    p.add_argument("--decoupler-rate", type=float, help=f"decoupler rate, Hz (default {_default('decoupler_rate_hz')})")
     p.add_argument("--schedule-rate", type=float,
-                   help=f"gain scheduling rate, Hz (default {_hz('schedule_rate_hz')})")
+                   help=f"gain scheduling rate, Hz (default {_default('schedule_rate_hz')})")
     p.add_argument("--torque-rate-limit", type=float, metavar="NM_PER_S",
                    help="largest rate of change of each agent's desired torque, N m/s (default "
-                        f"{_hz('torque_rate_limit_nm_per_s')}: franka_ros's 1 N m per 1 ms step; 0: none)")
+                        f"{_default('torque_rate_limit_nm_per_s')}: franka_ros's 1 N m per 1 ms step; 0: none)")
     p.add_argument("--set-filter", type=float, metavar="A",
                    help="dic set changes are reached by a first-order filter moving A of the way per control "
-                        f"step (default {_hz('set_filter_per_step')}, franka_ros's example at 1 kHz; 1: at once)")
+                        f"step (default {_default('set_filter_per_step')}, franka_ros's example at 1 kHz; 1: at once)")
     p.add_argument("--velocity-limit-scale", type=float, metavar="S",
                    help="each joint's velocity limit is the robot's times S; beyond it the plant stops the "
-                        f"arm with its brakes (default {_hz('velocity_limit_scale')}; 0: no limit)")
+                        f"arm with its brakes (default {_default('velocity_limit_scale')}; 0: no limit)")
     p.add_argument("--peer-timeout", type=float, metavar="S",
                    help="a peer agent whose newest angle is older than S seconds (or whose liveliness token "
                         "vanished) is lost: each agent drops its decoupler terms until fresh data (default "
-                        f"{_hz('peer_timeout_s')})")
+                        f"{_default('peer_timeout_s')})")
     p.add_argument("--cmd-timeout", type=float, metavar="S",
                    help="a joint without a fresh command for S seconds makes the plant brake every joint until "
-                        f"the commands flow again (default {_hz('cmd_timeout_s')}; 0: never)")
+                        f"the commands flow again (default {_default('cmd_timeout_s')}; 0: never)")
     p.add_argument("--brake-release", type=float, metavar="S",
                    help=f"the commands must flow this long before such brakes are released (default "
-                        f"{_hz('brake_release_s')})")
+                        f"{_default('brake_release_s')})")
     if duration:
         p.add_argument("--duration", type=float, help="simulation seconds to run (default: until stopped)")
 

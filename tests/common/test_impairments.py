@@ -111,8 +111,8 @@ def test_lockstep_delays_count_in_steps_and_keep_order_unless_reordering_is_allo
         for k in range(400):
             pub.put(b"", stamp=k)
             net.pump()
-            bus.advance(k)
-        bus.advance(10_000)
+            bus.advance_to_step(k)
+        bus.advance_to_step(10_000)
         assert sorted(got) == list(range(400))
         assert (got == sorted(got)) is must_be_sorted
         counts = bus.counters()["angle/1/0"]
@@ -126,13 +126,13 @@ def test_held_messages_still_count_as_passed_and_resends_are_ignored():
     pub.put(b"", stamp=0)
     net.pump()
     assert got == [] and bus.passed("a") == 0
-    bus.advance(4)
+    bus.advance_to_step(4)
     assert got == []
-    bus.advance(5)
+    bus.advance_to_step(5)
     assert got == [0]
     pub.put(b"again", stamp=0)
     net.pump()
-    bus.advance(100)
+    bus.advance_to_step(100)
     assert got == [0] and bus.counters()["angle/1/0"]["sent"] == 1
 
 
@@ -167,7 +167,7 @@ def test_the_state_link_delays_state_and_pose_apart_in_the_observers_steps():
         for p in pubs:
             p.put(b"", stamp=k)
         net.pump()
-        bus.advance(bus.passed(keys.plant_state))
+        bus.advance_to_step(bus.passed(keys.plant_state))
     assert [(name, s) for name, s, _ in got] == [(n, s) for s in range(7) for n in ("state", "ee")]
     assert all(now == s + 3 for _, s, now in got)
     assert set(bus.counters()) == {"state/state", "state/ee"}
