@@ -167,11 +167,3 @@ def parse_surfaces(texts: tuple[str, ...] | list[str]) -> tuple[Surface, ...]:
     if not isinstance(texts, list | tuple) or not all(isinstance(t, str) for t in texts):
         raise ConfigError(f"environment must be a list of specifications (text), got {texts!r}")
     return tuple(parse_surface(t) for t in texts)
-
-
-def series_stiffness(k_arm: float, k_surface: float | None) -> float:
-    """The stiffness [N/m] of the arm's tip stiffness k_arm [N/m] pressing a surface of k_surface [N/m] (None:
-    rigid): two springs in series, k_arm k_surface / (k_arm + k_surface)."""
-    if k_surface is None:
-        return k_arm
-    return k_arm * k_surface / (k_arm + k_surface)

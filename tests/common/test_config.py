@@ -47,7 +47,8 @@ def test_a_path_out_of_reach_is_refused_before_anything_starts():
     """A 5 m circle cannot be followed by a 1.1 m arm: refused with the time it leaves the workspace."""
     with pytest.raises(ConfigError, match="leaves the workspace|singular"):
         resolve_config("planar3r", path="circle", path_amplitude_m=5.0)
-    assert resolve_config("planar3r", path="line", path_amplitude_m=0.05).path_spec is not None
+    spec = resolve_config("planar3r", path="line", path_amplitude_m=0.05).path_spec  # within reach: accepted
+    assert spec is not None and spec.shape == "line" and spec.amplitude_m == 0.05
 
 
 @pytest.mark.parametrize(("decoupler_hz", "asked_hz", "fitted_hz"), [

@@ -2,8 +2,9 @@
 
 import pytest
 
+from coupler.contact import contact_force
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.surfaces import WALL_THICKNESS, parse_surface, parse_surfaces, series_stiffness
+from dicontrol.common.surfaces import WALL_THICKNESS, parse_surface, parse_surfaces
 
 
 def test_wall_as_in_the_documentation():
@@ -53,6 +54,8 @@ def test_configuration_refuses_a_bad_list():
         parse_surfaces([1.0])  # type: ignore[list-item]
 
 
-def test_series_stiffness():
-    assert series_stiffness(400.0, None) == 400.0
-    assert series_stiffness(400.0, 400.0) == pytest.approx(200.0)
+def test_the_contact_force_is_two_springs_in_series():
+    """A rigid surface takes the arm's whole stiffness and no penetration; an equal spring halves the force."""
+    assert contact_force(400.0, None, 0.01) == (4.0, 0.0)
+    force, depth = contact_force(400.0, 400.0, 0.01)
+    assert force == pytest.approx(2.0) and depth == pytest.approx(0.005)

@@ -102,13 +102,17 @@ def test_a_port_another_process_holds_does_not_count():
 
 
 def test_a_listener_in_a_child_of_the_process_counts():
-    """`dic up` does not listen itself: its router, a child, does."""
+    """`dic up` does not listen itself: its router, a child, does; /proc shows the listener is in its tree."""
+    if launcher._listens(os.getpid(), 1) is None:
+        pytest.skip("/proc does not show sockets here: any listener would end the wait")
     (endpoint,) = free_tcp_endpoints(1)
     parent = subprocess.Popen([sys.executable, "-c",
                                "import subprocess, sys; subprocess.run([sys.executable, '-c', sys.argv[1], "
                                "sys.argv[2], '0.2'])", _LISTEN_LATER, str(_port(endpoint))])
     try:
+        assert launcher._listens(parent.pid, _port(endpoint)) is False  # nothing yet
         wait_for_tcp(endpoint, timeout_s=20.0, proc=parent, what="dic up")
+        assert launcher._listens(parent.pid, _port(endpoint)) is True  # its child's socket, in its tree
     finally:
         parent.kill()
         parent.wait()

@@ -11,10 +11,11 @@ from orchestrator.posture import optimize_posture, solve_task_pose
 
 @pytest.mark.parametrize("objective", ["pd-error", "coupling"])
 def test_each_objective_finds_the_optimum_an_independent_search_finds(objective):
-    """The grid search along the self-motion lands where a bounded Brent search over phi does.
+    """The grid search along the self-motion lands where an independent search over phi does.
 
-    Brent runs on phi in the same feasible interval (IK continued from q0, cond(J) below the bound), so the
-    two share only the inverse kinematics (tested below); the end effector stays put.
+    The independent search knows nothing of the answer: a coarse scan of phi over the whole span the optimizer
+    searches (IK continued from q0, cond(J) below the bound), then Brent within one scan step of the scan's
+    best. The two share only the inverse kinematics (tested below); the end effector stays put.
     """
     from scipy.optimize import minimize_scalar
 
@@ -41,8 +42,9 @@ def test_each_objective_finds_the_optimum_an_independent_search_finds(objective)
             return 1e9
         return posture_objectives(model, q, K_x)[objective]
 
-    lo, hi = sorted((c.extra_after - 0.3, c.extra_after + 0.3))
-    ref = minimize_scalar(objective_at, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    scan = np.linspace(x0[2] - 3.0, x0[2] + 3.0, 61)  # optimize_posture's default span, 0.1 rad apart
+    best = scan[int(np.argmin([objective_at(phi) for phi in scan]))]
+    ref = minimize_scalar(objective_at, bounds=(best - 0.1, best + 0.1), method="bounded", options={"xatol": 1e-6})
     found = c.pd_error_after if objective == "pd-error" else c.coupling_after
     assert abs(c.extra_after - c.extra_before) > 0.05  # the optimum is not the start posture
     assert found == pytest.approx(ref.fun, rel=2e-3)

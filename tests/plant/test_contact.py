@@ -4,9 +4,9 @@ torque sensors estimate equal to the one that acts (a surface's, or one applied 
 import numpy as np
 import pytest
 
+from coupler.contact import contact_force
 from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.robots import get_robot
-from dicontrol.common.surfaces import series_stiffness
 from dicontrol.launch.in_process import InProcessSystem
 from orchestrator.resolve import resolve_config
 
@@ -24,7 +24,7 @@ def test_press_into_a_soft_wall(pd_loop):
     system = InProcessSystem(cfg)
     system.run(2000)
     wrench, depth, contacts = system.sim.contact()
-    predicted = series_stiffness(cfg.stiffness[0], K_WALL) * DEPTH
+    predicted, _ = contact_force(cfg.stiffness[0], K_WALL, DEPTH)
     assert contacts == 1
     assert -wrench[0] == pytest.approx(predicted, rel=2e-3), (wrench, predicted)
     assert depth[0] == pytest.approx(predicted / K_WALL, rel=2e-3)
