@@ -20,8 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def normal_stiffness(stiffness: np.ndarray, loadable: tuple[str, ...], normal: np.ndarray,
-                     stuck: bool = False) -> tuple[float, np.ndarray]:
+def normal_stiffness(
+    stiffness: np.ndarray, loadable: tuple[str, ...], normal: np.ndarray, stuck: bool = False
+) -> tuple[float, np.ndarray]:
     """The arm's stiffness [N/m] along a surface's ``normal`` (a world axis, shape (3,)) for a force at its tip,
     and the tangential force [N] per metre of normal displacement that friction must then hold.
 
@@ -51,8 +52,9 @@ def normal_stiffness(stiffness: np.ndarray, loadable: tuple[str, ...], normal: n
     tangential = np.zeros(3)
     if stuck and translations:
         held = np.array(translations)
-        ratio = K[held, i_n] - (K[np.ix_(held, np.array(free))] @ np.linalg.solve(K[np.ix_(free, free)], K[free, i_n])
-                                if free else 0.0)
+        ratio = K[held, i_n] - (
+            K[np.ix_(held, np.array(free))] @ np.linalg.solve(K[np.ix_(free, free)], K[free, i_n]) if free else 0.0
+        )
         for i, r in zip(held, ratio, strict=True):
             tangential["xyz".index(loadable[i])] = float(r)
     return k_n, tangential
@@ -67,8 +69,13 @@ def contact_force(k_arm: float, k_surface: float | None, depth: float) -> tuple[
     return force, force / k_surface
 
 
-def contact_joint_impedance(J_point: np.ndarray, normal: np.ndarray, k_surface: float, b_surface: float,
-                            pin: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def contact_joint_impedance(
+    J_point: np.ndarray,
+    normal: np.ndarray,
+    k_surface: float,
+    b_surface: float,
+    pin: tuple[np.ndarray, float] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """The surface seen in joint space: (K_c [N m/rad], B_c [N m s/rad]), each shape (n, n).
 
     Along the normal n: J_c^T n k_w n^T J_c and J_c^T n b_w n^T J_c, for the contact point's position

@@ -130,17 +130,17 @@ def substep_matrices(arm: LinearArm, h: float) -> tuple[np.ndarray, np.ndarray, 
     B1 = np.zeros((3 * n, n))
     E1 = np.zeros((3 * n, n))
     # v' = v + W (a - B v - G q + tau)
-    A1[n:2 * n, :n] = -W @ arm.stiffness
-    A1[n:2 * n, n:2 * n] = np.eye(n) - W @ arm.link_damping
-    A1[n:2 * n, 2 * n:] = W
-    E1[n:2 * n] = W
+    A1[n : 2 * n, :n] = -W @ arm.stiffness
+    A1[n : 2 * n, n : 2 * n] = np.eye(n) - W @ arm.link_damping
+    A1[n : 2 * n, 2 * n :] = W
+    E1[n : 2 * n] = W
     # q' = q + h v'
-    A1[:n] = h * A1[n:2 * n]
+    A1[:n] = h * A1[n : 2 * n]
     A1[:n, :n] += np.eye(n)
     E1[:n] = h * W
     # a' = a + h (u - a) / tau
-    A1[2 * n:, 2 * n:] = np.eye(n) * (1.0 - h / arm.actuator_lag_s)
-    B1[2 * n:] = np.eye(n) * (h / arm.actuator_lag_s)
+    A1[2 * n :, 2 * n :] = np.eye(n) * (1.0 - h / arm.actuator_lag_s)
+    B1[2 * n :] = np.eye(n) * (h / arm.actuator_lag_s)
     return A1, B1, E1
 
 
@@ -157,9 +157,9 @@ def _plant_substeps(arm: LinearArm, dt: float, substeps: int) -> tuple[np.ndarra
 def sensor_map(n: int, Bv: np.ndarray) -> np.ndarray:
     """The sensors y = (q, dq, tau_s) of the plant state x = (q, dq, a), tau_s = a - B_v dq: shape (3n, 3n)."""
     Cy = np.zeros((3 * n, 3 * n))
-    Cy[:2 * n, :2 * n] = np.eye(2 * n)
-    Cy[2 * n:, n:2 * n] = -Bv
-    Cy[2 * n:, 2 * n:] = np.eye(n)
+    Cy[: 2 * n, : 2 * n] = np.eye(2 * n)
+    Cy[2 * n :, n : 2 * n] = -Bv
+    Cy[2 * n :, 2 * n :] = np.eye(n)
     return Cy
 
 
@@ -190,28 +190,28 @@ def _plant_zoh(arm: LinearArm, dt: float) -> tuple[np.ndarray, np.ndarray, np.nd
     Bv = np.diag(arm.viscous)
     if arm.actuator_lag_s > 0:
         Ac = np.zeros((3 * n, 3 * n))
-        Ac[:n, n:2 * n] = np.eye(n)
-        Ac[n:2 * n, :n] = -Minv @ arm.stiffness
-        Ac[n:2 * n, n:2 * n] = -Minv @ arm.link_damping
-        Ac[n:2 * n, 2 * n:] = Minv
-        Ac[2 * n:, 2 * n:] = -np.eye(n) / arm.actuator_lag_s
+        Ac[:n, n : 2 * n] = np.eye(n)
+        Ac[n : 2 * n, :n] = -Minv @ arm.stiffness
+        Ac[n : 2 * n, n : 2 * n] = -Minv @ arm.link_damping
+        Ac[n : 2 * n, 2 * n :] = Minv
+        Ac[2 * n :, 2 * n :] = -np.eye(n) / arm.actuator_lag_s
         Bc = np.zeros((3 * n, n))
-        Bc[2 * n:] = np.eye(n) / arm.actuator_lag_s
+        Bc[2 * n :] = np.eye(n) / arm.actuator_lag_s
     else:  # ideal actuator: a = u, kept as a state equal to the last command
         Ac = np.zeros((3 * n, 3 * n))
-        Ac[:n, n:2 * n] = np.eye(n)
-        Ac[n:2 * n, :n] = -Minv @ arm.stiffness
-        Ac[n:2 * n, n:2 * n] = -Minv @ arm.link_damping
+        Ac[:n, n : 2 * n] = np.eye(n)
+        Ac[n : 2 * n, :n] = -Minv @ arm.stiffness
+        Ac[n : 2 * n, n : 2 * n] = -Minv @ arm.link_damping
         Bc = np.zeros((3 * n, n))
-        Bc[n:2 * n] = Minv
+        Bc[n : 2 * n] = Minv
     big = np.zeros((4 * n, 4 * n))
-    big[:3 * n, :3 * n] = Ac * dt
-    big[:3 * n, 3 * n:] = Bc * dt
+    big[: 3 * n, : 3 * n] = Ac * dt
+    big[: 3 * n, 3 * n :] = Bc * dt
     E = expm(big)
-    A, Bd = E[:3 * n, :3 * n], E[:3 * n, 3 * n:]
+    A, Bd = E[: 3 * n, : 3 * n], E[: 3 * n, 3 * n :]
     if arm.actuator_lag_s <= 0:
-        A[2 * n:] = 0.0
-        Bd[2 * n:] = np.eye(n)  # the sensor then reads the held command
+        A[2 * n :] = 0.0
+        Bd[2 * n :] = np.eye(n)  # the sensor then reads the held command
     return A, Bd, Bv
 
 
@@ -224,8 +224,13 @@ class _Layout:
         # Samples kept: those sent at the last m multiples of R before the current step.
         self.m = (self.D + R - 1) // R + 1
         self.n = n
-        sizes = [("x", 3 * n), ("I", n), ("hs", 3 * n * loop.sense_delay), ("hc", n * loop.cmd_delay),
-                 ("P", 2 * n * self.m)]
+        sizes = [
+            ("x", 3 * n),
+            ("I", n),
+            ("hs", 3 * n * loop.sense_delay),
+            ("hc", n * loop.cmd_delay),
+            ("P", 2 * n * self.m),
+        ]
         self.at: dict[str, slice] = {}
         off = 0
         for name, size in sizes:
@@ -253,8 +258,8 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
             own[:, at["x"]] = Cy
         else:
             base = at["hs"].start + 3 * n * (loop.sense_delay - 1)
-            own[:, base:base + 3 * n] = np.eye(3 * n)
-        q_own, dq_own, ts_own = own[:n], own[n:2 * n], own[2 * n:]
+            own[:, base : base + 3 * n] = np.eye(3 * n)
+        q_own, dq_own, ts_own = own[:n], own[n : 2 * n], own[2 * n :]
         # Peer sample used at phase p: sent at T(k) = R floor((k - D) / R), k = cR + p; index j in the buffer
         # P = [sample sent at the last multiple of R <= k - 1, the one before, ...].
         k = p + R * lay.m  # any period; only k mod R matters
@@ -264,12 +269,12 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         base = at["P"].start + 2 * n * j
         q_peer = np.zeros((n, lay.size))
         dq_peer = np.zeros((n, lay.size))
-        q_peer[:, base:base + n] = np.eye(n)
-        dq_peer[:, base + n:base + 2 * n] = np.eye(n)
+        q_peer[:, base : base + n] = np.eye(n)
+        dq_peer[:, base + n : base + 2 * n] = np.eye(n)
         if loop.peer_hold == "first":
             age = (k - (t_k - loop.sense_delay)) * dt
             q_peer = q_peer + age * dq_peer
-        tau_cmd = (-Kd @ q_own - Bd @ dq_own - Ko @ q_peer - Bo @ dq_peer + Gd @ q_own + Go @ q_peer)
+        tau_cmd = -Kd @ q_own - Bd @ dq_own - Ko @ q_peer - Bo @ dq_peer + Gd @ q_own + Go @ q_peer
         e = tau_cmd - ts_own
         I_row = np.zeros((n, lay.size))
         I_row[:, at["I"]] = np.eye(n)
@@ -283,22 +288,22 @@ def step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         else:
             base_c = at["hc"].start + n * (loop.cmd_delay - 1)
             u_applied = np.zeros((n, lay.size))
-            u_applied[:, base_c:base_c + n] = np.eye(n)
+            u_applied[:, base_c : base_c + n] = np.eye(n)
             hc = at["hc"]
-            A[hc.start:hc.start + n] = u
-            A[hc.start + n:hc.stop, hc.start:hc.stop - n] = np.eye(n * (loop.cmd_delay - 1))
+            A[hc.start : hc.start + n] = u
+            A[hc.start + n : hc.stop, hc.start : hc.stop - n] = np.eye(n * (loop.cmd_delay - 1))
         x = at["x"]
         A[x, x] = Ap
         A[x] += Bp @ u_applied
         if loop.sense_delay > 0:
             hs = at["hs"]
-            A[hs.start:hs.start + 3 * n, x] = Cy
-            A[hs.start + 3 * n:hs.stop, hs.start:hs.stop - 3 * n] = np.eye(3 * n * (loop.sense_delay - 1))
+            A[hs.start : hs.start + 3 * n, x] = Cy
+            A[hs.start + 3 * n : hs.stop, hs.start : hs.stop - 3 * n] = np.eye(3 * n * (loop.sense_delay - 1))
         P = at["P"]
         if p == 0:  # this step sends a sample: the agents' newest own angle and velocity
-            A[P.start:P.start + n] = q_own
-            A[P.start + n:P.start + 2 * n] = dq_own
-            A[P.start + 2 * n:P.stop, P.start:P.stop - 2 * n] = np.eye(2 * n * (lay.m - 1))
+            A[P.start : P.start + n] = q_own
+            A[P.start + n : P.start + 2 * n] = dq_own
+            A[P.start + 2 * n : P.stop, P.start : P.stop - 2 * n] = np.eye(2 * n * (lay.m - 1))
         else:
             A[P, P] = np.eye(P.stop - P.start)
         mats.append(A)

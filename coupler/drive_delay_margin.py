@@ -56,12 +56,12 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         """Rows giving the sensing (q, dq) of the boundary ``i`` periods back, as maps from z(k)."""
         q, dq = np.zeros((n, size)), np.zeros((n, size))
         if after_shift and i == 0:  # the sensing of this very step
-            q[:, at["x"]], dq[:, at["x"]] = Cy[:n], Cy[n:2 * n]
+            q[:, at["x"]], dq[:, at["x"]] = Cy[:n], Cy[n : 2 * n]
             return q, dq
         j = i - 1 if after_shift else i
         base = at["S"].start + 2 * n * j
-        q[:, base:base + n] = np.eye(n)
-        dq[:, base + n:base + 2 * n] = np.eye(n)
+        q[:, base : base + n] = np.eye(n)
+        dq[:, base + n : base + 2 * n] = np.eye(n)
         return q, dq
 
     mats = []
@@ -71,9 +71,9 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         if p == 0:
             # The plant senses the agents: S shifts in this step's sensing; each agent computes its feed-forward.
             S = at["S"]
-            A[S.start:S.start + n, at["x"]] = Cy[:n]
-            A[S.start + n:S.start + 2 * n, at["x"]] = Cy[n:2 * n]
-            A[S.start + 2 * n:S.stop, S.start:S.stop - 2 * n] = np.eye(2 * n * (ms - 1))
+            A[S.start : S.start + n, at["x"]] = Cy[:n]
+            A[S.start + n : S.start + 2 * n, at["x"]] = Cy[n : 2 * n]
+            A[S.start + 2 * n : S.stop, S.start : S.stop - 2 * n] = np.eye(2 * n * (ms - 1))
             s = k
             b = R * ((s - d_s) // R)  # the agent's own sensing
             t_sent = R * ((s - d_a) // R)  # the peers' sample, sent then
@@ -84,8 +84,8 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
                 q_peer = q_peer + (s + D + (R - 1) / 2 - b_peer) * dt * dq_peer
             f_new = Gd @ q_own + (-Ko @ q_peer - Bo @ dq_peer + Go @ q_peer)
             F = at["F"]
-            A[F.start:F.start + n] = f_new
-            A[F.start + n:F.stop, F.start:F.stop - n] = np.eye(n * (mf - 1))
+            A[F.start : F.start + n] = f_new
+            A[F.start + n : F.stop, F.start : F.stop - n] = np.eye(n * (mf - 1))
         else:
             A[at["S"], at["S"]] = np.eye(at["S"].stop - at["S"].start)
             A[at["F"], at["F"]] = np.eye(at["F"].stop - at["F"].start)
@@ -95,11 +95,11 @@ def drive_step_matrices(arm: LinearArm, loop: Loop) -> list[np.ndarray]:
         f = np.zeros((n, size))
         jb = j - 1 if p == 0 else j  # at p = 0, F was shifted during this step
         base = at["F"].start + n * jb
-        f[:, base:base + n] = np.eye(n)
+        f[:, base : base + n] = np.eye(n)
         y = np.zeros((3 * n, size))
         y[:, at["x"]] = Cy
-        tau_d = -Kd @ y[:n] - Bd @ y[n:2 * n] + f
-        e = tau_d - y[2 * n:]
+        tau_d = -Kd @ y[:n] - Bd @ y[n : 2 * n] + f
+        e = tau_d - y[2 * n :]
         I_row = np.zeros((n, size))
         I_row[:, at["I"]] = np.eye(n)
         I_new = I_row + dt * e

@@ -79,4 +79,3 @@ def critical_damping(stiffness: np.ndarray, inertia: np.ndarray, ratio: float = 
         b_i = 2 zeta sqrt(k_i Lambda_ii), shape (m,).
     """
     return 2.0 * ratio * np.sqrt(np.asarray(stiffness) * np.diag(inertia))
-

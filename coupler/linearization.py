@@ -19,8 +19,7 @@ def linearization_error(J: np.ndarray, dtheta: np.ndarray, dx_true: np.ndarray) 
     return (J @ dtheta - dx_true) / dx_true
 
 
-def effective_stiffness(K_desired: np.ndarray, J: np.ndarray, dtheta: np.ndarray,
-                        dx_true: np.ndarray) -> np.ndarray:
+def effective_stiffness(K_desired: np.ndarray, J: np.ndarray, dtheta: np.ndarray, dx_true: np.ndarray) -> np.ndarray:
     """Eq. 39 per task coordinate: K_desired * (J dtheta) / dx_true, shape (m,)."""
     return np.asarray(K_desired, dtype=float) * (1.0 + linearization_error(J, dtheta, dx_true))
 

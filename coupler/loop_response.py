@@ -30,22 +30,23 @@ def torque_input(arm: LinearArm, loop: Loop) -> np.ndarray:
         return E
     Minv = np.linalg.inv(arm.M)
     Ac = np.zeros((3 * n, 3 * n))
-    Ac[:n, n:2 * n] = np.eye(n)
-    Ac[n:2 * n, :n] = -Minv @ arm.stiffness
-    Ac[n:2 * n, n:2 * n] = -Minv @ arm.link_damping
+    Ac[:n, n : 2 * n] = np.eye(n)
+    Ac[n : 2 * n, :n] = -Minv @ arm.stiffness
+    Ac[n : 2 * n, n : 2 * n] = -Minv @ arm.link_damping
     if arm.actuator_lag_s > 0:
-        Ac[n:2 * n, 2 * n:] = Minv
-        Ac[2 * n:, 2 * n:] = -np.eye(n) / arm.actuator_lag_s
+        Ac[n : 2 * n, 2 * n :] = Minv
+        Ac[2 * n :, 2 * n :] = -np.eye(n) / arm.actuator_lag_s
     Ec = np.zeros((3 * n, n))
-    Ec[n:2 * n] = Minv
+    Ec[n : 2 * n] = Minv
     big = np.zeros((4 * n, 4 * n))
-    big[:3 * n, :3 * n] = Ac * dt
-    big[:3 * n, 3 * n:] = Ec * dt
-    return expm(big)[:3 * n, 3 * n:]
+    big[: 3 * n, : 3 * n] = Ac * dt
+    big[: 3 * n, 3 * n :] = Ec * dt
+    return expm(big)[: 3 * n, 3 * n :]
 
 
-def torque_step_response(arm: LinearArm, loop: Loop, torque: np.ndarray, steps: int, first_phase: int = 0
-                         ) -> np.ndarray:
+def torque_step_response(
+    arm: LinearArm, loop: Loop, torque: np.ndarray, steps: int, first_phase: int = 0
+) -> np.ndarray:
     """Joint displacements q(k) [rad], shape (steps + 1, n), from rest, under ``torque`` [N m], shape (n,), held
     from step 0 on; step k is the loop's step of phase (first_phase + k) mod R (R = loop.decoupler_period)."""
     maps = one_step_maps(arm, loop)
@@ -55,6 +56,6 @@ def torque_step_response(arm: LinearArm, loop: Loop, torque: np.ndarray, steps: 
     q = np.zeros((steps + 1, n))
     for k in range(steps):
         z = maps[(first_phase + k) % R] @ z
-        z[:3 * n] += push
+        z[: 3 * n] += push
         q[k + 1] = z[:n]
     return q

@@ -24,8 +24,9 @@ def path_offset(shape: str, t: float, amplitude: float, period: float, start: fl
     if t <= start:
         return np.zeros(2)
     s = min((t - start) / period, 1.0)
-    ramp = 0.5 * (1.0 - math.cos(2.0 * math.pi * s)) if shape == "line" else s - math.sin(2 * math.pi * s) / (
-        2 * math.pi)
+    ramp = (
+        0.5 * (1.0 - math.cos(2.0 * math.pi * s)) if shape == "line" else s - math.sin(2 * math.pi * s) / (2 * math.pi)
+    )
     if shape == "line":
         return np.array([amplitude * ramp, 0.0])
     angle = 2.0 * math.pi * ramp

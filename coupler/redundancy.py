@@ -39,8 +39,9 @@ def nullspace_projector(J: np.ndarray) -> np.ndarray:
     return np.eye(J.shape[1]) - np.linalg.pinv(J) @ J
 
 
-def nullspace_impedance(J: np.ndarray, K_x: np.ndarray, B_x: np.ndarray, k_null: float,
-                        b_null: float) -> tuple[np.ndarray, np.ndarray]:
+def nullspace_impedance(
+    J: np.ndarray, K_x: np.ndarray, B_x: np.ndarray, k_null: float, b_null: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Joint stiffness and damping holding the task by Z_c and the self-motion by a nullspace term.
 
     Args:

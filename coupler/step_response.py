@@ -6,8 +6,9 @@ import numpy as np
 from scipy.linalg import expm
 
 
-def model_step_response(M: np.ndarray, B: np.ndarray, K: np.ndarray, force: np.ndarray,
-                        times: np.ndarray) -> np.ndarray:
+def model_step_response(
+    M: np.ndarray, B: np.ndarray, K: np.ndarray, force: np.ndarray, times: np.ndarray
+) -> np.ndarray:
     """x(t) of M x'' + B x' + K x = F 1(t), starting at rest at x = 0.
 
     Eq. 24 with M = D + M_x (D the arm's task-space inertia, eq. 21), B = B_x,

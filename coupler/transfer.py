@@ -23,8 +23,9 @@ def parameter_count(n_joints: int) -> int:
     return sum((-1) ** i * (n_joints - i) ** 2 for i in range(n_joints))
 
 
-def joint_system_matrix(s: complex, D_theta: np.ndarray, K_theta: np.ndarray, B_theta: np.ndarray,
-                        decoupler: bool) -> np.ndarray:
+def joint_system_matrix(
+    s: complex, D_theta: np.ndarray, K_theta: np.ndarray, B_theta: np.ndarray, decoupler: bool
+) -> np.ndarray:
     """A(s) = D_theta s^2 + B_theta s + K_theta, off-diagonal B, K dropped without the decoupler.
 
     Args:
@@ -43,15 +44,17 @@ def joint_system_matrix(s: complex, D_theta: np.ndarray, K_theta: np.ndarray, B_
     return D_theta * s**2 + B_theta * s + K_theta
 
 
-def cartesian_compliance(s: complex, J: np.ndarray, D_theta: np.ndarray, K_theta: np.ndarray,
-                         B_theta: np.ndarray, decoupler: bool) -> np.ndarray:
+def cartesian_compliance(
+    s: complex, J: np.ndarray, D_theta: np.ndarray, K_theta: np.ndarray, B_theta: np.ndarray, decoupler: bool
+) -> np.ndarray:
     """X/F(s) = J A(s)^-1 J^T, shape (m, m), [m/N] (eqs. 27-29)."""
     A = joint_system_matrix(s, D_theta, K_theta, B_theta, decoupler)
     return J @ np.linalg.solve(A, J.T)
 
 
-def impedance_model_compliance(s: complex, J: np.ndarray, D_theta: np.ndarray, M_x: np.ndarray,
-                               B_x: np.ndarray, K_x: np.ndarray) -> np.ndarray:
+def impedance_model_compliance(
+    s: complex, J: np.ndarray, D_theta: np.ndarray, M_x: np.ndarray, B_x: np.ndarray, K_x: np.ndarray
+) -> np.ndarray:
     """Eq. 24: x/F_d = ((D + M_x) s^2 + B_x s + K_x)^-1 with D = J^-T D_theta J^-1 (eq. 21).
 
     Args:

@@ -47,12 +47,18 @@ def two_joint_coefficients(J: np.ndarray, I1: float, I2: float) -> TwoJointCoeff
     )
 
 
-def two_joint_compliance(s: complex, co: TwoJointCoefficients, Kx: float, Ky: float, Bx: float,
-                         By: float) -> np.ndarray:
+def two_joint_compliance(
+    s: complex, co: TwoJointCoefficients, Kx: float, Ky: float, Bx: float, By: float
+) -> np.ndarray:
     """X/F(s) from eqs. 31-35, shape (2, 2)."""
     a, b1, b2, c, d = co
-    den = (a * s**4 + (b1 * Bx + b2 * By) * s**3 + (b1 * Kx + b2 * Ky + c * Bx * By) * s**2
-           + c * (Kx * By + Ky * Bx) * s + c * Kx * Ky)
+    den = (
+        a * s**4
+        + (b1 * Bx + b2 * By) * s**3
+        + (b1 * Kx + b2 * Ky + c * Bx * By) * s**2
+        + c * (Kx * By + Ky * Bx) * s
+        + c * Kx * Ky
+    )
     xx = (b1 * s**2 + c * By * s + c * Ky) / den
     xy = d * s**2 / den
     yy = (b2 * s**2 + c * Bx * s + c * Kx) / den

@@ -199,8 +199,11 @@ class AgentCore:
         missing: list[Need] = []
         if self.row is None and not any(r.k_apply <= k for r in self.pending):
             missing.append(Need("gains", 0, self.joint))
-        elif ((m := (k // self.schedule_period) * self.schedule_period) > 0 and m > k - self.command_period
-              and not self.has_row_for(m)):
+        elif (
+            (m := (k // self.schedule_period) * self.schedule_period) > 0
+            and m > k - self.command_period
+            and not self.has_row_for(m)
+        ):
             # a row applies within this command's first period (at k itself, unless the drive lead is short)
             missing.append(Need("gains", m - self.lead, self.joint))
         joined = self._joined(k)
@@ -266,8 +269,9 @@ class AgentCore:
         i, last = self.joint, self.last_sense
         if self.last_own_dq is not None and last is not None and sense.k > last.k:
             interval = (sense.k - last.k) * self.cfg.dt
-            self.ddq[i] = filtered_acceleration(self.ddq[i], sense.dq, self.last_own_dq, interval,
-                                                self.cfg.acceleration_filter_s)
+            self.ddq[i] = filtered_acceleration(
+                self.ddq[i], sense.dq, self.last_own_dq, interval, self.cfg.acceleration_filter_s
+            )
         self.last_own_dq = sense.dq
         self.last_sense = sense
         self.q[i], self.dq[i] = sense.q, sense.dq
@@ -338,8 +342,15 @@ class AgentCore:
             tau_ff += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
         if sense.brake:
             self.braked_steps += self.command_period
-        return DriveCommand(k, sense.t + (k - sense.k) * self.cfg.dt, q_d[i], 0.0 if dq_d is None else dq_d[i],
-                            k_row[i], b_row[i], tau_ff)
+        return DriveCommand(
+            k,
+            sense.t + (k - sense.k) * self.cfg.dt,
+            q_d[i],
+            0.0 if dq_d is None else dq_d[i],
+            k_row[i],
+            b_row[i],
+            tau_ff,
+        )
 
     def start_command(self, k: int) -> DriveCommand:
         """Drive mode, before any sensing has come (a delayed sensing link): hold the start posture.
@@ -366,11 +377,16 @@ class AgentCore:
             self.in_use = target
             return target
         a = self.set_filter
-        k_use, b_use, q_use = ([u + a * (t - u) for u, t in zip(use, goal, strict=True)]
-                               for use, goal in zip(self.in_use, target, strict=True))
+        k_use, b_use, q_use = (
+            [u + a * (t - u) for u, t in zip(use, goal, strict=True)]
+            for use, goal in zip(self.in_use, target, strict=True)
+        )
         moved: tuple[Sequence[float], Sequence[float], Sequence[float]] = (k_use, b_use, q_use)
-        if all(abs(t - u) <= 1e-9 * (1.0 + abs(t)) for use, goal in zip(moved, target, strict=True)
-               for u, t in zip(use, goal, strict=True)):
+        if all(
+            abs(t - u) <= 1e-9 * (1.0 + abs(t))
+            for use, goal in zip(moved, target, strict=True)
+            for u, t in zip(use, goal, strict=True)
+        ):
             self.ramping = False
             moved = target
         self.in_use = moved

@@ -44,8 +44,11 @@ log = logging.getLogger("dic.agent")
 
 EVENTS_KEPT = 100
 MAX_PENDING_ROWS = 16  # gain rows waiting for their step; an orchestrator has at most two or three pending
-DROP_REASONS = {"token": "its liveliness token vanished", "stale": "its newest angle is older than the peer timeout",
-                "unseen": "not heard from since this agent joined"}
+DROP_REASONS = {
+    "token": "its liveliness token vanished",
+    "stale": "its newest angle is older than the peer timeout",
+    "unseen": "not heard from since this agent joined",
+}
 
 
 class AgentPart:
@@ -61,16 +64,27 @@ class AgentPart:
         self.n = spec.joints
         # A held peer sample may be carried forward by as much as the angle links may delay it.
         allowance = delay_allowance_steps(cfg.impairment_rules, "angle", cfg.dt, spec.joints)
-        self.core = AgentCore(cfg, joint, make_gravity(ArmModel(spec), joint), model_facts(spec).torque_limits[joint],
-                              allowance, model_facts(spec).joint_limits)
+        self.core = AgentCore(
+            cfg,
+            joint,
+            make_gravity(ArmModel(spec), joint),
+            model_facts(spec).torque_limits[joint],
+            allowance,
+            model_facts(spec).joint_limits,
+        )
         self.rejections = Rejections(self.name)
         # How far ahead of this agent's newest sensing a peer's angle may be: a decoupler period and the
         # latency, plus what delays this agent's own sensing: its sense link's impairments and, in real
         # time, its own lag behind the plant (a loaded machine: up to the command timeout, beyond which
         # the plant brakes anyway).
         lag = 0 if cfg.mode == "lockstep" else (cfg.cmd_timeout_steps or round(cfg.rate_hz))
-        self.angle_ahead_steps = (cfg.decoupler_period_steps + cfg.peer_latency_steps + 1 + lag
-                                  + delay_allowance_steps(cfg.impairment_rules, "sense", cfg.dt, spec.joints))
+        self.angle_ahead_steps = (
+            cfg.decoupler_period_steps
+            + cfg.peer_latency_steps
+            + 1
+            + lag
+            + delay_allowance_steps(cfg.impairment_rules, "sense", cfg.dt, spec.joints)
+        )
         self.sense_key = self.keys.sense(joint)
         self.newest_sense: Sense | None = None  # newest sensing delivered, computed or not
         self.last_cmd: Command | None = None
@@ -118,8 +132,9 @@ class AgentPart:
             self.events.append({"event": "peer_token", "peer": peer, "alive": alive, "monotonic_s": now})
         elif key == self.keys.alive("plant"):
             if not alive:
-                log.warning("agent %d: the plant is lost: no sensing, so no commands, until a plant is back",
-                            self.joint)
+                log.warning(
+                    "agent %d: the plant is lost: no sensing, so no commands, until a plant is back", self.joint
+                )
             elif self.plant_alive is False:
                 log.info("agent %d: a plant is back: following it", self.joint)
                 self.drive_stamp = None  # what this agent sent went to the plant that died
@@ -127,8 +142,9 @@ class AgentPart:
             self.events.append({"event": "plant_token", "alive": alive, "monotonic_s": now})
         elif key == self.keys.alive("orchestrator"):
             if not alive:
-                log.warning("agent %d: the orchestrator is lost: the rows in force are kept until one is back",
-                            self.joint)
+                log.warning(
+                    "agent %d: the orchestrator is lost: the rows in force are kept until one is back", self.joint
+                )
             self.events.append({"event": "orchestrator_token", "alive": alive, "monotonic_s": now})
 
     def _report_peer_events(self) -> None:
@@ -136,13 +152,29 @@ class AgentPart:
         now = time.monotonic()
         for ev in self.core.peer_events:
             if ev.dropped:
-                log.warning("agent %d: step %d drops peer %d's decoupler terms (%s); its own PD and torque "
-                            "loops go on", self.joint, ev.k, ev.peer, DROP_REASONS[ev.reason])
+                log.warning(
+                    "agent %d: step %d drops peer %d's decoupler terms (%s); its own PD and torque loops go on",
+                    self.joint,
+                    ev.k,
+                    ev.peer,
+                    DROP_REASONS[ev.reason],
+                )
             else:
-                log.info("agent %d: step %d takes peer %d's decoupler terms back (fresh data again)",
-                         self.joint, ev.k, ev.peer)
-            self.events.append({"event": "dropped" if ev.dropped else "restored", "peer": ev.peer, "step": ev.k,
-                                "reason": ev.reason, "monotonic_s": now})
+                log.info(
+                    "agent %d: step %d takes peer %d's decoupler terms back (fresh data again)",
+                    self.joint,
+                    ev.k,
+                    ev.peer,
+                )
+            self.events.append(
+                {
+                    "event": "dropped" if ev.dropped else "restored",
+                    "peer": ev.peer,
+                    "step": ev.k,
+                    "reason": ev.reason,
+                    "monotonic_s": now,
+                }
+            )
         self.core.peer_events.clear()
 
     def snapshot(self) -> dict[str, Any]:
@@ -153,21 +185,28 @@ class AgentPart:
         dropped = dict(core.dropped)  # copied at once: the driver thread changes it
         now = newest.k if newest is not None else 0
         # Age of the peer data in use [ms]: how old each peer's sample is at this agent's newest step.
-        peer_age_ms = {str(j): None if core.held_k[j] < 0 else (now - core.held_k[j]) * self.cfg.dt * 1e3
-                       for j in core.samples}
-        snap.update(steps=self.steps, held_commands=self.held_commands, peer_age_ms=peer_age_ms,
-                    stale_peer_steps=self.core.stale_peer_steps, unseen_peer_steps=self.core.unseen_peer_steps,
-                    joined_at=self.core.joined_at,
-                    dropped_peers={str(j): r for j, r in dropped.items()},
-                    dropped_peer_steps={str(j): c for j, c in core.dropped_peer_steps.items()},
-                    peer_timeout_steps=core.peer_timeout_steps, braked_steps=core.braked_steps,
-                    newest_step=None if newest is None else newest.k,
-                    newest_q=None if newest is None else newest.q,
-                    events=list(self.events),
-                    gains_version=None if row is None else row.version,
-                    decoupler=None if row is None else row.decoupler,
-                    links=self.bus.counters(),
-                    **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
+        peer_age_ms = {
+            str(j): None if core.held_k[j] < 0 else (now - core.held_k[j]) * self.cfg.dt * 1e3 for j in core.samples
+        }
+        snap.update(
+            steps=self.steps,
+            held_commands=self.held_commands,
+            peer_age_ms=peer_age_ms,
+            stale_peer_steps=self.core.stale_peer_steps,
+            unseen_peer_steps=self.core.unseen_peer_steps,
+            joined_at=self.core.joined_at,
+            dropped_peers={str(j): r for j, r in dropped.items()},
+            dropped_peer_steps={str(j): c for j, c in core.dropped_peer_steps.items()},
+            peer_timeout_steps=core.peer_timeout_steps,
+            braked_steps=core.braked_steps,
+            newest_step=None if newest is None else newest.k,
+            newest_q=None if newest is None else newest.q,
+            events=list(self.events),
+            gains_version=None if row is None else row.version,
+            decoupler=None if row is None else row.decoupler,
+            links=self.bus.counters(),
+            **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()},
+        )
         return snap
 
     def close(self) -> None:
@@ -206,9 +245,11 @@ class AgentPart:
             row = decode_gains(msg.payload, self.n, self.joint)
             through = self.bus.passed(self.sense_key)  # the plant's newest step seen here
             if through is not None and row.k_apply > through + self.core.lead + self.core.schedule_period:
-                raise WireError(f"gain row for step {row.k_apply}, too far ahead of the plant's step {through} "
-                                f"(an orchestrator's rows apply at most {self.core.lead} steps after the "
-                                "posture they come from)")
+                raise WireError(
+                    f"gain row for step {row.k_apply}, too far ahead of the plant's step {through} "
+                    f"(an orchestrator's rows apply at most {self.core.lead} steps after the "
+                    "posture they come from)"
+                )
             if len(self.core.pending) >= MAX_PENDING_ROWS:
                 raise WireError(f"gain row for step {row.k_apply}: {MAX_PENDING_ROWS} rows are waiting already")
             self.core.offer_row(row)
@@ -226,8 +267,10 @@ class AgentPart:
             through = self.bus.passed(self.sense_key) or 0  # the plant's newest step seen here
             sent = angle.k if msg.stamp is None else msg.stamp
             if max(angle.k, sent) > through + self.angle_ahead_steps:
-                raise WireError(f"angle of joint {peer} for step {max(angle.k, sent)}, more than "
-                                f"{self.angle_ahead_steps} steps ahead of the plant's step {through} seen here")
+                raise WireError(
+                    f"angle of joint {peer} for step {max(angle.k, sent)}, more than "
+                    f"{self.angle_ahead_steps} steps ahead of the plant's step {through} seen here"
+                )
             self.core.offer_angle(peer, angle, msg.stamp)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)
@@ -337,8 +380,12 @@ class AgentPart:
                 self._report_peer_events()
         elif self.last_drive is not None:  # held: the last one, its set-point carried to where it applies now
             last = self.last_drive
-            cmd = replace(last, k=apply, t=apply * self.cfg.dt,
-                          q_set=setpoint(last, apply, self.cfg.dt, self.core.limits[self.joint]))
+            cmd = replace(
+                last,
+                k=apply,
+                t=apply * self.cfg.dt,
+                q_set=setpoint(last, apply, self.cfg.dt, self.core.limits[self.joint]),
+            )
             self.held_commands += 1
         else:  # no sensing ever delivered (a delayed sensing link): hold the start posture
             cmd = self.core.start_command(apply)

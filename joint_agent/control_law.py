@@ -136,8 +136,7 @@ def limit_torque(q: float, limits: tuple[float, float] | None, margin: float, st
     return 0.0
 
 
-def clamp_to_limits(q_d: Sequence[float], limits: Sequence[tuple[float, float] | None],
-                    margin: float) -> list[float]:
+def clamp_to_limits(q_d: Sequence[float], limits: Sequence[tuple[float, float] | None], margin: float) -> list[float]:
     """Each equilibrium angle q_d [rad] moved inside its joint's limits less ``margin`` [rad]."""
     out = []
     for q, lim in zip(q_d, limits, strict=True):

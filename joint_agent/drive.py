@@ -59,8 +59,15 @@ class DriveParams:
         The limit spring is the actuator's whole torque over the margin (u_max / LIMIT_MARGIN).
         """
         rate = cfg.torque_rate_limit_nm_per_s
-        return cls(cfg.dt, u_max, cfg.torque_kp, cfg.torque_ki_per_s, None if rate is None else rate * cfg.dt,
-                   limits, u_max / LIMIT_MARGIN)
+        return cls(
+            cfg.dt,
+            u_max,
+            cfg.torque_kp,
+            cfg.torque_ki_per_s,
+            None if rate is None else rate * cfg.dt,
+            limits,
+            u_max / LIMIT_MARGIN,
+        )
 
 
 def setpoint(cmd: DriveCommand, k: int, dt: float, limits: tuple[float, float] | None) -> float:
@@ -102,6 +109,5 @@ class Drive:
         if braked:
             self.integral = 0.0
             return max(-p.u_max, min(p.u_max, tau_d))
-        u, self.integral = torque_loop(tau_d, tau_meas, self.integral, p.dt, p.torque_kp, p.torque_ki_per_s,
-                                       p.u_max)
+        u, self.integral = torque_loop(tau_d, tau_meas, self.integral, p.dt, p.torque_kp, p.torque_ki_per_s, p.u_max)
         return u

@@ -27,8 +27,14 @@ def wait_for_peers(agent: AgentPart, timeout_s: float) -> None:
     Otherwise a peer could publish its step-0 angle before we listen, and the
     run would not be reproducible. A restarted agent finds its peers at once.
     """
-    wait_for_tokens(agent.bus, agent.keys, [f"agent{j}" for j in range(agent.n)], timeout_s, agent.name,
-                    "are `dic agent --joint I` running for every joint?")
+    wait_for_tokens(
+        agent.bus,
+        agent.keys,
+        [f"agent{j}" for j in range(agent.n)],
+        timeout_s,
+        agent.name,
+        "are `dic agent --joint I` running for every joint?",
+    )
 
 
 class _IdleNote:
@@ -43,8 +49,12 @@ class _IdleNote:
 
     def check(self) -> None:
         if time.monotonic() - self.last > NOTE_EVERY_S:
-            log.info("agent %d: no sensing on %s for %.0f s: is `dic plant` running?",
-                     self.agent.joint, self.agent.sense_key, NOTE_EVERY_S)
+            log.info(
+                "agent %d: no sensing on %s for %.0f s: is `dic plant` running?",
+                self.agent.joint,
+                self.agent.sense_key,
+                NOTE_EVERY_S,
+            )
             self.last = time.monotonic()
 
 
@@ -76,12 +86,22 @@ def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
                 step.received()
                 if time.monotonic() > deadline:
                     if not agent.core.has_gains(k):  # without any row nothing can be computed: wait on
-                        log.warning("agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` "
-                                    "running?", agent.joint, k, unmet[0].describe(), agent.keys.gains(agent.joint))
+                        log.warning(
+                            "agent %d: still waiting at step %d for %s on %s: is `dic orchestrator` running?",
+                            agent.joint,
+                            k,
+                            unmet[0].describe(),
+                            agent.keys.gains(agent.joint),
+                        )
                         deadline = time.monotonic() + NOTE_EVERY_S
                     else:  # a late row or peer sample (a restarted orchestrator, a lost message): go on held
-                        log.warning("agent %d: step %d proceeds without %s (held values used; the run is "
-                                    "no longer reproducible)", agent.joint, k, ", ".join(n.describe() for n in unmet))
+                        log.warning(
+                            "agent %d: step %d proceeds without %s (held values used; the run is "
+                            "no longer reproducible)",
+                            agent.joint,
+                            k,
+                            ", ".join(n.describe() for n in unmet),
+                        )
                         break
             step.finish()
             mark("cmd_out", k)

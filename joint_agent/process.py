@@ -17,8 +17,14 @@ from joint_agent.drivers import run_lockstep, run_realtime, wait_for_peers
 log = logging.getLogger("dic.agent")
 
 
-def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0, rt_priority: int | None = None,
-         cpus: tuple[int, ...] | None = None) -> int:
+def main(
+    opts: BusOptions,
+    arm: str,
+    joint: int,
+    config_timeout_s: float = 60.0,
+    rt_priority: int | None = None,
+    cpus: tuple[int, ...] | None = None,
+) -> int:
     """Run agent ``joint`` until SIGINT/SIGTERM. Returns the process exit code."""
     install_signal_handlers()
     part = f"agent{joint}"
@@ -36,8 +42,14 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
         agent.extra_stats.update(scheduling=scheduling, zenoh_runtime=zenoh_runtime)
         agent.fetch_rows()
         agent.announce()  # after its rows: the plant and the peers see it ready to compute
-        log.info("agent %d up: robot %s, %s, %g Hz control, %g Hz decoupler", joint, cfg.robot, cfg.mode,
-                 cfg.rate_hz, cfg.decoupler_rate_hz)
+        log.info(
+            "agent %d up: robot %s, %s, %g Hz control, %g Hz decoupler",
+            joint,
+            cfg.robot,
+            cfg.mode,
+            cfg.rate_hz,
+            cfg.decoupler_rate_hz,
+        )
         wait_for_peers(agent, timeout_s=60.0)
         if cfg.mode == "realtime":
             run_realtime(agent, trace)
@@ -47,8 +59,13 @@ def main(opts: BusOptions, arm: str, joint: int, config_timeout_s: float = 60.0,
         pass
     finally:
         if agent is not None:
-            log.info("agent %d down after %d steps (%d held); rejected %s", joint, agent.steps, agent.held_commands,
-                     dict(agent.rejections.counts) or "nothing")
+            log.info(
+                "agent %d down after %d steps (%d held); rejected %s",
+                joint,
+                agent.steps,
+                agent.held_commands,
+                dict(agent.rejections.counts) or "nothing",
+            )
             write_stats(raw, Keys(arm), part, agent.snapshot())
             trace.save()
             agent.close()

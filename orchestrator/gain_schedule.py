@@ -37,8 +37,16 @@ class Desired:
     @classmethod
     def from_config(cls, cfg: SystemConfig) -> Desired:
         controlled = cfg.controlled_task if cfg.redundancy == "nullspace" else None
-        return cls(cfg.stiffness, cfg.damping, cfg.q0, cfg.decoupler, cfg.stiffness_correction, cfg.path_spec,
-                   controlled, cfg.inertia)
+        return cls(
+            cfg.stiffness,
+            cfg.damping,
+            cfg.q0,
+            cfg.decoupler,
+            cfg.stiffness_correction,
+            cfg.path_spec,
+            controlled,
+            cfg.inertia,
+        )
 
 
 def added_joint_inertia(model: ArmModel, desired: Desired, q: np.ndarray) -> np.ndarray:
@@ -79,8 +87,9 @@ def equilibrium_at(model: ArmModel, desired: Desired, t: float) -> np.ndarray:
     return solve_task_pose(model, target, q_d)
 
 
-def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
-                          controlled: tuple[int, ...] | None = None) -> np.ndarray:
+def corrected_equilibrium(
+    model: ArmModel, q_d: np.ndarray, q: np.ndarray, controlled: tuple[int, ...] | None = None
+) -> np.ndarray:
     """Eq. 41: theta_d,new = theta + J(theta)^-1 (x_d - x(theta)), x_d the task pose at q_d [rad].
 
     ``controlled`` restricts dx and J to those task coordinates (nullspace redundancy; J^-1 is then
@@ -95,8 +104,9 @@ def corrected_equilibrium(model: ArmModel, q_d: np.ndarray, q: np.ndarray,
     return q_new + nullspace_projector(J) @ (np.asarray(q_d) - np.asarray(q))
 
 
-def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int,
-              dt: float, set_count: int = 0) -> list[GainRow]:
+def gain_rows(
+    model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_apply: int, dt: float, set_count: int = 0
+) -> list[GainRow]:
     """Split Z_theta = J(q)^T Z_c J(q) into one row per agent (eqs. 5, 8).
 
     Args:
@@ -117,13 +127,27 @@ def gain_rows(model: ArmModel, desired: Desired, q: np.ndarray, version: int, k_
     dq_d = tuple(0.0 for _ in q_d)
     if desired.path is not None and desired.path.feedforward:
         h = 1e-3  # [s]: central difference of the path's equilibrium
-        dq_d = tuple(((equilibrium_at(model, desired, t_apply + h) - equilibrium_at(model, desired, t_apply - h))
-                      / (2 * h)).tolist())
+        dq_d = tuple(
+            (
+                (equilibrium_at(model, desired, t_apply + h) - equilibrium_at(model, desired, t_apply - h)) / (2 * h)
+            ).tolist()
+        )
     if desired.correction:
         q_d = tuple(corrected_equilibrium(model, q_target, q, desired.controlled).tolist())
     return [
-        GainRow(version, k_apply, k_apply * dt, i, tuple(K_theta[i].tolist()), tuple(B_theta[i].tolist()),
-                tuple(q_d), desired.decoupler, dq_d, tuple(M_theta[i].tolist()), set_count)
+        GainRow(
+            version,
+            k_apply,
+            k_apply * dt,
+            i,
+            tuple(K_theta[i].tolist()),
+            tuple(B_theta[i].tolist()),
+            tuple(q_d),
+            desired.decoupler,
+            dq_d,
+            tuple(M_theta[i].tolist()),
+            set_count,
+        )
         for i in range(model.n)
     ]
 

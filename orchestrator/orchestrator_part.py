@@ -74,9 +74,14 @@ class Orchestrator:
         # What a part fetches at start: the configuration, the protocol version and the model's hash,
         # so that a part of another version, or with another model file, refuses to join.
         copy = served_files(cfg.robot)  # a settings-file arm: its files, for hosts that have none
-        self.served_config = encode_map({**cfg.to_dict(), "protocol": PROTOCOL_VERSION,
-                                         "model_sha256": model_sha256(self.spec),
-                                         **({"arm_files": copy} if copy else {})})
+        self.served_config = encode_map(
+            {
+                **cfg.to_dict(),
+                "protocol": PROTOCOL_VERSION,
+                "model_sha256": model_sha256(self.spec),
+                **({"arm_files": copy} if copy else {}),
+            }
+        )
         self.rows = gain_rows(self.model, self.desired, np.array(cfg.start_posture), self.version, 0, cfg.dt)
         # The row in force may be the one before the newest (which applies in the future):
         # a restarted agent is given both.
@@ -96,21 +101,38 @@ class Orchestrator:
         self.decls.append(bus.serve(self.keys.config, self._on_config))
         self.decls += [bus.serve(self.keys.gains(i), self._on_gains_query) for i in range(self.n)]
         self.decls.append(bus.serve(self.keys.set_request, self._on_set))
-        self.decls.append(bus.serve(self.keys.stats("orchestrator"),
-                                    lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.decls.append(
+            bus.serve(self.keys.stats("orchestrator"), lambda key, _: [(key, encode_map(self.snapshot()))])
+        )
         self.decls.append(bus.declare_token(self.keys.alive("orchestrator")))
         self._publish(self.rows, 0)
 
     def snapshot(self) -> dict[str, Any]:
         snap = self.rejections.snapshot()
-        snap.update(version=self.version, distributions=self.distributions, set_count=self.set_count,
-                    pending_bases=len(self.samples), pending_sets=len(self.pending_sets), late_sets=self.late_sets,
-                    evicted_bases=self.evicted_bases, estimates=self.estimates,
-                    wrench_estimate=None if self.estimate is None else {
-                        "k": self.estimate.k, "force": list(self.estimate.force), "torque": list(self.estimate.torque),
-                        "residual_nm": self.estimate_residual},
-                    desired={"stiffness": list(self.desired.stiffness), "damping": list(self.desired.damping),
-                             "q0": list(self.desired.q_d), "decoupler": self.desired.decoupler})
+        snap.update(
+            version=self.version,
+            distributions=self.distributions,
+            set_count=self.set_count,
+            pending_bases=len(self.samples),
+            pending_sets=len(self.pending_sets),
+            late_sets=self.late_sets,
+            evicted_bases=self.evicted_bases,
+            estimates=self.estimates,
+            wrench_estimate=None
+            if self.estimate is None
+            else {
+                "k": self.estimate.k,
+                "force": list(self.estimate.force),
+                "torque": list(self.estimate.torque),
+                "residual_nm": self.estimate_residual,
+            },
+            desired={
+                "stiffness": list(self.desired.stiffness),
+                "damping": list(self.desired.damping),
+                "q0": list(self.desired.q_d),
+                "decoupler": self.desired.decoupler,
+            },
+        )
         return snap
 
     def close(self) -> None:
@@ -143,9 +165,13 @@ class Orchestrator:
                     raise DicError("another dic set request changed the arm meanwhile: send this one again")
                 if len(self.pending_sets) >= MAX_PENDING_SETS:
                     raise DicError(f"{MAX_PENDING_SETS} accepted requests already wait for their steps")
-                candidate = replace(self.cfg, stiffness=request.get("stiffness", d.stiffness),
-                                    damping=request.get("damping", d.damping), q0=request.get("q0", d.q_d),
-                                    decoupler=request.get("decoupler", d.decoupler))
+                candidate = replace(
+                    self.cfg,
+                    stiffness=request.get("stiffness", d.stiffness),
+                    damping=request.get("damping", d.damping),
+                    q0=request.get("q0", d.q_d),
+                    decoupler=request.get("decoupler", d.decoupler),
+                )
                 self.desired = Desired.from_config(candidate)  # keeps the correction and path settings
                 self.set_count += 1
                 from_basis, effective_k = self._first_basis(request.get("at_k"))
@@ -153,9 +179,13 @@ class Orchestrator:
             log.info("set %s: effective from step %d", request, effective_k)
             a = self.cfg.set_filter_per_step
             # the agents reach a change through their first-order filter: 63 % after 1/a steps
-            reply = {"ok": True, "effective_k": effective_k, "filter_per_step": a,
-                     "time_constant_s": self.cfg.dt / a if a < 1 else 0.0,
-                     **({"q0": list(request["q0"])} if "pose" in request else {})}
+            reply = {
+                "ok": True,
+                "effective_k": effective_k,
+                "filter_per_step": a,
+                "time_constant_s": self.cfg.dt / a if a < 1 else 0.0,
+                **({"q0": list(request["q0"])} if "pose" in request else {}),
+            }
         except Exception as exc:  # WireError/ConfigError, or anything unforeseen: refused, with the reason
             self.rejections.reject_error(self.keys.set_request, exc)
             reply = {"ok": False, "error": self.rejections.last_reason[self.keys.set_request]}
@@ -209,8 +239,10 @@ class Orchestrator:
             return False
         step = a.k if msg.stamp is None else msg.stamp
         if not self.cfg.is_basis_step(step):
-            self.rejections.reject(msg.key, f"step {step} is not a basis step (every {self.schedule_period} steps, "
-                                            f"{self.lead} before a multiple)")
+            self.rejections.reject(
+                msg.key,
+                f"step {step} is not a basis step (every {self.schedule_period} steps, {self.lead} before a multiple)",
+            )
             return False
         if step + self.lead <= self.rows[0].k_apply:  # a basis already scheduled from (a duplicate, a late one)
             return True
@@ -240,8 +272,9 @@ class Orchestrator:
         """A joint's external torque; once every joint's of one step is in, the wrench estimate is published."""
         joint = self.external_index.get(msg.key)
         if joint is None:
-            self.rejections.reject(self.keys.external_torque("*"), f"{msg.key} is not an external torque key of "
-                                                                     "this arm")
+            self.rejections.reject(
+                self.keys.external_torque("*"), f"{msg.key} is not an external torque key of this arm"
+            )
             return False
         if self.rejections.bad_stamp(msg):
             return False
@@ -253,8 +286,11 @@ class Orchestrator:
         # rows apply at most a schedule period after their posture
         ahead = self.rows[0].k_apply + 4 * self.schedule_period
         if e.k > ahead:
-            self.rejections.reject(msg.key, f"external torque for step {e.k}, beyond step {ahead}: further ahead of "
-                                            "the newest gain rows than any agent's sensing can be")
+            self.rejections.reject(
+                msg.key,
+                f"external torque for step {e.k}, beyond step {ahead}: further ahead of "
+                "the newest gain rows than any agent's sensing can be",
+            )
             return False
         got = self.external.pop(e.k, {})
         got[joint] = e
@@ -270,8 +306,12 @@ class Orchestrator:
         q = np.array([got[i].q for i in range(self.n)])
         tau = np.array([got[i].tau for i in range(self.n)])
         wrench, residual = estimate_wrench(self.model.task_jacobian(q), self.model.task_space, tau)
-        est = WrenchEstimate(e.k, e.t, (float(wrench[0]), float(wrench[1]), float(wrench[2])),
-                             (float(wrench[3]), float(wrench[4]), float(wrench[5])))
+        est = WrenchEstimate(
+            e.k,
+            e.t,
+            (float(wrench[0]), float(wrench[1]), float(wrench[2])),
+            (float(wrench[3]), float(wrench[4]), float(wrench[5])),
+        )
         self.estimate, self.estimate_residual = est, residual.tolist()
         self.estimates += 1
         self.pub_estimate.put(encode_wrench_estimate(est), stamp=e.k)

@@ -52,12 +52,15 @@ def posture_objectives(model: ArmModel, q: np.ndarray, K_x: np.ndarray) -> dict[
     J = model.task_jacobian(q)
     K_theta = joint_impedance(J, K_x, K_x)[0]
     L = list(model.task_space.loadable)
-    return {"coupling": coupling_index(K_theta),
-            "pd-error": relative_error(pd_only_cartesian_stiffness(J[L], K_theta), K_x[np.ix_(L, L)])}
+    return {
+        "coupling": coupling_index(K_theta),
+        "pd-error": relative_error(pd_only_cartesian_stiffness(J[L], K_theta), K_x[np.ix_(L, L)]),
+    }
 
 
-def solve_task_pose(model: ArmModel, target: np.ndarray, q_guess: np.ndarray, tol: float = 1e-12,
-                    max_iter: int = 50) -> np.ndarray:
+def solve_task_pose(
+    model: ArmModel, target: np.ndarray, q_guess: np.ndarray, tol: float = 1e-12, max_iter: int = 50
+) -> np.ndarray:
     """Newton's method on the square task Jacobian: q with task_pose(q) = target."""
     q = np.array(q_guess, dtype=float)
     for _ in range(max_iter):
@@ -77,8 +80,15 @@ MAX_CONDITION = 50.0  # the search stops where cond(J) exceeds this: near a sing
 # gains J^T K J grow without bound (a panda posture at cond 130 would not settle in the experiment)
 
 
-def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ...], objective: str = "pd-error",
-                     span: float = 3.0, samples: int = 601, max_condition: float = MAX_CONDITION) -> PostureChoice:
+def optimize_posture(
+    model: ArmModel,
+    q0: np.ndarray,
+    stiffness: tuple[float, ...],
+    objective: str = "pd-error",
+    span: float = 3.0,
+    samples: int = 601,
+    max_condition: float = MAX_CONDITION,
+) -> PostureChoice:
     """Search the self-motion through q0 (extra coordinate within +-span [rad]) for the best ``objective``.
 
     Each direction of the self-motion is followed until it leaves the workspace,
@@ -92,22 +102,27 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
         from dicontrol.common.robots import ROBOTS
 
         with_extra = ", ".join(sorted(r for r, sp in ROBOTS.items() if sp.extra is not None))
-        raise ConfigError(f"{spec.name} has no redundancy to use (no extra task coordinate); robots with one: "
-                          f"{with_extra}")
+        raise ConfigError(
+            f"{spec.name} has no redundancy to use (no extra task coordinate); robots with one: {with_extra}"
+        )
     i_extra = spec.task.index(spec.extra)
     K_x = np.diag(stiffness)
     cond0 = float(np.linalg.cond(model.task_jacobian(q0)))
     if cond0 > max_condition:
-        raise ConfigError(f"cond(J) is already {cond0:.1f} at the start posture, above the bound {max_condition:g}: "
-                          "start elsewhere or raise the bound")
+        raise ConfigError(
+            f"cond(J) is already {cond0:.1f} at the start posture, above the bound {max_condition:g}: "
+            "start elsewhere or raise the bound"
+        )
 
     def index_at(q: np.ndarray) -> float:
         return posture_objectives(model, q, K_x)[objective]
 
     limits = model_facts(spec).joint_limits
     if not within_limits(q0, limits):
-        raise ConfigError(f"the start posture {np.round(q0, 4).tolist()} is not {LIMIT_MARGIN} rad inside the "
-                          f"joint limits {list(limits)}")
+        raise ConfigError(
+            f"the start posture {np.round(q0, 4).tolist()} is not {LIMIT_MARGIN} rad inside the "
+            f"joint limits {list(limits)}"
+        )
     x0 = model.task_pose(q0)
     best_q, best_index, best_extra = q0.copy(), index_at(q0), float(x0[i_extra])
     # Continuation from q0 in both directions keeps to one branch of the inverse kinematics.
@@ -126,8 +141,16 @@ def optimize_posture(model: ArmModel, q0: np.ndarray, stiffness: tuple[float, ..
             if idx < best_index:
                 best_q, best_index, best_extra = q.copy(), idx, float(value)
     before, after = posture_objectives(model, q0, K_x), posture_objectives(model, best_q, K_x)
-    return PostureChoice(q0.copy(), best_q, float(x0[i_extra]), best_extra, before["coupling"], after["coupling"],
-                         before["pd-error"], after["pd-error"])
+    return PostureChoice(
+        q0.copy(),
+        best_q,
+        float(x0[i_extra]),
+        best_extra,
+        before["coupling"],
+        after["coupling"],
+        before["pd-error"],
+        after["pd-error"],
+    )
 
 
 POSE_TOLERANCE_M = 1e-4  # [m]: a pose coordinate outside the task must come out this close to what was asked
@@ -135,8 +158,13 @@ POSE_TOLERANCE_RAD = 1e-3  # [rad]
 POSE_STEPS = 10  # a pose is reached from the current one in this many Newton solves (one branch of the IK)
 
 
-def solve_pose(model: ArmModel, pose: tuple[float, ...], q_from: np.ndarray,
-               limits: tuple[tuple[float, float] | None, ...], max_condition: float = MAX_CONDITION) -> np.ndarray:
+def solve_pose(
+    model: ArmModel,
+    pose: tuple[float, ...],
+    q_from: np.ndarray,
+    limits: tuple[tuple[float, float] | None, ...],
+    max_condition: float = MAX_CONDITION,
+) -> np.ndarray:
     """The posture [rad], shape (n,), that puts the end effector at ``pose``, from the posture ``q_from``.
 
     Args:
@@ -173,22 +201,29 @@ def solve_pose(model: ArmModel, pose: tuple[float, ...], q_from: np.ndarray,
         for s in np.linspace(0.0, 1.0, POSE_STEPS + 1)[1:]:
             q = solve_task_pose(model, start + s * task.difference(goal, start), q)
     except (DicError, np.linalg.LinAlgError):
-        raise DicError(f"{where} is out of reach: no posture puts the end effector there from "
-                       f"{np.round(q_from, 4).tolist()}") from None
+        raise DicError(
+            f"{where} is out of reach: no posture puts the end effector there from {np.round(q_from, 4).tolist()}"
+        ) from None
     reached, R = model.ee_position(q), model.ee_rotation(q)
     off = np.abs(reached - np.array(pose[:3]))
     if off.max() > POSE_TOLERANCE_M:
         c = "xyz"[int(off.argmax())]
-        raise DicError(f"{where}: {model.spec.name}'s task ({', '.join(task.names)}) does not set {c}; the arm "
-                       f"reaches {c} = {reached['xyz'.index(c)]:.6g} m there, not {pose['xyz'.index(c)]:.6g}")
+        raise DicError(
+            f"{where}: {model.spec.name}'s task ({', '.join(task.names)}) does not set {c}; the arm "
+            f"reaches {c} = {reached['xyz'.index(c)]:.6g} m there, not {pose['xyz'.index(c)]:.6g}"
+        )
     if R_goal is not None:
         angle = float(np.linalg.norm(rotation_vector(R_goal @ R.T)))
         if angle > POSE_TOLERANCE_RAD:
-            raise DicError(f"{where}: {model.spec.name}'s task ({', '.join(task.names)}) cannot set that "
-                           f"orientation; the closest it reaches is {angle:.4g} rad away")
+            raise DicError(
+                f"{where}: {model.spec.name}'s task ({', '.join(task.names)}) cannot set that "
+                f"orientation; the closest it reaches is {angle:.4g} rad away"
+            )
     if not within_limits(q, limits):
-        raise DicError(f"{where} needs the posture {np.round(q, 4).tolist()}, not {LIMIT_MARGIN} rad inside the "
-                       f"joint limits {list(limits)}")
+        raise DicError(
+            f"{where} needs the posture {np.round(q, 4).tolist()}, not {LIMIT_MARGIN} rad inside the "
+            f"joint limits {list(limits)}"
+        )
     cond = float(np.linalg.cond(model.task_jacobian(q)))
     if cond > max_condition:
         raise DicError(f"{where} is too near a singularity: cond(J) = {cond:.1f} there, above {max_condition:g}")

@@ -22,9 +22,15 @@ def main(opts: BusOptions, cfg: SystemConfig) -> int:
     orch: Orchestrator | None = None
     try:
         orch = Orchestrator(bus, cfg)
-        log.info("orchestrator up: robot %s, arm %s, K_x %s, B_x %s, decoupler %s, scheduling at %g Hz",
-                 cfg.robot, cfg.arm, list(cfg.stiffness), [round(b, 2) for b in cfg.damping],
-                 "on" if cfg.decoupler else "off", cfg.schedule_rate_hz)
+        log.info(
+            "orchestrator up: robot %s, arm %s, K_x %s, B_x %s, decoupler %s, scheduling at %g Hz",
+            cfg.robot,
+            cfg.arm,
+            list(cfg.stiffness),
+            [round(b, 2) for b in cfg.damping],
+            "on" if cfg.decoupler else "off",
+            cfg.schedule_rate_hz,
+        )
         if cfg.estimate_rate_note is not None:
             log.warning("%s", cfg.estimate_rate_note)
         orch.run()

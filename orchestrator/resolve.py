@@ -16,9 +16,13 @@ from dicontrol.common.robots import get_robot
 DEFAULT_DAMPING_RATIO = 1.0
 
 
-def default_damping(robot: str, stiffness: tuple[float, ...], q0: tuple[float, ...],
-                    ratio: float = DEFAULT_DAMPING_RATIO,
-                    inertia: tuple[float, ...] | None = None) -> tuple[float, ...]:
+def default_damping(
+    robot: str,
+    stiffness: tuple[float, ...],
+    q0: tuple[float, ...],
+    ratio: float = DEFAULT_DAMPING_RATIO,
+    inertia: tuple[float, ...] | None = None,
+) -> tuple[float, ...]:
     """Damping per task axis for damping ratio ``ratio`` given the task inertia at q0 (the arm's plus M_x)."""
     spec = get_robot(robot)
     model = ArmModel(spec)
@@ -32,9 +36,13 @@ def default_damping(robot: str, stiffness: tuple[float, ...], q0: tuple[float, .
     return tuple(float(b) for b in critical_damping(np.array(stiffness), lam, ratio))
 
 
-def resolve_config(robot: str, stiffness: tuple[float, ...] | None = None,
-                   damping: tuple[float, ...] | None = None, q0: tuple[float, ...] | None = None,
-                   **overrides: Any) -> SystemConfig:
+def resolve_config(
+    robot: str,
+    stiffness: tuple[float, ...] | None = None,
+    damping: tuple[float, ...] | None = None,
+    q0: tuple[float, ...] | None = None,
+    **overrides: Any,
+) -> SystemConfig:
     """Build a SystemConfig; missing stiffness/q0 come from the robot, damping near critical."""
     spec = get_robot(robot)
     q0 = tuple(spec.q0) if q0 is None else tuple(q0)
@@ -65,13 +73,17 @@ def warn_if_shaping_is_risky(cfg: SystemConfig) -> float:
 
     model = ArmModel(get_robot(cfg.robot))
     q0 = np.array(cfg.q0)
-    ratio = float(np.max(np.diag(added_joint_inertia(model, Desired.from_config(cfg), q0))
-                         / np.diag(model.mass_matrix(q0))))
+    ratio = float(
+        np.max(np.diag(added_joint_inertia(model, Desired.from_config(cfg), q0)) / np.diag(model.mass_matrix(q0)))
+    )
     if ratio > MAX_STABLE_INERTIA_RATIO:
         logging.getLogger("dic.config").warning(
             "inertia shaping asks a joint for %.1f times its own inertia; above %.0f it was measured unstable "
-            "with a %.0f ms acceleration filter (docs/theory.md)", ratio, MAX_STABLE_INERTIA_RATIO,
-            1e3 * cfg.acceleration_filter_s)
+            "with a %.0f ms acceleration filter (docs/theory.md)",
+            ratio,
+            MAX_STABLE_INERTIA_RATIO,
+            1e3 * cfg.acceleration_filter_s,
+        )
     return ratio
 
 
@@ -88,8 +100,11 @@ def check_path_reachable(cfg: SystemConfig, samples: int = 50) -> None:
         try:
             q = equilibrium_at(model, desired, float(t))
         except (DicError, np.linalg.LinAlgError):
-            raise ConfigError(f"the {path.shape} of {path.amplitude_m:g} m leaves the workspace of {cfg.robot} "
-                              f"at t = {t:.2f} s; choose a smaller --amplitude or another --q0") from None
+            raise ConfigError(
+                f"the {path.shape} of {path.amplitude_m:g} m leaves the workspace of {cfg.robot} "
+                f"at t = {t:.2f} s; choose a smaller --amplitude or another --q0"
+            ) from None
         if np.linalg.matrix_rank(model.task_jacobian(q)) < len(q):
-            raise ConfigError(f"the {path.shape} of {path.amplitude_m:g} m reaches a singular posture of "
-                              f"{cfg.robot} at t = {t:.2f} s")
+            raise ConfigError(
+                f"the {path.shape} of {path.amplitude_m:g} m reaches a singular posture of {cfg.robot} at t = {t:.2f} s"
+            )

@@ -71,8 +71,12 @@ class _Resender:
             return
         self.resends += 1
         if time.monotonic() > self.next_note:
-            log.info("plant: step %d waits for agents %s on %s: are `dic agent --joint I` running?",
-                     k, missing, self.plant.keys.cmd(missing[0]))
+            log.info(
+                "plant: step %d waits for agents %s on %s: are `dic agent --joint I` running?",
+                k,
+                missing,
+                self.plant.keys.cmd(missing[0]),
+            )
             self.next_note = time.monotonic() + NOTE_EVERY_S
         for i in missing:
             self.plant.pub_sense[i].put(payloads[i], stamp=k)
@@ -84,8 +88,14 @@ def wait_for_agents(plant: PlantPart, timeout_s: float) -> None:
     A real-time plant never waits once it runs, so it must not start before the agents
     can answer; in lockstep this only spares the resends of step 0.
     """
-    wait_for_tokens(plant.bus, plant.keys, [f"agent{i}" for i in range(plant.n)], timeout_s, "plant",
-                    "are `dic agent --joint I` running?")
+    wait_for_tokens(
+        plant.bus,
+        plant.keys,
+        [f"agent{i}" for i in range(plant.n)],
+        timeout_s,
+        "plant",
+        "are `dic agent --joint I` running?",
+    )
 
 
 def resume_if_running(plant: PlantPart, timeout_s: float = 3.0) -> int | None:
@@ -117,8 +127,12 @@ def resume_if_running(plant: PlantPart, timeout_s: float = 3.0) -> int | None:
     q = np.array(plant.cfg.start_posture, dtype=float)
     for i, (_, angle) in newest.items():
         q[i] = angle
-    log.warning("plant: agents %s are running (a plant before this one died): resuming at step %d from their "
-                "angles %s", sorted(newest), k, np.round(q, 4).tolist())
+    log.warning(
+        "plant: agents %s are running (a plant before this one died): resuming at step %d from their angles %s",
+        sorted(newest),
+        k,
+        np.round(q, 4).tolist(),
+    )
     plant.resume(k, q)
     return k
 
@@ -130,12 +144,18 @@ def _ask_newest(plant: PlantPart, i: int, newest: dict[int, tuple[int, float]]) 
         try:
             snap = decode_map(reply.payload, "agent statistics")
             k, q = snap.get("newest_step"), snap.get("newest_q")
-            if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < MAX_STEP \
-                    and isinstance(q, float) and math.isfinite(q):
+            if (
+                isinstance(k, int)
+                and not isinstance(k, bool)
+                and 0 <= k < MAX_STEP
+                and isinstance(q, float)
+                and math.isfinite(q)
+            ):
                 newest[i] = (k, q)
             elif k is not None:
-                plant.rejections.reject(reply.key, f"agent {i}'s newest step {k!r} and angle {q!r} are not a "
-                                                   "step and a finite angle")
+                plant.rejections.reject(
+                    reply.key, f"agent {i}'s newest step {k!r} and angle {q!r} are not a step and a finite angle"
+                )
         except WireError as exc:
             plant.rejections.reject_error(reply.key, exc)
     return bool(replies)
@@ -153,8 +173,12 @@ def _wait_first_commands(plant: PlantPart, timeout_s: float) -> None:
         if not plant.bus.poll():
             time.sleep(0.001)
     if missing:
-        log.warning("plant: no first drive command from joints %s within %.0f s; starting the clock anyway "
-                    "(their drives hold the joints with the brakes on)", missing, timeout_s)
+        log.warning(
+            "plant: no first drive command from joints %s within %.0f s; starting the clock anyway "
+            "(their drives hold the joints with the brakes on)",
+            missing,
+            timeout_s,
+        )
 
 
 def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
@@ -186,8 +210,7 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
             while plant.held_at(plant.k):  # an experiment's client decides what this step gets
                 bus.wait(0.05)
             start = time.perf_counter()
-            plant_lockstep_step(plant, answered=answered, received=bus.poll, await_commands=await_commands,
-                                mark=mark)
+            plant_lockstep_step(plant, answered=answered, received=bus.poll, await_commands=await_commands, mark=mark)
             if wall_start is None:
                 wall_start = time.perf_counter()  # timing starts once every agent answered the first step
             stats.record(start, time.perf_counter() - start)
@@ -250,8 +273,12 @@ def _summary(plant: PlantPart, stats: LoopStats, wall_start: float | None, k0: i
     wall = time.perf_counter() - (wall_start or time.perf_counter())
     periods = np.array(stats.periods) if stats.periods else np.array([0.0])
     snap = plant.snapshot()
-    snap.update(state="finished", t=plant.sim.t, wall_s=wall,
-                steps_per_s=(plant.k - k0 - 1) / wall if wall > 0 else None,
-                step_p50_us=float(np.percentile(periods, 50) * 1e6),
-                step_p99_us=float(np.percentile(periods, 99) * 1e6))
+    snap.update(
+        state="finished",
+        t=plant.sim.t,
+        wall_s=wall,
+        steps_per_s=(plant.k - k0 - 1) / wall if wall > 0 else None,
+        step_p50_us=float(np.percentile(periods, 50) * 1e6),
+        step_p99_us=float(np.percentile(periods, 99) * 1e6),
+    )
     return snap

@@ -18,9 +18,14 @@ def _nothing(*_: object) -> None:
     return None
 
 
-def plant_lockstep_step(plant: PlantPart, *, answered: Callable[[int], object], received: Callable[[], object],
-                        await_commands: Callable[[int], object],
-                        mark: Callable[[str, int], None] = _nothing) -> int:
+def plant_lockstep_step(
+    plant: PlantPart,
+    *,
+    answered: Callable[[int], object],
+    received: Callable[[], object],
+    await_commands: Callable[[int], object],
+    mark: Callable[[str, int], None] = _nothing,
+) -> int:
     """Run the plant's lockstep step ``plant.k``; return that step's index (the plant is then at k + 1).
 
     Args:

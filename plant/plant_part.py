@@ -77,9 +77,10 @@ class PlantPart:
         self.u = np.zeros(self.n)  # newest command delivered per joint [N m] (agent mode)
         self.u_step = [-1] * self.n  # its step stamp; drive mode: the stamp of the drive command in force
         spec = get_robot(cfg.robot)
-        self.drives = [Drive(DriveParams.from_config(cfg, u_max, lim))
-                       for u_max, lim in zip(model_facts(spec).torque_limits, model_facts(spec).joint_limits,
-                                                                  strict=True)]
+        self.drives = [
+            Drive(DriveParams.from_config(cfg, u_max, lim))
+            for u_max, lim in zip(model_facts(spec).torque_limits, model_facts(spec).joint_limits, strict=True)
+        ]
         self.drive_cmd: list[DriveCommand | None] = [None] * self.n  # the drive command in force per joint
         self.drive_pending: list[dict[int, DriveCommand]] = [{} for _ in range(self.n)]  # stamp -> command
         self.late_commands = [0] * self.n
@@ -114,8 +115,11 @@ class PlantPart:
         self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
         self.agent_keys = {self.keys.alive(f"agent{i}"): i for i in range(self.n)}
         self.decls: list[Any] = [
-            bus.subscribe((self.keys.drive if self.drive_mode else self.keys.cmd)("*"),
-                          self._on_drive if self.drive_mode else self._on_cmd, hot=True),
+            bus.subscribe(
+                (self.keys.drive if self.drive_mode else self.keys.cmd)("*"),
+                self._on_drive if self.drive_mode else self._on_cmd,
+                hot=True,
+            ),
             bus.subscribe(self.keys.plant_wrench, self._on_wrench),
         ]
         if cfg.mode == "lockstep":
@@ -167,16 +171,26 @@ class PlantPart:
             periods = list(self.command_periods)
             longest = list(self.longest_late_streak)
             events = list(self.events)
-        snap.update(k=self.sim.k, steps=self.sim.k, late_commands=late, longest_late_streak=longest,
-                    command_periods=periods, pd_loop=self.cfg.pd_loop,
-                    safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
-                    lost_brake=self.lost_brake, braked_steps=self.braked_steps, events=events,
-                    cmd_timeout_steps=self.cmd_timeout,
-                    command_success_rate=[sum(r) / len(r) if r else None for r in recent],
-                    wrench=self.sim.wrench.tolist(), links=self.bus.counters(), late_pushes=self.late_pushes,
-                    step_limit=None if self.step_limit is None else self.step_limit.through,
-                    step_limit_lapses=self.step_limit_lapses,
-                    **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()})
+        snap.update(
+            k=self.sim.k,
+            steps=self.sim.k,
+            late_commands=late,
+            longest_late_streak=longest,
+            command_periods=periods,
+            pd_loop=self.cfg.pd_loop,
+            safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
+            lost_brake=self.lost_brake,
+            braked_steps=self.braked_steps,
+            events=events,
+            cmd_timeout_steps=self.cmd_timeout,
+            command_success_rate=[sum(r) / len(r) if r else None for r in recent],
+            wrench=self.sim.wrench.tolist(),
+            links=self.bus.counters(),
+            late_pushes=self.late_pushes,
+            step_limit=None if self.step_limit is None else self.step_limit.through,
+            step_limit_lapses=self.step_limit_lapses,
+            **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()},
+        )
         return snap
 
     def close(self) -> None:
@@ -224,14 +238,20 @@ class PlantPart:
         i, cmd = got
         step = cmd.k if msg.stamp is None else msg.stamp
         if step > self.sim.k + self.command_period:
-            self.rejections.reject(msg.key, f"drive command for step {step}, more than a command period "
-                                            f"({self.command_period} steps) ahead of the plant's step {self.sim.k}")
+            self.rejections.reject(
+                msg.key,
+                f"drive command for step {step}, more than a command period "
+                f"({self.command_period} steps) ahead of the plant's step {self.sim.k}",
+            )
             return False
         if not step <= cmd.k <= step + self.lead:
             # its set-point moves from cmd.k: an agent stamps a command with the step it applies at, or
             # (at a start) the lead earlier
-            self.rejections.reject(msg.key, f"drive command computed for step {cmd.k} stamped {step}: a command "
-                                            f"applies from its own step or at most {self.lead} steps before it")
+            self.rejections.reject(
+                msg.key,
+                f"drive command computed for step {cmd.k} stamped {step}: a command "
+                f"applies from its own step or at most {self.lead} steps before it",
+            )
             return False
         pending = self.drive_pending[i]
         if step <= self.u_step[i] or step in pending:
@@ -272,12 +292,17 @@ class PlantPart:
         if joint is None:
             return
         if not alive:
-            log.warning("plant: agent %d lost (its liveliness token vanished); its last command is held %s",
-                        joint, "(no command timeout: --cmd-timeout 0)" if self.cmd_timeout is None else
-                        f"until it is {self.cmd_timeout} steps old, then the brakes engage")
+            log.warning(
+                "plant: agent %d lost (its liveliness token vanished); its last command is held %s",
+                joint,
+                "(no command timeout: --cmd-timeout 0)"
+                if self.cmd_timeout is None
+                else f"until it is {self.cmd_timeout} steps old, then the brakes engage",
+            )
         with self.count_lock:
-            self.events.append({"event": "agent_token", "joint": joint, "alive": alive, "step": self.sim.k,
-                                "monotonic_s": heard_at})
+            self.events.append(
+                {"event": "agent_token", "joint": joint, "alive": alive, "step": self.sim.k, "monotonic_s": heard_at}
+            )
 
     def _on_wrench(self, msg: Message) -> bool:
         if self.rejections.bad_stamp(msg):
@@ -328,8 +353,9 @@ class PlantPart:
         if time.monotonic() - self.step_limit_heard > STEP_LIMIT_LEASE_S:
             self.step_limit = None
             self.step_limit_lapses += 1
-            log.warning("plant: held at step %d by a step limit not renewed for %.0f s; running on", k,
-                        STEP_LIMIT_LEASE_S)
+            log.warning(
+                "plant: held at step %d by a step limit not renewed for %.0f s; running on", k, STEP_LIMIT_LEASE_S
+            )
             return False
         return True
 
@@ -345,8 +371,9 @@ class PlantPart:
         q, dq, tau = sim.sense()
         if to_agents:
             brake = self.braked
-            payloads = [encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]), brake))
-                        for i in range(self.n)]
+            payloads = [
+                encode_sense(Sense(k, t, float(q[i]), float(dq[i]), float(tau[i]), brake)) for i in range(self.n)
+            ]
             self.current_sense = payloads
             for pub, payload in zip(self.pub_sense, payloads, strict=True):
                 pub.put(payload, stamp=k)
@@ -356,10 +383,19 @@ class PlantPart:
             self.pub_ee.put(encode_ee(k, t, pos.tolist(), quat.tolist()), stamp=k)
             if self.pub_contact is not None:
                 wrench, depth, contacts = sim.contact()
-                self.pub_contact.put(encode_contact(ContactState(
-                    k, t, (float(wrench[0]), float(wrench[1]), float(wrench[2])),
-                    (float(wrench[3]), float(wrench[4]), float(wrench[5])), tuple(depth.tolist()), contacts)),
-                    stamp=k)
+                self.pub_contact.put(
+                    encode_contact(
+                        ContactState(
+                            k,
+                            t,
+                            (float(wrench[0]), float(wrench[1]), float(wrench[2])),
+                            (float(wrench[3]), float(wrench[4]), float(wrench[5])),
+                            tuple(depth.tolist()),
+                            contacts,
+                        )
+                    ),
+                    stamp=k,
+                )
         if self.record is not None:
             self.trace.append(np.concatenate([[k], q, dq, tau]))
 
@@ -400,8 +436,11 @@ class PlantPart:
                 if oldest > self.cmd_timeout:
                     lost = [i for i in range(self.n) if k - self.u_step[i] - slack > self.cmd_timeout]
                     self._engage_lost_brake(k, lost, "lost command")
-            elif self.lost_brake is not None and self.steady_steps >= self.release_steps \
-                    and min(self.u_step) >= self.lost_brake["step"]:  # every joint has sent one since
+            elif (
+                self.lost_brake is not None
+                and self.steady_steps >= self.release_steps
+                and min(self.u_step) >= self.lost_brake["step"]
+            ):  # every joint has sent one since
                 self._release_lost_brake(k)
         if self.pending_wrench is not None:
             self.sim.set_wrench(*self.pending_wrench)
@@ -417,9 +456,14 @@ class PlantPart:
             if violation is not None:
                 self.safe_stop = violation
                 self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)
-                log.warning("plant: SAFE STOP at step %d: joint %d at %.3f rad/s, beyond its limit %.3f rad/s; "
-                            "every brake is on and commands are no longer applied (start a new plant to release)",
-                            k, violation.joint, violation.velocity, violation.limit)
+                log.warning(
+                    "plant: SAFE STOP at step %d: joint %d at %.3f rad/s, beyond its limit %.3f rad/s; "
+                    "every brake is on and commands are no longer applied (start a new plant to release)",
+                    k,
+                    violation.joint,
+                    violation.velocity,
+                    violation.limit,
+                )
         if self.braked:
             self.braked_steps += 1
         if self.drive_mode:
@@ -438,18 +482,29 @@ class PlantPart:
         self.lost_brake = {"reason": reason, "step": k, "joints": joints}
         self.steady_steps = 0
         with self.count_lock:
-            self.events.append({"event": "brake", "reason": reason, "step": k, "joints": joints,
-                                "monotonic_s": time.monotonic()})
+            self.events.append(
+                {"event": "brake", "reason": reason, "step": k, "joints": joints, "monotonic_s": time.monotonic()}
+            )
         if reason == "start":
-            log.info("plant: starting with every brake on, until every joint's commands flow for %d steps",
-                     self.release_steps)
+            log.info(
+                "plant: starting with every brake on, until every joint's commands flow for %d steps",
+                self.release_steps,
+            )
         elif reason == "resumed":
-            log.warning("plant: resuming at step %d with every brake on, until every joint's commands flow "
-                        "for %d steps", k, self.release_steps)
+            log.warning(
+                "plant: resuming at step %d with every brake on, until every joint's commands flow for %d steps",
+                k,
+                self.release_steps,
+            )
         else:
-            log.warning("plant: step %d: the newest command of joint(s) %s is more than %d steps old: every brake "
-                        "is on, commands are not applied until every joint's flow again for %d steps", k, joints,
-                        self.cmd_timeout, self.release_steps)
+            log.warning(
+                "plant: step %d: the newest command of joint(s) %s is more than %d steps old: every brake "
+                "is on, commands are not applied until every joint's flow again for %d steps",
+                k,
+                joints,
+                self.cmd_timeout,
+                self.release_steps,
+            )
 
     def _release_lost_brake(self, k: int) -> None:
         assert self.lost_brake is not None
@@ -457,8 +512,12 @@ class PlantPart:
         held = k - self.lost_brake["step"]
         with self.count_lock:
             self.events.append({"event": "release", "step": k, "held_steps": held, "monotonic_s": time.monotonic()})
-        log.warning("plant: step %d: every joint's commands have flowed for %d steps: brakes released after %d "
-                    "steps", k, self.release_steps, held)
+        log.warning(
+            "plant: step %d: every joint's commands have flowed for %d steps: brakes released after %d steps",
+            k,
+            self.release_steps,
+            held,
+        )
         self.lost_brake = None
 
     def save_record(self) -> None:

@@ -20,8 +20,14 @@ from plant.plant_part import PlantPart
 log = logging.getLogger("dic.plant")
 
 
-def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_s: float = 60.0,
-         rt_priority: int | None = None, cpus: tuple[int, ...] | None = None) -> int:
+def main(
+    opts: BusOptions,
+    arm: str,
+    record: Path | None = None,
+    config_timeout_s: float = 60.0,
+    rt_priority: int | None = None,
+    cpus: tuple[int, ...] | None = None,
+) -> int:
     """Run the plant until its duration ends or SIGINT/SIGTERM. Returns the exit code."""
     install_signal_handlers()
     # Before the session opens: the transport's threads are created with it and inherit the policy.
@@ -37,14 +43,26 @@ def main(opts: BusOptions, arm: str, record: Path | None = None, config_timeout_
         cfg = fetch_config(raw, keys, config_timeout_s, "plant")
         plant = PlantPart(impaired_for(raw, cfg, "plant"), cfg, record)
         plant.extra_stats.update(scheduling=scheduling, zenoh_runtime=zenoh_runtime)
-        log.info("plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s", cfg.robot, cfg.mode,
-                 cfg.rate_hz, cfg.physics_rate_hz, "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s")
+        log.info(
+            "plant up: robot %s, %s, %g Hz control, %g Hz physics, duration %s",
+            cfg.robot,
+            cfg.mode,
+            cfg.rate_hz,
+            cfg.physics_rate_hz,
+            "unlimited" if cfg.duration_s is None else f"{cfg.duration_s} s",
+        )
         wait_for_agents(plant, timeout_s=config_timeout_s)
         plant.extra_stats.update(resumed_at=resume_if_running(plant))
         result = run_realtime(plant, trace) if cfg.mode == "realtime" else run_lockstep(plant, trace)
-        log.info("plant finished: %d steps in %.2f s wall, %.0f steps/s, p50 %.0f us, p99 %.0f us, "
-                 "late commands %s", result["steps"], result["wall_s"], result["steps_per_s"] or 0,
-                 result["step_p50_us"], result["step_p99_us"], result["late_commands"])
+        log.info(
+            "plant finished: %d steps in %.2f s wall, %.0f steps/s, p50 %.0f us, p99 %.0f us, late commands %s",
+            result["steps"],
+            result["wall_s"],
+            result["steps_per_s"] or 0,
+            result["step_p50_us"],
+            result["step_p99_us"],
+            result["late_commands"],
+        )
         status_pub.put(encode_map(result))
         time.sleep(0.2)  # let the status reach subscribers before the session closes
     except Shutdown:

@@ -82,9 +82,9 @@ class ArmSimulation:
             # Only the joints' friction rows are active (no limit reached): their force is the whole
             # constraint force, each row's Jacobian being 1 on its dof.
             return d.qfrc_constraint.copy()
-        rows = d.efc_type[:d.nefc] == FRICTION_DOF
+        rows = d.efc_type[: d.nefc] == FRICTION_DOF
         # a dof friction row's Jacobian is 1 on its dof: summing its force per dof is J^T f
-        return np.bincount(d.efc_id[:d.nefc][rows], weights=d.efc_force[:d.nefc][rows], minlength=self.n)
+        return np.bincount(d.efc_id[: d.nefc][rows], weights=d.efc_force[: d.nefc][rows], minlength=self.n)
 
     def contact(self) -> tuple[np.ndarray, np.ndarray, int]:
         """The surfaces' wrench on the tip's body at the end-effector site, world frame, [N, N m], shape (6,);
@@ -93,8 +93,12 @@ class ArmSimulation:
         d = self.data
         wrench = contact_wrench(self.model, d, self.body, self.site) if d.ncon else np.zeros(6)
         centre = d.site_xpos[self.site]
-        depth = np.array([s.penetration(centre, self.tip_radius) if s.normal is not None
-                          else self._box_penetration(i) for i, s in enumerate(self.surfaces)])
+        depth = np.array(
+            [
+                s.penetration(centre, self.tip_radius) if s.normal is not None else self._box_penetration(i)
+                for i, s in enumerate(self.surfaces)
+            ]
+        )
         return wrench, depth, int(d.ncon)
 
     def _box_penetration(self, surface: int) -> float:

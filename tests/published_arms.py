@@ -11,8 +11,9 @@ def robots_dir() -> Path | None:
     import importlib.metadata as md
 
     try:
-        root = Path(str(md.distribution("example-robot-data").locate_file(
-            "cmeel.prefix/share/example-robot-data/robots")))
+        root = Path(
+            str(md.distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data/robots"))
+        )
     except md.PackageNotFoundError:
         return None
     return root if root.is_dir() else None
@@ -22,6 +23,8 @@ def robots_dir() -> Path | None:
 def robots() -> Path:
     root = robots_dir()
     if root is None:
-        pytest.skip("example-robot-data is not installed (pip install -e '.[arms]'; ./setup.sh tries it): the "
-                    "published URDFs these tests import")
+        pytest.skip(
+            "example-robot-data is not installed (pip install -e '.[arms]'; ./setup.sh tries it): the "
+            "published URDFs these tests import"
+        )
     return root

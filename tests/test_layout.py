@@ -23,8 +23,13 @@ def _imports() -> dict[str, dict[str, str]]:
         rel = path.relative_to(ROOT)
         source = _package_of(".".join(rel.with_suffix("").parts))
         for node in ast.walk(ast.parse(path.read_text())):
-            names = ([node.module] if isinstance(node, ast.ImportFrom) and node.module and node.level == 0
-                     else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+            names = (
+                [node.module]
+                if isinstance(node, ast.ImportFrom) and node.module and node.level == 0
+                else [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else []
+            )
             for name in names:
                 target = _package_of(name)
                 if target.split(".")[0] in TOP and target != source:
@@ -150,6 +155,12 @@ def test_no_two_modules_import_each_other():
     report = []
     for component in _cycles(edges):
         members = set(component)
-        report.append("; ".join(f"{a} -> {b} ({where})" for a in component
-                                for b, where in sorted(edges.get(a, {}).items()) if b in members))
+        report.append(
+            "; ".join(
+                f"{a} -> {b} ({where})"
+                for a in component
+                for b, where in sorted(edges.get(a, {}).items())
+                if b in members
+            )
+        )
     assert not report, report

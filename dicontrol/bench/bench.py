@@ -21,8 +21,14 @@ from dicontrol.launch.launcher import free_tcp_endpoint, launch
 from dicontrol.launch.run_summary import late_share
 
 
-def run_bench(cfg: SystemConfig, steps: int = BENCH_STEPS, json_path: Path | None = None, direct: bool = True,
-              hops: bool = False, floor: bool = False) -> dict[str, Any]:
+def run_bench(
+    cfg: SystemConfig,
+    steps: int = BENCH_STEPS,
+    json_path: Path | None = None,
+    direct: bool = True,
+    hops: bool = False,
+    floor: bool = False,
+) -> dict[str, Any]:
     """Run ``steps`` lockstep steps on a fresh system; the plant times every step.
 
     Also runs the same configuration in one process without the bus, right
@@ -42,6 +48,7 @@ def run_bench(cfg: SystemConfig, steps: int = BENCH_STEPS, json_path: Path | Non
     system = launch(cfg, endpoint, log_path=log_path, direct=direct, extra_env=extra_env)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), watch_state=False) as client:
+
             def check() -> None:
                 if system.failed():
                     raise DicError(f"parts failed during the benchmark: {system.failed()}; see {log_path}")
@@ -52,18 +59,24 @@ def run_bench(cfg: SystemConfig, steps: int = BENCH_STEPS, json_path: Path | Non
     if any(codes.values()):
         raise DicError(f"parts failed during the benchmark: {codes}; see {log_path}")
     result = {
-        "robot": cfg.robot, "joints": len(cfg.q0), "mode": cfg.mode, "steps": status["steps"],
+        "robot": cfg.robot,
+        "joints": len(cfg.q0),
+        "mode": cfg.mode,
+        "steps": status["steps"],
         "topology": "direct" if direct else "via-router",
-        "steps_per_s": status["steps_per_s"], "step_p50_us": status["step_p50_us"],
+        "steps_per_s": status["steps_per_s"],
+        "step_p50_us": status["step_p50_us"],
         "step_p99_us": status["step_p99_us"],
-        "late_commands": status.get("late_commands"), "command_periods": status.get("command_periods"),
+        "late_commands": status.get("late_commands"),
+        "command_periods": status.get("command_periods"),
         "pd_loop": cfg.pd_loop,
         "zenoh_runtime": status.get("zenoh_runtime"),
         # the fraction of (joint, command period) pairs integrated with a held command: real-time lateness
         "late_fraction": late_share(status),
         # real time: the share of the plant's ticks it woke a whole period late for (then caught up)
         "deadline_share": (status.get("loop") or {}).get("deadline_misses", 0) / max(1, status["steps"])
-        if cfg.mode == "realtime" else None,
+        if cfg.mode == "realtime"
+        else None,
     }
     if trace_dir is not None:
         traces = load(trace_dir, len(cfg.q0))

@@ -83,9 +83,13 @@ def drive(joints: int, steps: int, endpoint: str) -> dict[str, Any]:
         if k >= warm:
             times.append(time.perf_counter() - start)
     t = np.array(times)
-    return {"joints": joints, "steps": steps, "floor_steps_per_s": len(t) / float(t.sum()),
-            "floor_step_p50_us": float(np.percentile(t, 50) * 1e6),
-            "floor_step_p99_us": float(np.percentile(t, 99) * 1e6)}
+    return {
+        "joints": joints,
+        "steps": steps,
+        "floor_steps_per_s": len(t) / float(t.sum()),
+        "floor_step_p50_us": float(np.percentile(t, 50) * 1e6),
+        "floor_step_p99_us": float(np.percentile(t, 99) * 1e6),
+    }
 
 
 def run_floor(joints: int, steps: int) -> dict[str, Any]:
@@ -95,14 +99,26 @@ def run_floor(joints: int, steps: int) -> dict[str, Any]:
     endpoint = free_tcp_endpoint()
     env = with_import_path(dict(os.environ))
     base = [sys.executable, "-m", "dicontrol.bench.floor"]
-    driver = subprocess.Popen([*base, "drive", "--joints", str(joints), "--steps", str(steps), "--listen", endpoint],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    driver = subprocess.Popen(
+        [*base, "drive", "--joints", str(joints), "--steps", str(steps), "--listen", endpoint],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     echoes: list[subprocess.Popen[str]] = []
     try:
         time.sleep(0.3)  # the driver listens before the echoes connect (they retry, but that costs seconds)
-        echoes = [subprocess.Popen([*base, "echo", "--joint", str(i), "--connect", endpoint],
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-                  for i in range(joints)]
+        echoes = [
+            subprocess.Popen(
+                [*base, "echo", "--joint", str(i), "--connect", endpoint],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                text=True,
+                env=env,
+            )
+            for i in range(joints)
+        ]
         out, err = driver.communicate(timeout=120.0 + steps / 100.0)
     finally:
         for p in echoes:

@@ -48,8 +48,15 @@ def breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 200) -> d
     cmds, done = _by_step(plant, "cmds_in"), _by_step(plant, "step_end")
     sense_in = [_by_step(a, "sense_in") for a in agents]
     cmd_out = [_by_step(a, "cmd_out") for a in agents]
-    steps = sorted(k for k in start if k >= skip and k + 1 in start and k in done and k in cmds
-                   and all(k in s and k in c for s, c in zip(sense_in, cmd_out, strict=True)))
+    steps = sorted(
+        k
+        for k in start
+        if k >= skip
+        and k + 1 in start
+        and k in done
+        and k in cmds
+        and all(k in s and k in c for s, c in zip(sense_in, cmd_out, strict=True))
+    )
     if not steps:
         raise ValueError("no complete step in the hop traces (too short a run?)")
     wake_codes = plant[plant[:, 0] == CODE["cmd_wake"]][:, 1]
@@ -58,10 +65,13 @@ def breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 200) -> d
     def med(values: list[float]) -> float:
         return float(np.median(values) / 1e3)
 
-    per_agent = [{
-        "wake_us": med([s[k] - start[k] for k in steps]),
-        "compute_us": med([c[k] - s[k] for k in steps]),
-    } for s, c in zip(sense_in, cmd_out, strict=True)]
+    per_agent = [
+        {
+            "wake_us": med([s[k] - start[k] for k in steps]),
+            "compute_us": med([c[k] - s[k] for k in steps]),
+        }
+        for s, c in zip(sense_in, cmd_out, strict=True)
+    ]
     last_out = {k: max(c[k] for c in cmd_out) for k in steps}
     return {
         "steps": len(steps),
@@ -79,15 +89,16 @@ def breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 200) -> d
 
 def table(b: dict[str, Any]) -> str:
     """The breakdown as the text table `dic bench --hops` prints."""
-    lines = [f"one step, median of {b['steps']} steps: {b['step_us']:.0f} us",
-             f"  plant publishes {len(b['agents'])} sensing messages   {b['publish_us']:7.0f} us",
-             f"  first agent woken after          {b['first_agent_wake_us']:7.0f} us",
-             f"  last command put at              {b['last_command_out_us']:7.0f} us",
-             f"  plant holds every command after  {b['return_us']:7.0f} us more "
-             f"({b['plant_wakes_per_step']:.0f} wake-ups)",
-             f"  integrate                        {b['integrate_us']:7.0f} us",
-             f"  bookkeeping to the next step     {b['bookkeeping_us']:7.0f} us",
-             "  agent  woken at  computes for"]
+    lines = [
+        f"one step, median of {b['steps']} steps: {b['step_us']:.0f} us",
+        f"  plant publishes {len(b['agents'])} sensing messages   {b['publish_us']:7.0f} us",
+        f"  first agent woken after          {b['first_agent_wake_us']:7.0f} us",
+        f"  last command put at              {b['last_command_out_us']:7.0f} us",
+        f"  plant holds every command after  {b['return_us']:7.0f} us more ({b['plant_wakes_per_step']:.0f} wake-ups)",
+        f"  integrate                        {b['integrate_us']:7.0f} us",
+        f"  bookkeeping to the next step     {b['bookkeeping_us']:7.0f} us",
+        "  agent  woken at  computes for",
+    ]
     lines += [f"  {i:5d} {a['wake_us']:8.0f} us {a['compute_us']:9.0f} us" for i, a in enumerate(b["agents"])]
     return "\n".join(lines)
 
@@ -120,14 +131,17 @@ def realtime_breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 
         sense_in, cmd_out = _by_step(rows, "sense_in"), _by_step(rows, "cmd_out")
         done = [k for k in steps if k in cmd_out and k in sense_in]
         late = [k for k in done if cmd_out[k] > tick[k]]
-        per_agent.append({
-            "wake_us": pct([sense_in[k] - start[k] for k in done]),
-            "compute_us": pct([cmd_out[k] - sense_in[k] for k in done]),
-            "round_us": pct([cmd_out[k] - start[k] for k in done]),
-            "late": len(late), "skipped": len(steps) - len(done),
-            "late_wake_us": pct([sense_in[k] - start[k] for k in late])["p50"],
-            "late_compute_us": pct([cmd_out[k] - sense_in[k] for k in late])["p50"],
-        })
+        per_agent.append(
+            {
+                "wake_us": pct([sense_in[k] - start[k] for k in done]),
+                "compute_us": pct([cmd_out[k] - sense_in[k] for k in done]),
+                "round_us": pct([cmd_out[k] - start[k] for k in done]),
+                "late": len(late),
+                "skipped": len(steps) - len(done),
+                "late_wake_us": pct([sense_in[k] - start[k] for k in late])["p50"],
+                "late_compute_us": pct([cmd_out[k] - sense_in[k] for k in late])["p50"],
+            }
+        )
     return {
         "steps": len(steps),
         "budget_us": pct([tick[k] - start[k] for k in steps]),
@@ -138,6 +152,7 @@ def realtime_breakdown(plant: np.ndarray, agents: list[np.ndarray], skip: int = 
 
 def realtime_table(b: dict[str, Any]) -> str:
     """The real-time breakdown as the text table `dic bench --mode realtime --hops` prints."""
+
     def f(d: dict[str, float | None]) -> str:
         return " / ".join("   -" if v is None else f"{v:5.0f}" for v in (d["p50"], d["p99"]))
 
@@ -145,11 +160,16 @@ def realtime_table(b: dict[str, Any]) -> str:
         return "    -" if v is None else f"{v:5.0f}"
 
     n = b["steps"]
-    lines = [f"real-time steps traced: {n}; [us] as p50 / p99",
-             f"  budget (publish start to the next tick)  {f(b['budget_us'])}",
-             f"  plant publishes {len(b['agents'])} sensing messages     {f(b['publish_us'])}",
-             "  agent  woken at       computes       put at         late  skipped   late steps: woken, computes"]
-    lines += [f"  {i:5d}  {f(a['wake_us'])}  {f(a['compute_us'])}  {f(a['round_us'])}  "
-              f"{100 * a['late'] / n:5.2f} %  {100 * a['skipped'] / n:5.2f} %   {g(a['late_wake_us'])}  "
-              f"{g(a['late_compute_us'])}" for i, a in enumerate(b["agents"])]
+    lines = [
+        f"real-time steps traced: {n}; [us] as p50 / p99",
+        f"  budget (publish start to the next tick)  {f(b['budget_us'])}",
+        f"  plant publishes {len(b['agents'])} sensing messages     {f(b['publish_us'])}",
+        "  agent  woken at       computes       put at         late  skipped   late steps: woken, computes",
+    ]
+    lines += [
+        f"  {i:5d}  {f(a['wake_us'])}  {f(a['compute_us'])}  {f(a['round_us'])}  "
+        f"{100 * a['late'] / n:5.2f} %  {100 * a['skipped'] / n:5.2f} %   {g(a['late_wake_us'])}  "
+        f"{g(a['late_compute_us'])}"
+        for i, a in enumerate(b["agents"])
+    ]
     return "\n".join(lines)

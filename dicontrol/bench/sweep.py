@@ -44,8 +44,9 @@ def summarize(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: Path,
-              mode: str = "lockstep") -> dict[str, Any]:
+def run_sweep(
+    make_cfg: Any, systems: list[str], steps: int, repeats: int, out: Path, mode: str = "lockstep"
+) -> dict[str, Any]:
     """Run every system ``repeats`` times, alternating; write ``sweep.json``, ``sweep.md`` (the table) and
     ``sweep.png`` into ``out``.
 
@@ -76,8 +77,14 @@ def run_sweep(make_cfg: Any, systems: list[str], steps: int, repeats: int, out: 
             result = run_bench(cfg, steps)
             result["repeat"] = rep
             runs.append(result)
-            report = {"mode": mode, "pd_loop": cfg.pd_loop, "steps": steps, "repeats": repeats, "runs": runs,
-                      "summary": summarize(runs)}
+            report = {
+                "mode": mode,
+                "pd_loop": cfg.pd_loop,
+                "steps": steps,
+                "repeats": repeats,
+                "runs": runs,
+                "summary": summarize(runs),
+            }
             (out / "sweep.json").write_text(json.dumps(report, indent=2))  # after every run: nothing lost
     (out / "sweep.md").write_text(table(report) + "\n")
     plot_sweep(report, out / "sweep.png")
@@ -98,11 +105,14 @@ def table(report: dict[str, Any]) -> str:
         return f"{fmt.format(v['median'] * scale)} ({fmt.format(v['min'] * scale)}..{fmt.format(v['max'] * scale)})"
 
     for row in report["summary"]:
-        line = (f"| {row['robot']} | {row['joints']} | {cell(row, 'steps_per_s')} | {cell(row, 'step_p50_us')} | "
-                f"{cell(row, 'step_p99_us')} | {cell(row, 'local_steps_per_s')} |")
+        line = (
+            f"| {row['robot']} | {row['joints']} | {cell(row, 'steps_per_s')} | {cell(row, 'step_p50_us')} | "
+            f"{cell(row, 'step_p99_us')} | {cell(row, 'local_steps_per_s')} |"
+        )
         if rt:
-            line += (f" {cell(row, 'late_fraction', '{:.3f}', 100.0)} % |"
-                     f" {cell(row, 'deadline_share', '{:.1f}', 100.0)} % |")
+            line += (
+                f" {cell(row, 'late_fraction', '{:.3f}', 100.0)} % | {cell(row, 'deadline_share', '{:.1f}', 100.0)} % |"
+            )
         lines.append(line)
     return "\n".join(lines)
 
@@ -138,7 +148,9 @@ def plot_sweep(report: dict[str, Any], path: Path) -> None:
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"dic bench --sweep ({report['mode']}, --pd-loop {report.get('pd_loop', 'agent')}, "
-                 f"{report['steps']} steps, {report['repeats']} runs each, "
-                 "medians and min..max)")
+    fig.suptitle(
+        f"dic bench --sweep ({report['mode']}, --pd-loop {report.get('pd_loop', 'agent')}, "
+        f"{report['steps']} steps, {report['repeats']} runs each, "
+        "medians and min..max)"
+    )
     _save(plt, fig, path)

@@ -34,8 +34,7 @@ LinkOf = Callable[[str], "tuple[str, int | None, int | None] | None"]
 class ImpairedBus:
     """Impairs the links ``rules`` select on the receiving side of ``inner``."""
 
-    def __init__(self, inner: Bus, rules: tuple[Rule, ...], seed: int, link_of: LinkOf,
-                 unit_s: float | None) -> None:
+    def __init__(self, inner: Bus, rules: tuple[Rule, ...], seed: int, link_of: LinkOf, unit_s: float | None) -> None:
         self.inner, self.rules, self.seed = inner, rules, seed
         self.name = inner.name
         self.link_of = link_of

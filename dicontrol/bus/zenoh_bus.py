@@ -30,8 +30,9 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 # thread that wakes costs a context switch. One worker measured 1.10x (planar3r) and 1.06x (panda) the
 # lockstep rate and about half (planar3r) of the late commands in real time, in alternating runs
 # (docs/design.md "Where a step's time goes").
-ONE_WORKER_RUNTIME = ("(app:(worker_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),"
-                      "net:(handover:app))")
+ONE_WORKER_RUNTIME = (
+    "(app:(worker_threads:1),acc:(handover:app),tx:(handover:app),rx:(handover:app),net:(handover:app))"
+)
 MODES = ("client", "peer", "router")
 RECONNECT = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
 
@@ -178,16 +179,18 @@ class ZenohBus(Watermarks):
 
     def query(self, key_expr: str, payload: bytes | None = None, timeout_s: float = 1.0) -> list[Message]:
         # No consolidation: several replies on one key are all wanted (Zenoh keeps only the latest by default).
-        replies = self.session.get(key_expr, payload=payload, timeout=timeout_s,
-                                   consolidation=zenoh.ConsolidationMode.NONE)
+        replies = self.session.get(
+            key_expr, payload=payload, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE
+        )
         return [Message(str(r.ok.key_expr), r.ok.payload.to_bytes()) for r in replies if r.ok is not None]
 
     def declare_token(self, key: str) -> Any:
         return self.session.liveliness().declare_token(key)
 
     def alive(self, key_expr: str, timeout_s: float = 1.0) -> set[str]:
-        return {str(r.ok.key_expr) for r in self.session.liveliness().get(key_expr, timeout=timeout_s)
-                if r.ok is not None}
+        return {
+            str(r.ok.key_expr) for r in self.session.liveliness().get(key_expr, timeout=timeout_s) if r.ok is not None
+        }
 
     def watch_alive(self, key_expr: str, on_change: AliveHandler) -> Any:
         put = self._inbox.put

@@ -1,6 +1,6 @@
 """docs/cli.md: every command's help, as the parser gives it (a test fails when the committed page is stale).
 
-    python -m dicontrol.cli.cli_doc > docs/cli.md
+python -m dicontrol.cli.cli_doc > docs/cli.md
 """
 
 from __future__ import annotations
@@ -20,14 +20,19 @@ def render_cli_doc() -> str:
         parser, commands = build_parser_and_commands()  # defaults from the environment ($DIC_ARM, ...): plain here
     from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
 
-    out = ["# The `dic` command line", "",
-           "Generated from the parser by `python -m dicontrol.cli.cli_doc > docs/cli.md`; "
-           "`tests/test_cli_doc.py` fails when this page is stale.", "",
-           "Lists are in task-coordinate order (`dic robots` prints each arm's: planar3r x, z, φ; panda x, y, z, "
-           "rx, ry, rz, q2; …), in SI units (N/m, N m/rad, N s/m, rad, kg). Damping defaults to critical for the "
-           "arm's own task-space inertia at q0 (plus `--inertia`). `dic up` listens on "
-           f"`{DEFAULT_ENDPOINT}` by default, so outside tools can connect as Zenoh clients and read "
-           "`dic/arm/plant/state`, `dic/arm/plant/ee` or put `dic/arm/plant/wrench` ([wire.md](wire.md)).", ""]
+    out = [
+        "# The `dic` command line",
+        "",
+        "Generated from the parser by `python -m dicontrol.cli.cli_doc > docs/cli.md`; "
+        "`tests/test_cli_doc.py` fails when this page is stale.",
+        "",
+        "Lists are in task-coordinate order (`dic robots` prints each arm's: planar3r x, z, φ; panda x, y, z, "
+        "rx, ry, rz, q2; …), in SI units (N/m, N m/rad, N s/m, rad, kg). Damping defaults to critical for the "
+        "arm's own task-space inertia at q0 (plus `--inertia`). `dic up` listens on "
+        f"`{DEFAULT_ENDPOINT}` by default, so outside tools can connect as Zenoh clients and read "
+        "`dic/arm/plant/state`, `dic/arm/plant/ee` or put `dic/arm/plant/wrench` ([wire.md](wire.md)).",
+        "",
+    ]
     for name, p in [("", parser), *commands.items()]:
         p.formatter_class = functools.partial(p.formatter_class, width=WIDTH)  # type: ignore[call-arg]
         out += [f"## `dic {name}`" if name else "## `dic`", "", "```", p.format_help().rstrip(), "```", ""]

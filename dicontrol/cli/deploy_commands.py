@@ -45,8 +45,10 @@ def _check_router_name(path: Path) -> None:
     except x509.ExtensionNotFound:
         names = None
     if names is None or "router" not in names.get_values_for_type(x509.DNSName):
-        raise DicError(f"{path} is not valid for the name router, which the containers reach it by: make the "
-                       f"profile with `dic certs --host router --host 127.0.0.1 ...`")
+        raise DicError(
+            f"{path} is not valid for the name router, which the containers reach it by: make the "
+            f"profile with `dic certs --host router --host 127.0.0.1 ...`"
+        )
 
 
 def _arm_files(config: Path, robot: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -58,13 +60,17 @@ def _arm_files(config: Path, robot: str) -> tuple[tuple[str, ...], tuple[str, ..
         return (), ()
     rel = Path(robot)
     if rel.is_absolute() or ".." in rel.parts:
-        raise DicError(f"{config}: robot {robot} must be a path below the options file's folder (the containers "
-                       f"mount it there), not an absolute one or one with '..'")
+        raise DicError(
+            f"{config}: robot {robot} must be a path below the options file's folder (the containers "
+            f"mount it there), not an absolute one or one with '..'"
+        )
     where = config.parent / rel
     copy = served_files(str(where))
     if copy is None:
-        raise DicError(f"{where}: an arm whose model is one file beside its settings file (as `dic import-model` "
-                       f"writes it) can go into the containers; this one's model has includes or assets")
+        raise DicError(
+            f"{where}: an arm whose model is one file beside its settings file (as `dic import-model` "
+            f"writes it) can go into the containers; this one's model has includes or assets"
+        )
     model = rel.parent / copy["model"]["name"]
     return (rel.as_posix(), model.as_posix()), (copy["settings"]["text"], copy["model"]["text"])
 
@@ -103,8 +109,10 @@ def cmd_manifests(args: argparse.Namespace, parser: CommandParser) -> int:
             raise DicError(f"{colon[0]}: a compose volume cannot name a path with ':'; move the profile")
         missing = [str(f) for files in secure.values() for f in files if not f.is_file()]
         if missing:
-            raise DicError(f"{args.secure} is not a whole secure profile: no {missing[0]} "
-                           f"(`dic certs --out {args.secure} --host router --host 127.0.0.1 --owner 10001`)")
+            raise DicError(
+                f"{args.secure} is not a whole secure profile: no {missing[0]} "
+                f"(`dic certs --out {args.secure} --host router --host 127.0.0.1 --owner 10001`)"
+            )
         _check_router_name(args.secure / "router.pem")
     out: Path = args.out
     system_text = args.config.read_text()
@@ -127,18 +135,28 @@ def cmd_manifests(args: argparse.Namespace, parser: CommandParser) -> int:
         for name, text in zip(arm_files, arm_texts, strict=True):  # beside it, as the options file names them
             write(out / name, text)
     if secure is not None:
-        write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address, secure,
-                                                               arm_files)))
+        write(
+            out / "compose.yaml",
+            header + dump(compose_file(joints, args.image, args.port, args.address, secure, arm_files)),
+        )
         at = "127.0.0.1" if args.address == "0.0.0.0" else args.address
-        print(f"{parsed.robot}: {joints} agents on TLS; tools connect with --connect tls/{at}:{args.port} "
-              f"--zenoh-config {args.secure.resolve()}/operator.json5 (Kubernetes files not written: mount each "
-              f"role's files from a Secret, deploy/README.md)")
+        print(
+            f"{parsed.robot}: {joints} agents on TLS; tools connect with --connect tls/{at}:{args.port} "
+            f"--zenoh-config {args.secure.resolve()}/operator.json5 (Kubernetes files not written: mount each "
+            f"role's files from a Secret, deploy/README.md)"
+        )
         return 0
-    write(out / "compose.yaml", header + dump(compose_file(joints, args.image, args.port, args.address,
-                                                           arm_files=arm_files)))
+    write(
+        out / "compose.yaml",
+        header + dump(compose_file(joints, args.image, args.port, args.address, arm_files=arm_files)),
+    )
     write(out / "kube" / "system.yaml", header + dump(kube_config_map(system_text, arm_texts=arm_texts)))
-    write(out / "kube" / "arm.yaml", header + "---\n".join(
-        dump(d) for d in kube_workloads(joints, args.image, args.port, args.address, arm_files)))
-    print(f"{parsed.robot}: {joints} agents; `podman-compose -f {out / 'compose.yaml'} up` or "
-          f"`kubectl apply -f {out / 'kube'}` (deploy/README.md)")
+    write(
+        out / "kube" / "arm.yaml",
+        header + "---\n".join(dump(d) for d in kube_workloads(joints, args.image, args.port, args.address, arm_files)),
+    )
+    print(
+        f"{parsed.robot}: {joints} agents; `podman-compose -f {out / 'compose.yaml'} up` or "
+        f"`kubectl apply -f {out / 'kube'}` (deploy/README.md)"
+    )
     return 0

@@ -16,8 +16,7 @@ from dicontrol.options.system_options import config_from_args
 
 _OVERRIDDEN = {
     "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
-    "path": {"no_decoupler": "it runs with and without the decoupler",
-             "schedule_rate": "it reschedules at 50 Hz"},
+    "path": {"no_decoupler": "it runs with and without the decoupler", "schedule_rate": "it reschedules at 50 Hz"},
     "decoupler-rate": {"decoupler_rate": "it sweeps --rates", "peer_hold": "it runs every hold"},
     "large-displacement": {"stiffness_correction": "it runs with and without the correction"},
     "realtime-hold": {"mode": "it runs in real time"},
@@ -38,8 +37,10 @@ def _run_experiment(args: argparse.Namespace) -> int:
         if getattr(args, name) not in (None, False):  # given (options default to not given)
             raise DicError(f"--{name.replace('_', '-')} does not apply to {args.experiment}: {why}")
     if args.redundancy not in (None, default_of("redundancy")) and args.experiment != "static-stiffness":
-        raise DicError(f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
-                       f"{args.experiment} is written for a square task Jacobian")
+        raise DicError(
+            f"--redundancy {args.redundancy} applies to static-stiffness only: the theory of "
+            f"{args.experiment} is written for a square task Jacobian"
+        )
     attach = None
     if getattr(args, "connect", None):
         cfg, attach = _attach(args)
@@ -50,8 +51,9 @@ def _run_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "delay-margin":
         from dicontrol.experiments.delay_margin import LINKS, run_delay_margins
 
-        margins = run_delay_margins(cfg, Path(args.out), LINKS if args.link == "both" else (args.link,),
-                                    max_delay_s=args.max_delay)
+        margins = run_delay_margins(
+            cfg, Path(args.out), LINKS if args.link == "both" else (args.link,), max_delay_s=args.max_delay
+        )
         print(margins.summary())
         for line in margins["notes"] + margins["failures"]:
             print(f"delay-margin: {line}", file=sys.stderr)
@@ -59,8 +61,15 @@ def _run_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "contact":
         from dicontrol.experiments.contact import run_contact
 
-        result = run_contact(cfg, Path(args.out), depth=args.depth, gap=args.gap, margins=not args.no_margin,
-                             max_delay_s=args.max_delay, approach_s=args.approach)
+        result = run_contact(
+            cfg,
+            Path(args.out),
+            depth=args.depth,
+            gap=args.gap,
+            margins=not args.no_margin,
+            max_delay_s=args.max_delay,
+            approach_s=args.approach,
+        )
         print(result.summary())
         print(f"contact: wrote {Path(args.out) / 'results.json'}, contact.png and margin_*.png", file=sys.stderr)
         return 0 if result["passed"] else 3
@@ -68,8 +77,10 @@ def _run_experiment(args: argparse.Namespace) -> int:
         from dicontrol.experiments.splits import run_splits, table
 
         if cfg.pd_loop != "agent" or cfg.mode != "lockstep":
-            raise DicError("dic experiment splits runs both --pd-loop values, in lockstep and in real time itself: "
-                           "give neither --pd-loop nor --mode")
+            raise DicError(
+                "dic experiment splits runs both --pd-loop values, in lockstep and in real time itself: "
+                "give neither --pd-loop nor --mode"
+            )
         if not args.realtime_s > 0:
             raise DicError(f"--realtime-s must be positive, got {args.realtime_s:g}")
         splits = run_splits(cfg, Path(args.out), realtime_s=args.realtime_s)
@@ -92,10 +103,14 @@ def _run_experiment(args: argparse.Namespace) -> int:
     if args.experiment == "path":
         from dicontrol.experiments.path_following import run_path
 
-        given = {f: v for f, v in (("path_amplitude_m", args.amplitude), ("path_period_s", args.period))
-                 if v is not None}
-        print(run_path(replace(cfg, **given, path_feedforward=not args.no_feedforward), Path(args.out),
-                       shape=args.shape).summary())
+        given = {
+            f: v for f, v in (("path_amplitude_m", args.amplitude), ("path_period_s", args.period)) if v is not None
+        }
+        print(
+            run_path(
+                replace(cfg, **given, path_feedforward=not args.no_feedforward), Path(args.out), shape=args.shape
+            ).summary()
+        )
         return 0
     if args.experiment == "large-displacement":
         from dicontrol.experiments.large_displacement import run_large_displacement
@@ -140,8 +155,10 @@ def _attach(args: argparse.Namespace) -> tuple[Any, Any]:
     from_flags = config_from_args(args)
     given = [f.name for f in fields(defaults) if getattr(from_flags, f.name) != getattr(defaults, f.name)]
     if given:
-        raise DicError(f"--connect runs on the arm as it is configured; these settings would be ignored: "
-                       f"{', '.join(given)} (start the arm with them instead)")
+        raise DicError(
+            f"--connect runs on the arm as it is configured; these settings would be ignored: "
+            f"{', '.join(given)} (start the arm with them instead)"
+        )
     return cfg, opts
 
 
@@ -154,12 +171,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
         raise DicError("dic bench needs --robot R (or --sweep)")
     cfg = config_from_args(args)
     if args.floor and (cfg.pd_loop != "agent" or cfg.mode != "lockstep"):
-        raise DicError("--floor compares a lockstep step of --pd-loop agent with the bare loop of its shape; "
-                       f"this run is {cfg.mode} with --pd-loop {cfg.pd_loop}")
+        raise DicError(
+            "--floor compares a lockstep step of --pd-loop agent with the bare loop of its shape; "
+            f"this run is {cfg.mode} with --pd-loop {cfg.pd_loop}"
+        )
     result = run_bench(cfg, args.steps, args.json, direct=not args.via_router, hops=args.hops, floor=args.floor)
     if args.floor:
-        print(f"bench: {result['steps_per_s']:,.0f} steps/s against the bare loop's {result['floor_steps_per_s']:,.0f}"
-              f" ({result['floor_over_steps']:.2f}x the floor's step time)", file=sys.stderr)
+        print(
+            f"bench: {result['steps_per_s']:,.0f} steps/s against the bare loop's {result['floor_steps_per_s']:,.0f}"
+            f" ({result['floor_over_steps']:.2f}x the floor's step time)",
+            file=sys.stderr,
+        )
     if args.hops:
         from dicontrol.bench.hops import realtime_table, table
 
@@ -199,8 +221,10 @@ def _bench_sweep(args: argparse.Namespace) -> int:
 
     per_robot = [f for f in ("robot", "stiffness", "damping", "q0", "inertia", "q_start") if getattr(args, f)]
     if per_robot:
-        raise DicError(f"--sweep runs its own systems; --{per_robot[0].replace('_', '-')} belongs to one robot "
-                       "(choose the systems with --systems)")
+        raise DicError(
+            f"--sweep runs its own systems; --{per_robot[0].replace('_', '-')} belongs to one robot "
+            "(choose the systems with --systems)"
+        )
     if args.repeats < 1:
         raise DicError(f"--repeats must be at least 1, got {args.repeats}")
     systems = [s.strip() for s in args.systems.split(",") if s.strip()] if args.systems else sweep_systems()
@@ -227,32 +251,52 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
     spec = get_robot(cfg.robot)
     if not args.max_condition > 1.0:
         raise DicError(f"--max-condition must be > 1, got {args.max_condition:g}")
-    for flag, given in (("--redundancy nullspace", cfg.redundancy != "augmented"), ("--inertia", cfg.inertia),
-                        ("--peer-hold", cfg.peer_hold != "zero"), ("--no-decoupler", not cfg.decoupler)):
+    for flag, given in (
+        ("--redundancy nullspace", cfg.redundancy != "augmented"),
+        ("--inertia", cfg.inertia),
+        ("--peer-hold", cfg.peer_hold != "zero"),
+        ("--no-decoupler", not cfg.decoupler),
+    ):
         if given:
             raise DicError(f"{flag} does not apply to optimize-posture: it searches postures of the augmented task")
-    choice = optimize_posture(ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective,
-                              max_condition=args.max_condition)
+    choice = optimize_posture(
+        ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective, max_condition=args.max_condition
+    )
     extra = spec.extra or "extra"
     out = {
-        "robot": cfg.robot, "stiffness": list(cfg.stiffness), "free_coordinate": extra, "objective": args.objective,
-        "before": {"q": choice.q_before.tolist(), extra: choice.extra_before, "coupling_index": choice.coupling_before,
-                   "pd_only_error": choice.pd_error_before},
-        "after": {"q": choice.q_after.tolist(), extra: choice.extra_after, "coupling_index": choice.coupling_after,
-                  "pd_only_error": choice.pd_error_after},
+        "robot": cfg.robot,
+        "stiffness": list(cfg.stiffness),
+        "free_coordinate": extra,
+        "objective": args.objective,
+        "before": {
+            "q": choice.q_before.tolist(),
+            extra: choice.extra_before,
+            "coupling_index": choice.coupling_before,
+            "pd_only_error": choice.pd_error_before,
+        },
+        "after": {
+            "q": choice.q_after.tolist(),
+            extra: choice.extra_after,
+            "coupling_index": choice.coupling_after,
+            "pd_only_error": choice.pd_error_after,
+        },
     }
     if args.json:
         print(json.dumps(out, indent=2))
     else:
         print(f"{cfg.robot}: end effector held, {extra} free, minimizing {args.objective}")
-        for name, q, x, c, e in (("before", choice.q_before, choice.extra_before, choice.coupling_before,
-                                  choice.pd_error_before),
-                                 ("after", choice.q_after, choice.extra_after, choice.coupling_after,
-                                  choice.pd_error_after)):
-            print(f"  {name:6s} q = {np.round(q, 4).tolist()} ({extra} = {x:.4f}): coupling index {c:.3f}, "
-                  f"PD-only stiffness error {100 * e:.1f} %")
-        print(f"  measure it: dic experiment static-stiffness --robot {cfg.robot} --q0 "
-              f"{','.join(f'{v:.4f}' for v in choice.q_after)}")
+        for name, q, x, c, e in (
+            ("before", choice.q_before, choice.extra_before, choice.coupling_before, choice.pd_error_before),
+            ("after", choice.q_after, choice.extra_after, choice.coupling_after, choice.pd_error_after),
+        ):
+            print(
+                f"  {name:6s} q = {np.round(q, 4).tolist()} ({extra} = {x:.4f}): coupling index {c:.3f}, "
+                f"PD-only stiffness error {100 * e:.1f} %"
+            )
+        print(
+            f"  measure it: dic experiment static-stiffness --robot {cfg.robot} --q0 "
+            f"{','.join(f'{v:.4f}' for v in choice.q_after)}"
+        )
     return 0
 
 
@@ -267,11 +311,16 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise DicError(f"--jobs must be at least 1, got {args.jobs}")
     if args.verify_distributed < 0:
         raise DicError(f"--verify-distributed must be 0 or more, got {args.verify_distributed}")
-    outcome = run_report(robots, Path(args.out), reuse=args.reuse, jobs=args.jobs, cluster=args.cluster,
-                         verify_distributed=args.verify_distributed)
+    outcome = run_report(
+        robots,
+        Path(args.out),
+        reuse=args.reuse,
+        jobs=args.jobs,
+        cluster=args.cluster,
+        verify_distributed=args.verify_distributed,
+    )
     print(outcome.summary())
     if not outcome.passed:
-        print("dic report: an experiment run over real processes did not give its in-process results",
-              file=sys.stderr)
+        print("dic report: an experiment run over real processes did not give its in-process results", file=sys.stderr)
         return 1
     return 0

@@ -29,8 +29,10 @@ def cmd_robots(args: argparse.Namespace) -> int:
         for r in robots:
             extra = f", extra coordinate {r['extra']}" if r["extra"] else ""
             locked = f", locked {', '.join(map(str, r['locked_joints']))}" if r["locked_joints"] else ""
-            print(f"{r['name']:10s} {r['joints']} joints, task {', '.join(map(str, r['task']))}{extra}{locked}  "
-                  f"({r['model']})")
+            print(
+                f"{r['name']:10s} {r['joints']} joints, task {', '.join(map(str, r['task']))}{extra}{locked}  "
+                f"({r['model']})"
+            )
             if r["source"]:
                 print(f"{'':10s} {r['source']}")
     return 0
@@ -65,22 +67,30 @@ def cmd_orchestrator(args: argparse.Namespace) -> int:
         cfg = SystemConfig.from_dict(data)
     else:
         if not args.robot:
-            raise DicError("dic orchestrator needs --robot (on the command line or in --config FILE), "
-                           "or --config-json")
+            raise DicError("dic orchestrator needs --robot (on the command line or in --config FILE), or --config-json")
         cfg = config_from_args(args)
     return main(bus_options(args), cfg)
-
-
 
 
 def cmd_up(args: argparse.Namespace) -> int:
     from dicontrol.launch.up import UpOptions, run_up
 
-    return run_up(config_from_args(args), UpOptions(
-        endpoint=(args.listen or [DEFAULT_ENDPOINT])[0], record=args.record, live=args.live,
-        direct=not args.via_router, rt_priority=args.rt_priority, cpus=args.cpus,
-        secure=args.certs if args.secure else None, restart=args.restart, stats_json=args.stats_json,
-        ros2=args.ros2, ros2_domain=args.ros2_domain))
+    return run_up(
+        config_from_args(args),
+        UpOptions(
+            endpoint=(args.listen or [DEFAULT_ENDPOINT])[0],
+            record=args.record,
+            live=args.live,
+            direct=not args.via_router,
+            rt_priority=args.rt_priority,
+            cpus=args.cpus,
+            secure=args.certs if args.secure else None,
+            restart=args.restart,
+            stats_json=args.stats_json,
+            ros2=args.ros2,
+            ros2_domain=args.ros2_domain,
+        ),
+    )
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -119,18 +129,22 @@ def cmd_certs(args: argparse.Namespace) -> int:
         except ValueError:
             raise DicError(f"--owner takes UID or UID:GID (numbers), got {args.owner!r}") from None
         if os.geteuid() != 0 and owner != (os.getuid(), os.getgid()):
-            raise DicError(f"--owner {args.owner}: handing files to another user needs root (with rootless "
-                           "podman, `podman unshare chown` the files instead)")
+            raise DicError(
+                f"--owner {args.owner}: handing files to another user needs root (with rootless "
+                "podman, `podman unshare chown` the files instead)"
+            )
     made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force)
     if owner is not None:
         from dicontrol.security.profile import give_to
 
         count = give_to(args.out, *owner)
         print(f"{count} files of the roles handed to {owner[0]}:{owner[1]} (ca.key kept)")
-    print(f"secure profile in {args.out}: a CA, and for each of {len(made)} roles ({', '.join(made)}) a "
-          f"certificate, a password and a Zenoh configuration; the router's (router.json5) has the access rules.\n"
-          f"Start each part with --zenoh-config {args.out}/<role>.json5 and tls/ endpoints, or `dic up --secure "
-          f"--certs {args.out}`. Keep ca.key and users.txt with the router.")
+    print(
+        f"secure profile in {args.out}: a CA, and for each of {len(made)} roles ({', '.join(made)}) a "
+        f"certificate, a password and a Zenoh configuration; the router's (router.json5) has the access rules.\n"
+        f"Start each part with --zenoh-config {args.out}/<role>.json5 and tls/ endpoints, or `dic up --secure "
+        f"--certs {args.out}`. Keep ca.key and users.txt with the router."
+    )
     return 0
 
 
@@ -153,9 +167,14 @@ def cmd_set(args: argparse.Namespace) -> int:
             raise DicError(f"--pose takes 3 numbers (x, y, z, m) or 6 (and rx, ry, rz, rad), got {list(pose)}")
     if len(poses) > 1 and not (args.every > 0):
         raise DicError(f"--every must be positive, got {args.every}")
+
     def show(reply: dict[str, Any], pose: list[float] | None = None) -> None:
-        print(json.dumps(reply if pose is None else {"pose": pose, **reply}) if args.json else
-              set_reply_text(reply, pose), flush=True)
+        print(
+            json.dumps(reply if pose is None else {"pose": pose, **reply})
+            if args.json
+            else set_reply_text(reply, pose),
+            flush=True,
+        )
 
     with SystemClient(bus_options(args), args.arm, watch_state=len(poses) > 1) as client:
         if not poses:
@@ -174,8 +193,10 @@ def cmd_set(args: argparse.Namespace) -> int:
 
 def set_reply_text(reply: dict[str, Any], pose: list[float] | None = None) -> str:
     """`dic set`'s answer for people: when the change takes effect, how fast it is reached, the posture solved."""
-    lines = [("pose " + ", ".join(f"{v:g}" for v in pose) + ": " if pose is not None else "")
-             + f"accepted, in effect from step {reply['effective_k']}"]
+    lines = [
+        ("pose " + ", ".join(f"{v:g}" for v in pose) + ": " if pose is not None else "")
+        + f"accepted, in effect from step {reply['effective_k']}"
+    ]
     tau = reply.get("time_constant_s")
     if tau:
         lines.append(f"  reached through the agents' filter: 63 % after {1e3 * tau:.0f} ms")

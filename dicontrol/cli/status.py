@@ -30,9 +30,15 @@ def _row(part: str, alive: bool, s: dict[str, Any] | None, rate: float | None) -
         f = ", ".join(f"{v:.2f}" for v in est["force"])
         t = ", ".join(f"{v:.2f}" for v in est.get("torque") or [])
         extra.append(f"wrench felt: force [{f}] N, torque [{t}] N m")
-    return [part, "yes" if alive else "NO", "-" if step is None else str(step),
-            "-" if rate is None else f"{rate:,.0f}", "-" if late is None else ",".join(map(str, late)),
-            str(rejected), "; ".join(extra)]
+    return [
+        part,
+        "yes" if alive else "NO",
+        "-" if step is None else str(step),
+        "-" if rate is None else f"{rate:,.0f}",
+        "-" if late is None else ",".join(map(str, late)),
+        str(rejected),
+        "; ".join(extra),
+    ]
 
 
 def snapshot(client: SystemClient) -> dict[str, Any]:
@@ -42,8 +48,9 @@ def snapshot(client: SystemClient) -> dict[str, Any]:
     return {"alive": sorted(alive), "parts": stats}
 
 
-def run_status(client: SystemClient, as_json: bool, interval_s: float = STATUS_INTERVAL_S,
-               count: int | None = None) -> int:
+def run_status(
+    client: SystemClient, as_json: bool, interval_s: float = STATUS_INTERVAL_S, count: int | None = None
+) -> int:
     if as_json:
         print(json.dumps(snapshot(client), indent=2, sort_keys=True))
         return 0

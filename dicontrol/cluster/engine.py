@@ -79,9 +79,16 @@ LOCAL_CLUSTER_CONFIG = {
 }
 
 
-def run_on_cluster(fn: Callable[[Any], Any], items: list[Any], robots: list[str],
-                   on_result: Callable[[Any, Any], None], jobs: int | None = None, cluster: str | None = None,
-                   names: list[str] | None = None, priorities: list[int] | None = None) -> Workers:
+def run_on_cluster(
+    fn: Callable[[Any], Any],
+    items: list[Any],
+    robots: list[str],
+    on_result: Callable[[Any, Any], None],
+    jobs: int | None = None,
+    cluster: str | None = None,
+    names: list[str] | None = None,
+    priorities: list[int] | None = None,
+) -> Workers:
     """``fn(item)`` for every item on a Dask cluster, ``on_result(item, result)`` in this thread as each finishes.
 
     ``cluster``: the scheduler's address (``tcp://HOST:PORT``); without it a local cluster of ``jobs`` worker
@@ -104,31 +111,48 @@ def run_on_cluster(fn: Callable[[Any], Any], items: list[Any], robots: list[str]
         if cluster is None:
             n = min(jobs or usable_cores(), len(items))
             with dask.config.set(LOCAL_CLUSTER_CONFIG):
-                local = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                     silence_logs=logging.ERROR, host="127.0.0.1")
+                local = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                    host="127.0.0.1",
+                )
             client = Client(local)
         else:
             try:
                 client = Client(cluster, timeout=10)
             except (OSError, TimeoutError) as exc:
-                raise DicError(f"no Dask scheduler answers at {cluster}: {exc} (start one with `dask scheduler`, "
-                               "see docs/studies.md)") from None
+                raise DicError(
+                    f"no Dask scheduler answers at {cluster}: {exc} (start one with `dask scheduler`, "
+                    "see docs/studies.md)"
+                ) from None
         try:
             workers = Workers(tuple(client.scheduler_info()["workers"]), {})
             for robot in robots:
                 checked = check_workers(client, robot)
-                workers = Workers(tuple(w for w in workers.accepted if w in checked.accepted),
-                                  {**workers.refused, **checked.refused})
+                workers = Workers(
+                    tuple(w for w in workers.accepted if w in checked.accepted), {**workers.refused, **checked.refused}
+                )
             for address, why in workers.refused.items():
                 print(f"dic: worker {address} refused: {why}", file=sys.stderr)
             if not workers.accepted:
                 raise DicError(f"no worker of the cluster can run this ({len(workers.refused)} refused)")
             # In priority order: a worker takes the first item submitted at once, before the others are known.
             order = sorted(range(len(items)), key=lambda i: -(0 if priorities is None else priorities[i]))
-            futures = {client.submit(fn, items[i], key=None if names is None else names[i], pure=False,
-                                     workers=list(workers.accepted), allow_other_workers=False,
-                                     priority=0 if priorities is None else priorities[i]): items[i]
-                       for i in order}
+            futures = {
+                client.submit(
+                    fn,
+                    items[i],
+                    key=None if names is None else names[i],
+                    pure=False,
+                    workers=list(workers.accepted),
+                    allow_other_workers=False,
+                    priority=0 if priorities is None else priorities[i],
+                ): items[i]
+                for i in order
+            }
             try:
                 for future in as_completed(futures):
                     on_result(futures[future], future.result())

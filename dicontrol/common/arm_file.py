@@ -47,9 +47,14 @@ def spec_from_dict(data: Any, path: Path) -> RobotSpec:
     missing = [k for k in REQUIRED if k not in data]
     unknown = sorted(set(data) - set(REQUIRED) - set(OPTIONAL))
     if missing or unknown:
-        raise ModelError(f"{path}: " + "; ".join(
-            ([f"missing {', '.join(missing)}"] if missing else []) + ([f"unknown keys {unknown}"] if unknown else []))
-            + f" (keys: {', '.join(REQUIRED + OPTIONAL)})")
+        raise ModelError(
+            f"{path}: "
+            + "; ".join(
+                ([f"missing {', '.join(missing)}"] if missing else [])
+                + ([f"unknown keys {unknown}"] if unknown else [])
+            )
+            + f" (keys: {', '.join(REQUIRED + OPTIONAL)})"
+        )
     for key in ("name", "model", "ee_site"):
         if not isinstance(data[key], str) or not data[key]:
             raise ModelError(f"{path}: {key} must be a name, not {data[key]!r}")
@@ -61,10 +66,18 @@ def spec_from_dict(data: Any, path: Path) -> RobotSpec:
     if not model.is_file():
         raise ModelError(f"{path}: its model file {model} does not exist (copy it beside {path.name})")
     max_velocity = _numbers(data, "max_velocity", path) if data.get("max_velocity") is not None else None
-    return RobotSpec(name=data["name"], model_path=model, ee_site=data["ee_site"], task=_names(data, "task", path),
-                     q0=_numbers(data, "q0", path), stiffness=_numbers(data, "stiffness", path),
-                     extra=data.get("extra"), locked=_names(data, "locked", path),
-                     source=str(data.get("source") or f"settings file {path.name}"), max_velocity=max_velocity)
+    return RobotSpec(
+        name=data["name"],
+        model_path=model,
+        ee_site=data["ee_site"],
+        task=_names(data, "task", path),
+        q0=_numbers(data, "q0", path),
+        stiffness=_numbers(data, "stiffness", path),
+        extra=data.get("extra"),
+        locked=_names(data, "locked", path),
+        source=str(data.get("source") or f"settings file {path.name}"),
+        max_velocity=max_velocity,
+    )
 
 
 @functools.lru_cache(maxsize=16)
@@ -86,8 +99,10 @@ def read_arm_file(robot: str) -> RobotSpec:
         path = Path(robot).expanduser().resolve()
         mtime = path.stat().st_mtime_ns
     except (OSError, RuntimeError):
-        raise ConfigError(f"no arm settings file {robot} on this host (write one with `dic import-model`, or copy "
-                          f"it and its model file here)") from None
+        raise ConfigError(
+            f"no arm settings file {robot} on this host (write one with `dic import-model`, or copy "
+            f"it and its model file here)"
+        ) from None
     return _read(path, mtime)
 
 
@@ -98,14 +113,22 @@ def write_arm_file(path: Path, spec: RobotSpec, assumed: dict[str, Any], importe
     data: dict[str, Any] = {
         "name": spec.name,
         "model": Path(spec.model_path).resolve().relative_to(path.parent.resolve()).as_posix(),
-        "ee_site": spec.ee_site, "task": list(spec.task), "extra": spec.extra, "q0": list(spec.q0),
-        "stiffness": list(spec.stiffness), "locked": list(spec.locked),
+        "ee_site": spec.ee_site,
+        "task": list(spec.task),
+        "extra": spec.extra,
+        "q0": list(spec.q0),
+        "stiffness": list(spec.stiffness),
+        "locked": list(spec.locked),
         "max_velocity": None if spec.max_velocity is None else list(spec.max_velocity),
-        "source": spec.source, "assumed": assumed, "imported": imported,
+        "source": spec.source,
+        "assumed": assumed,
+        "imported": imported,
     }
-    header = (f"# {spec.name}: an arm's settings for dic (`dic up --robot {path.name}`), written by dic import-model.\n"
-              "# q0 [rad]; stiffness [N/m] for x, y, z, [N m/rad] for rotations and joint angles; max_velocity "
-              "[rad/s].\n")
+    header = (
+        f"# {spec.name}: an arm's settings for dic (`dic up --robot {path.name}`), written by dic import-model.\n"
+        "# q0 [rad]; stiffness [N/m] for x, y, z, [N m/rad] for rotations and joint angles; max_velocity "
+        "[rad/s].\n"
+    )
     path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
 
 
@@ -136,6 +159,7 @@ def served_files(robot: str) -> dict[str, Any] | None:
 
 def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str]:
     """(settings name, settings text, model name, model text) of a served copy, each checked."""
+
     def refuse(why: str) -> ConfigError:
         return ConfigError(f"{part}: the orchestrator's copy of {robot} is refused: {why}")
 
@@ -147,8 +171,12 @@ def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str
     if not all(isinstance(v, str) for v in names + texts):
         raise refuse("its names and texts must be text")
     settings, model = names
-    if not (is_arm_file(settings) and model.endswith(".xml") and settings != model
-            and all(n and Path(n).name == n and not n.startswith(".") for n in names)):
+    if not (
+        is_arm_file(settings)
+        and model.endswith(".xml")
+        and settings != model
+        and all(n and Path(n).name == n and not n.startswith(".") for n in names)
+    ):
         raise refuse(f"it names the files {names}: a settings file FILE.yaml and a model FILE.xml beside it")
     import yaml
 
@@ -157,8 +185,10 @@ def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str
     except yaml.YAMLError as exc:
         raise refuse(f"its settings are not valid YAML: {exc}") from None
     if not isinstance(data, dict) or data.get("model") != model:
-        raise refuse(f"its settings name the model {data.get('model') if isinstance(data, dict) else None!r}, "
-                     f"not the file {model!r} served beside them")
+        raise refuse(
+            f"its settings name the model {data.get('model') if isinstance(data, dict) else None!r}, "
+            f"not the file {model!r} served beside them"
+        )
     return settings, texts[0], model, texts[1]
 
 
@@ -175,8 +205,10 @@ def local_robot(robot: str, served: Any, part: str) -> str:
     if here:
         return robot
     if served is None:
-        raise ConfigError(f"{part}: this host has no {robot}, the arm's settings file, and the orchestrator serves no "
-                          f"copy (its model is not one file beside it): copy {robot} and its model file here")
+        raise ConfigError(
+            f"{part}: this host has no {robot}, the arm's settings file, and the orchestrator serves no "
+            f"copy (its model is not one file beside it): copy {robot} and its model file here"
+        )
     import hashlib
 
     from dicontrol.common.model_cache import cache_folder, write_atomic
@@ -192,6 +224,8 @@ def local_robot(robot: str, served: Any, part: str) -> str:
     except ModelError as exc:
         raise ConfigError(f"{part}: the orchestrator's copy of {robot} is refused: {exc}") from None
     if files != [(folder / model).resolve()]:
-        raise ConfigError(f"{part}: the orchestrator's copy of {robot} is refused: its model names other files "
-                          f"({', '.join(map(str, files[1:]))})")
+        raise ConfigError(
+            f"{part}: the orchestrator's copy of {robot} is refused: its model names other files "
+            f"({', '.join(map(str, files[1:]))})"
+        )
     return str(folder / settings)

@@ -48,8 +48,7 @@ class ArmModel:
 
     def jacobian6(self, q: np.ndarray) -> np.ndarray:
         """Frame Jacobian of the end effector, world-aligned, shape (6, n): v [m/s], w [rad/s]."""
-        return np.array(pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame,
-                                                 pin.LOCAL_WORLD_ALIGNED))
+        return np.array(pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame, pin.LOCAL_WORLD_ALIGNED))
 
     def task_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Jacobian of the task coordinates, shape (m, n)."""

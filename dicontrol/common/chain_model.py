@@ -54,23 +54,27 @@ def chain_mjcf(n: int) -> str:
     """The MJCF text of an n-joint chain (SI units)."""
     length, mass = 1.1 / n, 6.0 / n
     inertia = mass * length * length / 12.0
-    lines = [f"<!-- chain{n}: synthetic planar chain for benchmarks (dicontrol/common/chain_model.py). -->",
-             f'<mujoco model="chain{n}">',
-             '  <compiler angle="radian" autolimits="true"/>',
-             '  <option timestep="0.0005" gravity="0 0 -9.81" integrator="implicitfast"/>',
-             "  <default>",
-             '    <joint type="hinge" axis="0 1 0" armature="0.02" damping="0.3" frictionloss="0.4"/>',
-             '    <geom type="capsule" size="0.02" contype="0" conaffinity="0"/>',
-             "  </default>",
-             "  <worldbody>"]
+    lines = [
+        f"<!-- chain{n}: synthetic planar chain for benchmarks (dicontrol/common/chain_model.py). -->",
+        f'<mujoco model="chain{n}">',
+        '  <compiler angle="radian" autolimits="true"/>',
+        '  <option timestep="0.0005" gravity="0 0 -9.81" integrator="implicitfast"/>',
+        "  <default>",
+        '    <joint type="hinge" axis="0 1 0" armature="0.02" damping="0.3" frictionloss="0.4"/>',
+        '    <geom type="capsule" size="0.02" contype="0" conaffinity="0"/>',
+        "  </default>",
+        "  <worldbody>",
+    ]
     indent = "    "
     for i in range(n):
         pos = "0 0 1.0" if i == 0 else f"{length:.6g} 0 0"
-        lines += [f'{indent}<body name="link{i + 1}" pos="{pos}">',
-                  f'{indent}  <joint name="j{i + 1}"/>',
-                  f'{indent}  <inertial pos="{length / 2:.6g} 0 0" mass="{mass:.6g}" '
-                  f'diaginertia="{0.0005 * mass:.6g} {inertia:.6g} {inertia:.6g}"/>',
-                  f'{indent}  <geom fromto="0 0 0 {length:.6g} 0 0"/>']
+        lines += [
+            f'{indent}<body name="link{i + 1}" pos="{pos}">',
+            f'{indent}  <joint name="j{i + 1}"/>',
+            f'{indent}  <inertial pos="{length / 2:.6g} 0 0" mass="{mass:.6g}" '
+            f'diaginertia="{0.0005 * mass:.6g} {inertia:.6g} {inertia:.6g}"/>',
+            f'{indent}  <geom fromto="0 0 0 {length:.6g} 0 0"/>',
+        ]
         indent += "  "
     lines.append(f'{indent}<site name="ee" pos="{length:.6g} 0 0"/>')
     for _ in range(n):
@@ -79,8 +83,10 @@ def chain_mjcf(n: int) -> str:
     lines += ["  </worldbody>", "  <actuator>"]
     for i in range(n):
         limit = 80.0 * (n - i) / n + 10.0
-        lines.append(f'    <general name="m{i + 1}" joint="j{i + 1}" dyntype="filter" dynprm="0.002" gainprm="1" '
-                     f'biasprm="0 0 0" forcerange="-{limit:.6g} {limit:.6g}"/>')
+        lines.append(
+            f'    <general name="m{i + 1}" joint="j{i + 1}" dyntype="filter" dynprm="0.002" gainprm="1" '
+            f'biasprm="0 0 0" forcerange="-{limit:.6g} {limit:.6g}"/>'
+        )
     lines += ["  </actuator>", "</mujoco>", ""]
     return "\n".join(lines)
 

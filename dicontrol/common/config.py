@@ -179,25 +179,45 @@ class SystemConfig:
             raise ConfigError(f"pd_loop {self.pd_loop!r} is not a place for the PD loop; valid: {', '.join(PD_LOOPS)}")
         lead = self.drive_lead_steps
         if lead is not None and self.pd_loop != "drive":
-            raise ConfigError(f"drive_lead_steps ({lead!r}) is the drives' lead: it needs pd_loop drive, not "
-                              f"{self.pd_loop!r}")
-        if lead is not None and (isinstance(lead, bool) or not isinstance(lead, int)
-                                 or not 1 <= lead <= self.decoupler_period_steps):
-            raise ConfigError(f"drive_lead_steps must be an integer from 1 to the decoupler period "
-                              f"({self.decoupler_period_steps} steps), got {lead!r}")
+            raise ConfigError(
+                f"drive_lead_steps ({lead!r}) is the drives' lead: it needs pd_loop drive, not {self.pd_loop!r}"
+            )
+        if lead is not None and (
+            isinstance(lead, bool) or not isinstance(lead, int) or not 1 <= lead <= self.decoupler_period_steps
+        ):
+            raise ConfigError(
+                f"drive_lead_steps must be an integer from 1 to the decoupler period "
+                f"({self.decoupler_period_steps} steps), got {lead!r}"
+            )
         if not self.arm or "/" in self.arm or "*" in self.arm:
             raise ConfigError(f"arm id {self.arm!r} must be non-empty without '/' or '*'")
-        for name in ("rate_hz", "physics_rate_hz", "decoupler_rate_hz", "schedule_rate_hz",
-                     "state_rate_hz", "torque_ki_per_s", "max_force_n", "max_torque_nm", "acceleration_filter_s",
-                     "peer_timeout_s", "brake_release_s"):
+        for name in (
+            "rate_hz",
+            "physics_rate_hz",
+            "decoupler_rate_hz",
+            "schedule_rate_hz",
+            "state_rate_hz",
+            "torque_ki_per_s",
+            "max_force_n",
+            "max_torque_nm",
+            "acceleration_filter_s",
+            "peer_timeout_s",
+            "brake_release_s",
+        ):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value)
-                                                                                     and value > 0):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and value > 0)
+            ):
                 raise ConfigError(f"{name} must be a positive number, got {value!r}")
         for name in ("torque_rate_limit_nm_per_s", "velocity_limit_scale", "cmd_timeout_s"):
             value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
-                                      or not (math.isfinite(value) and value > 0)):
+            if value is not None and (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (math.isfinite(value) and value > 0)
+            ):
                 raise ConfigError(f"{name} must be a positive number or None (no limit), got {value!r}")
         a = self.set_filter_per_step
         if isinstance(a, bool) or not isinstance(a, int | float) or not (math.isfinite(a) and 0 < a <= 1):
@@ -206,8 +226,7 @@ class SystemConfig:
             raise ConfigError(f"torque_kp must be >= 0, got {self.torque_kp!r}")
         _check_multiple("physics_rate_hz", self.physics_rate_hz, "rate_hz", self.rate_hz)
         _check_multiple("rate_hz", self.rate_hz, "decoupler_rate_hz", self.decoupler_rate_hz)
-        _check_multiple("decoupler_rate_hz", self.decoupler_rate_hz, "schedule_rate_hz",
-                        self.schedule_rate_hz)
+        _check_multiple("decoupler_rate_hz", self.decoupler_rate_hz, "schedule_rate_hz", self.schedule_rate_hz)
         e = self.estimate_rate_hz
         if e is not None:
             if isinstance(e, bool) or not isinstance(e, int | float) or not (math.isfinite(e) and e > 0):
@@ -219,14 +238,21 @@ class SystemConfig:
         if self.peer_hold not in PEER_HOLDS:
             raise ConfigError(f"peer_hold {self.peer_hold!r} is not a hold; valid: {', '.join(PEER_HOLDS)}")
         if self.redundancy not in REDUNDANCY:
-            raise ConfigError(f"redundancy {self.redundancy!r} is not a way to hold the self-motion; valid: "
-                              f"{', '.join(REDUNDANCY)}")
+            raise ConfigError(
+                f"redundancy {self.redundancy!r} is not a way to hold the self-motion; valid: {', '.join(REDUNDANCY)}"
+            )
         if self.redundancy == "nullspace" and spec.extra is None:
             raise ConfigError(f"redundancy 'nullspace' needs a redundant arm; {self.robot} has no extra coordinate")
-        if self.redundancy == "nullspace" and self.inertia is not None and spec.extra is not None \
-                and self.inertia[spec.task.index(spec.extra)] != 0:
-            raise ConfigError(f"inertia on {spec.extra} has no meaning under redundancy 'nullspace' (the coordinate "
-                              "is not controlled); give it 0")
+        if (
+            self.redundancy == "nullspace"
+            and self.inertia is not None
+            and spec.extra is not None
+            and self.inertia[spec.task.index(spec.extra)] != 0
+        ):
+            raise ConfigError(
+                f"inertia on {spec.extra} has no meaning under redundancy 'nullspace' (the coordinate "
+                "is not controlled); give it 0"
+            )
         if self.path is not None and self.path not in ("line", "circle"):
             raise ConfigError(f"path {self.path!r} is not a shape; valid: line, circle")
         for name in ("path_amplitude_m", "path_period_s"):
@@ -244,8 +270,10 @@ class SystemConfig:
         for rule in rules:
             for what, index in (("joint", rule.src), ("joint", rule.dst)):
                 if index is not None and not 0 <= index < n:
-                    raise ConfigError(f"impairment on {rule.link} names {what} {index}, which {self.robot} does not "
-                                      f"have; valid: 0..{n - 1} or *")
+                    raise ConfigError(
+                        f"impairment on {rule.link} names {what} {index}, which {self.robot} does not "
+                        f"have; valid: 0..{n - 1} or *"
+                    )
         if rules:
             from dicontrol.common.impairments import concrete_links, resolve
 
@@ -278,8 +306,7 @@ class SystemConfig:
         """The equilibrium's path, or None when it is held at q0."""
         if self.path is None:
             return None
-        return PathSpec(self.path, self.path_amplitude_m, self.path_period_s, self.path_start_s,
-                        self.path_feedforward)
+        return PathSpec(self.path, self.path_amplitude_m, self.path_period_s, self.path_start_s, self.path_feedforward)
 
     @property
     def start_posture(self) -> tuple[float, ...]:
@@ -326,8 +353,10 @@ class SystemConfig:
         asked, fitted = self.estimate_rate_hz, self.estimate_rate_fitted_hz
         if asked is None or fitted is None or fitted == asked:
             return None
-        return (f"the wrench estimate runs at {fitted:.4g} Hz, the rate nearest estimate_rate_hz ({asked:g} Hz) "
-                f"that divides decoupler_rate_hz ({self.decoupler_rate_hz:g} Hz)")
+        return (
+            f"the wrench estimate runs at {fitted:.4g} Hz, the rate nearest estimate_rate_hz ({asked:g} Hz) "
+            f"that divides decoupler_rate_hz ({self.decoupler_rate_hz:g} Hz)"
+        )
 
     @property
     def estimate_period_steps(self) -> int | None:
@@ -423,8 +452,9 @@ def default_of(name: str) -> Any:
     raise KeyError(f"SystemConfig has no field {name!r}")
 
 
-def check_impedance(robot: str, stiffness: tuple[float, ...], q0: tuple[float, ...],
-                    inertia: tuple[float, ...] | None = None) -> None:
+def check_impedance(
+    robot: str, stiffness: tuple[float, ...], q0: tuple[float, ...], inertia: tuple[float, ...] | None = None
+) -> None:
     """What a damping is computed from: one positive stiffness per task coordinate [N/m, N m/rad], one angle
     per joint [rad], one added inertia >= 0 per task coordinate [kg, kg m^2] if any; ConfigError says what
     is wrong."""
@@ -438,12 +468,16 @@ def check_impedance(robot: str, stiffness: tuple[float, ...], q0: tuple[float, .
             raise ConfigError(f"inertia must be >= 0 on every task coordinate (an added mass), got {list(inertia)}")
 
 
-def _check_list(name: str, values: tuple[float, ...], length: int, labels: tuple[str, ...],
-                positive: bool, upper: float | None = None) -> None:
+def _check_list(
+    name: str,
+    values: tuple[float, ...],
+    length: int,
+    labels: tuple[str, ...],
+    positive: bool,
+    upper: float | None = None,
+) -> None:
     if len(values) != length:
-        raise ConfigError(
-            f"{name} needs {length} values ({', '.join(labels)}), got {len(values)}: {list(values)}"
-        )
+        raise ConfigError(f"{name} needs {length} values ({', '.join(labels)}), got {len(values)}: {list(values)}")
     for label, v in zip(labels, values, strict=False):
         if not isinstance(v, float | int) or not math.isfinite(v):
             raise ConfigError(f"{name} for {label} must be a finite number, got {v!r}")
@@ -473,6 +507,4 @@ def fitted_estimate_rate_hz(decoupler_rate_hz: float, estimate_rate_hz: float) -
 def _check_multiple(big_name: str, big: float, small_name: str, small: float) -> None:
     ratio = big / small
     if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
-        raise ConfigError(
-            f"{big_name} ({big:g}) must be an integer multiple of {small_name} ({small:g})"
-        )
+        raise ConfigError(f"{big_name} ({big:g}) must be an integer multiple of {small_name} ({small:g})")

@@ -77,8 +77,9 @@ def rigid_solref(timestep: float) -> tuple[float, float]:
     return 2.0 * timestep, 1.0
 
 
-def add_surfaces(mj: mujoco.MjSpec, surfaces: tuple[Surface, ...], tip_radius: float,
-                 ee_site: str) -> list[ContactPair]:
+def add_surfaces(
+    mj: mujoco.MjSpec, surfaces: tuple[Surface, ...], tip_radius: float, ee_site: str
+) -> list[ContactPair]:
     """Add the surfaces, the tip sphere and their contact pairs to ``mj`` (before it is compiled); return the pairs
     in the order added. The pairs' solref are placeholders until ``tune_pairs`` runs on the compiled model."""
     if not surfaces:
@@ -89,12 +90,26 @@ def add_surfaces(mj: mujoco.MjSpec, surfaces: tuple[Surface, ...], tip_radius: f
     mj.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     mj.option.impratio = FRICTION_IMPRATIO
     tip_body = site.parent
-    tip_body.add_geom(name=TIP_GEOM, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[tip_radius, 0, 0], pos=site.pos,
-                      contype=0, conaffinity=0, rgba=list(TIP_RGBA), density=0.0)
+    tip_body.add_geom(
+        name=TIP_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[tip_radius, 0, 0],
+        pos=site.pos,
+        contype=0,
+        conaffinity=0,
+        rgba=list(TIP_RGBA),
+        density=0.0,
+    )
     for i, s in enumerate(surfaces):
-        mj.worldbody.add_geom(name=SURFACE_GEOM.format(i), type=mujoco.mjtGeom.mjGEOM_BOX,
-                              size=[v / 2 for v in s.size], pos=list(s.centre), contype=0, conaffinity=0,
-                              rgba=list(SURFACE_RGBA))
+        mj.worldbody.add_geom(
+            name=SURFACE_GEOM.format(i),
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[v / 2 for v in s.size],
+            pos=list(s.centre),
+            contype=0,
+            conaffinity=0,
+            rgba=list(SURFACE_RGBA),
+        )
     for i, g in enumerate(mj.geoms):  # pairs name their geoms
         if not g.name:
             g.name = f"dic_geom{i}"
@@ -103,8 +118,13 @@ def add_surfaces(mj: mujoco.MjSpec, surfaces: tuple[Surface, ...], tip_radius: f
     for i, s in enumerate(surfaces):
         for geom, body in touching:
             mu = s.friction
-            mj.add_pair(name=f"dic_pair{len(pairs)}", geomname1=SURFACE_GEOM.format(i), geomname2=geom,
-                        condim=3 if mu > 0 else 1, friction=[max(mu, 1e-9), max(mu, 1e-9), 0.005, 1e-4, 1e-4])
+            mj.add_pair(
+                name=f"dic_pair{len(pairs)}",
+                geomname1=SURFACE_GEOM.format(i),
+                geomname2=geom,
+                condim=3 if mu > 0 else 1,
+                friction=[max(mu, 1e-9), max(mu, 1e-9), 0.005, 1e-4, 1e-4],
+            )
             pairs.append(ContactPair(i, geom, body))
     return pairs
 
@@ -116,8 +136,12 @@ def _moving_geoms(mj: mujoco.MjSpec) -> list[tuple[str, str]]:
     for g in range(probe.ngeom):
         body = int(probe.geom_bodyid[g])
         if int(probe.body_weldid[body]) != 0:
-            out.append((mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_GEOM, g),
-                        mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_BODY, body) or f"#{body}"))
+            out.append(
+                (
+                    mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_GEOM, g),
+                    mujoco.mj_id2name(probe, mujoco.mjtObj.mjOBJ_BODY, body) or f"#{body}",
+                )
+            )
     return out
 
 
@@ -126,8 +150,11 @@ def tune_pairs(model: mujoco.MjModel, surfaces: tuple[Surface, ...], pairs: list
     h = float(model.opt.timestep)
     for p, pair in enumerate(pairs):
         s = surfaces[pair.surface]
-        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, pair.body) if not pair.body.startswith("#") \
+        body = (
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, pair.body)
+            if not pair.body.startswith("#")
             else int(pair.body[1:])
+        )
         if s.stiffness is None:
             model.pair_solref[p] = rigid_solref(h)
             model.pair_solreffriction[p] = (0.0, 0.0)  # the solref's

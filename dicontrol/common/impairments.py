@@ -191,8 +191,9 @@ def _parse_selector(link: str, text: str | None) -> tuple[int | None, int | None
         return None, None
     if link in PAIRED:
         if "->" not in text:
-            raise ImpairmentError(f"the angle link's selector is SRC->DST (joint indices or *), e.g. 2->0; got "
-                                  f"{text!r}")
+            raise ImpairmentError(
+                f"the angle link's selector is SRC->DST (joint indices or *), e.g. 2->0; got {text!r}"
+            )
         a, b = text.split("->", 1)
         return index(a), index(b)
     if link in PER_JOINT:
@@ -204,8 +205,10 @@ def parse_rule(spec: str) -> Rule:
     """Parse ``LINK[:SELECTOR]:FIELD=VALUE,...``."""
     parts = spec.split(":")
     if len(parts) not in (2, 3) or not parts[-1].strip():
-        raise ImpairmentError(f"impairment {spec!r} is not LINK[:SELECTOR]:FIELD=VALUE,...; links: "
-                              f"{', '.join(LINKS)}; fields: {', '.join(FIELDS)}")
+        raise ImpairmentError(
+            f"impairment {spec!r} is not LINK[:SELECTOR]:FIELD=VALUE,...; links: "
+            f"{', '.join(LINKS)}; fields: {', '.join(FIELDS)}"
+        )
     link = parts[0].strip()
     if link not in LINKS:
         raise ImpairmentError(f"impairment {spec!r}: unknown link {link!r}; valid links: {', '.join(LINKS)}")
@@ -234,8 +237,10 @@ def _check_rule(rule: Rule) -> None:
 
 def _check_impairment(imp: LinkImpairment, where: str) -> None:
     if imp.burst is not None and imp.loss >= imp.burst / (imp.burst + 1.0):
-        raise ImpairmentError(f"{where}: loss {100 * imp.loss:g} % cannot be reached with bursts of {imp.burst:g} "
-                              f"messages (at most {100 * imp.burst / (imp.burst + 1):.0f} %)")
+        raise ImpairmentError(
+            f"{where}: loss {100 * imp.loss:g} % cannot be reached with bursts of {imp.burst:g} "
+            f"messages (at most {100 * imp.burst / (imp.burst + 1):.0f} %)"
+        )
 
 
 def parse_rules_file(path: Path) -> list[Rule]:
@@ -328,5 +333,10 @@ class Stream:
         return delays
 
     def counts(self) -> dict[str, int]:
-        return {"sent": self.sent, "delivered": self.delivered, "dropped": self.dropped,
-                "duplicated": self.duplicated, "late": self.late}
+        return {
+            "sent": self.sent,
+            "delivered": self.delivered,
+            "dropped": self.dropped,
+            "duplicated": self.duplicated,
+            "late": self.late,
+        }

@@ -109,7 +109,7 @@ class Keys:
         name sending and receiving joints. Basis angles (received by the orchestrator)
         are not impaired (the orchestrator is scheduling, not control).
         """
-        parts = key[len(self.prefix) + 1:].split("/") if key.startswith(self.prefix + "/") else []
+        parts = key[len(self.prefix) + 1 :].split("/") if key.startswith(self.prefix + "/") else []
         if len(parts) == 3 and parts[0] == "joint" and parts[1].isdigit():
             joint, kind = int(parts[1]), parts[2]
             if kind in ("sense", "cmd", "gains"):

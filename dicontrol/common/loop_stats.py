@@ -64,8 +64,14 @@ class LoopStats:
         jitter: dict[str, float | None] = {"p50": None, "p99": None, "max": None}
         if self.period_s is not None and periods:
             jitter = _summary(deque(abs(p - self.period_s) for p in periods))
-        return {"iterations": iterations, "period_us": _summary(periods), "jitter_us": jitter,
-                "compute_us": _summary(computes), "deadline_misses": misses, "window": WINDOW,
-                "max_period_us_run": max_period * 1e6 if periods else None,
-                "max_compute_us_run": max_compute * 1e6 if iterations else None,
-                "nominal_period_us": None if self.period_s is None else self.period_s * 1e6}
+        return {
+            "iterations": iterations,
+            "period_us": _summary(periods),
+            "jitter_us": jitter,
+            "compute_us": _summary(computes),
+            "deadline_misses": misses,
+            "window": WINDOW,
+            "max_period_us_run": max_period * 1e6 if periods else None,
+            "max_compute_us_run": max_compute * 1e6 if iterations else None,
+            "nominal_period_us": None if self.period_s is None else self.period_s * 1e6,
+        }

@@ -35,11 +35,13 @@ def cache_folder(sub: str = "") -> Path:
             continue
         info = folder.stat()
         if info.st_uid != os.getuid():
-            raise ConfigError(f"the model cache {folder} belongs to another user: set DIC_MODEL_CACHE to a folder "
-                              f"of your own")
+            raise ConfigError(
+                f"the model cache {folder} belongs to another user: set DIC_MODEL_CACHE to a folder of your own"
+            )
         return folder
-    raise ConfigError(f"no model cache folder can be made (tried {', '.join(map(str, candidates))}): set "
-                      f"DIC_MODEL_CACHE")
+    raise ConfigError(
+        f"no model cache folder can be made (tried {', '.join(map(str, candidates))}): set DIC_MODEL_CACHE"
+    )
 
 
 def write_atomic(path: Path, data: bytes) -> None:

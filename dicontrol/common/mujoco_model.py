@@ -51,8 +51,12 @@ class ModelFacts:
     actuator_lag_s: tuple[float, ...]
 
 
-def load_mujoco_model(spec: RobotSpec, surfaces: tuple[Surface, ...] = (),
-                      tip_radius: float = DEFAULT_TIP_RADIUS, timestep: float | None = None) -> mujoco.MjModel:
+def load_mujoco_model(
+    spec: RobotSpec,
+    surfaces: tuple[Surface, ...] = (),
+    tip_radius: float = DEFAULT_TIP_RADIUS,
+    timestep: float | None = None,
+) -> mujoco.MjModel:
     """The robot's model file compiled by MuJoCo, with ``spec.locked`` joints removed (held at 0), and the
     ``surfaces`` the arm may touch with a tip sphere of ``tip_radius`` [m] and its links (contact_model.py),
     integrated at ``timestep`` [s] (None: the file's; the contacts are tuned to it).
@@ -103,8 +107,10 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
     for j in range(model.njnt):
         if int(model.jnt_type[j]) != hinge:
             kind = mujoco.mjtJoint(int(model.jnt_type[j])).name.removeprefix("mjJNT_").lower()
-            raise ModelError(f"{where}: joint {_name(model, mujoco.mjtObj.mjOBJ_JOINT, j)!r} is a {kind} joint "
-                             f"(rule: every joint is a hinge, one angle each)")
+            raise ModelError(
+                f"{where}: joint {_name(model, mujoco.mjtObj.mjOBJ_JOINT, j)!r} is a {kind} joint "
+                f"(rule: every joint is a hinge, one angle each)"
+            )
     n = model.njnt
     if n != spec.joints:
         raise ModelError(f"{where}: {n} joints, the arm's settings say {spec.joints} (rule: one agent per joint)")
@@ -114,26 +120,39 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
     lags, limits = [], []
     for i in range(n):
         act = repr(_name(model, act_obj, i))
-        if (int(model.actuator_trntype[i]) != int(mujoco.mjtTrn.mjTRN_JOINT)
-                or int(model.actuator_trnid[i, 0]) != i):
-            target = (repr(_name(model, joint_obj, int(model.actuator_trnid[i, 0])))
-                      if int(model.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT) else "no joint")
-            raise ModelError(f"{where}: actuator {i} ({act}) drives {target}, not joint {i} "
-                             f"({_name(model, joint_obj, i)!r}) (rule: actuator i drives joint i)")
+        if int(model.actuator_trntype[i]) != int(mujoco.mjtTrn.mjTRN_JOINT) or int(model.actuator_trnid[i, 0]) != i:
+            target = (
+                repr(_name(model, joint_obj, int(model.actuator_trnid[i, 0])))
+                if int(model.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+                else "no joint"
+            )
+            raise ModelError(
+                f"{where}: actuator {i} ({act}) drives {target}, not joint {i} "
+                f"({_name(model, joint_obj, i)!r}) (rule: actuator i drives joint i)"
+            )
         if int(model.actuator_biastype[i]) != int(mujoco.mjtBias.mjBIAS_NONE):
             bias = mujoco.mjtBias(int(model.actuator_biastype[i])).name.removeprefix("mjBIAS_").lower()
-            raise ModelError(f"{where}: actuator {act} has biastype {bias} (a position servo, e.g. <position>) "
-                             f"(rule: each actuator is a plain torque; `dic import-model` replaces servos)")
-        if (int(model.actuator_gaintype[i]) != int(mujoco.mjtGain.mjGAIN_FIXED) or model.actuator_gainprm[i, 0] != 1.0
-                or model.actuator_gear[i, 0] != 1.0):
-            raise ModelError(f"{where}: actuator {act} has gain {model.actuator_gainprm[i, 0]:g} and gear "
-                             f"{model.actuator_gear[i, 0]:g} (rule: each actuator is a plain torque, gain 1 and "
-                             f"gear 1)")
+            raise ModelError(
+                f"{where}: actuator {act} has biastype {bias} (a position servo, e.g. <position>) "
+                f"(rule: each actuator is a plain torque; `dic import-model` replaces servos)"
+            )
+        if (
+            int(model.actuator_gaintype[i]) != int(mujoco.mjtGain.mjGAIN_FIXED)
+            or model.actuator_gainprm[i, 0] != 1.0
+            or model.actuator_gear[i, 0] != 1.0
+        ):
+            raise ModelError(
+                f"{where}: actuator {act} has gain {model.actuator_gainprm[i, 0]:g} and gear "
+                f"{model.actuator_gear[i, 0]:g} (rule: each actuator is a plain torque, gain 1 and "
+                f"gear 1)"
+            )
         lag = float(model.actuator_dynprm[i, 0])
         if int(model.actuator_dyntype[i]) not in LAGGED or not lag > 0:
-            raise ModelError(f"{where}: actuator {act} has no first-order lag (rule: dyntype=\"filter\" with "
-                             f"dynprm > 0, the actuator's time constant; e.g. <general dyntype=\"filter\" "
-                             f"dynprm=\"0.002\" .../>)")
+            raise ModelError(
+                f'{where}: actuator {act} has no first-order lag (rule: dyntype="filter" with '
+                f'dynprm > 0, the actuator\'s time constant; e.g. <general dyntype="filter" '
+                f'dynprm="0.002" .../>)'
+            )
         lags.append(lag)
         bounds = []
         if model.actuator_forcelimited[i]:
@@ -146,9 +165,11 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
             bounds.append(tuple(model.jnt_actfrcrange[i]))
         limit = min((min(-lo, hi) for lo, hi in bounds), default=0.0)
         if not limit > 0:
-            raise ModelError(f"{where}: joint {_name(model, joint_obj, i)!r} has no torque limit above zero "
-                             f"(rule: a forcerange, ctrlrange, actrange or actuatorfrcrange from below 0 to above 0 "
-                             f"[N m])")
+            raise ModelError(
+                f"{where}: joint {_name(model, joint_obj, i)!r} has no torque limit above zero "
+                f"(rule: a forcerange, ctrlrange, actrange or actuatorfrcrange from below 0 to above 0 "
+                f"[N m])"
+            )
         limits.append(float(limit))
     ranges: list[tuple[float, float] | None] = []
     for j in range(n):
@@ -157,11 +178,16 @@ def check_model(model: mujoco.MjModel, spec: RobotSpec) -> ModelFacts:
             continue
         lo, hi = (float(v) for v in model.jnt_range[j])
         if not lo < hi:
-            raise ModelError(f"{where}: joint {_name(model, joint_obj, j)!r} has range {lo:g} {hi:g}, low not "
-                             f"below high")
+            raise ModelError(
+                f"{where}: joint {_name(model, joint_obj, j)!r} has range {lo:g} {hi:g}, low not below high"
+            )
         ranges.append((lo, hi))
-    return ModelFacts(joint_names=tuple(_name(model, joint_obj, j) for j in range(n)),
-                      torque_limits=tuple(limits), joint_limits=tuple(ranges), actuator_lag_s=tuple(lags))
+    return ModelFacts(
+        joint_names=tuple(_name(model, joint_obj, j) for j in range(n)),
+        torque_limits=tuple(limits),
+        joint_limits=tuple(ranges),
+        actuator_lag_s=tuple(lags),
+    )
 
 
 @functools.lru_cache(maxsize=32)

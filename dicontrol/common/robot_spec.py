@@ -50,8 +50,7 @@ class RobotSpec:
             raise ModelError(f"{self.name}: {exc}") from None
         if len(self.task) != len(self.q0) or len(self.stiffness) != len(self.task):
             raise ModelError(f"{self.name}: task, q0 and stiffness must have one entry per joint")
-        if self.max_velocity is not None and (len(self.max_velocity) != len(self.q0)
-                                              or min(self.max_velocity) <= 0):
+        if self.max_velocity is not None and (len(self.max_velocity) != len(self.q0) or min(self.max_velocity) <= 0):
             raise ModelError(f"{self.name}: max_velocity needs one positive entry per joint")
         if self.extra is not None and self.extra not in self.task:
             raise ModelError(f"{self.name}: extra coordinate {self.extra!r} is not in the task {self.task}")

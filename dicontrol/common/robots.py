@@ -81,9 +81,15 @@ def get_robot(name: str) -> RobotSpec:
             n = chain_joints(name)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
-        return RobotSpec(name=name, model_path=chain_model_path(n), ee_site="ee", task=chain_task(n),
-                         q0=chain_q0(n), stiffness=chain_stiffness(n),
-                         source="synthetic planar chain, dicontrol/common/chain_model.py")
+        return RobotSpec(
+            name=name,
+            model_path=chain_model_path(n),
+            ee_site="ee",
+            task=chain_task(n),
+            q0=chain_q0(n),
+            stiffness=chain_stiffness(n),
+            source="synthetic planar chain, dicontrol/common/chain_model.py",
+        )
     try:
         return ROBOTS[name]
     except KeyError:

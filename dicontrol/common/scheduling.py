@@ -50,8 +50,11 @@ def _normal_priority_settings(part: str) -> dict[str, object]:
     if asked == "normal":
         return {"policy": "normal (DIC_SCHED=normal)"}
     if asked:
-        log.warning("%s: DIC_SCHED=%r is not understood (only 'normal', which keeps the OS's scheduling); "
-                    "taking the defaults", part, asked)
+        log.warning(
+            "%s: DIC_SCHED=%r is not understood (only 'normal', which keeps the OS's scheduling); taking the defaults",
+            part,
+            asked,
+        )
     if part.startswith("agent"):
         try:
             os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
@@ -61,8 +64,12 @@ def _normal_priority_settings(part: str) -> dict[str, object]:
     if part == "plant":
         try:
             zero = ctypes.c_ulong(0)
-            if ctypes.CDLL(None, use_errno=True).prctl(ctypes.c_int(PR_SET_TIMERSLACK), ctypes.c_ulong(TIMER_SLACK_NS),
-                                                       zero, zero, zero) != 0:
+            if (
+                ctypes.CDLL(None, use_errno=True).prctl(
+                    ctypes.c_int(PR_SET_TIMERSLACK), ctypes.c_ulong(TIMER_SLACK_NS), zero, zero, zero
+                )
+                != 0
+            ):
                 return {"policy": "normal", "timer_slack_refused": os.strerror(ctypes.get_errno())}
         except (OSError, AttributeError, TypeError) as exc:  # no prctl (not Linux), or no C library by that name
             return {"policy": "normal", "timer_slack_refused": str(exc)}
@@ -80,8 +87,9 @@ def apply_scheduling(part: str, rt_priority: int | None, cpus: tuple[int, ...] |
             granted["cpus"] = sorted(cpus)
         except OSError as exc:
             granted["cpus_refused"] = str(exc)
-            log.warning("%s: CPU affinity %s refused by the OS (%s); running on %s", part, list(cpus), exc,
-                        granted["cpus"])
+            log.warning(
+                "%s: CPU affinity %s refused by the OS (%s); running on %s", part, list(cpus), exc, granted["cpus"]
+            )
     if rt_priority is not None:
         if not 1 <= rt_priority <= 99:
             raise ConfigError(f"--rt-priority must be a SCHED_FIFO priority 1..99, got {rt_priority}")
@@ -91,10 +99,14 @@ def apply_scheduling(part: str, rt_priority: int | None, cpus: tuple[int, ...] |
             granted["policy"] = "fifo"
         except (OSError, AttributeError) as exc:
             granted["rt_refused"] = str(exc)
-            log.warning("%s: SCHED_FIFO priority %d refused by the OS (%s); running at normal priority (agents "
-                        "SCHED_BATCH, the plant a fine timer). "
-                        "It needs root or CAP_SYS_NICE (and an RT budget: /proc/sys/kernel/sched_rt_runtime_us)",
-                        part, rt_priority, exc)
+            log.warning(
+                "%s: SCHED_FIFO priority %d refused by the OS (%s); running at normal priority (agents "
+                "SCHED_BATCH, the plant a fine timer). "
+                "It needs root or CAP_SYS_NICE (and an RT budget: /proc/sys/kernel/sched_rt_runtime_us)",
+                part,
+                rt_priority,
+                exc,
+            )
     if granted["rt_priority"] is None:
         granted.update(_normal_priority_settings(part))
     return granted

@@ -108,8 +108,10 @@ def parse_surface(text: str) -> Surface:
     """Read one ``--environment`` specification (module docstring). Raises ConfigError naming what is wrong."""
     kind, sep, rest = text.strip().partition(":")
     if kind not in KINDS:
-        raise ConfigError(f"environment {text!r}: unknown kind {kind!r}; valid: {', '.join(KINDS)} "
-                          f"(e.g. wall:normal=-x,offset=0.52,stiffness=20000,damping=50)")
+        raise ConfigError(
+            f"environment {text!r}: unknown kind {kind!r}; valid: {', '.join(KINDS)} "
+            f"(e.g. wall:normal=-x,offset=0.52,stiffness=20000,damping=50)"
+        )
     valid = (*_FIELDS[kind], *_COMMON)
     fields: dict[str, str] = {}
     for item in rest.split(",") if sep and rest.strip() else []:
@@ -142,8 +144,17 @@ def parse_surface(text: str) -> Surface:
     if kind == "box":
         centre = tuple(number(c, -MAX_OFFSET, MAX_OFFSET) for c in ("x", "y", "z"))
         size = tuple(number(s, 0.0, 2 * MAX_OFFSET, strict_low=True) for s in ("sx", "sy", "sz"))
-        return Surface(kind, (centre[0], centre[1], centre[2]), (size[0], size[1], size[2]), None, 0.0,
-                       stiffness, damping, friction, text.strip())
+        return Surface(
+            kind,
+            (centre[0], centre[1], centre[2]),
+            (size[0], size[1], size[2]),
+            None,
+            0.0,
+            stiffness,
+            damping,
+            friction,
+            text.strip(),
+        )
     if kind == "table":
         normal, offset = "+z", number("height", -MAX_OFFSET, MAX_OFFSET)
     else:
@@ -158,8 +169,17 @@ def parse_surface(text: str) -> Surface:
     centre3[axis] = offset - sign * WALL_THICKNESS / 2  # the slab lies behind the surface
     size3 = [WALL_EXTENT, WALL_EXTENT, WALL_EXTENT]
     size3[axis] = WALL_THICKNESS
-    return Surface(kind, (centre3[0], centre3[1], centre3[2]), (size3[0], size3[1], size3[2]), normal, offset,
-                   stiffness, damping, friction, text.strip())
+    return Surface(
+        kind,
+        (centre3[0], centre3[1], centre3[2]),
+        (size3[0], size3[1], size3[2]),
+        normal,
+        offset,
+        stiffness,
+        damping,
+        friction,
+        text.strip(),
+    )
 
 
 def parse_surfaces(texts: tuple[str, ...] | list[str]) -> tuple[Surface, ...]:

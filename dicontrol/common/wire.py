@@ -277,18 +277,44 @@ class GainRow:
 
 
 def encode_gains(g: GainRow) -> bytes:
-    return _pack({
-        "v": PROTOCOL_VERSION, "version": g.version, "k_apply": g.k_apply, "t_apply": g.t_apply, "joint": g.joint,
-        "stiffness_row": list(g.stiffness_row), "damping_row": list(g.damping_row),
-        "q_d": list(g.q_d), "decoupler": g.decoupler, "dq_d": list(g.dq_d),
-        "inertia_row": list(g.inertia_row) or [0.0] * len(g.q_d), "set_count": g.set_count,
-    })
+    return _pack(
+        {
+            "v": PROTOCOL_VERSION,
+            "version": g.version,
+            "k_apply": g.k_apply,
+            "t_apply": g.t_apply,
+            "joint": g.joint,
+            "stiffness_row": list(g.stiffness_row),
+            "damping_row": list(g.damping_row),
+            "q_d": list(g.q_d),
+            "decoupler": g.decoupler,
+            "dq_d": list(g.dq_d),
+            "inertia_row": list(g.inertia_row) or [0.0] * len(g.q_d),
+            "set_count": g.set_count,
+        }
+    )
 
 
 def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_GAIN) -> GainRow:
     """Decode and check a gain row for agent ``joint`` of an arm with ``joints`` joints."""
-    m = _map(payload, ("v", "version", "k_apply", "t_apply", "joint", "stiffness_row", "damping_row", "q_d",
-                       "decoupler", "dq_d", "inertia_row", "set_count"), "gains")
+    m = _map(
+        payload,
+        (
+            "v",
+            "version",
+            "k_apply",
+            "t_apply",
+            "joint",
+            "stiffness_row",
+            "damping_row",
+            "q_d",
+            "decoupler",
+            "dq_d",
+            "inertia_row",
+            "set_count",
+        ),
+        "gains",
+    )
     if type(m["v"]) is not int or m["v"] != PROTOCOL_VERSION:
         raise WireError(f"gains: protocol version {m['v']!r}, expected {PROTOCOL_VERSION}")
     if type(m["joint"]) is not int or m["joint"] != joint:
@@ -303,10 +329,19 @@ def decode_gains(payload: bytes, joints: int, joint: int, max_gain: float = MAX_
             raise WireError(f"{name} has a gain beyond {max_gain:g}")
         if row[joint] < 0:
             raise WireError(f"{name}[{joint}] (the diagonal) must be >= 0, got {row[joint]:g}")
-    return GainRow(_step(m["version"], "version"), _step(m["k_apply"], "k_apply"), _num(m["t_apply"], "t_apply"),
-                   joint,
-                   k_row, b_row, _vec(m["q_d"], joints, "q_d"), m["decoupler"], _vec(m["dq_d"], joints, "dq_d"),
-                   m_row, _step(m["set_count"], "set_count"))
+    return GainRow(
+        _step(m["version"], "version"),
+        _step(m["k_apply"], "k_apply"),
+        _num(m["t_apply"], "t_apply"),
+        joint,
+        k_row,
+        b_row,
+        _vec(m["q_d"], joints, "q_d"),
+        m["decoupler"],
+        _vec(m["dq_d"], joints, "dq_d"),
+        m_row,
+        _step(m["set_count"], "set_count"),
+    )
 
 
 # --- public plant keys ---------------------------------------------------------------
@@ -365,8 +400,10 @@ def encode_step_limit(s: StepLimit) -> bytes:
 
 def decode_step_limit(payload: bytes) -> StepLimit:
     m = _map(payload, ("through", "push_k"), "step limit")
-    return StepLimit(None if m["through"] is None else _step(m["through"], "through"),
-                     None if m["push_k"] is None else _step(m["push_k"], "push_k"))
+    return StepLimit(
+        None if m["through"] is None else _step(m["through"], "through"),
+        None if m["push_k"] is None else _step(m["push_k"], "push_k"),
+    )
 
 
 def encode_state(k: int, t: float, q: list[float], dq: list[float], wrench: list[float]) -> bytes:
@@ -386,8 +423,13 @@ class PlantState:
 
 def decode_state(payload: bytes, joints: int) -> PlantState:
     m = _map(payload, ("k", "t", "q", "dq", "wrench"), "plant/state")
-    return PlantState(_step(m["k"]), _num(m["t"], "t"), _vec(m["q"], joints, "q"),
-                      _vec(m["dq"], joints, "dq"), _vec(m["wrench"], 6, "wrench"))
+    return PlantState(
+        _step(m["k"]),
+        _num(m["t"], "t"),
+        _vec(m["q"], joints, "q"),
+        _vec(m["dq"], joints, "dq"),
+        _vec(m["wrench"], 6, "wrench"),
+    )
 
 
 def encode_ee(k: int, t: float, pos: list[float], quat: list[float]) -> bytes:
@@ -427,15 +469,29 @@ class ContactState:
 
 
 def encode_contact(c: ContactState) -> bytes:
-    return _pack({"k": c.k, "t": c.t, "force": list(c.force), "torque": list(c.torque),
-                  "penetration": list(c.penetration), "contacts": c.contacts})
+    return _pack(
+        {
+            "k": c.k,
+            "t": c.t,
+            "force": list(c.force),
+            "torque": list(c.torque),
+            "penetration": list(c.penetration),
+            "contacts": c.contacts,
+        }
+    )
 
 
 def decode_contact(payload: bytes, surfaces: int) -> ContactState:
     m = _map(payload, ("k", "t", "force", "torque", "penetration", "contacts"), "plant/contact")
     f, tq = _vec(m["force"], 3, "force"), _vec(m["torque"], 3, "torque")
-    return ContactState(_step(m["k"]), _num(m["t"], "t"), (f[0], f[1], f[2]), (tq[0], tq[1], tq[2]),
-                        _vec(m["penetration"], surfaces, "penetration"), _step(m["contacts"], "contacts"))
+    return ContactState(
+        _step(m["k"]),
+        _num(m["t"], "t"),
+        (f[0], f[1], f[2]),
+        (tq[0], tq[1], tq[2]),
+        _vec(m["penetration"], surfaces, "penetration"),
+        _step(m["contacts"], "contacts"),
+    )
 
 
 @dataclass(frozen=True)

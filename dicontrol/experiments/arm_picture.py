@@ -24,6 +24,8 @@ def installed_backends() -> list[str]:
     import ctypes.util
 
     return [b for b in BACKENDS if ctypes.util.find_library(LIBRARIES[b]) is not None]
+
+
 WIDTH, HEIGHT = 640, 480
 
 
@@ -36,8 +38,13 @@ def render_arm(robot: str, out: Path, timeout_s: float = 60.0) -> tuple[Path | N
     for backend in BACKENDS:
         env = with_import_path(dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend))
         try:
-            res = subprocess.run([sys.executable, "-m", "dicontrol.experiments.arm_picture", robot, str(out)], env=env,
-                                 capture_output=True, text=True, timeout=timeout_s)
+            res = subprocess.run(
+                [sys.executable, "-m", "dicontrol.experiments.arm_picture", robot, str(out)],
+                env=env,
+                capture_output=True,
+                text=True,
+                timeout=timeout_s,
+            )
         except subprocess.TimeoutExpired:
             reasons.append(f"{backend}: no picture within {timeout_s:.0f} s")
             continue

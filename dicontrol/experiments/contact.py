@@ -81,8 +81,10 @@ def default_surface(cfg: SystemConfig, gap: float = GAP_M) -> str:
         centre[axis] -= sign * (cfg.tip_radius_m + gap + BLOCK_M[0] / 2)
         size = [BLOCK_M[1]] * 3
         size[axis] = BLOCK_M[0]
-        text = (f"box:x={centre[0]:.6f},y={centre[1]:.6f},z={centre[2]:.6f},sx={size[0]:g},sy={size[1]:g},"
-                f"sz={size[2]:g},stiffness={SURFACE_STIFFNESS:g},damping={SURFACE_DAMPING:g},friction=0")
+        text = (
+            f"box:x={centre[0]:.6f},y={centre[1]:.6f},z={centre[2]:.6f},sx={size[0]:g},sy={size[1]:g},"
+            f"sz={size[2]:g},stiffness={SURFACE_STIFFNESS:g},damping={SURFACE_DAMPING:g},friction=0"
+        )
         model = load_mujoco_model(spec, (parse_surface(text),), cfg.tip_radius_m)
         data = mujoco.MjData(model)
         data.qpos[:] = q0
@@ -93,8 +95,10 @@ def default_surface(cfg: SystemConfig, gap: float = GAP_M) -> str:
         clear = min((mujoco.mj_geomDistance(model, data, block, g, 1.0, fromto) for g in others), default=1.0)
         if clear > gap + LINK_CLEARANCE_M:
             return text
-    raise ConfigError(f"no block along {', '.join(NORMALS)} in front of {cfg.robot}'s tip at q0 is reached by the "
-                      f"tip {LINK_CLEARANCE_M * 1e3:g} mm before every link: give the surface (--environment)")
+    raise ConfigError(
+        f"no block along {', '.join(NORMALS)} in front of {cfg.robot}'s tip at q0 is reached by the "
+        f"tip {LINK_CLEARANCE_M * 1e3:g} mm before every link: give the surface (--environment)"
+    )
 
 
 def pressed_surface(cfg: SystemConfig) -> Surface:
@@ -121,10 +125,14 @@ def predictions(cfg: SystemConfig, surface: Surface, depth: float, q_touch: np.n
         k_n, tangential = normal_stiffness(K, names, normal, stuck)
         force, pen = contact_force(k_n, surface.stiffness, depth)
         t_force = float(np.linalg.norm(tangential) * (depth - pen))
-        out[name] = {"arm_stiffness_n_per_m": k_n, "force_n": force, "penetration_m": pen,
-                     "tangential_force_n": t_force,
-                     # beyond the friction cone the tip slides: the theory above (stick) does not hold
-                     "within_friction_cone": bool(not stuck or t_force <= surface.friction * force)}
+        out[name] = {
+            "arm_stiffness_n_per_m": k_n,
+            "force_n": force,
+            "penetration_m": pen,
+            "tangential_force_n": t_force,
+            # beyond the friction cone the tip slides: the theory above (stick) does not hold
+            "within_friction_cone": bool(not stuck or t_force <= surface.friction * force),
+        }
     return out
 
 
@@ -135,16 +143,21 @@ def approach_metrics(t: np.ndarray, force: np.ndarray, steady: float) -> dict[st
     if not touching.any():
         return {"touch_s": None, "peak_over_steady": None, "bounces": 0, "settle_s": None}
     first = int(np.argmax(touching))
-    bounces = int(np.count_nonzero(touching[first:-1] & ~touching[first + 1:]))
+    bounces = int(np.count_nonzero(touching[first:-1] & ~touching[first + 1 :]))
     outside = np.abs(force - steady) > SETTLE_BAND * abs(steady)
     last_out = int(np.nonzero(outside)[0][-1]) if outside.any() else -1
     settled = last_out + 1 < len(t)
-    return {"touch_s": float(t[first]), "peak_over_steady": float(force.max() / steady) if steady > 0 else None,
-            "bounces": bounces, "settle_s": float(t[last_out + 1]) if settled else None}
+    return {
+        "touch_s": float(t[first]),
+        "peak_over_steady": float(force.max() / steady) if steady > 0 else None,
+        "bounces": bounces,
+        "settle_s": float(t[last_out + 1]) if settled else None,
+    }
 
 
-def _window(client: Any, run: Any, cfg: SystemConfig, surface: Surface, k_from: int,
-            window_s: float) -> dict[str, np.ndarray]:
+def _window(
+    client: Any, run: Any, cfg: SystemConfig, surface: Surface, k_from: int, window_s: float
+) -> dict[str, np.ndarray]:
     """Record ``window_s`` of simulation from step k_from: normal force, estimate, penetration, posture."""
     last = k_from
     horizon = round(window_s / cfg.dt)
@@ -171,12 +184,21 @@ def _steady(t: np.ndarray, values: np.ndarray) -> float:
     return float(values[t >= t[-1] - STEADY_S].mean())
 
 
-def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_pressed: np.ndarray,
-                   penetration: float, link: str, max_delay_s: float) -> dict[str, Any]:
+def contact_margin(
+    cfg: SystemConfig,
+    surface: Surface,
+    q_target: np.ndarray,
+    q_pressed: np.ndarray,
+    penetration: float,
+    link: str,
+    max_delay_s: float,
+) -> dict[str, Any]:
     """The pressed arm's delay margin on ``link``: predicted (linearized with the surface) and measured."""
     if surface.stiffness is None:
-        raise ConfigError("the contact delay margin needs a soft surface (a stiffness): a rigid one has no "
-                          "linear model (give --no-margin)")
+        raise ConfigError(
+            "the contact delay margin needs a soft surface (a stiffness): a rigid one has no "
+            "linear model (give --no-margin)"
+        )
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     at = replace(cfg, q0=tuple(q_target.tolist()))
@@ -190,10 +212,13 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
     Kc, Bc = contact_joint_impedance(J_c, normal, surface.stiffness, surface.damping, pin)
     arm = LinearArm(plain.M, plain.G, plain.viscous, plain.actuator_lag_s, Kc, Bc)
     max_steps = round(max_delay_s / cfg.dt)
-    predicted = next((d for d in range(max_steps + 1)
-                      if spectral_radius(arm, loop_for(at, K, B, link, d)) >= 1.0), None)
-    progress(f"  contact margin, {link} links: predicted "
-             f"{'beyond the sweep' if predicted is None else f'{predicted * cfg.dt * 1e3:g} ms'}")
+    predicted = next(
+        (d for d in range(max_steps + 1) if spectral_radius(arm, loop_for(at, K, B, link, d)) >= 1.0), None
+    )
+    progress(
+        f"  contact margin, {link} links: predicted "
+        f"{'beyond the sweep' if predicted is None else f'{predicted * cfg.dt * 1e3:g} ms'}"
+    )
     # Start a third of the penetration out of the pressed posture, along the normal: in contact throughout.
     push = np.linalg.lstsq(J_c, normal * penetration / 3.0, rcond=None)[0]
     start = q_pressed + push
@@ -202,8 +227,10 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
     def unstable(d: int) -> bool:
         if d not in runs:
             runs[d] = measure(at, link, d, MARGIN_RUN_S, rest=q_pressed, start=start)
-            progress(f"    {link} delay {d * cfg.dt * 1e3:g} ms: growth {runs[d]['growth_per_s']:+.3g}/s -> "
-                     f"{'unstable' if runs[d]['unstable'] else 'stable'}")
+            progress(
+                f"    {link} delay {d * cfg.dt * 1e3:g} ms: growth {runs[d]['growth_per_s']:+.3g}/s -> "
+                f"{'unstable' if runs[d]['unstable'] else 'stable'}"
+            )
         return bool(runs[d]["unstable"])
 
     measured = bisect_onset(unstable, max_steps)
@@ -217,27 +244,47 @@ def contact_margin(cfg: SystemConfig, surface: Surface, q_target: np.ndarray, q_
             return None
         return growth_rate_per_s(arm, loop_for(at, K, B, link, d))
 
-    curve = [{"delay_s": d * cfg.dt, "measured_growth_per_s": r["growth_per_s"],
-              "predicted_growth_per_s": predicted_growth(d), "measured_unstable": r["unstable"]}
-             for d, r in sorted(runs.items())]
-    rel = ((measured - predicted) / predicted if predicted and measured and max(predicted, measured) > 1
-           else None)
+    curve = [
+        {
+            "delay_s": d * cfg.dt,
+            "measured_growth_per_s": r["growth_per_s"],
+            "predicted_growth_per_s": predicted_growth(d),
+            "measured_unstable": r["unstable"],
+        }
+        for d, r in sorted(runs.items())
+    ]
+    rel = (measured - predicted) / predicted if predicted and measured and max(predicted, measured) > 1 else None
     both_beyond = predicted is None and measured is None  # stable across the sweep, in theory and measured
-    return {"link": link, "predicted_s": None if predicted is None else predicted * cfg.dt,
-            "measured_s": None if measured is None else measured * cfg.dt, "relative_difference": rel,
-            "max_delay_s": max_delay_s,
-            # one control step in both: the sweep over whole steps cannot compare them further (agreed so far)
-            "resolved": not (predicted is not None and measured is not None and max(predicted, measured) <= 1),
-            "within_tolerance": both_beyond or predicted == measured
-            or (rel is not None and abs(rel) <= MARGIN_TOLERANCE),
-            "curve": curve, "robot": cfg.robot, "decoupler_rate_hz": cfg.decoupler_rate_hz, "peer_hold": cfg.peer_hold,
-            "runs": [{"delay_s": d * cfg.dt, **{k: v for k, v in r.items() if k != "delay_steps"}}
-                     for d, r in sorted(runs.items())]}
+    return {
+        "link": link,
+        "predicted_s": None if predicted is None else predicted * cfg.dt,
+        "measured_s": None if measured is None else measured * cfg.dt,
+        "relative_difference": rel,
+        "max_delay_s": max_delay_s,
+        # one control step in both: the sweep over whole steps cannot compare them further (agreed so far)
+        "resolved": not (predicted is not None and measured is not None and max(predicted, measured) <= 1),
+        "within_tolerance": both_beyond or predicted == measured or (rel is not None and abs(rel) <= MARGIN_TOLERANCE),
+        "curve": curve,
+        "robot": cfg.robot,
+        "decoupler_rate_hz": cfg.decoupler_rate_hz,
+        "peer_hold": cfg.peer_hold,
+        "runs": [
+            {"delay_s": d * cfg.dt, **{k: v for k, v in r.items() if k != "delay_steps"}}
+            for d, r in sorted(runs.items())
+        ],
+    }
 
 
-def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: float = GAP_M,
-                margins: bool = True, max_delay_s: float = MAX_DELAY_S, window_s: float = WINDOW_S,
-                approach_s: float = APPROACH_S) -> ExperimentResult:
+def run_contact(
+    cfg: SystemConfig,
+    out_dir: Path,
+    depth: float = DEPTH_M,
+    gap: float = GAP_M,
+    margins: bool = True,
+    max_delay_s: float = MAX_DELAY_S,
+    window_s: float = WINDOW_S,
+    approach_s: float = APPROACH_S,
+) -> ExperimentResult:
     """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png. The
     equilibrium moves along the line to its target in ``approach_s`` [s]; each phase (the approach, then
     without the decoupler) is recorded for ``window_s`` of simulation."""
@@ -251,8 +298,10 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
         cfg = replace(cfg, environment=(default_surface(cfg, gap),))
     surface = pressed_surface(cfg)
     if margins and surface.stiffness is None:
-        raise ConfigError(f"{surface.text} is rigid: the contact delay margin needs a soft surface (a stiffness), "
-                          "a rigid one has no linear model; give it a stiffness, or --no-margin")
+        raise ConfigError(
+            f"{surface.text} is rigid: the contact delay margin needs a soft surface (a stiffness), "
+            "a rigid one has no linear model; give it a stiffness, or --no-margin"
+        )
     spec = get_robot(cfg.robot)
     model = ArmModel(spec)
     limits = model_facts(spec).joint_limits
@@ -260,8 +309,10 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
     tip = model.ee_position(q0)
     start_gap = -surface.penetration(tip.tolist(), cfg.tip_radius_m)
     if start_gap <= 0:
-        raise ConfigError(f"the tip sphere starts {-start_gap * 1e3:.3g} mm inside {surface.text}: start in front "
-                          "of it (--q0, or move the surface)")
+        raise ConfigError(
+            f"the tip sphere starts {-start_gap * 1e3:.3g} mm inside {surface.text}: start in front "
+            "of it (--q0, or move the surface)"
+        )
     inward = -np.array(surface.normal_vector())
     try:
         q_touch = solve_pose(model, tuple((tip + inward * start_gap).tolist()), q0, limits)
@@ -278,8 +329,10 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
     with launched(cfg, out_dir, f"contact on {cfg.robot}: pressing {surface.text} {depth * 1e3:g} mm deep") as h:
         client, run = h.client, h.run
         run.settle(np.zeros(len(spec.task)), 1e-3, 1e-3, min_s=0.5)
-        progress(f"  tip {start_gap * 1e3:.2f} mm in front of the surface; equilibrium to {depth * 1e3:g} mm behind "
-                 f"it (pose {np.round(pose, 4).tolist()})")
+        progress(
+            f"  tip {start_gap * 1e3:.2f} mm in front of the surface; equilibrium to {depth * 1e3:g} mm behind "
+            f"it (pose {np.round(pose, 4).tolist()})"
+        )
         k0 = run.wait_pair(0)[0].k
         # Along the line from the tip to the target: a pose request every APPROACH_STEP_S of simulation.
         steps = max(1, round(approach_s / APPROACH_STEP_S))
@@ -293,64 +346,96 @@ def run_contact(cfg: SystemConfig, out_dir: Path, depth: float = DEPTH_M, gap: f
         client.set(decoupler=False)
         phases["pd_only"] = _window(client, run, cfg, surface, k1, window_s)
         h_stats = h.stats_summary()
-    result: dict[str, Any] = {"experiment": "contact", "robot": cfg.robot, "surface": surface.text,
-                              "depth_m": depth, "start_gap_m": start_gap, "pose": list(pose),
-                              "q_target": q_target.tolist(), "pd_loop": cfg.pd_loop,
-                              "stiffness_correction": cfg.stiffness_correction, "theory": theory}
+    result: dict[str, Any] = {
+        "experiment": "contact",
+        "robot": cfg.robot,
+        "surface": surface.text,
+        "depth_m": depth,
+        "start_gap_m": start_gap,
+        "pose": list(pose),
+        "q_target": q_target.tolist(),
+        "pd_loop": cfg.pd_loop,
+        "stiffness_correction": cfg.stiffness_correction,
+        "theory": theory,
+    }
     for name, ph in phases.items():
         steady = _steady(ph["t"], ph["force"])
         est = _steady(ph["t_estimate"], ph["estimate"]) if len(ph["estimate"]) else None
         predicted = theory[name]["force_n"]
         result[name] = {
-            "force_measured_n": steady, "force_predicted_n": predicted,
-            "relative_error": (steady - predicted) / predicted, "force_estimated_n": est,
+            "force_measured_n": steady,
+            "force_predicted_n": predicted,
+            "relative_error": (steady - predicted) / predicted,
+            "force_estimated_n": est,
             "estimate_error_n": None if est is None else est - steady,
             "penetration_measured_m": _steady(ph["t"], ph["penetration"]),
-            "penetration_predicted_m": theory[name]["penetration_m"]}
+            "penetration_predicted_m": theory[name]["penetration_m"],
+        }
         metrics = approach_metrics(ph["t"], ph["force"], steady)
         # the approach is the first phase's; the second starts in contact: only its settling means anything
         result[name].update(metrics if name == "decoupler" else {"settle_s": metrics["settle_s"]})
     result["decoupler"]["approach_s"] = approach_s
     on = result["decoupler"]
     result.update(force_measured_n=on["force_measured_n"], force_predicted_n=on["force_predicted_n"])
-    q_pressed = phases["decoupler"]["q"][-round(STEADY_S / cfg.dt):].mean(axis=0)
+    q_pressed = phases["decoupler"]["q"][-round(STEADY_S / cfg.dt) :].mean(axis=0)
     margin_links = (("angle", "local") if cfg.pd_loop == "agent" else ("angle",)) if margins else ()
     if margin_links and cfg.impairments:
-        progress("  the margins are swept without the --impair rules (each run sets its own delays); the force "
-                 "above was measured with them")
+        progress(
+            "  the margins are swept without the --impair rules (each run sets its own delays); the force "
+            "above was measured with them"
+        )
     result["margins_impaired"] = False  # the sweep's runs carry only their own delays
-    result["margins"] = [contact_margin(cfg, surface, q_target, q_pressed, max(on["penetration_measured_m"], 1e-5),
-                                        link, max_delay_s) for link in margin_links]
+    result["margins"] = [
+        contact_margin(cfg, surface, q_target, q_pressed, max(on["penetration_measured_m"], 1e-5), link, max_delay_s)
+        for link in margin_links
+    ]
     angle = next((m for m in result["margins"] if m["link"] == "angle"), None)
-    result.update(contact_margin_predicted_s=None if angle is None else angle["predicted_s"],
-                  contact_margin_measured_s=None if angle is None else angle["measured_s"])
-    result["passed"] = bool(all(abs(result[p]["relative_error"]) <= FORCE_TOLERANCE for p in phases)
-                            and all(m["within_tolerance"] for m in result["margins"]))
+    result.update(
+        contact_margin_predicted_s=None if angle is None else angle["predicted_s"],
+        contact_margin_measured_s=None if angle is None else angle["measured_s"],
+    )
+    result["passed"] = bool(
+        all(abs(result[p]["relative_error"]) <= FORCE_TOLERANCE for p in phases)
+        and all(m["within_tolerance"] for m in result["margins"])
+    )
     result.update(wall_s=time.monotonic() - wall0, exit_codes=h.exit_codes, config=cfg.to_dict(), **h_stats)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
     from dicontrol.experiments.figures import plot_contact, plot_delay_margin
 
     plot_contact(result, phases, out_dir / "contact.png")
     for m in result["margins"]:
-        plot_delay_margin({**m, "predicted_margin_s": m["predicted_s"], "measured_margin_s": m["measured_s"],
-                           "link": f"{m['link']} (pressed into the surface)"}, out_dir / f"margin_{m['link']}.png")
+        plot_delay_margin(
+            {
+                **m,
+                "predicted_margin_s": m["predicted_s"],
+                "measured_margin_s": m["measured_s"],
+                "link": f"{m['link']} (pressed into the surface)",
+            },
+            out_dir / f"margin_{m['link']}.png",
+        )
     return ExperimentResult("contact", result, bool(result["passed"]), tuple(summary(result)))
 
 
 def summary(result: dict[str, Any]) -> list[str]:
     """The experiment's findings, one line each."""
-    lines = [f"contact, {result['robot']} ({result['pd_loop']} split), pressing {result['surface']} with the "
-             f"equilibrium {result['depth_m'] * 1e3:g} mm behind it"]
+    lines = [
+        f"contact, {result['robot']} ({result['pd_loop']} split), pressing {result['surface']} with the "
+        f"equilibrium {result['depth_m'] * 1e3:g} mm behind it"
+    ]
     for name, label in (("decoupler", "with the decoupler"), ("pd_only", "PD loops alone")):
         r = result[name]
         est = "" if r["force_estimated_n"] is None else f"; estimated {r['force_estimated_n']:.3f} N"
-        lines.append(f"  {label}: {r['force_measured_n']:.3f} N measured, {r['force_predicted_n']:.3f} N predicted "
-                     f"({100 * r['relative_error']:+.2f} %){est}")
+        lines.append(
+            f"  {label}: {r['force_measured_n']:.3f} N measured, {r['force_predicted_n']:.3f} N predicted "
+            f"({100 * r['relative_error']:+.2f} %){est}"
+        )
         th = result["theory"][name]
         if not th["within_friction_cone"]:
-            lines.append(f"    the theory holds the tip by friction ({th['tangential_force_n']:.3f} N along the "
-                         "surface), more than the friction cone gives: the tip slides, and the stick theory does not "
-                         "apply")
+            lines.append(
+                f"    the theory holds the tip by friction ({th['tangential_force_n']:.3f} N along the "
+                "surface), more than the friction cone gives: the tip slides, and the stick theory does not "
+                "apply"
+            )
         settle = "not within the window" if r["settle_s"] is None else f"{r['settle_s']:.2f} s"
         if "bounces" in r:
             peak = "-" if r["peak_over_steady"] is None else f"{r['peak_over_steady']:.2f}"
@@ -362,6 +447,8 @@ def summary(result: dict[str, Any]) -> list[str]:
         pred = "beyond the sweep" if m["predicted_s"] is None else f"{m['predicted_s'] * 1e3:g} ms"
         meas = "beyond the sweep" if m["measured_s"] is None else f"{m['measured_s'] * 1e3:g} ms"
         lines.append(f"  contact delay margin, {m['link']} links: {meas} measured, {pred} predicted")
-    lines.append(f"  acceptance (force within {100 * FORCE_TOLERANCE:g} %, margins within "
-                 f"{100 * MARGIN_TOLERANCE:g} %): {'PASS' if result['passed'] else 'FAIL'}")
+    lines.append(
+        f"  acceptance (force within {100 * FORCE_TOLERANCE:g} %, margins within "
+        f"{100 * MARGIN_TOLERANCE:g} %): {'PASS' if result['passed'] else 'FAIL'}"
+    )
     return lines

@@ -77,18 +77,38 @@ def linear_arm(cfg: SystemConfig) -> LinearArm:
 def loop_for(cfg: SystemConfig, K: np.ndarray, B: np.ndarray, link: str, delay_steps: int) -> Loop:
     """The linear loop of ``cfg`` with ``delay_steps`` on every link of class ``link`` (angle or local)."""
     local = link != "angle"
-    return loop_with_delays(cfg, K, B, angle_steps=0 if local else delay_steps,
-                            sense_steps=delay_steps if local else 0, cmd_steps=delay_steps if local else 0)
+    return loop_with_delays(
+        cfg,
+        K,
+        B,
+        angle_steps=0 if local else delay_steps,
+        sense_steps=delay_steps if local else 0,
+        cmd_steps=delay_steps if local else 0,
+    )
 
 
-def loop_with_delays(cfg: SystemConfig, K: np.ndarray, B: np.ndarray, angle_steps: int, sense_steps: int,
-                     cmd_steps: int) -> Loop:
+def loop_with_delays(
+    cfg: SystemConfig, K: np.ndarray, B: np.ndarray, angle_steps: int, sense_steps: int, cmd_steps: int
+) -> Loop:
     """The linear loop of ``cfg`` (joint gains K, B [N m/rad], [N m s/rad], shape (n, n)) with these delays
     [control steps] on every angle, sensing and command link."""
-    return Loop(K, B, cfg.decoupler, cfg.dt, cfg.decoupler_period_steps, cfg.peer_latency_steps,
-                angle_delay=angle_steps, sense_delay=sense_steps, cmd_delay=cmd_steps, torque_kp=cfg.torque_kp,
-                torque_ki_per_s=cfg.torque_ki_per_s, peer_hold=cfg.peer_hold, physics_substeps=cfg.substeps,
-                pd_loop=cfg.pd_loop, drive_lead=cfg.drive_lead)
+    return Loop(
+        K,
+        B,
+        cfg.decoupler,
+        cfg.dt,
+        cfg.decoupler_period_steps,
+        cfg.peer_latency_steps,
+        angle_delay=angle_steps,
+        sense_delay=sense_steps,
+        cmd_delay=cmd_steps,
+        torque_kp=cfg.torque_kp,
+        torque_ki_per_s=cfg.torque_ki_per_s,
+        peer_hold=cfg.peer_hold,
+        physics_substeps=cfg.substeps,
+        pd_loop=cfg.pd_loop,
+        drive_lead=cfg.drive_lead,
+    )
 
 
 def check_linear_model(cfg: SystemConfig) -> None:
@@ -130,8 +150,14 @@ def fitted_growth(t: np.ndarray, amplitude: np.ndarray) -> float:
     return float(slope)
 
 
-def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S,
-            rest: np.ndarray | None = None, start: np.ndarray | None = None) -> dict[str, Any]:
+def measure(
+    cfg: SystemConfig,
+    link: str,
+    delay_steps: int,
+    run_s: float = RUN_S,
+    rest: np.ndarray | None = None,
+    start: np.ndarray | None = None,
+) -> dict[str, Any]:
     """One in-process lockstep run with ``delay_steps`` on ``link``: its fitted growth rate [1/s].
 
     The arm starts at ``start`` [rad] (default: every joint OFFSET_RAD from q0) and its motion is measured
@@ -144,8 +170,12 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
     offset = float(np.max(np.abs(q_start - q0)))
     # The plant's safe stop is off: this measures the loop itself, and a brake that trips on the
     # velocity limit would hide the very growth it measures.
-    run_cfg = replace(cfg, q_start=tuple(q_start.tolist()),
-                      impairments=impairments_for(link, delay_steps, cfg.dt), velocity_limit_scale=None)
+    run_cfg = replace(
+        cfg,
+        q_start=tuple(q_start.tolist()),
+        impairments=impairments_for(link, delay_steps, cfg.dt),
+        velocity_limit_scale=None,
+    )
     system = InProcessSystem(run_cfg)
     steps = round(run_s / cfg.dt)
     amp = np.zeros(steps)
@@ -158,7 +188,7 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
         saturated = bool(np.any(np.abs(data.act) >= SATURATED * limits))
         if not np.isfinite(amp[k]) or amp[k] > DIVERGED_RAD or saturated:
             diverged = True
-            amp = amp[:k + 1]
+            amp = amp[: k + 1]
             break
     t = np.arange(len(amp)) * cfg.dt
     growth = fitted_growth(t, amp) if len(amp) > 1 else float("inf")
@@ -170,9 +200,15 @@ def measure(cfg: SystemConfig, link: str, delay_steps: int, run_s: float = RUN_S
     # started from without a positive fitted growth: it grew all the same.
     late = amp[t >= t[-1] - 1.0] if len(amp) else amp
     grew = bool(len(late) and late.max() > GREW_FACTOR * offset)
-    return {"delay_steps": delay_steps, "growth_per_s": growth, "diverged": diverged, "saturated": saturated,
-            "limit_cycle": grew and not diverged, "final_amplitude_rad": float(amp[-1]),
-            "unstable": diverged or grew or growth > GROWTH_THRESHOLD}
+    return {
+        "delay_steps": delay_steps,
+        "growth_per_s": growth,
+        "diverged": diverged,
+        "saturated": saturated,
+        "limit_cycle": grew and not diverged,
+        "final_amplitude_rad": float(amp[-1]),
+        "unstable": diverged or grew or growth > GROWTH_THRESHOLD,
+    }
 
 
 def bisect_onset(unstable: Callable[[int], bool], max_steps: int) -> int | None:
@@ -192,9 +228,14 @@ def bisect_onset(unstable: Callable[[int], bool], max_steps: int) -> int | None:
     return hi
 
 
-def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: float = MAX_DELAY_S,
-                     run_s: float = RUN_S, map_rates_hz: tuple[float, ...] = (25.0, 50.0, 100.0, 200.0, 500.0)
-                     ) -> dict[str, Any]:
+def run_delay_margin(
+    cfg: SystemConfig,
+    out_dir: Path,
+    link: str,
+    max_delay_s: float = MAX_DELAY_S,
+    run_s: float = RUN_S,
+    map_rates_hz: tuple[float, ...] = (25.0, 50.0, 100.0, 200.0, 500.0),
+) -> dict[str, Any]:
     """Sweep the delay on ``link``; write results.json, delay_margin.png and stability_map.png."""
     check_delay_margin(cfg, link)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -207,18 +248,29 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
         return spectral_radius(arm, loop_for(c, K, B, link, d))
 
     predicted = next((d for d in range(max_steps + 1) if radius(d) >= 1.0), None)
-    progress(f"delay-margin {cfg.robot} {link}: predicted onset "
-             f"{'beyond the sweep' if predicted is None else f'{predicted} steps ({predicted * cfg.dt * 1e3:g} ms)'}")
+    progress(
+        f"delay-margin {cfg.robot} {link}: predicted onset "
+        f"{'beyond the sweep' if predicted is None else f'{predicted} steps ({predicted * cfg.dt * 1e3:g} ms)'}"
+    )
     runs: dict[int, dict[str, Any]] = {}
 
     def measured_unstable(d: int) -> bool:
         if d not in runs:
             runs[d] = measure(cfg, link, d, run_s)
             r = runs[d]
-            why = (" (actuator at its limit)" if r["saturated"] else " (diverged)" if r["diverged"] else
-                   f" (sustained at {r['final_amplitude_rad']:.3g} rad)" if r["limit_cycle"] else "")
-            progress(f"  {link} delay {d * cfg.dt * 1e3:g} ms: growth {r['growth_per_s']:+.3g}/s{why} -> "
-                     f"{'unstable' if r['unstable'] else 'stable'}")
+            why = (
+                " (actuator at its limit)"
+                if r["saturated"]
+                else " (diverged)"
+                if r["diverged"]
+                else f" (sustained at {r['final_amplitude_rad']:.3g} rad)"
+                if r["limit_cycle"]
+                else ""
+            )
+            progress(
+                f"  {link} delay {d * cfg.dt * 1e3:g} ms: growth {r['growth_per_s']:+.3g}/s{why} -> "
+                f"{'unstable' if r['unstable'] else 'stable'}"
+            )
         return bool(runs[d]["unstable"])
 
     measured = bisect_onset(measured_unstable, max_steps)
@@ -236,23 +288,39 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
             return None
         return growth_rate_per_s(arm, loop_for(cfg, K, B, link, d))
 
-    curve = [{"delay_s": d * cfg.dt, "measured_growth_per_s": runs[d]["growth_per_s"],
-              "predicted_growth_per_s": predicted_growth(d), "measured_unstable": runs[d]["unstable"]}
-             for d in delays]
+    curve = [
+        {
+            "delay_s": d * cfg.dt,
+            "measured_growth_per_s": runs[d]["growth_per_s"],
+            "predicted_growth_per_s": predicted_growth(d),
+            "measured_unstable": runs[d]["unstable"],
+        }
+        for d in delays
+    ]
     # Stability map (theory): spectral radius over delay and decoupler rate.
     map_delays = np.unique(np.linspace(0, min(max(top, 4), max_steps), 25).round().astype(int))
     rates = [r for r in map_rates_hz if abs(cfg.rate_hz / r - round(cfg.rate_hz / r)) < 1e-9]
-    stability_map = [[growth_rate_per_s(arm, loop_for(replace(cfg, decoupler_rate_hz=r, schedule_rate_hz=r), K, B,
-                                                      link, int(d))) for d in map_delays] for r in rates]
+    stability_map = [
+        [
+            growth_rate_per_s(arm, loop_for(replace(cfg, decoupler_rate_hz=r, schedule_rate_hz=r), K, B, link, int(d)))
+            for d in map_delays
+        ]
+        for r in rates
+    ]
     result: dict[str, Any] = {
-        "robot": cfg.robot, "link": link, "decoupler_rate_hz": cfg.decoupler_rate_hz, "peer_hold": cfg.peer_hold,
-        "decoupler": cfg.decoupler, "dt_s": cfg.dt,
+        "robot": cfg.robot,
+        "link": link,
+        "decoupler_rate_hz": cfg.decoupler_rate_hz,
+        "peer_hold": cfg.peer_hold,
+        "decoupler": cfg.decoupler,
+        "dt_s": cfg.dt,
         "predicted_margin_s": None if predicted is None else predicted * cfg.dt,
         "measured_margin_s": None if measured is None else measured * cfg.dt,
         # Both at one step say only "stable without delay, unstable at the first step": not a comparison.
         "resolved": not (predicted is not None and measured is not None and max(predicted, measured) <= 1),
-        "relative_difference": ((measured - predicted) / predicted
-                                if predicted and measured and max(predicted, measured) > 1 else None),
+        "relative_difference": (
+            (measured - predicted) / predicted if predicted and measured and max(predicted, measured) > 1 else None
+        ),
         "curve": curve,
         "map": {"delays_s": (map_delays * cfg.dt).tolist(), "rates_hz": rates, "growth_per_s": stability_map},
         "model": "linearized at q0; no Coulomb friction or saturation (docs/theory.md, delay margins)",
@@ -265,8 +333,9 @@ def run_delay_margin(cfg: SystemConfig, out_dir: Path, link: str, max_delay_s: f
     return result
 
 
-def margin_verdict(results: dict[str, dict[str, Any]], tolerance: float = MARGIN_TOLERANCE
-                   ) -> tuple[list[str], list[str]]:
+def margin_verdict(
+    results: dict[str, dict[str, Any]], tolerance: float = MARGIN_TOLERANCE
+) -> tuple[list[str], list[str]]:
     """Judge measured against predicted margins, per link class of ``results`` (run_delay_margin's results by
     link); return (failures, notes): a failure is an onset outside ``tolerance`` (relative) or one found by
     only one of the two; a note says a comparison is not possible (both at one control step)."""
@@ -274,30 +343,45 @@ def margin_verdict(results: dict[str, dict[str, Any]], tolerance: float = MARGIN
     for link, r in results.items():
         d = r["relative_difference"]
         if not r["resolved"]:
-            notes.append(f"the {link} links' margin is one control step in theory and measured alike: the sweep "
-                         "over whole steps cannot compare them further")
+            notes.append(
+                f"the {link} links' margin is one control step in theory and measured alike: the sweep "
+                "over whole steps cannot compare them further"
+            )
         elif r["predicted_margin_s"] is None or r["measured_margin_s"] is None:
-            failures.append(f"the {link} links: no onset within the sweep "
-                            f"({'predicted' if r['predicted_margin_s'] is None else 'measured'}); nothing to "
-                            "compare (--max-delay sweeps further)")
+            failures.append(
+                f"the {link} links: no onset within the sweep "
+                f"({'predicted' if r['predicted_margin_s'] is None else 'measured'}); nothing to "
+                "compare (--max-delay sweeps further)"
+            )
         elif d is not None and abs(d) > tolerance:
-            failures.append(f"the {link} links' measured onset is {100 * d:+.1f} % from the prediction "
-                            f"(acceptance: within {tolerance:.0%})")
+            failures.append(
+                f"the {link} links' measured onset is {100 * d:+.1f} % from the prediction "
+                f"(acceptance: within {tolerance:.0%})"
+            )
     return failures, notes
 
 
-def run_delay_margins(cfg: SystemConfig, out_dir: Path, links: tuple[str, ...] = LINKS,
-                      max_delay_s: float = MAX_DELAY_S) -> ExperimentResult:
+def run_delay_margins(
+    cfg: SystemConfig, out_dir: Path, links: tuple[str, ...] = LINKS, max_delay_s: float = MAX_DELAY_S
+) -> ExperimentResult:
     """Run the sweep for each link class of ``links`` (each in its own folder of ``out_dir`` when there are
     several); its fields: ``results`` by link, their ``summary`` (margins and, for both, angle over local),
     and margin_verdict's ``failures`` and ``notes``; passed without a failure."""
-    results = {link: run_delay_margin(cfg, out_dir / link if len(links) > 1 else out_dir, link,
-                                      max_delay_s=max_delay_s) for link in links}
-    summary: dict[str, Any] = {link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s",
-                                                        "relative_difference")} for link, r in results.items()}
+    results = {
+        link: run_delay_margin(cfg, out_dir / link if len(links) > 1 else out_dir, link, max_delay_s=max_delay_s)
+        for link in links
+    }
+    summary: dict[str, Any] = {
+        link: {k: r[k] for k in ("predicted_margin_s", "measured_margin_s", "relative_difference")}
+        for link, r in results.items()
+    }
     if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
         summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
     failures, notes = margin_verdict(results)
     lines = (json.dumps(summary, indent=2),)  # the notes and failures: the command says them on stderr
-    return ExperimentResult("delay-margin", {"results": results, "summary": summary, "failures": failures,
-                                             "notes": notes}, not failures, lines)
+    return ExperimentResult(
+        "delay-margin",
+        {"results": results, "summary": summary, "failures": failures, "notes": notes},
+        not failures,
+        lines,
+    )

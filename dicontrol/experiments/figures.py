@@ -49,20 +49,33 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
         ax = axes[0, i]
         du, fu = unit.get(name, ("m", "N"))
         for decoupler, color, label in ((True, "tab:blue", "with decoupler"), (False, "tab:red", "no decoupler")):
-            pts = [(s["displacement"][i], s["force"][i]) for s in result["samples"]
-                   if s["decoupler"] == decoupler and abs(s["force"][i]) > 0]
+            pts = [
+                (s["displacement"][i], s["force"][i])
+                for s in result["samples"]
+                if s["decoupler"] == decoupler and abs(s["force"][i]) > 0
+            ]
             if pts:
                 d, f = np.array(pts).T
                 ax.scatter(d * 1e3, f, color=color, label=label, zorder=3)
         fmax = max((abs(s["force"][i]) for s in result["samples"]), default=1.0)
         f_line = np.linspace(-fmax, fmax, 2)
         ax.plot(f_line / K_x[i, i] * 1e3, f_line, "k--", lw=1, label=f"desired k={K_x[i, i]:g}")
-        pred = [(np.linalg.solve(K_pd, s["force"])[i], s["force"][i]) for s in result["samples"]
-                if not s["decoupler"] and abs(s["force"][i]) > 0]
+        pred = [
+            (np.linalg.solve(K_pd, s["force"])[i], s["force"][i])
+            for s in result["samples"]
+            if not s["decoupler"] and abs(s["force"][i]) > 0
+        ]
         if pred:
             d, f = np.array(pred).T
-            ax.scatter(d * 1e3, f, facecolors="none", edgecolors="tab:red", s=90,
-                       label="no decoupler, predicted (J diag(K_theta)^-1 J^T)^-1", zorder=2)
+            ax.scatter(
+                d * 1e3,
+                f,
+                facecolors="none",
+                edgecolors="tab:red",
+                s=90,
+                label="no decoupler, predicted (J diag(K_theta)^-1 J^T)^-1",
+                zorder=2,
+            )
         ax.set_xlabel(f"displacement {name} [1e-3 {du}]")
         ax.set_ylabel(f"force {name} [{fu}]")
         ax.grid(alpha=0.3)
@@ -71,8 +84,9 @@ def plot_force_displacement(result: dict[str, Any], path: Path) -> None:
     _save(plt, fig, path)
 
 
-def plot_step_response(result: Mapping[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray,
-                       path: Path) -> None:
+def plot_step_response(
+    result: Mapping[str, Any], t: np.ndarray, measured: np.ndarray, theory: np.ndarray, path: Path
+) -> None:
     """Measured task coordinates after a step force, with eq. 24 beside them (figs. 6-7)."""
     plt = _pyplot()
 
@@ -125,8 +139,18 @@ def result_axis(result: dict[str, Any]) -> int:
     return get_robot(result["robot"]).task.index(result["axis"])
 
 
-def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measured: np.ndarray, err: np.ndarray,
-              k_on: np.ndarray, k_pd: np.ndarray, k_pred: np.ndarray, task: tuple[str, ...], path: Path) -> None:
+def plot_path(
+    result: dict[str, Any],
+    t: np.ndarray,
+    desired: np.ndarray,
+    measured: np.ndarray,
+    err: np.ndarray,
+    k_on: np.ndarray,
+    k_pd: np.ndarray,
+    k_pred: np.ndarray,
+    task: tuple[str, ...],
+    path: Path,
+) -> None:
     """The path in the plane, the tracking error, and the stiffness along x along the path."""
     plt = _pyplot()
 
@@ -152,8 +176,9 @@ def plot_path(result: dict[str, Any], t: np.ndarray, desired: np.ndarray, measur
     ax.set_ylabel(f"K_eff,{task[0]} / K_{task[0]}")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.suptitle(f"{result['robot']}: equilibrium along a {result['shape']}, rescheduled at "
-                 f"{result['schedule_rate_hz']:g} Hz")
+    fig.suptitle(
+        f"{result['robot']}: equilibrium along a {result['shape']}, rescheduled at {result['schedule_rate_hz']:g} Hz"
+    )
     _save(plt, fig, path)
 
 
@@ -163,14 +188,21 @@ def plot_decoupler_rate(result: dict[str, Any], path: Path) -> None:
 
     axis = result["axis"]
     fig, ax = plt.subplots(figsize=(6.5, 4))
-    for hold, color, label in (("zero", "tab:red", "peer data held (paper)"),
-                               ("first", "tab:blue", "angles extrapolated with velocity"),
-                               ("second", "tab:green", "angles and velocities extrapolated with acceleration")):
+    for hold, color, label in (
+        ("zero", "tab:red", "peer data held (paper)"),
+        ("first", "tab:blue", "angles extrapolated with velocity"),
+        ("second", "tab:green", "angles and velocities extrapolated with acceleration"),
+    ):
         rows = [r for r in result["rows"] if r["peer_hold"] == hold]
         if not rows:
             continue
-        ax.plot([r["decoupler_rate_hz"] for r in rows], [100 * r["rms_error_relative"][axis] for r in rows], "o-",
-                color=color, label=label)
+        ax.plot(
+            [r["decoupler_rate_hz"] for r in rows],
+            [100 * r["rms_error_relative"][axis] for r in rows],
+            "o-",
+            color=color,
+            label=label,
+        )
     ax.axhline(100 * result["tolerance"], color="k", ls="--", lw=0.8, label="bound")
     ax.axvline(100, color="gray", ls=":", lw=0.8)
     ax.set_xscale("log")
@@ -193,14 +225,18 @@ def plot_delay_margin(result: dict[str, Any], path: Path) -> None:
     ax.plot(d, pred, "-", color="C0", label="predicted (linearized, spectral radius)")
     ax.plot(d, meas, "o", color="C3", label="measured (in-process lockstep run; diverged runs capped at 50)")
     ax.axhline(0.0, color="0.5", lw=0.8)
-    for key, style, name in (("predicted_margin_s", "--", "predicted onset"), ("measured_margin_s", ":",
-                                                                                "measured onset")):
+    for key, style, name in (
+        ("predicted_margin_s", "--", "predicted onset"),
+        ("measured_margin_s", ":", "measured onset"),
+    ):
         if result[key] is not None:
             ax.axvline(result[key] * 1e3, ls=style, color="k", lw=1, label=f"{name} {result[key] * 1e3:g} ms")
     ax.set_xlabel(f"delay on every {result['link']} link [ms]")
     ax.set_ylabel("growth rate [1/s] (> 0: unstable)")
-    ax.set_title(f"{result['robot']}: delay margin of the {result['link']} links "
-                 f"(decoupler {result['decoupler_rate_hz']:g} Hz, hold {result['peer_hold']})")
+    ax.set_title(
+        f"{result['robot']}: delay margin of the {result['link']} links "
+        f"(decoupler {result['decoupler_rate_hz']:g} Hz, hold {result['peer_hold']})"
+    )
     ax.legend(fontsize=8)
     _save(plt, fig, path)
 
@@ -213,13 +249,19 @@ def plot_stability_map(result: dict[str, Any], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4.2))
     d = np.array(m["delays_s"]) * 1e3
     rates = np.array(m["rates_hz"])
-    mesh = ax.pcolormesh(d, np.arange(len(rates)), np.clip(growth, -5, 5), cmap="coolwarm", vmin=-5, vmax=5,
-                         shading="nearest")
+    mesh = ax.pcolormesh(
+        d, np.arange(len(rates)), np.clip(growth, -5, 5), cmap="coolwarm", vmin=-5, vmax=5, shading="nearest"
+    )
     if len(rates) > 1:
         ax.contour(d, np.arange(len(rates)), growth, levels=[0.0], colors="k")
     if result["measured_margin_s"] is not None and result["decoupler_rate_hz"] in list(rates):
-        ax.plot(result["measured_margin_s"] * 1e3, list(rates).index(result["decoupler_rate_hz"]), "k*", ms=12,
-                label="measured onset")
+        ax.plot(
+            result["measured_margin_s"] * 1e3,
+            list(rates).index(result["decoupler_rate_hz"]),
+            "k*",
+            ms=12,
+            label="measured onset",
+        )
         ax.legend(fontsize=8, loc="upper right")
     ax.set_yticks(np.arange(len(rates)), [f"{r:g}" for r in rates])
     ax.set_xlabel(f"delay on every {result['link']} link [ms]")
@@ -240,10 +282,21 @@ def plot_contact(result: dict[str, Any], phases: dict[str, dict[str, np.ndarray]
         r = result[name]
         ax.plot(ph["t"], ph["force"], color="C0", lw=1.2, label="measured (plant/contact)")
         if len(ph["estimate"]):
-            ax.plot(ph["t_estimate"], ph["estimate"], ".", color="C1", ms=2.5,
-                    label="estimated (torque sensors, J^-T tau_ext)")
-        ax.axhline(r["force_predicted_n"], ls="--", color="k", lw=1,
-                   label=f"theory {r['force_predicted_n']:.3g} N (measured {r['force_measured_n']:.3g} N)")
+            ax.plot(
+                ph["t_estimate"],
+                ph["estimate"],
+                ".",
+                color="C1",
+                ms=2.5,
+                label="estimated (torque sensors, J^-T tau_ext)",
+            )
+        ax.axhline(
+            r["force_predicted_n"],
+            ls="--",
+            color="k",
+            lw=1,
+            label=f"theory {r['force_predicted_n']:.3g} N (measured {r['force_measured_n']:.3g} N)",
+        )
         ax.set_ylabel("normal force [N]")
         ax.set_title(f"{result['robot']}: {titles[name]}")
         ax.legend(fontsize=7, loc="lower right")

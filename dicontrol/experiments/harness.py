@@ -47,8 +47,9 @@ SETTLE_CHECK_S = 0.02  # how often, in simulated time, a wait for rest looks at 
 class Run:
     """Drives one experiment through a SystemClient; all times in simulation seconds."""
 
-    def __init__(self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None],
-                 timeout_s: float = 30.0) -> None:
+    def __init__(
+        self, client: SystemClient, cfg: SystemConfig, check: Callable[[], None], timeout_s: float = 30.0
+    ) -> None:
         self.client, self.cfg = client, cfg
         self.task_space = run_task_space(cfg)
         self.task = self.task_space.names
@@ -63,8 +64,9 @@ class Run:
         """Task coordinates of a (PlantState, EePose) pair, shape (m,)."""
         return self.task_space.values_from_quat(np.array(pair[1].pos), np.array(pair[1].quat), np.array(pair[0].q))
 
-    def settle(self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4,
-               max_s: float = 10.0) -> tuple[np.ndarray, float, bool]:
+    def settle(
+        self, reference: np.ndarray, scale: float, rel_tol: float, min_s: float = 0.4, max_s: float = 10.0
+    ) -> tuple[np.ndarray, float, bool]:
         """Wait for rest; return the mean pose over the last 0.1 s, the time taken and whether it settled.
 
         Rest is checked once every SETTLE_CHECK_S of simulated time (not of the wall clock), on the poses
@@ -109,9 +111,13 @@ class Harness:
     def stats_summary(self) -> dict[str, Any]:
         """Late commands, and what each part's impaired links did, from ``part_stats``."""
         plant = self.part_stats.get("plant", {})
-        return {"late_commands": plant.get("late_commands"), "command_periods": plant.get("command_periods"),
-                "late_share": late_share(plant), "safe_stop": plant.get("safe_stop"),
-                "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")}}
+        return {
+            "late_commands": plant.get("late_commands"),
+            "command_periods": plant.get("command_periods"),
+            "late_share": late_share(plant),
+            "safe_stop": plant.get("safe_stop"),
+            "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")},
+        }
 
 
 # Where a lockstep experiment runs when its caller does not say: over real processes (the default), or in
@@ -130,8 +136,14 @@ def in_process_runs() -> Iterator[None]:
 
 
 @contextmanager
-def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | None = None,
-             in_process: bool | None = None, paced: bool = True) -> Iterator[Harness]:
+def launched(
+    cfg: SystemConfig,
+    out_dir: Path,
+    title: str,
+    attach: BusOptions | None = None,
+    in_process: bool | None = None,
+    paced: bool = True,
+) -> Iterator[Harness]:
     """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
 
     The system log goes to ``out_dir/system.log``; any part exiting during the
@@ -167,13 +179,14 @@ def launched(cfg: SystemConfig, out_dir: Path, title: str, attach: BusOptions | 
     endpoint = free_tcp_endpoint()
     log_path = out_dir / "system.log"
     log_path.write_bytes(b"")
-    progress(f"{title}: launching router, orchestrator, plant and {len(cfg.q0)} agents on {endpoint} "
-             f"(log: {log_path})")
+    progress(f"{title}: launching router, orchestrator, plant and {len(cfg.q0)} agents on {endpoint} (log: {log_path})")
     system = launch(cfg, endpoint, log_path=log_path)
     harness: Harness | None = None
     try:
-        with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg,
-                          paced=paced and cfg.mode == "lockstep") as client:
+        with SystemClient(
+            BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg, paced=paced and cfg.mode == "lockstep"
+        ) as client:
+
             def check() -> None:
                 exited = system.exited()
                 if exited:
@@ -195,8 +208,9 @@ def _in_process(cfg: SystemConfig, title: str) -> Iterator[Harness]:
 
     progress(f"{title}: in this process, on the in-memory bus")
     system = InProcessSystem(cfg)
-    with SystemClient(system.network.bus("client"), cfg.arm, len(cfg.q0), cfg=cfg, step=system.step,
-                      paced=True) as client:
+    with SystemClient(
+        system.network.bus("client"), cfg.arm, len(cfg.q0), cfg=cfg, step=system.step, paced=True
+    ) as client:
         harness = Harness(cfg, None, client, Run(client, cfg, lambda: None), Path("-"))
         client.wait_pair(50, 60.0)
         yield harness
@@ -211,6 +225,7 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
     parts = {keys.alive(p) for p in ["plant", "orchestrator", *[f"agent{i}" for i in range(len(cfg.q0))]]}
     progress(f"{title}: on the arm running at {list(opts.connect)}")
     with SystemClient(opts, cfg.arm, len(cfg.q0), cfg=cfg, paced=cfg.mode == "lockstep") as client:
+
         def check() -> None:
             missing = parts - client.bus.alive(keys.alive("*"))
             if missing:

@@ -32,8 +32,9 @@ def headline(result: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def run_beside_unimpaired(run: Callable[..., ExperimentResult], cfg: SystemConfig, out_dir: Path,
-                          **kwargs: Any) -> ExperimentResult:
+def run_beside_unimpaired(
+    run: Callable[..., ExperimentResult], cfg: SystemConfig, out_dir: Path, **kwargs: Any
+) -> ExperimentResult:
     """``run(cfg, dir, **kwargs)`` without the impairments and with them; return the impaired result,
     with the comparison under ``"beside_unimpaired"`` and in its summary."""
     if not cfg.impairments:
@@ -41,15 +42,22 @@ def run_beside_unimpaired(run: Callable[..., ExperimentResult], cfg: SystemConfi
     progress(f"first without the {len(cfg.impairments)} impairment rule(s), then with them (seed {cfg.seed})")
     clean = run(replace(cfg, impairments=()), out_dir / "unimpaired", **kwargs)
     impaired = run(cfg, out_dir / "impaired", **kwargs)
-    comparison = {"impairments": [dict(r) for r in cfg.impairments], "seed": cfg.seed,
-                  "unimpaired": headline(clean), "impaired": headline(impaired),
-                  "impaired_links": impaired.get("part_stats_links", {}),
-                  "impaired_late_commands": impaired.get("late_commands")}
+    comparison = {
+        "impairments": [dict(r) for r in cfg.impairments],
+        "seed": cfg.seed,
+        "unimpaired": headline(clean),
+        "impaired": headline(impaired),
+        "impaired_links": impaired.get("part_stats_links", {}),
+        "impaired_late_commands": impaired.get("late_commands"),
+    }
     (out_dir / "comparison.json").write_text(json.dumps(comparison, indent=2))
     lines = [f"\nbeside the unimpaired run ({out_dir / 'comparison.json'}):"]
     for key in comparison["impaired"]:
         a, b = comparison["unimpaired"][key], comparison["impaired"][key]
         fmt = (lambda v: f"{100 * v:.2f} %") if isinstance(a, float) else str
         lines.append(f"  {key}: unimpaired {fmt(a)}, impaired {fmt(b)}")
-    return replace(impaired, fields={**impaired.fields, "beside_unimpaired": comparison},
-                   lines=("without the impairments:", *clean.lines, "with them:", *impaired.lines, *lines))
+    return replace(
+        impaired,
+        fields={**impaired.fields, "beside_unimpaired": comparison},
+        lines=("without the impairments:", *clean.lines, "with them:", *impaired.lines, *lines),
+    )

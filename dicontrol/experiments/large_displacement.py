@@ -38,8 +38,9 @@ def static_torque_use(model: ArmModel, q: np.ndarray, wrench: np.ndarray) -> np.
     return np.abs(tau) / joint_torque_limits(model.spec)
 
 
-def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
-                           displacements: tuple[float, ...] = DISPLACEMENTS) -> ExperimentResult:
+def run_large_displacement(
+    cfg: SystemConfig, out_dir: Path, axis: str = "x", displacements: tuple[float, ...] = DISPLACEMENTS
+) -> ExperimentResult:
     """Run both settings on freshly launched systems; write results.json and a PNG."""
     spec = get_robot(cfg.robot)
     if axis not in spec.task:
@@ -59,8 +60,10 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
         if use.max() > TORQUE_MARGIN:
             j = int(use.argmax())
             skipped.append({"displacement_target": d, "joint": j, "torque_share": float(use[j])})
-            progress(f"large-displacement: skipping {d:g} along {axis}: joint {j} would need "
-                     f"{100 * use[j]:.0f} % of its torque limit")
+            progress(
+                f"large-displacement: skipping {d:g} along {axis}: joint {j} would need "
+                f"{100 * use[j]:.0f} % of its torque limit"
+            )
         else:
             feasible.append(d)
     if not feasible:
@@ -88,31 +91,55 @@ def run_large_displacement(cfg: SystemConfig, out_dir: Path, axis: str = "x",
                 dx = pose - base
                 k_eff = f[i] / dx[i]
                 k_eq39 = k_des * (model.task_jacobian(q_now) @ dtheta)[i] / dx[i]
-                rows.append({"correction": correction, "displacement_target": d, "force": f.tolist(),
-                             "displacement": dx.tolist(), "dtheta": dtheta.tolist(), "K_eff": k_eff,
-                             "K_eq39": k_eq39, "error": k_eff / k_des - 1.0, "settled": settled,
-                             "settle_s": took})
-                progress(f"  {label}: F={f[i]:.3g} along {axis} -> d{axis}={dx[i] * 1e3:.3f}e-3, "
-                         f"K_eff={k_eff:.1f} ({100 * (k_eff / k_des - 1):+.2f} %), eq. 39 gives {k_eq39:.1f}"
-                         f"{'' if settled else ' (NOT settled)'}")
+                rows.append(
+                    {
+                        "correction": correction,
+                        "displacement_target": d,
+                        "force": f.tolist(),
+                        "displacement": dx.tolist(),
+                        "dtheta": dtheta.tolist(),
+                        "K_eff": k_eff,
+                        "K_eq39": k_eq39,
+                        "error": k_eff / k_des - 1.0,
+                        "settled": settled,
+                        "settle_s": took,
+                    }
+                )
+                progress(
+                    f"  {label}: F={f[i]:.3g} along {axis} -> d{axis}={dx[i] * 1e3:.3f}e-3, "
+                    f"K_eff={k_eff:.1f} ({100 * (k_eff / k_des - 1):+.2f} %), eq. 39 gives {k_eq39:.1f}"
+                    f"{'' if settled else ' (NOT settled)'}"
+                )
                 h.client.set_wrench(zero, zero)
                 h.run.settle(base, d, 1e-2, min_s=0.2)
         codes["corrected" if correction else "uncorrected"] = h.exit_codes
-    result = {"experiment": "large-displacement", "robot": cfg.robot, "axis": axis, "q0": list(cfg.q0),
-              "K_desired": k_des, "rows": rows, "skipped": skipped, "exit_codes": codes,
-              "wall_s": time.monotonic() - wall0,
-              "config": cfg.to_dict()}
+    result = {
+        "experiment": "large-displacement",
+        "robot": cfg.robot,
+        "axis": axis,
+        "q0": list(cfg.q0),
+        "K_desired": k_des,
+        "rows": rows,
+        "skipped": skipped,
+        "exit_codes": codes,
+        "wall_s": time.monotonic() - wall0,
+        "config": cfg.to_dict(),
+    }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2))
     from dicontrol.experiments.figures import plot_large_displacement
 
     plot_large_displacement(result, out_dir / "large_displacement.png")
-    lines = [f"\nlarge displacement, {cfg.robot}, along {axis}, K_desired = {k_des:g}",
-             f"  {'d target':>9s} {'K_eff uncorrected':>18s} {'eq. 39':>8s} {'K_eff corrected':>16s}"]
+    lines = [
+        f"\nlarge displacement, {cfg.robot}, along {axis}, K_desired = {k_des:g}",
+        f"  {'d target':>9s} {'K_eff uncorrected':>18s} {'eq. 39':>8s} {'K_eff corrected':>16s}",
+    ]
     for d in displacements:
         un = next((r for r in rows if not r["correction"] and r["displacement_target"] == d), None)
         co = next((r for r in rows if r["correction"] and r["displacement_target"] == d), None)
         if un is not None and co is not None:
-            lines.append(f"  {d:9.3f} {un['K_eff']:12.1f} ({100 * un['error']:+5.1f} %) {un['K_eq39']:8.1f} "
-                         f"{co['K_eff']:10.1f} ({100 * co['error']:+5.2f} %)")
+            lines.append(
+                f"  {d:9.3f} {un['K_eff']:12.1f} ({100 * un['error']:+5.1f} %) {un['K_eq39']:8.1f} "
+                f"{co['K_eff']:10.1f} ({100 * co['error']:+5.2f} %)"
+            )
     return ExperimentResult("large-displacement", result, True, tuple(lines))  # a sweep: it reports

@@ -64,11 +64,14 @@ class RealtimeHoldResult:
 
     def summary(self) -> str:
         late = "unknown" if self.late_share is None else f"{100 * self.late_share:.2f} %"
-        return (f"realtime-hold on {self.robot} (--pd-loop {self.pd_loop}), {self.duration_s:g} s, {self.pushes} "
-                f"pushes along {self.axis}: late command periods {late} (target at most {100 * LATE_TARGET:g} %); "
-                f"stiffness {self.stiffness_measured:.1f} against {self.stiffness_desired:g} "
-                f"({100 * self.stiffness_error:.2f} %, target {100 * STIFFNESS_TARGET:g} %)"
-                + ("; SAFE STOP" if self.safe_stop else "") + f": {'PASS' if self.passed else 'FAIL'}")
+        return (
+            f"realtime-hold on {self.robot} (--pd-loop {self.pd_loop}), {self.duration_s:g} s, {self.pushes} "
+            f"pushes along {self.axis}: late command periods {late} (target at most {100 * LATE_TARGET:g} %); "
+            f"stiffness {self.stiffness_measured:.1f} against {self.stiffness_desired:g} "
+            f"({100 * self.stiffness_error:.2f} %, target {100 * STIFFNESS_TARGET:g} %)"
+            + ("; SAFE STOP" if self.safe_stop else "")
+            + f": {'PASS' if self.passed else 'FAIL'}"
+        )
 
 
 def check_hold(cfg: SystemConfig, duration_s: float, pushes: int, axis: str | None) -> tuple[tuple[str, ...], str]:
@@ -78,8 +81,10 @@ def check_hold(cfg: SystemConfig, duration_s: float, pushes: int, axis: str | No
     if pushes < 1:
         raise DicError(f"--pushes must be at least 1, got {pushes}")
     if duration_s / (2 * pushes) < 2 * HOLD_MEAN_S:
-        raise DicError(f"--duration {duration_s:g} s is too short for {pushes} pushes: each rest and each push "
-                       f"needs {2 * HOLD_MEAN_S:g} s at least")
+        raise DicError(
+            f"--duration {duration_s:g} s is too short for {pushes} pushes: each rest and each push "
+            f"needs {2 * HOLD_MEAN_S:g} s at least"
+        )
     task = get_robot(cfg.robot).task
     axis = axis or task[0]
     if axis not in task:
@@ -87,8 +92,9 @@ def check_hold(cfg: SystemConfig, duration_s: float, pushes: int, axis: str | No
     return task, axis
 
 
-def measure_realtime_hold(cfg: SystemConfig, out_dir: Path, duration_s: float = HOLD_S, pushes: int = HOLD_PUSHES,
-                          axis: str | None = None) -> RealtimeHoldResult:
+def measure_realtime_hold(
+    cfg: SystemConfig, out_dir: Path, duration_s: float = HOLD_S, pushes: int = HOLD_PUSHES, axis: str | None = None
+) -> RealtimeHoldResult:
     """Hold ``cfg``'s arm in real time for ``duration_s`` under ``pushes`` pushes along ``axis`` (default the first
     task coordinate), on launched processes (their log in ``out_dir``)."""
     task, axis = check_hold(cfg, duration_s, pushes, axis)
@@ -129,16 +135,19 @@ def measure_realtime_hold(cfg: SystemConfig, out_dir: Path, duration_s: float = 
     share = late_share(plant)
     safe_stop = plant.get("safe_stop")
     passed = bool(safe_stop is None and share is not None and share <= LATE_TARGET and error <= STIFFNESS_TARGET)
-    return RealtimeHoldResult(cfg.robot, cfg.pd_loop, axis, duration_s, pushes, force, k_des, k_meas, error, share,
-                              safe_stop, passed)
+    return RealtimeHoldResult(
+        cfg.robot, cfg.pd_loop, axis, duration_s, pushes, force, k_des, k_meas, error, share, safe_stop, passed
+    )
 
 
-def run_realtime_hold(cfg: SystemConfig, out_dir: Path, duration_s: float = HOLD_S, pushes: int = HOLD_PUSHES,
-                      axis: str | None = None) -> RealtimeHoldResult:
+def run_realtime_hold(
+    cfg: SystemConfig, out_dir: Path, duration_s: float = HOLD_S, pushes: int = HOLD_PUSHES, axis: str | None = None
+) -> RealtimeHoldResult:
     """`dic experiment realtime-hold`: measure, write ``out_dir/results.json``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     cfg = replace(cfg, mode="realtime")
     r = measure_realtime_hold(cfg, out_dir, duration_s, pushes, axis)
-    (out_dir / "results.json").write_text(json.dumps({"experiment": "realtime-hold", **asdict(r),
-                                                      "config": cfg.to_dict()}, indent=2))
+    (out_dir / "results.json").write_text(
+        json.dumps({"experiment": "realtime-hold", **asdict(r), "config": cfg.to_dict()}, indent=2)
+    )
     return r

@@ -54,8 +54,9 @@ def _reusable(sub: Path, key: dict[str, Any], reuse: bool) -> dict[str, Any] | N
     return None
 
 
-def _run_cached(sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[..., Mapping[str, Any]],
-                **kwargs: Any) -> dict[str, Any]:
+def _run_cached(
+    sub: Path, cfg: SystemConfig, reuse: bool, run: Callable[..., Mapping[str, Any]], **kwargs: Any
+) -> dict[str, Any]:
     """run(cfg, sub, **kwargs), or its saved results when ``reuse`` finds the same inputs there."""
     key = {"config": cfg.to_dict(), "kwargs": kwargs, "experiment": run.__name__}
     cached = _reusable(sub, key, reuse)
@@ -104,9 +105,14 @@ class ReportOutcome:
         return str(self.path) + ("" if self.verification is None else "\n" + self.verification.summary())
 
 
-def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Path = Path(REPORT_OUT),
-               reuse: bool = False, jobs: int | None = None, cluster: str | None = None,
-               verify_distributed: int = 0) -> ReportOutcome:
+def run_report(
+    robots: list[str] | tuple[str, ...] = REPORT_ROBOTS,
+    out_dir: Path = Path(REPORT_OUT),
+    reuse: bool = False,
+    jobs: int | None = None,
+    cluster: str | None = None,
+    verify_distributed: int = 0,
+) -> ReportOutcome:
     """Run every experiment for each robot with its defaults; write out_dir/report.md.
 
     The lockstep experiments run in process on a Dask cluster (a local one of ``jobs`` workers, or the one
@@ -142,9 +148,15 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
         done[0] += 1
         progress(f"report [{done[0]}/{total}] {step.arm}: {step.title} ({time.monotonic() - t0:.0f} s so far)")
 
-    run_on_cluster(run_report_step, [(s, out_dir, reuse) for s in lockstep], list(folders.values()),
-                   lambda item, result: filed(item[0], result), jobs=jobs, cluster=cluster,
-                   priorities=[expected_cost(s) for s in lockstep])
+    run_on_cluster(
+        run_report_step,
+        [(s, out_dir, reuse) for s in lockstep],
+        list(folders.values()),
+        lambda item, result: filed(item[0], result),
+        jobs=jobs,
+        cluster=cluster,
+        priorities=[expected_cost(s) for s in lockstep],
+    )
     verification = None
     if verify_distributed > 0:
         verification = _verify(lockstep, results, out_dir, verify_distributed, list(folders.values()), jobs, cluster)
@@ -154,37 +166,64 @@ def run_report(robots: list[str] | tuple[str, ...] = REPORT_ROBOTS, out_dir: Pat
     for name, robot in folders.items():
         r = results[name]
         r["lockstep_runs"] = "in process"
-        rows = {split: {**r.pop(f"splits_{split}"), "realtime": r.pop(f"splits_{split}_realtime")}
-                for split in PD_LOOPS}
+        rows = {
+            split: {**r.pop(f"splits_{split}"), "realtime": r.pop(f"splits_{split}_realtime")} for split in PD_LOOPS
+        }
         r["splits"] = write_splits(resolve_config(robot), out_dir / name / "splits", rows)
     (out_dir / "report.json").write_text(json.dumps(results, indent=2, default=_jsonable))
-    (out_dir / "run.json").write_text(json.dumps({
-        "commit": commit(), "code_version": code_version(), "robots": list(folders), "wall_s": time.monotonic() - t0,
-        "jobs": jobs, "cluster": cluster,
-        "verification": None if verification is None else verification.to_dict()}, indent=2))
+    (out_dir / "run.json").write_text(
+        json.dumps(
+            {
+                "commit": commit(),
+                "code_version": code_version(),
+                "robots": list(folders),
+                "wall_s": time.monotonic() - t0,
+                "jobs": jobs,
+                "cluster": cluster,
+                "verification": None if verification is None else verification.to_dict(),
+            },
+            indent=2,
+        )
+    )
     path = out_dir / "report.md"
     path.write_text(render_report(results, verification))
     progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")
     return ReportOutcome(path, verification)
 
 
-def _verify(lockstep: list[ReportStep], results: dict[str, dict[str, Any]], out_dir: Path, k: int,
-            robots: list[str], jobs: int | None, cluster: str | None) -> ReportVerification:
+def _verify(
+    lockstep: list[ReportStep],
+    results: dict[str, dict[str, Any]],
+    out_dir: Path,
+    k: int,
+    robots: list[str],
+    jobs: int | None,
+    cluster: str | None,
+) -> ReportVerification:
     """``k`` of the lockstep experiments drawn at random, run again over real processes, compared."""
     from dicontrol.cluster.engine import run_on_cluster
 
     by_id = {(s.arm, s.key): s for s in lockstep if s.run.__name__ in VERIFIABLE}
     chosen, seed = draw_steps(list(by_id), k)
     steps = [by_id[c] for c in chosen]
-    progress(f"report: {len(steps)} experiments again over real processes, to compare: "
-             + ", ".join(f"{s.arm} {s.title}" for s in steps))
+    progress(
+        f"report: {len(steps)} experiments again over real processes, to compare: "
+        + ", ".join(f"{s.arm} {s.title}" for s in steps)
+    )
     again: dict[tuple[str, str], dict[str, Any] | str] = {}
 
     def filed(item: tuple[ReportStep, Path], result: dict[str, Any] | str) -> None:
         again[(item[0].arm, item[0].key)] = result
 
-    run_on_cluster(run_distributed_step, [(s, out_dir / "verify") for s in steps], robots, filed, jobs=jobs,
-                   cluster=cluster, priorities=[expected_cost(s) for s in steps])
+    run_on_cluster(
+        run_distributed_step,
+        [(s, out_dir / "verify") for s in steps],
+        robots,
+        filed,
+        jobs=jobs,
+        cluster=cluster,
+        priorities=[expected_cost(s) for s in steps],
+    )
     checks = []
     for s in steps:
         got = again.get((s.arm, s.key), "it did not run")
@@ -206,8 +245,19 @@ def run_distributed_step(item: tuple[ReportStep, Path]) -> dict[str, Any] | str:
 # Rough relative CPU of the report's experiments per joint, read off the progress lines of the report run on
 # 271379c (the static-stiffness runs took longest, then the splits' lockstep parts, the contact and the large
 # displacement; a step response least), not measured one by one: only their order matters here.
-_COST = {"static": 6, "static_optimized": 6, "static_nullspace": 6, "splits_agent": 5, "splits_drive": 4,
-         "contact": 4, "large": 3, "path_line": 2, "path_circle": 2, "margin_angle": 2, "margin_local": 2}
+_COST = {
+    "static": 6,
+    "static_optimized": 6,
+    "static_nullspace": 6,
+    "splits_agent": 5,
+    "splits_drive": 4,
+    "contact": 4,
+    "large": 3,
+    "path_line": 2,
+    "path_circle": 2,
+    "margin_angle": 2,
+    "margin_local": 2,
+}
 
 
 def expected_cost(step: ReportStep) -> int:
@@ -231,8 +281,11 @@ def _here(robot: str, base: Path) -> dict[str, Any]:
     r: dict[str, Any] = {}
     base.mkdir(parents=True, exist_ok=True)
     picture, how = render_arm(robot, base / "arm.png")
-    r["picture"] = {"file": None if picture is None else f"{base.name}/arm.png", "backend": how if picture else None,
-                    "reason": None if picture else how}
+    r["picture"] = {
+        "file": None if picture is None else f"{base.name}/arm.png",
+        "backend": how if picture else None,
+        "reason": None if picture else how,
+    }
     if get_robot(robot).extra is not None:
         cfg = resolve_config(robot)
         r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
@@ -256,47 +309,123 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None) -> list[
     cfg = resolve_config(robot)
     impaired = replace(cfg, impairments=(parse_rule(TYPICAL_IMPAIRMENT).to_dict(),), seed=1)
 
-    def step(key: str, title: str, sub: str, run: Callable[..., Mapping[str, Any]], run_cfg: SystemConfig,
-             realtime: bool = False, **kwargs: Any) -> ReportStep:
+    def step(
+        key: str,
+        title: str,
+        sub: str,
+        run: Callable[..., Mapping[str, Any]],
+        run_cfg: SystemConfig,
+        realtime: bool = False,
+        **kwargs: Any,
+    ) -> ReportStep:
         return ReportStep(name, key, title, sub, run, run_cfg, kwargs, realtime)
 
     steps = [
         step("static", "static-stiffness", "static-stiffness", run_static_stiffness, cfg),
         step("step", "step-response", "step-response", run_step_response, cfg),
-        step("step_foh", "step-response with peer extrapolation", "step-response-extrapolated", run_step_response,
-             replace(cfg, peer_hold="first")),
-        step("step_soh", "step-response with second-order peer extrapolation", "step-response-second-order",
-             run_step_response, replace(cfg, peer_hold="second")),
-        step("step_inertia", "step-response with inertia shaping", "step-response-inertia", run_step_response,
-             resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0))),
+        step(
+            "step_foh",
+            "step-response with peer extrapolation",
+            "step-response-extrapolated",
+            run_step_response,
+            replace(cfg, peer_hold="first"),
+        ),
+        step(
+            "step_soh",
+            "step-response with second-order peer extrapolation",
+            "step-response-second-order",
+            run_step_response,
+            replace(cfg, peer_hold="second"),
+        ),
+        step(
+            "step_inertia",
+            "step-response with inertia shaping",
+            "step-response-inertia",
+            run_step_response,
+            resolve_config(robot, inertia=shaping_inertia(robot, cfg.q0)),
+        ),
         step("large", "large-displacement", "large-displacement", run_large_displacement, cfg),
-        *(step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
-          for shape in ("line", "circle")),
-        *(step(f"margin_{link}", f"delay margin of the {'peer' if link == 'angle' else 'local'} links",
-               f"delay-margin-{link}", run_delay_margin, cfg, link=link) for link in ("angle", "local")),
-        step("step_impaired", "step-response under a typical impairment", "step-response-impaired",
-             run_step_response, impaired),
-        step("step_impaired_soh", "step-response under it, second-order hold", "step-response-impaired-second-order",
-             run_step_response, replace(impaired, peer_hold="second")),
-        *(step(f"splits_{split}", f"both splits: --pd-loop {split}, lockstep", f"splits/{split}", _lockstep_split,
-               cfg, split=split) for split in PD_LOOPS),
-        *(step(f"splits_{split}_realtime", f"both splits: --pd-loop {split}, real time", f"splits/{split}/realtime",
-               _realtime_split, cfg, realtime=True, split=split) for split in PD_LOOPS),
+        *(
+            step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
+            for shape in ("line", "circle")
+        ),
+        *(
+            step(
+                f"margin_{link}",
+                f"delay margin of the {'peer' if link == 'angle' else 'local'} links",
+                f"delay-margin-{link}",
+                run_delay_margin,
+                cfg,
+                link=link,
+            )
+            for link in ("angle", "local")
+        ),
+        step(
+            "step_impaired",
+            "step-response under a typical impairment",
+            "step-response-impaired",
+            run_step_response,
+            impaired,
+        ),
+        step(
+            "step_impaired_soh",
+            "step-response under it, second-order hold",
+            "step-response-impaired-second-order",
+            run_step_response,
+            replace(impaired, peer_hold="second"),
+        ),
+        *(
+            step(
+                f"splits_{split}",
+                f"both splits: --pd-loop {split}, lockstep",
+                f"splits/{split}",
+                _lockstep_split,
+                cfg,
+                split=split,
+            )
+            for split in PD_LOOPS
+        ),
+        *(
+            step(
+                f"splits_{split}_realtime",
+                f"both splits: --pd-loop {split}, real time",
+                f"splits/{split}/realtime",
+                _realtime_split,
+                cfg,
+                realtime=True,
+                split=split,
+            )
+            for split in PD_LOOPS
+        ),
         step("contact", "contact", "contact", run_contact, cfg),
     ]
     if posture is not None:
         q_opt = tuple(float(v) for v in posture["pd-error"]["q_after"])
-        steps += [step("static_optimized", "static-stiffness at the optimized posture", "static-stiffness-optimized",
-                       run_static_stiffness, resolve_config(robot, q0=q_opt)),
-                  step("static_nullspace", "static-stiffness with the nullspace hold", "static-stiffness-nullspace",
-                       run_static_stiffness, resolve_config(robot, redundancy="nullspace"))]
+        steps += [
+            step(
+                "static_optimized",
+                "static-stiffness at the optimized posture",
+                "static-stiffness-optimized",
+                run_static_stiffness,
+                resolve_config(robot, q0=q_opt),
+            ),
+            step(
+                "static_nullspace",
+                "static-stiffness with the nullspace hold",
+                "static-stiffness-nullspace",
+                run_static_stiffness,
+                resolve_config(robot, redundancy="nullspace"),
+            ),
+        ]
     return steps
 
 
 def _postures(robot: str, q0: tuple[float, ...], stiffness: tuple[float, ...]) -> dict[str, Any]:
     model = ArmModel(get_robot(robot))
-    return {obj: optimize_posture(model, np.array(q0), stiffness, objective=obj)._asdict()
-            for obj in ("pd-error", "coupling")}
+    return {
+        obj: optimize_posture(model, np.array(q0), stiffness, objective=obj)._asdict()
+        for obj in ("pd-error", "coupling")
+    }
 
 
 def _jsonable(obj: Any) -> Any:
@@ -328,20 +457,28 @@ def _matrix(K: Any) -> str:
 def render_report(results: dict[str, dict[str, Any]], verification: ReportVerification | None = None) -> str:
     """The Markdown report from the experiments' results (figures linked by relative path)."""
     in_process = all(r.get("lockstep_runs") == "in process" for r in results.values())
-    where = ("the lockstep experiments with the real parts (one per joint, the orchestrator, the MuJoCo plant) in "
-             "one process on the in-memory bus, each in a worker of a Dask cluster; the real-time measurements over "
-             "real processes on a Zenoh router, one at a time" if in_process else
-             "on the distributed system (one process per joint over Zenoh, MuJoCo plant)")
-    out = ["# Decentralized impedance control: the paper's experiments, measured", "",
-           f"Every number below was measured by `dic report`, {where}. Theory is set beside them where the paper "
-           "gives one. This project's targets (the paper states no number): the step response's RMS over 2 s "
-           "below 3 % of the steady state; the static stiffness within 1 % with the decoupler, the compliance "
-           "within 2 % of the PD-only prediction without.", "",
-           "## Summary", "",
-           "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "
-           "| step RMS vs eq. 24 (held / first / second-order extrapolation) | with inertia shaping (held) "
-           "| K_eff at largest load, uncorrected / eq. 41 |",
-           "| --- | --- | --- | --- | --- | --- | --- |"]
+    where = (
+        "the lockstep experiments with the real parts (one per joint, the orchestrator, the MuJoCo plant) in "
+        "one process on the in-memory bus, each in a worker of a Dask cluster; the real-time measurements over "
+        "real processes on a Zenoh router, one at a time"
+        if in_process
+        else "on the distributed system (one process per joint over Zenoh, MuJoCo plant)"
+    )
+    out = [
+        "# Decentralized impedance control: the paper's experiments, measured",
+        "",
+        f"Every number below was measured by `dic report`, {where}. Theory is set beside them where the paper "
+        "gives one. This project's targets (the paper states no number): the step response's RMS over 2 s "
+        "below 3 % of the steady state; the static stiffness within 1 % with the decoupler, the compliance "
+        "within 2 % of the PD-only prediction without.",
+        "",
+        "## Summary",
+        "",
+        "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "
+        "| step RMS vs eq. 24 (held / first / second-order extrapolation) | with inertia shaping (held) "
+        "| K_eff at largest load, uncorrected / eq. 41 |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for robot, r in results.items():
         s, st, sf, lg = r["static"], r["step"], r["step_foh"], r["large"]
         biggest = max(row["displacement_target"] for row in lg["rows"])
@@ -349,11 +486,13 @@ def render_report(results: dict[str, dict[str, Any]], verification: ReportVerifi
         co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
         shaped = _step_cell(r["step_inertia"]) if "step_inertia" in r else "-"
         second = f" / {_step_cell(r['step_soh'])}" if "step_soh" in r else ""
-        out.append(f"| {robot} | {_pct(s['with_decoupler']['error_vs_desired'])} "
-                   f"| {_pct(s['without_decoupler']['error_vs_desired'])} "
-                   f"| {_pct(_pd_only(s))} "
-                   f"| {_step_cell(st)} / {_step_cell(sf)}{second} | {shaped} "
-                   f"| {_pct(un['error'])} / {_pct(co['error'])} at {biggest:g} |")
+        out.append(
+            f"| {robot} | {_pct(s['with_decoupler']['error_vs_desired'])} "
+            f"| {_pct(s['without_decoupler']['error_vs_desired'])} "
+            f"| {_pct(_pd_only(s))} "
+            f"| {_step_cell(st)} / {_step_cell(sf)}{second} | {shaped} "
+            f"| {_pct(un['error'])} / {_pct(co['error'])} at {biggest:g} |"
+        )
     out.append("")
     if verification is not None:
         out += _verification_section(verification)
@@ -364,10 +503,16 @@ def render_report(results: dict[str, dict[str, Any]], verification: ReportVerifi
 
 def _verification_section(v: ReportVerification) -> list[str]:
     same = sum(c.equal for c in v.checks)
-    out = ["## Verified over real processes", "",
-           f"{len(v.checks)} lockstep experiments drawn at random (seed {v.seed}) ran again as real processes on a "
-           f"Zenoh router (folder `verify/`): {same} gave every result the same, bit for bit (the wall clock's and "
-           "the processes' fields left out).", "", "| robot | experiment | same bit for bit |", "| --- | --- | --- |"]
+    out = [
+        "## Verified over real processes",
+        "",
+        f"{len(v.checks)} lockstep experiments drawn at random (seed {v.seed}) ran again as real processes on a "
+        f"Zenoh router (folder `verify/`): {same} gave every result the same, bit for bit (the wall clock's and "
+        "the processes' fields left out).",
+        "",
+        "| robot | experiment | same bit for bit |",
+        "| --- | --- | --- |",
+    ]
     for c in v.checks:
         verdict = "yes" if c.equal else "NO: " + (c.error or ", ".join(f"`{d}`" for d in c.differs[:6]))
         out.append(f"| {c.arm} | {c.title} | {verdict} |")
@@ -378,78 +523,131 @@ def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
     s = r["static"]
     pic = r.get("picture") or {}
     if pic.get("file"):
-        picture = [f"![{robot} at its start posture]({pic['file']})", "",
-                   f"*{robot} at its start posture (MuJoCo's offscreen renderer, {pic['backend'].upper()}).*", ""]
+        picture = [
+            f"![{robot} at its start posture]({pic['file']})",
+            "",
+            f"*{robot} at its start posture (MuJoCo's offscreen renderer, {pic['backend'].upper()}).*",
+            "",
+        ]
     else:
-        picture = [f"*No picture of {robot}: this machine has no OpenGL backend for MuJoCo's offscreen renderer "
-                   f"({pic.get('reason', 'not tried')}). Debian's libegl1 and libgl1-mesa-dri, or libosmesa6, "
-                   "provide one.*", ""]
-    out = [f"## {robot}", "", *picture, f"q0 = {s['q0']}, task {', '.join(s.get('task_all', s['task']))}; "
-           f"loaded and fitted: {', '.join(s['task'])}.", "",
-           "### Static stiffness (figs. 4-5)", "",
-           f"![force against displacement]({robot}/static-stiffness/force_displacement.png)", ""]
+        picture = [
+            f"*No picture of {robot}: this machine has no OpenGL backend for MuJoCo's offscreen renderer "
+            f"({pic.get('reason', 'not tried')}). Debian's libegl1 and libgl1-mesa-dri, or libosmesa6, "
+            "provide one.*",
+            "",
+        ]
+    out = [
+        f"## {robot}",
+        "",
+        *picture,
+        f"q0 = {s['q0']}, task {', '.join(s.get('task_all', s['task']))}; loaded and fitted: {', '.join(s['task'])}.",
+        "",
+        "### Static stiffness (figs. 4-5)",
+        "",
+        f"![force against displacement]({robot}/static-stiffness/force_displacement.png)",
+        "",
+    ]
     m = len(s["task"])
     if m <= 3:
-        out += ["| | desired | with decoupler | without decoupler | PD-only prediction |",
-                "| --- | --- | --- | --- | --- |"]
+        out += [
+            "| | desired | with decoupler | without decoupler | PD-only prediction |",
+            "| --- | --- | --- | --- | --- |",
+        ]
         for i in range(m):
             for j in range(m):
-                out.append(f"| K[{s['task'][i]},{s['task'][j]}] | {s['K_desired'][i][j]:.2f} "
-                           f"| {s['with_decoupler']['K_eff'][i][j]:.2f} | {s['without_decoupler']['K_eff'][i][j]:.2f} "
-                           f"| {s['K_pd_only_prediction'][i][j]:.2f} |")
+                out.append(
+                    f"| K[{s['task'][i]},{s['task'][j]}] | {s['K_desired'][i][j]:.2f} "
+                    f"| {s['with_decoupler']['K_eff'][i][j]:.2f} | {s['without_decoupler']['K_eff'][i][j]:.2f} "
+                    f"| {s['K_pd_only_prediction'][i][j]:.2f} |"
+                )
     else:
-        for label, K in (("desired", s["K_desired"]), ("with decoupler", s["with_decoupler"]["K_eff"]),
-                         ("without decoupler", s["without_decoupler"]["K_eff"]),
-                         ("PD-only prediction", s["K_pd_only_prediction"])):
+        for label, K in (
+            ("desired", s["K_desired"]),
+            ("with decoupler", s["with_decoupler"]["K_eff"]),
+            ("without decoupler", s["without_decoupler"]["K_eff"]),
+            ("PD-only prediction", s["K_pd_only_prediction"]),
+        ):
             out += [f"{label} (order {', '.join(s['task'])}):", "", "```", _matrix(K), "```", ""]
-    out += ["", f"Errors: with decoupler {_pct(s['with_decoupler']['error_vs_desired'])} from K_x; without, "
-            f"{_pct(s['without_decoupler']['error_vs_desired'])} from K_x and {_pct(_pd_only(s))} (compliance) / "
-            f"{_pct(s['without_decoupler']['error_vs_pd_only_prediction'])} (stiffness) from the PD-only "
-            "prediction.", "",
-            "### Step response against eq. 24 (figs. 6-7)", ""]
-    cases = [("step", "decoupler holding peer data (the paper)", "step-response"),
-             ("step_foh", "decoupler extrapolating peer angles with their velocity", "step-response-extrapolated"),
-             ("step_soh", "decoupler extrapolating peer angles and velocities with their acceleration",
-              "step-response-second-order"),
-             ("step_inertia", "inertia shaping, M_x = diag of the arm's task inertia (held decoupler)",
-              "step-response-inertia")]
+    out += [
+        "",
+        f"Errors: with decoupler {_pct(s['with_decoupler']['error_vs_desired'])} from K_x; without, "
+        f"{_pct(s['without_decoupler']['error_vs_desired'])} from K_x and {_pct(_pd_only(s))} (compliance) / "
+        f"{_pct(s['without_decoupler']['error_vs_pd_only_prediction'])} (stiffness) from the PD-only "
+        "prediction.",
+        "",
+        "### Step response against eq. 24 (figs. 6-7)",
+        "",
+    ]
+    cases = [
+        ("step", "decoupler holding peer data (the paper)", "step-response"),
+        ("step_foh", "decoupler extrapolating peer angles with their velocity", "step-response-extrapolated"),
+        (
+            "step_soh",
+            "decoupler extrapolating peer angles and velocities with their acceleration",
+            "step-response-second-order",
+        ),
+        (
+            "step_inertia",
+            "inertia shaping, M_x = diag of the arm's task inertia (held decoupler)",
+            "step-response-inertia",
+        ),
+    ]
     for key, label, sub in cases:
         if key not in r:
             continue
         st = r[key]
-        others = ", ".join(f"{c}: {1e3 * e:.3f} {unit_of(c, milli=True)}" for c, e in st["rms_error"].items()
-                           if c != st["axis"])
-        out += [f"{label}: RMS difference over {st['window_s']:g} s along {st['axis']} "
-                f"{_pct(st['rms_error_relative'][st['axis']])} of the steady state "
-                f"(bound {_pct(st['tolerance'])}: {'met' if st['passed'] else 'not met'}); "
-                f"coupling into the other coordinates, RMS against theory: {others}.", "",
-                f"![step response]({robot}/{sub}/step_response.png)", ""]
+        others = ", ".join(
+            f"{c}: {1e3 * e:.3f} {unit_of(c, milli=True)}" for c, e in st["rms_error"].items() if c != st["axis"]
+        )
+        out += [
+            f"{label}: RMS difference over {st['window_s']:g} s along {st['axis']} "
+            f"{_pct(st['rms_error_relative'][st['axis']])} of the steady state "
+            f"(bound {_pct(st['tolerance'])}: {'met' if st['passed'] else 'not met'}); "
+            f"coupling into the other coordinates, RMS against theory: {others}.",
+            "",
+            f"![step response]({robot}/{sub}/step_response.png)",
+            "",
+        ]
     lg = r["large"]
-    out += ["### Large displacements (section 4)", "",
-            f"![stiffness against displacement]({robot}/large-displacement/large_displacement.png)", "",
-            "| target displacement | K_eff uncorrected | eq. 39 | K_eff with eq. 41 |", "| --- | --- | --- | --- |"]
+    out += [
+        "### Large displacements (section 4)",
+        "",
+        f"![stiffness against displacement]({robot}/large-displacement/large_displacement.png)",
+        "",
+        "| target displacement | K_eff uncorrected | eq. 39 | K_eff with eq. 41 |",
+        "| --- | --- | --- | --- |",
+    ]
     for d in sorted({row["displacement_target"] for row in lg["rows"]}):
         un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == d)
         co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == d)
-        out.append(f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}) | {un['K_eq39']:.1f} "
-                   f"| {co['K_eff']:.1f} ({_pct(co['error'])}) |")
+        out.append(
+            f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}) | {un['K_eq39']:.1f} "
+            f"| {co['K_eff']:.1f} ({_pct(co['error'])}) |"
+        )
     for sk in lg.get("skipped", []):
-        out.append(f"| {sk['displacement_target']:g} | not run: joint {sk['joint']} would need "
-                   f"{100 * sk['torque_share']:.0f} % of its torque limit | | |")
+        out.append(
+            f"| {sk['displacement_target']:g} | not run: joint {sk['joint']} would need "
+            f"{100 * sk['torque_share']:.0f} % of its torque limit | | |"
+        )
     out.append("")
     paths = [(shape, r[f"path_{shape}"]) for shape in ("line", "circle") if f"path_{shape}" in r]
     if paths:
-        out += ["### Gain scheduling along a motion", "",
-                "| path | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
-                "| without: K_x range | without vs PD-only prediction (mean / max) |",
-                "| --- | --- | --- | --- | --- |"]
+        out += [
+            "### Gain scheduling along a motion",
+            "",
+            "| path | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
+            "| without: K_x range | without vs PD-only prediction (mean / max) |",
+            "| --- | --- | --- | --- | --- |",
+        ]
         for shape, p in paths:
             w, wo = p["with_decoupler_K_x_rel_error"], p["without_decoupler_vs_prediction_rel_error"]
             lo, hi = p["without_decoupler_K_x_range"]
-            out.append(f"| {shape}, {100 * p['amplitude_m']:g} cm in {p['period_s']:g} s "
-                       f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
-                       f"| {_pct(w['mean'])} / {_pct(w['max'])} | {lo:.0f} to {hi:.0f} "
-                       f"| {_pct(wo['mean'])} / {_pct(wo['max'])} |")
+            out.append(
+                f"| {shape}, {100 * p['amplitude_m']:g} cm in {p['period_s']:g} s "
+                f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
+                f"| {_pct(w['mean'])} / {_pct(w['max'])} | {lo:.0f} to {hi:.0f} "
+                f"| {_pct(wo['mean'])} / {_pct(wo['max'])} |"
+            )
         out.append("")
         out += [f"![{shape}]({robot}/path-{shape}/path.png)" for shape, _ in paths] + [""]
     out += _robustness_section(robot, r)
@@ -465,25 +663,40 @@ def _contact_section(robot: str, r: dict[str, Any]) -> list[str]:
     if "contact" not in r:
         return []
     c = r["contact"]
-    out = ["### Contact: pressing a surface", "",
-           f"`{c['surface']}`, the equilibrium {1e3 * c['depth_m']:g} mm behind it (docs/theory.md, contact). The "
-           "force is the plant's ground truth in steady state; the estimate, the joints' torque sensors' "
-           "(J^-T tau_ext); the theory, k_n k_w / (k_n + k_w) depth with k_n the arm's stiffness along the "
-           "normal.", "",
-           "| | measured | predicted | difference | estimated | settled in |", "| --- | --- | --- | --- | --- | --- |"]
+    out = [
+        "### Contact: pressing a surface",
+        "",
+        f"`{c['surface']}`, the equilibrium {1e3 * c['depth_m']:g} mm behind it (docs/theory.md, contact). The "
+        "force is the plant's ground truth in steady state; the estimate, the joints' torque sensors' "
+        "(J^-T tau_ext); the theory, k_n k_w / (k_n + k_w) depth with k_n the arm's stiffness along the "
+        "normal.",
+        "",
+        "| | measured | predicted | difference | estimated | settled in |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for key, label in (("decoupler", "with the decoupler"), ("pd_only", "PD loops alone")):
         p = c[key]
         est = "-" if p.get("force_estimated_n") is None else f"{p['force_estimated_n']:.3f} N"
         settle = "-" if p.get("settle_s") is None else f"{p['settle_s']:.2f} s"
-        out.append(f"| {label} | {p['force_measured_n']:.3f} N | {p['force_predicted_n']:.3f} N "
-                   f"| {_pct(p['relative_error'])} | {est} | {settle} |")
+        out.append(
+            f"| {label} | {p['force_measured_n']:.3f} N | {p['force_predicted_n']:.3f} N "
+            f"| {_pct(p['relative_error'])} | {est} | {settle} |"
+        )
     a = c["decoupler"]
     if a.get("touch_s") is not None:
-        out += ["", f"The approach: touched {a['touch_s']:.2f} s after the pose request, peak force "
-                f"{a['peak_over_steady']:.2f} times the steady one, {a['bounces']} bounces."]
+        out += [
+            "",
+            f"The approach: touched {a['touch_s']:.2f} s after the pose request, peak force "
+            f"{a['peak_over_steady']:.2f} times the steady one, {a['bounces']} bounces.",
+        ]
     if c.get("margins"):
-        out += ["", "The contact's delay margin (the pressed arm, linearized with the surface at the tip):", "",
-                "| links | predicted | measured |", "| --- | --- | --- |"]
+        out += [
+            "",
+            "The contact's delay margin (the pressed arm, linearized with the surface at the tip):",
+            "",
+            "| links | predicted | measured |",
+            "| --- | --- | --- |",
+        ]
         for m in c["margins"]:
             name = "peer angles (decoupler)" if m["link"] == "angle" else "own sense and cmd (PD and torque loops)"
             out.append(f"| {name} | {_ms(m['predicted_s'])} | {_ms(m['measured_s'])} |")
@@ -496,13 +709,20 @@ def _splits_section(robot: str, r: dict[str, Any]) -> list[str]:
     """Both splits side by side: each joint's PD loop in its agent's process, or in its drive."""
     if "splits" not in r:
         return []
-    return ["### Where each joint's loop runs: `--pd-loop agent` or `drive`", "",
-            "With `agent` every control step is a round trip plant → agent → plant over Zenoh; with `drive` "
-            "(the paper's split) each joint's PD and torque loops run in its drive, in the plant's process, and "
-            "the agent sends set-point, gains and feed-forward once a decoupler period. Stiffness, step and "
-            "margins in lockstep; the late share and CPU in real time at rest (docs/theory.md says why the "
-            "margins differ).", "",
-            splits_table(r["splits"]), "", f"![CPU per part and late share]({robot}/splits/splits.png)", ""]
+    return [
+        "### Where each joint's loop runs: `--pd-loop agent` or `drive`",
+        "",
+        "With `agent` every control step is a round trip plant → agent → plant over Zenoh; with `drive` "
+        "(the paper's split) each joint's PD and torque loops run in its drive, in the plant's process, and "
+        "the agent sends set-point, gains and feed-forward once a decoupler period. Stiffness, step and "
+        "margins in lockstep; the late share and CPU in real time at rest (docs/theory.md says why the "
+        "margins differ).",
+        "",
+        splits_table(r["splits"]),
+        "",
+        f"![CPU per part and late share]({robot}/splits/splits.png)",
+        "",
+    ]
 
 
 def _ms(x: float | None) -> str:
@@ -514,14 +734,24 @@ def _robustness_section(robot: str, r: dict[str, Any]) -> list[str]:
     out: list[str] = []
     margins = [(link, r[f"margin_{link}"]) for link in ("angle", "local") if f"margin_{link}" in r]
     if margins:
-        out += ["### Robustness: delay margins", "",
-                "Smallest delay on every link of a class at which the arm goes unstable (lockstep, whole control "
-                "steps), measured from the growth of an oscillation after a 0.02 rad offset of every joint, beside "
-                "the loop linearized at q0 (spectral radius over one decoupler period; docs/theory.md).", "",
-                "| links | predicted | measured | difference |", "| --- | --- | --- | --- |"]
+        out += [
+            "### Robustness: delay margins",
+            "",
+            "Smallest delay on every link of a class at which the arm goes unstable (lockstep, whole control "
+            "steps), measured from the growth of an oscillation after a 0.02 rad offset of every joint, beside "
+            "the loop linearized at q0 (spectral radius over one decoupler period; docs/theory.md).",
+            "",
+            "| links | predicted | measured | difference |",
+            "| --- | --- | --- | --- |",
+        ]
         for link, m in margins:
-            diff = ("not resolved (one step)" if m.get("resolved") is False and m["measured_margin_s"] is not None
-                    else "-" if m["relative_difference"] is None else f"{100 * m['relative_difference']:+.1f} %")
+            diff = (
+                "not resolved (one step)"
+                if m.get("resolved") is False and m["measured_margin_s"] is not None
+                else "-"
+                if m["relative_difference"] is None
+                else f"{100 * m['relative_difference']:+.1f} %"
+            )
             name = "peer angles (decoupler)" if link == "angle" else "own sense and cmd (PD and torque loops)"
             out.append(f"| {name} | {_ms(m['predicted_margin_s'])} | {_ms(m['measured_margin_s'])} | {diff} |")
         out.append("")
@@ -531,14 +761,24 @@ def _robustness_section(robot: str, r: dict[str, Any]) -> list[str]:
         if a and loc and a["measured_margin_s"] and loc["measured_margin_s"]:
             at_least = "at least " if loc.get("resolved") is False else ""  # the local margin is one step or less
             ratio = a["measured_margin_s"] / loc["measured_margin_s"]
-            out += [f"The peer links tolerate {at_least}{ratio:.0f} times the "
-                    "delay of a joint's own loop: the network may sit between the joints' computers, not between "
-                    "a joint's computer and its own actuator and sensors.", ""]
-    cases = [(k, label) for k, label in (("step_impaired", "held decoupler"),
-                                         ("step_impaired_soh", "second-order hold")) if k in r]
+            out += [
+                f"The peer links tolerate {at_least}{ratio:.0f} times the "
+                "delay of a joint's own loop: the network may sit between the joints' computers, not between "
+                "a joint's computer and its own actuator and sensors.",
+                "",
+            ]
+    cases = [
+        (k, label)
+        for k, label in (("step_impaired", "held decoupler"), ("step_impaired_soh", "second-order hold"))
+        if k in r
+    ]
     if cases:
-        out += [f"Step response with `--impair {TYPICAL_IMPAIRMENT}` (seed 1), RMS against eq. 24 along x:", "",
-                "| decoupler | unimpaired | impaired |", "| --- | --- | --- |"]
+        out += [
+            f"Step response with `--impair {TYPICAL_IMPAIRMENT}` (seed 1), RMS against eq. 24 along x:",
+            "",
+            "| decoupler | unimpaired | impaired |",
+            "| --- | --- | --- |",
+        ]
         clean = {"step_impaired": r.get("step"), "step_impaired_soh": r.get("step_soh")}
         for key, label in cases:
             base = clean[key]
@@ -548,24 +788,39 @@ def _robustness_section(robot: str, r: dict[str, Any]) -> list[str]:
 
 
 def _redundancy_section(r: dict[str, Any]) -> list[str]:
-    out = ["### Redundancy (section 2)", "",
-           "Posture search along the self-motion, predicted:", "",
-           "| objective | posture | coupling index | PD-only stiffness error |", "| --- | --- | --- | --- |",
-           f"| (start) | {np.round(r['posture']['pd-error']['q_before'], 4).tolist()} "
-           f"| {r['posture']['pd-error']['coupling_before']:.3f} "
-           f"| {_pct(r['posture']['pd-error']['pd_error_before'])} |"]
+    out = [
+        "### Redundancy (section 2)",
+        "",
+        "Posture search along the self-motion, predicted:",
+        "",
+        "| objective | posture | coupling index | PD-only stiffness error |",
+        "| --- | --- | --- | --- |",
+        f"| (start) | {np.round(r['posture']['pd-error']['q_before'], 4).tolist()} "
+        f"| {r['posture']['pd-error']['coupling_before']:.3f} "
+        f"| {_pct(r['posture']['pd-error']['pd_error_before'])} |",
+    ]
     for obj, c in r["posture"].items():
-        out.append(f"| {obj} | {np.round(c['q_after'], 4).tolist()} | {c['coupling_after']:.3f} "
-                   f"| {_pct(c['pd_error_after'])} |")
-    out += ["", "Measured with static-stiffness, the error without the decoupler for each choice:", "",
-            "| choice | with decoupler vs K_x | without, vs K_x | without, vs its PD-only prediction |",
-            "| --- | --- | --- | --- |"]
-    for key, label in (("static", "start posture, extra coordinate held (augmented J)"),
-                       ("static_optimized", "posture found by the pd-error search (augmented J)"),
-                       ("static_nullspace", "start posture, self-motion held in the nullspace")):
+        out.append(
+            f"| {obj} | {np.round(c['q_after'], 4).tolist()} | {c['coupling_after']:.3f} "
+            f"| {_pct(c['pd_error_after'])} |"
+        )
+    out += [
+        "",
+        "Measured with static-stiffness, the error without the decoupler for each choice:",
+        "",
+        "| choice | with decoupler vs K_x | without, vs K_x | without, vs its PD-only prediction |",
+        "| --- | --- | --- | --- |",
+    ]
+    for key, label in (
+        ("static", "start posture, extra coordinate held (augmented J)"),
+        ("static_optimized", "posture found by the pd-error search (augmented J)"),
+        ("static_nullspace", "start posture, self-motion held in the nullspace"),
+    ):
         if key in r:
             st = r[key]
-            out.append(f"| {label} | {_pct(st['with_decoupler']['error_vs_desired'])} "
-                       f"| {_pct(st['without_decoupler']['error_vs_desired'])} | {_pct(_pd_only(st))} |")
+            out.append(
+                f"| {label} | {_pct(st['with_decoupler']['error_vs_desired'])} "
+                f"| {_pct(st['without_decoupler']['error_vs_desired'])} | {_pct(_pd_only(st))} |"
+            )
     out.append("")
     return out

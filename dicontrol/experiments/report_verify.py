@@ -15,8 +15,17 @@ from typing import Any
 from dicontrol.cluster.draw import draw
 
 # Fields not compared, wherever they are in a result: the wall clock's, the processes', the stop's counts.
-NOT_COMPARED = frozenset({"wall_s", "exit_codes", "command_periods", "late_commands", "late_share",
-                          "part_stats_links", "safe_stop_at_wall_s"})
+NOT_COMPARED = frozenset(
+    {
+        "wall_s",
+        "exit_codes",
+        "command_periods",
+        "late_commands",
+        "late_share",
+        "part_stats_links",
+        "safe_stop_at_wall_s",
+    }
+)
 # The experiments that run over real processes as they run in one process (the splits' lockstep part measures
 # the wall clock's speed; the delay-margin sweep is dozens of runs: left to the studies' verification).
 VERIFIABLE = ("run_step_response", "run_static_stiffness", "run_large_displacement", "run_path", "run_contact")
@@ -59,17 +68,32 @@ class ReportVerification:
 
     def summary(self) -> str:
         same = sum(c.equal for c in self.checks)
-        lines = [f"verify-distributed: {same} of {len(self.checks)} experiments drawn at random (seed {self.seed}) "
-                 "gave the same results, bit for bit, over real processes"]
+        lines = [
+            f"verify-distributed: {same} of {len(self.checks)} experiments drawn at random (seed {self.seed}) "
+            "gave the same results, bit for bit, over real processes"
+        ]
         for c in self.checks:
             if not c.equal:
                 lines.append(f"  DIFFERS {c.arm} {c.title}: " + (c.error or ", ".join(c.differs[:8])))
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"asked": self.asked, "seed": self.seed, "passed": self.passed,
-                "checks": [{"arm": c.arm, "key": c.key, "title": c.title, "equal": c.equal,
-                            "differs": list(c.differs), "error": c.error} for c in self.checks]}
+        return {
+            "asked": self.asked,
+            "seed": self.seed,
+            "passed": self.passed,
+            "checks": [
+                {
+                    "arm": c.arm,
+                    "key": c.key,
+                    "title": c.title,
+                    "equal": c.equal,
+                    "differs": list(c.differs),
+                    "error": c.error,
+                }
+                for c in self.checks
+            ],
+        }
 
 
 def _leaves(value: Any, path: str = "") -> Iterator[tuple[str, Any]]:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def is_settled(times: np.ndarray, poses: np.ndarray, reference: np.ndarray, scale: float,
-               window_s: float, rel_tol: float) -> bool:
+def is_settled(
+    times: np.ndarray, poses: np.ndarray, reference: np.ndarray, scale: float, window_s: float, rel_tol: float
+) -> bool:
     """True when the pose moved less than ``rel_tol`` of its displacement over the last ``window_s``.
 
     Args:

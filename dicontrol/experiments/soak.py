@@ -46,23 +46,30 @@ def memory_growth(t_s: np.ndarray, rss_mb: np.ndarray) -> dict[str, float]:
         raise ValueError(f"need at least 4 samples of time and memory alike, got {len(t_s)} and {len(rss_mb)}")
     from scipy.stats import theilslopes
 
-    th, mh = t_s[len(t_s) // 2:], rss_mb[len(t_s) // 2:]
+    th, mh = t_s[len(t_s) // 2 :], rss_mb[len(t_s) // 2 :]
     # Theil-Sen (the median of the slopes between every two samples): a leak rises throughout; one jump to
     # a new plateau away from the middle of the second half leaves most pairs level and the slope near 0.
     slope = float(theilslopes(mh, th / 60.0).slope)
-    return {"first_mb": float(rss_mb[0]), "last_mb": float(rss_mb[-1]), "peak_mb": float(rss_mb.max()),
-            "second_half_rise_mb": float(mh.max() - mh[0]), "slope_mb_per_min": slope,
-            "growth_over_run_mb": slope * float(t_s[-1] - t_s[0]) / 60.0}
+    return {
+        "first_mb": float(rss_mb[0]),
+        "last_mb": float(rss_mb[-1]),
+        "peak_mb": float(rss_mb.max()),
+        "second_half_rise_mb": float(mh.max() - mh[0]),
+        "slope_mb_per_min": slope,
+        "growth_over_run_mb": slope * float(t_s[-1] - t_s[0]) / 60.0,
+    }
 
 
-def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float = SOAK_MINUTES,
-             sample_s: float = SOAK_SAMPLE_S) -> dict[str, Any]:
+def run_soak(
+    cfg: SystemConfig, out_dir: Path, minutes: float = SOAK_MINUTES, sample_s: float = SOAK_SAMPLE_S
+) -> dict[str, Any]:
     """Run ``cfg``'s arm for ``minutes``, sampling every part's memory every ``sample_s`` seconds."""
     if minutes <= 0:
         raise DicError(f"--minutes must be positive, got {minutes:g}")
     if not 0.1 <= sample_s <= minutes * 60 / 4:
-        raise DicError(f"--sample-s must be between 0.1 s and a quarter of the run ({minutes * 15:g} s), "
-                       f"got {sample_s:g}")
+        raise DicError(
+            f"--sample-s must be between 0.1 s and a quarter of the run ({minutes * 15:g} s), got {sample_s:g}"
+        )
     duration = minutes * 60.0
     times: list[float] = []
     rss: dict[str, list[float]] = {}
@@ -116,17 +123,30 @@ def run_soak(cfg: SystemConfig, out_dir: Path, minutes: float = SOAK_MINUTES,
         # run.check() ended the soak with an error had a part exited; here: each also stopped cleanly
         "every part alive to the end and stopped cleanly": bool(h.exit_codes)
         and all(c == 0 for c in h.exit_codes.values()),
-        f"every part's memory flat (at most {FLAT_MB:g} MB over the run at the second half's rate)":
-            all(g["growth_over_run_mb"] <= FLAT_MB for g in growth.values()),
+        f"every part's memory flat (at most {FLAT_MB:g} MB over the run at the second half's rate)": all(
+            g["growth_over_run_mb"] <= FLAT_MB for g in growth.values()
+        ),
         "no safe stop": plant.get("safe_stop") is None,
         "the plant kept stepping": all(b > a for a, b in zip(steps, steps[1:], strict=False)),
     }
     result = {
-        "robot": cfg.robot, "mode": cfg.mode, "minutes": minutes, "sample_s": sample_s, "samples": len(times),
-        "steps": steps[-1] if steps else 0, "steps_per_s": pace, "late_commands": late,
-        "command_periods": plant.get("command_periods"), "pd_loop": cfg.pd_loop, "late_fraction": late_share(plant),
-        "safe_stop": plant.get("safe_stop"), "memory": growth, "checks": checks, "ok": all(checks.values()),
-        "plant_deadline_misses": loop.get("deadline_misses"), "plant_period_us": loop.get("period_us"),
+        "robot": cfg.robot,
+        "mode": cfg.mode,
+        "minutes": minutes,
+        "sample_s": sample_s,
+        "samples": len(times),
+        "steps": steps[-1] if steps else 0,
+        "steps_per_s": pace,
+        "late_commands": late,
+        "command_periods": plant.get("command_periods"),
+        "pd_loop": cfg.pd_loop,
+        "late_fraction": late_share(plant),
+        "safe_stop": plant.get("safe_stop"),
+        "memory": growth,
+        "checks": checks,
+        "ok": all(checks.values()),
+        "plant_deadline_misses": loop.get("deadline_misses"),
+        "plant_period_us": loop.get("period_us"),
         "rejected": {part: s.get("rejected", {}) for part, s in sorted(final.items())},
         "series": {"t_s": times, "rss_mb": rss, "plant_step": steps},
     }
@@ -145,8 +165,11 @@ def plot_memory(result: dict[str, Any], path: Path) -> None:
     ax.axvline(t[len(t) // 2] if len(t) else 0, color="0.6", ls=":", lw=1)  # where the second half starts
     ax.set_xlabel("time [min]")
     ax.set_ylabel("resident memory [MB]")
-    ax.set_title(f"soak: {result['robot']}, {result['mode']}, {result['minutes']:g} min (flat: the slope after "
-                 f"the dotted line adds at most {FLAT_MB:g} MB over the run)", fontsize=10)
+    ax.set_title(
+        f"soak: {result['robot']}, {result['mode']}, {result['minutes']:g} min (flat: the slope after "
+        f"the dotted line adds at most {FLAT_MB:g} MB over the run)",
+        fontsize=10,
+    )
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3)
     _save(plt, fig, path)
@@ -154,19 +177,25 @@ def plot_memory(result: dict[str, Any], path: Path) -> None:
 
 def summary(result: dict[str, Any]) -> list[str]:
     refused = sum(n for counts in result["rejected"].values() for n in counts.values())
-    lines = [f"soak on {result['robot']}, {result['mode']}, {result['minutes']:g} min: {result['steps']:,} steps, "
-             f"{result['samples']} samples"
-             + (f", late commands {100 * result['late_fraction']:.1f} %" if result["late_fraction"] is not None
-                else "")
-             + f", plant deadline misses {result['plant_deadline_misses']}, messages refused {refused:,}"]
-    lines.append(f"  {'part':<13} {'first':>7} {'last':>7} {'peak':>7} {'2nd-half rise':>14} {'slope':>11} "
-                 f"{'over the run':>13}")
+    lines = [
+        f"soak on {result['robot']}, {result['mode']}, {result['minutes']:g} min: {result['steps']:,} steps, "
+        f"{result['samples']} samples"
+        + (f", late commands {100 * result['late_fraction']:.1f} %" if result["late_fraction"] is not None else "")
+        + f", plant deadline misses {result['plant_deadline_misses']}, messages refused {refused:,}"
+    ]
+    lines.append(
+        f"  {'part':<13} {'first':>7} {'last':>7} {'peak':>7} {'2nd-half rise':>14} {'slope':>11} {'over the run':>13}"
+    )
     for name, g in result["memory"].items():
-        lines.append(f"  {name:<13} {g['first_mb']:>7.1f} {g['last_mb']:>7.1f} {g['peak_mb']:>7.1f} "
-                     f"{g['second_half_rise_mb']:>+14.2f} {g['slope_mb_per_min']:>+7.3f}/min "
-                     f"{g['growth_over_run_mb']:>+13.2f}")
-    lines.append("  (MB; slope: Theil-Sen over the second half of the samples; 'over the run': that slope times "
-                 "the run's length)")
+        lines.append(
+            f"  {name:<13} {g['first_mb']:>7.1f} {g['last_mb']:>7.1f} {g['peak_mb']:>7.1f} "
+            f"{g['second_half_rise_mb']:>+14.2f} {g['slope_mb_per_min']:>+7.3f}/min "
+            f"{g['growth_over_run_mb']:>+13.2f}"
+        )
+    lines.append(
+        "  (MB; slope: Theil-Sen over the second half of the samples; 'over the run': that slope times "
+        "the run's length)"
+    )
     for name, ok in result["checks"].items():
         lines.append(f"  {'PASS' if ok else 'FAIL'}  {name}")
     return lines

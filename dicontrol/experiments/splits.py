@@ -53,26 +53,32 @@ def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S)
         cpu[name] = None if a is None or b is None else 1e3 * (b - a) / sim_s
     agents = [v for name, v in cpu.items() if name.startswith("agent") and v is not None]
     plant = h.part_stats.get("plant", {})
-    return {"late_share": late_share(plant), "late_commands": plant.get("late_commands"),
-            "command_periods": plant.get("command_periods"), "sim_over_wall": sim_s / (t1 - t0),
-            "plant_ticks_missed": (plant.get("loop") or {}).get("deadline_misses"),
-            "cpu_ms_per_sim_s": cpu, "cpu_ms_per_sim_s_total": sum(v for v in cpu.values() if v is not None),
-            "cpu_ms_per_sim_s_agent_mean": sum(agents) / len(agents) if agents else None}
+    return {
+        "late_share": late_share(plant),
+        "late_commands": plant.get("late_commands"),
+        "command_periods": plant.get("command_periods"),
+        "sim_over_wall": sim_s / (t1 - t0),
+        "plant_ticks_missed": (plant.get("loop") or {}).get("deadline_misses"),
+        "cpu_ms_per_sim_s": cpu,
+        "cpu_ms_per_sim_s_total": sum(v for v in cpu.values() if v is not None),
+        "cpu_ms_per_sim_s_agent_mean": sum(agents) / len(agents) if agents else None,
+    }
 
 
-def run_splits(cfg: SystemConfig, out_dir: Path, realtime_s: float = REALTIME_S,
-               max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
+def run_splits(
+    cfg: SystemConfig, out_dir: Path, realtime_s: float = REALTIME_S, max_delay_s: float = MAX_DELAY_S
+) -> dict[str, Any]:
     """Every measurement above for both splits of ``cfg``'s arm; write results.json, splits.md, splits.png."""
     rows = {}
     for split in PD_LOOPS:
         rows[split] = split_lockstep(cfg, out_dir, split, max_delay_s)
-        rows[split]["realtime"] = realtime_cost(replace(cfg, pd_loop=split, mode="lockstep"),
-                                                out_dir / split / "realtime", realtime_s)
+        rows[split]["realtime"] = realtime_cost(
+            replace(cfg, pd_loop=split, mode="lockstep"), out_dir / split / "realtime", realtime_s
+        )
     return write_splits(cfg, out_dir, rows)
 
 
-def split_lockstep(cfg: SystemConfig, out_dir: Path, split: str,
-                   max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
+def split_lockstep(cfg: SystemConfig, out_dir: Path, split: str, max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
     """The lockstep measurements of one split (stiffness, step responses, delay margins), in ``out_dir/split``."""
     one = replace(cfg, pd_loop=split, mode="lockstep")
     sub = out_dir / split
@@ -80,18 +86,26 @@ def split_lockstep(cfg: SystemConfig, out_dir: Path, split: str,
     static = run_static_stiffness(one, sub / "static-stiffness", modes=(True,))
     step = run_step_response(one, sub / "step-response")
     second = run_step_response(replace(one, peer_hold="second"), sub / "step-response-second-order")
-    margins = {link: run_delay_margin(one, sub / f"delay-margin-{link}", link, max_delay_s=max_delay_s,
-                                      map_rates_hz=(100.0,))
-               for link in ("angle", "local")}
+    margins = {
+        link: run_delay_margin(one, sub / f"delay-margin-{link}", link, max_delay_s=max_delay_s, map_rates_hz=(100.0,))
+        for link in ("angle", "local")
+    }
     return {
         "static_error_vs_desired": static["with_decoupler"]["error_vs_desired"],
-        "step_rms_relative": step["rms_error_relative"][step["axis"]] if "axis" in step
+        "step_rms_relative": step["rms_error_relative"][step["axis"]]
+        if "axis" in step
         else next(iter(step["rms_error_relative"].values())),
         "step_passed": step["passed"],
         "step_second_order_rms_relative": second["rms_error_relative"][second["axis"]],
         "step_second_order_passed": second["passed"],
-        "delay_margin": {link: {"predicted_s": m["predicted_margin_s"], "measured_s": m["measured_margin_s"],
-                                "relative_difference": m["relative_difference"]} for link, m in margins.items()},
+        "delay_margin": {
+            link: {
+                "predicted_s": m["predicted_margin_s"],
+                "measured_s": m["measured_margin_s"],
+                "relative_difference": m["relative_difference"],
+            }
+            for link, m in margins.items()
+        },
     }
 
 
@@ -113,24 +127,43 @@ def table(result: dict[str, Any]) -> str:
     """The comparison as a Markdown table: one row per measurement, one column per split."""
     sp = result["splits"]
     cols = [s for s in PD_LOOPS if s in sp]
-    rows = [("static stiffness, error against K_x", lambda r: f"{100 * r['static_error_vs_desired']:.2f} %"),
-            ("step response, RMS against eq. 24, held decoupler", lambda r: f"{100 * r['step_rms_relative']:.2f} %"),
-            ("step response, RMS against eq. 24, second-order peer extrapolation",
-             lambda r: "-" if "step_second_order_rms_relative" not in r
-             else f"{100 * r['step_second_order_rms_relative']:.2f} %"),
-            ("peer links' delay margin, predicted / measured",
-             lambda r: f"{_ms(r['delay_margin']['angle']['predicted_s'])} / "
-                       f"{_ms(r['delay_margin']['angle']['measured_s'])}"),
-            ("own loop's links' delay margin, predicted / measured",
-             lambda r: f"{_ms(r['delay_margin']['local']['predicted_s'])} / "
-                       f"{_ms(r['delay_margin']['local']['measured_s'])}"),
-            ("real time: late command periods", lambda r: f"{100 * (r['realtime']['late_share'] or 0):.3f} %"),
-            ("real time: simulated / wall time", lambda r: f"{r['realtime']['sim_over_wall']:.3f}"),
-            ("real time: CPU per simulated second, all parts",
-             lambda r: f"{r['realtime']['cpu_ms_per_sim_s_total']:.0f} ms"),
-            ("real time: CPU per simulated second, plant / one agent (mean)",
-             lambda r: f"{r['realtime']['cpu_ms_per_sim_s']['plant']:.0f} / "
-                       f"{r['realtime']['cpu_ms_per_sim_s_agent_mean']:.0f} ms")]
+    rows = [
+        ("static stiffness, error against K_x", lambda r: f"{100 * r['static_error_vs_desired']:.2f} %"),
+        ("step response, RMS against eq. 24, held decoupler", lambda r: f"{100 * r['step_rms_relative']:.2f} %"),
+        (
+            "step response, RMS against eq. 24, second-order peer extrapolation",
+            lambda r: (
+                "-"
+                if "step_second_order_rms_relative" not in r
+                else f"{100 * r['step_second_order_rms_relative']:.2f} %"
+            ),
+        ),
+        (
+            "peer links' delay margin, predicted / measured",
+            lambda r: (
+                f"{_ms(r['delay_margin']['angle']['predicted_s'])} / {_ms(r['delay_margin']['angle']['measured_s'])}"
+            ),
+        ),
+        (
+            "own loop's links' delay margin, predicted / measured",
+            lambda r: (
+                f"{_ms(r['delay_margin']['local']['predicted_s'])} / {_ms(r['delay_margin']['local']['measured_s'])}"
+            ),
+        ),
+        ("real time: late command periods", lambda r: f"{100 * (r['realtime']['late_share'] or 0):.3f} %"),
+        ("real time: simulated / wall time", lambda r: f"{r['realtime']['sim_over_wall']:.3f}"),
+        (
+            "real time: CPU per simulated second, all parts",
+            lambda r: f"{r['realtime']['cpu_ms_per_sim_s_total']:.0f} ms",
+        ),
+        (
+            "real time: CPU per simulated second, plant / one agent (mean)",
+            lambda r: (
+                f"{r['realtime']['cpu_ms_per_sim_s']['plant']:.0f} / "
+                f"{r['realtime']['cpu_ms_per_sim_s_agent_mean']:.0f} ms"
+            ),
+        ),
+    ]
     head = f"| {result['robot']} | " + " | ".join(f"`--pd-loop {c}`" for c in cols) + " |"
     lines = [head, "|" + " --- |" * (len(cols) + 1)]
     lines += [f"| {name} | " + " | ".join(fmt(sp[c]) for c in cols) + " |" for name, fmt in rows]
@@ -146,8 +179,10 @@ def plot_splits(result: dict[str, Any], path: Path) -> None:
     plt = _pyplot()
     sp = result["splits"]
     cols = [s for s in PD_LOOPS if s in sp]
-    parts = sorted({p for c in cols for p in sp[c]["realtime"]["cpu_ms_per_sim_s"]},
-                   key=lambda p: (not p.startswith("plant"), not p.startswith("agent"), p))
+    parts = sorted(
+        {p for c in cols for p in sp[c]["realtime"]["cpu_ms_per_sim_s"]},
+        key=lambda p: (not p.startswith("plant"), not p.startswith("agent"), p),
+    )
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [3, 1]})
     x = np.arange(len(parts))
     w = 0.8 / len(cols)
@@ -160,7 +195,7 @@ def plot_splits(result: dict[str, Any], path: Path) -> None:
     ax.legend(fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
     late = [100 * (sp[c]["realtime"]["late_share"] or 0.0) for c in cols]
-    ax2.bar(cols, late, color=["C0", "C1"][:len(cols)])
+    ax2.bar(cols, late, color=["C0", "C1"][: len(cols)])
     ax2.set_ylabel("late command periods [%]")
     ax2.set_yscale("symlog", linthresh=0.01)
     ax2.grid(True, axis="y", alpha=0.3)

@@ -50,9 +50,12 @@ TOL_PD_ONLY = 0.02  # acceptance: scaled compliance error from the PD-only predi
 PROBE_MAGNITUDES = (1.0, -1.0, 0.5)
 
 
-def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPLACEMENT,
-                 loaded: tuple[int, ...] | None = None,
-                 magnitudes: tuple[float, ...] = PROBE_MAGNITUDES) -> np.ndarray:
+def probe_forces(
+    stiffness: tuple[float, ...],
+    displacement: float = PROBE_DISPLACEMENT,
+    loaded: tuple[int, ...] | None = None,
+    magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
+) -> np.ndarray:
     """Task forces to apply, shape (N, m): each loaded axis at each of ``magnitudes`` (+1, -1, +0.5),
     then all of them at once.
 
@@ -73,8 +76,9 @@ def probe_forces(stiffness: tuple[float, ...], displacement: float = PROBE_DISPL
     return np.array(probes)
 
 
-def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = None,
-                       model: ArmModel | None = None) -> tuple[int, ...]:
+def probed_coordinates(
+    cfg: SystemConfig, coordinates: tuple[str, ...] | None = None, model: ArmModel | None = None
+) -> tuple[int, ...]:
     """Task indices the experiment loads and fits: controlled and loadable by an end-effector wrench.
 
     ``coordinates`` narrows them to those names (all by default); ConfigError names the valid ones
@@ -87,17 +91,23 @@ def probed_coordinates(cfg: SystemConfig, coordinates: tuple[str, ...] | None = 
         return valid
     bad = [c for c in coordinates if c not in spec.task or spec.task.index(c) not in valid]
     if bad or not coordinates:
-        raise ConfigError(f"cannot probe {bad or 'nothing'} on {cfg.robot} ({cfg.redundancy}); valid: "
-                          f"{', '.join(spec.task[i] for i in valid)}")
+        raise ConfigError(
+            f"cannot probe {bad or 'nothing'} on {cfg.robot} ({cfg.redundancy}); valid: "
+            f"{', '.join(spec.task[i] for i in valid)}"
+        )
     return tuple(i for i in valid if spec.task[i] in coordinates)
 
 
-def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
-                         modes: tuple[bool, ...] = (True, False),
-                         coordinates: tuple[str, ...] | None = None,
-                         attach: BusOptions | None = None,
-                         magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
-                         in_process: bool | None = None) -> ExperimentResult:
+def run_static_stiffness(
+    cfg: SystemConfig,
+    out_dir: Path,
+    displacement: float = PROBE_DISPLACEMENT,
+    modes: tuple[bool, ...] = (True, False),
+    coordinates: tuple[str, ...] | None = None,
+    attach: BusOptions | None = None,
+    magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
+    in_process: bool | None = None,
+) -> ExperimentResult:
     """Run the experiment on a freshly launched system; write results.json, samples.csv, PNG.
 
     ``coordinates`` probes and fits only those task coordinates (default: every one that can be);
@@ -110,12 +120,16 @@ def run_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float =
     return ExperimentResult("static-stiffness", result, bool(result["passed"]), tuple(summary_lines(result)))
 
 
-def measure_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: float = PROBE_DISPLACEMENT,
-                             modes: tuple[bool, ...] = (True, False),
-                             coordinates: tuple[str, ...] | None = None,
-                             attach: BusOptions | None = None,
-                             magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
-                             in_process: bool | None = None) -> dict[str, Any]:
+def measure_static_stiffness(
+    cfg: SystemConfig,
+    out_dir: Path,
+    displacement: float = PROBE_DISPLACEMENT,
+    modes: tuple[bool, ...] = (True, False),
+    coordinates: tuple[str, ...] | None = None,
+    attach: BusOptions | None = None,
+    magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
+    in_process: bool | None = None,
+) -> dict[str, Any]:
     """Load and fit for each decoupler setting of ``modes``, on a launched system (its log in ``out_dir``), the
     running arm at ``attach``, or ``in_process``; return results.json's fields, write nothing else."""
     spec = get_robot(cfg.robot)
@@ -151,12 +165,21 @@ def measure_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: flo
                 disp.append(d[list(L)])
                 forces.append(f[list(L)])
                 done += 1
-                samples.append({"decoupler": decoupler, "force": f[list(L)].tolist(),
-                                "displacement": d[list(L)].tolist(), "displacement_all": d.tolist(),
-                                "settle_s": took, "settled": settled})
-                progress(f"[{done:2d}/{total}] {label}: F={np.round(f, 3).tolist()} -> "
-                          f"dx={np.round(d * 1e3, 3).tolist()} (x1e-3) "
-                          f"{'settled' if settled else 'NOT settled'} in {took:.2f} s sim")
+                samples.append(
+                    {
+                        "decoupler": decoupler,
+                        "force": f[list(L)].tolist(),
+                        "displacement": d[list(L)].tolist(),
+                        "displacement_all": d.tolist(),
+                        "settle_s": took,
+                        "settled": settled,
+                    }
+                )
+                progress(
+                    f"[{done:2d}/{total}] {label}: F={np.round(f, 3).tolist()} -> "
+                    f"dx={np.round(d * 1e3, 3).tolist()} (x1e-3) "
+                    f"{'settled' if settled else 'NOT settled'} in {took:.2f} s sim"
+                )
                 run.settle(base, displacement, 1e-2, min_s=0.2)
             K_eff = fit_stiffness(np.array(disp), np.array(forces), intercept=True)
             ref = K_x if decoupler else K_pd
@@ -169,15 +192,21 @@ def measure_static_stiffness(cfg: SystemConfig, out_dir: Path, displacement: flo
                 "reference": "desired" if decoupler else "pd_only_prediction",
                 "baseline_settled": ok,
             }
-    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0,
-                      [spec.task[i] for i in L])
+    result = _results(cfg, K_x, K_pd, fits, samples, h.exit_codes, time.monotonic() - wall0, [spec.task[i] for i in L])
     result.update(h.stats_summary())
     return result
 
 
-def _results(cfg: SystemConfig, K_x: np.ndarray, K_pd: np.ndarray, fits: dict[str, Any],
-             samples: list[dict[str, Any]], codes: dict[str, int], wall_s: float,
-             probed: list[str]) -> dict[str, Any]:
+def _results(
+    cfg: SystemConfig,
+    K_x: np.ndarray,
+    K_pd: np.ndarray,
+    fits: dict[str, Any],
+    samples: list[dict[str, Any]],
+    codes: dict[str, int],
+    wall_s: float,
+    probed: list[str],
+) -> dict[str, Any]:
     checks = []
     if "with_decoupler" in fits:
         checks.append(fits["with_decoupler"]["error_vs_desired"] < TOL_DECOUPLED)
@@ -216,29 +245,37 @@ def _write(out_dir: Path, cfg: SystemConfig, result: dict[str, Any]) -> None:
         w = csv.writer(fh)
         w.writerow(["decoupler", *[f"F_{c}" for c in task], *[f"d_{c}" for c in task], "settle_s", "settled"])
         for s in result["samples"]:
-            w.writerow([int(s["decoupler"]), *s["force"], *s["displacement"], f"{s['settle_s']:.3f}",
-                        int(s["settled"])])
+            w.writerow(
+                [int(s["decoupler"]), *s["force"], *s["displacement"], f"{s['settle_s']:.3f}", int(s["settled"])]
+            )
     plot_force_displacement(result, out_dir / "force_displacement.png")
 
 
 def summary_lines(result: dict[str, Any]) -> list[str]:
     """What `dic experiment static-stiffness` prints of its results."""
     task = result["task"]
-    lines = [f"\nstatic stiffness, {result['robot']} at q0={result['q0']} (task {', '.join(task)}; SI units)",
-             f"  desired K_x diag:          {np.round(np.diag(result['K_desired']), 2).tolist()}"]
+    lines = [
+        f"\nstatic stiffness, {result['robot']} at q0={result['q0']} (task {', '.join(task)}; SI units)",
+        f"  desired K_x diag:          {np.round(np.diag(result['K_desired']), 2).tolist()}",
+    ]
     for key, label in (("with_decoupler", "with decoupler"), ("without_decoupler", "without decoupler")):
         if key in result:
             K = np.array(result[key]["K_eff"])
-            lines += [f"  {label} K_eff:\n{_indent(K)}",
-                      f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
-                      f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} % (compliance "
-                      f"{100 * result[key]['compliance_error_vs_pd_only_prediction']:.2f} %)"]
-    return [*lines, "  PD-only prediction (J diag(K_theta)^-1 J^T)^-1 (= J^-T diag(K_theta) J^-1 for a square J):",
-            _indent(np.array(result["K_pd_only_prediction"])),
-            f"  acceptance, this project's targets (stiffness <{100 * TOL_DECOUPLED:.0f} % from desired with the "
-            f"decoupler, compliance <{100 * TOL_PD_ONLY:.0f} % from the PD-only prediction without; cond(K_pd) = "
-            f"{np.linalg.cond(np.array(result['K_pd_only_prediction'])):.0f}): "
-            f"{'PASS' if result['passed'] else 'FAIL'}"]
+            lines += [
+                f"  {label} K_eff:\n{_indent(K)}",
+                f"    error vs desired {100 * result[key]['error_vs_desired']:.2f} %, vs PD-only prediction "
+                f"{100 * result[key]['error_vs_pd_only_prediction']:.2f} % (compliance "
+                f"{100 * result[key]['compliance_error_vs_pd_only_prediction']:.2f} %)",
+            ]
+    return [
+        *lines,
+        "  PD-only prediction (J diag(K_theta)^-1 J^T)^-1 (= J^-T diag(K_theta) J^-1 for a square J):",
+        _indent(np.array(result["K_pd_only_prediction"])),
+        f"  acceptance, this project's targets (stiffness <{100 * TOL_DECOUPLED:.0f} % from desired with the "
+        f"decoupler, compliance <{100 * TOL_PD_ONLY:.0f} % from the PD-only prediction without; cond(K_pd) = "
+        f"{np.linalg.cond(np.array(result['K_pd_only_prediction'])):.0f}): "
+        f"{'PASS' if result['passed'] else 'FAIL'}",
+    ]
 
 
 def _indent(K: np.ndarray) -> str:

@@ -67,13 +67,18 @@ class StepResponseResult(ExperimentResult):
         lines = [f"\nstep response, {f['robot']}, step along {axis} at q0={f['q0']}"]
         for c, e in f["rms_error_relative"].items():
             if c == axis:
-                lines.append(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {100 * e:.2f} % of the "
-                             "steady state")
+                lines.append(
+                    f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: {100 * e:.2f} % of the steady state"
+                )
             else:
-                lines.append(f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: "
-                             f"{1e3 * f['rms_error'][c]:.3f} {unit_of(c, milli=True)}")
-        lines.append(f"  acceptance (<{100 * TOL_RMS:.0f} % along {axis}, this project's target): "
-                     f"{'PASS' if self.passed else 'FAIL'}")
+                lines.append(
+                    f"  RMS(measured - eq. 24) over {window_s:g} s along {c}: "
+                    f"{1e3 * f['rms_error'][c]:.3f} {unit_of(c, milli=True)}"
+                )
+        lines.append(
+            f"  acceptance (<{100 * TOL_RMS:.0f} % along {axis}, this project's target): "
+            f"{'PASS' if self.passed else 'FAIL'}"
+        )
         return "\n".join(lines)
 
 
@@ -88,9 +93,15 @@ def step_axis(cfg: SystemConfig, axis: str, model: ArmModel | None = None) -> in
     return i_axis
 
 
-def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
-                      displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
-                      attach: BusOptions | None = None, in_process: bool | None = None) -> StepResponseResult:
+def run_step_response(
+    cfg: SystemConfig,
+    out_dir: Path,
+    axis: str = "x",
+    displacement: float = STEP_DISPLACEMENT,
+    window_s: float = WINDOW_S,
+    attach: BusOptions | None = None,
+    in_process: bool | None = None,
+) -> StepResponseResult:
     """Run the experiment on a freshly launched system; write results.json, response.csv, PNG."""
     out_dir.mkdir(parents=True, exist_ok=True)
     r = measure_step_response(cfg, out_dir, axis, displacement, window_s, attach, in_process)
@@ -107,9 +118,15 @@ def run_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     return r
 
 
-def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
-                          displacement: float = STEP_DISPLACEMENT, window_s: float = WINDOW_S,
-                          attach: BusOptions | None = None, in_process: bool | None = None) -> StepResponseResult:
+def measure_step_response(
+    cfg: SystemConfig,
+    out_dir: Path,
+    axis: str = "x",
+    displacement: float = STEP_DISPLACEMENT,
+    window_s: float = WINDOW_S,
+    attach: BusOptions | None = None,
+    in_process: bool | None = None,
+) -> StepResponseResult:
     """Apply the step once the arm rests and record the response, on a launched system (its log in ``out_dir``),
     the running arm at ``attach``, or ``in_process``; write nothing else."""
     spec = get_robot(cfg.robot)
@@ -124,8 +141,9 @@ def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     force = np.zeros(len(spec.task))
     force[i_axis] = cfg.stiffness[i_axis] * displacement
     wall0 = time.monotonic()
-    with launched(cfg, out_dir, f"step-response on {cfg.robot}, step of {force[i_axis]:g} along {axis}",
-                  attach, in_process) as h:
+    with launched(
+        cfg, out_dir, f"step-response on {cfg.robot}, step of {force[i_axis]:g} along {axis}", attach, in_process
+    ) as h:
         client, run, check = h.client, h.run, h.run.check
         base, _, _ = run.settle(np.zeros(len(spec.task)), displacement, 1e-3, min_s=1.0)
         progress(f"  at rest; applying the step and recording {window_s + 0.5:g} s of simulation")
@@ -152,19 +170,36 @@ def measure_step_response(cfg: SystemConfig, out_dir: Path, axis: str = "x",
     theory = model_step_response(D_x + M_x, B_x, K_x, force, t)
     steady = np.linalg.solve(K_x, force)
     in_window = t <= window_s
-    errors = {c: rms_relative(measured[in_window, j], theory[in_window, j], steady[i_axis])
-              for j, c in enumerate(spec.task)}
+    errors = {
+        c: rms_relative(measured[in_window, j], theory[in_window, j], steady[i_axis]) for j, c in enumerate(spec.task)
+    }
     # In each coordinate's own unit (m or rad): the relative figure mixes units off the step axis.
-    errors_abs = {c: float(np.sqrt(np.mean((measured[in_window, j] - theory[in_window, j]) ** 2)))
-                  for j, c in enumerate(spec.task)}
+    errors_abs = {
+        c: float(np.sqrt(np.mean((measured[in_window, j] - theory[in_window, j]) ** 2)))
+        for j, c in enumerate(spec.task)
+    }
     result = {
-        "experiment": "step-response", "robot": cfg.robot, "task": list(spec.task), "axis": axis,
-        "q0": list(cfg.q0), "force": force.tolist(), "steady_state_theory": steady.tolist(),
-        "cartesian_inertia": D_x.tolist(), "added_inertia": M_x.tolist(), "K_x": K_x.tolist(), "B_x": B_x.tolist(),
-        "window_s": window_s, "onset_step": int(onset) - 1,  # the first loaded step
-        "rms_error_relative": errors, "rms_error": errors_abs, "tolerance": TOL_RMS,
+        "experiment": "step-response",
+        "robot": cfg.robot,
+        "task": list(spec.task),
+        "axis": axis,
+        "q0": list(cfg.q0),
+        "force": force.tolist(),
+        "steady_state_theory": steady.tolist(),
+        "cartesian_inertia": D_x.tolist(),
+        "added_inertia": M_x.tolist(),
+        "K_x": K_x.tolist(),
+        "B_x": B_x.tolist(),
+        "window_s": window_s,
+        "onset_step": int(onset) - 1,  # the first loaded step
+        "rms_error_relative": errors,
+        "rms_error": errors_abs,
+        "tolerance": TOL_RMS,
         "passed": bool(errors[axis] < TOL_RMS and len(t) > 0 and t[-1] >= window_s),
-        "samples": len(t), "exit_codes": codes, "wall_s": time.monotonic() - wall0, "config": cfg.to_dict(),
+        "samples": len(t),
+        "exit_codes": codes,
+        "wall_s": time.monotonic() - wall0,
+        "config": cfg.to_dict(),
         **h.stats_summary(),
     }
     return StepResponseResult("step-response", result, bool(result["passed"]), (), t, measured, theory)

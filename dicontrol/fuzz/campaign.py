@@ -69,8 +69,9 @@ def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -
     return time.monotonic() - start
 
 
-def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, seed: int | None = None
-             ) -> dict[str, Any]:
+def run_fuzz(
+    cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, seed: int | None = None
+) -> dict[str, Any]:
     """Launch ``cfg``'s arm, send ``messages`` forged messages drawn from ``seed`` (default: the system's);
     the checks and the counts."""
     seed = cfg.seed if seed is None else seed
@@ -123,8 +124,11 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, se
         rss_after = {name: rss_mb(p.pid) for name, p in h.system.procs.items()}
         alive = client.bus.alive(keys.alive("*"))
         exited = h.system.exited()
-    mismatched = {f"{part} {key}": {"expected": expected[(part, key)], "counted": got[(part, key)]}
-                  for part, key in sorted(set(expected) | set(got)) if expected[(part, key)] != got[(part, key)]}
+    mismatched = {
+        f"{part} {key}": {"expected": expected[(part, key)], "counted": got[(part, key)]}
+        for part, key in sorted(set(expected) | set(got))
+        if expected[(part, key)] != got[(part, key)]
+    }
     tip_moved = float(np.max(np.linalg.norm(tips - tip0, axis=1))) if len(tips) else 0.0
     wrenches = [p[0].wrench for p in pairs]
     checks = {
@@ -132,18 +136,28 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, se
         "every refusal counted, key by key": not mismatched,
         f"tip moved less than {TIP_BOUND_M * 1e3:g} mm": tip_moved < TIP_BOUND_M,
         "no wrench applied at any step": bool(wrenches) and not any(any(w) for w in wrenches),
-        "the orchestrator still distributes rows":
-            after.get("orchestrator", {}).get("distributions", 0) > before["orchestrator"]["distributions"],
+        "the orchestrator still distributes rows": after.get("orchestrator", {}).get("distributions", 0)
+        > before["orchestrator"]["distributions"],
         "no dic set accepted": after.get("orchestrator", {}).get("set_count") == before["orchestrator"]["set_count"],
-        "decoupler unchanged": all(after.get(f"agent{i}", {}).get("decoupler") == before[f"agent{i}"]["decoupler"]
-                                   for i in range(n)),
+        "decoupler unchanged": all(
+            after.get(f"agent{i}", {}).get("decoupler") == before[f"agent{i}"]["decoupler"] for i in range(n)
+        ),
     }
     result = {
-        "robot": cfg.robot, "messages": messages, "seed": seed, "send_s": round(send_s, 2),
-        "steps_during": k1 - k0, "tip_moved_m": tip_moved, "checks": checks, "ok": all(checks.values()),
+        "robot": cfg.robot,
+        "messages": messages,
+        "seed": seed,
+        "send_s": round(send_s, 2),
+        "steps_during": k1 - k0,
+        "tip_moved_m": tip_moved,
+        "checks": checks,
+        "ok": all(checks.values()),
         "pd_loop": cfg.pd_loop,
-        "sent": {kind: {flaw: sent[(kind, flaw)] for flaw in FLAWS if sent[(kind, flaw)]} for kind in KINDS
-                 if any(sent[(kind, flaw)] for flaw in FLAWS)},
+        "sent": {
+            kind: {flaw: sent[(kind, flaw)] for flaw in FLAWS if sent[(kind, flaw)]}
+            for kind in KINDS
+            if any(sent[(kind, flaw)] for flaw in FLAWS)
+        },
         "counted": {f"{part} {key}": got[(part, key)] for part, key in sorted(got)},
         "expected": {f"{part} {key}": c for (part, key), c in sorted(expected.items())},
         "mismatched": mismatched,
@@ -157,18 +171,25 @@ def run_fuzz(cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, se
 
 def summary(result: dict[str, Any]) -> list[str]:
     """The campaign in a few lines: what was sent, the checks, the memory."""
-    lines = [f"fuzz on {result['robot']}: {result['messages']:,} forged messages (seed {result['seed']}), "
-             f"sent in {result['send_s']} s while the arm ran {result['steps_during']:,} steps"]
+    lines = [
+        f"fuzz on {result['robot']}: {result['messages']:,} forged messages (seed {result['seed']}), "
+        f"sent in {result['send_s']} s while the arm ran {result['steps_during']:,} steps"
+    ]
     for kind, flaws in result["sent"].items():
         lines.append(f"  {kind:<7} " + ", ".join(f"{flaw} {c:,}" for flaw, c in flaws.items()))
-    lines.append(f"  refusals counted: {sum(result['counted'].values()):,} "
-                 f"(expected {sum(result['expected'].values()):,}, on {len(result['expected'])} part-keys)")
+    lines.append(
+        f"  refusals counted: {sum(result['counted'].values()):,} "
+        f"(expected {sum(result['expected'].values()):,}, on {len(result['expected'])} part-keys)"
+    )
     for name, check in result["checks"].items():
         lines.append(f"  {'PASS' if check else 'FAIL'}  {name}")
     for pk, m in result["mismatched"].items():
         lines.append(f"        {pk}: expected {m['expected']:,}, counted {m['counted']:,}")
     lines.append(f"  tip moved {result['tip_moved_m'] * 1e6:.2f} um")
-    mem = [f"{name} {v['before']:.0f}->{v['after']:.0f}" for name, v in result["rss_mb"].items()
-           if v["before"] is not None and v["after"] is not None]
+    mem = [
+        f"{name} {v['before']:.0f}->{v['after']:.0f}"
+        for name, v in result["rss_mb"].items()
+        if v["before"] is not None and v["after"] is not None
+    ]
     lines.append("  resident memory [MB]: " + ", ".join(mem))
     return lines

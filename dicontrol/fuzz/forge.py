@@ -60,14 +60,36 @@ def kinds_for(pd_loop: str, clients: bool = True) -> tuple[str, ...]:
     """The kinds a campaign forges for an arm whose PD loops run in ``pd_loop`` (with its client's, or not)."""
     parts = DRIVE_PART_KINDS if pd_loop == "drive" else PART_KINDS
     return (*parts, "state", "ee") if clients else parts
-FLAWS = ("garbage", "truncated", "bitflip", "version", "arity", "field", "bound", "stamp", "attachment", "ahead",
-         "foreign")
+
+
+FLAWS = (
+    "garbage",
+    "truncated",
+    "bitflip",
+    "version",
+    "arity",
+    "field",
+    "bound",
+    "stamp",
+    "attachment",
+    "ahead",
+    "foreign",
+)
 VECTORS = ("force", "torque", "q", "dq", "wrench", "pos", "quat", "q_d", "dq_d")  # map fields that are lists
 FAR_AHEAD = 2**40  # steps: 35 years at 1 kHz, yet a valid step (< MAX_STEP)
 NOT_A_NUMBER: tuple[Any, ...] = (math.nan, math.inf, -math.inf, "1.0", None, [], {}, True, b"\x00")
 NOT_A_STEP: tuple[Any, ...] = (-1, MAX_STEP, 2**64 - 1, 1.5, True, "7", None, math.nan)
-NOT_THE_VERSION: tuple[Any, ...] = (PROTOCOL_VERSION - 1, PROTOCOL_VERSION + 1, 0, -1, True, float(PROTOCOL_VERSION),
-                   str(PROTOCOL_VERSION), None, 2**40)
+NOT_THE_VERSION: tuple[Any, ...] = (
+    PROTOCOL_VERSION - 1,
+    PROTOCOL_VERSION + 1,
+    0,
+    -1,
+    True,
+    float(PROTOCOL_VERSION),
+    str(PROTOCOL_VERSION),
+    None,
+    2**40,
+)
 
 
 @dataclass(frozen=True)
@@ -127,15 +149,30 @@ class Forger:
             return [PROTOCOL_VERSION, k, k / 1000, self._f(), self._f()]
         if kind == "gains":
             row = [0.0] * self.n
-            return {"v": PROTOCOL_VERSION, "version": 1 + self.rng.randrange(100), "k_apply": k, "t_apply": k / 1000,
-                    "joint": joint, "stiffness_row": [abs(self._f()) for _ in row], "damping_row": [0.1] * self.n,
-                    "q_d": [self._f() for _ in row], "decoupler": True, "dq_d": list(row), "inertia_row": list(row),
-                    "set_count": 0}
+            return {
+                "v": PROTOCOL_VERSION,
+                "version": 1 + self.rng.randrange(100),
+                "k_apply": k,
+                "t_apply": k / 1000,
+                "joint": joint,
+                "stiffness_row": [abs(self._f()) for _ in row],
+                "damping_row": [0.1] * self.n,
+                "q_d": [self._f() for _ in row],
+                "decoupler": True,
+                "dq_d": list(row),
+                "inertia_row": list(row),
+                "set_count": 0,
+            }
         if kind == "wrench":
             return {"force": [0.0, 0.0, 0.0], "torque": [0.0, 0.0, 0.0]}
         if kind == "state":
-            return {"k": k, "t": k / 1000, "q": [self._f() for _ in range(self.n)],
-                    "dq": [self._f() for _ in range(self.n)], "wrench": [0.0] * 6}
+            return {
+                "k": k,
+                "t": k / 1000,
+                "q": [self._f() for _ in range(self.n)],
+                "dq": [self._f() for _ in range(self.n)],
+                "wrench": [0.0] * 6,
+            }
         if kind == "ee":
             return {"k": k, "t": k / 1000, "pos": [self._f() for _ in range(3)], "quat": [1.0, 0.0, 0.0, 0.0]}
         return {"decoupler": True}  # set
@@ -175,11 +212,21 @@ class Forger:
             return keys.plant_state if kind == "state" else keys.plant_ee
         if flaw == "foreign":
             other = self.rng.choice([str(self.n + self.rng.randrange(8)), "x", "-1", "01"])
-            return {"cmd": keys.cmd, "drive": keys.drive, "basis_angle": keys.basis_angle,
-                    "external_torque": keys.external_torque}[kind](other)
-        return {"sense": keys.sense, "cmd": keys.cmd, "drive": keys.drive, "angle": keys.angle,
-                "basis_angle": keys.basis_angle, "gains": keys.gains,
-                "external_torque": keys.external_torque}[kind](joint)
+            return {
+                "cmd": keys.cmd,
+                "drive": keys.drive,
+                "basis_angle": keys.basis_angle,
+                "external_torque": keys.external_torque,
+            }[kind](other)
+        return {
+            "sense": keys.sense,
+            "cmd": keys.cmd,
+            "drive": keys.drive,
+            "angle": keys.angle,
+            "basis_angle": keys.basis_angle,
+            "gains": keys.gains,
+            "external_torque": keys.external_torque,
+        }[kind](joint)
 
     def flaws_of(self, kind: str) -> tuple[str, ...]:
         """The flaws that make sense for ``kind``."""
@@ -235,7 +282,7 @@ class Forger:
         else:
             valid = _pack(self._base(kind, joint))
             if flaw == "truncated":
-                payload = valid[:rng.randrange(0, len(valid))]
+                payload = valid[: rng.randrange(0, len(valid))]
             else:  # bitflip
                 b = bytearray(valid)
                 for _ in range(rng.randrange(1, 4)):
@@ -279,8 +326,15 @@ class Forger:
         elif flaw == "field":
             name = rng.choice(fields)
             if kind == "set":
-                obj = rng.choice(({"stiffness": "stiff"}, {"damping": [math.nan]}, {"q0": [None]},
-                                  {"decoupler": 1}, {"decoupler": "yes"}))
+                obj = rng.choice(
+                    (
+                        {"stiffness": "stiff"},
+                        {"damping": [math.nan]},
+                        {"q0": [None]},
+                        {"decoupler": 1},
+                        {"decoupler": "yes"},
+                    )
+                )
             elif name in VECTORS or name.endswith("_row"):
                 vec = list(obj[name])
                 if rng.random() < 0.3:
@@ -325,8 +379,9 @@ class Forger:
             if flaw == "stamp":  # sense, drive: a stamp that is not the payload's step (a drive's after it)
                 attachment = _stamp(k + 1 + rng.randrange(1000))
             else:
-                attachment = rng.choice((bytes(rng.randrange(1, 8)), bytes(rng.randrange(9, 17)),
-                                         _stamp(MAX_STEP + rng.randrange(2**20))))
+                attachment = rng.choice(
+                    (bytes(rng.randrange(1, 8)), bytes(rng.randrange(9, 17)), _stamp(MAX_STEP + rng.randrange(2**20)))
+                )
         else:
             obj = self._structured_flaw(kind, joint, flaw)
             payload = _pack(obj)
@@ -334,8 +389,7 @@ class Forger:
                 attachment = _stamp(obj[1])
         if attachment is None and kind not in ("wrench", "set") and rng.random() < 0.5:
             attachment = _stamp(self._k())  # stamped like a part's message, or not, like a tool's
-        return Forged(self._key(kind, joint, flaw), payload, attachment, kind, flaw,
-                      self._receivers(kind, joint, flaw))
+        return Forged(self._key(kind, joint, flaw), payload, attachment, kind, flaw, self._receivers(kind, joint, flaw))
 
     def campaign(self, count: int, kinds: tuple[str, ...] = (*PART_KINDS, "state", "ee")) -> Iterator[Forged]:
         """``count`` messages: a kind (of ``kinds``), a joint and one of its flaws drawn uniformly for each."""

@@ -45,13 +45,20 @@ def default_task(n: int, task: tuple[str, ...] | None) -> tuple[tuple[str, ...],
         return POSE, None
     if n == 7:
         return (*POSE, "q2"), "q2"
-    raise ModelError(f"the arm has {n} joints: give its task coordinates with --task (e.g. x,z,phi for a planar "
-                     f"3-joint arm; one per joint; 6 and 7 joints have a default)")
+    raise ModelError(
+        f"the arm has {n} joints: give its task coordinates with --task (e.g. x,z,phi for a planar "
+        f"3-joint arm; one per joint; 6 and 7 joints have a default)"
+    )
 
 
-def choose_posture(spec: RobotSpec, torque_limits: tuple[float, ...], limits: tuple[tuple[float, float] | None, ...],
-                   task: tuple[str, ...] | None, q0: tuple[float, ...] | None,
-                   seed: int = 0) -> tuple[tuple[str, ...], str | None, tuple[float, ...], float]:
+def choose_posture(
+    spec: RobotSpec,
+    torque_limits: tuple[float, ...],
+    limits: tuple[tuple[float, float] | None, ...],
+    task: tuple[str, ...] | None,
+    q0: tuple[float, ...] | None,
+    seed: int = 0,
+) -> tuple[tuple[str, ...], str | None, tuple[float, ...], float]:
     """(task, extra, q0 [rad], cond(J) at q0): the task's default and the best-conditioned posture (module
     docstring); a ``q0`` given is kept. ``spec`` is the arm with any task of the right length (only its
     model, ee site and locked joints are used).
@@ -76,8 +83,10 @@ def choose_posture(spec: RobotSpec, torque_limits: tuple[float, ...], limits: tu
         if best is None or cond < best[0]:
             best = (cond, q)
     if best is None:
-        raise ModelError(f"no posture of {SAMPLES} samples inside the joint limits holds gravity with at most "
-                         f"{GRAVITY_SHARE:.0%} of the torque limits {list(torque_limits)}: give --q0")
+        raise ModelError(
+            f"no posture of {SAMPLES} samples inside the joint limits holds gravity with at most "
+            f"{GRAVITY_SHARE:.0%} of the torque limits {list(torque_limits)}: give --q0"
+        )
     cond, q = best
     if not np.isfinite(cond) or cond > 1e8:
         raise ModelError(f"the task {task} is singular at q0 {np.round(q, 4).tolist()}: give another --q0 or --task")

@@ -82,8 +82,10 @@ def _ee_site(model: mujoco.MjModel, ee: str) -> tuple[str, dict[str, tuple[str, 
     if site_id < 0 and body_id < 0:
         sites = [model.site(i).name for i in range(model.nsite)]
         bodies = [model.body(i).name for i in range(1, model.nbody)]
-        raise ModelError(f"--ee {ee!r} is neither a site nor a link (body) of the source; links: {', '.join(bodies)}"
-                         + (f"; sites: {', '.join(sites)}" if sites else ""))
+        raise ModelError(
+            f"--ee {ee!r} is neither a site nor a link (body) of the source; links: {', '.join(bodies)}"
+            + (f"; sites: {', '.join(sites)}" if sites else "")
+        )
     d = mujoco.MjData(model)
     mujoco.mj_kinematics(model, d)
     if site_id >= 0:
@@ -108,21 +110,29 @@ def _joints(source: Source, lock: tuple[str, ...]) -> tuple[list[str], list[str]
     if "" in names or len(set(names)) != len(names):
         unnamed = [j for j, n in enumerate(names) if not n]
         twice = sorted({n for n in names if n and names.count(n) > 1})
-        raise ModelError(f"{source.path}: every joint needs a name of its own (the agents and the settings file "
-                         f"name them): " + "; ".join(([f"joints {unnamed} have none"] if unnamed else [])
-                                                    + ([f"{twice} are used twice"] if twice else [])))
+        raise ModelError(
+            f"{source.path}: every joint needs a name of its own (the agents and the settings file "
+            f"name them): "
+            + "; ".join(
+                ([f"joints {unnamed} have none"] if unnamed else []) + ([f"{twice} are used twice"] if twice else [])
+            )
+        )
     unknown = [j for j in lock if j not in names]
     if unknown:
         raise ModelError(f"--lock {','.join(unknown)}: no such joint in {source.path}; joints: {', '.join(names)}")
     hinge = int(mujoco.mjtJoint.mjJNT_HINGE)
     others = [n for j, n in enumerate(names) if int(model.jnt_type[j]) != hinge and n not in lock]
     if others:
-        raise ModelError(f"joints {others} of {source.path} are not hinges (e.g. a gripper's slides): dic drives "
-                         f"one-angle joints; lock them with --lock {','.join(others)}")
+        raise ModelError(
+            f"joints {others} of {source.path} are not hinges (e.g. a gripper's slides): dic drives "
+            f"one-angle joints; lock them with --lock {','.join(others)}"
+        )
     for j, n in enumerate(names):
         if n not in lock and abs(float(model.qpos0[model.jnt_qposadr[j]])) > 0:
-            raise ModelError(f"joint {n!r} of {source.path} has a reference angle (ref) of "
-                             f"{float(model.qpos0[model.jnt_qposadr[j]]):g}: dic's angles count from the joint's zero")
+            raise ModelError(
+                f"joint {n!r} of {source.path} has a reference angle (ref) of "
+                f"{float(model.qpos0[model.jnt_qposadr[j]]):g}: dic's angles count from the joint's zero"
+            )
     kept = [n for n in names if n not in lock]
     if not kept:
         raise ModelError(f"{source.path}: no joint is left to control")
@@ -188,14 +198,19 @@ def import_model(opts: ImportOptions) -> ImportResult:
         else:
             no_limit.append(j)
     if no_limit:
-        raise ModelError(f"joints {no_limit} of {opts.source} have no torque limit (URDF effort, MJCF forcerange, "
-                         f"ctrlrange or actuatorfrcrange): give one with --effort N_M")
+        raise ModelError(
+            f"joints {no_limit} of {opts.source} have no torque limit (URDF effort, MJCF forcerange, "
+            f"ctrlrange or actuatorfrcrange): give one with --effort N_M"
+        )
     dynamics: dict[str, JointDynamics] = {}
     given = {"armature": opts.armature, "damping": opts.damping, "frictionloss": opts.friction}
     for j in names:
         dof = int(model.jnt_dofadr[model.joint(j).id])
-        read = {"armature": float(model.dof_armature[dof]), "damping": float(model.dof_damping[dof]),
-                "frictionloss": float(model.dof_frictionloss[dof])}
+        read = {
+            "armature": float(model.dof_armature[dof]),
+            "damping": float(model.dof_damping[dof]),
+            "frictionloss": float(model.dof_frictionloss[dof]),
+        }
         values: dict[str, float] = {}
         for key, value in read.items():
             if value > 0 or j not in kept:
@@ -213,10 +228,12 @@ def import_model(opts: ImportOptions) -> ImportResult:
     if opts.lag_s == LAG_S:
         assumed["actuator_lag_s"] = LAG_S
     actuators = [Actuator(j, limits[j], opts.lag_s) for j in kept]
-    comment = (f"{opts.name}: written by dic import-model from {opts.source.name}. Torque actuators with a "
-               f"first-order lag (dyntype filter, time constant in s) and their limit (forcerange, N m); "
-               f"armature kg m^2, damping N m s/rad, frictionloss N m; assumed values are listed in "
-               f"{opts.name}.yaml.")
+    comment = (
+        f"{opts.name}: written by dic import-model from {opts.source.name}. Torque actuators with a "
+        f"first-order lag (dyntype filter, time constant in s) and their limit (forcerange, N m); "
+        f"armature kg m^2, damping N m s/rad, frictionloss N m; assumed values are listed in "
+        f"{opts.name}.yaml."
+    )
     text = write_mjcf(model, opts.name, dynamics, actuators, extra_sites, comment=comment)
     try:
         mujoco.MjModel.from_xml_string(text)
@@ -226,8 +243,15 @@ def import_model(opts: ImportOptions) -> ImportResult:
     model_path = (opts.out / f"{opts.name}.xml").resolve()
     model_path.write_text(text)
     n = len(kept)
-    probe = RobotSpec(name=opts.name, model_path=model_path, ee_site=site, task=tuple(f"q{i}" for i in range(n)),
-                      q0=(0.0,) * n, stiffness=(1.0,) * n, locked=tuple(opts.lock))
+    probe = RobotSpec(
+        name=opts.name,
+        model_path=model_path,
+        ee_site=site,
+        task=tuple(f"q{i}" for i in range(n)),
+        q0=(0.0,) * n,
+        stiffness=(1.0,) * n,
+        locked=tuple(opts.lock),
+    )
     from dicontrol.common.mujoco_model import model_facts
 
     facts = model_facts(probe)
@@ -243,14 +267,28 @@ def import_model(opts: ImportOptions) -> ImportResult:
     max_velocity = tuple(velocity) if len(velocity) == len(kept) else None
     if velocity and max_velocity is None:
         notes.append("velocity limits are given for some joints only: every joint takes the default")
-    spec = RobotSpec(name=opts.name, model_path=model_path, ee_site=site, task=task, q0=q0, stiffness=tuple(stiffness),
-                     extra=extra, locked=tuple(opts.lock), max_velocity=max_velocity,
-                     source=f"imported by dic import-model from {opts.source.name}")
+    spec = RobotSpec(
+        name=opts.name,
+        model_path=model_path,
+        ee_site=site,
+        task=task,
+        q0=q0,
+        stiffness=tuple(stiffness),
+        extra=extra,
+        locked=tuple(opts.lock),
+        max_velocity=max_velocity,
+        source=f"imported by dic import-model from {opts.source.name}",
+    )
     from dicontrol.common.arm_file import write_arm_file
 
     settings_path = opts.out / f"{opts.name}.yaml"
-    imported = {"from": str(opts.source), "sha256": hashlib.sha256(opts.source.read_bytes()).hexdigest(),
-                "on": datetime.date.today().isoformat(), "ee": opts.ee, "notes": notes}
+    imported = {
+        "from": str(opts.source),
+        "sha256": hashlib.sha256(opts.source.read_bytes()).hexdigest(),
+        "on": datetime.date.today().isoformat(),
+        "ee": opts.ee,
+        "notes": notes,
+    }
     write_arm_file(settings_path, spec, assumed, imported)
     from dicontrol.common.arm_file import read_arm_file
 
@@ -258,8 +296,10 @@ def import_model(opts: ImportOptions) -> ImportResult:
     agreement = engines_agree(spec)
     worst = max(agreement.values())
     if worst > AGREEMENT:
-        raise ModelError(f"MuJoCo and Pinocchio disagree on the written {model_path.name} by {worst:.2g} "
-                         f"(relative; {agreement}): not an arm both engines read alike")
+        raise ModelError(
+            f"MuJoCo and Pinocchio disagree on the written {model_path.name} by {worst:.2g} "
+            f"(relative; {agreement}): not an arm both engines read alike"
+        )
     from dicontrol.common.arm_model import ArmModel
 
     cond = float(np.linalg.cond(ArmModel(spec).task_jacobian(np.array(spec.q0))))
@@ -294,10 +334,12 @@ def engines_agree(spec: RobotSpec, samples: int = 5, seed: int = 1) -> dict[str,
 def summary(result: ImportResult) -> list[str]:
     """What `dic import-model` prints: the files, the arm, what was assumed and replaced, the agreement."""
     s = result.spec
-    lines = [f"import-model: wrote {result.model_path} and {result.settings_path}",
-             f"  {s.name}: {s.joints} joints, end effector at site {s.ee_site!r}, task {', '.join(s.task)}"
-             + (f" (extra coordinate {s.extra})" if s.extra else ""),
-             f"  q0 {list(s.q0)} rad (cond(J) {result.condition:.1f}); stiffness {list(s.stiffness)}"]
+    lines = [
+        f"import-model: wrote {result.model_path} and {result.settings_path}",
+        f"  {s.name}: {s.joints} joints, end effector at site {s.ee_site!r}, task {', '.join(s.task)}"
+        + (f" (extra coordinate {s.extra})" if s.extra else ""),
+        f"  q0 {list(s.q0)} rad (cond(J) {result.condition:.1f}); stiffness {list(s.stiffness)}",
+    ]
     if s.locked:
         lines.append(f"  locked at 0: {', '.join(s.locked)}")
     for note in result.notes:
@@ -305,7 +347,9 @@ def summary(result: ImportResult) -> list[str]:
     for key, value in result.assumed.items():
         lines.append(f"  assumed {key}: {value}")
     a = result.agreement
-    lines.append(f"  MuJoCo against Pinocchio on the written file: gravity {a['gravity']:.1e}, mass matrix "
-                 f"{a['mass_matrix']:.1e} (relative), end effector {a['ee_position']:.1e} m")
+    lines.append(
+        f"  MuJoCo against Pinocchio on the written file: gravity {a['gravity']:.1e}, mass matrix "
+        f"{a['mass_matrix']:.1e} (relative), end effector {a['ee_position']:.1e} m"
+    )
     lines.append(f"  try: dic up --robot {result.settings_path}")
     return lines

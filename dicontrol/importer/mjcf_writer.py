@@ -18,9 +18,13 @@ import mujoco
 import numpy as np
 
 # Geom types a picture can draw without a file; meshes, height fields and SDFs are not written.
-PRIMITIVES = {int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere", int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
-              int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "ellipsoid", int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
-              int(mujoco.mjtGeom.mjGEOM_BOX): "box"}
+PRIMITIVES = {
+    int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere",
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE): "capsule",
+    int(mujoco.mjtGeom.mjGEOM_ELLIPSOID): "ellipsoid",
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder",
+    int(mujoco.mjtGeom.mjGEOM_BOX): "box",
+}
 JOINT_TYPES = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SLIDE): "slide"}
 _SIZES = {"sphere": 1, "capsule": 2, "ellipsoid": 3, "cylinder": 2, "box": 3}
 
@@ -52,9 +56,15 @@ def _attrs(**kw: str) -> str:
     return "".join(f" {k}={quoteattr(v)}" for k, v in kw.items())
 
 
-def write_mjcf(model: mujoco.MjModel, name: str, dynamics: dict[str, JointDynamics],
-               actuators: Sequence[Actuator], extra_sites: dict[str, tuple[str, np.ndarray, np.ndarray]] | None = None,
-               bones: bool = True, comment: str = "") -> str:
+def write_mjcf(
+    model: mujoco.MjModel,
+    name: str,
+    dynamics: dict[str, JointDynamics],
+    actuators: Sequence[Actuator],
+    extra_sites: dict[str, tuple[str, np.ndarray, np.ndarray]] | None = None,
+    bones: bool = True,
+    comment: str = "",
+) -> str:
     """MJCF text of ``model``'s kinematic tree with the given joint dynamics and actuators.
 
     Joints keep their type (a locked gripper's slides stay slides); the caller checks that the joints it
@@ -79,26 +89,35 @@ def write_mjcf(model: mujoco.MjModel, name: str, dynamics: dict[str, JointDynami
     if comment:
         lines.append("<!-- " + comment.replace("--", "- -") + " -->")
     g = model.opt.gravity
-    lines += [f"<mujoco{_attrs(model=name)}>",
-              '  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>',
-              f'  <option timestep="0.0005"{_attrs(gravity=_num(g))} integrator="implicitfast"/>',
-              '  <default>', '    <geom contype="0" conaffinity="0" group="1"/>', '  </default>', "  <worldbody>"]
+    lines += [
+        f"<mujoco{_attrs(model=name)}>",
+        '  <compiler angle="radian" autolimits="true" inertiafromgeom="false"/>',
+        f'  <option timestep="0.0005"{_attrs(gravity=_num(g))} integrator="implicitfast"/>',
+        "  <default>",
+        '    <geom contype="0" conaffinity="0" group="1"/>',
+        "  </default>",
+        "  <worldbody>",
+    ]
 
     def geoms_and_sites(b: int, pad: str) -> None:
         for gi in np.flatnonzero(model.geom_bodyid == b):
             kind = PRIMITIVES.get(int(model.geom_type[gi]))
             if kind is None:
                 continue
-            lines.append(f"{pad}<geom{_attrs(type=kind, size=_num(model.geom_size[gi][:_SIZES[kind]]))}"
-                         f"{_attrs(pos=_num(model.geom_pos[gi]), quat=_num(model.geom_quat[gi]))}/>")
+            lines.append(
+                f"{pad}<geom{_attrs(type=kind, size=_num(model.geom_size[gi][: _SIZES[kind]]))}"
+                f"{_attrs(pos=_num(model.geom_pos[gi]), quat=_num(model.geom_quat[gi]))}/>"
+            )
         if bones:
             for c in children.get(b, []):
                 tip = model.body_pos[c]
                 if b and np.linalg.norm(tip) > 1e-6:
                     lines.append(f"{pad}<geom{_attrs(type='capsule', size='0.01', fromto=_num([0, 0, 0, *tip]))}/>")
         for si in np.flatnonzero(model.site_bodyid == b):
-            lines.append(f"{pad}<site{_attrs(name=model.site(int(si)).name, pos=_num(model.site_pos[si]))}"
-                         f"{_attrs(quat=_num(model.site_quat[si]))}/>")
+            lines.append(
+                f"{pad}<site{_attrs(name=model.site(int(si)).name, pos=_num(model.site_pos[si]))}"
+                f"{_attrs(quat=_num(model.site_quat[si]))}/>"
+            )
         body_name = model.body(b).name
         for site, (on, pos, quat) in extra_sites.items():
             if on == body_name:
@@ -106,11 +125,15 @@ def write_mjcf(model: mujoco.MjModel, name: str, dynamics: dict[str, JointDynami
 
     def body(b: int, depth: int) -> None:
         pad = "  " * (depth + 2)
-        lines.append(f"{pad}<body{_attrs(name=model.body(b).name, pos=_num(model.body_pos[b]))}"
-                     f"{_attrs(quat=_num(model.body_quat[b]))}>")
+        lines.append(
+            f"{pad}<body{_attrs(name=model.body(b).name, pos=_num(model.body_pos[b]))}"
+            f"{_attrs(quat=_num(model.body_quat[b]))}>"
+        )
         inner = pad + "  "
-        lines.append(f"{inner}<inertial{_attrs(pos=_num(model.body_ipos[b]), quat=_num(model.body_iquat[b]))}"
-                     f"{_attrs(mass=_num(model.body_mass[b]), diaginertia=_num(model.body_inertia[b]))}/>")
+        lines.append(
+            f"{inner}<inertial{_attrs(pos=_num(model.body_ipos[b]), quat=_num(model.body_iquat[b]))}"
+            f"{_attrs(mass=_num(model.body_mass[b]), diaginertia=_num(model.body_inertia[b]))}/>"
+        )
         for j in range(int(model.body_jntadr[b]), int(model.body_jntadr[b]) + int(model.body_jntnum[b])):
             jname = model.joint(j).name
             d = dynamics[jname]
@@ -130,8 +153,10 @@ def write_mjcf(model: mujoco.MjModel, name: str, dynamics: dict[str, JointDynami
         body(c, 0)
     lines += ["  </worldbody>", "  <actuator>"]
     for a in actuators:
-        lines.append(f"    <general{_attrs(name=a.joint + '_torque', joint=a.joint)} dyntype=\"filter\""
-                     f"{_attrs(dynprm=_num(a.lag_s))} gainprm=\"1\" biasprm=\"0 0 0\""
-                     f"{_attrs(forcerange=_num([-a.limit, a.limit]))}/>")
+        lines.append(
+            f'    <general{_attrs(name=a.joint + "_torque", joint=a.joint)} dyntype="filter"'
+            f'{_attrs(dynprm=_num(a.lag_s))} gainprm="1" biasprm="0 0 0"'
+            f"{_attrs(forcerange=_num([-a.limit, a.limit]))}/>"
+        )
     lines += ["  </actuator>", "</mujoco>", ""]
     return "\n".join(lines)

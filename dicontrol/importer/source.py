@@ -65,19 +65,26 @@ def _urdf_text(path: Path, notes: list[str], lock: tuple[str, ...]) -> str:
             root.remove(el)
     for joint in root.iter("joint"):
         if joint.get("type") in ("floating", "planar"):
-            raise ModelError(f"{path}: joint {joint.get('name')!r} is {joint.get('type')}: dic controls fixed-base "
-                             f"arms of one-angle joints")
+            raise ModelError(
+                f"{path}: joint {joint.get('name')!r} is {joint.get('type')}: dic controls fixed-base "
+                f"arms of one-angle joints"
+            )
         mimic = joint.find("mimic")
         if mimic is not None and joint.get("name") in lock:
             joint.remove(mimic)  # held at 0 like the joint it follows
         elif mimic is not None:
-            raise ModelError(f"{path}: joint {joint.get('name')!r} mimics another (<mimic>): dic drives every "
-                             f"joint on its own; lock it with --lock {joint.get('name')}")
+            raise ModelError(
+                f"{path}: joint {joint.get('name')!r} mimics another (<mimic>): dic drives every "
+                f"joint on its own; lock it with --lock {joint.get('name')}"
+            )
     if dropped:
         notes.append(f"dropped {dropped} visual and mesh collision elements (dic needs the inertials only)")
     mj = ET.SubElement(root, "mujoco")
-    ET.SubElement(mj, "compiler", {"fusestatic": "false", "discardvisual": "true", "inertiafromgeom": "false",
-                                   "strippath": "false"})
+    ET.SubElement(
+        mj,
+        "compiler",
+        {"fusestatic": "false", "discardvisual": "true", "inertiafromgeom": "false", "strippath": "false"},
+    )
     return ET.tostring(root, encoding="unicode")
 
 
@@ -112,12 +119,17 @@ def _compile_mjcf(path: Path, notes: list[str]) -> mujoco.MjModel:
         meshes = [g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH]
         if not meshes:
             raise ModelError(f"MuJoCo cannot read {path}: {first}") from None
-        implicit = [b.name or "(unnamed)" for b in spec.bodies[1:] if not b.explicitinertial
-                    and any(g.type == mujoco.mjtGeom.mjGEOM_MESH for g in b.geoms)]
+        implicit = [
+            b.name or "(unnamed)"
+            for b in spec.bodies[1:]
+            if not b.explicitinertial and any(g.type == mujoco.mjtGeom.mjGEOM_MESH for g in b.geoms)
+        ]
         if implicit:
-            raise ModelError(f"MuJoCo cannot read {path} ({str(first).splitlines()[0][:120]}), and without its "
-                             f"meshes the bodies {implicit} would lose the mass their meshes give them (no "
-                             f"<inertial>): make the mesh files readable") from None
+            raise ModelError(
+                f"MuJoCo cannot read {path} ({str(first).splitlines()[0][:120]}), and without its "
+                f"meshes the bodies {implicit} would lose the mass their meshes give them (no "
+                f"<inertial>): make the mesh files readable"
+            ) from None
         for g in meshes:
             spec.delete(g)
         for m in list(spec.meshes):
@@ -126,8 +138,10 @@ def _compile_mjcf(path: Path, notes: list[str]) -> mujoco.MjModel:
             model = spec.compile()
         except (ValueError, RuntimeError) as exc:
             raise ModelError(f"MuJoCo cannot compile {path}, even without its meshes: {first}; then {exc}") from None
-        notes.append(f"its mesh files could not be read ({str(first).splitlines()[0][:120]}): dropped "
-                     f"{len(meshes)} mesh geoms, kept the bodies' explicit inertials")
+        notes.append(
+            f"its mesh files could not be read ({str(first).splitlines()[0][:120]}): dropped "
+            f"{len(meshes)} mesh geoms, kept the bodies' explicit inertials"
+        )
         return model
 
 
@@ -157,8 +171,9 @@ def _mjcf_limits(model: mujoco.MjModel) -> tuple[dict[str, float], dict[str, str
         if model.actuator_forcelimited[i]:
             lo, hi = model.actuator_forcerange[i]
             bounds.setdefault(joint, []).append(min(-lo, hi) * gear)
-        plain = (int(model.actuator_biastype[i]) == int(mujoco.mjtBias.mjBIAS_NONE)
-                 and int(model.actuator_gaintype[i]) == int(mujoco.mjtGain.mjGAIN_FIXED))
+        plain = int(model.actuator_biastype[i]) == int(mujoco.mjtBias.mjBIAS_NONE) and int(
+            model.actuator_gaintype[i]
+        ) == int(mujoco.mjtGain.mjGAIN_FIXED)
         gain = abs(float(model.actuator_gainprm[i, 0])) * gear
         # a motor (no dynamics, or a filter): ctrl, or its filtered activation, times gain and gear is the torque;
         # with an integrator ctrl is the activation's rate, and only actrange bounds the torque
@@ -195,9 +210,13 @@ def read_source(path: Path, lock: tuple[str, ...] = ()) -> Source:
         source = Source(path, "mjcf", model, effort=effort, actuators=kinds, notes=notes)
     else:
         raise ModelError(f"{path}: give a .urdf or an MJCF .xml file")
-    free = [model.joint(j).name for j in range(model.njnt)
-            if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL))]
+    free = [
+        model.joint(j).name
+        for j in range(model.njnt)
+        if int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL))
+    ]
     if free:
-        raise ModelError(f"{path}: joints {free} are free or ball joints: dic controls fixed-base arms of "
-                         f"one-angle joints")
+        raise ModelError(
+            f"{path}: joints {free} are free or ball joints: dic controls fixed-base arms of one-angle joints"
+        )
     return source

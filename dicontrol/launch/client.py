@@ -61,7 +61,7 @@ def _append_bounded(items: list[Any], item: Any, keep: int = 200_000) -> None:
     """Append, dropping the oldest half once ``keep`` are held."""
     items.append(item)
     if len(items) > keep:
-        del items[:keep // 2]
+        del items[: keep // 2]
 
 
 def _file_half(pending: dict[int, Any], k: int, half: Any) -> None:
@@ -79,8 +79,16 @@ class SystemClient:
             while ``recording`` is True.
     """
 
-    def __init__(self, bus: BusOptions | Bus, arm: str, joints: int | None = None, cfg: Any = None,
-                 watch_state: bool = True, step: Callable[[], None] | None = None, paced: bool = False) -> None:
+    def __init__(
+        self,
+        bus: BusOptions | Bus,
+        arm: str,
+        joints: int | None = None,
+        cfg: Any = None,
+        watch_state: bool = True,
+        step: Callable[[], None] | None = None,
+        paced: bool = False,
+    ) -> None:
         """``cfg``: the system's configuration, if known; its impairments of the ``state`` link then act
         on what this client observes (plant/state and plant/ee delayed, lost... as configured).
 
@@ -122,8 +130,10 @@ class SystemClient:
         ]
         self.watch_state = watch_state
         if watch_state:
-            self.subs += [self.bus.subscribe(self.keys.plant_state, self._on_state),
-                          self.bus.subscribe(self.keys.plant_ee, self._on_ee)]
+            self.subs += [
+                self.bus.subscribe(self.keys.plant_state, self._on_state),
+                self.bus.subscribe(self.keys.plant_ee, self._on_ee),
+            ]
         # With the configuration known: the orchestrator's wrench estimate, and on an arm with surfaces the
         # plant's contact ground truth.
         self.surfaces = len(cfg.environment) if cfg is not None and watch_state else 0
@@ -301,8 +311,9 @@ class SystemClient:
 
     # --- waiting ------------------------------------------------------------------
 
-    def _wait_until(self, ready: Callable[[], bool], timeout_s: float, check: Callable[[], None] | None,
-                    what: str) -> None:
+    def _wait_until(
+        self, ready: Callable[[], bool], timeout_s: float, check: Callable[[], None] | None, what: str
+    ) -> None:
         """Wait until ``ready()`` (called under ``self.cond``) holds; BusTimeout naming ``what`` after ``timeout_s``.
 
         ``check`` (which raises when a part the wait depends on has exited) is called about every
@@ -328,8 +339,9 @@ class SystemClient:
                 check()
             if time.monotonic() >= deadline:
                 snap = self.rejections.snapshot()
-                refused = "; ".join(f"{n} refused on {key} ({snap['last_reason'].get(key)})"
-                                    for key, n in snap["rejected"].items())
+                refused = "; ".join(
+                    f"{n} refused on {key} ({snap['last_reason'].get(key)})" for key, n in snap["rejected"].items()
+                )
                 raise BusTimeout(f"{what} for {timeout_s:.0f} s" + (f"; this client {refused}" if refused else ""))
 
     def _step_until(self, ready: Callable[[], bool], timeout_s: float, what: str) -> None:
@@ -346,8 +358,9 @@ class SystemClient:
         if not ready():
             raise BusTimeout(f"{what} for {timeout_s:.0f} s of simulated time (in process)")
 
-    def wait_pair(self, min_k: int, timeout_s: float,
-                  check: Callable[[], None] | None = None) -> tuple[PlantState, EePose]:
+    def wait_pair(
+        self, min_k: int, timeout_s: float, check: Callable[[], None] | None = None
+    ) -> tuple[PlantState, EePose]:
         """Wait for a state/ee pair at step >= min_k (``check``: see ``_wait_until``).
 
         Paced: the first such pair to come, which becomes the horizon; at once the horizon's pair if
@@ -356,22 +369,28 @@ class SystemClient:
             raise DicError("this client was opened with watch_state=False: it receives no plant/state")
         if self.paced:
             return self._wait_paced(min_k, timeout_s, check)
-        self._wait_until(lambda: bool(self.pairs) and self.pairs[-1][0].k >= min_k, timeout_s, check,
-                         f"no plant/state at step >= {min_k} on {self.keys.plant_state}: "
-                         "is `dic plant` running and connected to the router? Waited")
+        self._wait_until(
+            lambda: bool(self.pairs) and self.pairs[-1][0].k >= min_k,
+            timeout_s,
+            check,
+            f"no plant/state at step >= {min_k} on {self.keys.plant_state}: "
+            "is `dic plant` running and connected to the router? Waited",
+        )
         with self.cond:
             return self.pairs[-1]
 
-    def _wait_paced(self, min_k: int, timeout_s: float,
-                    check: Callable[[], None] | None) -> tuple[PlantState, EePose]:
+    def _wait_paced(self, min_k: int, timeout_s: float, check: Callable[[], None] | None) -> tuple[PlantState, EePose]:
         with self.cond:
             if self.horizon is not None and min_k <= self.horizon:
                 return next(p for p in reversed(self.pairs) if p[0].k == self.horizon)
+
         def ready() -> bool:
             return bool(self.pairs) and self.pairs[-1][0].k >= min_k
 
-        what = (f"no plant/state at step >= {min_k} on {self.keys.plant_state}: is `dic plant` running and "
-                "connected to the router? Waited")
+        what = (
+            f"no plant/state at step >= {min_k} on {self.keys.plant_state}: is `dic plant` running and "
+            "connected to the router? Waited"
+        )
         if self.pub_limit is None:  # in one process: the wait steps the arm
             self._wait_until(ready, timeout_s, check, what)
         if self.granted < min_k + self.reach:  # else the plant may go far enough already: one limit per stretch
@@ -413,9 +432,12 @@ class SystemClient:
         if self.paced:
             assert self.dt is not None  # a paced client has the configuration
             return self.wait_pair(math.ceil(t / self.dt - 1e-9), timeout_s)[0]
-        self._wait_until(lambda: bool(self.pairs) and self.pairs[-1][0].t >= t, timeout_s, None,
-                         f"the simulation did not reach t = {t:.3f} s on {self.keys.plant_state}: is the plant "
-                         "running? Waited")
+        self._wait_until(
+            lambda: bool(self.pairs) and self.pairs[-1][0].t >= t,
+            timeout_s,
+            None,
+            f"the simulation did not reach t = {t:.3f} s on {self.keys.plant_state}: is the plant running? Waited",
+        )
         with self.cond:
             return self.pairs[-1][0]
 
@@ -430,8 +452,12 @@ class SystemClient:
 
     def wait_finished(self, timeout_s: float, check: Callable[[], None] | None = None) -> dict[str, Any]:
         """Wait for the plant's final status (``check``: see ``_wait_until``)."""
-        self._wait_until(lambda: self.status is not None, timeout_s, check,
-                         f"the plant did not report on {self.keys.plant_status}; waited")
+        self._wait_until(
+            lambda: self.status is not None,
+            timeout_s,
+            check,
+            f"the plant did not report on {self.keys.plant_status}; waited",
+        )
         with self.cond:
             assert self.status is not None
             return self.status
@@ -450,16 +476,20 @@ class SystemClient:
     def set(self, **request: Any) -> dict[str, Any]:
         """Send a `dic set` request; return the reply, raise DicError if it was refused or nobody can answer."""
         if not self.bus.alive(self.keys.alive("orchestrator"), timeout_s=2.0):
-            raise DicError(f"the orchestrator is not running (no liveliness token {self.keys.alive('orchestrator')}): "
-                           "the agents keep their last rows meanwhile; start it again (`dic orchestrator`; "
-                           "`dic up --restart` does it by itself) and repeat the request")
+            raise DicError(
+                f"the orchestrator is not running (no liveliness token {self.keys.alive('orchestrator')}): "
+                "the agents keep their last rows meanwhile; start it again (`dic orchestrator`; "
+                "`dic up --restart` does it by itself) and repeat the request"
+            )
         at_k = self._named_step()
         if at_k is not None:
             request = {**request, "at_k": at_k}
         replies = self.bus.query(self.keys.set_request, payload=encode_map(request), timeout_s=5.0)
         if not replies:
-            raise BusTimeout(f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running? (Under "
-                             "the secure profile only the operator role may ask: --zenoh-config DIR/operator.json5)")
+            raise BusTimeout(
+                f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running? (Under "
+                "the secure profile only the operator role may ask: --zenoh-config DIR/operator.json5)"
+            )
         reply = decode_map(replies[0].payload, "set reply")
         if not reply.get("ok"):
             raise DicError(f"the orchestrator refused the change: {reply.get('error')}")

@@ -16,21 +16,31 @@ from dicontrol.common.command_defaults import ROUTER_PORT
 
 CONFIG_MOUNT = "/etc/dic"  # where the orchestrator finds system.yaml inside its container
 SYSTEM_FILE = "system.yaml"
-GENERATED = ("# Made by `dic manifests --config {config} --out {out}`; change {config} and run it again\n"
-             "# (tests/test_container_manifests.py checks that the files here are current).\n")
+GENERATED = (
+    "# Made by `dic manifests --config {config} --out {out}`; change {config} and run it again\n"
+    "# (tests/test_container_manifests.py checks that the files here are current).\n"
+)
 
 
 def part_commands(joints: int, scheme: str = "tcp") -> list[tuple[str, list[str]]]:
     """Each part's name and its `dic` arguments, router first (listening on ``scheme``, tcp or tls) and
     agent i as ``agent<i>``."""
-    parts = [("router", ["router", "--listen", f"{scheme}/0.0.0.0:{ROUTER_PORT}"]),
-             ("orchestrator", ["orchestrator", "--config", f"{CONFIG_MOUNT}/{SYSTEM_FILE}"]),
-             ("plant", ["plant"])]
+    parts = [
+        ("router", ["router", "--listen", f"{scheme}/0.0.0.0:{ROUTER_PORT}"]),
+        ("orchestrator", ["orchestrator", "--config", f"{CONFIG_MOUNT}/{SYSTEM_FILE}"]),
+        ("plant", ["plant"]),
+    ]
     return parts + [(f"agent{i}", ["agent", "--joint", str(i)]) for i in range(joints)]
 
 
-def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1",
-                 secure: dict[str, list[Path]] | None = None, arm_files: tuple[str, ...] = ()) -> dict[str, Any]:
+def compose_file(
+    joints: int,
+    image: str,
+    port: int = ROUTER_PORT,
+    address: str = "127.0.0.1",
+    secure: dict[str, list[Path]] | None = None,
+    arm_files: tuple[str, ...] = (),
+) -> dict[str, Any]:
     """A compose file (compose specification; podman-compose and docker compose) for an arm of ``joints``
     joints: a service per part, each in its own container on the project's network, the router's port
     published on the host's ``address``:``port`` for tools (loopback by default: without the secure
@@ -62,7 +72,8 @@ def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str 
             service["environment"] = environment
         if name == "orchestrator":
             volumes[:0] = [f"./{SYSTEM_FILE}:{CONFIG_MOUNT}/{SYSTEM_FILE}:ro"] + [
-                f"./{f}:{CONFIG_MOUNT}/{f}:ro" for f in arm_files]
+                f"./{f}:{CONFIG_MOUNT}/{f}:ro" for f in arm_files
+            ]
             if arm_files:
                 service["working_dir"] = CONFIG_MOUNT
         if volumes:
@@ -72,18 +83,24 @@ def compose_file(joints: int, image: str, port: int = ROUTER_PORT, address: str 
     return {"services": services}
 
 
-def kube_config_map(system_text: str, router_host: str = "dic-router",
-                    arm_texts: tuple[str, ...] = ()) -> dict[str, Any]:
+def kube_config_map(
+    system_text: str, router_host: str = "dic-router", arm_texts: tuple[str, ...] = ()
+) -> dict[str, Any]:
     """The ConfigMap ``dic-system``: the arm's options file, the endpoint every part connects to, and an
     imported arm's settings and model texts (``arm-file-0``, ``arm-file-1``)."""
     data = {"connect": f"tcp/{router_host}:{ROUTER_PORT}", SYSTEM_FILE: system_text}
     data |= {f"arm-file-{i}": text for i, text in enumerate(arm_texts)}
-    return {"apiVersion": "v1", "kind": "ConfigMap", "metadata": {"name": "dic-system", "labels": _labels("config")},
-            "data": data}
+    return {
+        "apiVersion": "v1",
+        "kind": "ConfigMap",
+        "metadata": {"name": "dic-system", "labels": _labels("config")},
+        "data": data,
+    }
 
 
-def kube_workloads(joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1",
-                   arm_files: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+def kube_workloads(
+    joints: int, image: str, port: int = ROUTER_PORT, address: str = "127.0.0.1", arm_files: tuple[str, ...] = ()
+) -> list[dict[str, Any]]:
     """One Deployment per part (one replica, updated by Recreate: a new agent of a joint is not started
     beside the old one during a rollout), then the Service ``dic-router`` in front of the router. Agents
     prefer nodes without another agent (the paper's one computer per joint); the router's port is also
@@ -94,32 +111,60 @@ def kube_workloads(joints: int, image: str, port: int = ROUTER_PORT, address: st
         container: dict[str, Any] = {"name": name, "image": image, "imagePullPolicy": "IfNotPresent", "args": args}
         pod: dict[str, Any] = {"containers": [container], "restartPolicy": "Always"}
         if name == "router":
-            container["ports"] = [{"containerPort": ROUTER_PORT, "hostPort": port, "hostIP": address,
-                                   "protocol": "TCP"}]
+            container["ports"] = [
+                {"containerPort": ROUTER_PORT, "hostPort": port, "hostIP": address, "protocol": "TCP"}
+            ]
         else:
-            container["env"] = [{"name": "DIC_CONNECT",
-                                 "valueFrom": {"configMapKeyRef": {"name": "dic-system", "key": "connect"}}}]
+            container["env"] = [
+                {"name": "DIC_CONNECT", "valueFrom": {"configMapKeyRef": {"name": "dic-system", "key": "connect"}}}
+            ]
         if name == "orchestrator":
             container["volumeMounts"] = [{"name": "system", "mountPath": CONFIG_MOUNT, "readOnly": True}]
             items = [{"key": SYSTEM_FILE, "path": SYSTEM_FILE}] + [
-                {"key": f"arm-file-{i}", "path": f} for i, f in enumerate(arm_files)]
+                {"key": f"arm-file-{i}", "path": f} for i, f in enumerate(arm_files)
+            ]
             pod["volumes"] = [{"name": "system", "configMap": {"name": "dic-system", "items": items}}]
             if arm_files:
                 container["workingDir"] = CONFIG_MOUNT
         if role == "agent":
-            pod["affinity"] = {"podAntiAffinity": {"preferredDuringSchedulingIgnoredDuringExecution": [{
-                "weight": 100, "podAffinityTerm": {"topologyKey": "kubernetes.io/hostname",
-                                                   "labelSelector": {"matchLabels": {"dic/role": "agent"}}}}]}}
+            pod["affinity"] = {
+                "podAntiAffinity": {
+                    "preferredDuringSchedulingIgnoredDuringExecution": [
+                        {
+                            "weight": 100,
+                            "podAffinityTerm": {
+                                "topologyKey": "kubernetes.io/hostname",
+                                "labelSelector": {"matchLabels": {"dic/role": "agent"}},
+                            },
+                        }
+                    ]
+                }
+            }
         labels = _labels(role) | {"dic/part": name}
-        docs.append({"apiVersion": "apps/v1", "kind": "Deployment",
-                     "metadata": {"name": f"dic-{name}", "labels": labels},
-                     "spec": {"replicas": 1, "strategy": {"type": "Recreate"},
-                              "selector": {"matchLabels": {"dic/part": name}},
-                              "template": {"metadata": {"labels": labels}, "spec": pod}}})
-    docs.append({"apiVersion": "v1", "kind": "Service", "metadata": {"name": "dic-router", "labels": _labels("router")},
-                 "spec": {"selector": {"dic/part": "router"},
-                          "ports": [{"name": "zenoh", "port": ROUTER_PORT, "targetPort": ROUTER_PORT,
-                                     "protocol": "TCP"}]}})
+        docs.append(
+            {
+                "apiVersion": "apps/v1",
+                "kind": "Deployment",
+                "metadata": {"name": f"dic-{name}", "labels": labels},
+                "spec": {
+                    "replicas": 1,
+                    "strategy": {"type": "Recreate"},
+                    "selector": {"matchLabels": {"dic/part": name}},
+                    "template": {"metadata": {"labels": labels}, "spec": pod},
+                },
+            }
+        )
+    docs.append(
+        {
+            "apiVersion": "v1",
+            "kind": "Service",
+            "metadata": {"name": "dic-router", "labels": _labels("router")},
+            "spec": {
+                "selector": {"dic/part": "router"},
+                "ports": [{"name": "zenoh", "port": ROUTER_PORT, "targetPort": ROUTER_PORT, "protocol": "TCP"}],
+            },
+        }
+    )
     return docs
 
 

@@ -37,7 +37,10 @@ def package_roots() -> list[str]:
 def with_import_path(env: dict[str, str]) -> dict[str, str]:
     """``env`` with ``PYTHONPATH`` = the package roots, then what it held, less any folder inside a package."""
     inside = [str(Path(r) / name) for r in package_roots() for name in TOP_PACKAGES]
-    kept = [p for p in env.get("PYTHONPATH", "").split(os.pathsep)
-            if p and not any(Path(p).resolve().is_relative_to(folder) for folder in inside)]
+    kept = [
+        p
+        for p in env.get("PYTHONPATH", "").split(os.pathsep)
+        if p and not any(Path(p).resolve().is_relative_to(folder) for folder in inside)
+    ]
     entries = package_roots() + [p for p in kept if p not in package_roots()]
     return env | {"PYTHONPATH": os.pathsep.join(entries)}

@@ -29,8 +29,9 @@ class InProcessSystem:
 
     def __init__(self, cfg: SystemConfig) -> None:
         if cfg.mode != "lockstep":
-            raise ConfigError(f"the in-process run is lockstep only; mode {cfg.mode!r} needs the processes "
-                              "(`dic up --mode realtime`)")
+            raise ConfigError(
+                f"the in-process run is lockstep only; mode {cfg.mode!r} needs the processes (`dic up --mode realtime`)"
+            )
         self.cfg = cfg
         self.network = MemoryNetwork()
         self.orchestrator = Orchestrator(self.network.bus("orchestrator"), cfg)
@@ -53,8 +54,9 @@ class InProcessSystem:
         """Run lockstep step k: the plant's step (plant/lockstep_step.py), every agent answering its sensing
         with its own step (joint_agent/lockstep_step.py), passed over in turn until each has answered."""
         net = self.network
-        plant_lockstep_step(self.plant, answered=self._agents_answer, received=net.pump,
-                            await_commands=self._commands_in)
+        plant_lockstep_step(
+            self.plant, answered=self._agents_answer, received=net.pump, await_commands=self._commands_in
+        )
 
     def _agents_answer(self, k: int) -> None:
         """Every agent's step k, each finished as soon as its needs are met; raise if none can progress."""

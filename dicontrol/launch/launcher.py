@@ -79,9 +79,12 @@ def free_tcp_endpoints(n: int, host: str = "127.0.0.1") -> list[str]:
     """
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     if not _candidate_ports():
-        log.warning("the kernel's ephemeral port range %s covers every port from %d: ports are the kernel's "
-                    "choice, which an outgoing connection may take before the part binds it",
-                    _ephemeral_range(), LOWEST_PORT)
+        log.warning(
+            "the kernel's ephemeral port range %s covers every port from %d: ports are the kernel's "
+            "choice, which an outgoing connection may take before the part binds it",
+            _ephemeral_range(),
+            LOWEST_PORT,
+        )
     held: list[socket.socket] = []
     try:
         for _ in range(200 * n):
@@ -165,8 +168,9 @@ def _listens(pid: int, port: int) -> bool | None:
     return False
 
 
-def wait_for_tcp(endpoint: str, timeout_s: float, proc: subprocess.Popen[Any] | None = None,
-                 what: str = "the router") -> None:
+def wait_for_tcp(
+    endpoint: str, timeout_s: float, proc: subprocess.Popen[Any] | None = None, what: str = "the router"
+) -> None:
     """Wait until ``tcp/HOST:PORT`` accepts connections; with ``proc``, until it or a child listens there.
 
     With ``proc`` a process that exits first fails the wait at once, naming ``what`` and how it
@@ -217,8 +221,9 @@ class System:
         """Start part ``name`` with ``argv`` (its output to the log file, if any)."""
         self.argv[name] = argv
         out = self.log_file
-        self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT if out else None,
-                                            env=self.env, stdin=subprocess.DEVNULL)
+        self.procs[name] = subprocess.Popen(
+            argv, stdout=out, stderr=subprocess.STDOUT if out else None, env=self.env, stdin=subprocess.DEVNULL
+        )
 
     def restart(self, name: str) -> None:
         """Start part ``name`` again, as it was started (its old process must have exited)."""
@@ -228,8 +233,7 @@ class System:
 
     def failed(self) -> dict[str, int]:
         """Parts that have exited with a non-zero code."""
-        return {name: p.returncode for name, p in self.procs.items()
-                if p.poll() is not None and p.returncode != 0}
+        return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None and p.returncode != 0}
 
     def exited(self) -> dict[str, int]:
         return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
@@ -280,10 +284,19 @@ def part_environment(extra_env: dict[str, str] | None = None) -> dict[str, str]:
     return with_import_path(env)
 
 
-def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, record: Path | None = None,
-           start_router: bool = True, direct: bool = True, rt_priority: int | None = None,
-           cpus: tuple[int, ...] | None = None, extra_env: dict[str, str] | None = None,
-           secure: Path | None = None, after_router: Callable[[str], None] | None = None) -> System:
+def launch(
+    cfg: SystemConfig,
+    endpoint: str,
+    log_path: Path | None = None,
+    record: Path | None = None,
+    start_router: bool = True,
+    direct: bool = True,
+    rt_priority: int | None = None,
+    cpus: tuple[int, ...] | None = None,
+    extra_env: dict[str, str] | None = None,
+    secure: Path | None = None,
+    after_router: Callable[[str], None] | None = None,
+) -> System:
     """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
 
     With ``secure`` (a folder made by `dic certs`) every part reaches the router over TLS with its
@@ -325,10 +338,13 @@ def launch(cfg: SystemConfig, endpoint: str, log_path: Path | None = None, recor
         if after_router is not None:
             after_router(endpoint)
         common = ["--connect", endpoint, "--arm", cfg.arm]
-        spawn("orchestrator", _dic("orchestrator", *common, *role_flags("orchestrator"), "--config-json",
-                                   json.dumps(cfg.to_dict())))
-        plant_args = ["plant", *common, *role_flags("plant")] + (["--record", str(record)] if record is not None
-                                                                   else [])
+        spawn(
+            "orchestrator",
+            _dic("orchestrator", *common, *role_flags("orchestrator"), "--config-json", json.dumps(cfg.to_dict())),
+        )
+        plant_args = ["plant", *common, *role_flags("plant")] + (
+            ["--record", str(record)] if record is not None else []
+        )
         n = len(cfg.q0)
         agent_args: list[list[str]] = [[*common, *role_flags(f"agent{i}")] for i in range(n)]
         if direct:

@@ -17,10 +17,12 @@ def main(listen: tuple[str, ...], config_file: Path | None = None) -> int:
     session = open_session(BusOptions(connect=(), listen=listen, mode="router", config_file=config_file))
     log.info("router listening on %s", ", ".join(listen))
     if config_file is None:
-        log.warning("router: INSECURE: no access control, authentication or encryption; any program that "
-                    "reaches %s can move a joint (fine on a laptop). The secure profile: `dic certs --out DIR`, "
-                    "then `dic up --secure --certs DIR`, or each part with --zenoh-config DIR/<role>.json5",
-                    ", ".join(listen))
+        log.warning(
+            "router: INSECURE: no access control, authentication or encryption; any program that "
+            "reaches %s can move a joint (fine on a laptop). The secure profile: `dic certs --out DIR`, "
+            "then `dic up --secure --certs DIR`, or each part with --zenoh-config DIR/<role>.json5",
+            ", ".join(listen),
+        )
     try:
         stop = threading.Event()
         while not stop.wait(timeout=1.0):

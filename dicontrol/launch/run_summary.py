@@ -23,28 +23,38 @@ def summarize(stats: dict[str, dict[str, Any]]) -> list[str]:
     plant = stats.get("plant")
     if plant is not None:
         share = late_share(plant)
-        lines.append(f"plant: {plant.get('steps')} steps, late commands per joint {plant.get('late_commands')} of "
-                     f"{(plant.get('command_periods') or ['?'])[0]} command periods each"
-                     + ("" if share is None else f" ({100 * share:.3g} %)"))
+        lines.append(
+            f"plant: {plant.get('steps')} steps, late commands per joint {plant.get('late_commands')} of "
+            f"{(plant.get('command_periods') or ['?'])[0]} command periods each"
+            + ("" if share is None else f" ({100 * share:.3g} %)")
+        )
         brakes = [e for e in plant.get("events") or [] if e.get("event") in ("brake", "release")]
         if brakes or plant.get("braked_steps"):
-            told = ", ".join(f"{e['event']} at step {e.get('step')}" + (f" ({e['reason']}, joints {e['joints']})"
-                                                                       if e["event"] == "brake" else "")
-                             for e in brakes)
-            lines.append(f"plant: braked for {plant.get('braked_steps')} steps: {told}"
-                         + ("; STILL BRAKED at the end" if plant.get("lost_brake") or plant.get("safe_stop") else ""))
+            told = ", ".join(
+                f"{e['event']} at step {e.get('step')}"
+                + (f" ({e['reason']}, joints {e['joints']})" if e["event"] == "brake" else "")
+                for e in brakes
+            )
+            lines.append(
+                f"plant: braked for {plant.get('braked_steps')} steps: {told}"
+                + ("; STILL BRAKED at the end" if plant.get("lost_brake") or plant.get("safe_stop") else "")
+            )
         if plant.get("resumed_at") is not None:
             lines.append(f"plant: started again, resumed at step {plant['resumed_at']}")
     for part in sorted(p for p in stats if p.startswith("agent")):
         s = stats[part]
         dropped = {j: c for j, c in (s.get("dropped_peer_steps") or {}).items() if c}
-        lines.append(f"{part}: {s.get('steps')} computed, {s.get('held_commands')} held, "
-                     f"{s.get('stale_peer_steps')} stale peer steps"
-                     + (f", decoupler terms dropped for {dropped} steps (peer: steps)" if dropped else ""))
+        lines.append(
+            f"{part}: {s.get('steps')} computed, {s.get('held_commands')} held, "
+            f"{s.get('stale_peer_steps')} stale peer steps"
+            + (f", decoupler terms dropped for {dropped} steps (peer: steps)" if dropped else "")
+        )
     for part, s in sorted(stats.items()):
         for link, c in sorted((s.get("links") or {}).items()):
-            lines.append(f"{part} link {link}: sent {c['sent']}, delivered {c['delivered']}, dropped {c['dropped']}, "
-                         f"duplicated {c['duplicated']}, late {c['late']}")
+            lines.append(
+                f"{part} link {link}: sent {c['sent']}, delivered {c['delivered']}, dropped {c['dropped']}, "
+                f"duplicated {c['duplicated']}, late {c['late']}"
+            )
         if s.get("rejected"):
             lines.append(f"{part} rejected {s['rejected']}")
     missing = {"plant", "orchestrator"} - set(stats)

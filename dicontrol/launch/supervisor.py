@@ -42,14 +42,14 @@ def supervise(system: Any, restart: bool) -> Supervision:
             for name, code in sorted(exited.items()):
                 out.deaths.append({"part": name, "how": describe_exit(code), "wall_s": round(time.monotonic(), 3)})
                 log.error("up: %s died (%s)", name, describe_exit(code))
-            if not restart or not all(n.startswith(RESTARTABLE) and out.restarts.get(n, 0) < MAX_RESTARTS
-                                      for n in exited):
+            if not restart or not all(
+                n.startswith(RESTARTABLE) and out.restarts.get(n, 0) < MAX_RESTARTS for n in exited
+            ):
                 return out
             for name in sorted(exited):
                 out.restarts[name] = out.restarts.get(name, 0) + 1
                 system.restart(name)
-                log.warning("up: %s started again (restart %d of at most %d)", name, out.restarts[name],
-                            MAX_RESTARTS)
+                log.warning("up: %s started again (restart %d of at most %d)", name, out.restarts[name], MAX_RESTARTS)
     except Shutdown:
         out.interrupted = True
         return out

@@ -62,9 +62,14 @@ def warn_if_cores_short(cfg: SystemConfig) -> None:
     cores = len(os.sched_getaffinity(0))
     busy = len(cfg.q0) + 1  # the agents and the plant, each woken every control step
     if cfg.mode == "realtime" and cfg.pd_loop == "agent" and cores < busy:
-        log.warning("up: real time with --pd-loop agent wakes %d processes every %g ms on %d cores: expect late "
-                    "commands (each a delay on a joint's own loop); --pd-loop drive runs each joint's loop in "
-                    "its drive and the agents at the decoupler rate", busy, 1e3 * cfg.dt, cores)
+        log.warning(
+            "up: real time with --pd-loop agent wakes %d processes every %g ms on %d cores: expect late "
+            "commands (each a delay on a joint's own loop); --pd-loop drive runs each joint's loop in "
+            "its drive and the agents at the decoupler rate",
+            busy,
+            1e3 * cfg.dt,
+            cores,
+        )
 
 
 def secure_profile(folder: Path) -> Path:
@@ -84,9 +89,23 @@ def _start_bridge(endpoint: str, arm: str, domain: int, secure: Path | None) -> 
 
     log.info("up: the ROS 2 bridge on ROS domain %d (docs/ros2.md)", domain)
     config = [] if secure is None else ["--zenoh-config", str(secure / f"{BRIDGE}.json5")]
-    return subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
-                             "--arm", arm, "--domain", str(domain), *config], stdin=subprocess.DEVNULL,
-                            env=with_import_path(dict(os.environ)))
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "ros2-bridge",
+            "--connect",
+            endpoint,
+            "--arm",
+            arm,
+            "--domain",
+            str(domain),
+            *config,
+        ],
+        stdin=subprocess.DEVNULL,
+        env=with_import_path(dict(os.environ)),
+    )
 
 
 def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:
@@ -108,8 +127,10 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     mcap = recording_path(opts.record)
     secure = None if opts.secure is None else secure_profile(opts.secure)
     if opts.ros2 and secure is not None and not (secure / f"{BRIDGE}.json5").exists():
-        raise DicError(f"--ros2 with --secure: the profile in {secure} has no {BRIDGE} role (it was made before "
-                       "the bridge had one): make a new one with `dic certs --out DIR --force`")
+        raise DicError(
+            f"--ros2 with --secure: the profile in {secure} has no {BRIDGE} role (it was made before "
+            "the bridge had one): make a new one with `dic certs --out DIR --force`"
+        )
     viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
     recordings: list[Any] = []
 
@@ -119,8 +140,16 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
 
     install_signal_handlers()
     try:
-        system = launch(cfg, opts.endpoint, record=None if mcap is not None else opts.record, direct=opts.direct,
-                        rt_priority=opts.rt_priority, cpus=opts.cpus, secure=secure, after_router=start)
+        system = launch(
+            cfg,
+            opts.endpoint,
+            record=None if mcap is not None else opts.record,
+            direct=opts.direct,
+            rt_priority=opts.rt_priority,
+            cpus=opts.cpus,
+            secure=secure,
+            after_router=start,
+        )
     except BaseException:  # stopped while starting: the recording's session and server must close too
         for rec in recordings:
             stop_recording(rec, set())
@@ -128,18 +157,31 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     recording = recordings[0] if recordings else None
     endpoint = system.endpoint
     bridge = _start_bridge(endpoint, cfg.arm, opts.ros2_domain, secure) if opts.ros2 else None
-    log.info("up: %s on %s, %d agents, %s%s; Ctrl-C stops", cfg.robot, endpoint, len(cfg.q0), cfg.mode,
-             f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "")
+    log.info(
+        "up: %s on %s, %d agents, %s%s; Ctrl-C stops",
+        cfg.robot,
+        endpoint,
+        len(cfg.q0),
+        cfg.mode,
+        f", {len(cfg.impairments)} impairment rule(s), seed {cfg.seed}" if cfg.impairments else "",
+    )
     if secure is None:
-        log.warning("up: INSECURE profile: any program on this bus can move a joint (fine on a laptop); "
-                    "`dic up --secure` for TLS, a password per part and the router's access rules")
+        log.warning(
+            "up: INSECURE profile: any program on this bus can move a joint (fine on a laptop); "
+            "`dic up --secure` for TLS, a password per part and the router's access rules"
+        )
     else:
-        log.info("up: secure profile from %s; tools connect with --connect %s --zenoh-config %s", secure,
-                 endpoint, (secure / "operator.json5").resolve())
+        log.info(
+            "up: secure profile from %s; tools connect with --connect %s --zenoh-config %s",
+            secure,
+            endpoint,
+            (secure / "operator.json5").resolve(),
+        )
     client: SystemClient | None = None
     try:
-        client = SystemClient(BusOptions(connect=(endpoint,), config_file=viewer), cfg.arm, len(cfg.q0),
-                              watch_state=False)
+        client = SystemClient(
+            BusOptions(connect=(endpoint,), config_file=viewer), cfg.arm, len(cfg.q0), watch_state=False
+        )
         run = supervise(system, opts.restart)
     except Shutdown:  # while the watcher connected
         run = Supervision(interrupted=True)

@@ -49,12 +49,16 @@ class CommandParser(argparse.ArgumentParser):
         kind = kwargs.get("action", "store")
         for flag in args:
             if isinstance(flag, str) and flag.startswith("--"):
-                self.options[flag[2:]] = Option(flag, kind if isinstance(kind, str) else "store",
-                                                kwargs.get("type"), kwargs.get("choices"))
+                self.options[flag[2:]] = Option(
+                    flag, kind if isinstance(kind, str) else "store", kwargs.get("type"), kwargs.get("choices")
+                )
         return action
 
-    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
-                         namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
+    def parse_known_args(  # type: ignore[override]
+        self,
+        args: Sequence[str] | None = None,
+        namespace: argparse.Namespace | None = None,
+    ) -> tuple[argparse.Namespace, list[str]]:
         """argparse's, after joining each option that takes a value to a next word that begins with a minus and is a
         number or a list of numbers (``--q0 -0.1,-0.2`` reads as ``--q0=-0.1,-0.2``, as users type it)."""
         words = list(sys.argv[1:] if args is None else args)
@@ -73,8 +77,13 @@ class CommandParser(argparse.ArgumentParser):
             if word == "--":
                 joined.extend(words[i:])
                 break
-            if (word.startswith("--") and "=" not in word and i + 1 < len(words)
-                    and NEGATIVE_VALUE.match(words[i + 1]) and self._takes_value(word[2:])):
+            if (
+                word.startswith("--")
+                and "=" not in word
+                and i + 1 < len(words)
+                and NEGATIVE_VALUE.match(words[i + 1])
+                and self._takes_value(word[2:])
+            ):
                 joined.append(f"{word}={words[i + 1]}")
                 i += 2
                 continue

@@ -54,8 +54,9 @@ def file_arguments(path: Path, parser: CommandParser, not_allowed: tuple[str, ..
     return mapping_arguments(data, str(path), parser, not_allowed, base=path.parent)
 
 
-def mapping_arguments(data: dict[Any, Any], where: str, parser: CommandParser, not_allowed: tuple[str, ...] = (),
-                      base: Path | None = None) -> list[str]:
+def mapping_arguments(
+    data: dict[Any, Any], where: str, parser: CommandParser, not_allowed: tuple[str, ...] = (), base: Path | None = None
+) -> list[str]:
     """The arguments a map of option: value stands for, as in an options file (``file_arguments``); errors name
     ``where`` and the key; a relative file path is taken from ``base`` (default: as given)."""
     options = parser.options
@@ -77,8 +78,11 @@ def mapping_arguments(data: dict[Any, Any], where: str, parser: CommandParser, n
             continue
         if isinstance(value, bool):  # YAML reads yes/no/on/off as booleans: never what a value option meant
             raise DicError(f"{where}: {key} takes a value, got {value!r} (quote it if it is text)")
-        items = (value if isinstance(value, list) else [value]) if option.repeatable \
+        items = (
+            (value if isinstance(value, list) else [value])
+            if option.repeatable
             else [",".join(_scalar(where, key, v) for v in value) if isinstance(value, list) else value]
+        )
         for item in items:
             text_value = _scalar(where, key, item)
             _check(where, key, option, text_value)

@@ -38,8 +38,9 @@ def _load(root: Path, rel: str) -> Any:
 def _run_commit(root: Path, folder: str) -> str:
     """The commit a report folder's results ran on (its run.json), or "an unrecorded commit"."""
     run = root / folder / "run.json"
-    return json.loads(run.read_text()).get("commit") or "an unrecorded commit" if run.is_file() \
-        else "an unrecorded commit"
+    return (
+        json.loads(run.read_text()).get("commit") or "an unrecorded commit" if run.is_file() else "an unrecorded commit"
+    )
 
 
 def _pct(x: float, digits: int = 2) -> str:
@@ -60,31 +61,42 @@ def _large(lg: dict[str, Any]) -> str:
     un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
     co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
     settled = un.get("settled", True) and co.get("settled", True)
-    return f"{_pct(un['error'])} / {_pct(co['error'])} at {100 * biggest:g} cm" + ("" if settled else
-                                                                                 " (not settled)")
+    return f"{_pct(un['error'])} / {_pct(co['error'])} at {100 * biggest:g} cm" + ("" if settled else " (not settled)")
 
 
 def report_summary(root: Path) -> str:
     """README's results table: every report arm's stiffness, step response and large displacement."""
     report = _load(root, "docs/report/report.json")
-    rows = ["| robot | static, with decoupler | without | step, held decoupler (paper) / second-order peer "
-            "extrapolation | K_eff at the largest load, uncorrected / eq. 41 |",
-            "| --- | --- | --- | --- | --- |"]
+    rows = [
+        "| robot | static, with decoupler | without | step, held decoupler (paper) / second-order peer "
+        "extrapolation | K_eff at the largest load, uncorrected / eq. 41 |",
+        "| --- | --- | --- | --- | --- |",
+    ]
     for arm, r in report.items():
-        rows.append(f"| {arm} | {_pct(r['static']['with_decoupler']['error_vs_desired'])} "
-                    f"| {_pct(r['static']['without_decoupler']['error_vs_desired'], 0)} "
-                    f"| {_step(r['step'])} / {_step(r['step_soh'])} | {_large(r['large'])} |")
+        rows.append(
+            f"| {arm} | {_pct(r['static']['with_decoupler']['error_vs_desired'])} "
+            f"| {_pct(r['static']['without_decoupler']['error_vs_desired'], 0)} "
+            f"| {_step(r['step'])} / {_step(r['step_soh'])} | {_large(r['large'])} |"
+        )
     ur5 = root / "docs/report-ur5/report.json"
     if ur5.is_file():
         r = json.loads(ur5.read_text())["ur5"]
         on = _run_commit(root, "docs/report-ur5")
-        rows.append(f"| ur5, imported from its URDF ([its report](docs/report-ur5/report.md), on {on}) "
-                    f"| {_pct(r['static']['with_decoupler']['error_vs_desired'])} "
-                    f"| {_pct(r['static']['without_decoupler']['error_vs_desired'], 0)} "
-                    f"| {_step(r['step'])} / {_step(r['step_soh'])} | {_large(r['large'])} |")
-    return "\n".join([*rows, "", f"*From docs/report/report.json (`dic report` on {_run_commit(root, 'docs/report')}"
-                                 "; the whole report, with every figure: "
-                                 "[docs/report/report.md](docs/report/report.md)).*"])
+        rows.append(
+            f"| ur5, imported from its URDF ([its report](docs/report-ur5/report.md), on {on}) "
+            f"| {_pct(r['static']['with_decoupler']['error_vs_desired'])} "
+            f"| {_pct(r['static']['without_decoupler']['error_vs_desired'], 0)} "
+            f"| {_step(r['step'])} / {_step(r['step_soh'])} | {_large(r['large'])} |"
+        )
+    return "\n".join(
+        [
+            *rows,
+            "",
+            f"*From docs/report/report.json (`dic report` on {_run_commit(root, 'docs/report')}"
+            "; the whole report, with every figure: "
+            "[docs/report/report.md](docs/report/report.md)).*",
+        ]
+    )
 
 
 def splits_summary(root: Path) -> str:
@@ -100,18 +112,28 @@ def splits_summary(root: Path) -> str:
         return "none" if x is None else f"{1e3 * x:.0f}"
 
     def margin(link: str) -> Callable[[dict[str, Any]], str]:
-        return lambda r: (f"{ms(r['delay_margin'][link]['measured_s'])} ({ms(r['delay_margin'][link]['predicted_s'])})"
-                          " ms")
+        return lambda r: (
+            f"{ms(r['delay_margin'][link]['measured_s'])} ({ms(r['delay_margin'][link]['predicted_s'])}) ms"
+        )
 
-    rows = ["| | " + " | ".join(f"{a}: `agent` / `drive`" for a in arms) + " |",
-            "| --- |" + " --- |" * len(arms),
-            "| real time, late command periods | " + both(lambda r: _pct(r["realtime"]["late_share"] or 0, 3)) + " |",
-            "| step, held decoupler / second-order peers | "
-            + both(lambda r: f"{_pct(r['step_rms_relative'])}, {_pct(r['step_second_order_rms_relative'])}") + " |",
-            "| delay margin of the peer links, measured (predicted) | " + both(margin("angle")) + " |",
-            "| delay margin of a joint's own links, measured (predicted) | " + both(margin("local")) + " |"]
-    return "\n".join([*rows, "", "*From the splits section of docs/report/report.json (`dic report` on "
-                                 f"{_run_commit(root, 'docs/report')}; each split's real-time run lasts 20 s).*"])
+    rows = [
+        "| | " + " | ".join(f"{a}: `agent` / `drive`" for a in arms) + " |",
+        "| --- |" + " --- |" * len(arms),
+        "| real time, late command periods | " + both(lambda r: _pct(r["realtime"]["late_share"] or 0, 3)) + " |",
+        "| step, held decoupler / second-order peers | "
+        + both(lambda r: f"{_pct(r['step_rms_relative'])}, {_pct(r['step_second_order_rms_relative'])}")
+        + " |",
+        "| delay margin of the peer links, measured (predicted) | " + both(margin("angle")) + " |",
+        "| delay margin of a joint's own links, measured (predicted) | " + both(margin("local")) + " |",
+    ]
+    return "\n".join(
+        [
+            *rows,
+            "",
+            "*From the splits section of docs/report/report.json (`dic report` on "
+            f"{_run_commit(root, 'docs/report')}; each split's real-time run lasts 20 s).*",
+        ]
+    )
 
 
 def study_summary(root: Path) -> str:
@@ -122,18 +144,24 @@ def study_summary(root: Path) -> str:
     with open(folder / "results.csv") as fh:
         rows = list(csv.DictReader(fh))
     run = json.loads((folder / "run.json").read_text()) if (folder / "run.json").is_file() else {}
-    nominal = [r for r in rows if r["nominal_prediction"] == "true" and r["stable"] == "true"
-               and r["rms_error_predicted"]]
-    rel = sorted(abs(float(r["rms_error_predicted"]) - float(r["rms_error"])) / float(r["rms_error"])
-                 for r in nominal)
+    nominal = [
+        r for r in rows if r["nominal_prediction"] == "true" and r["stable"] == "true" and r["rms_error_predicted"]
+    ]
+    rel = sorted(abs(float(r["rms_error_predicted"]) - float(r["rms_error"])) / float(r["rms_error"]) for r in nominal)
     commits = sorted({r["commit"] for r in rows})
-    wall = "" if not run else f" in {run['wall_s'] / 60:.1f} min of wall time" + (
-        f" with {run['workers']} worker processes" if run.get("workers") else "")
+    wall = (
+        ""
+        if not run
+        else f" in {run['wall_s'] / 60:.1f} min of wall time"
+        + (f" with {run['workers']} worker processes" if run.get("workers") else "")
+    )
     within = sum(x <= 0.10 for x in rel)
-    return (f"{len(rows)} points{wall} (docs/studies/delay-grid/results.csv, on {', '.join(commits)}). On the "
-            f"{len(nominal)} points with fixed delays only that stayed bounded, the linear model's RMS is within "
-            f"10 % of the measured one on {within}, and at most {_pct(rel[-1], 1)} off "
-            f"(median {_pct(rel[len(rel) // 2], 1)}).")
+    return (
+        f"{len(rows)} points{wall} (docs/studies/delay-grid/results.csv, on {', '.join(commits)}). On the "
+        f"{len(nominal)} points with fixed delays only that stayed bounded, the linear model's RMS is within "
+        f"10 % of the measured one on {within}, and at most {_pct(rel[-1], 1)} off "
+        f"(median {_pct(rel[len(rel) // 2], 1)})."
+    )
 
 
 def report_run(root: Path) -> str:
@@ -142,9 +170,11 @@ def report_run(root: Path) -> str:
         return "The committed report has no record of its run (docs/report/run.json): its time is not known."
     run = _load(root, "docs/report/run.json")
     workers = f"{run['jobs']} worker processes" if run.get("jobs") else "one worker process per core"
-    return (f"The committed report (docs/report/, arms {', '.join(run['robots'])}) took "
-            f"{run['wall_s'] / 60:.1f} min of wall time on commit {run['commit']}, its lockstep experiments on a "
-            f"local Dask cluster ({workers}), its real-time ones alone afterwards (docs/report/run.json).")
+    return (
+        f"The committed report (docs/report/, arms {', '.join(run['robots'])}) took "
+        f"{run['wall_s'] / 60:.1f} min of wall time on commit {run['commit']}, its lockstep experiments on a "
+        f"local Dask cluster ({workers}), its real-time ones alone afterwards (docs/report/run.json)."
+    )
 
 
 def _from_report(root: Path) -> str:
@@ -165,10 +195,14 @@ def margins_table(root: Path) -> str:
             m = r.get(f"margin_{link}")
             if m is None:
                 continue
-            diff = (f"{100 * m['relative_difference']:+.1f} %".replace("-", "−") if m["resolved"]
-                    and m["relative_difference"] is not None else "not resolved (one step)")
-            rows.append(f"| {arm} | {what[link]} | {ms(m['predicted_margin_s'])} | {ms(m['measured_margin_s'])} "
-                        f"| {diff} |")
+            diff = (
+                f"{100 * m['relative_difference']:+.1f} %".replace("-", "−")
+                if m["resolved"] and m["relative_difference"] is not None
+                else "not resolved (one step)"
+            )
+            rows.append(
+                f"| {arm} | {what[link]} | {ms(m['predicted_margin_s'])} | {ms(m['measured_margin_s'])} | {diff} |"
+            )
     return "\n".join([*rows, "", _from_report(root)])
 
 
@@ -177,8 +211,10 @@ def impaired_step_table(root: Path) -> str:
     report = _load(root, "docs/report/report.json")
     rows = ["| robot | held decoupler (the paper) | `--peer-hold second` |", "| --- | --- | --- |"]
     for arm, r in report.items():
-        rows.append(f"| {arm} | {_step(r['step'])} → {_step(r['step_impaired'])} "
-                    f"| {_step(r['step_soh'])} → {_step(r['step_impaired_soh'])} |")
+        rows.append(
+            f"| {arm} | {_step(r['step'])} → {_step(r['step_impaired'])} "
+            f"| {_step(r['step_soh'])} → {_step(r['step_impaired_soh'])} |"
+        )
     return "\n".join([*rows, "", _from_report(root)])
 
 
@@ -201,21 +237,33 @@ def static_stiffness_table(root: Path) -> str:
     import numpy as np
 
     report = _load(root, "docs/report/report.json")
-    rows = ["| robot | ‖K_eff − K_x‖/‖K_x‖ with decoupler | same, without | without, against PD-only prediction "
-            "J⁻ᵀ diag(Z_θ) J⁻¹ (stiffness / compliance) |", "| --- | --- | --- | --- |"]
+    rows = [
+        "| robot | ‖K_eff − K_x‖/‖K_x‖ with decoupler | same, without | without, against PD-only prediction "
+        "J⁻ᵀ diag(Z_θ) J⁻¹ (stiffness / compliance) |",
+        "| --- | --- | --- | --- |",
+    ]
     conditions = []
     for arm, r in report.items():
         st = r["static"]
         wo = st["without_decoupler"]
         loads = sum(1 for s in st["samples"] if s["decoupler"])
-        rows.append(f"| {arm} ({', '.join(st['task'])}; q0 = {_tuple(st['q0'])}; {loads} loads per setting) "
-                    f"| {_pct(st['with_decoupler']['error_vs_desired'])} | {_pct(wo['error_vs_desired'], 0)} "
-                    f"| {_pct(wo['error_vs_pd_only_prediction'])} / "
-                    f"{_pct(wo['compliance_error_vs_pd_only_prediction'])} |")
+        rows.append(
+            f"| {arm} ({', '.join(st['task'])}; q0 = {_tuple(st['q0'])}; {loads} loads per setting) "
+            f"| {_pct(st['with_decoupler']['error_vs_desired'])} | {_pct(wo['error_vs_desired'], 0)} "
+            f"| {_pct(wo['error_vs_pd_only_prediction'])} / "
+            f"{_pct(wo['compliance_error_vs_pd_only_prediction'])} |"
+        )
         conditions.append(f"{arm} {np.linalg.cond(np.array(st['K_pd_only_prediction'])):.0f}")
-    return "\n".join([*rows, "", f"Condition number of the PD-only stiffness, cond(K_pd): {', '.join(conditions)}.",
-                      "", "*From the static-stiffness experiment of docs/report/report.json (`dic report` on "
-                          f"{_run_commit(root, 'docs/report')}).*"])
+    return "\n".join(
+        [
+            *rows,
+            "",
+            f"Condition number of the PD-only stiffness, cond(K_pd): {', '.join(conditions)}.",
+            "",
+            "*From the static-stiffness experiment of docs/report/report.json (`dic report` on "
+            f"{_run_commit(root, 'docs/report')}).*",
+        ]
+    )
 
 
 def step_holds_table(root: Path) -> str:
@@ -226,21 +274,34 @@ def step_holds_table(root: Path) -> str:
     rows = ["| robot | decoupler between its 100 Hz refreshes | x |", "| --- | --- | --- |"]
     for arm, r in report.items():
         if arm == "planar3r":  # the arm the page studies closest: one row per hold, said in full
-            rows += [f"| {arm} | peer data held (the paper) | {_step(r['step'])} |",
-                     f"| {arm} | `--peer-hold first`: angles extrapolated with the velocity | {_step(r['step_foh'])} |",
-                     f"| {arm} | `--peer-hold second`: angles and velocities extrapolated with the acceleration "
-                     f"| **{_step(r['step_soh'])}** |"]
+            rows += [
+                f"| {arm} | peer data held (the paper) | {_step(r['step'])} |",
+                f"| {arm} | `--peer-hold first`: angles extrapolated with the velocity | {_step(r['step_foh'])} |",
+                f"| {arm} | `--peer-hold second`: angles and velocities extrapolated with the acceleration "
+                f"| **{_step(r['step_soh'])}** |",
+            ]
         else:
-            rows.append(f"| {arm} | held / first / second | {_step(r['step'])} / {_step(r['step_foh'])} / "
-                        f"{_step(r['step_soh'])} |")
+            rows.append(
+                f"| {arm} | held / first / second | {_step(r['step'])} / {_step(r['step_foh'])} / "
+                f"{_step(r['step_soh'])} |"
+            )
     split = [(r, r["splits"]["splits"]["agent"]) for r in report.values() if "splits" in r]
-    again = [*((_rms(r["step"]), s["step_rms_relative"]) for r, s in split),
-             *((_rms(r["step_soh"]), s["step_second_order_rms_relative"]) for r, s in split)]
+    again = [
+        *((_rms(r["step"]), s["step_rms_relative"]) for r, s in split),
+        *((_rms(r["step_soh"]), s["step_second_order_rms_relative"]) for r, s in split),
+    ]
     worst = max((abs(a - b) for a, b in again), default=None)
-    rerun = ("" if worst is None else "Run again with the same settings by the report's splits section "
-             "(`--pd-loop agent`, the default), the held and the second-order steps measured "
-             + ("the same RMS to the last digit on every arm." if worst == 0 else
-                f"an RMS up to {100 * worst:.3f} percentage points apart."))
+    rerun = (
+        ""
+        if worst is None
+        else "Run again with the same settings by the report's splits section "
+        "(`--pd-loop agent`, the default), the held and the second-order steps measured "
+        + (
+            "the same RMS to the last digit on every arm."
+            if worst == 0
+            else f"an RMS up to {100 * worst:.3f} percentage points apart."
+        )
+    )
     return "\n".join([*rows, "", *([rerun, ""] if rerun else []), _from_report(root)])
 
 
@@ -263,13 +324,16 @@ def large_displacement_table(root: Path) -> str:
         eq39 = f"{un['K_eq39']:.1f}"
         if abs(un["K_eq39"] / un["K_eff"] - 1) >= _EQ39_MEANINGLESS:
             joint = max(range(len(un["dtheta"])), key=lambda j: abs(un["dtheta"][j]))
-            eq39 += (f" (linearization meaningless: joint {joint} (0-based) moved "
-                     f"{abs(un['dtheta'][joint]):.1f} rad)")
-        rows.append(f"| {_length(target)} | {un['K_eff']:.1f} ({_signed_pct(un['error'], 1)}){unsettled(un)} "
-                    f"| {eq39} | {co['K_eff']:.1f} ({_signed_pct(co['error'])}){unsettled(co)} |")
+            eq39 += f" (linearization meaningless: joint {joint} (0-based) moved {abs(un['dtheta'][joint]):.1f} rad)"
+        rows.append(
+            f"| {_length(target)} | {un['K_eff']:.1f} ({_signed_pct(un['error'], 1)}){unsettled(un)} "
+            f"| {eq39} | {co['K_eff']:.1f} ({_signed_pct(co['error'])}){unsettled(co)} |"
+        )
     for skip in lg["skipped"]:
-        rows.append(f"| {_length(skip['displacement_target'])} | not run: joint {skip['joint']} would need "
-                    f"{_pct(skip['torque_share'], 0)} of its torque limit | | |")
+        rows.append(
+            f"| {_length(skip['displacement_target'])} | not run: joint {skip['joint']} would need "
+            f"{_pct(skip['torque_share'], 0)} of its torque limit | | |"
+        )
     return "\n".join([*rows, "", f"*K_x = {lg['K_desired']:g} N/m along {lg['axis']}. " + _from_report(root)[1:]])
 
 
@@ -280,18 +344,38 @@ def posture_table(root: Path) -> str:
     r = _load(root, "docs/report/report.json")["planar3r"]
     measured = {tuple(r[key]["q0"]): r[key] for key in ("static", "static_optimized")}
     po = r["posture"]
-    postures = [("q0 = " + _tuple(po["pd-error"]["q_before"]), po["pd-error"]["q_before"],
-                 po["pd-error"]["coupling_before"], po["pd-error"]["pd_error_before"]),
-                ("least PD-only error: " + _tuple(po["pd-error"]["q_after"], ".4f"), po["pd-error"]["q_after"],
-                 po["pd-error"]["coupling_after"], po["pd-error"]["pd_error_after"]),
-                ("least coupling (the paper's criterion): " + _tuple(po["coupling"]["q_after"], ".4f"),
-                 po["coupling"]["q_after"], po["coupling"]["coupling_after"], po["coupling"]["pd_error_after"])]
-    rows = ["| posture | coupling index ‖offdiag K_θ‖/‖K_θ‖ | PD-only error, predicted | measured without decoupler "
-            "| measured with decoupler |", "| --- | --- | --- | --- | --- |"]
+    postures = [
+        (
+            "q0 = " + _tuple(po["pd-error"]["q_before"]),
+            po["pd-error"]["q_before"],
+            po["pd-error"]["coupling_before"],
+            po["pd-error"]["pd_error_before"],
+        ),
+        (
+            "least PD-only error: " + _tuple(po["pd-error"]["q_after"], ".4f"),
+            po["pd-error"]["q_after"],
+            po["pd-error"]["coupling_after"],
+            po["pd-error"]["pd_error_after"],
+        ),
+        (
+            "least coupling (the paper's criterion): " + _tuple(po["coupling"]["q_after"], ".4f"),
+            po["coupling"]["q_after"],
+            po["coupling"]["coupling_after"],
+            po["coupling"]["pd_error_after"],
+        ),
+    ]
+    rows = [
+        "| posture | coupling index ‖offdiag K_θ‖/‖K_θ‖ | PD-only error, predicted | measured without decoupler "
+        "| measured with decoupler |",
+        "| --- | --- | --- | --- | --- |",
+    ]
     for label, q, coupling, predicted in postures:
         st = measured.get(tuple(q))
-        cells = ("not measured by `dic report`",) * 2 if st is None else (
-            _pct(st["without_decoupler"]["error_vs_desired"], 1), _pct(st["with_decoupler"]["error_vs_desired"]))
+        cells = (
+            ("not measured by `dic report`",) * 2
+            if st is None
+            else (_pct(st["without_decoupler"]["error_vs_desired"], 1), _pct(st["with_decoupler"]["error_vs_desired"]))
+        )
         rows.append(f"| {label} | {coupling:.3f} | {100 * predicted:,.1f} % | {cells[0]} | {cells[1]} |")
     return "\n".join([*rows, "", _from_report(root)])
 
@@ -300,17 +384,21 @@ def path_table(root: Path) -> str:
     """docs/results.md: planar3r following a line and a circle, its tracking error and its stiffness along the
     way (``path_line`` and ``path_circle`` of docs/report/report.json)."""
     r = _load(root, "docs/report/report.json")["planar3r"]
-    rows = ["| path | velocity feed-forward | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
-            "| without decoupler: K_x | without, vs PD-only prediction (mean / max) |",
-            "| --- | --- | --- | --- | --- | --- |"]
+    rows = [
+        "| path | velocity feed-forward | tracking RMS / max | K_x error along it, with decoupler (mean / max) "
+        "| without decoupler: K_x | without, vs PD-only prediction (mean / max) |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for key in ("path_line", "path_circle"):
         p = r[key]
         low, high = p["without_decoupler_K_x_range"]
         w, wo = p["with_decoupler_K_x_rel_error"], p["without_decoupler_vs_prediction_rel_error"]
-        rows.append(f"| {p['shape']} | {'on (default)' if p['feedforward'] else 'off'} "
-                    f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
-                    f"| {_pct(w['mean'], 1)} / {_pct(w['max'], 1)} | {low:,.0f} to {high:,.0f} N/m "
-                    f"| {_pct(wo['mean'], 1)} / {_pct(wo['max'], 1)} |")
+        rows.append(
+            f"| {p['shape']} | {'on (default)' if p['feedforward'] else 'off'} "
+            f"| {1e3 * p['tracking_rms_m']:.1f} / {1e3 * p['tracking_max_m']:.1f} mm "
+            f"| {_pct(w['mean'], 1)} / {_pct(w['max'], 1)} | {low:,.0f} to {high:,.0f} N/m "
+            f"| {_pct(wo['mean'], 1)} / {_pct(wo['max'], 1)} |"
+        )
     return "\n".join([*rows, "", _from_report(root)])
 
 
@@ -318,16 +406,21 @@ def report_results_table(root: Path) -> str:
     """docs/results.md: the summary of docs/report/report.json, each arm's stiffness, step response with every
     peer hold and with inertia shaping, and large displacement."""
     report = _load(root, "docs/report/report.json")
-    rows = ["| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction (compliance) "
-            "| step RMS vs eq. 24, peer hold zero (paper) / first / second | with inertia shaping (held) "
-            "| K_eff at the largest load, uncorrected / eq. 41 |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = [
+        "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction (compliance) "
+        "| step RMS vs eq. 24, peer hold zero (paper) / first / second | with inertia shaping (held) "
+        "| K_eff at the largest load, uncorrected / eq. 41 |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for arm, r in report.items():
         st = r["static"]
-        rows.append(f"| {arm} | {_pct(st['with_decoupler']['error_vs_desired'])} "
-                    f"| {_pct(st['without_decoupler']['error_vs_desired'], 1)} "
-                    f"| {_pct(st['without_decoupler']['compliance_error_vs_pd_only_prediction'])} "
-                    f"| {_step(r['step'])} / {_step(r['step_foh'])} / {_step(r['step_soh'])} "
-                    f"| {_step(r['step_inertia'])} | {_large(r['large'])} |")
+        rows.append(
+            f"| {arm} | {_pct(st['with_decoupler']['error_vs_desired'])} "
+            f"| {_pct(st['without_decoupler']['error_vs_desired'], 1)} "
+            f"| {_pct(st['without_decoupler']['compliance_error_vs_pd_only_prediction'])} "
+            f"| {_step(r['step'])} / {_step(r['step_foh'])} / {_step(r['step_soh'])} "
+            f"| {_step(r['step_inertia'])} | {_large(r['large'])} |"
+        )
     return "\n".join([*rows, "", _from_report(root)])
 
 
@@ -337,21 +430,38 @@ def redundancy_table(root: Path) -> str:
     decoupler among them, and how much the optimized posture lowers the error without it."""
     report = _load(root, "docs/report/report.json")
     keys = ("static", "static_optimized", "static_nullspace")
-    rows = ["| robot | start posture, extra coordinate held | posture from `optimize-posture` (pd-error) "
-            "| start posture, self-motion held in the nullspace (`--redundancy nullspace`) |",
-            "| --- | --- | --- | --- |"]
+    rows = [
+        "| robot | start posture, extra coordinate held | posture from `optimize-posture` (pd-error) "
+        "| start posture, self-motion held in the nullspace (`--redundancy nullspace`) |",
+        "| --- | --- | --- | --- |",
+    ]
     for arm, r in report.items():
         ns = r["static_nullspace"]
         free = [c for c in r["static"]["task"] if c not in ns["task"]]  # a task coordinate the hold frees
         only = f" ({', '.join(ns['task'])} only: {', '.join(free)} is then free)" if free else ""
-        rows.append(f"| {arm} | " + " | ".join(_pct(r[k]["without_decoupler"]["error_vs_desired"], 1) for k in keys)
-                    + f"{only} |")
+        rows.append(
+            f"| {arm} | "
+            + " | ".join(_pct(r[k]["without_decoupler"]["error_vs_desired"], 1) for k in keys)
+            + f"{only} |"
+        )
     worst = max(r[k]["with_decoupler"]["error_vs_desired"] for r in report.values() for k in keys)
-    gains = [1 - r["static_optimized"]["without_decoupler"]["error_vs_desired"]
-             / r["static"]["without_decoupler"]["error_vs_desired"] for r in report.values()]
-    return "\n".join([*rows, "", f"With the decoupler every choice is within {_pct(worst)} of K_x. The posture from "
-                      f"`optimize-posture` lowers the error without the decoupler by {_pct(min(gains), 1)} to "
-                      f"{_pct(max(gains), 1)} of it.", "", _from_report(root)])
+    gains = [
+        1
+        - r["static_optimized"]["without_decoupler"]["error_vs_desired"]
+        / r["static"]["without_decoupler"]["error_vs_desired"]
+        for r in report.values()
+    ]
+    return "\n".join(
+        [
+            *rows,
+            "",
+            f"With the decoupler every choice is within {_pct(worst)} of K_x. The posture from "
+            f"`optimize-posture` lowers the error without the decoupler by {_pct(min(gains), 1)} to "
+            f"{_pct(max(gains), 1)} of it.",
+            "",
+            _from_report(root),
+        ]
+    )
 
 
 def contact_table(root: Path) -> str:
@@ -361,16 +471,21 @@ def contact_table(root: Path) -> str:
     from dicontrol.experiments.contact import SETTLE_BAND
 
     report = _load(root, "docs/report/report.json")
-    folders = [(arm, split) for arm in ARMS for split in ("drive", "agent")
-               if (root / f"docs/contact/{arm}-{split}/results.json").is_file()]
+    folders = [
+        (arm, split)
+        for arm in ARMS
+        for split in ("drive", "agent")
+        if (root / f"docs/contact/{arm}-{split}/results.json").is_file()
+    ]
     runs = [(arm, split, _load(root, f"docs/contact/{arm}-{split}/results.json")) for arm, split in folders]
-    rows = ["| robot | split | with the decoupler: measured / theory | PD loops alone: measured / theory "
-            "| estimate error | peer links' margin, measured / predicted (free space) | own links' margin |",
-            "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = [
+        "| robot | split | with the decoupler: measured / theory | PD loops alone: measured / theory "
+        "| estimate error | peer links' margin, measured / predicted (free space) | own links' margin |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
 
     def force(f: dict[str, Any]) -> str:
-        return (f"{f['force_measured_n']:.3f} / {f['force_predicted_n']:.3f} N "
-                f"({_signed_pct(f['relative_error'])})")
+        return f"{f['force_measured_n']:.3f} / {f['force_predicted_n']:.3f} N ({_signed_pct(f['relative_error'])})"
 
     def ms(x: float | None) -> str:
         return "none" if x is None else f"{1e3 * x:.0f}"
@@ -385,26 +500,37 @@ def contact_table(root: Path) -> str:
     for arm, split, c in runs:
         margins = {m["link"]: m for m in c["margins"]}
         estimate = max(abs(c[mode]["estimate_error_n"]) for mode in ("decoupler", "pd_only"))
-        free = report[arm]["splits"]["splits"][split]["delay_margin"]["angle"]["predicted_s"] if arm in report \
-            else None
-        rows.append(f"| {arm} | {split} | {force(c['decoupler'])} | {force(c['pd_only'])} "
-                    f"| {'< 1 mN' if estimate < 1e-3 else f'{1e3 * estimate:.0f} mN'} "
-                    f"| {margin(margins.get('angle'))} ({ms(free)} ms) | {margin(margins.get('local'))} |")
+        free = report[arm]["splits"]["splits"][split]["delay_margin"]["angle"]["predicted_s"] if arm in report else None
+        rows.append(
+            f"| {arm} | {split} | {force(c['decoupler'])} | {force(c['pd_only'])} "
+            f"| {'< 1 mN' if estimate < 1e-3 else f'{1e3 * estimate:.0f} mN'} "
+            f"| {margin(margins.get('angle'))} ({ms(free)} ms) | {margin(margins.get('local'))} |"
+        )
     approach = [c["decoupler"] for _, _, c in runs]
     touched = [a["touch_s"] for a in approach if a["touch_s"] is not None]
     peaks = [a["peak_over_steady"] for a in approach if a["peak_over_steady"] is not None]
     settled = [a["settle_s"] for a in approach]
     bounces = sum(a["bounces"] for a in approach)
-    said = (f"With the decoupler every approach touched after {min(touched):.2f} to {max(touched):.2f} s, "
-            + ("without a bounce" if bounces == 0 else f"with {bounces} bounces in all")
-            + f"; its peak force was {min(peaks):.2f} to {max(peaks):.2f} times the steady one, and the force stayed "
-            f"within {_pct(SETTLE_BAND, 0)} of it from "
-            + (f"{max(settled):.2f} s on." if None not in settled else "when it settled (not every run settled)."))
+    said = (
+        f"With the decoupler every approach touched after {min(touched):.2f} to {max(touched):.2f} s, "
+        + ("without a bounce" if bounces == 0 else f"with {bounces} bounces in all")
+        + f"; its peak force was {min(peaks):.2f} to {max(peaks):.2f} times the steady one, and the force stayed "
+        f"within {_pct(SETTLE_BAND, 0)} of it from "
+        + (f"{max(settled):.2f} s on." if None not in settled else "when it settled (not every run settled).")
+    )
     commits = sorted({_run_commit(root, f"docs/contact/{arm}-{split}") for arm, split in folders})
-    return "\n".join([*rows, "", said, "", f"*From docs/contact/<robot>-<split>/results.json (`dic experiment contact "
-                      f"--robot R --pd-loop S`, on {', '.join(commits)}); the free-space margins in parentheses from "
-                      f"the splits section of docs/report/report.json (`dic report` on "
-                      f"{_run_commit(root, 'docs/report')}).*"])
+    return "\n".join(
+        [
+            *rows,
+            "",
+            said,
+            "",
+            f"*From docs/contact/<robot>-<split>/results.json (`dic experiment contact "
+            f"--robot R --pd-loop S`, on {', '.join(commits)}); the free-space margins in parentheses from "
+            f"the splits section of docs/report/report.json (`dic report` on "
+            f"{_run_commit(root, 'docs/report')}).*",
+        ]
+    )
 
 
 BLOCKS: dict[str, Callable[[Path], str]] = {
@@ -432,6 +558,7 @@ def pages(root: Path) -> list[Path]:
 
 def render_text(text: str, root: Path, where: str = "page") -> str:
     """``text`` with every block rendered again (DicError naming an unknown block)."""
+
     def one(m: re.Match[str]) -> str:
         name = m.group("name")
         if name not in BLOCKS:

@@ -36,7 +36,8 @@ def read_recording(path: Path) -> dict[str, Any]:
         with path.open("rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             for _, channel, message, decoded in reader.iter_decoded_messages(
-                    topics=["/joint_states", "/ee_pose", "/log"]):
+                topics=["/joint_states", "/ee_pose", "/log"]
+            ):
                 time_s = message.log_time * 1e-9
                 if channel.topic == "/joint_states":
                     t.append(time_s)
@@ -61,9 +62,18 @@ def read_recording(path: Path) -> dict[str, Any]:
         raise DicError(f"{path} is not a dic recording that can be read ({type(exc).__name__}: {exc})") from None
     if not t:
         raise DicError(f"{path} holds no /joint_states: was the arm running while it was recorded?")
-    return {"t": np.array(t), "q": np.array(q), "names": names, "tip_t": np.array(tip_t), "tip": np.array(tip),
-            "wrench_t": np.array(wrench_t), "wrench": np.array(wrench), "u_t": np.array(u_t), "u": np.array(u),
-            "logs": logs}
+    return {
+        "t": np.array(t),
+        "q": np.array(q),
+        "names": names,
+        "tip_t": np.array(tip_t),
+        "tip": np.array(tip),
+        "wrench_t": np.array(wrench_t),
+        "wrench": np.array(wrench),
+        "u_t": np.array(u_t),
+        "u": np.array(u),
+        "logs": logs,
+    }
 
 
 def plot_recording(path: Path, out: Path | None = None) -> list[Path]:
@@ -84,21 +94,41 @@ def plot_recording(path: Path, out: Path | None = None) -> list[Path]:
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     tip = (data["tip"] - data["tip"][0]) * 1e3 if len(data["tip"]) else data["tip"]
-    _lines(top, data["tip_t"], tip, ["x", "y", "z"], "tip from its start [mm]",
-           f"{path.name}: the tip and the external force", xlabel=None)
-    _lines(bottom, data["wrench_t"], data["wrench"][:, :3] if len(data["wrench"]) else data["wrench"],
-           ["fx", "fy", "fz"], "external force [N]")
+    _lines(
+        top,
+        data["tip_t"],
+        tip,
+        ["x", "y", "z"],
+        "tip from its start [mm]",
+        f"{path.name}: the tip and the external force",
+        xlabel=None,
+    )
+    _lines(
+        bottom,
+        data["wrench_t"],
+        data["wrench"][:, :3] if len(data["wrench"]) else data["wrench"],
+        ["fx", "fy", "fz"],
+        "external force [N]",
+    )
     written.append(_save(fig, out / f"{path.stem}_tip.png"))
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    _lines(ax, data["u_t"], data["u"], data["names"], "actuator command [N m]",
-           f"{path.name}: each joint's newest command")
+    _lines(
+        ax, data["u_t"], data["u"], data["names"], "actuator command [N m]", f"{path.name}: each joint's newest command"
+    )
     written.append(_save(fig, out / f"{path.stem}_commands.png"))
     return written
 
 
-def _lines(ax: Any, t: np.ndarray, y: np.ndarray, labels: list[str], ylabel: str, title: str | None = None,
-           xlabel: str | None = "simulation time [s]") -> None:
+def _lines(
+    ax: Any,
+    t: np.ndarray,
+    y: np.ndarray,
+    labels: list[str],
+    ylabel: str,
+    title: str | None = None,
+    xlabel: str | None = "simulation time [s]",
+) -> None:
     """One line per column of y (n_samples, n_lines) against t, labelled; nothing drawn when y is empty."""
     if len(y):
         for i, label in enumerate(labels):

@@ -79,8 +79,13 @@ log = logging.getLogger("dic.record")
 
 STATS_PERIOD_S = 1.0
 MAX_TIME_S = 9.2e9  # simulation times must fit Foxglove's timestamps (ns in an unsigned 64-bit integer)
-LEVELS = {"DEBUG": LogLevel.Debug, "INFO": LogLevel.Info, "WARNING": LogLevel.Warning, "ERROR": LogLevel.Error,
-          "CRITICAL": LogLevel.Fatal}
+LEVELS = {
+    "DEBUG": LogLevel.Debug,
+    "INFO": LogLevel.Info,
+    "WARNING": LogLevel.Warning,
+    "ERROR": LogLevel.Error,
+    "CRITICAL": LogLevel.Fatal,
+}
 
 
 def _stamp(t: float) -> Timestamp:
@@ -102,15 +107,20 @@ def arm_scene(cfg: SystemConfig) -> ArmScene:
 
 def _pose(position: tuple[float, float, float], rotation: tuple[float, float, float, float]) -> Pose:
     w, x, y, z = rotation
-    return Pose(position=Vector3(x=position[0], y=position[1], z=position[2]),
-                orientation=Quaternion(x=x, y=y, z=z, w=w))
+    return Pose(
+        position=Vector3(x=position[0], y=position[1], z=position[2]), orientation=Quaternion(x=x, y=y, z=z, w=w)
+    )
 
 
 def _frame(t: Transform, stamp: Timestamp) -> FrameTransform:
     w, x, y, z = t.rotation
-    return FrameTransform(timestamp=stamp, parent_frame_id=t.parent, child_frame_id=t.child,
-                          translation=Vector3(x=t.translation[0], y=t.translation[1], z=t.translation[2]),
-                          rotation=Quaternion(x=x, y=y, z=z, w=w))
+    return FrameTransform(
+        timestamp=stamp,
+        parent_frame_id=t.parent,
+        child_frame_id=t.child,
+        translation=Vector3(x=t.translation[0], y=t.translation[1], z=t.translation[2]),
+        rotation=Quaternion(x=x, y=y, z=z, w=w),
+    )
 
 
 def _entity(frame: str, shapes: list[Primitive], stamp: Timestamp) -> SceneEntity:
@@ -121,13 +131,28 @@ def _entity(frame: str, shapes: list[Primitive], stamp: Timestamp) -> SceneEntit
         return Vector3(x=p.size[0], y=p.size[1], z=p.size[2])
 
     return SceneEntity(
-        timestamp=stamp, frame_id=frame, id=f"body:{frame}", frame_locked=True,
-        cubes=[CubePrimitive(pose=_pose(p.position, p.rotation), size=size(p), color=color(p))
-               for p in shapes if p.kind == "cube"],
-        spheres=[SpherePrimitive(pose=_pose(p.position, p.rotation), size=size(p), color=color(p))
-                 for p in shapes if p.kind == "sphere"],
-        cylinders=[CylinderPrimitive(pose=_pose(p.position, p.rotation), size=size(p), bottom_scale=1.0,
-                                     top_scale=1.0, color=color(p)) for p in shapes if p.kind == "cylinder"])
+        timestamp=stamp,
+        frame_id=frame,
+        id=f"body:{frame}",
+        frame_locked=True,
+        cubes=[
+            CubePrimitive(pose=_pose(p.position, p.rotation), size=size(p), color=color(p))
+            for p in shapes
+            if p.kind == "cube"
+        ],
+        spheres=[
+            SpherePrimitive(pose=_pose(p.position, p.rotation), size=size(p), color=color(p))
+            for p in shapes
+            if p.kind == "sphere"
+        ],
+        cylinders=[
+            CylinderPrimitive(
+                pose=_pose(p.position, p.rotation), size=size(p), bottom_scale=1.0, top_scale=1.0, color=color(p)
+            )
+            for p in shapes
+            if p.kind == "cylinder"
+        ],
+    )
 
 
 class Recorder:
@@ -156,8 +181,10 @@ class Recorder:
         self.ch_tf = FrameTransformsChannel("/tf", context=ctx)
         self.ch_scene = SceneUpdateChannel("/scene", context=ctx)
         self.ch_log = LogChannel("/log", context=ctx)
-        self.ch_json = {topic: foxglove.Channel(topic, message_encoding="json", context=ctx)
-                        for topic in ("/wrench", "/commands", "/gains", "/stats", "/contact", "/wrench_estimate")}
+        self.ch_json = {
+            topic: foxglove.Channel(topic, message_encoding="json", context=ctx)
+            for topic in ("/wrench", "/commands", "/gains", "/stats", "/contact", "/wrench_estimate")
+        }
         self.surfaces = len(cfg.environment)
         self.pending_ee: dict[int, EePose] = {}
         self.decls = [
@@ -207,15 +234,21 @@ class Recorder:
                     self.rejections.reject_error(self.keys.cmd(i), exc)
                 self.cmd_raw[i] = None
         ns, stamp = self._ns(st.t), _stamp(st.t)
-        self.ch_joints.log(JointStates(timestamp=stamp, joints=[
-            JointState(name=self.names[i], position=st.q[i], velocity=st.dq[i], effort=self.u[i])
-            for i in range(self.n)]), log_time=ns)
-        self.ch_json["/wrench"].log({"k": st.k, "t": st.t, "force": list(st.wrench[:3]),
-                                     "torque": list(st.wrench[3:])}, log_time=ns)
-        self.ch_json["/commands"].log({"k": st.k, "t": st.t, "u": list(self.u), "step": list(self.u_step)},
-                                      log_time=ns)
-        self.ch_tf.log(FrameTransforms(transforms=[_frame(t, stamp) for t in self.scene.transforms(st.q)]),
-                       log_time=ns)
+        self.ch_joints.log(
+            JointStates(
+                timestamp=stamp,
+                joints=[
+                    JointState(name=self.names[i], position=st.q[i], velocity=st.dq[i], effort=self.u[i])
+                    for i in range(self.n)
+                ],
+            ),
+            log_time=ns,
+        )
+        self.ch_json["/wrench"].log(
+            {"k": st.k, "t": st.t, "force": list(st.wrench[:3]), "torque": list(st.wrench[3:])}, log_time=ns
+        )
+        self.ch_json["/commands"].log({"k": st.k, "t": st.t, "u": list(self.u), "step": list(self.u_step)}, log_time=ns)
+        self.ch_tf.log(FrameTransforms(transforms=[_frame(t, stamp) for t in self.scene.transforms(st.q)]), log_time=ns)
         self._log_scene(st.t, stamp, ns, st.wrench[:3])
         for topic in ("/joint_states", "/wrench", "/commands", "/tf", "/scene"):
             self._count(topic)
@@ -240,12 +273,25 @@ class Recorder:
         if not self._time(msg.key, c.t):
             return False
         ns, stamp = self._ns(c.t), _stamp(c.t)
-        self.ch_json["/contact"].log({"k": c.k, "t": c.t, "force": list(c.force), "torque": list(c.torque),
-                                      "penetration": list(c.penetration), "contacts": c.contacts}, log_time=ns)
+        self.ch_json["/contact"].log(
+            {
+                "k": c.k,
+                "t": c.t,
+                "force": list(c.force),
+                "torque": list(c.torque),
+                "penetration": list(c.penetration),
+                "contacts": c.contacts,
+            },
+            log_time=ns,
+        )
         # the surface's push, at the tip (the site where the newest state put it)
         arrows = self._tip_arrow(c.force, Color(r=0.1, g=0.5, b=1.0, a=1.0))
-        self.ch_scene.log(SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id=WORLD, id="contact",
-                                                            frame_locked=False, arrows=arrows)]), log_time=ns)
+        self.ch_scene.log(
+            SceneUpdate(
+                entities=[SceneEntity(timestamp=stamp, frame_id=WORLD, id="contact", frame_locked=False, arrows=arrows)]
+            ),
+            log_time=ns,
+        )
         self._count("/contact")
         return True
 
@@ -257,8 +303,9 @@ class Recorder:
             return False
         if not self._time(msg.key, e.t):
             return False
-        self.ch_json["/wrench_estimate"].log({"k": e.k, "t": e.t, "force": list(e.force), "torque": list(e.torque)},
-                                             log_time=self._ns(e.t))
+        self.ch_json["/wrench_estimate"].log(
+            {"k": e.k, "t": e.t, "force": list(e.force), "torque": list(e.torque)}, log_time=self._ns(e.t)
+        )
         self._count("/wrench_estimate")
         return True
 
@@ -269,8 +316,16 @@ class Recorder:
             return []
         rotation, length = arrow
         p = self.scene.data.site_xpos[self.scene.site]
-        return [ArrowPrimitive(pose=_pose((float(p[0]), float(p[1]), float(p[2])), rotation), shaft_length=0.8 * length,
-                               shaft_diameter=0.01, head_length=0.2 * length, head_diameter=0.025, color=color)]
+        return [
+            ArrowPrimitive(
+                pose=_pose((float(p[0]), float(p[1]), float(p[2])), rotation),
+                shaft_length=0.8 * length,
+                shaft_diameter=0.01,
+                head_length=0.2 * length,
+                head_diameter=0.025,
+                color=color,
+            )
+        ]
 
     def _on_ee(self, msg: Message) -> bool:
         try:
@@ -284,8 +339,10 @@ class Recorder:
         w, x, y, z = ee.quat
         position = Vector3(x=ee.pos[0], y=ee.pos[1], z=ee.pos[2])
         rotation = Quaternion(x=x, y=y, z=z, w=w)
-        self.ch_pose.log(PoseInFrame(timestamp=stamp, frame_id="world",
-                                     pose=Pose(position=position, orientation=rotation)), log_time=ns)
+        self.ch_pose.log(
+            PoseInFrame(timestamp=stamp, frame_id="world", pose=Pose(position=position, orientation=rotation)),
+            log_time=ns,
+        )
         self._count("/ee_pose")
         return True
 
@@ -306,18 +363,29 @@ class Recorder:
             return False
         if not self._time(msg.key, row.t_apply):
             return False
-        self.ch_json["/gains"].log({"joint": row.joint, "version": row.version, "k_apply": row.k_apply,
-                                    "t_apply": row.t_apply, "stiffness_row": list(row.stiffness_row),
-                                    "damping_row": list(row.damping_row), "q_d": list(row.q_d),
-                                    "decoupler": row.decoupler, "dq_d": list(row.dq_d),
-                                    "inertia_row": list(row.inertia_row), "set_count": row.set_count},
-                                   log_time=self._ns(row.t_apply))
+        self.ch_json["/gains"].log(
+            {
+                "joint": row.joint,
+                "version": row.version,
+                "k_apply": row.k_apply,
+                "t_apply": row.t_apply,
+                "stiffness_row": list(row.stiffness_row),
+                "damping_row": list(row.damping_row),
+                "q_d": list(row.q_d),
+                "decoupler": row.decoupler,
+                "dq_d": list(row.dq_d),
+                "inertia_row": list(row.inertia_row),
+                "set_count": row.set_count,
+            },
+            log_time=self._ns(row.t_apply),
+        )
         self._count("/gains")
         if row.version > self.equilibrium_version:  # every joint's row carries the same q_d: once per version
             self.equilibrium_version = row.version
             t_eq = self.scene.equilibrium(row.q_d)
-            self.ch_tf.log(FrameTransforms(transforms=[_frame(t_eq, _stamp(row.t_apply))]),
-                           log_time=self._ns(row.t_apply))
+            self.ch_tf.log(
+                FrameTransforms(transforms=[_frame(t_eq, _stamp(row.t_apply))]), log_time=self._ns(row.t_apply)
+            )
         return True
 
     def _on_final_stats(self, msg: Message) -> bool:
@@ -333,8 +401,9 @@ class Recorder:
 
     def _log_stats(self, part: str, stats: dict[str, Any], final: bool) -> None:
         try:  # JSON: statistics holding what JSON cannot (bytes) are refused, not written half
-            self.ch_json["/stats"].log(json.dumps({"part": part, "final": final, "stats": stats}).encode(),
-                                       log_time=self._ns())
+            self.ch_json["/stats"].log(
+                json.dumps({"part": part, "final": final, "stats": stats}).encode(), log_time=self._ns()
+            )
         except (TypeError, ValueError) as exc:
             self.rejections.reject(self.keys.stats(part), f"statistics that are not JSON: {exc}")
             return
@@ -353,8 +422,9 @@ class Recorder:
         dropped = line.get("dropped")
         if isinstance(dropped, int) and dropped > 0:
             text = f"({dropped} lines dropped before this one) {text}"
-        self.ch_log.log(Log(timestamp=_stamp(self.t), level=LEVELS[level], message=text, name=part),
-                        log_time=self._ns())
+        self.ch_log.log(
+            Log(timestamp=_stamp(self.t), level=LEVELS[level], message=text, name=part), log_time=self._ns()
+        )
         self._count("/log")
         return True
 
@@ -416,8 +486,11 @@ class Recording:
         if mcap_path is None and not live_port:
             raise ValueError("a recording needs an MCAP file, a live port, or both")
         self.context = foxglove.Context()
-        self.writer = None if mcap_path is None else foxglove.open_mcap(str(mcap_path), allow_overwrite=True,
-                                                                         context=self.context)
+        self.writer = (
+            None
+            if mcap_path is None
+            else foxglove.open_mcap(str(mcap_path), allow_overwrite=True, context=self.context)
+        )
         self.server = None
         try:
             if live_port:
@@ -440,5 +513,8 @@ class Recording:
             self.writer.close()
         if self.server is not None:
             self.server.stop()
-        return {"messages": dict(self.recorder.counts), "rejected": self.recorder.rejections.snapshot()["rejected"],
-                "failures": self.recorder.failures}
+        return {
+            "messages": dict(self.recorder.counts),
+            "rejected": self.recorder.rejections.snapshot()["rejected"],
+            "failures": self.recorder.failures,
+        }

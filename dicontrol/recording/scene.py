@@ -85,8 +85,14 @@ class ArmScene:
             mujoco.mju_negQuat(inv, d.xquat[p])
             mujoco.mju_mulQuat(rel, inv, d.xquat[b])
             out.append(Transform(self.names[p], self.names[b], _t3(R_p.T @ (d.xpos[b] - d.xpos[p])), _t4(rel)))
-        out.append(Transform(self.names[self.site_body], EE, _t3(self.model.site_pos[self.site]),
-                             _t4(self.model.site_quat[self.site])))
+        out.append(
+            Transform(
+                self.names[self.site_body],
+                EE,
+                _t3(self.model.site_pos[self.site]),
+                _t4(self.model.site_quat[self.site]),
+            )
+        )
         return out
 
     def ee_pose(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:

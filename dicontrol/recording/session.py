@@ -19,8 +19,10 @@ def recording_path(record: Path | None) -> Path | None:
     if record is None or record.suffix == ".npy":
         return None
     if record.suffix != ".mcap":
-        raise DicError(f"--record {record}: the kind of recording is chosen by the extension: .mcap (every "
-                       "channel, for Foxglove and `dic plot`) or .npy (the plant's k, q, dq, tau per step)")
+        raise DicError(
+            f"--record {record}: the kind of recording is chosen by the extension: .mcap (every "
+            "channel, for Foxglove and `dic plot`) or .npy (the plant's k, q, dq, tau per step)"
+        )
     return record
 
 
@@ -48,6 +50,10 @@ def stop_recording(rec: Recording, finals: set[str]) -> None:
     finally:
         rec.recorder.bus.close()
     if rec.path is not None:
-        log.info("recorded %s: %s%s%s", rec.path, summary["messages"],
-                 f"; rejected {summary['rejected']}" if summary["rejected"] else "",
-                 f"; {summary['failures']} messages failed (logged)" if summary["failures"] else "")
+        log.info(
+            "recorded %s: %s%s%s",
+            rec.path,
+            summary["messages"],
+            f"; rejected {summary['rejected']}" if summary["rejected"] else "",
+            f"; {summary['failures']} messages failed (logged)" if summary["failures"] else "",
+        )

@@ -75,8 +75,14 @@ class _Out:
 class Ros2Bridge:
     """The arm ``cfg.arm`` on ``bus`` as ROS 2 node ``node_name`` in ``namespace`` on ROS domain ``domain``."""
 
-    def __init__(self, bus: ZenohBus, cfg: SystemConfig, domain: int = ROS_DOMAIN, namespace: str = "/",
-                 node_name: str | None = None) -> None:
+    def __init__(
+        self,
+        bus: ZenohBus,
+        cfg: SystemConfig,
+        domain: int = ROS_DOMAIN,
+        namespace: str = "/",
+        node_name: str | None = None,
+    ) -> None:
         self.bus, self.cfg, self.keys = bus, cfg, Keys(cfg.arm)
         self.scene = arm_scene(cfg)
         self.names = self.scene.joint_names
@@ -93,8 +99,14 @@ class Ros2Bridge:
         for short, ros_type in {**OUT, **IN}.items():
             full = fully_qualified(namespace, short)
             self.topics[short] = full
-            token = node.entity_token(entity, PUBLISHER if short in OUT else SUBSCRIPTION, full, ros_type,
-                                      ros.type_hash(ros_type), qos_string(depth=10))
+            token = node.entity_token(
+                entity,
+                PUBLISHER if short in OUT else SUBSCRIPTION,
+                full,
+                ros_type,
+                ros.type_hash(ros_type),
+                qos_string(depth=10),
+            )
             key = topic_key(domain, full, ros_type, ros.type_hash(ros_type))
             if short in OUT:
                 self.out[short] = _Out(session.declare_publisher(key), gid_of(token))
@@ -104,16 +116,23 @@ class Ros2Bridge:
             self.tokens.append(session.liveliness().declare_token(token))
             entity += 1
         self.wrench_pub = bus.publisher(self.keys.plant_wrench)
-        self.decls = [bus.subscribe(self.keys.plant_state, self._on_state),
-                      bus.subscribe(self.keys.plant_ee, self._on_ee),
-                      bus.subscribe(self.keys.wrench_estimate, self._on_estimate)]
+        self.decls = [
+            bus.subscribe(self.keys.plant_state, self._on_state),
+            bus.subscribe(self.keys.plant_ee, self._on_ee),
+            bus.subscribe(self.keys.wrench_estimate, self._on_estimate),
+        ]
         self.sent = {short: 0 for short in OUT}
         self.applied = 0
         self.poses_sent = 0
         self.pending_pose: tuple[float, ...] | None = None  # the newest pose not yet sent to the orchestrator
         self.next_pose_s = 0.0  # monotonic time from which the next may go
-        log.info("ros2-bridge: arm %s as node %s on ROS domain %d: %s", cfg.arm, node.name, domain,
-                 ", ".join(f"{self.topics[s]} ({t})" for s, t in {**OUT, **IN}.items()))
+        log.info(
+            "ros2-bridge: arm %s as node %s on ROS domain %d: %s",
+            cfg.arm,
+            node.name,
+            domain,
+            ", ".join(f"{self.topics[s]} ({t})" for s, t in {**OUT, **IN}.items()),
+        )
 
     def _put(self, short: str, payload: bytes) -> None:
         out = self.out[short]
@@ -169,8 +188,9 @@ class Ros2Bridge:
                 self.rejections.reject(self.in_keys[short], str(exc))
                 continue
             if short == "wrench":
-                self.wrench_pub.put(encode_wrench(Wrench((force[0], force[1], force[2]),
-                                                         (torque[0], torque[1], torque[2]))))
+                self.wrench_pub.put(
+                    encode_wrench(Wrench((force[0], force[1], force[2]), (torque[0], torque[1], torque[2])))
+                )
                 self.applied += 1
             else:
                 self.pending_pose = (*position, *rotation_vector(quat_to_matrix(np.array(quat))).tolist())
@@ -191,8 +211,9 @@ class Ros2Bridge:
             self.rejections.reject_error(self.keys.set_request, exc)
             return
         if not reply.get("ok"):
-            self.rejections.reject(self.in_keys["equilibrium_pose"],
-                                   f"the orchestrator refused it: {reply.get('error')}")
+            self.rejections.reject(
+                self.in_keys["equilibrium_pose"], f"the orchestrator refused it: {reply.get('error')}"
+            )
             return
         self.poses_sent += 1
 
@@ -211,8 +232,13 @@ class Ros2Bridge:
             out.publisher.undeclare()
         for token in self.tokens:
             token.undeclare()
-        return {"sent": dict(self.sent), "wrenches_applied": self.applied, "poses_sent": self.poses_sent,
-                "refused": dict(self.rejections.counts), "last_reasons": dict(self.rejections.last_reason)}
+        return {
+            "sent": dict(self.sent),
+            "wrenches_applied": self.applied,
+            "poses_sent": self.poses_sent,
+            "refused": dict(self.rejections.counts),
+            "last_reasons": dict(self.rejections.last_reason),
+        }
 
 
 def run_bridge(opts: BusOptions, arm: str, domain: int, namespace: str, duration_s: float | None) -> dict[str, Any]:
@@ -233,7 +259,11 @@ def run_bridge(opts: BusOptions, arm: str, domain: int, namespace: str, duration
     finally:
         summary = bridge.close()
         bus.close()
-    log.info("ros2-bridge: sent %s, applied %d wrenches, refused %s%s", summary["sent"], summary["wrenches_applied"],
-             summary["refused"] or "nothing",
-             f" (the last because: {'; '.join(summary['last_reasons'].values())})" if summary["refused"] else "")
+    log.info(
+        "ros2-bridge: sent %s, applied %d wrenches, refused %s%s",
+        summary["sent"],
+        summary["wrenches_applied"],
+        summary["refused"] or "nothing",
+        f" (the last because: {'; '.join(summary['last_reasons'].values())})" if summary["refused"] else "",
+    )
     return summary

@@ -31,19 +31,27 @@ def type_hash(ros_type: str) -> str:
 def _header(t: float, frame: str) -> Any:
     ts = typestore().types
     sec = int(math.floor(t))
-    return ts["std_msgs/msg/Header"](stamp=ts["builtin_interfaces/msg/Time"](
-        sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9)))), frame_id=frame)
+    return ts["std_msgs/msg/Header"](
+        stamp=ts["builtin_interfaces/msg/Time"](sec=sec, nanosec=min(999_999_999, int(round((t - sec) * 1e9)))),
+        frame_id=frame,
+    )
 
 
 def _serialize(msg: Any, ros_type: str) -> bytes:
     return bytes(typestore().serialize_cdr(msg, ros_type))
 
 
-def joint_state(t: float, names: Sequence[str], q: Sequence[float], dq: Sequence[float],
-                effort: Sequence[float]) -> bytes:
+def joint_state(
+    t: float, names: Sequence[str], q: Sequence[float], dq: Sequence[float], effort: Sequence[float]
+) -> bytes:
     """A sensor_msgs/JointState at time t [s]: angles [rad], velocities [rad/s], efforts [N m]."""
-    msg = typestore().types[JOINT_STATE](header=_header(t, ""), name=list(names), position=np.array(q, dtype=float),
-                                         velocity=np.array(dq, dtype=float), effort=np.array(effort, dtype=float))
+    msg = typestore().types[JOINT_STATE](
+        header=_header(t, ""),
+        name=list(names),
+        position=np.array(q, dtype=float),
+        velocity=np.array(dq, dtype=float),
+        effort=np.array(effort, dtype=float),
+    )
     return _serialize(msg, JOINT_STATE)
 
 
@@ -52,14 +60,19 @@ def _transform(tf: Transform) -> Any:
     w, x, y, z = tf.rotation
     return ts["geometry_msgs/msg/Transform"](
         translation=ts["geometry_msgs/msg/Vector3"](x=tf.translation[0], y=tf.translation[1], z=tf.translation[2]),
-        rotation=ts["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
+        rotation=ts["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+    )
 
 
 def tf_message(t: float, transforms: Sequence[Transform]) -> bytes:
     """A tf2_msgs/TFMessage: each transform as a geometry_msgs/TransformStamped at time t [s]."""
     ts = typestore().types
-    stamped = [ts["geometry_msgs/msg/TransformStamped"](header=_header(t, tf.parent), child_frame_id=tf.child,
-                                                         transform=_transform(tf)) for tf in transforms]
+    stamped = [
+        ts["geometry_msgs/msg/TransformStamped"](
+            header=_header(t, tf.parent), child_frame_id=tf.child, transform=_transform(tf)
+        )
+        for tf in transforms
+    ]
     return _serialize(ts[TF_MESSAGE](transforms=stamped), TF_MESSAGE)
 
 
@@ -69,7 +82,8 @@ def pose_stamped(t: float, frame: str, position: Sequence[float], quat_wxyz: Seq
     w, x, y, z = (float(v) for v in quat_wxyz)
     pose = ts["geometry_msgs/msg/Pose"](
         position=ts["geometry_msgs/msg/Point"](x=float(position[0]), y=float(position[1]), z=float(position[2])),
-        orientation=ts["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
+        orientation=ts["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+    )
     return _serialize(ts[POSE_STAMPED](header=_header(t, frame), pose=pose), POSE_STAMPED)
 
 
@@ -77,8 +91,12 @@ def wrench_stamped(t: float, frame: str, force: Sequence[float], torque: Sequenc
     """A geometry_msgs/WrenchStamped: force [N], torque [N m] in ``frame``."""
     ts = typestore().types
     vec = ts["geometry_msgs/msg/Vector3"]
-    msg = ts[WRENCH_STAMPED](header=_header(t, frame), wrench=ts["geometry_msgs/msg/Wrench"](
-        force=vec(x=force[0], y=force[1], z=force[2]), torque=vec(x=torque[0], y=torque[1], z=torque[2])))
+    msg = ts[WRENCH_STAMPED](
+        header=_header(t, frame),
+        wrench=ts["geometry_msgs/msg/Wrench"](
+            force=vec(x=force[0], y=force[1], z=force[2]), torque=vec(x=torque[0], y=torque[1], z=torque[2])
+        ),
+    )
     return _serialize(msg, WRENCH_STAMPED)
 
 
@@ -94,8 +112,9 @@ def _in_world(payload: bytes, ros_type: str, what: str, why: str) -> Any:
     return msg
 
 
-def parse_wrench(payload: bytes, max_force_n: float,
-                 max_torque_nm: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+def parse_wrench(
+    payload: bytes, max_force_n: float, max_torque_nm: float
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(force [N], torque [N m]) of a WrenchStamped in the world frame; ValueError with the reason for one that
     does not decode, is in another frame, is not finite or is beyond the bounds."""
     msg = _in_world(payload, WRENCH_STAMPED, "the wrench", "dic applies it at the end effector in the world frame")

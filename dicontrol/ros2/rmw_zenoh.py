@@ -70,17 +70,20 @@ class Node:
 
     def token(self) -> str:
         """The node's liveliness token key."""
-        return (f"@ros2_lv/{self.domain}/{self.zid}/{self.node_id}/{self.node_id}/{NODE}/{mangle(self.enclave)}/"
-                f"{mangle(self.namespace)}/{mangle(self.name)}")
+        return (
+            f"@ros2_lv/{self.domain}/{self.zid}/{self.node_id}/{self.node_id}/{NODE}/{mangle(self.enclave)}/"
+            f"{mangle(self.namespace)}/{mangle(self.name)}"
+        )
 
-    def entity_token(self, entity_id: int, kind: str, topic: str, ros_type: str, type_hash: str,
-                     qos: str) -> str:
+    def entity_token(self, entity_id: int, kind: str, topic: str, ros_type: str, type_hash: str, qos: str) -> str:
         """A publisher's (MP) or subscription's (MS) liveliness token key on ``topic`` (its full name)."""
         if kind not in (PUBLISHER, SUBSCRIPTION):
             raise ValueError(f"entity kind {kind!r}: MP or MS")
-        return (f"@ros2_lv/{self.domain}/{self.zid}/{self.node_id}/{entity_id}/{kind}/{mangle(self.enclave)}/"
-                f"{mangle(self.namespace)}/{mangle(self.name)}/{mangle(topic)}/{dds_type(ros_type)}/{type_hash}/"
-                f"{qos}")
+        return (
+            f"@ros2_lv/{self.domain}/{self.zid}/{self.node_id}/{entity_id}/{kind}/{mangle(self.enclave)}/"
+            f"{mangle(self.namespace)}/{mangle(self.name)}/{mangle(topic)}/{dds_type(ros_type)}/{type_hash}/"
+            f"{qos}"
+        )
 
 
 def gid_of(token: str) -> bytes:
@@ -101,7 +104,8 @@ def parse_attachment(data: bytes | None) -> tuple[int, int, bytes]:
     if data is None:
         raise ValueError("no attachment (rmw_zenoh drops such samples)")
     if len(data) != ATTACHMENT_BYTES or data[16] != GID_BYTES:
-        raise ValueError(f"an rmw_zenoh attachment is {ATTACHMENT_BYTES} bytes (int64, int64, 16-byte GID), "
-                         f"got {len(data)}")
+        raise ValueError(
+            f"an rmw_zenoh attachment is {ATTACHMENT_BYTES} bytes (int64, int64, 16-byte GID), got {len(data)}"
+        )
     sequence, timestamp = struct.unpack_from("<qq", data)
     return sequence, timestamp, bytes(data[17:])

@@ -39,8 +39,12 @@ class BusLogHandler(logging.Handler):
             return
         self.sent_in_window += 1
         try:
-            line: dict[str, Any] = {"level": record.levelname, "name": record.name,
-                                    "message": record.getMessage()[:MAX_MESSAGE], "dropped": self.dropped}
+            line: dict[str, Any] = {
+                "level": record.levelname,
+                "name": record.name,
+                "message": record.getMessage()[:MAX_MESSAGE],
+                "dropped": self.dropped,
+            }
             self.pub.put(encode_map(line))
             self.dropped = 0
         except Exception:  # a log line must never take a part down

@@ -66,8 +66,13 @@ def _die_with(supervisor: str) -> None:
     import ctypes
 
     try:
-        ctypes.CDLL(None, use_errno=True).prctl(ctypes.c_int(PR_SET_PDEATHSIG), ctypes.c_ulong(signal.SIGTERM),
-                                                ctypes.c_ulong(0), ctypes.c_ulong(0), ctypes.c_ulong(0))
+        ctypes.CDLL(None, use_errno=True).prctl(
+            ctypes.c_int(PR_SET_PDEATHSIG),
+            ctypes.c_ulong(signal.SIGTERM),
+            ctypes.c_ulong(0),
+            ctypes.c_ulong(0),
+            ctypes.c_ulong(0),
+        )
     except (OSError, AttributeError, TypeError):  # no prctl (not Linux): the supervisor stops its parts itself
         return
     if supervisor.isdigit() and os.getppid() != int(supervisor):
@@ -113,8 +118,10 @@ def check_served_config(served: dict[str, Any], part: str) -> SystemConfig:
     protocol, theirs = served.pop("protocol", None), served.pop("model_sha256", None)
     copy = served.pop("arm_files", None)
     if protocol != PROTOCOL_VERSION:
-        raise ConfigError(f"{part}: the orchestrator speaks protocol version {protocol!r}, this {part} version "
-                          f"{PROTOCOL_VERSION}: run the same version of dic on every host")
+        raise ConfigError(
+            f"{part}: the orchestrator speaks protocol version {protocol!r}, this {part} version "
+            f"{PROTOCOL_VERSION}: run the same version of dic on every host"
+        )
     if isinstance(served.get("robot"), str):
         served["robot"] = local_robot(served["robot"], copy, part)
     try:
@@ -124,8 +131,10 @@ def check_served_config(served: dict[str, Any], part: str) -> SystemConfig:
     spec = get_robot(cfg.robot)
     ours = model_sha256(spec)
     if theirs != ours:
-        raise ConfigError(f"{part}: the orchestrator's model of {cfg.robot} has SHA-256 {theirs!r}, this host's "
-                          f"{spec.model_path} {ours!r}: every host must have the same model file")
+        raise ConfigError(
+            f"{part}: the orchestrator's model of {cfg.robot} has SHA-256 {theirs!r}, this host's "
+            f"{spec.model_path} {ours!r}: every host must have the same model file"
+        )
     return cfg
 
 

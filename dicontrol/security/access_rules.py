@@ -43,18 +43,44 @@ def _rule(rule_id: str, flows: list[str], messages: list[str], keys: list[str]) 
 def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
     """What ``role`` alone may (put, serve and reply on, query) beyond the common reads."""
     if role == "plant":
-        return (["dic/*/joint/*/sense", "dic/*/plant/state", "dic/*/plant/ee", "dic/*/plant/contact",
-                 "dic/*/plant/status", "dic/*/stats/plant/final", "dic/*/log/plant"], ["dic/*/stats/plant"], [])
+        return (
+            [
+                "dic/*/joint/*/sense",
+                "dic/*/plant/state",
+                "dic/*/plant/ee",
+                "dic/*/plant/contact",
+                "dic/*/plant/status",
+                "dic/*/stats/plant/final",
+                "dic/*/log/plant",
+            ],
+            ["dic/*/stats/plant"],
+            [],
+        )
     if role.startswith("agent"):
-        return ([f"dic/*/joint/{role[5:]}/cmd", f"dic/*/joint/{role[5:]}/drive", f"dic/*/joint/{role[5:]}/angle",
-                 f"dic/*/joint/{role[5:]}/basis_angle", f"dic/*/joint/{role[5:]}/external_torque",
-                 f"dic/*/stats/{role}/final",
-                 f"dic/*/log/{role}"],
-                [f"dic/*/stats/{role}"], [])
+        return (
+            [
+                f"dic/*/joint/{role[5:]}/cmd",
+                f"dic/*/joint/{role[5:]}/drive",
+                f"dic/*/joint/{role[5:]}/angle",
+                f"dic/*/joint/{role[5:]}/basis_angle",
+                f"dic/*/joint/{role[5:]}/external_torque",
+                f"dic/*/stats/{role}/final",
+                f"dic/*/log/{role}",
+            ],
+            [f"dic/*/stats/{role}"],
+            [],
+        )
     if role == "orchestrator":
-        return (["dic/*/joint/*/gains", "dic/*/orchestrator/wrench_estimate", "dic/*/stats/orchestrator/final",
-                 "dic/*/log/orchestrator"],
-                ["dic/*/config", "dic/*/joint/*/gains", "dic/*/orchestrator/set", "dic/*/stats/orchestrator"], [])
+        return (
+            [
+                "dic/*/joint/*/gains",
+                "dic/*/orchestrator/wrench_estimate",
+                "dic/*/stats/orchestrator/final",
+                "dic/*/log/orchestrator",
+            ],
+            ["dic/*/config", "dic/*/joint/*/gains", "dic/*/orchestrator/set", "dic/*/stats/orchestrator"],
+            [],
+        )
     if role == "operator":  # and a person's ROS 2 nodes: the bridge's inputs; an experiment's step limit
         return (["dic/*/plant/wrench", "dic/*/plant/step_limit", *sample_keys(IN)], [], ["dic/*/orchestrator/set"])
     if role == BRIDGE:  # the arm's ROS 2 topics out; ROS's wrenches and equilibrium poses in, as the operator
@@ -66,15 +92,21 @@ def access_control(joints: int) -> dict[str, Any]:
     """The router's ``access_control`` block for an arm of up to ``joints`` joints (deny by default)."""
     parts = [r for r in roles(joints) if r != "router"]
     rules = [
-        _rule("deliver", ["egress"], ["put", "reply", "query", "liveliness_token", "declare_subscriber",
-                                      "declare_queryable"], EVERYTHING),
-        _rule("read", ["ingress"], ["declare_subscriber", "liveliness_query", "declare_liveliness_subscriber"],
-              EVERYTHING),
+        _rule(
+            "deliver",
+            ["egress"],
+            ["put", "reply", "query", "liveliness_token", "declare_subscriber", "declare_queryable"],
+            EVERYTHING,
+        ),
+        _rule(
+            "read", ["ingress"], ["declare_subscriber", "liveliness_query", "declare_liveliness_subscriber"], EVERYTHING
+        ),
         _rule("ask", ["ingress"], ["query"], ["dic/*/config", "dic/*/stats/**", "dic/*/joint/*/gains"]),
     ]
     subjects: list[dict[str, Any]] = [{"id": "authenticated", "usernames": parts, "cert_common_names": parts}]
-    policies: list[dict[str, Any]] = [{"id": "everyone", "rules": ["deliver", "read", "ask"],
-                                       "subjects": ["authenticated"]}]
+    policies: list[dict[str, Any]] = [
+        {"id": "everyone", "rules": ["deliver", "read", "ask"], "subjects": ["authenticated"]}
+    ]
     for role in parts:
         puts, serves, queries = _writes(role)
         own = []
@@ -96,5 +128,4 @@ def access_control(joints: int) -> dict[str, Any]:
         if own:
             subjects.append({"id": role, "usernames": [role], "cert_common_names": [role]})
             policies.append({"id": role, "rules": own, "subjects": [role]})
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
-            "policies": policies}
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}

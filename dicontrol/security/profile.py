@@ -30,12 +30,20 @@ MAX_JOINTS = 14  # the longest catalogue arm (chain14): one folder serves every 
 def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
     """The Zenoh configuration of ``role`` (paths absolute, so it may be used from any directory)."""
     d = out.resolve()
-    tls = {"root_ca_certificate": str(d / "ca.pem"), "enable_mtls": True, "verify_name_on_connect": True,
-           "listen_private_key": str(d / f"{role}.key"), "listen_certificate": str(d / f"{role}.pem"),
-           "connect_private_key": str(d / f"{role}.key"), "connect_certificate": str(d / f"{role}.pem")}
+    tls = {
+        "root_ca_certificate": str(d / "ca.pem"),
+        "enable_mtls": True,
+        "verify_name_on_connect": True,
+        "listen_private_key": str(d / f"{role}.key"),
+        "listen_certificate": str(d / f"{role}.pem"),
+        "connect_private_key": str(d / f"{role}.key"),
+        "connect_certificate": str(d / f"{role}.pem"),
+    }
     # Reconnection as fast as without a configuration file (dicontrol.bus.zenoh_bus.RECONNECT).
-    conf: dict[str, Any] = {"transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}},
-                            "connect": {"retry": dict(RECONNECT)}}
+    conf: dict[str, Any] = {
+        "transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}},
+        "connect": {"retry": dict(RECONNECT)},
+    }
     if role == "router":
         conf["transport"]["auth"]["usrpwd"] = {"dictionary_file": str(d / "users.txt")}
         conf["access_control"] = access_control(MAX_JOINTS)
@@ -47,8 +55,10 @@ def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
 def make_profile(out: Path, hosts: Sequence[str] = DEFAULT_HOSTS, force: bool = False) -> list[str]:
     """Write the secure profile into ``out``; return the roles made. Refuses to overwrite one unless ``force``."""
     if (out / "ca.pem").exists() and not force:
-        raise DicError(f"{out} already holds a secure profile (ca.pem); --force makes a new one, and every "
-                       "part must then be given the new files")
+        raise DicError(
+            f"{out} already holds a secure profile (ca.pem); --force makes a new one, and every "
+            "part must then be given the new files"
+        )
     out.mkdir(parents=True, exist_ok=True)
     ca_key, ca_cert = make_ca()
     write_pem(out / "ca.key", ca_key)
@@ -86,8 +96,10 @@ def give_to(out: Path, uid: int, gid: int) -> int:
         for f in files:
             os.chown(f, uid, gid, follow_symlinks=False)
     except PermissionError:
-        raise DicError(f"cannot hand the profile's files to {uid}:{gid}: changing a file's owner needs root "
-                       "(or the files made by that user)") from None
+        raise DicError(
+            f"cannot hand the profile's files to {uid}:{gid}: changing a file's owner needs root "
+            "(or the files made by that user)"
+        ) from None
     except FileNotFoundError as exc:
         raise DicError(f"{exc.filename} is missing: make the profile with `dic certs --out {out}`") from None
     return len(files)

@@ -34,8 +34,13 @@ METRICS = {
     "realtime-hold": ("late_share", "stiffness_error"),
 }
 # The metrics a model predicts for each experiment (the table's METRIC_predicted columns).
-PREDICTED: dict[str, tuple[str, ...]] = {"step-response": ("rms_error",), "static-stiffness": (), "delay-margin": (),
-                                         "contact": (), "realtime-hold": ()}
+PREDICTED: dict[str, tuple[str, ...]] = {
+    "step-response": ("rms_error",),
+    "static-stiffness": (),
+    "delay-margin": (),
+    "contact": (),
+    "realtime-hold": (),
+}
 OUTPUT_KEPT = 4000  # characters of a point's printed output kept in its record (the end of it)
 
 
@@ -114,9 +119,21 @@ def run_point(task: PointTask) -> PointResult:
     start = time.perf_counter()
     experiment = task.experiment
     if task.code_version != code_version():
-        return PointResult(task.key, experiment, False, None, {}, {}, None, None, False,
-                           f"this worker runs code {code_version()}, the study was checked with {task.code_version}",
-                           0.0, worker, commit())
+        return PointResult(
+            task.key,
+            experiment,
+            False,
+            None,
+            {},
+            {},
+            None,
+            None,
+            False,
+            f"this worker runs code {code_version()}, the study was checked with {task.code_version}",
+            0.0,
+            worker,
+            commit(),
+        )
     out = io.StringIO()
     growth, delays = None, None
     try:
@@ -132,10 +149,21 @@ def run_point(task: PointTask) -> PointResult:
         out.write(traceback.format_exc())
     text = out.getvalue()
     return PointResult(
-        task.key, experiment, bool(passed), stable, {m: _finite(metrics.get(m)) for m in METRICS[experiment]},
-        {m: _finite(predicted.get(m)) for m in PREDICTED[experiment]}, growth,
-        None if growth is None else bool(growth < 0), bool(delays is not None and delays.nominal), error,
-        time.perf_counter() - start, worker, commit(), text[-OUTPUT_KEPT:])
+        task.key,
+        experiment,
+        bool(passed),
+        stable,
+        {m: _finite(metrics.get(m)) for m in METRICS[experiment]},
+        {m: _finite(predicted.get(m)) for m in PREDICTED[experiment]},
+        growth,
+        None if growth is None else bool(growth < 0),
+        bool(delays is not None and delays.nominal),
+        error,
+        time.perf_counter() - start,
+        worker,
+        commit(),
+        text[-OUTPUT_KEPT:],
+    )
 
 
 def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
@@ -145,8 +173,12 @@ def _step_response(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool |
     with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
         r = measure_step_response(cfg, Path(tmp), axis=args.axis, in_process=not distributed)
     axis = r.fields["task"].index(args.axis)
-    return r.passed, response_stable(r.t, r.measured[:, axis], r.theory[:, axis], r.fields), \
-        {"rms_error": r.rms_error}, {"rms_error": predicted_rms_error(cfg, r.fields)}
+    return (
+        r.passed,
+        response_stable(r.t, r.measured[:, axis], r.theory[:, axis], r.fields),
+        {"rms_error": r.rms_error},
+        {"rms_error": predicted_rms_error(cfg, r.fields)},
+    )
 
 
 def response_stable(t: np.ndarray, measured: np.ndarray, theory: np.ndarray, fields: Mapping[str, Any]) -> bool:
@@ -167,8 +199,9 @@ def _static_stiffness(args: Any, cfg: Any, distributed: bool) -> tuple[bool, boo
     from dicontrol.experiments.static_stiffness import measure_static_stiffness
 
     with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
-        r = measure_static_stiffness(cfg, Path(tmp), modes=(cfg.decoupler,), coordinates=args.coordinates,
-                                     in_process=not distributed)
+        r = measure_static_stiffness(
+            cfg, Path(tmp), modes=(cfg.decoupler,), coordinates=args.coordinates, in_process=not distributed
+        )
     fit = r["with_decoupler" if cfg.decoupler else "without_decoupler"]
     error = fit["error_vs_desired"]
     return bool(r["passed"]), bool(r["all_settled"] and r.get("safe_stop") is None), {"stiffness_error": error}, {}
@@ -182,8 +215,12 @@ def _delay_margin(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | 
     with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp:
         r = run_delay_margin(cfg, Path(tmp), args.link, max_delay_s=args.max_delay)
     failures, _ = margin_verdict({args.link: r})
-    return not failures, None, {"margin_measured_s": r["measured_margin_s"],
-                                "margin_predicted_s": r["predicted_margin_s"]}, {}
+    return (
+        not failures,
+        None,
+        {"margin_measured_s": r["measured_margin_s"], "margin_predicted_s": r["predicted_margin_s"]},
+        {},
+    )
 
 
 def _contact(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None, dict[str, Any], dict]:
@@ -192,10 +229,19 @@ def _contact(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool | None,
     from dicontrol.experiments.contact import run_contact
     from dicontrol.experiments.harness import in_process_runs
 
-    with tempfile.TemporaryDirectory(prefix="dic-point-") as tmp, \
-            contextlib.nullcontext() if distributed else in_process_runs():
-        r = run_contact(cfg, Path(tmp), depth=args.depth, gap=args.gap, margins=not args.no_margin,
-                        max_delay_s=args.max_delay, approach_s=args.approach)
+    with (
+        tempfile.TemporaryDirectory(prefix="dic-point-") as tmp,
+        contextlib.nullcontext() if distributed else in_process_runs(),
+    ):
+        r = run_contact(
+            cfg,
+            Path(tmp),
+            depth=args.depth,
+            gap=args.gap,
+            margins=not args.no_margin,
+            max_delay_s=args.max_delay,
+            approach_s=args.approach,
+        )
     return bool(r["passed"]), r.get("safe_stop") is None, {"force_error": r["decoupler"]["relative_error"]}, {}
 
 
@@ -208,5 +254,10 @@ def _realtime_hold(args: Any, cfg: Any, distributed: bool) -> tuple[bool, bool |
     return r.passed, r.safe_stop is None, {"late_share": r.late_share, "stiffness_error": r.stiffness_error}, {}
 
 
-_MEASURE = {"step-response": _step_response, "static-stiffness": _static_stiffness, "delay-margin": _delay_margin,
-            "contact": _contact, "realtime-hold": _realtime_hold}
+_MEASURE = {
+    "step-response": _step_response,
+    "static-stiffness": _static_stiffness,
+    "delay-margin": _delay_margin,
+    "contact": _contact,
+    "realtime-hold": _realtime_hold,
+}

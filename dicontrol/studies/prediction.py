@@ -113,8 +113,13 @@ def predicted_rms_error(cfg: SystemConfig, step: Mapping[str, Any]) -> float | N
     steps = round(step["window_s"] / cfg.dt)
     q = torque_step_response(arm, loop, J.T @ force, steps, first_phase=step["onset_step"] % loop.decoupler_period)  # type: ignore[arg-type]
     t = np.arange(steps + 1) * cfg.dt
-    theory = model_step_response(np.array(step["cartesian_inertia"]) + np.array(step["added_inertia"]),
-                                 np.array(step["B_x"]), np.array(step["K_x"]), force, t)
+    theory = model_step_response(
+        np.array(step["cartesian_inertia"]) + np.array(step["added_inertia"]),
+        np.array(step["B_x"]),
+        np.array(step["K_x"]),
+        force,
+        t,
+    )
     axis = step["task"].index(step["axis"])
     steady = float(np.linalg.solve(np.array(step["K_x"]), force)[axis])
     x = q @ J.T

@@ -47,8 +47,14 @@ class Progress:
             self.last_line = now
 
 
-def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[PointResult], None],
-              jobs: int | None = None, cluster: str | None = None, progress: Progress | None = None) -> Workers:
+def run_tasks(
+    tasks: Iterable[PointTask],
+    robot: str,
+    on_result: Callable[[PointResult], None],
+    jobs: int | None = None,
+    cluster: str | None = None,
+    progress: Progress | None = None,
+) -> Workers:
     """Run study points on a Dask cluster, calling ``on_result`` (in this thread) as each finishes; see
     ``run_on_cluster``."""
     points = list(tasks)
@@ -58,7 +64,6 @@ def run_tasks(tasks: Iterable[PointTask], robot: str, on_result: Callable[[Point
         if progress is not None:
             progress.advance(result)
 
-    return run_on_cluster(run_point, points, [robot], done, jobs=jobs, cluster=cluster,
-                          names=[f"dic-point-{t.key}" for t in points])
-
-
+    return run_on_cluster(
+        run_point, points, [robot], done, jobs=jobs, cluster=cluster, names=[f"dic-point-{t.key}" for t in points]
+    )

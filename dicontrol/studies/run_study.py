@@ -57,8 +57,14 @@ class StudyOutcome:
         return self.verification is None or self.verification.passed
 
 
-def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | None = None,
-              distributed: bool = False, verify_distributed: int = 0) -> StudyOutcome:
+def run_study(
+    path: Path,
+    out: Path,
+    jobs: int | None = None,
+    cluster: str | None = None,
+    distributed: bool = False,
+    verify_distributed: int = 0,
+) -> StudyOutcome:
     """Run the study of ``path`` into ``out``: only its points not already stored there; then, unless every
     point ran over real processes already, ``verify_distributed`` of them again that way (dicontrol/studies/
     verify.py), kept in ``out/verified/``."""
@@ -76,11 +82,15 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
     realtime = {p.key for p in study.points if p.realtime}
     for point in study.points:
         if point.key not in results and point.key not in missing:
-            missing[point.key] = PointTask(point.key, study.experiment, point.argv, code_version(),
-                                           distributed or point.realtime)
+            missing[point.key] = PointTask(
+                point.key, study.experiment, point.argv, code_version(), distributed or point.realtime
+            )
     unique = len({p.key for p in study.points})
-    print(f"study: {len(study.points)} points ({unique} distinct), {reused} already in {store.folder}, "
-          f"{len(missing)} to run", file=sys.stderr)
+    print(
+        f"study: {len(study.points)} points ({unique} distinct), {reused} already in {store.folder}, "
+        f"{len(missing)} to run",
+        file=sys.stderr,
+    )
     progress = Progress(unique, reused)
     ran = 0
 
@@ -94,8 +104,14 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
     verification: Verification | None = None
     started = time.monotonic()
     try:
-        run_tasks([t for t in missing.values() if t.key not in realtime], study.robot, keep, jobs=jobs,
-                  cluster=cluster, progress=progress)
+        run_tasks(
+            [t for t in missing.values() if t.key not in realtime],
+            study.robot,
+            keep,
+            jobs=jobs,
+            cluster=cluster,
+            progress=progress,
+        )
         for task in (t for t in missing.values() if t.key in realtime):  # alone, on every core this process has
             result = run_point(task)
             keep(result)
@@ -113,20 +129,33 @@ def run_study(path: Path, out: Path, jobs: int | None = None, cluster: str | Non
         table = write_table(study, rows, out / "results.csv")
         page = write_page(study, rows, out, verification)
         if missing and not interrupted:  # how the points were made, for the pages that quote the study
-            (out / "run.json").write_text(json.dumps({
-                "commit": commit(), "code_version": code_version(), "wall_s": time.monotonic() - started,
-                "workers": None if cluster else min(jobs or usable_cores(), len(set(missing) - realtime)),
-                "cluster": cluster,
-                "ran": ran, "reused": reused,
-                "realtime_points": {"ran": sum(k in realtime for k in missing), "one_at_a_time": True,
-                                    "cores_each": usable_cores()}}, indent=2))
+            (out / "run.json").write_text(
+                json.dumps(
+                    {
+                        "commit": commit(),
+                        "code_version": code_version(),
+                        "wall_s": time.monotonic() - started,
+                        "workers": None if cluster else min(jobs or usable_cores(), len(set(missing) - realtime)),
+                        "cluster": cluster,
+                        "ran": ran,
+                        "reused": reused,
+                        "realtime_points": {
+                            "ran": sum(k in realtime for k in missing),
+                            "one_at_a_time": True,
+                            "cores_each": usable_cores(),
+                        },
+                    },
+                    indent=2,
+                )
+            )
         if verification is not None:
             (out / "verification.json").write_text(json.dumps(verification.to_dict(), indent=2))
     return StudyOutcome(study, rows, ran, reused, interrupted, table, page, verification)
 
 
-def _verify(study: Study, results: dict[str, PointResult], k: int, out: Path, jobs: int | None,
-            cluster: str | None) -> Verification:
+def _verify(
+    study: Study, results: dict[str, PointResult], k: int, out: Path, jobs: int | None, cluster: str | None
+) -> Verification:
     """``k`` finished points run again over real processes on the same engine, compared bit for bit."""
     labels = {p.key: p.label() for p in study.points}
     argvs = {p.key: p.argv for p in study.points if not p.realtime}  # real-time points ran over processes

@@ -115,8 +115,13 @@ def experiment_params(experiment: str, args: argparse.Namespace) -> dict[str, An
     if experiment == "static-stiffness":
         return {"coordinates": list(args.coordinates) if args.coordinates else None}
     if experiment == "contact":
-        return {"depth_m": args.depth, "gap_m": args.gap, "approach_s": args.approach, "margins": not args.no_margin,
-                "max_delay_s": args.max_delay}
+        return {
+            "depth_m": args.depth,
+            "gap_m": args.gap,
+            "approach_s": args.approach,
+            "margins": not args.no_margin,
+            "max_delay_s": args.max_delay,
+        }
     if experiment == "realtime-hold":
         return {"duration_s": args.duration, "pushes": args.pushes, "axis": args.axis}
     return {"link": args.link, "max_delay_s": args.max_delay}
@@ -149,9 +154,17 @@ def point_key(experiment: str, cfg: SystemConfig, params: dict[str, Any]) -> str
 
     config = cfg.to_dict()
     config.pop("arm", None)  # a name on the bus, nothing the physics sees
-    text = json.dumps({"experiment": experiment, "config": config, "params": params,
-                       "model": model_sha256(get_robot(cfg.robot)), "code": code_version()},
-                      sort_keys=True, default=str)
+    text = json.dumps(
+        {
+            "experiment": experiment,
+            "config": config,
+            "params": params,
+            "model": model_sha256(get_robot(cfg.robot)),
+            "code": code_version(),
+        },
+        sort_keys=True,
+        default=str,
+    )
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -197,8 +210,9 @@ def load_study(path: Path) -> Study:
         raise StudyError(f"{path}: unknown key {unknown[0]!r}; valid: {', '.join(KEYS)}")
     experiment = data.get("experiment")
     if experiment not in EXPERIMENTS:
-        raise StudyError(f"{path}: experiment {experiment!r} cannot run in a study here; valid: "
-                         f"{', '.join(EXPERIMENTS)}")
+        raise StudyError(
+            f"{path}: experiment {experiment!r} cannot run in a study here; valid: {', '.join(EXPERIMENTS)}"
+        )
     robot = data.get("robot")
     if not isinstance(robot, str) or not robot:
         raise StudyError(f"{path}: robot must name a catalogue arm or an arm's FILE.yaml, got {robot!r}")
@@ -209,8 +223,11 @@ def load_study(path: Path) -> Study:
     if not isinstance(options, dict) or not isinstance(axes_in, dict):
         raise StudyError(f"{path}: options and axes must be maps of option: value (axes: option: [values])")
     seeds_in = data.get("seeds", [0])
-    if not isinstance(seeds_in, list) or not seeds_in or not all(
-            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_in):
+    if (
+        not isinstance(seeds_in, list)
+        or not seeds_in
+        or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_in)
+    ):
         raise StudyError(f"{path}: seeds must be a non-empty list of integers >= 0, got {seeds_in!r}")
     if len(set(seeds_in)) != len(seeds_in):
         raise StudyError(f"{path}: seeds repeat: {seeds_in}")
@@ -218,8 +235,10 @@ def load_study(path: Path) -> Study:
     where = str(path)
     for name in [*options, *axes_in]:
         if str(name).replace("_", "-") in NOT_IN_A_POINT:
-            raise StudyError(f"{path}: {name} cannot be set in a study's options or axes (the study sets the robot "
-                             "and seeds; it runs lockstep points in process; points write only into its folder)")
+            raise StudyError(
+                f"{path}: {name} cannot be set in a study's options or axes (the study sets the robot "
+                "and seeds; it runs lockstep points in process; points write only into its folder)"
+            )
     axes: list[tuple[str, tuple[Any, ...]]] = []
     for name, values in axes_in.items():
         if not isinstance(values, list) or not values:
@@ -242,8 +261,12 @@ def load_study(path: Path) -> Study:
         label = StudyPoint(index, tuple(chosen.items()), seed, (), "").label()
         at = f"{where}: point {index} ({label})"
         try:
-            argv = ("--robot", robot, *mapping_arguments(_point_options(options, chosen), at, command,
-                                                         NOT_IN_A_POINT, base=path.parent), f"--seed={seed}")
+            argv = (
+                "--robot",
+                robot,
+                *mapping_arguments(_point_options(options, chosen), at, command, NOT_IN_A_POINT, base=path.parent),
+                f"--seed={seed}",
+            )
             args, cfg = parse_point(experiment, argv)
             check_point(experiment, args, cfg)
         except DicError as exc:

@@ -16,8 +16,12 @@ from dicontrol.studies.point_run import METRICS, PREDICTED, PointResult
 from dicontrol.studies.study_file import Study, StudyPoint
 from dicontrol.studies.verify import Verification
 
-UNITS = {"rms_error": "fraction of the steady state", "stiffness_error": "fraction of ‖K_x‖",
-         "margin_measured_s": "s", "margin_predicted_s": "s"}
+UNITS = {
+    "rms_error": "fraction of the steady state",
+    "stiffness_error": "fraction of ‖K_x‖",
+    "margin_measured_s": "s",
+    "margin_predicted_s": "s",
+}
 
 
 def _cell(value: Any) -> str:
@@ -33,22 +37,57 @@ def _cell(value: Any) -> str:
 
 
 def columns(study: Study) -> list[str]:
-    return ["point", *study.axis_names, "seed", "experiment", "passed", "stable", *METRICS[study.experiment],
-            *(f"{m}_predicted" for m in PREDICTED[study.experiment]), "stable_predicted", "growth_predicted_per_s",
-            "nominal_prediction", "error", "commit", "wall_s", "worker", "key"]
+    return [
+        "point",
+        *study.axis_names,
+        "seed",
+        "experiment",
+        "passed",
+        "stable",
+        *METRICS[study.experiment],
+        *(f"{m}_predicted" for m in PREDICTED[study.experiment]),
+        "stable_predicted",
+        "growth_predicted_per_s",
+        "nominal_prediction",
+        "error",
+        "commit",
+        "wall_s",
+        "worker",
+        "key",
+    ]
 
 
 def row(study: Study, point: StudyPoint, result: PointResult | None) -> list[str]:
     axes = [_cell(v) for _, v in point.axes]
     if result is None:
-        return [str(point.index), *axes, str(point.seed), study.experiment, *[""] * (len(columns(study)) - 5
-                                                                                  - len(axes) - 1), point.key]
+        return [
+            str(point.index),
+            *axes,
+            str(point.seed),
+            study.experiment,
+            *[""] * (len(columns(study)) - 5 - len(axes) - 1),
+            point.key,
+        ]
     metrics = [_cell(result.metrics.get(m)) for m in METRICS[study.experiment]]
     predicted = [_cell(result.predicted.get(m)) for m in PREDICTED[study.experiment]]
-    return [str(point.index), *axes, str(point.seed), study.experiment, _cell(result.passed), _cell(result.stable),
-            *metrics, *predicted, _cell(result.stable_predicted), _cell(result.growth_predicted_per_s),
-            _cell(result.nominal_prediction), result.error or "", result.commit, f"{result.wall_s:.2f}",
-            result.worker, point.key]
+    return [
+        str(point.index),
+        *axes,
+        str(point.seed),
+        study.experiment,
+        _cell(result.passed),
+        _cell(result.stable),
+        *metrics,
+        *predicted,
+        _cell(result.stable_predicted),
+        _cell(result.growth_predicted_per_s),
+        _cell(result.nominal_prediction),
+        result.error or "",
+        result.commit,
+        f"{result.wall_s:.2f}",
+        result.worker,
+        point.key,
+    ]
 
 
 def write_table(study: Study, results: Sequence[PointResult | None], path: Path) -> Path:
@@ -68,8 +107,9 @@ def _value(result: PointResult | None, metric: str, predicted: bool = False) -> 
     return math.nan if value is None else float(value)
 
 
-def _groups(study: Study, results: Sequence[PointResult | None], on: tuple[int, ...]
-            ) -> dict[tuple[int, ...], list[tuple[StudyPoint, PointResult | None]]]:
+def _groups(
+    study: Study, results: Sequence[PointResult | None], on: tuple[int, ...]
+) -> dict[tuple[int, ...], list[tuple[StudyPoint, PointResult | None]]]:
     """Points grouped by the value indices of the axes ``on`` (the other axes and the seeds pooled)."""
     index = {name: {str(v): i for i, v in enumerate(values)} for name, values in study.axes}
     groups: dict[tuple[int, ...], list[tuple[StudyPoint, PointResult | None]]] = {}
@@ -104,8 +144,9 @@ def plot_lines(study: Study, results: Sequence[PointResult | None], metric: str,
     for n, combo in enumerate(lines):
         med, lo, hi, model = [], [], [], []
         for i in range(len(values)):
-            members = [m for where, ms in groups.items() if where[0] == i and (combo is None or where[1:] == combo)
-                       for m in ms]
+            members = [
+                m for where, ms in groups.items() if where[0] == i and (combo is None or where[1:] == combo) for m in ms
+            ]
             p = np.array([_value(r, metric, predicted=True) for _, r in members])
             model.append(np.median(p[np.isfinite(p)]) if np.isfinite(p).any() else np.nan)
             v = np.array([_value(r, metric) for _, r in members])
@@ -120,9 +161,15 @@ def plot_lines(study: Study, results: Sequence[PointResult | None], metric: str,
                         ax.plot(i, y, "x", color="k", ms=7, mew=1.5)
                     if r.stable_predicted is False:
                         ax.plot(i, y, "o", mfc="none", mec="C3", ms=9)
-        label = ("median" if combo is None else
-                 ", ".join(f"{study.axes[o][0]}={_label(study.axes[o][1][c])}".replace("\n", " ")
-                           for o, c in zip(others, combo, strict=True)) or "median")
+        label = (
+            "median"
+            if combo is None
+            else ", ".join(
+                f"{study.axes[o][0]}={_label(study.axes[o][1][c])}".replace("\n", " ")
+                for o, c in zip(others, combo, strict=True)
+            )
+            or "median"
+        )
         ax.fill_between(xs, lo, hi, color=f"C{n}", alpha=0.15)
         ax.plot(xs, med, "-o", color=f"C{n}", ms=3, label=label)
         if np.isfinite(model).any():
@@ -130,9 +177,12 @@ def plot_lines(study: Study, results: Sequence[PointResult | None], metric: str,
     ax.set_xticks(xs, [_label(v) for v in values], fontsize=7)
     ax.set_xlabel(name)
     ax.set_ylabel(f"{metric} ({UNITS.get(metric, '')})")
-    ax.set_title(f"{study.experiment} on {Path(study.robot).stem}: {metric} against {name}; band: the seeds' "
-                 "range; dashed: the linear model\nred circle: predicted unstable by the linear model; "
-                 "×: measured unstable", fontsize=8)
+    ax.set_title(
+        f"{study.experiment} on {Path(study.robot).stem}: {metric} against {name}; band: the seeds' "
+        "range; dashed: the linear model\nred circle: predicted unstable by the linear model; "
+        "×: measured unstable",
+        fontsize=8,
+    )
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -141,8 +191,9 @@ def plot_lines(study: Study, results: Sequence[PointResult | None], metric: str,
     return path
 
 
-def plot_heatmap(study: Study, results: Sequence[PointResult | None], metric: str, axes: tuple[int, int],
-                 path: Path) -> Path:
+def plot_heatmap(
+    study: Study, results: Sequence[PointResult | None], metric: str, axes: tuple[int, int], path: Path
+) -> Path:
     """``metric`` over a pair of axes: the median over the others and the seeds per cell, the predicted
     stability boundary drawn between cells the model calls stable and unstable, × on cells measured unstable."""
     import matplotlib
@@ -179,8 +230,9 @@ def plot_heatmap(study: Study, results: Sequence[PointResult | None], metric: st
     ax.set_yticks(range(len(vb)), [_label(v) for v in vb], fontsize=7)
     ax.set_xlabel(na)
     ax.set_ylabel(nb)
-    ax.set_title(f"{metric}, median per cell\nred line: the linear model's stability boundary; ×: measured "
-                 "unstable", fontsize=8)
+    ax.set_title(
+        f"{metric}, median per cell\nred line: the linear model's stability boundary; ×: measured unstable", fontsize=8
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -192,51 +244,81 @@ def _file_name(*parts: str) -> str:
     return "-".join("".join(c if c.isalnum() or c in "-_" else "_" for c in part) for part in parts) + ".png"
 
 
-def write_page(study: Study, results: Sequence[PointResult | None], out: Path,
-               verification: Verification | None = None) -> Path:
+def write_page(
+    study: Study, results: Sequence[PointResult | None], out: Path, verification: Verification | None = None
+) -> Path:
     """study.md and its figures in ``out``: counts, agreement of measured and predicted stability, the figures."""
     done = [r for r in results if r is not None]
     commits = sorted({r.commit for r in done if r.commit})
-    lines = [f"# Study: {study.experiment} on {Path(study.robot).stem}", "",
-             f"From `{study.path}`: {len(study.points)} points, the product of "
-             + " × ".join(f"{name} ({len(values)})" for name, values in study.axes)
-             + f" × seeds ({len(study.seeds)}); {len(done)} finished"
-             + (f", on commit {', '.join(commits)}" if commits else "") + ". The table is "
-             "[results.csv](results.csv), one row per point.", ""]
+    lines = [
+        f"# Study: {study.experiment} on {Path(study.robot).stem}",
+        "",
+        f"From `{study.path}`: {len(study.points)} points, the product of "
+        + " × ".join(f"{name} ({len(values)})" for name, values in study.axes)
+        + f" × seeds ({len(study.seeds)}); {len(done)} finished"
+        + (f", on commit {', '.join(commits)}" if commits else "")
+        + ". The table is "
+        "[results.csv](results.csv), one row per point.",
+        "",
+    ]
     realtime = sum(p.realtime for p in study.points)
     if realtime:
-        lines += [f"{realtime} of the points ran in real time: each over real processes, one at a time after the "
-                  "lockstep ones, on every core the study's process may use (run.json: `realtime_points`).", ""]
+        lines += [
+            f"{realtime} of the points ran in real time: each over real processes, one at a time after the "
+            "lockstep ones, on every core the study's process may use (run.json: `realtime_points`).",
+            "",
+        ]
     judged = [r for r in done if r.stable is not None and r.stable_predicted is not None]
     if judged:
         agree = sum(r.stable == r.stable_predicted for r in judged)
         nominal = [r for r in judged if r.nominal_prediction]
         agree_nominal = sum(r.stable == r.stable_predicted for r in nominal)
-        measured = ("stayed bounded over its record (a slowly growing mode does not show in a step response's "
-                    "2.5 s; the delay-margin experiment measures stability)" if study.experiment == "step-response"
-                    else "was stable")
-        lines += [f"Whether a point {measured} and the linear model's verdict agree on {agree} of {len(judged)} "
-                  "points"
-                  + (f" ({agree_nominal} of {len(nominal)} with fixed delays only; the model leaves out jitter, "
-                     "loss, duplicates and reordering)" if len(nominal) != len(judged) else "") + ".", ""]
+        measured = (
+            "stayed bounded over its record (a slowly growing mode does not show in a step response's "
+            "2.5 s; the delay-margin experiment measures stability)"
+            if study.experiment == "step-response"
+            else "was stable"
+        )
+        lines += [
+            f"Whether a point {measured} and the linear model's verdict agree on {agree} of {len(judged)} "
+            "points"
+            + (
+                f" ({agree_nominal} of {len(nominal)} with fixed delays only; the model leaves out jitter, "
+                "loss, duplicates and reordering)"
+                if len(nominal) != len(judged)
+                else ""
+            )
+            + ".",
+            "",
+        ]
     for metric in PREDICTED[study.experiment]:
-        pairs = [(_value(r, metric), _value(r, metric, predicted=True)) for r in done
-                 if r.stable and r.nominal_prediction]
+        pairs = [
+            (_value(r, metric), _value(r, metric, predicted=True)) for r in done if r.stable and r.nominal_prediction
+        ]
         pairs = [(m, p) for m, p in pairs if np.isfinite(m) and np.isfinite(p) and m != 0]
         if pairs:
             rel = np.array([abs(p - m) / abs(m) for m, p in pairs])
-            lines += [f"On the {len(pairs)} points with fixed delays only that stayed bounded, the linear model's "
-                      f"{metric} is within {100 * np.median(rel):.1f} % of the measured one at the median and "
-                      f"{100 * rel.max():.1f} % at most; {int(np.sum(rel <= 0.1))} of them within 10 %.", ""]
+            lines += [
+                f"On the {len(pairs)} points with fixed delays only that stayed bounded, the linear model's "
+                f"{metric} is within {100 * np.median(rel):.1f} % of the measured one at the median and "
+                f"{100 * rel.max():.1f} % at most; {int(np.sum(rel <= 0.1))} of them within 10 %.",
+                "",
+            ]
     failed = [r for r in done if r.error is not None]
     if failed:
         lines += [f"{len(failed)} points did not finish; their errors are in the table's `error` column.", ""]
     if verification is not None and verification.checks:
         same = sum(c.equal for c in verification.checks)
-        lines += [f"Of {len(verification.checks)} points drawn at random and run again over real processes "
-                  f"([verification.json](verification.json)), {same} gave the same metrics bit for bit"
-                  + ("." if same == len(verification.checks) else
-                     ": " + "; ".join(c.label for c in verification.checks if not c.equal) + " did not."), ""]
+        lines += [
+            f"Of {len(verification.checks)} points drawn at random and run again over real processes "
+            f"([verification.json](verification.json)), {same} gave the same metrics bit for bit"
+            + (
+                "."
+                if same == len(verification.checks)
+                else ": " + "; ".join(c.label for c in verification.checks if not c.equal) + " did not."
+            ),
+            "",
+        ]
     figures = out / "figures"
     figures.mkdir(exist_ok=True)
     metrics = [m for m in METRICS[study.experiment] if any(np.isfinite(_value(r, m)) for r in done)]
@@ -250,8 +332,9 @@ def write_page(study: Study, results: Sequence[PointResult | None], out: Path,
         for a, b in itertools.combinations(range(len(study.axes)), 2):
             if len(study.axes[a][1]) < 2 or len(study.axes[b][1]) < 2:
                 continue
-            png = plot_heatmap(study, results, metric, (a, b),
-                               figures / _file_name(metric, study.axes[a][0], study.axes[b][0]))
+            png = plot_heatmap(
+                study, results, metric, (a, b), figures / _file_name(metric, study.axes[a][0], study.axes[b][0])
+            )
             lines += [f"![{metric} over {study.axes[a][0]} and {study.axes[b][0]}](figures/{png.name})", ""]
     page = out / "study.md"
     page.write_text("\n".join(lines))

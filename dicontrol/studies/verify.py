@@ -71,28 +71,47 @@ class Verification:
         if not self.checks:
             return f"verify-distributed: no point checked{': ' + self.note if self.note else ''}"
         same = sum(c.equal for c in self.checks)
-        lines = [f"verify-distributed: {same} of {len(self.checks)} points drawn at random (seed {self.seed}) "
-                 "gave the same metrics, bit for bit, over real processes" + (f"; {self.note}" if self.note else "")]
+        lines = [
+            f"verify-distributed: {same} of {len(self.checks)} points drawn at random (seed {self.seed}) "
+            "gave the same metrics, bit for bit, over real processes" + (f"; {self.note}" if self.note else "")
+        ]
         for c in self.checks:
             if not c.equal:
-                lines.append(f"  DIFFERS {c.label}: in one process {c.in_process}, over processes "
-                             + (c.distributed and str(c.distributed) or f"failed: {c.error}"))
+                lines.append(
+                    f"  DIFFERS {c.label}: in one process {c.in_process}, over processes "
+                    + (c.distributed and str(c.distributed) or f"failed: {c.error}")
+                )
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
-        return {"asked": self.asked, "seed": self.seed, "note": self.note, "passed": self.passed,
-                "checks": [{**asdict(c), "equal": c.equal} for c in self.checks]}
+        return {
+            "asked": self.asked,
+            "seed": self.seed,
+            "note": self.note,
+            "passed": self.passed,
+            "checks": [{**asdict(c), "equal": c.equal} for c in self.checks],
+        }
 
 
-def verify(experiment: str, results: Sequence[PointResult], labels: dict[str, str], argvs: dict[str, tuple[str, ...]],
-           k: int, folder: Path, run: Callable[[list[PointTask], Callable[[PointResult], None]], object],
-           code_version: str) -> Verification:
+def verify(
+    experiment: str,
+    results: Sequence[PointResult],
+    labels: dict[str, str],
+    argvs: dict[str, tuple[str, ...]],
+    k: int,
+    folder: Path,
+    run: Callable[[list[PointTask], Callable[[PointResult], None]], object],
+    code_version: str,
+) -> Verification:
     """Draw ``k`` of the finished ``results`` and run them again over real processes with ``run`` (the study's
     engine: it calls back with each result); their results are kept in ``folder/KEY.json`` and read back on a
     rerun. Returns what each gave."""
     if experiment not in VERIFIABLE:
-        why = ("its points ran over real processes already" if experiment == "realtime-hold" else
-               f"{experiment} points run in process only")
+        why = (
+            "its points ran over real processes already"
+            if experiment == "realtime-hold"
+            else f"{experiment} points run in process only"
+        )
         return Verification(k, 0, (), why)
     finished = {r.key: r for r in results if r.error is None and r.key in argvs}
     chosen, seed = draw(list(finished), k)
@@ -116,6 +135,7 @@ def verify(experiment: str, results: Sequence[PointResult], labels: dict[str, st
     for key in chosen:
         again = done.get(key)
         error = "it did not run" if again is None else again.error
-        checks.append(Check(key, labels[key], finished[key].metrics,
-                            {} if again is None or again.error else again.metrics, error))
+        checks.append(
+            Check(key, labels[key], finished[key].metrics, {} if again is None or again.error else again.metrics, error)
+        )
     return Verification(k, seed, tuple(checks), note)

@@ -21,8 +21,12 @@ def _traces(steps: int, period_ns: int = 1_000_000) -> tuple[np.ndarray, list[np
             wake = t0 + 100_000 + 50_000 * i
             agents[i] += [("sense_in", k, wake), ("cmd_out", k, wake + 30_000 + 10_000 * i)]
         last_out = t0 + 150_000 + 40_000
-        plant += [("cmd_wake", k, last_out + 5_000), ("cmd_wake", k, last_out + 20_000),
-                  ("cmds_in", k, last_out + 20_000), ("step_end", k, last_out + 60_000)]
+        plant += [
+            ("cmd_wake", k, last_out + 5_000),
+            ("cmd_wake", k, last_out + 20_000),
+            ("cmds_in", k, last_out + 20_000),
+            ("step_end", k, last_out + 60_000),
+        ]
     return _rows(plant), [_rows(a) for a in agents]
 
 
@@ -74,14 +78,20 @@ def _realtime_traces(steps: int) -> tuple[np.ndarray, list[np.ndarray]]:
     plant, agents = [], [[], []]
     for k in range(steps):
         tick = k * 1_000_000
-        plant += [("cmds_in", k - 1, tick), ("step_end", k - 1, tick + 100_000),
-                  ("sense_start", k, tick + 150_000), ("sense_end", k, tick + 200_000)]
+        plant += [
+            ("cmds_in", k - 1, tick),
+            ("step_end", k - 1, tick + 100_000),
+            ("sense_start", k, tick + 150_000),
+            ("sense_end", k, tick + 200_000),
+        ]
         start = tick + 150_000
         agents[0] += [("sense_in", k, start + 200_000), ("cmd_out", k, start + 300_000)]
         if k != 5:
             slow = k % 10 == 0
-            agents[1] += [("sense_in", k, start + (700_000 if slow else 400_000)),
-                          ("cmd_out", k, start + (1_000_000 if slow else 600_000))]
+            agents[1] += [
+                ("sense_in", k, start + (700_000 if slow else 400_000)),
+                ("cmd_out", k, start + (1_000_000 if slow else 600_000)),
+            ]
     return _rows(plant), [_rows(a) for a in agents]
 
 

@@ -6,14 +6,17 @@ from dicontrol.bus.key_match import key_matches
 from dicontrol.bus.memory_bus import InProcessStall, MemoryNetwork
 
 
-@pytest.mark.parametrize("expr, key, expected", [
-    ("dic/arm/joint/*/cmd", "dic/arm/joint/3/cmd", True),
-    ("dic/arm/joint/*/cmd", "dic/arm/joint/3/sense", False),
-    ("dic/arm/stats/**", "dic/arm/stats/plant", True),
-    ("dic/arm/stats/**", "dic/arm/stats/plant/final", True),
-    ("dic/arm/stats/*", "dic/arm/stats/plant/final", False),
-    ("dic/arm/**", "dic/other/x", False),
-])
+@pytest.mark.parametrize(
+    "expr, key, expected",
+    [
+        ("dic/arm/joint/*/cmd", "dic/arm/joint/3/cmd", True),
+        ("dic/arm/joint/*/cmd", "dic/arm/joint/3/sense", False),
+        ("dic/arm/stats/**", "dic/arm/stats/plant", True),
+        ("dic/arm/stats/**", "dic/arm/stats/plant/final", True),
+        ("dic/arm/stats/*", "dic/arm/stats/plant/final", False),
+        ("dic/arm/**", "dic/other/x", False),
+    ],
+)
 def test_key_expressions_match_like_zenoh(expr, key, expected):
     """`*` is one chunk, `**` any number of chunks."""
     assert key_matches(expr, key) is expected

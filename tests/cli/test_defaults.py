@@ -24,11 +24,14 @@ def test_the_help_states_systemconfigs_defaults():
     """The numbers in the help are read from SystemConfig, so they cannot drift from it."""
     _, commands = build_parser_and_commands()
     text = " ".join(commands["up"].format_help().split())
-    for phrase, field in (("control rate, Hz (default {:g})", "rate_hz"),
-                          ("decoupler rate, Hz (default {:g})", "decoupler_rate_hz"),
-                          ("gain scheduling rate, Hz (default {:g})", "schedule_rate_hz"),
-                          ("physics rate, Hz (default {:g})", "physics_rate_hz"),
-                          ("(default {})", "peer_hold"), ("(default {})", "pd_loop")):
+    for phrase, field in (
+        ("control rate, Hz (default {:g})", "rate_hz"),
+        ("decoupler rate, Hz (default {:g})", "decoupler_rate_hz"),
+        ("gain scheduling rate, Hz (default {:g})", "schedule_rate_hz"),
+        ("physics rate, Hz (default {:g})", "physics_rate_hz"),
+        ("(default {})", "peer_hold"),
+        ("(default {})", "pd_loop"),
+    ):
         assert phrase.format(default_of(field)) in text, phrase
     soak = " ".join(commands["soak"].format_help().split())
     assert "never waits (default realtime)" in soak
@@ -40,15 +43,16 @@ def test_the_commands_own_defaults_are_command_defaults():
 
     parser, commands = build_parser_and_commands()
     for argv, attribute, value in (
-            (["experiment", "delay-margin", "--robot", "planar3r"], "max_delay", d.MAX_DELAY_S),
-            (["experiment", "splits", "--robot", "planar3r"], "realtime_s", d.REALTIME_S),
-            (["experiment", "decoupler-rate", "--robot", "planar3r"], "rates", d.DECOUPLER_RATES_HZ),
-            (["report"], "robots", ",".join(REPORT_ROBOTS)),
-            (["fuzz", "--robot", "planar3r"], "messages", d.FUZZ_MESSAGES),
-            (["soak", "--robot", "planar3r"], "minutes", d.SOAK_MINUTES),
-            (["bench", "--robot", "planar3r"], "steps", d.BENCH_STEPS),
-            (["manifests", "--config", "x.yaml", "--out", "o"], "port", d.ROUTER_PORT),
-            (["up", "--robot", "planar3r", "--live"], "live", d.LIVE_PORT)):
+        (["experiment", "delay-margin", "--robot", "planar3r"], "max_delay", d.MAX_DELAY_S),
+        (["experiment", "splits", "--robot", "planar3r"], "realtime_s", d.REALTIME_S),
+        (["experiment", "decoupler-rate", "--robot", "planar3r"], "rates", d.DECOUPLER_RATES_HZ),
+        (["report"], "robots", ",".join(REPORT_ROBOTS)),
+        (["fuzz", "--robot", "planar3r"], "messages", d.FUZZ_MESSAGES),
+        (["soak", "--robot", "planar3r"], "minutes", d.SOAK_MINUTES),
+        (["bench", "--robot", "planar3r"], "steps", d.BENCH_STEPS),
+        (["manifests", "--config", "x.yaml", "--out", "o"], "port", d.ROUTER_PORT),
+        (["up", "--robot", "planar3r", "--live"], "live", d.LIVE_PORT),
+    ):
         assert getattr(parser.parse_args(argv), attribute) == value, argv
     text = " ".join(commands["experiment delay-margin"].format_help().split())
     assert f"(default {d.MAX_DELAY_S:g})" in text

@@ -21,8 +21,12 @@ def test_the_decoder_prints_one_line_of_json(codecs):
     _, decode = codecs
     line = decode("dic/arm/joint/2/sense", wire.encode_sense(wire.Sense(3, 0.003, 0.5, 0.0, 1.5, True)))
     assert "\n" not in line
-    assert json.loads(line) == {"key": "dic/arm/joint/2/sense", "kind": "sense", "joint": 2,
-                                "message": {"k": 3, "t": 0.003, "q": 0.5, "dq": 0.0, "tau": 1.5, "brake": True}}
+    assert json.loads(line) == {
+        "key": "dic/arm/joint/2/sense",
+        "kind": "sense",
+        "joint": 2,
+        "message": {"k": 3, "t": 0.003, "q": 0.5, "dq": 0.0, "tau": 1.5, "brake": True},
+    }
 
 
 def test_the_encoder_writes_what_the_parts_accept_and_refuses_the_rest(codecs):

@@ -11,8 +11,14 @@ from dicontrol.common.mujoco_model import model_sha256
 from dicontrol.common.robots import get_robot
 
 OUTSIDE = '<asset><mesh file="/etc/hostname"/></asset><worldbody>'  # a model naming a file outside the copy
-PLANAR2R = {"name": "mine", "model": "planar2r.xml", "ee_site": "ee", "task": ["x", "z"], "q0": [0.5, -1.3],
-            "stiffness": [400.0, 250.0]}
+PLANAR2R = {
+    "name": "mine",
+    "model": "planar2r.xml",
+    "ee_site": "ee",
+    "task": ["x", "z"],
+    "q0": [0.5, -1.3],
+    "stiffness": [400.0, 250.0],
+}
 
 
 def settings(tmp_path, **change):
@@ -30,13 +36,16 @@ def test_a_settings_file_is_an_arm_like_the_catalogues(tmp_path):
     assert model_sha256(spec) == model_sha256(get_robot("planar2r"))  # the same bytes
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"q0": "0.5"}, "q0 must be a list of numbers"),
-    ({"model": "other.xml"}, "its model file .*other.xml does not exist"),
-    ({"colour": "red"}, r"unknown keys \['colour'\]"),
-    ({"task": ["x"]}, "one entry per joint"),
-    ({"extra": 3}, "extra must be a task coordinate's name"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"q0": "0.5"}, "q0 must be a list of numbers"),
+        ({"model": "other.xml"}, "its model file .*other.xml does not exist"),
+        ({"colour": "red"}, r"unknown keys \['colour'\]"),
+        ({"task": ["x"]}, "one entry per joint"),
+        ({"extra": 3}, "extra must be a task coordinate's name"),
+    ],
+)
 def test_a_bad_settings_file_is_refused_naming_the_key(tmp_path, change, message):
     with pytest.raises(ModelError, match=message):
         read_arm_file(str(settings(tmp_path, **change)))
@@ -66,18 +75,24 @@ def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
         local_robot("/x/mine.yaml", None, "plant")
 
 
-
-@pytest.mark.parametrize("tamper, message", [
-    (lambda c: c["settings"].update(name="../mine.yaml"), "names the files"),
-    (lambda c: c["model"].update(name=""), "names the files"),
-    (lambda c: c["model"].update(name="mine.yaml"), "names the files"),
-    (lambda c: c["model"].update(text=b"<mujoco/>"), "must be text"),
-    (lambda c: c.pop("model"), "not a map of settings and model"),
-    (lambda c: c["settings"].update(text=c["settings"]["text"].replace("planar2r.xml", "/etc/some.xml")),
-     "name the model '/etc/some.xml', not the file 'planar2r.xml'"),
-    (lambda c: c["model"].update(text=c["model"]["text"].replace("<worldbody>", OUTSIDE)),
-     "its model names other files"),
-])
+@pytest.mark.parametrize(
+    "tamper, message",
+    [
+        (lambda c: c["settings"].update(name="../mine.yaml"), "names the files"),
+        (lambda c: c["model"].update(name=""), "names the files"),
+        (lambda c: c["model"].update(name="mine.yaml"), "names the files"),
+        (lambda c: c["model"].update(text=b"<mujoco/>"), "must be text"),
+        (lambda c: c.pop("model"), "not a map of settings and model"),
+        (
+            lambda c: c["settings"].update(text=c["settings"]["text"].replace("planar2r.xml", "/etc/some.xml")),
+            "name the model '/etc/some.xml', not the file 'planar2r.xml'",
+        ),
+        (
+            lambda c: c["model"].update(text=c["model"]["text"].replace("<worldbody>", OUTSIDE)),
+            "its model names other files",
+        ),
+    ],
+)
 def test_a_tampered_copy_is_refused_with_the_reason(tmp_path, monkeypatch, tamper, message):
     monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
     copy = served_files(str(settings(tmp_path)))
@@ -109,8 +124,12 @@ def test_the_served_configuration_carries_the_copy_and_a_part_elsewhere_joins_wi
     monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
     here = settings(tmp_path)
     cfg = resolve_config(str(here))
-    served = {**cfg.to_dict(), "protocol": PROTOCOL_VERSION, "model_sha256": model_sha256(get_robot(str(here))),
-              "arm_files": served_files(str(here))}
+    served = {
+        **cfg.to_dict(),
+        "protocol": PROTOCOL_VERSION,
+        "model_sha256": model_sha256(get_robot(str(here))),
+        "arm_files": served_files(str(here)),
+    }
     served["robot"] = str(tmp_path / "not-here" / "mine.yaml")
     joined = check_served_config(served, "agent0")
     assert get_robot(joined.robot).name == "mine" and joined.stiffness == cfg.stiffness

@@ -32,8 +32,9 @@ def test_model_file_is_deterministic(tmp_path, monkeypatch):
     assert chain_model_path(4).read_bytes() == first == chain_mjcf(4).encode()
 
 
-@pytest.mark.parametrize("name,reason", [("chain1", "2..14 joints"), ("chain15", "2..14 joints"),
-                                         ("chainx", "unknown robot")])
+@pytest.mark.parametrize(
+    "name,reason", [("chain1", "2..14 joints"), ("chain15", "2..14 joints"), ("chainx", "unknown robot")]
+)
 def test_bad_chain_names_are_refused(name, reason):
     with pytest.raises(ConfigError, match=reason):
         get_robot(name)

@@ -14,19 +14,29 @@ def test_defaults_resolve_with_positive_damping():
     assert SystemConfig.from_dict(cfg.to_dict()) == cfg
 
 
-@pytest.mark.parametrize("kwargs, reason", [
-    ({"stiffness": (400.0, 250.0)}, r"stiffness needs 3 values \(x, z, phi\), got 2"),
-    ({"stiffness": (400.0, -1.0, 15.0)}, "stiffness for z must be > 0"),
-    ({"q0": (0.1, 0.2)}, "q0 needs 3 values"),
-    ({"rate_hz": 1000.0, "decoupler_rate_hz": 300.0}, "integer multiple of decoupler_rate_hz"),
-    ({"peer_latency_steps": 0}, "peer_latency_steps"),
-    ({"mode": "warp"}, "valid modes: lockstep, realtime"),
-    ({"seed": -1}, "seed must be an integer >= 0"),
-    ({"impairments": ({"link": "sense", "src": None, "dst": None, "values": {"loss": 0.9}},
-                      {"link": "sense", "src": None, "dst": None, "values": {"burst": 5.0}})}, "cannot be reached"),
-    ({"impairments": ({"link": "cmd", "src": 5, "dst": None, "values": {"delay_s": 0.001}},)}, "names joint 5"),
-    ({"stiffness": (1e8, 250.0, 15.0)}, "stiffness for x must be at most 100000"),
-])
+@pytest.mark.parametrize(
+    "kwargs, reason",
+    [
+        ({"stiffness": (400.0, 250.0)}, r"stiffness needs 3 values \(x, z, phi\), got 2"),
+        ({"stiffness": (400.0, -1.0, 15.0)}, "stiffness for z must be > 0"),
+        ({"q0": (0.1, 0.2)}, "q0 needs 3 values"),
+        ({"rate_hz": 1000.0, "decoupler_rate_hz": 300.0}, "integer multiple of decoupler_rate_hz"),
+        ({"peer_latency_steps": 0}, "peer_latency_steps"),
+        ({"mode": "warp"}, "valid modes: lockstep, realtime"),
+        ({"seed": -1}, "seed must be an integer >= 0"),
+        (
+            {
+                "impairments": (
+                    {"link": "sense", "src": None, "dst": None, "values": {"loss": 0.9}},
+                    {"link": "sense", "src": None, "dst": None, "values": {"burst": 5.0}},
+                )
+            },
+            "cannot be reached",
+        ),
+        ({"impairments": ({"link": "cmd", "src": 5, "dst": None, "values": {"delay_s": 0.001}},)}, "names joint 5"),
+        ({"stiffness": (1e8, 250.0, 15.0)}, "stiffness for x must be at most 100000"),
+    ],
+)
 def test_bad_values_are_refused_with_the_valid_choices(kwargs, reason):
     with pytest.raises(ConfigError, match=reason):
         resolve_config("planar3r", **kwargs)
@@ -51,13 +61,16 @@ def test_a_path_out_of_reach_is_refused_before_anything_starts():
     assert spec is not None and spec.shape == "line" and spec.amplitude_m == 0.05
 
 
-@pytest.mark.parametrize(("decoupler_hz", "asked_hz", "fitted_hz"), [
-    (100.0, 10.0, 10.0),        # divides: kept
-    (25.0, 10.0, 25.0 / 3),     # 12.5 or 8.33: 8.33 is nearer 10
-    (100.0, 30.0, 100.0 / 3),   # 33.3 or 25: 33.3 is nearer
-    (100.0, 40.0, 100.0 / 3),   # 50 or 33.3: a tie goes to the lower rate
-    (50.0, 200.0, 50.0),        # faster than the decoupler: the decoupler's rate
-])
+@pytest.mark.parametrize(
+    ("decoupler_hz", "asked_hz", "fitted_hz"),
+    [
+        (100.0, 10.0, 10.0),  # divides: kept
+        (25.0, 10.0, 25.0 / 3),  # 12.5 or 8.33: 8.33 is nearer 10
+        (100.0, 30.0, 100.0 / 3),  # 33.3 or 25: 33.3 is nearer
+        (100.0, 40.0, 100.0 / 3),  # 50 or 33.3: a tie goes to the lower rate
+        (50.0, 200.0, 50.0),  # faster than the decoupler: the decoupler's rate
+    ],
+)
 def test_the_estimate_takes_the_nearest_rate_that_divides_the_decoupler(decoupler_hz, asked_hz, fitted_hz):
     """fitted_estimate_rate_hz picks decoupler/m nearest the asked rate, ties to the lower one."""
     from dicontrol.common.config import fitted_estimate_rate_hz

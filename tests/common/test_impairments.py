@@ -23,19 +23,25 @@ def test_specs_parse_to_rules_and_later_rules_override_earlier_fields():
     assert resolve((r1, r2), "angle", 1, 0).loss == 0.0
 
 
-@pytest.mark.parametrize("spec, message", [
-    ("radio:delay=1ms", "unknown link 'radio'; valid links: sense, cmd, angle, gains, wrench, state"),
-    ("angle:delay=-1ms", "delay must not be negative, got '-1ms'"),
-    ("angle:jitter=-0.5 s", "jitter must not be negative"),
-    ("angle:delay=20", "with its unit (us, ms or s)"),
-    ("angle:loss=150%", "loss must lie between 0 and 100 %"),
-    ("angle:2:loss=1%", "selector is SRC->DST"),
-    ("wrench:1:delay=1ms", "the wrench link has no selector"),
-    ("cmd:speed=3", "unknown impairment field 'speed'; valid fields: delay, jitter, dist, loss, burst, dup, reorder"),
-    ("angle:dist=cauchy", "valid: uniform, normal"),
-    ("angle:loss=90%,burst=2", "cannot be reached with bursts of 2 messages"),
-    ("angle", "LINK[:SELECTOR]:FIELD=VALUE"),
-])
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("radio:delay=1ms", "unknown link 'radio'; valid links: sense, cmd, angle, gains, wrench, state"),
+        ("angle:delay=-1ms", "delay must not be negative, got '-1ms'"),
+        ("angle:jitter=-0.5 s", "jitter must not be negative"),
+        ("angle:delay=20", "with its unit (us, ms or s)"),
+        ("angle:loss=150%", "loss must lie between 0 and 100 %"),
+        ("angle:2:loss=1%", "selector is SRC->DST"),
+        ("wrench:1:delay=1ms", "the wrench link has no selector"),
+        (
+            "cmd:speed=3",
+            "unknown impairment field 'speed'; valid fields: delay, jitter, dist, loss, burst, dup, reorder",
+        ),
+        ("angle:dist=cauchy", "valid: uniform, normal"),
+        ("angle:loss=90%,burst=2", "cannot be reached with bursts of 2 messages"),
+        ("angle", "LINK[:SELECTOR]:FIELD=VALUE"),
+    ],
+)
 def test_bad_specs_are_refused_naming_what_is_valid(spec, message):
     with pytest.raises(ImpairmentError, match=None) as exc:
         parse_rule(spec)

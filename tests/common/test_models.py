@@ -31,8 +31,7 @@ def test_mujoco_and_pinocchio_agree_at_random_postures(name):
         np.testing.assert_allclose(model.gravity(q), d.qfrc_bias, atol=1e-10)
         np.testing.assert_allclose(model.jacobian6(q), np.vstack([jp, jr]), atol=1e-10)
         np.testing.assert_allclose(model.ee_position(q), d.site_xpos[m.site(spec.ee_site).id], atol=1e-12)
-        np.testing.assert_allclose(model.ee_rotation(q), d.site_xmat[m.site(spec.ee_site).id].reshape(3, 3),
-                                   atol=1e-12)
+        np.testing.assert_allclose(model.ee_rotation(q), d.site_xmat[m.site(spec.ee_site).id].reshape(3, 3), atol=1e-12)
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))

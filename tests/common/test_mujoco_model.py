@@ -12,8 +12,16 @@ from dicontrol.common.robots import get_robot
 LAGGED = 'dyntype="filter" dynprm="0.002" gainprm="1" biasprm="0 0 0"'
 
 
-def arm(tmp_path, actuators, *, joints=('<joint name="j1"/>', '<joint name="j2"/>'), defaults="", site=True,
-        name="arm.xml", extra=""):
+def arm(
+    tmp_path,
+    actuators,
+    *,
+    joints=('<joint name="j1"/>', '<joint name="j2"/>'),
+    defaults="",
+    site=True,
+    name="arm.xml",
+    extra="",
+):
     """A two-link arm in the x-z plane whose joints, actuators and defaults the test writes."""
     j1, j2 = joints
     text = f"""<mujoco model="t">
@@ -30,7 +38,7 @@ def arm(tmp_path, actuators, *, joints=('<joint name="j1"/>', '<joint name="j2"/
       <body name="l2" pos="0.5 0 0">
         {j2}
         <inertial pos="0.2 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
-        {'<site name="ee" pos="0.4 0 0"/>' if site else ''}
+        {'<site name="ee" pos="0.4 0 0"/>' if site else ""}
       </body>
     </body>
   </worldbody>
@@ -43,17 +51,18 @@ def arm(tmp_path, actuators, *, joints=('<joint name="j1"/>', '<joint name="j2"/
     return dataclasses.replace(get_robot("planar2r"), model_path=path)
 
 
-GOOD = (f'<general joint="j1" {LAGGED} forcerange="-80 80"/>'
-        f'<general joint="j2" {LAGGED} forcerange="-50 50"/>')
+GOOD = f'<general joint="j1" {LAGGED} forcerange="-80 80"/><general joint="j2" {LAGGED} forcerange="-50 50"/>'
 
 
 def test_limits_set_through_default_classes_are_read(tmp_path):
     """A joint range and an actuator's limits given by a <default> class (Menagerie's pattern), invisible
     to a reader of the raw XML, come from the compiled model."""
-    spec = arm(tmp_path, f'<general class="big" joint="j1" {LAGGED}/><general joint="j2" {LAGGED} '
-                         f'ctrlrange="-30 30"/>',
-               joints=('<joint name="j1" class="big"/>', '<joint name="j2" range="-2 2"/>'),
-               defaults='<default class="big"><joint range="-1.5 1.5"/><general forcerange="-80 80"/></default>')
+    spec = arm(
+        tmp_path,
+        f'<general class="big" joint="j1" {LAGGED}/><general joint="j2" {LAGGED} ctrlrange="-30 30"/>',
+        joints=('<joint name="j1" class="big"/>', '<joint name="j2" range="-2 2"/>'),
+        defaults='<default class="big"><joint range="-1.5 1.5"/><general forcerange="-80 80"/></default>',
+    )
     facts = model_facts(spec)
     assert facts.joint_names == ("j1", "j2")
     assert facts.joint_limits == ((-1.5, 1.5), (-2.0, 2.0))
@@ -63,9 +72,12 @@ def test_limits_set_through_default_classes_are_read(tmp_path):
 
 
 def test_the_tightest_of_forcerange_ctrlrange_and_actuatorfrcrange_is_the_limit(tmp_path):
-    spec = arm(tmp_path, f'<general joint="j1" {LAGGED} forcerange="-80 80" ctrlrange="-60 60"/>'
-                         f'<general joint="j2" {LAGGED} forcerange="-50 50"/>',
-               joints=('<joint name="j1"/>', '<joint name="j2" actuatorfrcrange="-40 40"/>'))
+    spec = arm(
+        tmp_path,
+        f'<general joint="j1" {LAGGED} forcerange="-80 80" ctrlrange="-60 60"/>'
+        f'<general joint="j2" {LAGGED} forcerange="-50 50"/>',
+        joints=('<joint name="j1"/>', '<joint name="j2" actuatorfrcrange="-40 40"/>'),
+    )
     assert model_facts(spec).torque_limits == (60.0, 40.0)
 
 
@@ -77,27 +89,59 @@ def test_an_included_file_is_read_and_hashed(tmp_path):
     assert [p.name for p in model_files(spec.model_path)] == ["arm.xml", "acts.xml"]
 
 
-@pytest.mark.parametrize("actuators, joints, site, rule", [
-    (f'<position joint="j1" kp="100" forcerange="-80 80"/><general joint="j2" {LAGGED} forcerange="-5 5"/>',
-     None, True, "biastype affine .* position servo"),
-    ('<general joint="j1" dyntype="filter" dynprm="0.002" gainprm="100" biastype="affine" biasprm="0 -100 -10" '
-     'forcerange="-8 8"/>'
-     f'<general joint="j2" {LAGGED} forcerange="-5 5"/>', None, True, "biastype affine"),
-    ('<motor joint="j1" forcerange="-8 8"/><motor joint="j2" forcerange="-5 5"/>', None, True,
-     "no first-order lag"),
-    (f'<general joint="j1" {LAGGED}/><general joint="j2" {LAGGED} forcerange="-5 5"/>', None, True,
-     "'j1' has no torque limit above zero"),
-    (f'<general joint="j1" {LAGGED} forcerange="0 8"/><general joint="j2" {LAGGED} forcerange="-5 5"/>', None,
-     True, "'j1' has no torque limit above zero"),
-    (f'<general joint="j2" {LAGGED} forcerange="-5 5"/><general joint="j1" {LAGGED} forcerange="-8 8"/>', None,
-     True, "actuator 0 .* drives 'j2', not joint 0 \\('j1'\\)"),
-    (f'<general joint="j1" {LAGGED} forcerange="-8 8"/>', None, True, "1 actuators for 2 joints"),
-    (f'<general joint="j1" {LAGGED} forcerange="-8 8" gear="2"/><general joint="j2" {LAGGED} '
-     f'forcerange="-5 5"/>', None, True, "gear 2"),
-    (GOOD, None, False, "no end-effector site 'ee'"),
-    (GOOD, ('<joint name="j1"/>', '<joint name="j2" type="slide" axis="1 0 0"/>'), True,
-     "'j2' is a slide joint"),
-])
+@pytest.mark.parametrize(
+    "actuators, joints, site, rule",
+    [
+        (
+            f'<position joint="j1" kp="100" forcerange="-80 80"/><general joint="j2" {LAGGED} forcerange="-5 5"/>',
+            None,
+            True,
+            "biastype affine .* position servo",
+        ),
+        (
+            '<general joint="j1" dyntype="filter" dynprm="0.002" gainprm="100" biastype="affine" biasprm="0 -100 -10" '
+            'forcerange="-8 8"/>'
+            f'<general joint="j2" {LAGGED} forcerange="-5 5"/>',
+            None,
+            True,
+            "biastype affine",
+        ),
+        (
+            '<motor joint="j1" forcerange="-8 8"/><motor joint="j2" forcerange="-5 5"/>',
+            None,
+            True,
+            "no first-order lag",
+        ),
+        (
+            f'<general joint="j1" {LAGGED}/><general joint="j2" {LAGGED} forcerange="-5 5"/>',
+            None,
+            True,
+            "'j1' has no torque limit above zero",
+        ),
+        (
+            f'<general joint="j1" {LAGGED} forcerange="0 8"/><general joint="j2" {LAGGED} forcerange="-5 5"/>',
+            None,
+            True,
+            "'j1' has no torque limit above zero",
+        ),
+        (
+            f'<general joint="j2" {LAGGED} forcerange="-5 5"/><general joint="j1" {LAGGED} forcerange="-8 8"/>',
+            None,
+            True,
+            "actuator 0 .* drives 'j2', not joint 0 \\('j1'\\)",
+        ),
+        (f'<general joint="j1" {LAGGED} forcerange="-8 8"/>', None, True, "1 actuators for 2 joints"),
+        (
+            f'<general joint="j1" {LAGGED} forcerange="-8 8" gear="2"/><general joint="j2" {LAGGED} '
+            f'forcerange="-5 5"/>',
+            None,
+            True,
+            "gear 2",
+        ),
+        (GOOD, None, False, "no end-effector site 'ee'"),
+        (GOOD, ('<joint name="j1"/>', '<joint name="j2" type="slide" axis="1 0 0"/>'), True, "'j2' is a slide joint"),
+    ],
+)
 def test_a_model_the_plant_cannot_drive_is_refused_naming_the_rule(tmp_path, actuators, joints, site, rule):
     spec = arm(tmp_path, actuators, joints=joints or ('<joint name="j1"/>', '<joint name="j2"/>'), site=site)
     with pytest.raises(ModelError, match=rule):
@@ -129,9 +173,12 @@ def test_an_integrators_ctrlrange_is_no_torque_limit_its_actrange_is(tmp_path):
     from dicontrol.common.mujoco_model import load_mujoco_model
     from dicontrol.importer.source import _mjcf_limits
 
-    spec = arm(tmp_path, '<general joint="j1" dyntype="integrator" gainprm="30" ctrlrange="-1 1"/>'
-                         '<general joint="j2" dyntype="integrator" gainprm="30" ctrlrange="-1 1" actlimited="true" '
-                         'actrange="-0.5 0.5"/>')
+    spec = arm(
+        tmp_path,
+        '<general joint="j1" dyntype="integrator" gainprm="30" ctrlrange="-1 1"/>'
+        '<general joint="j2" dyntype="integrator" gainprm="30" ctrlrange="-1 1" actlimited="true" '
+        'actrange="-0.5 0.5"/>',
+    )
     limits, _ = _mjcf_limits(load_mujoco_model(spec))
     assert limits == {"j2": 15.0}
 

@@ -24,8 +24,14 @@ print(json.dumps({"granted": granted, **probe(), "thread": later}))
 
 
 def _probe(part: str, **env: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", PROBE, part], capture_output=True, text=True, check=True,
-                         env={**os.environ, **env}, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE, part],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, **env},
+        timeout=60,
+    )
     return json.loads(out.stdout)
 
 

@@ -29,20 +29,23 @@ def test_box():
     assert (s.centre, s.size, s.normal, s.stiffness) == ((0.5, 0.0, 0.2), (0.1, 0.2, 0.3), None, 5000.0)
 
 
-@pytest.mark.parametrize("text, reason", [
-    ("shelf:height=1", "unknown kind 'shelf'"),
-    ("wall:offset=0.5", "wall needs normal"),
-    ("wall:normal=-w,offset=0.5", "normal must be one of"),
-    ("wall:normal=-x,offset=0.5,stiffness=-1", "stiffness must be in (0, 1e+07]"),
-    ("wall:normal=-x,offset=0.5,stiffness=0", "stiffness must be in (0, 1e+07]"),
-    ("wall:normal=-x,offset=nan", "offset must be in"),
-    ("wall:normal=-x,offset=0.5,damping=abc", "damping must be a number"),
-    ("wall:normal=-x,offset=0.5,height=2", "wall has no field 'height'"),
-    ("wall:normal=-x,offset=0.5,offset=0.6", "offset is given twice"),
-    ("wall:normal=-x,offset", "is not FIELD=VALUE"),
-    ("box:x=0,y=0,z=0,sx=0,sy=1,sz=1", "sx must be in (0, 20]"),
-    ("table:height=0,friction=-0.1", "friction must be in [0, 10]"),
-])
+@pytest.mark.parametrize(
+    "text, reason",
+    [
+        ("shelf:height=1", "unknown kind 'shelf'"),
+        ("wall:offset=0.5", "wall needs normal"),
+        ("wall:normal=-w,offset=0.5", "normal must be one of"),
+        ("wall:normal=-x,offset=0.5,stiffness=-1", "stiffness must be in (0, 1e+07]"),
+        ("wall:normal=-x,offset=0.5,stiffness=0", "stiffness must be in (0, 1e+07]"),
+        ("wall:normal=-x,offset=nan", "offset must be in"),
+        ("wall:normal=-x,offset=0.5,damping=abc", "damping must be a number"),
+        ("wall:normal=-x,offset=0.5,height=2", "wall has no field 'height'"),
+        ("wall:normal=-x,offset=0.5,offset=0.6", "offset is given twice"),
+        ("wall:normal=-x,offset", "is not FIELD=VALUE"),
+        ("box:x=0,y=0,z=0,sx=0,sy=1,sz=1", "sx must be in (0, 20]"),
+        ("table:height=0,friction=-0.1", "friction must be in [0, 10]"),
+    ],
+)
 def test_refused_with_the_reason(text, reason):
     with pytest.raises(ConfigError, match=None) as err:
         parse_surface(text)

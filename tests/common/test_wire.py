@@ -30,8 +30,9 @@ from dicontrol.common.wire import (
     encode_wrench,
 )
 
-ROW = GainRow(3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True, (0.0, 0.01, 0.0),
-              (0.01, 0.3, -0.02))
+ROW = GainRow(
+    3, 200, 0.2, 1, (1.0, 2.0, -0.5), (0.1, 0.2, 0.0), (0.5, -1.2, 0.6), True, (0.0, 0.01, 0.0), (0.01, 0.3, -0.02)
+)
 
 
 def test_round_trips():
@@ -53,18 +54,21 @@ def test_round_trips():
     assert ee.pos == (1.0, 0.0, 2.0)
 
 
-@pytest.mark.parametrize("payload, reason", [
-    (b"\xc1garbage", "not valid msgpack"),
-    (msgpack.packb({"force": [1, 2, 3]}), "lacks fields"),
-    (msgpack.packb({"force": [1, 2], "torque": [0, 0, 0]}), "3 elements"),
-    (msgpack.packb({"force": [1, "a", 3], "torque": [0, 0, 0]}), "must be a number"),
-    (msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}), "finite"),
-    (msgpack.packb({"force": [math.inf, 0, 0], "torque": [0, 0, 0]}), "finite"),
-    (msgpack.packb({"force": [1000, 0, 0], "torque": [0, 0, 0]}), "beyond the bound"),
-    (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], "extra": 1}), "unknown fields"),
-    (msgpack.packb([1, 2, 3]), "must be a map"),
-    (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], b"a": 1, "b": 2}), "not strings"),
-])
+@pytest.mark.parametrize(
+    "payload, reason",
+    [
+        (b"\xc1garbage", "not valid msgpack"),
+        (msgpack.packb({"force": [1, 2, 3]}), "lacks fields"),
+        (msgpack.packb({"force": [1, 2], "torque": [0, 0, 0]}), "3 elements"),
+        (msgpack.packb({"force": [1, "a", 3], "torque": [0, 0, 0]}), "must be a number"),
+        (msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}), "finite"),
+        (msgpack.packb({"force": [math.inf, 0, 0], "torque": [0, 0, 0]}), "finite"),
+        (msgpack.packb({"force": [1000, 0, 0], "torque": [0, 0, 0]}), "beyond the bound"),
+        (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], "extra": 1}), "unknown fields"),
+        (msgpack.packb([1, 2, 3]), "must be a map"),
+        (msgpack.packb({"force": [0, 0, 0], "torque": [0, 0, 0], b"a": 1, "b": 2}), "not strings"),
+    ],
+)
 def test_bad_wrench_is_refused(payload, reason):
     """Wrong type, length, NaN, infinity, out of bound or unknown fields: WireError with the reason."""
     with pytest.raises(WireError, match=reason):
@@ -118,8 +122,12 @@ def test_bad_hot_path_messages_are_refused():
 def test_set_request_validation():
     """Empty, unknown field or non-bool decoupler requests are refused."""
     assert decode_set_request(msgpack.packb({"decoupler": False})) == {"decoupler": False}
-    for bad, reason in [({}, "empty"), ({"stiff": [1]}, "unknown fields"), ({"decoupler": "no"}, "true or false"),
-                        ({"q0": [0.1, math.nan]}, "finite")]:
+    for bad, reason in [
+        ({}, "empty"),
+        ({"stiff": [1]}, "unknown fields"),
+        ({"decoupler": "no"}, "true or false"),
+        ({"q0": [0.1, math.nan]}, "finite"),
+    ]:
         with pytest.raises(WireError, match=reason):
             decode_set_request(msgpack.packb(bad))
 

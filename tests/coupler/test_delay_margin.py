@@ -16,8 +16,17 @@ def test_general_model_equals_the_closed_form_of_one_joint(link):
     arm = LinearArm(np.array([[MASS]]), np.zeros((1, 1)), np.zeros(1), 0.0)
     radii = []
     for d in range(13):
-        loop = Loop(np.array([[K]]), np.array([[B]]), True, T, 1, torque_kp=0.0, torque_ki_per_s=0.0,
-                    gravity_compensation=False, **{link: d})
+        loop = Loop(
+            np.array([[K]]),
+            np.array([[B]]),
+            True,
+            T,
+            1,
+            torque_kp=0.0,
+            torque_ki_per_s=0.0,
+            gravity_compensation=False,
+            **{link: d},
+        )
         general = spectral_radius(arm, loop)
         assert general == pytest.approx(single_joint_radius(MASS, K, B, T, d), rel=1e-9)
         radii.append(general)
@@ -55,12 +64,14 @@ def test_the_drive_split_without_cross_terms_is_the_agent_split_with_its_loop_un
     for R in (1, 10):
         plain = dict(dt=1e-3, decoupler_period=R, physics_substeps=2, gravity_compensation=False)
         agent = spectral_radius(arm, Loop(Kj, Bj, False, **plain))
-        drive = spectral_radius(arm, Loop(Kj, Bj, False, pd_loop="drive", angle_delay=7, sense_delay=3,
-                                          cmd_delay=12, **plain))  # the links carry nothing that acts
+        drive = spectral_radius(
+            arm, Loop(Kj, Bj, False, pd_loop="drive", angle_delay=7, sense_delay=3, cmd_delay=12, **plain)
+        )  # the links carry nothing that acts
         assert drive == pytest.approx(agent, rel=1e-9)
     coupled = dict(dt=1e-3, decoupler_period=10, physics_substeps=2)
     assert spectral_radius(arm, Loop(Kj, Bj, True, pd_loop="drive", **coupled)) != pytest.approx(
-        spectral_radius(arm, Loop(Kj, Bj, True, **coupled)), rel=1e-6)
+        spectral_radius(arm, Loop(Kj, Bj, True, **coupled)), rel=1e-6
+    )
 
 
 def test_the_drive_models_lead_is_a_period_by_default_and_a_shorter_one_is_another_loop():

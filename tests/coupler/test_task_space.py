@@ -15,8 +15,12 @@ def test_task_jacobian_is_the_derivative_of_the_task_values(name):
     q0 = np.array(model.spec.q0)
     J = model.task_jacobian(q0)
     h = 1e-6
-    J_fd = np.column_stack([model.task_space.difference(model.task_pose(q0 + h * e), model.task_pose(q0 - h * e))
-                            / (2 * h) for e in np.eye(len(q0))])
+    J_fd = np.column_stack(
+        [
+            model.task_space.difference(model.task_pose(q0 + h * e), model.task_pose(q0 - h * e)) / (2 * h)
+            for e in np.eye(len(q0))
+        ]
+    )
     np.testing.assert_allclose(J, J_fd, atol=1e-7)
     assert np.linalg.matrix_rank(J) == len(q0)
 
@@ -44,12 +48,15 @@ def test_joint_coordinates_read_the_posture_and_take_no_wrench():
         ts.to_wrench(np.array([1.0, 2.0, 3.0]))
 
 
-@pytest.mark.parametrize("task, n, message", [
-    (("x", "x"), 2, "repeat"),
-    (("x", "w"), 2, "unknown task coordinate 'w'"),
-    (("x", "q5"), 2, "out of range"),
-    (("phi", "ry"), 2, "two views"),
-])
+@pytest.mark.parametrize(
+    "task, n, message",
+    [
+        (("x", "x"), 2, "repeat"),
+        (("x", "w"), 2, "unknown task coordinate 'w'"),
+        (("x", "q5"), 2, "out of range"),
+        (("phi", "ry"), 2, "two views"),
+    ],
+)
 def test_invalid_tasks_are_refused_with_the_reason(task, n, message):
     with pytest.raises(ValueError, match=message):
         validate_task(task, n)

@@ -27,8 +27,9 @@ def test_final_values_and_the_pd_only_steady_state():
     """At s -> 0 the decoupled arm has compliance diag(1/Kx, 1/Ky) (eqs. 36-37); PD-only does not."""
     K_t, B_t = joint_impedance(J2, np.diag([KX, KY]), np.diag([BX, BY]))
     D = np.diag([I1, I2])
-    np.testing.assert_allclose(cartesian_compliance(1e-9, J2, D, K_t, B_t, True).real,
-                               two_joint_final_values(KX, KY), rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(
+        cartesian_compliance(1e-9, J2, D, K_t, B_t, True).real, two_joint_final_values(KX, KY), rtol=1e-6, atol=1e-12
+    )
     pd_only = cartesian_compliance(1e-9, J2, D, K_t, B_t, False).real
     assert abs(pd_only[0, 1]) > 1e-4
 
@@ -42,8 +43,12 @@ def test_eq24_is_the_decoupled_system_for_any_joint_count(s):
     D = R @ R.T + np.eye(3)
     K, B = np.diag([400.0, 250.0, 15.0]), np.diag([40.0, 25.0, 2.0])
     K_t, B_t = joint_impedance(J, K, B)
-    np.testing.assert_allclose(impedance_model_compliance(s, J, D, np.zeros((3, 3)), B, K),
-                               cartesian_compliance(s, J, D, K_t, B_t, True), rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(
+        impedance_model_compliance(s, J, D, np.zeros((3, 3)), B, K),
+        cartesian_compliance(s, J, D, K_t, B_t, True),
+        rtol=1e-9,
+        atol=1e-14,
+    )
 
 
 def test_parameter_count_is_the_symmetric_entries():
@@ -57,8 +62,7 @@ def test_linearization_error_and_the_incremental_update():
     dtheta = np.array([0.01, -0.03])
     dx = J2 @ dtheta
     np.testing.assert_allclose(linearization_error(J2, dtheta, dx), 0.0, atol=1e-15)
-    np.testing.assert_allclose(effective_stiffness(np.array([KX, KY]), J2, dtheta, dx * 1.1),
-                               np.array([KX, KY]) / 1.1)
+    np.testing.assert_allclose(effective_stiffness(np.array([KX, KY]), J2, dtheta, dx * 1.1), np.array([KX, KY]) / 1.1)
     theta = np.array([0.5, -1.3])
     np.testing.assert_allclose(J2 @ (incremental_equilibrium(theta, J2, dx) - theta), dx, atol=1e-15)
 
@@ -78,8 +82,9 @@ def test_model_step_response_settles_at_k_inverse_f_and_matches_a_1dof_closed_fo
     M3 = R @ R.T + np.eye(3)
     K3, B3 = np.diag([400.0, 250.0, 15.0]), np.diag([80.0, 60.0, 5.0])
     f = np.array([1.0, -0.5, 0.02])
-    np.testing.assert_allclose(model_step_response(M3, B3, K3, f, np.array([60.0]))[0], np.linalg.solve(K3, f),
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        model_step_response(M3, B3, K3, f, np.array([60.0]))[0], np.linalg.solve(K3, f), rtol=1e-6
+    )
 
 
 def test_the_step_response_at_even_times_is_the_exponential_at_each_time():

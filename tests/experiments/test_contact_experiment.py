@@ -11,10 +11,13 @@ from dicontrol.experiments.contact import approach_metrics, predictions, run_con
 from orchestrator.resolve import resolve_config
 
 
-@pytest.mark.parametrize("environment, reason", [
-    ("wall:normal=-x,offset=0.96", "is rigid: the contact delay margin needs a soft surface"),
-    ("wall:normal=-x,offset=0.90,stiffness=5000", "starts 48.7 mm inside"),
-])
+@pytest.mark.parametrize(
+    "environment, reason",
+    [
+        ("wall:normal=-x,offset=0.96", "is rigid: the contact delay margin needs a soft surface"),
+        ("wall:normal=-x,offset=0.90,stiffness=5000", "starts 48.7 mm inside"),
+    ],
+)
 def test_refused_before_anything_runs(tmp_path: Path, environment, reason):
     with pytest.raises(ConfigError, match=reason):
         run_contact(resolve_config("planar3r", environment=(environment,)), tmp_path)
@@ -49,13 +52,25 @@ def test_approach_metrics_count_bounces_and_settling():
 
 
 def test_summary_says_when_the_tip_would_slide():
-    phase = {"force_measured_n": 2.0, "force_predicted_n": 2.0, "relative_error": 0.0, "force_estimated_n": None,
-             "settle_s": 1.0}
+    phase = {
+        "force_measured_n": 2.0,
+        "force_predicted_n": 2.0,
+        "relative_error": 0.0,
+        "force_estimated_n": None,
+        "settle_s": 1.0,
+    }
     th = {"within_friction_cone": True, "tangential_force_n": 0.0}
-    result = {"robot": "planar3r", "pd_loop": "drive", "surface": "wall", "depth_m": 0.005, "margins": [],
-              "passed": True, "decoupler": {**phase, "bounces": 0, "touch_s": 0.5, "peak_over_steady": 1.1},
-              "pd_only": phase, "theory": {"decoupler": th, "pd_only": {**th, "within_friction_cone": False,
-                                                                          "tangential_force_n": 1.5}}}
+    result = {
+        "robot": "planar3r",
+        "pd_loop": "drive",
+        "surface": "wall",
+        "depth_m": 0.005,
+        "margins": [],
+        "passed": True,
+        "decoupler": {**phase, "bounces": 0, "touch_s": 0.5, "peak_over_steady": 1.1},
+        "pd_only": phase,
+        "theory": {"decoupler": th, "pd_only": {**th, "within_friction_cone": False, "tangential_force_n": 1.5}},
+    }
     lines = summary(result)
     assert any("1.500 N along the surface" in line and "the tip slides" in line for line in lines)
     assert any("approach: touched after 0.50 s, peak/steady 1.10, 0 bounces" in line for line in lines)

@@ -11,8 +11,9 @@ def test_measured_onset_on_the_peer_links_is_the_predicted_one(tmp_path):
     from dicontrol.experiments.delay_margin import run_delay_margin
     from orchestrator.resolve import resolve_config
 
-    result = run_delay_margin(resolve_config("planar3r"), tmp_path, "angle", max_delay_s=0.2, run_s=4.0,
-                              map_rates_hz=(50.0, 100.0))
+    result = run_delay_margin(
+        resolve_config("planar3r"), tmp_path, "angle", max_delay_s=0.2, run_s=4.0, map_rates_hz=(50.0, 100.0)
+    )
     assert result["predicted_margin_s"] is not None and result["measured_margin_s"] is not None
     assert abs(result["relative_difference"]) <= 0.10
     assert (tmp_path / "delay_margin.png").stat().st_size > 10_000
@@ -25,8 +26,9 @@ def test_a_margin_of_one_step_is_not_called_a_match(tmp_path):
     from dicontrol.experiments.delay_margin import run_delay_margin
     from orchestrator.resolve import resolve_config
 
-    result = run_delay_margin(resolve_config("planar3r"), tmp_path, "local", max_delay_s=0.004, run_s=1.0,
-                              map_rates_hz=(100.0,))
+    result = run_delay_margin(
+        resolve_config("planar3r"), tmp_path, "local", max_delay_s=0.004, run_s=1.0, map_rates_hz=(100.0,)
+    )
     assert result["predicted_margin_s"] == result["measured_margin_s"] == pytest.approx(0.001)
     assert result["resolved"] is False and result["relative_difference"] is None
 
@@ -55,7 +57,7 @@ def test_the_linear_plant_steps_as_mujoco_does(robot):
     g = d.qfrc_bias.copy()
 
     def one_period(x, u):
-        d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:] = q0 + x[:n], x[n:2 * n], g + x[2 * n:], g + u
+        d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:] = q0 + x[:n], x[n : 2 * n], g + x[2 * n :], g + u
         mujoco.mj_forward(m, d)
         for _ in range(cfg.substeps):
             mujoco.mj_step(m, d)
@@ -69,13 +71,16 @@ def test_the_linear_plant_steps_as_mujoco_does(robot):
     assert np.linalg.norm(A @ x + B @ u - real) < 1e-4 * np.linalg.norm(real)
 
 
-@pytest.mark.parametrize("predicted, measured, code, said", [
-    (0.050, 0.052, 0, None),
-    (0.050, 0.060, 1, "+20.0 % from the prediction"),
-    (0.005, 0.001, 1, "-80.0 % from the prediction"),  # one step measured against five predicted: a miss
-    (0.001, 0.001, 0, "one control step in theory and measured alike"),
-    (0.050, None, 1, "no onset within the sweep (measured)"),
-])
+@pytest.mark.parametrize(
+    "predicted, measured, code, said",
+    [
+        (0.050, 0.052, 0, None),
+        (0.050, 0.060, 1, "+20.0 % from the prediction"),
+        (0.005, 0.001, 1, "-80.0 % from the prediction"),  # one step measured against five predicted: a miss
+        (0.001, 0.001, 0, "one control step in theory and measured alike"),
+        (0.050, None, 1, "no onset within the sweep (measured)"),
+    ],
+)
 def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, capsys, predicted, measured, code, said):
     import dicontrol.experiments.delay_margin as dm
     from dicontrol.cli.main import main
@@ -84,8 +89,12 @@ def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, cap
         p, m = (None if v is None else round(v / cfg.dt) for v in (predicted, measured))
         resolved = not (p is not None and m is not None and max(p, m) <= 1)
         diff = (m - p) / p if p and m and max(p, m) > 1 else None
-        return {"predicted_margin_s": predicted, "measured_margin_s": measured, "resolved": resolved,
-                "relative_difference": diff}
+        return {
+            "predicted_margin_s": predicted,
+            "measured_margin_s": measured,
+            "resolved": resolved,
+            "relative_difference": diff,
+        }
 
     monkeypatch.setattr(dm, "run_delay_margin", fake)
     assert main(["experiment", "delay-margin", "--robot", "planar3r", "--link", "angle"]) == code
@@ -99,7 +108,13 @@ def test_with_the_pd_in_the_drives_the_measured_peer_link_onset_is_the_predicted
     from dicontrol.experiments.delay_margin import run_delay_margin
     from orchestrator.resolve import resolve_config
 
-    result = run_delay_margin(resolve_config("planar3r", pd_loop="drive"), tmp_path, "angle", max_delay_s=0.2,
-                              run_s=4.0, map_rates_hz=(100.0,))
+    result = run_delay_margin(
+        resolve_config("planar3r", pd_loop="drive"),
+        tmp_path,
+        "angle",
+        max_delay_s=0.2,
+        run_s=4.0,
+        map_rates_hz=(100.0,),
+    )
     assert result["predicted_margin_s"] is not None and result["measured_margin_s"] is not None
     assert abs(result["relative_difference"]) <= 0.10, result["relative_difference"]

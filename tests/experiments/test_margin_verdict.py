@@ -7,9 +7,12 @@ def margin(predicted, measured, dt=1e-3):
     """A run_delay_margin result with only the fields the verdict reads, onsets in control steps."""
     resolved = not (predicted is not None and measured is not None and max(predicted, measured) <= 1)
     diff = (measured - predicted) / predicted if predicted and measured and max(predicted, measured) > 1 else None
-    return {"predicted_margin_s": None if predicted is None else predicted * dt,
-            "measured_margin_s": None if measured is None else measured * dt,
-            "resolved": resolved, "relative_difference": diff}
+    return {
+        "predicted_margin_s": None if predicted is None else predicted * dt,
+        "measured_margin_s": None if measured is None else measured * dt,
+        "resolved": resolved,
+        "relative_difference": diff,
+    }
 
 
 def test_onsets_within_the_tolerance_pass_and_outside_fail():

@@ -6,8 +6,13 @@ from tests.experiments.test_report import _results
 
 
 def test_every_measured_field_is_compared_and_the_clocks_and_processes_are_not():
-    a = {"rms_error": {"x": 0.01}, "fits": [{"K": [1.0, 2.0]}], "wall_s": 3.0, "exit_codes": {"plant": 0},
-         "command_periods": [10, 10]}
+    a = {
+        "rms_error": {"x": 0.01},
+        "fits": [{"K": [1.0, 2.0]}],
+        "wall_s": 3.0,
+        "exit_codes": {"plant": 0},
+        "command_periods": [10, 10],
+    }
     same = {**a, "wall_s": 9.0, "exit_codes": {"plant": -15}, "command_periods": [12, 12]}
     assert differing(a, same) == ()
     assert differing(a, {**a, "fits": [{"K": [1.0, 2.0000000000000004]}]}) == ("/fits[0]/K[1]",)
@@ -25,8 +30,14 @@ def test_the_draw_is_random_but_the_same_for_the_same_experiments():
 
 
 def test_the_report_says_what_was_verified_and_what_differed():
-    v = ReportVerification(2, 77, (StepCheck("planar2r", "step", "step-response", (), None),
-                                   StepCheck("planar2r", "static", "static-stiffness", ("/fits/K[0]",), None)))
+    v = ReportVerification(
+        2,
+        77,
+        (
+            StepCheck("planar2r", "step", "step-response", (), None),
+            StepCheck("planar2r", "static", "static-stiffness", ("/fits/K[0]",), None),
+        ),
+    )
     md = render_report(_results(), v)
     assert "## Verified over real processes" in md and "seed 77" in md and "1 gave every result the same" in md
     assert "| planar2r | step-response | yes |" in md and "| planar2r | static-stiffness | NO: `/fits/K[0]` |" in md

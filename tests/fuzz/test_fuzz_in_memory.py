@@ -76,8 +76,9 @@ def test_every_forged_message_is_refused_counted_and_not_applied():
     assert not any(arm.plant.sim.wrench) and arm.orchestrator.set_count == set_count
     assert arm.orchestrator.distributions >= distributions + 4
     distributed = [*arm.orchestrator.previous_rows, *arm.orchestrator.rows]
-    assert all(a.core.row in distributed and all(r in distributed for r in a.core.pending)
-               for a in arm.agents)  # no forged row taken
+    assert all(
+        a.core.row in distributed and all(r in distributed for r in a.core.pending) for a in arm.agents
+    )  # no forged row taken
 
 
 def test_the_campaign_is_reproducible_from_its_seed():
@@ -87,11 +88,14 @@ def test_the_campaign_is_reproducible_from_its_seed():
     assert a == b and a != c
 
 
-@pytest.mark.parametrize("attachment, reason", [
-    (bytes(3), "must be 8 bytes, got 3"),
-    (bytes(12), "must be 8 bytes, got 12"),
-    (MAX_STEP.to_bytes(8, "little"), "beyond the largest step"),
-])
+@pytest.mark.parametrize(
+    "attachment, reason",
+    [
+        (bytes(3), "must be 8 bytes, got 3"),
+        (bytes(12), "must be 8 bytes, got 12"),
+        (MAX_STEP.to_bytes(8, "little"), "beyond the largest step"),
+    ],
+)
 def test_a_malformed_stamp_is_never_read_as_no_stamp(attachment, reason):
     msg = received("k", b"", attachment)
     assert msg.stamp is None and reason in msg.stamp_error

@@ -13,22 +13,27 @@ from dicontrol.importer.import_model import ImportOptions, import_model
 
 
 def link(name, mass=1.0, z=0.25):
-    return (f'<link name="{name}"><inertial><origin xyz="0 0 {z}"/><mass value="{mass}"/>'
-            f'<inertia ixx="0.02" iyy="0.02" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>'
-            f'<visual><geometry><mesh filename="package://nowhere/link.dae"/></geometry></visual></link>')
+    return (
+        f'<link name="{name}"><inertial><origin xyz="0 0 {z}"/><mass value="{mass}"/>'
+        f'<inertia ixx="0.02" iyy="0.02" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>'
+        f'<visual><geometry><mesh filename="package://nowhere/link.dae"/></geometry></visual></link>'
+    )
 
 
 def joint(name, parent, child, kind="revolute", effort="40", extra="", z=0.5):
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="0 0 {z}"/><axis xyz="0 1 0"/><limit effort="{effort}" lower="-2" upper="2" '
-            f'velocity="2"/>{extra}</joint>')
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="0 0 {z}"/><axis xyz="0 1 0"/><limit effort="{effort}" lower="-2" upper="2" '
+        f'velocity="2"/>{extra}</joint>'
+    )
 
 
 def urdf(tmp_path, *joints, links=("base", "l1", "l2", "tool")):
     """A planar 2-joint arm pointing up, a fixed tool link at its end, and whatever joints the test adds."""
     body = "".join(link(n) for n in links)
-    fixed = ('<joint name="tool_fixed" type="fixed"><parent link="l2"/><child link="tool"/>'
-             '<origin xyz="0 0 0.4"/></joint>')
+    fixed = (
+        '<joint name="tool_fixed" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0 0 0.4"/></joint>'
+    )
     text = f'<robot name="t">{body}{"".join(joints)}{fixed}</robot>'
     path = tmp_path / "t.urdf"
     path.write_text(text)
@@ -59,15 +64,22 @@ def test_a_small_urdf_imports_with_its_limits_and_the_assumptions_listed(tmp_pat
     assert result.agreement["gravity"] < 1e-12
 
 
-@pytest.mark.parametrize("joints, kw, message", [
-    (two_joints(effort="0"), {}, r"joints \['j1'\] .* no torque limit .* --effort"),
-    ((*two_joints(), joint("slide", "l2", "l3", kind="prismatic")), {}, r"\['slide'\] .* not hinges .* --lock slide"),
-    ((*two_joints(), joint("m", "l2", "l3", extra='<mimic joint="j2"/>')), {}, "'m' mimics another .* --lock m"),
-    (two_joints(), {"ee": "hand"}, "--ee 'hand' is neither a site nor a link .* links: .*tool"),
-    (two_joints(), {"lock": ("j9",)}, "--lock j9: no such joint"),
-    (two_joints(), {"task": None, "q0": None}, "the arm has 2 joints: give its task coordinates with --task"),
-    (two_joints(), {"task": ("x", "y")}, r"the task \(.x., .y.\) is singular at q0"),  # it moves in x-z
-])
+@pytest.mark.parametrize(
+    "joints, kw, message",
+    [
+        (two_joints(effort="0"), {}, r"joints \['j1'\] .* no torque limit .* --effort"),
+        (
+            (*two_joints(), joint("slide", "l2", "l3", kind="prismatic")),
+            {},
+            r"\['slide'\] .* not hinges .* --lock slide",
+        ),
+        ((*two_joints(), joint("m", "l2", "l3", extra='<mimic joint="j2"/>')), {}, "'m' mimics another .* --lock m"),
+        (two_joints(), {"ee": "hand"}, "--ee 'hand' is neither a site nor a link .* links: .*tool"),
+        (two_joints(), {"lock": ("j9",)}, "--lock j9: no such joint"),
+        (two_joints(), {"task": None, "q0": None}, "the arm has 2 joints: give its task coordinates with --task"),
+        (two_joints(), {"task": ("x", "y")}, r"the task \(.x., .y.\) is singular at q0"),  # it moves in x-z
+    ],
+)
 def test_what_cannot_be_mapped_is_refused_naming_it(tmp_path, joints, kw, message):
     links = ("base", "l1", "l2", "tool", "l3") if len(joints) > 2 else ("base", "l1", "l2", "tool")
     with pytest.raises(ModelError, match=message):
@@ -81,12 +93,16 @@ def test_a_missing_effort_is_assumed_when_given_and_listed(tmp_path):
 
 
 def test_a_locked_slide_is_held_and_a_floating_base_refused(tmp_path):
-    source = urdf(tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"),
-                  links=("base", "l1", "l2", "tool", "l3"))
+    source = urdf(
+        tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"), links=("base", "l1", "l2", "tool", "l3")
+    )
     spec = run(tmp_path, source, lock=("slide",)).spec
     assert spec.locked == ("slide",) and spec.joints == 2
-    floating = urdf(tmp_path, '<joint name="free" type="floating"><parent link="base"/><child link="l1"/></joint>',
-                    joint("j2", "l1", "l2"))
+    floating = urdf(
+        tmp_path,
+        '<joint name="free" type="floating"><parent link="base"/><child link="l1"/></joint>',
+        joint("j2", "l1", "l2"),
+    )
     with pytest.raises(ModelError, match="joint 'free' is floating: dic controls fixed-base arms"):
         run(tmp_path, floating)
 
@@ -115,8 +131,10 @@ MENAGERIE_STYLE = """<mujoco model="m">
 
 
 def test_an_mjcf_with_position_servos_set_by_classes_is_mapped_and_says_so(tmp_path):
-    (tmp_path / "acts.xml").write_text('<mujoco><actuator><position class="arm" joint="j1"/>'
-                                       '<position class="arm" joint="j2" forcerange="-12 12"/></actuator></mujoco>')
+    (tmp_path / "acts.xml").write_text(
+        '<mujoco><actuator><position class="arm" joint="j1"/>'
+        '<position class="arm" joint="j2" forcerange="-12 12"/></actuator></mujoco>'
+    )
     source = tmp_path / "m.xml"
     source.write_text(MENAGERIE_STYLE)
     result = run(tmp_path, source, ee="tip")
@@ -130,23 +148,63 @@ def test_an_mjcf_with_position_servos_set_by_classes_is_mapped_and_says_so(tmp_p
 
 def test_the_command_line_writes_both_files_and_prints_what_it_did(tmp_path):
     source = urdf(tmp_path, *two_joints())
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "import-model", str(source), "--ee", "tool",
-                          "--name", "two", "--out", str(tmp_path / "arms"), "--task", "x,z", "--q0", "0.3,-0.6"],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "import-model",
+            str(source),
+            "--ee",
+            "tool",
+            "--name",
+            "two",
+            "--out",
+            str(tmp_path / "arms"),
+            "--task",
+            "x,z",
+            "--q0",
+            "0.3,-0.6",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "arms" / "two.xml").is_file() and (tmp_path / "arms" / "two.yaml").is_file()
     assert "assumed armature" in res.stdout and "MuJoCo against Pinocchio" in res.stdout
-    shown = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "robots", "--json",
-                            str(tmp_path / "arms" / "two.yaml")], capture_output=True, text=True, timeout=60)
+    shown = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "robots", "--json", str(tmp_path / "arms" / "two.yaml")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert '"name": "two"' in shown.stdout and '"task": [\n        "x",' in shown.stdout
-    bad = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "import-model", str(tmp_path / "none.urdf"),
-                          "--ee", "tool", "--name", "x"], capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "import-model",
+            str(tmp_path / "none.urdf"),
+            "--ee",
+            "tool",
+            "--name",
+            "x",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode != 0 and "no file" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_a_urdfs_joint_dynamics_are_read_and_only_the_missing_assumed(tmp_path):
-    source = urdf(tmp_path, joint("j1", "base", "l1", z=0.1),
-                  joint("j2", "l1", "l2", extra='<dynamics damping="0.7" friction="0.2"/>'))
+    source = urdf(
+        tmp_path,
+        joint("j1", "base", "l1", z=0.1),
+        joint("j2", "l1", "l2", extra='<dynamics damping="0.7" friction="0.2"/>'),
+    )
     result = run(tmp_path, source)
     from dicontrol.common.mujoco_model import load_mujoco_model
 
@@ -157,8 +215,9 @@ def test_a_urdfs_joint_dynamics_are_read_and_only_the_missing_assumed(tmp_path):
 
 
 def test_keep_locks_every_other_joint(tmp_path):
-    source = urdf(tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"),
-                  links=("base", "l1", "l2", "tool", "l3"))
+    source = urdf(
+        tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"), links=("base", "l1", "l2", "tool", "l3")
+    )
     assert run(tmp_path, source, keep=("j1", "j2")).spec.locked == ("slide",)
     with pytest.raises(ModelError, match="--keep j7: no such joint"):
         run(tmp_path, source, keep=("j1", "j7"))
@@ -168,7 +227,8 @@ def test_keep_locks_every_other_joint(tmp_path):
 
 def test_an_mjcf_with_an_unnamed_joint_is_refused_naming_it(tmp_path):
     source = tmp_path / "m.xml"
-    source.write_text(MENAGERIE_STYLE.replace('<joint name="j2"/>', "<joint/>").replace(
-        '<include file="acts.xml"/>', ""))
+    source.write_text(
+        MENAGERIE_STYLE.replace('<joint name="j2"/>', "<joint/>").replace('<include file="acts.xml"/>', "")
+    )
     with pytest.raises(ModelError, match=r"every joint needs a name of its own .* joints \[1\] have none"):
         run(tmp_path, source, ee="tip")

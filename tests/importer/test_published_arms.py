@@ -68,8 +68,9 @@ def test_the_imported_arm_is_the_urdfs_arm(robots, tmp_path, name):
         worst["gravity"] = max(worst["gravity"], np.abs(d.qfrc_bias - g).max() / np.abs(g).max())
         worst["mass"] = max(worst["mass"], np.abs(M - M_ref).max() / np.abs(M_ref).max())
         worst["ee"] = max(worst["ee"], np.abs(d.site_xpos[site] - rd.oMf[frame].translation).max())
-        worst["rotation"] = max(worst["rotation"], np.abs(d.site_xmat[site].reshape(3, 3)
-                                                          - rd.oMf[frame].rotation).max())
+        worst["rotation"] = max(
+            worst["rotation"], np.abs(d.site_xmat[site].reshape(3, 3) - rd.oMf[frame].rotation).max()
+        )
     print(name, {k: f"{v:.1e}" for k, v in worst.items()})
     assert worst["gravity"] < 1e-12 and worst["mass"] < 1e-12
     assert worst["ee"] < 1e-12 and worst["rotation"] < 1e-12

@@ -17,6 +17,7 @@ def running_system(tmp_path):
     system = launch(cfg, endpoint, log_path=log_path)
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), cfg.arm, 3) as client:
+
             def check():
                 assert not system.exited(), f"parts exited while starting: {system.exited()}; see {log_path}"
 

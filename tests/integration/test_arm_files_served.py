@@ -22,24 +22,50 @@ def test_parts_without_the_arms_files_run_it_from_the_served_copy(tmp_path):
     (here / "arms").mkdir(parents=True)
     elsewhere.mkdir()
     shutil.copy(get_robot("planar2r").model_path, here / "arms" / "two.xml")
-    (here / "arms" / "two.yaml").write_text(yaml.safe_dump(
-        {"name": "two", "model": "two.xml", "ee_site": "ee", "task": ["x", "z"], "q0": [0.5, -1.3],
-         "stiffness": [400.0, 250.0]}))
+    (here / "arms" / "two.yaml").write_text(
+        yaml.safe_dump(
+            {
+                "name": "two",
+                "model": "two.xml",
+                "ee_site": "ee",
+                "task": ["x", "z"],
+                "q0": [0.5, -1.3],
+                "stiffness": [400.0, 250.0],
+            }
+        )
+    )
     endpoint = free_tcp_endpoint()
     env = dict(os.environ, DIC_MODEL_CACHE=str(cache), PYTHONUNBUFFERED="1")
 
     def dic(cwd: Path, *args: str, log: str) -> subprocess.Popen:
-        return subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", *args], cwd=cwd, env=env,
-                                stdout=(tmp_path / log).open("w"), stderr=subprocess.STDOUT)
+        return subprocess.Popen(
+            [sys.executable, "-m", "dicontrol.cli.main", *args],
+            cwd=cwd,
+            env=env,
+            stdout=(tmp_path / log).open("w"),
+            stderr=subprocess.STDOUT,
+        )
 
     parts = [dic(here, "router", "--listen", endpoint, log="router.log")]
     try:
         wait_for_tcp(endpoint, 30.0, parts[0])
-        parts.append(dic(here, "orchestrator", "--connect", endpoint, "--robot", "arms/two.yaml",
-                         "--duration", "1.0", log="orchestrator.log"))
+        parts.append(
+            dic(
+                here,
+                "orchestrator",
+                "--connect",
+                endpoint,
+                "--robot",
+                "arms/two.yaml",
+                "--duration",
+                "1.0",
+                log="orchestrator.log",
+            )
+        )
         plant = dic(elsewhere, "plant", "--connect", endpoint, log="plant.log")
-        agents = [dic(elsewhere, "agent", "--joint", str(j), "--connect", endpoint, log=f"agent{j}.log")
-                  for j in (0, 1)]
+        agents = [
+            dic(elsewhere, "agent", "--joint", str(j), "--connect", endpoint, log=f"agent{j}.log") for j in (0, 1)
+        ]
         parts += [plant, *agents]
         assert plant.wait(timeout=120) == 0, (tmp_path / "plant.log").read_text()[-3000:]
     finally:

@@ -11,8 +11,9 @@ pytestmark = pytest.mark.integration
 
 
 def _experiment(*args):
-    return subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "experiment", *args], capture_output=True,
-                          text=True, timeout=240)
+    return subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "experiment", *args], capture_output=True, text=True, timeout=240
+    )
 
 
 def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it_as_it_was(running_system, tmp_path):
@@ -33,8 +34,17 @@ def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it
         assert client.stats(f"agent{i}")["decoupler"] is True  # as it was
     assert client.pairs[-1][0].wrench == (0.0,) * 6
 
-    res = _experiment("static-stiffness", "--robot", "planar3r", "--connect", endpoint, "--stiffness", "100,100,10",
-                      "--out", str(tmp_path / "refused"))
+    res = _experiment(
+        "static-stiffness",
+        "--robot",
+        "planar3r",
+        "--connect",
+        endpoint,
+        "--stiffness",
+        "100,100,10",
+        "--out",
+        str(tmp_path / "refused"),
+    )
     assert res.returncode == 2 and "these settings would be ignored: stiffness" in res.stderr
     res = _experiment("step-response", "--robot", "panda", "--connect", endpoint, "--out", str(tmp_path / "panda"))
     assert res.returncode == 2 and "the arm running at" in res.stderr and "is a planar3r" in res.stderr

@@ -30,10 +30,25 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     put(keys.cmd(0), msgpack.packb([V, 0, 0.0, "x"]))
     put(keys.sense(2), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0, False]))  # well-formed, but no such step
     put(keys.angle(0), msgpack.packb([V, 10**9, 1e6, 0.0, 0.0, 0.0]))  # likewise
-    put(keys.gains(1), msgpack.packb({"v": V, "version": 99, "k_apply": 0, "t_apply": 0.0, "joint": 1,
-                                       "stiffness_row": [1.0, 2.0], "damping_row": [0.0, 0.0],
-                                       "q_d": [0.0, 0.0], "decoupler": True, "dq_d": [0.0, 0.0],
-                                       "inertia_row": [0.0, 0.0], "set_count": 0}))  # complete, rows for 2 joints
+    put(
+        keys.gains(1),
+        msgpack.packb(
+            {
+                "v": V,
+                "version": 99,
+                "k_apply": 0,
+                "t_apply": 0.0,
+                "joint": 1,
+                "stiffness_row": [1.0, 2.0],
+                "damping_row": [0.0, 0.0],
+                "q_d": [0.0, 0.0],
+                "decoupler": True,
+                "dq_d": [0.0, 0.0],
+                "inertia_row": [0.0, 0.0],
+                "set_count": 0,
+            }
+        ),
+    )  # complete, rows for 2 joints
     _advance(client)
     plant = client.stats("plant")
     assert plant["rejected"][keys.plant_wrench] == 3
@@ -59,8 +74,12 @@ def test_set_switches_the_decoupler_and_refuses_bad_values(running_system):
     client.wait_pair(reply["effective_k"] + 10, 60)
     for i in range(3):
         assert client.stats(f"agent{i}")["decoupler"] is False
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint,
-                          "--stiffness", "1,2"], capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint, "--stiffness", "1,2"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2
     assert "stiffness needs 3 values (x, z, phi), got 2" in res.stderr
     assert client.stats("orchestrator")["rejected"][Keys(cfg.arm).set_request] == 1
@@ -77,7 +96,9 @@ def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system):
     assert client.wait_pair(0, 10)[0].k - stalled < 50  # lockstep waits for the missing agent
     system.procs["agent1"] = subprocess.Popen(
         [sys.executable, "-m", "dicontrol.cli.main", "agent", "--joint", "1", "--connect", endpoint],
-        stdout=open(system.log_file.name, "ab"), stderr=subprocess.STDOUT)
+        stdout=open(system.log_file.name, "ab"),
+        stderr=subprocess.STDOUT,
+    )
     k = _advance(client, 500)
     assert k >= stalled + 500
     assert client.stats("agent1")["gains_version"] is not None

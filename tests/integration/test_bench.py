@@ -10,8 +10,9 @@ pytestmark = pytest.mark.integration
 
 
 def _dic(*args, timeout=240):
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", *args], capture_output=True, text=True,
-                         timeout=timeout)
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", *args], capture_output=True, text=True, timeout=timeout
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     return res
 
@@ -35,8 +36,9 @@ def test_bench_times_each_hop_of_a_step(tmp_path):
 
 def test_sweep_alternates_runs_and_writes_table_and_figure(tmp_path):
     out = tmp_path / "sweep"
-    res = _dic("bench", "--sweep", "--systems", "chain2,planar2r", "--repeats", "2", "--steps", "200",
-               "--out", str(out))
+    res = _dic(
+        "bench", "--sweep", "--systems", "chain2,planar2r", "--repeats", "2", "--steps", "200", "--out", str(out)
+    )
     report = json.loads((out / "sweep.json").read_text())
     assert [r["robot"] for r in report["runs"]] == ["chain2", "planar2r", "chain2", "planar2r"]
     for row in report["summary"]:
@@ -49,8 +51,12 @@ def test_sweep_alternates_runs_and_writes_table_and_figure(tmp_path):
 
 
 def test_sweep_refuses_flags_of_one_robot(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "bench", "--sweep", "--stiffness", "1,2",
-                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "bench", "--sweep", "--stiffness", "1,2", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode != 0 and "--stiffness belongs to one robot" in res.stderr
 
 
@@ -64,6 +70,10 @@ def test_bench_floor_runs_the_bare_loop_of_the_same_shape_beside_it(tmp_path):
     assert result["joints"] == 2 and result["floor_steps_per_s"] > result["steps_per_s"] > 0
     assert result["floor_over_steps"] == pytest.approx(result["floor_steps_per_s"] / result["steps_per_s"])
     assert "against the bare loop's" in res.stderr
-    bad = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "bench", "--robot", "planar2r", "--floor",
-                          "--pd-loop", "drive"], capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "bench", "--robot", "planar2r", "--floor", "--pd-loop", "drive"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode != 0 and "--floor compares" in bad.stderr

@@ -28,15 +28,21 @@ def test_robots_json_lists_every_robot_with_its_model():
         assert r["model"].startswith("/") and r["model"].endswith(".xml")
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--robot", "planar2r", "--stiffness", "1,2,3"], "stiffness needs 2 values (x, z), got 3"),
-    (["--robot", "puma"], "valid robots: grla, panda, planar2r, planar3r"),
-    (["--robot", "planar3r", "--stiffness", "400,0,15"], "stiffness for z must be > 0"),
-    (["--robot", "planar3r", "--impair", "angle:5->0:delay=1ms"], "names joint 5, which planar3r does not have"),
-    (["--robot", "planar3r", "--impair", "radio:delay=1ms"], "valid links: sense, cmd, angle, gains, wrench, state"),
-    (["--robot", "planar3r", "--impair", "cmd:loss=120%"], "loss must lie between 0 and 100 %"),
-    (["--robot", "planar3r", "--mode", "warp"], "invalid choice: 'warp' (choose from 'lockstep', 'realtime')"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--robot", "planar2r", "--stiffness", "1,2,3"], "stiffness needs 2 values (x, z), got 3"),
+        (["--robot", "puma"], "valid robots: grla, panda, planar2r, planar3r"),
+        (["--robot", "planar3r", "--stiffness", "400,0,15"], "stiffness for z must be > 0"),
+        (["--robot", "planar3r", "--impair", "angle:5->0:delay=1ms"], "names joint 5, which planar3r does not have"),
+        (
+            ["--robot", "planar3r", "--impair", "radio:delay=1ms"],
+            "valid links: sense, cmd, angle, gains, wrench, state",
+        ),
+        (["--robot", "planar3r", "--impair", "cmd:loss=120%"], "loss must lie between 0 and 100 %"),
+        (["--robot", "planar3r", "--mode", "warp"], "invalid choice: 'warp' (choose from 'lockstep', 'realtime')"),
+    ],
+)
 def test_up_refuses_bad_values_with_a_clear_message(args, message):
     """Bad command-line values exit 2 with a message naming what is valid; nothing is started."""
     res = dic("up", *args, "--duration", "0.1")
@@ -67,8 +73,19 @@ def test_lockstep_runs_are_reproducible_bit_for_bit(tmp_path):
     traces = []
     for i in range(2):
         rec = tmp_path / f"run{i}.npy"
-        res = dic("up", "--robot", "planar3r", "--duration", "0.6", "--q-start", "0.6,-1.3,0.5",
-                  "--listen", free_tcp_endpoint(), "--record", str(rec))
+        res = dic(
+            "up",
+            "--robot",
+            "planar3r",
+            "--duration",
+            "0.6",
+            "--q-start",
+            "0.6,-1.3,0.5",
+            "--listen",
+            free_tcp_endpoint(),
+            "--record",
+            str(rec),
+        )
         assert res.returncode == 0, res.stderr[-2000:]
         traces.append(np.load(rec))
     a, b = traces
@@ -88,9 +105,24 @@ def test_drive_split_lockstep_runs_are_bit_for_bit_the_in_process_run(tmp_path, 
     each agent process over Zenoh (applying a period later, or with --drive-lead 1 the next step); the trace
     equals the in-process run's bit for bit, and each agent computed one command per period (61 in 0.6 s)."""
     rec, stats = tmp_path / "drive.npy", tmp_path / "stats.json"
-    res = dic("up", "--robot", "planar3r", "--duration", "0.6", "--q-start", "0.6,-1.3,0.5", "--pd-loop", "drive",
-              *(() if lead is None else ("--drive-lead", str(lead))),
-              "--listen", free_tcp_endpoint(), "--record", str(rec), "--stats-json", str(stats))
+    res = dic(
+        "up",
+        "--robot",
+        "planar3r",
+        "--duration",
+        "0.6",
+        "--q-start",
+        "0.6,-1.3,0.5",
+        "--pd-loop",
+        "drive",
+        *(() if lead is None else ("--drive-lead", str(lead))),
+        "--listen",
+        free_tcp_endpoint(),
+        "--record",
+        str(rec),
+        "--stats-json",
+        str(stats),
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     trace = np.load(rec)
     assert trace.shape == (601, 10) and np.ptp(trace[:, 1:4], axis=0).max() > 0.02
@@ -126,8 +158,22 @@ def test_impaired_lockstep_runs_are_reproducible_across_processes(tmp_path):
     traces = []
     for i in range(2):
         rec, stats = tmp_path / f"run{i}.npy", tmp_path / f"stats{i}.json"
-        res = dic("up", "--robot", "planar3r", "--duration", "0.4", "--q-start", "0.6,-1.3,0.5",
-                  "--listen", free_tcp_endpoint(), "--record", str(rec), "--stats-json", str(stats), *impair)
+        res = dic(
+            "up",
+            "--robot",
+            "planar3r",
+            "--duration",
+            "0.4",
+            "--q-start",
+            "0.6,-1.3,0.5",
+            "--listen",
+            free_tcp_endpoint(),
+            "--record",
+            str(rec),
+            "--stats-json",
+            str(stats),
+            *impair,
+        )
         assert res.returncode == 0, res.stderr[-2000:]
         traces.append(np.load(rec))
     assert np.array_equal(traces[0], traces[1])
@@ -140,8 +186,15 @@ def test_impaired_lockstep_runs_are_reproducible_across_processes(tmp_path):
     from dicontrol.launch.in_process import InProcessSystem
     from orchestrator.resolve import resolve_config
 
-    cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5), seed=4, impairments=(
-        parse_rule("angle:delay=10ms,jitter=5ms,loss=5%").to_dict(), parse_rule("cmd:1:delay=2ms").to_dict()))
+    cfg = resolve_config(
+        "planar3r",
+        q_start=(0.6, -1.3, 0.5),
+        seed=4,
+        impairments=(
+            parse_rule("angle:delay=10ms,jitter=5ms,loss=5%").to_dict(),
+            parse_rule("cmd:1:delay=2ms").to_dict(),
+        ),
+    )
     assert np.array_equal(_in_process_trace(cfg, 400), traces[0])
     clean = InProcessSystem(resolve_config("planar3r", q_start=(0.6, -1.3, 0.5)))
     clean.run(400)

@@ -24,10 +24,29 @@ def test_contact_experiment_on_planar3r(tmp_path):
     """`dic experiment contact`: the force with and without the decoupler and the contact's delay margin, each
     beside its theory; the torque sensors' estimate equal to the plant's ground truth."""
     out = tmp_path / "contact"
-    run = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "experiment", "contact", "--robot", "planar3r",
-                          "--pd-loop", "drive", "--approach", "0.5", "--max-delay", "0.06", "--out", str(out),
-                          "--in-process"],  # the experiment's logic; test_pose_target_... presses over processes
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "experiment",
+            "contact",
+            "--robot",
+            "planar3r",
+            "--pd-loop",
+            "drive",
+            "--approach",
+            "0.5",
+            "--max-delay",
+            "0.06",
+            "--out",
+            str(out),
+            "--in-process",
+        ],  # the experiment's logic; test_pose_target_... presses over processes
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stdout + run.stderr[-3000:]
     result = json.loads((out / "results.json").read_text())
     for phase in ("decoupler", "pd_only"):
@@ -58,9 +77,21 @@ def test_pose_target_contact_force_and_wrench_estimate(tmp_path):
         endpoint = h.system.endpoint
         cli = [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint]
         via = (start + target) / 2
-        done = subprocess.run([*cli, "--json", "--pose", ",".join(f"{v:.6f}" for v in via), "--pose",
-                               ",".join(f"{v:.6f}" for v in target), "--every", "0.5"],
-                              capture_output=True, text=True, timeout=60)  # a path of two poses
+        done = subprocess.run(
+            [
+                *cli,
+                "--json",
+                "--pose",
+                ",".join(f"{v:.6f}" for v in via),
+                "--pose",
+                ",".join(f"{v:.6f}" for v in target),
+                "--every",
+                "0.5",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )  # a path of two poses
         assert done.returncode == 0, done.stderr
         replies = [json.loads(line) for line in done.stdout.splitlines()]
         assert np.allclose([r["pose"] for r in replies], [via, target], atol=1e-6)

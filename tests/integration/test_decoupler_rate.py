@@ -19,8 +19,10 @@ def test_faster_decoupler_follows_eq24_more_closely(tmp_path):
     with in_process_runs():  # the sweep's logic: the parts in this process, as `--in-process` runs them
         held = run_decoupler_rate(cfg, tmp_path / "held", rates_hz=(50.0, 1000.0), holds=("zero",))
         extrapolated = run_decoupler_rate(cfg, tmp_path / "extrapolated", rates_hz=(50.0,), holds=("second",))
-    err = {(r["decoupler_rate_hz"], r["peer_hold"]): r["rms_error_relative"]["x"]
-           for r in held["rows"] + extrapolated["rows"]}
+    err = {
+        (r["decoupler_rate_hz"], r["peer_hold"]): r["rms_error_relative"]["x"]
+        for r in held["rows"] + extrapolated["rows"]
+    }
     assert err[(1000.0, "zero")] < err[(50.0, "zero")]
     assert err[(50.0, "second")] < err[(50.0, "zero")]
     assert (tmp_path / "held" / "decoupler_rate.png").stat().st_size > 10_000

@@ -25,8 +25,9 @@ def _tip(pairs):
 
 
 def _up(tmp_path, duration, *extra):
-    return start_up(tmp_path, "--robot", "planar3r", "--mode", "realtime", "--duration", str(duration), "--restart",
-                    *extra)
+    return start_up(
+        tmp_path, "--robot", "planar3r", "--mode", "realtime", "--duration", str(duration), "--restart", *extra
+    )
 
 
 def _finish(proc, tmp_path):
@@ -102,8 +103,10 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
     back = float(np.linalg.norm(_tip(fault_agent[-50:]).mean(axis=0) - before))
     end = float(np.linalg.norm(_tip(fault_others[-50:]).mean(axis=0) - before))
     stiffness = 5.0 / (pushed - before)[0]
-    print(f"\ntip excursion {excursion * 1e3:.3f} mm over the faults; {back * 1e3:.3f} mm off 2 s after agent 1 "
-          f"rejoined, then a stiffness in x of {stiffness:.0f} N/m (commanded 400); {end * 1e3:.3f} mm off at the end")
+    print(
+        f"\ntip excursion {excursion * 1e3:.3f} mm over the faults; {back * 1e3:.3f} mm off 2 s after agent 1 "
+        f"rejoined, then a stiffness in x of {stiffness:.0f} N/m (commanded 400); {end * 1e3:.3f} mm off at the end"
+    )
     assert excursion < EXCURSION_BOUND_M
     assert back < 0.5e-3 and end < 0.5e-3
     assert stiffness == pytest.approx(400.0, rel=0.1)
@@ -113,16 +116,20 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
         events = stats[f"agent{j}"]["events"]
         lost = [e for e in events if e["event"] == "peer_token" and e["peer"] == 1 and not e["alive"]]
         assert lost, events
-        print(f"agent{j} saw agent1's token vanish {(lost[0]['monotonic_s'] - killed_agent) * 1e3:.1f} ms "
-              "after the SIGKILL")
+        print(
+            f"agent{j} saw agent1's token vanish {(lost[0]['monotonic_s'] - killed_agent) * 1e3:.1f} ms "
+            "after the SIGKILL"
+        )
         assert lost[0]["monotonic_s"] - killed_agent < 0.5
         kinds = [(e["event"], e.get("reason")) for e in events if e["event"] in ("dropped", "restored")]
         assert ("dropped", "token") in kinds and ("restored", "token") in kinds
         for part, killed in (("plant", killed_plant), ("orchestrator", killed_orchestrator)):
             seen = [e for e in events if e["event"] == f"{part}_token" and not e["alive"]]
             assert seen, events
-            print(f"agent{j} heard the {part}'s token vanish {(seen[0]['monotonic_s'] - killed) * 1e3:.1f} ms after "
-                  "the SIGKILL")
+            print(
+                f"agent{j} heard the {part}'s token vanish {(seen[0]['monotonic_s'] - killed) * 1e3:.1f} ms after "
+                "the SIGKILL"
+            )
             assert seen[0]["monotonic_s"] - killed < 0.5
     # the plant restarted resumed the arm's step count, braked, and released once the commands came
     plant = stats["plant"]
@@ -157,14 +164,20 @@ def test_with_every_link_through_the_router_a_lost_router_brakes_the_arm_until_i
     plant = stats["plant"]
     brakes = [e for e in plant["events"] if e["event"] in ("brake", "release")]
     # braked at the start until every agent commands, then for the router
-    assert [(e["event"], e.get("reason")) for e in brakes] == [("brake", "start"), ("release", None),
-                                                                ("brake", "lost command"), ("release", None)]
+    assert [(e["event"], e.get("reason")) for e in brakes] == [
+        ("brake", "start"),
+        ("release", None),
+        ("brake", "lost command"),
+        ("release", None),
+    ]
     assert plant["lost_brake"] is None and plant["safe_stop"] is None
     brakes = brakes[2:]
     assert brakes[0]["joints"]  # the first joint(s) whose commands stopped: all of them, soon after
     moved = np.linalg.norm(after - before)
-    print(f"\nrouter killed: brakes on {(brakes[0]['monotonic_s'] - killed) * 1e3:.0f} ms later, off "
-          f"{(brakes[1]['monotonic_s'] - killed) * 1e3:.0f} ms later; the tip {moved * 1e3:.3f} mm from where it was")
+    print(
+        f"\nrouter killed: brakes on {(brakes[0]['monotonic_s'] - killed) * 1e3:.0f} ms later, off "
+        f"{(brakes[1]['monotonic_s'] - killed) * 1e3:.0f} ms later; the tip {moved * 1e3:.3f} mm from where it was"
+    )
     assert moved < 0.5e-3
 
 
@@ -192,8 +205,10 @@ def test_with_the_pd_in_the_drives_a_lost_agent_leaves_its_drive_holding_and_com
     excursion = float(np.max(np.linalg.norm(_tip(fault) - before, axis=1)))
     back = float(np.linalg.norm(_tip(fault[-50:]).mean(axis=0) - before))
     stiffness = 5.0 / (pushed - before)[0]
-    print(f"\ndrive split: tip excursion {excursion * 1e3:.3f} mm, {back * 1e3:.3f} mm off after the rejoin, "
-          f"stiffness in x {stiffness:.0f} N/m (commanded 400)")
+    print(
+        f"\ndrive split: tip excursion {excursion * 1e3:.3f} mm, {back * 1e3:.3f} mm off after the rejoin, "
+        f"stiffness in x {stiffness:.0f} N/m (commanded 400)"
+    )
     assert excursion < EXCURSION_BOUND_M and back < 0.5e-3
     assert stiffness == pytest.approx(400.0, rel=0.1)
     assert "the newest command of joint(s) [1] is more than" in out and "brakes released" in out

@@ -19,10 +19,24 @@ def test_a_short_campaign_passes_every_check(tmp_path, pd_loop, command):
     print("\n".join(summary(result)))
     assert result["checks"] and all(result["checks"].values()), result["mismatched"]
     assert sum(result["counted"].values()) == sum(result["expected"].values()) > 3000  # angles reach 2 peers
-    assert {"sense", command, "angle", "basis_angle", "gains", "wrench", "set", "state", "ee",
-            "external_torque"} == set(result["sent"])
-    assert any(k == "orchestrator dic/arm/joint/*/basis_angle" or k.startswith("orchestrator dic/arm/joint/")
-               and k.endswith("/basis_angle") for k in result["counted"])
+    assert {
+        "sense",
+        command,
+        "angle",
+        "basis_angle",
+        "gains",
+        "wrench",
+        "set",
+        "state",
+        "ee",
+        "external_torque",
+    } == set(result["sent"])
+    assert any(
+        k == "orchestrator dic/arm/joint/*/basis_angle"
+        or k.startswith("orchestrator dic/arm/joint/")
+        and k.endswith("/basis_angle")
+        for k in result["counted"]
+    )
     assert any(k.startswith("plant dic/arm/joint/") and k.endswith(f"/{command}") for k in result["counted"])
     assert any(k.startswith("client ") for k in result["counted"])  # the campaign's own client refused too
     assert (tmp_path / "fuzz.json").exists()

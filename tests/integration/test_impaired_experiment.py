@@ -13,8 +13,9 @@ from orchestrator.resolve import resolve_config
 @pytest.mark.integration
 def test_impaired_step_response_is_written_beside_the_unimpaired_one(tmp_path):
     """Both runs are made, comparison.json holds both RMS figures and what the impaired links did."""
-    cfg = resolve_config("planar2r", pd_loop="drive", impairments=(parse_rule("angle:delay=30ms,loss=20%").to_dict(),),
-                         seed=3)
+    cfg = resolve_config(
+        "planar2r", pd_loop="drive", impairments=(parse_rule("angle:delay=30ms,loss=20%").to_dict(),), seed=3
+    )
     result = run_beside_unimpaired(run_step_response, cfg, tmp_path, window_s=1.0)
     comparison = json.loads((tmp_path / "comparison.json").read_text())
     assert comparison == result["beside_unimpaired"]

@@ -14,8 +14,11 @@ pytestmark = pytest.mark.integration
 def test_an_imported_ur5_holds_its_pose_stiffness(robots, tmp_path):
     """Probed along x and about z with the decoupler, the PD in the drives: K_x to 1 % on both, every part
     reading the arm from its settings file (--robot FILE.yaml)."""
-    result = import_model(ImportOptions(source=robots / "ur_description/urdf/ur5_robot.urdf", ee="tool0",
-                                        name="ur5", out=tmp_path / "arms"))
+    result = import_model(
+        ImportOptions(
+            source=robots / "ur_description/urdf/ur5_robot.urdf", ee="tool0", name="ur5", out=tmp_path / "arms"
+        )
+    )
     cfg = resolve_config(str(result.settings_path), pd_loop="drive")
     run = run_static_stiffness(cfg, tmp_path / "run", modes=(True,), coordinates=("x", "rz"), magnitudes=(1.0,))
     assert run["all_settled"] and all(code == 0 for code in run["exit_codes"].values())

@@ -9,8 +9,11 @@ from orchestrator.resolve import resolve_config
 @pytest.mark.integration
 def test_eq41_correction_removes_the_large_displacement_stiffness_error(tmp_path):
     """planar2r at 3 cm: uncorrected K_eff is off by > 2 % as eq. 39 predicts (1 %); corrected within 0.5 %."""
-    result = run_large_displacement(resolve_config("planar2r", pd_loop="drive"), tmp_path,  # the faster split
-                                    displacements=(0.003, 0.03))
+    result = run_large_displacement(
+        resolve_config("planar2r", pd_loop="drive"),
+        tmp_path,  # the faster split
+        displacements=(0.003, 0.03),
+    )
     rows = {(r["correction"], r["displacement_target"]): r for r in result["rows"]}
     assert all(r["settled"] for r in rows.values())
     uncorrected, corrected = rows[(False, 0.03)], rows[(True, 0.03)]

@@ -28,8 +28,11 @@ def test_a_part_that_cannot_listen_fails_the_launch_at_once_naming_it(tmp_path, 
 
         monkeypatch.setattr(launcher, "free_tcp_endpoints", with_agent1_on_the_held_port)
         start = time.monotonic()
-        with pytest.raises(DicError, match=r"agent1 exited \(exit code \d+\) instead of listening on "
-                                           r"tcp/127\.0\.0\.1:\d+; see .*system\.log"):
+        with pytest.raises(
+            DicError,
+            match=r"agent1 exited \(exit code \d+\) instead of listening on "
+            r"tcp/127\.0\.0\.1:\d+; see .*system\.log",
+        ):
             with launched(resolve_config("planar3r"), tmp_path, "held port"):
                 pass
         took = time.monotonic() - start

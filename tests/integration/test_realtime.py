@@ -16,10 +16,31 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
     more often than its agent computed, success rates are shares, the loop timing is there for every part,
     and each part says what scheduling the OS granted (SCHED_FIFO here, as root; or why not)."""
     stats_path = tmp_path / "stats.json"
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar3r", "--mode", "realtime",
-                          "--duration", "1", "--listen", free_tcp_endpoint(), "--stats-json", str(stats_path),
-                          "--rt-priority", "5", "--cpus", "0,1"],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "up",
+            "--robot",
+            "planar3r",
+            "--mode",
+            "realtime",
+            "--duration",
+            "1",
+            "--listen",
+            free_tcp_endpoint(),
+            "--stats-json",
+            str(stats_path),
+            "--rt-priority",
+            "5",
+            "--cpus",
+            "0,1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     stats = json.loads(stats_path.read_text())
     assert set(stats) == {"plant", "orchestrator", "agent0", "agent1", "agent2", "up"}
@@ -49,16 +70,23 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
 def test_status_lists_every_part_alive_with_its_statistics(running_system):
     """`dic status --json` from another process sees all five parts alive and each one's counters."""
     cfg, system, client, endpoint = running_system
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "status", "--connect", endpoint, "--json"],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "status", "--connect", endpoint, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 0, res.stderr
     snap = json.loads(res.stdout)
     parts = {"plant", "orchestrator", "agent0", "agent1", "agent2"}
     assert set(snap["alive"]) == parts and set(snap["parts"]) == parts
     assert snap["parts"]["plant"]["k"] > 0 and snap["parts"]["agent1"]["steps"] > 0
-    table = subprocess.run([sys.executable, "-m", "dicontrol.cli.main",
-                            "status", "--connect", endpoint, "--count", "1"],
-                           capture_output=True, text=True, timeout=60).stdout
+    table = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "status", "--connect", endpoint, "--count", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    ).stdout
     assert "late commands" in table and "orchestrator" in table
     est = snap["parts"]["orchestrator"]["wrench_estimate"]  # at rest, nothing pushes: the estimate is ~0
     assert est is not None and max(abs(v) for v in est["force"]) < 0.5, est
@@ -70,12 +98,20 @@ def test_a_part_reaches_the_bus_through_a_zenoh_configuration_file(running_syste
     cfg, system, client, endpoint = running_system
     conf = tmp_path / "client.json5"
     conf.write_text(json.dumps({"mode": "client", "connect": {"endpoints": [endpoint]}}))  # JSON is JSON5
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "status", "--zenoh-config", str(conf), "--json"],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "status", "--zenoh-config", str(conf), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 0, res.stderr
     assert "plant" in json.loads(res.stdout)["alive"]
     bad = tmp_path / "bad.json5"
     bad.write_text("{ mode: ")
-    res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "status", "--zenoh-config", str(bad), "--json"],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "status", "--zenoh-config", str(bad), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 2 and "cannot read the Zenoh configuration" in res.stderr

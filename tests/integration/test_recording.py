@@ -21,19 +21,32 @@ from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
 
-TOPICS = {"/joint_states", "/ee_pose", "/tf", "/scene", "/wrench", "/commands", "/gains", "/stats", "/log",
-          "/wrench_estimate"}
+TOPICS = {
+    "/joint_states",
+    "/ee_pose",
+    "/tf",
+    "/scene",
+    "/wrench",
+    "/commands",
+    "/gains",
+    "/stats",
+    "/log",
+    "/wrench_estimate",
+}
 
 
 def _dic(*args, timeout=180):
-    return subprocess.run([sys.executable, "-m", "dicontrol.cli.main", *args], capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", *args], capture_output=True, text=True, timeout=timeout
+    )
 
 
 def _messages(path, topics=None):
     with path.open("rb") as f:
-        return [(c.topic, m.log_time, d) for _, c, m, d in
-                make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=topics)]
+        return [
+            (c.topic, m.log_time, d)
+            for _, c, m, d in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=topics)
+        ]
 
 
 def test_up_records_every_channel_at_simulation_time_and_the_states_are_the_runs(tmp_path):
@@ -103,8 +116,21 @@ def test_the_whole_arm_is_in_the_recording_its_frames_mujocos_kinematics(tmp_pat
 
     run = tmp_path / "run.mcap"
     q0 = [0.2, -0.3, 0.2, -2.2, 0.3, 2.0, 0.5]  # not the catalogue's
-    res = _dic("up", "--robot", "panda", "--pd-loop", "drive", "--duration", "1.0", "--q0", ",".join(map(str, q0)),
-               "--listen", free_tcp_endpoint(), "--record", str(run))
+    res = _dic(
+        "up",
+        "--robot",
+        "panda",
+        "--pd-loop",
+        "drive",
+        "--duration",
+        "1.0",
+        "--q0",
+        ",".join(map(str, q0)),
+        "--listen",
+        free_tcp_endpoint(),
+        "--record",
+        str(run),
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     spec = get_robot("panda")
     model = load_mujoco_model(spec)
@@ -170,9 +196,24 @@ def test_the_live_view_speaks_foxglove_websocket(tmp_path):
     router, live = free_tcp_endpoints(2)
     port = int(live.rsplit(":", 1)[1])
     log = open(tmp_path / "up.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main",
-                             "up", "--robot", "planar3r", "--duration", "30",
-                             "--listen", router, "--live", str(port)], stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "up",
+            "--robot",
+            "planar3r",
+            "--duration",
+            "30",
+            "--listen",
+            router,
+            "--live",
+            str(port),
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -183,9 +224,13 @@ def test_the_live_view_speaks_foxglove_websocket(tmp_path):
                 assert time.monotonic() < deadline, (tmp_path / "up.log").read_text()[-3000:]
                 time.sleep(0.2)
         key = base64.b64encode(b"0123456789abcdef").decode()
-        sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-                      f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
-                      "Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n").encode())
+        sock.sendall(
+            (
+                f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                "Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n"
+            ).encode()
+        )
         reply = b""
         while b"\r\n\r\n" not in reply:
             reply += sock.recv(4096)

@@ -17,9 +17,11 @@ from dicontrol.bus.zenoh_bus import BusOptions, open_session
 
 pytestmark = pytest.mark.integration
 
-HASH = {"sensor_msgs/msg/JointState": "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
-        "tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
-        "geometry_msgs/msg/WrenchStamped": "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77"}
+HASH = {
+    "sensor_msgs/msg/JointState": "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+    "tf2_msgs/msg/TFMessage": "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+    "geometry_msgs/msg/WrenchStamped": "RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77",
+}
 JOINT_STATES = f"0/joint_states/sensor_msgs::msg::dds_::JointState_/{HASH['sensor_msgs/msg/JointState']}"
 TF = f"0/tf/tf2_msgs::msg::dds_::TFMessage_/{HASH['tf2_msgs/msg/TFMessage']}"
 WRENCH = f"0/wrench/geometry_msgs::msg::dds_::WrenchStamped_/{HASH['geometry_msgs/msg/WrenchStamped']}"
@@ -30,7 +32,8 @@ def _wrench(ts, force, frame="world"):
     vec = t["geometry_msgs/msg/Vector3"]
     msg = t["geometry_msgs/msg/WrenchStamped"](
         header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=frame),
-        wrench=t["geometry_msgs/msg/Wrench"](force=vec(x=force[0], y=force[1], z=force[2]), torque=vec(x=0, y=0, z=0)))
+        wrench=t["geometry_msgs/msg/Wrench"](force=vec(x=force[0], y=force[1], z=force[2]), torque=vec(x=0, y=0, z=0)),
+    )
     return bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/WrenchStamped"))
 
 
@@ -43,11 +46,21 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
     cfg, system, client, endpoint = running_system
     session = open_session(BusOptions(connect=(endpoint,)))
     samples: queue.Queue = queue.Queue()
-    subs = [session.declare_subscriber(key, lambda s: samples.put(
-        (str(s.key_expr), s.payload.to_bytes(), s.attachment.to_bytes() if s.attachment else None)))
-        for key in (JOINT_STATES, TF)]
-    bridge = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
-                               "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    subs = [
+        session.declare_subscriber(
+            key,
+            lambda s: samples.put(
+                (str(s.key_expr), s.payload.to_bytes(), s.attachment.to_bytes() if s.attachment else None)
+            ),
+        )
+        for key in (JOINT_STATES, TF)
+    ]
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint, "--duration", "60"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         seen: dict[str, list] = {JOINT_STATES: [], TF: []}
         deadline = time.monotonic() + 30
@@ -77,11 +90,15 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
         gid = bytes(range(16))
         k0 = client.wait_pair(0, 5.0)[0].k
         publisher = session.declare_publisher(WRENCH)
-        for seq, (force, frame, extra) in enumerate([
+        for seq, (force, frame, extra) in enumerate(
+            [
                 ((0.0, 0.0, float("nan")), "world", True),  # refused: not finite
                 ((0.0, 0.0, -5.0), "tool0", True),  # refused: another frame
                 ((0.0, 0.0, -5.0), "world", False),  # refused: no attachment
-                ((0.0, 0.0, -5.0), "world", True)], start=1):  # applied
+                ((0.0, 0.0, -5.0), "world", True),
+            ],
+            start=1,
+        ):  # applied
             att = struct.pack("<qqB", seq, time.time_ns(), 16) + gid
             publisher.put(_wrench(ts, force, frame), attachment=att if extra else None)
         applied = None
@@ -111,9 +128,28 @@ def test_up_with_ros2_runs_the_bridge_beside_the_arm_and_stops_it(tmp_path):
     from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
 
     endpoint = free_tcp_endpoint()
-    up = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--mode",
-                           "realtime", "--pd-loop", "drive", "--duration", "5", "--listen", endpoint, "--ros2"],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    up = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "up",
+            "--robot",
+            "planar2r",
+            "--mode",
+            "realtime",
+            "--pd-loop",
+            "drive",
+            "--duration",
+            "5",
+            "--listen",
+            endpoint,
+            "--ros2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wait_for_tcp(endpoint, 60.0, up)
         session = open_session(BusOptions(connect=(endpoint,)))
@@ -146,10 +182,31 @@ def test_the_bridge_has_its_own_role_in_the_secure_profile(tmp_path):
     make_profile(certs)
     endpoint = free_tcp_endpoint()
     ts = get_typestore(Stores.ROS2_JAZZY)
-    up = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--mode",
-                           "realtime", "--pd-loop", "drive", "--duration", "60", "--listen", endpoint, "--ros2",
-                           "--secure", "--certs", str(certs)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                          text=True)
+    up = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "up",
+            "--robot",
+            "planar2r",
+            "--mode",
+            "realtime",
+            "--pd-loop",
+            "drive",
+            "--duration",
+            "60",
+            "--listen",
+            endpoint,
+            "--ros2",
+            "--secure",
+            "--certs",
+            str(certs),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     tls = tls_endpoint(endpoint)
     try:
         wait_for_tcp(endpoint, 60.0, up)
@@ -196,9 +253,11 @@ def _pose(ts, position, quat_wxyz, frame="world"):
     w, x, y, z = quat_wxyz
     msg = t["geometry_msgs/msg/PoseStamped"](
         header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=0), frame_id=frame),
-        pose=t["geometry_msgs/msg/Pose"](position=t["geometry_msgs/msg/Point"](x=position[0], y=position[1],
-                                                                               z=position[2]),
-                                         orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w)))
+        pose=t["geometry_msgs/msg/Pose"](
+            position=t["geometry_msgs/msg/Point"](x=position[0], y=position[1], z=position[2]),
+            orientation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+        ),
+    )
     return bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped"))
 
 
@@ -216,8 +275,12 @@ def test_an_equilibrium_pose_from_ros_moves_the_arm_and_the_felt_wrench_goes_out
     session = open_session(BusOptions(connect=(endpoint,)))
     felt: queue.Queue = queue.Queue()
     sub = session.declare_subscriber(felt_key, lambda s: felt.put(s.payload.to_bytes()))
-    bridge = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint,
-                               "--duration", "60"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    bridge = subprocess.Popen(
+        [sys.executable, "-m", "dicontrol.cli.main", "ros2-bridge", "--connect", endpoint, "--duration", "60"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         wrench = ts.deserialize_cdr(felt.get(timeout=30), "geometry_msgs/msg/WrenchStamped")
         assert wrench.header.frame_id == "world" and abs(wrench.wrench.force.x) < 1.0  # at rest: ~0
@@ -225,10 +288,14 @@ def test_an_equilibrium_pose_from_ros_moves_the_arm_and_the_felt_wrench_goes_out
         target = (ee.pos[0] + 0.02, ee.pos[1], ee.pos[2] - 0.01)
         publisher = session.declare_publisher(pose_key)
         gid = bytes(range(16))
-        for seq, (position, quat) in enumerate([
+        for seq, (position, quat) in enumerate(
+            [
                 (target, (2.0 * ee.quat[0], *ee.quat[1:])),  # refused: not a unit quaternion
                 ((5.0, 0.0, 0.0), ee.quat),  # refused by the orchestrator: out of reach
-                (target, ee.quat)], start=1):  # reached
+                (target, ee.quat),
+            ],
+            start=1,
+        ):  # reached
             publisher.put(_pose(ts, position, quat), attachment=struct.pack("<qqB", seq, time.time_ns(), 16) + gid)
             time.sleep(0.3)  # one pose per EQUILIBRIUM_PERIOD_S reaches the orchestrator: the newest
         deadline = time.monotonic() + 30

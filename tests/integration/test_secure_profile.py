@@ -31,8 +31,10 @@ def secure_system(tmp_path_factory):
     cfg = resolve_config("planar3r")
     system = launch(cfg, free_tcp_endpoint(), log_path=tmp / "system.log", secure=certs)
     try:
-        with SystemClient(BusOptions(connect=(system.endpoint,), config_file=certs / "viewer.json5"), cfg.arm,
-                          3) as watcher:
+        with SystemClient(
+            BusOptions(connect=(system.endpoint,), config_file=certs / "viewer.json5"), cfg.arm, 3
+        ) as watcher:
+
             def check():
                 assert not system.exited(), f"parts exited while starting: {system.exited()}"
 
@@ -134,8 +136,11 @@ def test_the_insecure_default_says_so(tmp_path):
     import subprocess
     import sys
 
-    router = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "router", "--listen", free_tcp_endpoint()],
-                              stderr=subprocess.PIPE, text=True)
+    router = subprocess.Popen(
+        [sys.executable, "-m", "dicontrol.cli.main", "router", "--listen", free_tcp_endpoint()],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = ""
         while "router listening" not in line:

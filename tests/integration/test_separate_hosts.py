@@ -69,8 +69,14 @@ def hosts():
 
 def _in(ns, *args, log=None):
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED="1")
-    return subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, *args], env=env, cwd=ROOT,
-                            stdout=log, stderr=subprocess.STDOUT if log else None, stdin=subprocess.DEVNULL)
+    return subprocess.Popen(
+        ["ip", "netns", "exec", ns, sys.executable, *args],
+        env=env,
+        cwd=ROOT,
+        stdout=log,
+        stderr=subprocess.STDOUT if log else None,
+        stdin=subprocess.DEVNULL,
+    )
 
 
 def _check_across(hosts, tmp_path, secure=None):
@@ -90,16 +96,44 @@ def _check_across(hosts, tmp_path, secure=None):
     procs = [_in(h1, *dic, "router", "--listen", endpoint, *role("router"), log=log)]
     try:
         time.sleep(1.5)
-        procs.append(_in(h1, *dic, "orchestrator", "--robot", "planar3r", "--impair", "angle:delay=5ms", "--connect",
-                         endpoint, *role("orchestrator"), log=log))  # deploy/README.md's commands
+        procs.append(
+            _in(
+                h1,
+                *dic,
+                "orchestrator",
+                "--robot",
+                "planar3r",
+                "--impair",
+                "angle:delay=5ms",
+                "--connect",
+                endpoint,
+                *role("orchestrator"),
+                log=log,
+            )
+        )  # deploy/README.md's commands
         procs.append(_in(h2, *dic, "plant", "--connect", endpoint, *role("plant"), log=log))
-        procs += [_in(h3, *dic, "agent", "--joint", str(i), "--connect", endpoint, *role(f"agent{i}"), log=log)
-                  for i in range(3)]
-        measure = subprocess.run(["ip", "netns", "exec", h1, sys.executable,
-                                  str(ROOT / "tests/integration/measure_tip.py"), endpoint, "5.0",
-                                  *([] if secure is None else [str(secure / "operator.json5")])],
-                                 capture_output=True, text=True, timeout=180,
-                                 env=dict(os.environ, PYTHONPATH=str(ROOT)), cwd=ROOT)
+        procs += [
+            _in(h3, *dic, "agent", "--joint", str(i), "--connect", endpoint, *role(f"agent{i}"), log=log)
+            for i in range(3)
+        ]
+        measure = subprocess.run(
+            [
+                "ip",
+                "netns",
+                "exec",
+                h1,
+                sys.executable,
+                str(ROOT / "tests/integration/measure_tip.py"),
+                endpoint,
+                "5.0",
+                *([] if secure is None else [str(secure / "operator.json5")]),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            env=dict(os.environ, PYTHONPATH=str(ROOT)),
+            cwd=ROOT,
+        )
         assert measure.returncode == 0, measure.stderr[-2000:] + (tmp_path / "parts.log").read_text()[-3000:]
         result = json.loads(measure.stdout.strip().splitlines()[-1])
     finally:

@@ -25,8 +25,9 @@ def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
     """x and z loaded (y, q2 free): K_x within 1 % with the decoupler; the PD-only prediction without. On the
     drives (--pd-loop drive): without the decoupler the drives' PD alone holds the arm, as the paper's
     analog loops; the agent split of the 3-D arms is the inertia-shaping test below and the report's."""
-    result = run_static_stiffness(resolve_config("grla", pd_loop="drive"), tmp_path, coordinates=("x", "z"),
-                                  magnitudes=QUICK, in_process=True)  # the same numbers as over processes
+    result = run_static_stiffness(
+        resolve_config("grla", pd_loop="drive"), tmp_path, coordinates=("x", "z"), magnitudes=QUICK, in_process=True
+    )  # the same numbers as over processes
     assert result["task"] == ["x", "z"] and result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["compliance_error_vs_pd_only_prediction"] < 0.02
@@ -38,8 +39,9 @@ def test_panda_pose_stiffness_holds_a_force_and_a_torque(tmp_path):
     """6-D pose impedance, decoupler on, probed along x and about z: K_x to 1 % on those two. With the PD in
     the drives (--pd-loop drive: 7 agent processes at 100 Hz over Zenoh, the drives in the plant); the agent
     split of the 3-D arms is the inertia-shaping test below and the report's."""
-    result = run_static_stiffness(resolve_config("panda", pd_loop="drive"), tmp_path, modes=(True,),
-                                  coordinates=("x", "rz"), magnitudes=QUICK)
+    result = run_static_stiffness(
+        resolve_config("panda", pd_loop="drive"), tmp_path, modes=(True,), coordinates=("x", "rz"), magnitudes=QUICK
+    )
     assert result["task"] == ["x", "rz"] and result["all_settled"]
     K = np.array(result["with_decoupler"]["K_eff"])
     np.testing.assert_allclose(np.diag(K), [800.0, 40.0], rtol=0.01)

@@ -20,11 +20,20 @@ def test_the_real_time_cost_of_each_split_is_measured_per_part(tmp_path):
         assert set(rt["cpu_ms_per_sim_s"]) == {"router", "orchestrator", "plant", "agent0", "agent1"}
         assert all(v is not None and v > 0 for v in rt["cpu_ms_per_sim_s"].values())
         assert rt["late_share"] is not None and sum(rt["command_periods"]) > 0
-        splits[split] = {"static_error_vs_desired": 0.001, "step_rms_relative": 0.02, "step_passed": True,
-                         "delay_margin": {link: {"predicted_s": 0.05, "measured_s": 0.05, "relative_difference": 0.0}
-                                          for link in ("angle", "local")}, "realtime": rt}
-    assert splits["drive"]["realtime"]["cpu_ms_per_sim_s_agent_mean"] < \
-        splits["agent"]["realtime"]["cpu_ms_per_sim_s_agent_mean"]
+        splits[split] = {
+            "static_error_vs_desired": 0.001,
+            "step_rms_relative": 0.02,
+            "step_passed": True,
+            "delay_margin": {
+                link: {"predicted_s": 0.05, "measured_s": 0.05, "relative_difference": 0.0}
+                for link in ("angle", "local")
+            },
+            "realtime": rt,
+        }
+    assert (
+        splits["drive"]["realtime"]["cpu_ms_per_sim_s_agent_mean"]
+        < splits["agent"]["realtime"]["cpu_ms_per_sim_s_agent_mean"]
+    )
     result = {"robot": "planar2r", "splits": splits}
     text = table(result)
     assert "`--pd-loop agent` | `--pd-loop drive`" in text and text.count("\n") == 10

@@ -11,8 +11,9 @@ from orchestrator.resolve import resolve_config
 
 
 @pytest.mark.integration
-@pytest.mark.parametrize("robot, coordinates, pd_loop", [("planar2r", None, "agent"),
-                                                         ("planar3r", ("x", "phi"), "drive")])
+@pytest.mark.parametrize(
+    "robot, coordinates, pd_loop", [("planar2r", None, "agent"), ("planar3r", ("x", "phi"), "drive")]
+)
 def test_static_stiffness_with_and_without_decoupler(robot, coordinates, pd_loop, tmp_path):
     """With the decoupler K_eff is within 1 % of K_x; without, within 2 % of J^-T diag(Z) J^-1.
 
@@ -22,8 +23,9 @@ def test_static_stiffness_with_and_without_decoupler(robot, coordinates, pd_loop
     """
     # planar2r in process (the experiment's logic), planar3r over real processes (the distributed path)
     with in_process_runs() if robot == "planar2r" else contextlib.nullcontext():
-        result = run_static_stiffness(resolve_config(robot, pd_loop=pd_loop), tmp_path, coordinates=coordinates,
-                                      magnitudes=(1.0, -1.0))  # the report also loads each at half the force
+        result = run_static_stiffness(
+            resolve_config(robot, pd_loop=pd_loop), tmp_path, coordinates=coordinates, magnitudes=(1.0, -1.0)
+        )  # the report also loads each at half the force
     assert result["all_settled"]
     assert result["with_decoupler"]["error_vs_desired"] < 0.01
     assert result["without_decoupler"]["error_vs_pd_only_prediction"] < 0.02

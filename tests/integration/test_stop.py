@@ -17,19 +17,36 @@ PARTS = {"plant", "orchestrator", "agent0", "agent1", "agent2"}
 
 
 @pytest.mark.integration
-@pytest.mark.parametrize("how, args", [
-    ("ctrl-c", ("--mode", "realtime")),  # SIGINT to the whole process group, as a terminal sends it
-    ("sigint", ("--mode", "realtime", "--pd-loop", "drive")),
-    ("sigterm", ()),
-])
+@pytest.mark.parametrize(
+    "how, args",
+    [
+        ("ctrl-c", ("--mode", "realtime")),  # SIGINT to the whole process group, as a terminal sends it
+        ("sigint", ("--mode", "realtime", "--pd-loop", "drive")),
+        ("sigterm", ()),
+    ],
+)
 def test_up_stops_cleanly_on_every_signal_with_every_parts_statistics(tmp_path, how, args):
     endpoint = free_tcp_endpoint()
     stats_path = tmp_path / "stats.json"
     log = open(tmp_path / "up.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main",
-                             "up", "--robot", "planar3r", "--listen", endpoint,
-                             "--stats-json", str(stats_path), *args],
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "up",
+            "--robot",
+            "planar3r",
+            "--listen",
+            endpoint,
+            "--stats-json",
+            str(stats_path),
+            *args,
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     try:
         wait_for_tcp(endpoint, timeout_s=30.0, proc=proc, what="dic up")
         from dicontrol.bus.zenoh_bus import BusOptions
@@ -55,8 +72,9 @@ def test_up_stops_cleanly_on_every_signal_with_every_parts_statistics(tmp_path, 
     stats = json.loads(stats_path.read_text())
     assert PARTS <= set(stats), sorted(stats)
     assert stats["plant"]["steps"] > 0 and len(stats["plant"]["late_commands"]) == 3
-    alive = subprocess.run(["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True,
-                           text=True).stdout.split()
+    alive = subprocess.run(
+        ["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True, text=True
+    ).stdout.split()
     assert not alive, f"parts left running: {alive}"
 
 
@@ -66,23 +84,30 @@ def test_the_parts_of_a_killed_dic_up_end_with_it(tmp_path):
     supervisor dies (they ignore Ctrl-C, so nothing else would end them) and is gone within seconds."""
     endpoint = free_tcp_endpoint()
     log = open(tmp_path / "up.log", "w")
-    proc = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r",
-                             "--listen", endpoint],
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dicontrol.cli.main", "up", "--robot", "planar2r", "--listen", endpoint],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     try:
         wait_for_tcp(endpoint, timeout_s=30.0, proc=proc, what="dic up")
         from dicontrol.bus.zenoh_bus import BusOptions
 
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 2) as client:
             client.wait_pair(200, 60.0)
-        parts = subprocess.run(["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True,
-                               text=True).stdout.split()
+        parts = subprocess.run(
+            ["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True, text=True
+        ).stdout.split()
         assert len(parts) >= 4, parts  # orchestrator, plant, two agents
         proc.kill()
         proc.wait()
         deadline = time.monotonic() + 10.0
-        while (left := subprocess.run(["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True,
-                                      text=True).stdout.split()) and time.monotonic() < deadline:
+        while (
+            left := subprocess.run(
+                ["pgrep", "-f", "--", f"--connect {endpoint}"], capture_output=True, text=True
+            ).stdout.split()
+        ) and time.monotonic() < deadline:
             time.sleep(0.2)
         assert not left, f"parts outlived their supervisor: {left}"
     finally:

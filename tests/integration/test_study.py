@@ -26,8 +26,18 @@ axes:
   impair: ["angle:delay=0ms", "angle:delay=30ms"]
   pd-loop: [agent, drive]
 """
-METRIC_COLUMNS = ("point", "impair", "pd-loop", "seed", "passed", "stable", "rms_error", "stable_predicted",
-                  "growth_predicted_per_s", "key")
+METRIC_COLUMNS = (
+    "point",
+    "impair",
+    "pd-loop",
+    "seed",
+    "passed",
+    "stable",
+    "rms_error",
+    "stable_predicted",
+    "growth_predicted_per_s",
+    "key",
+)
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -59,8 +69,12 @@ def local_run(tmp_path_factory):
     """The small study run once on a local cluster of two workers: (study file, output folder, the run)."""
     tmp = tmp_path_factory.mktemp("study")
     path = _study(tmp)
-    run = subprocess.run([*DIC, "study", str(path), "--out", str(tmp / "out"), "--jobs", "2"],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [*DIC, "study", str(path), "--out", str(tmp / "out"), "--jobs", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     return path, tmp / "out", run
 
 
@@ -69,9 +83,12 @@ def test_a_study_gives_the_table_and_the_page_with_its_figures(local_run):
     _, out, run = local_run
     assert run.returncode == 0, run.stderr[-3000:]
     rows = _rows(out / "results.csv")
-    assert [(r["impair"], r["pd-loop"]) for r in rows] == [("angle:delay=0ms", "agent"), ("angle:delay=0ms", "drive"),
-                                                           ("angle:delay=30ms", "agent"),
-                                                           ("angle:delay=30ms", "drive")]
+    assert [(r["impair"], r["pd-loop"]) for r in rows] == [
+        ("angle:delay=0ms", "agent"),
+        ("angle:delay=0ms", "drive"),
+        ("angle:delay=30ms", "agent"),
+        ("angle:delay=30ms", "drive"),
+    ]
     for r in rows:
         assert r["error"] == "" and 0 < float(r["rms_error"]) < 1 and r["stable_predicted"] in ("true", "false")
         assert r["stable"] == "true"
@@ -79,7 +96,7 @@ def test_a_study_gives_the_table_and_the_page_with_its_figures(local_run):
     assert float(rows[2]["rms_error"]) > float(rows[0]["rms_error"])
     assert float(rows[3]["rms_error"]) > float(rows[1]["rms_error"])
     page = (out / "study.md").read_text()
-    figures = [line[line.index("(") + 1:-1] for line in page.splitlines() if line.startswith("![")]
+    figures = [line[line.index("(") + 1 : -1] for line in page.splitlines() if line.startswith("![")]
     assert len(figures) == 3 and all((out / f).stat().st_size > 5000 for f in figures)
     assert "4 of 4 points (4 run now, 0 from earlier runs)" in run.stdout
     # By default one point, drawn at random, ran again over real processes: the same metrics, bit for bit.
@@ -122,9 +139,13 @@ def test_ctrl_c_stops_within_seconds_keeps_the_finished_points_and_a_rerun_runs_
     rerun runs only the missing ones."""
     text = STUDY + "seeds: [1, 2]\n"  # 8 points
     path, out = _study(tmp_path, text), tmp_path / "out"
-    proc = subprocess.Popen([*DIC, "study", str(path), "--out", str(out), "--jobs", "1", "--verify-distributed", "0"],
-                            stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [*DIC, "study", str(path), "--out", str(out), "--jobs", "1", "--verify-distributed", "0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     points = out / "points"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(list(points.glob("*.json"))) < 2:
@@ -139,9 +160,12 @@ def test_ctrl_c_stops_within_seconds_keeps_the_finished_points_and_a_rerun_runs_
     assert not _session_alive(proc.pid), _session_alive(proc.pid)
     kept = len(list(points.glob("*.json")))
     assert 2 <= kept < 8
-    rerun = subprocess.run([*DIC, "study", str(path), "--out", str(out), "--jobs", "2", "--verify-distributed", "0"],
-                           capture_output=True,
-                           text=True, timeout=300)
+    rerun = subprocess.run(
+        [*DIC, "study", str(path), "--out", str(out), "--jobs", "2", "--verify-distributed", "0"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert rerun.returncode == 0, rerun.stderr[-2000:]
     assert f"{kept} already in" in rerun.stderr and f"{8 - kept} to run" in rerun.stderr
     assert f"8 of 8 points ({8 - kept} run now, {kept} from earlier runs)" in rerun.stdout
@@ -151,8 +175,7 @@ def _other_code(tmp_path: Path) -> Path:
     """A copy of the packages with one line changed: a worker importing it runs other code."""
     root = tmp_path / "other-code"
     for name in TOP_PACKAGES:
-        shutil.copytree(Path(package_roots()[0]) / name, root / name,
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(Path(package_roots()[0]) / name, root / name, ignore=shutil.ignore_patterns("__pycache__"))
     (root / "coupler" / "__init__.py").write_text((root / "coupler" / "__init__.py").read_text() + "\n# changed\n")
     return root
 
@@ -165,30 +188,53 @@ def test_a_real_cluster_gives_the_local_table_and_refuses_a_worker_with_other_co
     port = endpoint.rsplit(":", 1)[1]
     address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(package_roots()))
-    procs = [subprocess.Popen([*DASK, "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    procs = [
+        subprocess.Popen(
+            [*DASK, "scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    ]
     worker = [*DASK, "worker", address, "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard", "--no-nanny"]
     try:
         time.sleep(1.0)
         for name in ("one", "two"):
-            procs.append(subprocess.Popen([*worker, "--name", name], env=env, stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.DEVNULL, start_new_session=True))
+            procs.append(
+                subprocess.Popen(
+                    [*worker, "--name", name],
+                    env=env,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
+            )
         other = dict(env, PYTHONPATH=str(_other_code(tmp_path)))
-        procs.append(subprocess.Popen([*worker, "--name", "other"], env=other, stdout=subprocess.DEVNULL,
-                                      stderr=subprocess.DEVNULL, start_new_session=True))
+        procs.append(
+            subprocess.Popen(
+                [*worker, "--name", "other"],
+                env=other,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        )
         from distributed import Client
 
         with Client(address, timeout=30) as client:
             client.wait_for_workers(3, timeout=60)
         out = tmp_path / "out"
-        run = subprocess.run([*DIC, "study", str(path), "--out", str(out), "--cluster", address],
-                             capture_output=True, text=True, timeout=300)
+        run = subprocess.run(
+            [*DIC, "study", str(path), "--out", str(out), "--cluster", address],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert run.returncode == 0, run.stderr[-3000:]
         refusals = {line for line in run.stderr.splitlines() if "refused" in line}
         assert len(refusals) == 1 and "refused: it runs code" in refusals.pop(), run.stderr[-2000:]  # one worker
         local, remote = _rows(local_out / "results.csv"), _rows(out / "results.csv")
-        assert [{c: r[c] for c in METRIC_COLUMNS} for r in remote] == [{c: r[c] for c in METRIC_COLUMNS}
-                                                                        for r in local]
+        assert [{c: r[c] for c in METRIC_COLUMNS} for r in remote] == [{c: r[c] for c in METRIC_COLUMNS} for r in local]
         assert len({r["worker"] for r in remote}) == 2  # both accepted workers ran points
     finally:
         for p in procs:

@@ -23,9 +23,12 @@ def test_an_agent_refuses_an_orchestrator_with_another_model():
     key = Keys("arm").config
     queryable = router.declare_queryable(key, lambda query: query.reply(key, encode_map(served)))
     try:
-        res = subprocess.run([sys.executable, "-m", "dicontrol.cli.main", "agent", "--joint", "0",
-                              "--connect", endpoint],
-                             capture_output=True, text=True, timeout=60)
+        res = subprocess.run(
+            [sys.executable, "-m", "dicontrol.cli.main", "agent", "--joint", "0", "--connect", endpoint],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         queryable.undeclare()
         router.close()

@@ -34,8 +34,12 @@ def router():
 def test_subscribe_shows_dic_messages_and_put_pushes_the_arm(router):
     endpoint, session = router
     cli = [str(ZENOH if ZENOH.exists() else "zenoh"), "--mode", "client", "--connect", endpoint]
-    sub = subprocess.Popen([*cli, "subscribe", "--decoder", "dic", "-k", "dic/**"], stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
+    sub = subprocess.Popen(
+        [*cli, "subscribe", "--decoder", "dic", "-k", "dic/**"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in sub.stdout], daemon=True).start()
     try:
@@ -48,8 +52,12 @@ def test_subscribe_shows_dic_messages_and_put_pushes_the_arm(router):
                 got = json.loads(lines.get(timeout=0.5))
             except queue.Empty:
                 pass
-        assert got == {"key": "dic/arm/joint/1/sense", "kind": "sense", "joint": 1,
-                       "message": {"k": 11, "t": 0.011, "q": 0.25, "dq": -0.5, "tau": 2.0, "brake": False}}
+        assert got == {
+            "key": "dic/arm/joint/1/sense",
+            "kind": "sense",
+            "joint": 1,
+            "message": {"k": 11, "t": 0.011, "q": 0.25, "dq": -0.5, "tau": 2.0, "brake": False},
+        }
         session.put("dic/arm/joint/1/cmd", b"\x93\x01\x02\x03")  # [1, 2, 3], a forged command: shown, refused
         bad = json.loads(lines.get(timeout=10))
         while bad["kind"] != "cmd":
@@ -58,9 +66,21 @@ def test_subscribe_shows_dic_messages_and_put_pushes_the_arm(router):
 
         heard: queue.Queue[bytes] = queue.Queue()
         wrench_sub = session.declare_subscriber("dic/arm/plant/wrench", lambda s: heard.put(s.payload.to_bytes()))
-        put = subprocess.run([*cli, "put", "--encoder", "dic", "-k", "dic/arm/plant/wrench", "-v",
-                              '{"force": [0, 0, -5], "torque": [0, 0, 0]}'], capture_output=True, text=True,
-                             timeout=60)
+        put = subprocess.run(
+            [
+                *cli,
+                "put",
+                "--encoder",
+                "dic",
+                "-k",
+                "dic/arm/plant/wrench",
+                "-v",
+                '{"force": [0, 0, -5], "torque": [0, 0, 0]}',
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert put.returncode == 0, put.stderr
         payload = heard.get(timeout=10)
         assert wire.decode_wrench(payload, 100.0, 10.0) == wire.Wrench((0.0, 0.0, -5.0), (0.0, 0.0, 0.0))

@@ -16,17 +16,31 @@ def start_up(tmp_path, *args):
     """
     endpoint = free_tcp_endpoint()
     log = open(tmp_path / "up.log", "w")  # to a file, not a pipe: every part writes there, a full pipe stalls them
-    proc = subprocess.Popen([sys.executable, "-m", "dicontrol.cli.main", "up", "--listen", endpoint,
-                             "--stats-json", str(tmp_path / "stats.json"), *args],
-                            stdout=log, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "up",
+            "--listen",
+            endpoint,
+            "--stats-json",
+            str(tmp_path / "stats.json"),
+            *args,
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     wait_for_tcp(endpoint, timeout_s=30.0, proc=proc, what="dic up")  # its router, a child, listens
     return proc, endpoint
 
 
 def kill_part(endpoint, pattern):
     """SIGKILL the one part of the arm at ``endpoint`` whose command line has ``pattern``; return when (monotonic)."""
-    pids = subprocess.run(["pgrep", "-f", f"{pattern} --connect {endpoint}"], capture_output=True,
-                          text=True).stdout.split()
+    pids = subprocess.run(
+        ["pgrep", "-f", f"{pattern} --connect {endpoint}"], capture_output=True, text=True
+    ).stdout.split()
     assert len(pids) == 1, pids
     subprocess.run(["kill", "-9", pids[0]], check=True)
     return time.monotonic()

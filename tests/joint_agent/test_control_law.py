@@ -43,8 +43,9 @@ def _core(joint=0, **kw):
 
 
 def _row(cfg, version, k_apply, joint=0):
-    return GainRow(version, k_apply, k_apply * cfg.dt, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True,
-                   (0.0, 0.0, 0.0))
+    return GainRow(
+        version, k_apply, k_apply * cfg.dt, joint, (10.0, 1.0, 1.0), (1.0, 0.1, 0.1), cfg.q0, True, (0.0, 0.0, 0.0)
+    )
 
 
 def test_agent_needs_its_row_and_its_peers_samples_by_step():
@@ -124,11 +125,14 @@ def test_acceleration_estimate_follows_a_constant_acceleration():
     assert trace[0] == pytest.approx(a_true / 3)  # dt / (tau + dt) of the first difference
 
 
-@pytest.mark.parametrize("hold, q_expected, dq_expected", [
-    ("zero", -1.0, 2.0),
-    ("first", -1.0 + 2.0 * 0.005, 2.0),
-    ("second", -1.0 + 2.0 * 0.005 + 0.5 * 40.0 * 0.005**2, 2.0 + 40.0 * 0.005),
-])
+@pytest.mark.parametrize(
+    "hold, q_expected, dq_expected",
+    [
+        ("zero", -1.0, 2.0),
+        ("first", -1.0 + 2.0 * 0.005, 2.0),
+        ("second", -1.0 + 2.0 * 0.005 + 0.5 * 40.0 * 0.005**2, 2.0 + 40.0 * 0.005),
+    ],
+)
 def test_peer_hold_fills_in_between_refreshes(hold, q_expected, dq_expected):
     """Five steps after the refresh of a step-0 sample (q, dq, ddq) = (-1, 2, 40), per hold."""
     cfg, core = _core(peer_hold=hold)

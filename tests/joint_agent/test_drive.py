@@ -13,8 +13,15 @@ from orchestrator.resolve import resolve_config
 
 
 def _params(limits=None, rate_step=None):
-    return DriveParams(dt=1e-3, u_max=50.0, torque_kp=2.0, torque_ki_per_s=1000.0, rate_step=rate_step,
-                       limits=limits, limit_stiffness=500.0)
+    return DriveParams(
+        dt=1e-3,
+        u_max=50.0,
+        torque_kp=2.0,
+        torque_ki_per_s=1000.0,
+        rate_step=rate_step,
+        limits=limits,
+        limit_stiffness=500.0,
+    )
 
 
 def test_the_drive_computes_the_rows_diagonal_plus_the_feed_forward_through_the_torque_loop():
@@ -150,8 +157,9 @@ def test_a_drive_command_whose_own_step_is_not_its_stamps_is_refused_and_held_on
     from dicontrol.common.impairments import parse_rule
     from dicontrol.common.wire import encode_drive
 
-    system = InProcessSystem(resolve_config("planar3r", pd_loop="drive", seed=3,
-                                            impairments=(parse_rule("sense:0:loss=30%").to_dict(),)))
+    system = InProcessSystem(
+        resolve_config("planar3r", pd_loop="drive", seed=3, impairments=(parse_rule("sense:0:loss=30%").to_dict(),))
+    )
     system.run(400)
     agent0, plant = system.agents[0], system.plant
     assert agent0.held_commands > 5 and not plant.rejections.counts  # held ones went out, none refused

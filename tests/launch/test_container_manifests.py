@@ -33,8 +33,9 @@ def test_committed_files_are_what_dic_manifests_makes(tmp_path):
 
 def _panda(tmp_path: Path) -> Path:
     system = tmp_path / "panda.yaml"
-    system.write_text("robot: panda\nstiffness: [500, 500, 500, 30, 30, 30, 5]\nmode: realtime\n"
-                      "q0: [0, -0.5, 0, -2.0, 0, 1.6, 0.8]\n")  # negative numbers in a list
+    system.write_text(
+        "robot: panda\nstiffness: [500, 500, 500, 30, 30, 30, 5]\nmode: realtime\nq0: [0, -0.5, 0, -2.0, 0, 1.6, 0.8]\n"
+    )  # negative numbers in a list
     assert main(["manifests", "--config", str(system), "--out", str(tmp_path / "out"), "--port", "17447"]) == 0
     return tmp_path / "out"
 
@@ -58,7 +59,8 @@ def test_kube_has_a_deployment_per_part_a_service_and_the_configmap(tmp_path):
     docs = list(yaml.safe_load_all((out / "kube" / "arm.yaml").read_text()))
     deployments = [d for d in docs if d["kind"] == "Deployment"]
     assert [d["metadata"]["name"] for d in deployments] == (
-        ["dic-router", "dic-orchestrator", "dic-plant"] + [f"dic-agent{i}" for i in range(7)])
+        ["dic-router", "dic-orchestrator", "dic-plant"] + [f"dic-agent{i}" for i in range(7)]
+    )
     for d in deployments:
         assert d["spec"]["replicas"] == 1 and d["spec"]["strategy"]["type"] == "Recreate"
         assert d["spec"]["selector"]["matchLabels"].items() <= d["spec"]["template"]["metadata"]["labels"].items()
@@ -104,8 +106,9 @@ def test_an_imported_arm_goes_into_the_containers_with_its_files(tmp_path, capsy
 
     (tmp_path / "arms").mkdir()
     shutil.copy(get_robot("planar2r").model_path, tmp_path / "arms" / "two.xml")
-    (tmp_path / "arms" / "two.yaml").write_text("name: two\nmodel: two.xml\nee_site: ee\ntask: [x, z]\n"
-                                                "q0: [0.5, -1.3]\nstiffness: [400, 250]\n")
+    (tmp_path / "arms" / "two.yaml").write_text(
+        "name: two\nmodel: two.xml\nee_site: ee\ntask: [x, z]\nq0: [0.5, -1.3]\nstiffness: [400, 250]\n"
+    )
     options = tmp_path / "system.yaml"
     options.write_text("robot: arms/two.yaml\n")
     out = tmp_path / "out"
@@ -114,9 +117,11 @@ def test_an_imported_arm_goes_into_the_containers_with_its_files(tmp_path, capsy
     assert (out / "arms" / "two.xml").read_bytes() == (tmp_path / "arms" / "two.xml").read_bytes()
     orchestrator = yaml.safe_load((out / "compose.yaml").read_text())["services"]["orchestrator"]
     assert orchestrator["working_dir"] == "/etc/dic"
-    assert orchestrator["volumes"] == ["./system.yaml:/etc/dic/system.yaml:ro",
-                                       "./arms/two.yaml:/etc/dic/arms/two.yaml:ro",
-                                       "./arms/two.xml:/etc/dic/arms/two.xml:ro"]
+    assert orchestrator["volumes"] == [
+        "./system.yaml:/etc/dic/system.yaml:ro",
+        "./arms/two.yaml:/etc/dic/arms/two.yaml:ro",
+        "./arms/two.xml:/etc/dic/arms/two.xml:ro",
+    ]
     assert len(yaml.safe_load((out / "compose.yaml").read_text())["services"]) == 5  # router, orch., plant, 2 agents
     config_map = yaml.safe_load((out / "kube" / "system.yaml").read_text())
     assert config_map["data"]["arm-file-1"] == (tmp_path / "arms" / "two.xml").read_text()
@@ -132,9 +137,11 @@ def _orchestrator(argv: list[str]) -> argparse.Namespace:
 def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     system = tmp_path / "system.yaml"
     (tmp_path / "links.yaml").write_text("- link: sense\n  loss: 1%\n")
-    system.write_text("robot: planar3r\nstiffness: [300, 200, 10]\ndecoupler_rate: 200\nno-decoupler: false\n"
-                      "stiffness-correction: true\nimpair: ['angle:delay=2ms', 'cmd:1:loss=1%']\n"
-                      "q0: [0.3, -1.2, 0.5]\nimpair_file: links.yaml\npd_loop: drive\n")
+    system.write_text(
+        "robot: planar3r\nstiffness: [300, 200, 10]\ndecoupler_rate: 200\nno-decoupler: false\n"
+        "stiffness-correction: true\nimpair: ['angle:delay=2ms', 'cmd:1:loss=1%']\n"
+        "q0: [0.3, -1.2, 0.5]\nimpair_file: links.yaml\npd_loop: drive\n"
+    )
     args = _orchestrator(["orchestrator", "--config", str(system), "--damping", "50,40,2"])
     assert (args.robot, args.stiffness, args.damping) == ("planar3r", (300.0, 200.0, 10.0), (50.0, 40.0, 2.0))
     assert args.decoupler_rate == 200.0 and args.stiffness_correction and not args.no_decoupler
@@ -147,19 +154,22 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     assert _orchestrator(["orchestrator", "--config", str(system), "--stiffness", "1,2,3"]).stiffness == (1.0, 2.0, 3.0)
 
 
-@pytest.mark.parametrize("text, message", [
-    ("robot: planar3r\nbogus: 1\n", "unknown option 'bogus'"),
-    ("robot: planar3r\nconfig: other.yaml\n", "unknown option 'config'"),
-    ("robot: planar3r\nno_decoupler: yes please\n", "no_decoupler is a switch"),
-    ("robot: [planar3r, [x]]\n", "robot takes a number or text"),
-    ("- robot\n", "must hold a map"),
-    ("robot: [\n", "is not valid YAML"),
-    ("robot: planar3r\nmode: off\n", "mode takes a value, got False"),
-    ("robot: planar3r\nmode: bogus\n", "mode must be one of lockstep, realtime"),
-    ("robot: planar3r\nseed: 1.5\n", "seed: invalid literal for int"),
-    ("robot: planar3r\npd-loop: fpga\n", "pd-loop must be one of agent, drive"),
-    ("robot: planar3r\nstiffness: abc\n", "stiffness: expected comma-separated numbers"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("robot: planar3r\nbogus: 1\n", "unknown option 'bogus'"),
+        ("robot: planar3r\nconfig: other.yaml\n", "unknown option 'config'"),
+        ("robot: planar3r\nno_decoupler: yes please\n", "no_decoupler is a switch"),
+        ("robot: [planar3r, [x]]\n", "robot takes a number or text"),
+        ("- robot\n", "must hold a map"),
+        ("robot: [\n", "is not valid YAML"),
+        ("robot: planar3r\nmode: off\n", "mode takes a value, got False"),
+        ("robot: planar3r\nmode: bogus\n", "mode must be one of lockstep, realtime"),
+        ("robot: planar3r\nseed: 1.5\n", "seed: invalid literal for int"),
+        ("robot: planar3r\npd-loop: fpga\n", "pd-loop must be one of agent, drive"),
+        ("robot: planar3r\nstiffness: abc\n", "stiffness: expected comma-separated numbers"),
+    ],
+)
 def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
     path = tmp_path / "system.yaml"
     path.write_text(text)
@@ -225,8 +235,10 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     assert services["router"]["environment"] == {"DIC_ZENOH_CONFIG": str(certs.resolve() / "router.json5")}
     assert str(certs.resolve() / "users.txt") in " ".join(services["router"]["volumes"])
     agent = services["agent1"]
-    assert agent["environment"] == {"DIC_CONNECT": "tls/router:7447",
-                                    "DIC_ZENOH_CONFIG": str(certs.resolve() / "agent1.json5")}
+    assert agent["environment"] == {
+        "DIC_CONNECT": "tls/router:7447",
+        "DIC_ZENOH_CONFIG": str(certs.resolve() / "agent1.json5"),
+    }
     mounted = {v.split(":")[0] for v in agent["volumes"]}
     assert mounted == {str(certs.resolve() / f) for f in ("ca.pem", "agent1.pem", "agent1.key", "agent1.json5")}
     assert "--zenoh-config" in capsys.readouterr().out  # how the host's tools connect

@@ -71,8 +71,11 @@ def test_a_lost_agent_is_dropped_by_its_peers_braked_by_the_plant_and_taken_back
     assert np.isfinite(tips).all()
     # peers: terms dropped at the first step after the token vanished, taken back once it sends again
     for j in (0, 2):
-        events = [(e["event"], e.get("step"), e.get("reason")) for e in arm.agents[j].events
-                  if e["event"] in ("dropped", "restored")]
+        events = [
+            (e["event"], e.get("step"), e.get("reason"))
+            for e in arm.agents[j].events
+            if e["event"] in ("dropped", "restored")
+        ]
         assert events == [("dropped", kill, "token"), ("restored", rejoin + 1, "token")]
         assert arm.agents[j].core.dropped_peer_steps[1] == rejoin + 1 - kill
     # plant: the dead joint's command held for the timeout, then every brake; released after the rejoin
@@ -142,8 +145,7 @@ def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
     for i in range(3):
         fake.declare_token(plant.keys.alive(f"agent{i}"))  # only agents whose token is up are asked
     fake.serve(plant.keys.stats("agent0"), lambda key, _: [(key, encode_map({"newest_step": -5, "newest_q": 0.1}))])
-    fake.serve(plant.keys.stats("agent1"), lambda key, _: [(key, encode_map({"newest_step": 9,
-                                                                              "newest_q": math.nan}))])
+    fake.serve(plant.keys.stats("agent1"), lambda key, _: [(key, encode_map({"newest_step": 9, "newest_q": math.nan}))])
     fake.serve(plant.keys.stats("agent2"), lambda key, _: [(key, b"\xc1")])
     assert resume_if_running(plant) is None and plant.k == 0
     assert sum(plant.rejections.snapshot()["rejected"].values()) == 3

@@ -86,8 +86,7 @@ def test_a_port_another_process_holds_does_not_count():
         other.bind(("127.0.0.1", 0))
         other.listen()
         port = other.getsockname()[1]
-        child = subprocess.Popen([sys.executable, "-c", _LISTEN_LATER, str(port), "0.5"],
-                                 stderr=subprocess.DEVNULL)
+        child = subprocess.Popen([sys.executable, "-c", _LISTEN_LATER, str(port), "0.5"], stderr=subprocess.DEVNULL)
         with pytest.raises(DicError, match=r"agent0 exited \(exit code 1\)"):  # its bind fails: EADDRINUSE
             wait_for_tcp(f"tcp/127.0.0.1:{port}", timeout_s=20.0, proc=child, what="agent0")
     (endpoint,) = free_tcp_endpoints(1)
@@ -106,9 +105,15 @@ def test_a_listener_in_a_child_of_the_process_counts():
     if launcher._listens(os.getpid(), 1) is None:
         pytest.skip("/proc does not show sockets here: any listener would end the wait")
     (endpoint,) = free_tcp_endpoints(1)
-    parent = subprocess.Popen([sys.executable, "-c",
-                               "import subprocess, sys; subprocess.run([sys.executable, '-c', sys.argv[1], "
-                               "sys.argv[2], '0.2'])", _LISTEN_LATER, str(_port(endpoint))])
+    parent = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import subprocess, sys; subprocess.run([sys.executable, '-c', sys.argv[1], sys.argv[2], '0.2'])",
+            _LISTEN_LATER,
+            str(_port(endpoint)),
+        ]
+    )
     try:
         assert launcher._listens(parent.pid, _port(endpoint)) is False  # nothing yet
         wait_for_tcp(endpoint, timeout_s=20.0, proc=parent, what="dic up")

@@ -8,8 +8,13 @@ from orchestrator.resolve import resolve_config
 
 
 def _run(steps=400, impair=(), seed=0, **overrides):
-    cfg = resolve_config("planar3r", q_start=(0.6, -1.3, 0.5),
-                         impairments=tuple(parse_rule(s).to_dict() for s in impair), seed=seed, **overrides)
+    cfg = resolve_config(
+        "planar3r",
+        q_start=(0.6, -1.3, 0.5),
+        impairments=tuple(parse_rule(s).to_dict() for s in impair),
+        seed=seed,
+        **overrides,
+    )
     system = InProcessSystem(cfg)
     rows = []
     for _ in range(steps):
@@ -33,8 +38,10 @@ def test_impaired_runs_are_identical_for_one_seed_and_differ_from_others():
     links = a_sys.agents[0].bus.counters()
     assert set(links) == {"angle/1/0", "angle/2/0"}
     # every sample is delivered or dropped, but for the last few still in flight
-    assert all(c["dropped"] > 0 and 0 <= c["sent"] + c["duplicated"] - c["delivered"] - c["dropped"] <= 3
-               for c in links.values())
+    assert all(
+        c["dropped"] > 0 and 0 <= c["sent"] + c["duplicated"] - c["delivered"] - c["dropped"] <= 3
+        for c in links.values()
+    )
     assert a_sys.agents[0].core.stale_peer_steps > 0
 
 

@@ -68,7 +68,8 @@ def test_the_step_limit_holds_the_plant_until_its_push_is_in():
     plant.bus.poll()
     assert plant.held_at(10)
     tool.publisher(Keys(cfg.arm).plant_wrench).put(
-        wire.encode_wrench(wire.Wrench((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), 60)), stamp=60)
+        wire.encode_wrench(wire.Wrench((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), 60)), stamp=60
+    )
     system.network.pump()
     plant.bus.poll()
     assert not plant.held_at(80) and plant.held_at(81)
@@ -84,8 +85,12 @@ def test_a_set_request_applies_from_the_first_basis_after_the_step_it_names():
     system.run(5)
     orch = system.orchestrator
     at = 300
-    reply = wire.decode_map(system.network.bus("tool").query(
-        Keys(cfg.arm).set_request, wire.encode_map({"decoupler": False, "at_k": at}))[0].payload, "reply")
+    reply = wire.decode_map(
+        system.network.bus("tool")
+        .query(Keys(cfg.arm).set_request, wire.encode_map({"decoupler": False, "at_k": at}))[0]
+        .payload,
+        "reply",
+    )
     basis = next(k for k in range(at, at + cfg.schedule_period_steps + 1) if cfg.is_basis_step(k))
     assert reply["ok"] and reply["effective_k"] == basis + cfg.schedule_lead_steps
     decoupler_by_apply = {}
@@ -95,8 +100,12 @@ def test_a_set_request_applies_from_the_first_basis_after_the_step_it_names():
     assert all(on for k, on in decoupler_by_apply.items() if k < reply["effective_k"])
     assert not any(on for k, on in decoupler_by_apply.items() if k >= reply["effective_k"])
     # naming a step whose rows are out: from the next rows, counted
-    late = wire.decode_map(system.network.bus("tool").query(
-        Keys(cfg.arm).set_request, wire.encode_map({"decoupler": True, "at_k": 0}))[0].payload, "reply")
+    late = wire.decode_map(
+        system.network.bus("tool")
+        .query(Keys(cfg.arm).set_request, wire.encode_map({"decoupler": True, "at_k": 0}))[0]
+        .payload,
+        "reply",
+    )
     assert late["effective_k"] == orch.rows[0].k_apply + cfg.schedule_period_steps and orch.late_sets == 1
 
 

@@ -8,8 +8,12 @@ from dicontrol.options.system_options import floats
 PARSER, COMMANDS = build_parser_and_commands()
 # What each command needs besides the option under test, by the destination argparse requires.
 REQUIRED = {"robot": ["--robot", "planar3r"], "source": ["arm.urdf"], "ee": ["--ee", "tool0"], "name": ["--name", "a"]}
-LIST_OPTIONS = [(name, flag) for name, parser in COMMANDS.items()
-                for flag, option in parser.options.items() if option.type is floats]
+LIST_OPTIONS = [
+    (name, flag)
+    for name, parser in COMMANDS.items()
+    for flag, option in parser.options.items()
+    if option.type is floats
+]
 
 
 def _argv(command: str) -> list[str]:
@@ -19,8 +23,9 @@ def _argv(command: str) -> list[str]:
 
 def test_the_list_options_are_found():
     """The walk sees the list options of the commands that have them (else the test below tests nothing)."""
-    assert {("up", "q0"), ("set", "pose"), ("experiment step-response", "stiffness"), ("import-model", "q0")} \
-        <= set(LIST_OPTIONS)
+    assert {("up", "q0"), ("set", "pose"), ("experiment step-response", "stiffness"), ("import-model", "q0")} <= set(
+        LIST_OPTIONS
+    )
 
 
 @pytest.mark.parametrize(("command", "flag"), LIST_OPTIONS)

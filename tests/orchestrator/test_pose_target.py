@@ -32,15 +32,19 @@ def test_full_pose():
     r = np.array([np.pi, 0.0, 0.0])
     q = _solve("panda", (0.45, 0.0, 0.4, *r))
     import pinocchio as pin
+
     assert np.allclose(arm.ee_rotation(q), pin.exp3(r), atol=1e-9)
 
 
-@pytest.mark.parametrize("robot, pose, reason", [
-    ("panda", (2.0, 0.0, 0.4), "is out of reach"),
-    ("planar3r", (0.9, 0.1, 1.0), "does not set y"),
-    ("planar3r", (0.9, 0.0, 1.0, 0.3, 0.0, 0.0), "cannot set that orientation"),
-    ("panda", (0.5, 0.0), "a pose is 3 numbers"),
-])
+@pytest.mark.parametrize(
+    "robot, pose, reason",
+    [
+        ("panda", (2.0, 0.0, 0.4), "is out of reach"),
+        ("planar3r", (0.9, 0.1, 1.0), "does not set y"),
+        ("planar3r", (0.9, 0.0, 1.0, 0.3, 0.0, 0.0), "cannot set that orientation"),
+        ("panda", (0.5, 0.0), "a pose is 3 numbers"),
+    ],
+)
 def test_refused_with_the_reason(robot, pose, reason):
     with pytest.raises(DicError, match=reason):
         _solve(robot, pose)

@@ -50,8 +50,9 @@ def test_pd_only_stiffness_of_a_square_jacobian_is_the_papers_formula():
     model, q0, J, _ = _pose_jacobian("planar3r")
     K_theta, _ = joint_impedance(J, np.diag(model.spec.stiffness), np.diag(model.spec.stiffness))
     J_inv = np.linalg.inv(J)
-    np.testing.assert_allclose(pd_only_cartesian_stiffness(J, K_theta),
-                               J_inv.T @ np.diag(np.diag(K_theta)) @ J_inv, rtol=1e-10)
+    np.testing.assert_allclose(
+        pd_only_cartesian_stiffness(J, K_theta), J_inv.T @ np.diag(np.diag(K_theta)) @ J_inv, rtol=1e-10
+    )
 
 
 def test_the_schedule_uses_the_configured_hold():
@@ -62,11 +63,14 @@ def test_the_schedule_uses_the_configured_hold():
     K_theta, _ = joint_gains(model, Desired.from_config(cfg), q0)
     keep = list(cfg.controlled_task)
     assert len(keep) == 6
-    np.testing.assert_allclose(tip_stiffness(model.task_jacobian(q0)[keep], K_theta),
-                               np.diag(np.array(cfg.stiffness)[keep]), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        tip_stiffness(model.task_jacobian(q0)[keep], K_theta),
+        np.diag(np.array(cfg.stiffness)[keep]),
+        rtol=1e-9,
+        atol=1e-9,
+    )
     with pytest.raises(ConfigError, match="needs a redundant arm"):
-        SystemConfig(robot="planar2r", stiffness=(1.0, 1.0), damping=(1.0, 1.0), q0=(0.5, -1.3),
-                     redundancy="nullspace")
+        SystemConfig(robot="planar2r", stiffness=(1.0, 1.0), damping=(1.0, 1.0), q0=(0.5, -1.3), redundancy="nullspace")
     with pytest.raises(ConfigError, match="valid: augmented, nullspace"):
         SystemConfig(robot="panda", stiffness=cfg.stiffness, damping=cfg.damping, q0=cfg.q0, redundancy="pinv")
 

@@ -19,8 +19,9 @@ def test_press_into_a_soft_wall(pd_loop):
     spec = get_robot("planar3r")
     tip = ArmModel(spec).ee_position(np.array(spec.q0))
     wall = f"wall:normal=-x,offset={tip[0] + 0.005 - DEPTH},stiffness={K_WALL},damping=20,friction=0"
-    cfg = resolve_config("planar3r", pd_loop=pd_loop, stiffness_correction=True, environment=(wall,),
-                         estimate_rate_hz=100.0)
+    cfg = resolve_config(
+        "planar3r", pd_loop=pd_loop, stiffness_correction=True, environment=(wall,), estimate_rate_hz=100.0
+    )
     system = InProcessSystem(cfg)
     system.run(2000)
     wrench, depth, contacts = system.sim.contact()

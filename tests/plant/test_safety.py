@@ -36,8 +36,9 @@ def test_rate_limit_bounds_every_command_step():
     q0 = (0.5, -1.2, 0.6)
     start = (0.8, -1.2, 0.6)
     # without the velocity limit: its brakes would stop the motion that asks for the torque
-    unlimited = _largest_command_step(resolve_config("planar3r", q0=q0, q_start=start, velocity_limit_scale=None,
-                                                     torque_rate_limit_nm_per_s=None))
+    unlimited = _largest_command_step(
+        resolve_config("planar3r", q0=q0, q_start=start, velocity_limit_scale=None, torque_rate_limit_nm_per_s=None)
+    )
     limited = _largest_command_step(resolve_config("planar3r", q0=q0, q_start=start, velocity_limit_scale=None))
     assert unlimited > 5.0  # without the limit the first steps jump by several N m
     assert limited <= 1.0 + 1e-9
@@ -71,15 +72,24 @@ def test_violation_names_the_fastest_joint_relative_to_its_limit():
     assert velocity_violation(0, np.array([0.1, 0.1]), np.array([1.0, 1.0])) is None
 
 
-@pytest.mark.parametrize("field", ["torque_rate_limit_nm_per_s", "velocity_limit_scale", "peer_timeout_s",
-                                   "cmd_timeout_s", "brake_release_s"])
+@pytest.mark.parametrize(
+    "field",
+    ["torque_rate_limit_nm_per_s", "velocity_limit_scale", "peer_timeout_s", "cmd_timeout_s", "brake_release_s"],
+)
 def test_limits_must_be_positive(field):
     with pytest.raises(ConfigError, match=field):
         resolve_config("planar3r", **{field: -1.0})
 
 
-PANDA_LIMITS = ((-2.8973, 2.8973), (-1.7628, 1.7628), (-2.8973, 2.8973), (-3.0718, -0.0698),
-                (-2.8973, 2.8973), (-0.0175, 3.7525), (-2.8973, 2.8973))
+PANDA_LIMITS = (
+    (-2.8973, 2.8973),
+    (-1.7628, 1.7628),
+    (-2.8973, 2.8973),
+    (-3.0718, -0.0698),
+    (-2.8973, 2.8973),
+    (-0.0175, 3.7525),
+    (-2.8973, 2.8973),
+)
 
 
 def test_panda_models_the_published_joint_limits():
@@ -157,7 +167,7 @@ def test_set_changes_are_reached_by_the_first_order_filter():
     assert after > 1.5 * before  # the change did arrive (the row in force has the new stiffness)
     change = np.flatnonzero(np.abs(np.diff(trace)) > 1e-12)
     first = change[0] + 1  # the step the new row came into force
-    steps = np.abs(np.diff(trace[first - 1:first + 200]))
+    steps = np.abs(np.diff(trace[first - 1 : first + 200]))
     # each step covers 0.5 % of what is left (up to the schedule's own small posture updates)
     assert steps.max() < 0.006 * abs(after - before)
     # after 1/a = 200 steps about 63 % of the way (1 - e^-1)

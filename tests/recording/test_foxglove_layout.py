@@ -40,8 +40,17 @@ def test_every_topic_of_the_layout_is_recorded(tmp_path):
     context = foxglove.Context()
     writer = foxglove.open_mcap(str(tmp_path / "r.mcap"), context=context)
     recorder = Recorder(MemoryNetwork().bus("recorder"), cfg, context)
-    recorded = {ch.topic() for ch in [recorder.ch_joints, recorder.ch_pose, recorder.ch_tf, recorder.ch_scene,
-                                      recorder.ch_log, *recorder.ch_json.values()]}
+    recorded = {
+        ch.topic()
+        for ch in [
+            recorder.ch_joints,
+            recorder.ch_pose,
+            recorder.ch_tf,
+            recorder.ch_scene,
+            recorder.ch_log,
+            *recorder.ch_json.values(),
+        ]
+    }
     recorder.close()
     writer.close()
     shown = _topics(json.loads(LAYOUT.read_text()), set())

@@ -48,7 +48,8 @@ def test_chained_frames_are_mujocos_forward_kinematics(robot):
 def test_a_capsule_is_a_cylinder_and_two_spheres():
     model = mujoco.MjModel.from_xml_string(
         '<mujoco><worldbody><body name="b"><joint/><geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03"/>'
-        '<geom type="box" size="0.1 0.2 0.3" pos="1 0 0"/><site name="ee"/></body></worldbody></mujoco>')
+        '<geom type="box" size="0.1 0.2 0.3" pos="1 0 0"/><site name="ee"/></body></worldbody></mujoco>'
+    )
     shapes = ArmScene(model, "ee").primitives()["b"]
     cylinder = next(p for p in shapes if p.kind == "cylinder")
     assert cylinder.size == pytest.approx((0.06, 0.06, 0.4)) and cylinder.position == pytest.approx((0.2, 0, 0))
@@ -89,15 +90,28 @@ def test_the_recorder_writes_the_frames_the_geometry_the_arrow_and_the_equilibri
     q = [0.4, -1.0, 0.5]
     sender.publisher(keys.plant_state).put(wire.encode_state(5, 0.005, q, [0.0] * 3, [0.0, 0.0, -4.0, 0, 0, 0]))
     q_d = [0.3, -0.9, 0.4]
-    row = wire.GainRow(version=7, k_apply=50, t_apply=0.05, joint=0, stiffness_row=(1.0, 0.0, 0.0),
-                       damping_row=(1.0, 0.0, 0.0), q_d=tuple(q_d), decoupler=True, dq_d=(0.0,) * 3)
+    row = wire.GainRow(
+        version=7,
+        k_apply=50,
+        t_apply=0.05,
+        joint=0,
+        stiffness_row=(1.0, 0.0, 0.0),
+        damping_row=(1.0, 0.0, 0.0),
+        q_d=tuple(q_d),
+        decoupler=True,
+        dq_d=(0.0,) * 3,
+    )
     sender.publisher(keys.gains(0)).put(wire.encode_gains(row))
     net.pump()
     recorder.close()
     writer.close()
     with (tmp_path / "r.mcap").open("rb") as f:
-        got = [(c.topic, d) for _, c, _, d in make_reader(f, decoder_factories=[DecoderFactory()])
-               .iter_decoded_messages(topics=["/scene", "/tf"])]
+        got = [
+            (c.topic, d)
+            for _, c, _, d in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/scene", "/tf"]
+            )
+        ]
     scene = ArmScene(load_mujoco_model(get_robot("planar3r")), "ee")
     ee, _ = scene.ee_pose(q)
     (update,) = [d for t, d in got if t == "/scene"]
@@ -133,26 +147,35 @@ def test_surfaces_contact_and_estimate_are_recorded(tmp_path):
     keys = Keys(cfg.arm)
     q = [0.4, -1.0, 0.5]
     sender.publisher(keys.plant_state).put(wire.encode_state(5, 0.005, q, [0.0] * 3, [0.0] * 6))
-    sender.publisher(keys.plant_contact).put(wire.encode_contact(
-        wire.ContactState(5, 0.005, (-3.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0006,), 1)))
-    sender.publisher(keys.wrench_estimate).put(wire.encode_wrench_estimate(
-        wire.WrenchEstimate(10, 0.01, (-2.9, 0.0, 0.1), (0.0, 0.0, 0.0))))
+    sender.publisher(keys.plant_contact).put(
+        wire.encode_contact(wire.ContactState(5, 0.005, (-3.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0006,), 1))
+    )
+    sender.publisher(keys.wrench_estimate).put(
+        wire.encode_wrench_estimate(wire.WrenchEstimate(10, 0.01, (-2.9, 0.0, 0.1), (0.0, 0.0, 0.0)))
+    )
     sender.publisher(keys.wrench_estimate).put(b"\x01not an estimate")
     net.pump()
     recorder.close()
     writer.close()
     with (tmp_path / "r.mcap").open("rb") as f:
-        got = [(c.topic, d) for _, c, _, d in make_reader(f, decoder_factories=[DecoderFactory()])
-               .iter_decoded_messages(topics=["/scene"])]
+        got = [
+            (c.topic, d)
+            for _, c, _, d in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/scene"]
+            )
+        ]
     with (tmp_path / "r.mcap").open("rb") as f:
-        raw = [(c.topic, json.loads(m.data)) for _, c, m in make_reader(f).iter_messages(
-            topics=["/contact", "/wrench_estimate"])]
+        raw = [
+            (c.topic, json.loads(m.data))
+            for _, c, m in make_reader(f).iter_messages(topics=["/contact", "/wrench_estimate"])
+        ]
     entities = [e for _, d in got for e in d.entities]
     world = next(e for e in entities if e.id == "body:world")
     assert any(c.size.x == pytest.approx(0.2) and c.size.y == pytest.approx(4.0) for c in world.cubes)
     contact = next(e for e in entities if e.id == "contact")
     assert contact.arrows and contact.arrows[0].shaft_length + contact.arrows[0].head_length == pytest.approx(
-        3.0 * ARROW_M_PER_N)
+        3.0 * ARROW_M_PER_N
+    )
     assert [t for t, _ in raw] == ["/contact", "/wrench_estimate"]
     assert raw[1][1]["force"] == [-2.9, 0.0, 0.1]
     assert recorder.rejections.snapshot()["rejected"] == {keys.wrench_estimate: 1}

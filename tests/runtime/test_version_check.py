@@ -12,8 +12,12 @@ from orchestrator.resolve import resolve_config
 
 def _served(**change):
     cfg = resolve_config("planar3r")
-    return {**cfg.to_dict(), "protocol": PROTOCOL_VERSION, "model_sha256": model_sha256(get_robot("planar3r")),
-            **change}
+    return {
+        **cfg.to_dict(),
+        "protocol": PROTOCOL_VERSION,
+        "model_sha256": model_sha256(get_robot("planar3r")),
+        **change,
+    }
 
 
 def test_the_served_configuration_of_the_same_version_and_model_is_taken():
@@ -32,11 +36,14 @@ def test_the_orchestrator_serves_its_version_and_model_hash():
     assert served["model_sha256"] == model_sha256(get_robot("planar3r")) and len(served["model_sha256"]) == 64
 
 
-@pytest.mark.parametrize("change, reason", [
-    ({"protocol": 4}, f"protocol version 4, this agent0 version {PROTOCOL_VERSION}"),
-    ({"protocol": None}, "protocol version None"),
-    ({"model_sha256": "ab" * 32}, "has SHA-256 'abab"),
-])
+@pytest.mark.parametrize(
+    "change, reason",
+    [
+        ({"protocol": 4}, f"protocol version 4, this agent0 version {PROTOCOL_VERSION}"),
+        ({"protocol": None}, "protocol version None"),
+        ({"model_sha256": "ab" * 32}, "has SHA-256 'abab"),
+    ],
+)
 def test_another_version_or_model_is_refused_naming_both(change, reason):
     with pytest.raises(ConfigError, match=reason) as exc:
         check_served_config(_served(**change), "agent0")

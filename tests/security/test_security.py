@@ -31,8 +31,10 @@ def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(pr
         assert cert.issuer == ca.subject
         cert.verify_directly_issued_by(ca)
         san = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
-        assert san.get_values_for_type(x509.IPAddress) == [ipaddress.ip_address("127.0.0.1"),
-                                                           ipaddress.ip_address("10.0.0.5")]
+        assert san.get_values_for_type(x509.IPAddress) == [
+            ipaddress.ip_address("127.0.0.1"),
+            ipaddress.ip_address("10.0.0.5"),
+        ]
         assert san.get_values_for_type(x509.DNSName) == ["localhost", "arm-host"]
         assert stat.S_IMODE((profile / f"{role}.key").stat().st_mode) == 0o600
 
@@ -57,16 +59,29 @@ def test_each_key_has_its_writers_only():
     assert acl["default_permission"] == "deny"
 
     def puts(role):
-        return sorted(k for rid in policies.get(role, {"rules": []})["rules"] for k in rules[rid]["key_exprs"]
-                      if "put" in rules[rid]["messages"])
+        return sorted(
+            k
+            for rid in policies.get(role, {"rules": []})["rules"]
+            for k in rules[rid]["key_exprs"]
+            if "put" in rules[rid]["messages"]
+        )
 
-    assert puts("agent1") == ["dic/*/joint/1/angle", "dic/*/joint/1/basis_angle", "dic/*/joint/1/cmd",
-                              "dic/*/joint/1/drive", "dic/*/joint/1/external_torque", "dic/*/log/agent1",
-                              "dic/*/stats/agent1/final"]
+    assert puts("agent1") == [
+        "dic/*/joint/1/angle",
+        "dic/*/joint/1/basis_angle",
+        "dic/*/joint/1/cmd",
+        "dic/*/joint/1/drive",
+        "dic/*/joint/1/external_torque",
+        "dic/*/log/agent1",
+        "dic/*/stats/agent1/final",
+    ]
     assert "dic/*/orchestrator/wrench_estimate" in puts("orchestrator") and "dic/*/plant/contact" in puts("plant")
-    assert puts("operator") == ["*/**/equilibrium_pose/geometry_msgs::msg::dds_::PoseStamped_/*",
-                                "*/**/wrench/geometry_msgs::msg::dds_::WrenchStamped_/*", "dic/*/plant/step_limit",
-                                "dic/*/plant/wrench"]
+    assert puts("operator") == [
+        "*/**/equilibrium_pose/geometry_msgs::msg::dds_::PoseStamped_/*",
+        "*/**/wrench/geometry_msgs::msg::dds_::WrenchStamped_/*",
+        "dic/*/plant/step_limit",
+        "dic/*/plant/wrench",
+    ]
     bridge = puts("ros2-bridge")  # its ROS topics out, and what ROS sends it put as the operator would
     assert "dic/*/plant/wrench" in bridge and "*/**/joint_states/sensor_msgs::msg::dds_::JointState_/*" in bridge
     assert not any(k.startswith("dic/") and k not in ("dic/*/plant/wrench", "dic/*/log/ros2-bridge") for k in bridge)

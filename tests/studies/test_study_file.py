@@ -44,16 +44,19 @@ def test_a_point_is_keyed_by_what_decides_its_result(tmp_path):
     assert len({p.key for p in a.points}) == 8
 
 
-@pytest.mark.parametrize(("change", "reason"), [
-    ("experiment: step-response", "unknown key 'colour'"),
-    ("axes:\n  pd-loop: [agent, sideways]", "point 1 (pd-loop=sideways seed=0): pd-loop must be one of"),
-    ("axes:\n  stifness: [1]", "unknown option 'stifness'"),
-    ("axes:\n  drive-lead: [5]\n  pd-loop: [drive, agent]", "point 1 (drive-lead=5 pd-loop=agent seed=0)"),
-    ("axes:\n  impair: ['angle:delay=-3ms']", "point 0"),
-    ("options: {robot: panda}", "robot cannot be set in a study's options"),
-    ("seeds: [1, 1]", "seeds repeat"),
-    ("axes:\n  axis: [x, q9]", "point 1 (axis=q9 seed=0): axis 'q9' is not a task coordinate"),
-])
+@pytest.mark.parametrize(
+    ("change", "reason"),
+    [
+        ("experiment: step-response", "unknown key 'colour'"),
+        ("axes:\n  pd-loop: [agent, sideways]", "point 1 (pd-loop=sideways seed=0): pd-loop must be one of"),
+        ("axes:\n  stifness: [1]", "unknown option 'stifness'"),
+        ("axes:\n  drive-lead: [5]\n  pd-loop: [drive, agent]", "point 1 (drive-lead=5 pd-loop=agent seed=0)"),
+        ("axes:\n  impair: ['angle:delay=-3ms']", "point 0"),
+        ("options: {robot: panda}", "robot cannot be set in a study's options"),
+        ("seeds: [1, 1]", "seeds repeat"),
+        ("axes:\n  axis: [x, q9]", "point 1 (axis=q9 seed=0): axis 'q9' is not a task coordinate"),
+    ],
+)
 def test_a_bad_point_is_refused_before_anything_runs_naming_it_and_the_reason(tmp_path, change, reason):
     """An unknown option, a bad value or an impossible combination: StudyError with the point and the reason."""
     text = "experiment: step-response\nrobot: planar2r\n" + change + ("\ncolour: red" if "colour" in reason else "")
@@ -71,10 +74,17 @@ def test_an_experiment_a_study_cannot_run_is_refused_with_the_valid_ones(tmp_pat
 def test_an_impairment_field_axis_adds_its_rule_after_the_points_impair_rules(tmp_path):
     """`angle:jitter: [0ms, 5ms]` with `impair: angle:delay=20ms`: the point's rules are the delay, then the jitter
     (rules apply in order); a field that does not exist is refused as an unknown option."""
-    study = load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\noptions: {impair: "
-                                        "'angle:delay=20ms'}\naxes:\n  angle:jitter: [0ms, 5ms]\n"))
-    assert [a for a in study.points[1].argv if a.startswith("--impair")] == ["--impair=angle:delay=20ms",
-                                                                              "--impair=angle:jitter=5ms"]
+    study = load_study(
+        _study(
+            tmp_path,
+            "experiment: step-response\nrobot: planar2r\noptions: {impair: "
+            "'angle:delay=20ms'}\naxes:\n  angle:jitter: [0ms, 5ms]\n",
+        )
+    )
+    assert [a for a in study.points[1].argv if a.startswith("--impair")] == [
+        "--impair=angle:delay=20ms",
+        "--impair=angle:jitter=5ms",
+    ]
     with pytest.raises(StudyError, match="unknown option 'angle:wobble'"):
         load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\naxes:\n  angle:wobble: [1]\n"))
 
@@ -88,20 +98,27 @@ def test_a_step_along_a_joint_angle_is_refused_before_anything_runs(tmp_path):
 
 def test_contact_and_real_time_points_are_studies_too_and_a_real_time_point_says_so(tmp_path):
     """contact points run in lockstep; realtime-hold points, and any point of `mode: realtime`, run in real time."""
-    contact = load_study(_study(tmp_path, "experiment: contact\nrobot: planar3r\noptions: {no-margin: true}\n"
-                                          "axes:\n  depth: [0.002, 0.005]\n"))
+    contact = load_study(
+        _study(
+            tmp_path,
+            "experiment: contact\nrobot: planar3r\noptions: {no-margin: true}\naxes:\n  depth: [0.002, 0.005]\n",
+        )
+    )
     assert [p.realtime for p in contact.points] == [False, False]
     assert contact.points[0].key != contact.points[1].key  # the depth is the experiment's own parameter
-    hold = load_study(_study(tmp_path, "experiment: realtime-hold\nrobot: planar3r\n"
-                                       "axes:\n  pd-loop: [agent, drive]\n"))
+    hold = load_study(
+        _study(tmp_path, "experiment: realtime-hold\nrobot: planar3r\naxes:\n  pd-loop: [agent, drive]\n")
+    )
     assert [p.realtime for p in hold.points] == [True, True]
-    step = load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\naxes:\n"
-                                       "  mode: [lockstep, realtime]\n"))
+    step = load_study(
+        _study(tmp_path, "experiment: step-response\nrobot: planar2r\naxes:\n  mode: [lockstep, realtime]\n")
+    )
     assert [p.realtime for p in step.points] == [False, True]
     with pytest.raises(StudyError, match="too short for 3 pushes"):
         load_study(_study(tmp_path, "experiment: realtime-hold\nrobot: planar3r\noptions: {duration: 4, pushes: 3}\n"))
     with pytest.raises(StudyError, match="delay-margin point sweeps lockstep runs"):
-        load_study(_study(tmp_path, "experiment: delay-margin\nrobot: planar3r\noptions: {link: angle, "
-                                    "mode: realtime}\n"))
+        load_study(
+            _study(tmp_path, "experiment: delay-margin\nrobot: planar3r\noptions: {link: angle, mode: realtime}\n")
+        )
     with pytest.raises(StudyError, match="in-process cannot be set"):
         load_study(_study(tmp_path, "experiment: step-response\nrobot: planar2r\noptions: {in-process: true}\n"))
