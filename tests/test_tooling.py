@@ -10,9 +10,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.mark.parametrize("tool", [["ruff", "check", "."], ["mypy"]])
+@pytest.mark.parametrize("tool", [["ruff", "check", "."], ["ruff", "format", "--check", "."], ["mypy"]])
 def test_tool_passes(tool):
-    """ruff check and mypy (packages listed in pyproject) report no problem."""
+    """ruff check, ruff format --check and mypy (packages listed in pyproject) report no problem."""
     exe = shutil.which(tool[0], path=str(Path(sys.executable).parent))
     if exe is None:
         pytest.fail(f"{tool[0]} is not installed next to {sys.executable}: install the [dev] extra")
