@@ -8,6 +8,7 @@ LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
 
 
 def test_every_relative_link_in_the_documentation_exists():
+    """Every relative link in the README, deploy/README.md and docs/ leads to a file that exists."""
     pages = [ROOT / "README.md", ROOT / "deploy" / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
     broken = []
     for page in pages:

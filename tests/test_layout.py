@@ -164,3 +164,29 @@ def test_no_two_modules_import_each_other():
             )
         )
     assert not report, report
+
+
+def _test_functions(tree: ast.Module) -> list[ast.FunctionDef | ast.AsyncFunctionDef]:
+    """The test functions pytest collects from a module: test_* at module level and in its classes."""
+    found = []
+    scopes = [tree.body]
+    while scopes:
+        for node in scopes.pop():
+            if isinstance(node, ast.ClassDef):
+                scopes.append(node.body)
+            elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.name.startswith("test"):
+                found.append(node)
+    return found
+
+
+def test_every_test_says_what_it_proves():
+    """Every test function in tests/**/test_*.py has a docstring that is not empty, saying what the test proves."""
+    tests = ROOT / "tests"
+    seen, bare = 0, []
+    for path in sorted(tests.rglob("test_*.py")):
+        for node in _test_functions(ast.parse(path.read_text(), str(path))):
+            seen += 1
+            if not (ast.get_docstring(node) or "").strip():
+                bare.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}")
+    assert seen > 100  # the walk sees the tests
+    assert not bare, "tests without a docstring saying what they prove:\n" + "\n".join(bare)

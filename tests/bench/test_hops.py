@@ -31,6 +31,7 @@ def _traces(steps: int, period_ns: int = 1_000_000) -> tuple[np.ndarray, list[np
 
 
 def test_breakdown_gives_each_hop():
+    """On traces of known times, each hop (publish, wakes, compute, return, integrate, bookkeeping) is timed exactly."""
     plant, agents = _traces(50)
     b = breakdown(plant, agents, skip=5)
     assert b["steps"] == 44  # 5..48: the last step has no successor to time the period against
@@ -48,18 +49,21 @@ def test_breakdown_gives_each_hop():
 
 
 def test_steps_missing_from_an_agent_are_left_out():
+    """A step that one agent never traced is left out of the breakdown."""
     plant, agents = _traces(30)
     agents[1] = agents[1][agents[1][:, 1] != 10]  # agent 1 never traced step 10
     assert breakdown(plant, agents, skip=0)["steps"] == 28
 
 
 def test_no_complete_step_is_an_error():
+    """A breakdown with no complete step left after the skip raises an error saying so."""
     plant, agents = _traces(3)
     with pytest.raises(ValueError, match="no complete step"):
         breakdown(plant, agents, skip=100)
 
 
 def test_trace_is_off_without_a_folder(tmp_path):
+    """Without a folder a trace keeps and saves nothing; with one it saves its marks in order, times non-decreasing."""
     off = HopTrace("plant", None)
     off.mark("sense_start", 1)
     assert off.rows == [] and off.save() is None
@@ -96,6 +100,7 @@ def _realtime_traces(steps: int) -> tuple[np.ndarray, list[np.ndarray]]:
 
 
 def test_realtime_breakdown_finds_the_late_commands_and_their_hop():
+    """The real-time breakdown counts each agent's late and skipped steps and times the hops of the late ones."""
     from dicontrol.bench.hops import realtime_breakdown, realtime_table
 
     plant, agents = _realtime_traces(40)

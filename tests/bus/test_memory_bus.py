@@ -52,6 +52,7 @@ def test_queries_tokens_and_stalls():
 
 
 def test_watch_alive_reports_tokens_there_appearing_and_vanishing_on_the_watchers_poll():
+    """A watch reports matching tokens appearing and vanishing, once each, on its bus's poll only, until undeclared."""
     net = MemoryNetwork()
     a, b = net.bus("a"), net.bus("b")
     first = a.declare_token("dic/arm/alive/agent0")

@@ -10,6 +10,7 @@ from orchestrator.resolve import resolve_config
 
 
 def test_a_command_without_system_flags_gives_systemconfigs_own_configuration():
+    """Without system flags a command gets SystemConfig's own configuration (a soak's in real time); flags win."""
     parser, _ = build_parser_and_commands()
     args = parser.parse_args(["up", "--robot", "panda"])
     assert args.rate is None and args.mode is None and args.peer_hold is None  # not given

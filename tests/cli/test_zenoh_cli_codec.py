@@ -18,6 +18,7 @@ def codecs():
 
 
 def test_the_decoder_prints_one_line_of_json(codecs):
+    """The decoder prints a message as one line of JSON with its key, kind, joint and fields."""
     _, decode = codecs
     line = decode("dic/arm/joint/2/sense", wire.encode_sense(wire.Sense(3, 0.003, 0.5, 0.0, 1.5, True)))
     assert "\n" not in line
@@ -30,6 +31,7 @@ def test_the_decoder_prints_one_line_of_json(codecs):
 
 
 def test_the_encoder_writes_what_the_parts_accept_and_refuses_the_rest(codecs):
+    """The encoder writes wrenches and set requests as the parts decode them, and refuses anything else naming why."""
     encode, _ = codecs
     payload = encode("dic/arm/plant/wrench", '{"force": [1, 0, 0], "torque": [0, 0, 0.5]}')
     assert wire.decode_wrench(payload, 100.0, 10.0) == wire.Wrench((1.0, 0.0, 0.0), (0.0, 0.0, 0.5))

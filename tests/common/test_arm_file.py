@@ -30,6 +30,7 @@ def settings(tmp_path, **change):
 
 
 def test_a_settings_file_is_an_arm_like_the_catalogues(tmp_path):
+    """A settings file gives an arm like a catalogue entry, with the same model hash for the same model bytes."""
     spec = get_robot(str(settings(tmp_path)))
     assert spec.name == "mine" and spec.model_path == (tmp_path / "planar2r.xml").resolve()
     assert spec.task == ("x", "z") and spec.q0 == (0.5, -1.3) and spec.extra is None
@@ -47,11 +48,13 @@ def test_a_settings_file_is_an_arm_like_the_catalogues(tmp_path):
     ],
 )
 def test_a_bad_settings_file_is_refused_naming_the_key(tmp_path, change, message):
+    """A settings file with a bad value or an unknown key is refused with a message naming the key."""
     with pytest.raises(ModelError, match=message):
         read_arm_file(str(settings(tmp_path, **change)))
 
 
 def test_a_missing_key_and_a_missing_file_are_named(tmp_path):
+    """A settings file missing a key is refused naming the key, and an absent file is refused naming the file."""
     with pytest.raises(ModelError, match="missing ee_site"):
         spec_from_dict({k: v for k, v in PLANAR2R.items() if k != "ee_site"}, tmp_path / "x.yaml")
     with pytest.raises(ConfigError, match="no arm settings file nowhere.yaml on this host"):
@@ -59,6 +62,7 @@ def test_a_missing_key_and_a_missing_file_are_named(tmp_path):
 
 
 def test_a_host_without_the_files_gets_the_served_copy_and_the_same_hash(tmp_path, monkeypatch):
+    """A host without the arm's files runs it from the served copy with the same hash; a host with them uses its own."""
     monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
     here = settings(tmp_path)
     copy = served_files(str(here))
@@ -71,6 +75,7 @@ def test_a_host_without_the_files_gets_the_served_copy_and_the_same_hash(tmp_pat
 
 
 def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
+    """A host without the arm's files and with no served copy is told which files to copy there."""
     with pytest.raises(ConfigError, match="copy /x/mine.yaml and its model file here"):
         local_robot("/x/mine.yaml", None, "plant")
 
@@ -94,6 +99,7 @@ def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
     ],
 )
 def test_a_tampered_copy_is_refused_with_the_reason(tmp_path, monkeypatch, tamper, message):
+    """A served copy that is malformed or names files outside itself is refused with the reason."""
     monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
     copy = served_files(str(settings(tmp_path)))
     tamper(copy)

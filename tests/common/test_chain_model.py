@@ -12,6 +12,7 @@ from dicontrol.common.robots import get_robot
 
 @pytest.mark.parametrize("n", [2, 3, 5, 14])
 def test_chain_loads_in_mujoco_and_pinocchio_alike(n):
+    """A chain of N joints loads in MuJoCo and Pinocchio with N joints and actuators and the same gravity torques."""
     import mujoco
 
     spec = get_robot(f"chain{n}")
@@ -27,6 +28,7 @@ def test_chain_loads_in_mujoco_and_pinocchio_alike(n):
 
 
 def test_model_file_is_deterministic(tmp_path, monkeypatch):
+    """A chain's model file is the same bytes every time it is written, and those of the generated MJCF."""
     monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path))
     first = chain_model_path(4).read_bytes()
     assert chain_model_path(4).read_bytes() == first == chain_mjcf(4).encode()
@@ -36,11 +38,13 @@ def test_model_file_is_deterministic(tmp_path, monkeypatch):
     "name,reason", [("chain1", "2..14 joints"), ("chain15", "2..14 joints"), ("chainx", "unknown robot")]
 )
 def test_bad_chain_names_are_refused(name, reason):
+    """A chain of fewer than 2 or more than 14 joints, or an unknown name, is refused with the reason."""
     with pytest.raises(ConfigError, match=reason):
         get_robot(name)
 
 
 def test_chain_holds_its_posture_in_process():
+    """A six-joint chain run in process holds its start posture within 0.02 rad."""
     from dicontrol.launch.in_process import InProcessSystem
     from orchestrator.resolve import resolve_config
 

@@ -38,6 +38,7 @@ def test_defaults_resolve_with_positive_damping():
     ],
 )
 def test_bad_values_are_refused_with_the_valid_choices(kwargs, reason):
+    """Each bad configuration value is refused with a message naming the valid choices or the limit."""
     with pytest.raises(ConfigError, match=reason):
         resolve_config("planar3r", **kwargs)
 
@@ -49,6 +50,7 @@ def test_singular_start_posture_is_refused():
 
 
 def test_unknown_fields_are_refused():
+    """A configuration with a field it does not know is refused."""
     with pytest.raises(ConfigError, match="unknown configuration fields"):
         SystemConfig.from_dict({**resolve_config("planar2r").to_dict(), "bogus": 1})
 

@@ -39,6 +39,7 @@ def _pressed(robot: str, normal: str, rate: float):
 @pytest.mark.parametrize("robot, normal", [("planar3r", "-x"), ("panda", "+z"), ("planar2r", "-x")])
 @pytest.mark.parametrize("rate", [0.0, 0.02])
 def test_force_is_the_surfaces_law(robot, normal, rate):
+    """A pressed tip feels stiffness * depth + damping * rate along the surface's normal, within 0.05 %."""
     model, data, site, body, surface = _pressed(robot, normal, rate)
     assert surface.penetration(data.site_xpos[site], RADIUS) == pytest.approx(DEPTH, abs=1e-12)
     wrench = contact_wrench(model, data, body, site)
@@ -56,6 +57,7 @@ def test_end_effector_touches_with_its_sphere_only():
 
 
 def test_no_surfaces_no_change():
+    """Without surfaces the loaded model is the file's own: no contact pairs and no added geoms."""
     spec = get_robot("planar3r")
     plain = load_mujoco_model(spec)
     assert plain.npair == 0 and plain.ngeom == mujoco.MjModel.from_xml_path(str(spec.model_path)).ngeom

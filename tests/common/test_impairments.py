@@ -43,6 +43,7 @@ def test_specs_parse_to_rules_and_later_rules_override_earlier_fields():
     ],
 )
 def test_bad_specs_are_refused_naming_what_is_valid(spec, message):
+    """Each malformed spec is refused with a message naming what would have been valid."""
     with pytest.raises(ImpairmentError, match=None) as exc:
         parse_rule(spec)
     assert message in str(exc.value)
@@ -66,6 +67,7 @@ def _fates(imp, n, seed=1):
 
 
 def test_same_seed_same_fates_other_seed_other_fates():
+    """The same seed draws the same fates and another seed other fates."""
     imp = LinkImpairment(delay_s=0.01, jitter_s=0.005, loss=0.1, dup=0.05)
     assert _fates(imp, 500, 7)[1] == _fates(imp, 500, 7)[1]
     assert _fates(imp, 500, 7)[1] != _fates(imp, 500, 8)[1]
@@ -91,6 +93,7 @@ def test_bernoulli_and_bursty_losses_have_their_mean_rate_and_burst_length():
 
 @pytest.mark.parametrize("dist", ["uniform", "normal"])
 def test_jitter_stays_within_its_bound_around_the_delay(dist):
+    """Jittered delays stay within the bound around the delay, with its mean and the spread of their distribution."""
     s, fates = _fates(LinkImpairment(delay_s=0.01, jitter_s=0.004, dist=dist), 20_000)
     delays = [f[0] for f in fates]
     assert 0.006 <= min(delays) and max(delays) <= 0.014

@@ -4,6 +4,7 @@ from dicontrol.common.loop_stats import WINDOW, LoopStats
 
 
 def test_the_run_max_remembers_what_the_window_forgot():
+    """A stall the window has dropped still sets the run's worst period and compute time, and counts as a miss."""
     stats = LoopStats(period_s=1e-3)
     t = 0.0
     stats.record(t, 1e-4)

@@ -72,6 +72,7 @@ def test_limits_set_through_default_classes_are_read(tmp_path):
 
 
 def test_the_tightest_of_forcerange_ctrlrange_and_actuatorfrcrange_is_the_limit(tmp_path):
+    """A joint's torque limit is the tightest of its actuator's forcerange and ctrlrange and its actuatorfrcrange."""
     spec = arm(
         tmp_path,
         f'<general joint="j1" {LAGGED} forcerange="-80 80" ctrlrange="-60 60"/>'
@@ -82,6 +83,7 @@ def test_the_tightest_of_forcerange_ctrlrange_and_actuatorfrcrange_is_the_limit(
 
 
 def test_an_included_file_is_read_and_hashed(tmp_path):
+    """An included file's actuators count in the limits, and the file is among those the model is hashed from."""
     (tmp_path / "acts.xml").write_text(f"<mujoco><actuator>{GOOD}</actuator></mujoco>")
     spec = arm(tmp_path, "", extra='<include file="acts.xml"/>')
     # the include sits inside <mujoco> before <default>: MuJoCo merges its <actuator> section
@@ -143,6 +145,7 @@ def test_an_included_file_is_read_and_hashed(tmp_path):
     ],
 )
 def test_a_model_the_plant_cannot_drive_is_refused_naming_the_rule(tmp_path, actuators, joints, site, rule):
+    """A model the plant cannot drive as torques is refused with a message naming the rule it breaks."""
     spec = arm(tmp_path, actuators, joints=joints or ('<joint name="j1"/>', '<joint name="j2"/>'), site=site)
     with pytest.raises(ModelError, match=rule):
         model_facts(spec)
@@ -160,6 +163,7 @@ def test_the_plant_refuses_it_too(tmp_path, monkeypatch):
 
 
 def test_the_catalogue_arms_pass_every_rule():
+    """Every catalogue arm, and a chain, passes every rule with a torque limit above zero for each joint."""
     from dicontrol.common.robots import ROBOTS
 
     for name in [*ROBOTS, "chain5"]:
@@ -184,6 +188,7 @@ def test_an_integrators_ctrlrange_is_no_torque_limit_its_actrange_is(tmp_path):
 
 
 def test_the_facts_follow_an_edited_file(tmp_path):
+    """After the model file is edited its facts are read again, not served from a stale cache."""
     import os
 
     spec = arm(tmp_path, GOOD)

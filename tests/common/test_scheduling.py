@@ -37,6 +37,7 @@ def _probe(part: str, **env: str) -> dict:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="SCHED_BATCH and prctl are Linux's")
 def test_agents_take_sched_batch_and_the_plant_a_fine_timer_unless_told_not_to():
+    """Agents take SCHED_BATCH and the plant a 1 ns timer slack; with DIC_SCHED=normal both keep the OS's own."""
     # A part that takes neither setting: the OS's own, as the test process has them.
     orchestrator = _probe("orchestrator")
     assert not orchestrator["batch"] and orchestrator["granted"]["policy"] == "normal"

@@ -18,6 +18,7 @@ def test_wall_as_in_the_documentation():
 
 
 def test_table_and_defaults():
+    """table:height=0.1 is the plane z = 0.1 facing +z, rigid and undamped by default; a normal without a sign is +."""
     s = parse_surface("table:height=0.1")
     assert (s.normal, s.offset, s.stiffness, s.damping) == ("+z", 0.1, None, 0.0)
     assert s.penetration((0.3, 0.2, 0.104), 0.005) == pytest.approx(0.001)
@@ -25,6 +26,7 @@ def test_table_and_defaults():
 
 
 def test_box():
+    """A box specification gives its centre, its size and its own stiffness, and no single normal."""
     s = parse_surface("box:x=0.5,y=0,z=0.2,sx=0.1,sy=0.2,sz=0.3,stiffness=5000")
     assert (s.centre, s.size, s.normal, s.stiffness) == ((0.5, 0.0, 0.2), (0.1, 0.2, 0.3), None, 5000.0)
 
@@ -47,12 +49,14 @@ def test_box():
     ],
 )
 def test_refused_with_the_reason(text, reason):
+    """Each bad specification is refused with the reason, quoting the specification."""
     with pytest.raises(ConfigError, match=None) as err:
         parse_surface(text)
     assert reason in str(err.value) and text in str(err.value)
 
 
 def test_configuration_refuses_a_bad_list():
+    """A configuration whose environment is not a list of specifications is refused."""
     with pytest.raises(ConfigError, match="must be a list of specifications"):
         parse_surfaces([1.0])  # type: ignore[list-item]
 

@@ -174,6 +174,7 @@ def test_contact_estimate_and_external_torque():
 
 
 def test_set_request_pose():
+    """A set request's pose decodes to three numbers; a pose of another length, or with q0 beside it, is refused."""
     assert decode_set_request(msgpack.packb({"pose": [0.5, 0, 0.3]}))["pose"] == (0.5, 0.0, 0.3)
     with pytest.raises(WireError, match="pose must be a list of 3 numbers"):
         decode_set_request(msgpack.packb({"pose": [0.5, 0.3]}))

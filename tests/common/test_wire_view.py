@@ -84,12 +84,14 @@ ROW = wire.GainRow(
     ],
 )
 def test_each_kind_is_shown_as_its_decoder_reads_it(key, payload, message):
+    """Each kind of message is shown as its validating decoder reads it, under its kind, with nothing refused."""
     shown = view(key, payload)
     assert shown["message"] == message and "refused" not in shown
     assert shown["kind"] == kind_of(key)[1]
 
 
 def test_a_gain_row_is_read_for_the_arm_it_carries():
+    """A gain row is shown for the joint it carries, and refused on another joint's key as that agent refuses it."""
     shown = view("dic/arm/joint/1/gains", wire.encode_gains(ROW))
     assert shown["joint"] == 1 and shown["message"]["stiffness_row"] == [1.0, 200.0]
     # the row of joint 1 heard on joint 0's key: refused, as agent 0 refuses it
@@ -108,6 +110,7 @@ def test_a_gain_row_is_read_for_the_arm_it_carries():
     ],
 )
 def test_what_a_decoder_refuses_is_shown_with_the_reason_and_its_bytes(key, payload, reason):
+    """A message its decoder refuses is shown with the reason and its bytes in base64, and no decoded message."""
     shown = view(key, payload)
     assert reason in shown["refused"] and "message" not in shown
     assert base64.b64decode(shown["base64"]) == payload

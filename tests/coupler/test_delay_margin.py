@@ -45,6 +45,7 @@ def test_closed_form_agrees_with_the_continuous_time_margin():
 
 
 def test_growth_rate_sign_is_the_stability():
+    """The growth rate is negative for a stable loop and positive for one that a longer command delay destabilizes."""
     arm = LinearArm(np.array([[MASS]]), np.zeros((1, 1)), np.zeros(1), 0.0)
     stable = Loop(np.array([[K]]), np.array([[B]]), True, T, 1, torque_kp=0, torque_ki_per_s=0, cmd_delay=2)
     unstable = Loop(np.array([[K]]), np.array([[B]]), True, T, 1, torque_kp=0, torque_ki_per_s=0, cmd_delay=10)

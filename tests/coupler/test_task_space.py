@@ -58,6 +58,7 @@ def test_joint_coordinates_read_the_posture_and_take_no_wrench():
     ],
 )
 def test_invalid_tasks_are_refused_with_the_reason(task, n, message):
+    """A task with a repeated, unknown or out-of-range coordinate, or two views of one rotation, is refused."""
     with pytest.raises(ValueError, match=message):
         validate_task(task, n)
 

@@ -10,6 +10,7 @@ from dicontrol.common.robots import get_robot
 
 @pytest.mark.parametrize("robot", ["planar3r", "panda", "grla"])
 def test_round_trip(robot):
+    """A tip wrench mapped to joint torques by J^T is estimated back exactly, with no residual."""
     arm = ArmModel(get_robot(robot))
     q = np.array(arm.spec.q0) + 0.05
     J6 = arm.jacobian6(q)

@@ -22,5 +22,6 @@ def test_an_arm_is_drawn_where_a_backend_is_installed(tmp_path):
 
 
 def test_a_robot_that_does_not_exist_gives_a_reason_not_a_crash(tmp_path):
+    """A robot that does not exist gives no picture and a reason naming it, not an exception."""
     picture, how = render_arm("no-such-arm", tmp_path / "arm.png")
     assert picture is None and "no-such-arm" in how

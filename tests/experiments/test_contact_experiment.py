@@ -19,11 +19,13 @@ from orchestrator.resolve import resolve_config
     ],
 )
 def test_refused_before_anything_runs(tmp_path: Path, environment, reason):
+    """A rigid surface, or one the tip starts inside, is refused before anything is launched."""
     with pytest.raises(ConfigError, match=reason):
         run_contact(resolve_config("planar3r", environment=(environment,)), tmp_path)
 
 
 def test_a_box_is_pressed_on_the_face_the_tip_looks_at():
+    """A box is pressed on the face the tip looks at: that face's normal and offset."""
     box = parse_surface("box:x=1.0,y=0,z=1.04,sx=0.1,sy=0.2,sz=0.2")
     face = facing(box, (0.94, 0.0, 1.04))
     assert face.normal == "-x" and face.offset == pytest.approx(0.95)
@@ -44,6 +46,7 @@ def test_theory_without_the_decoupler_is_stiffer_and_friction_holds_it():
 
 
 def test_approach_metrics_count_bounces_and_settling():
+    """The approach metrics give the first touch, the bounces, the peak over the steady force and the settling time."""
     t = np.arange(10) * 0.1
     force = np.array([0, 0, 2, 0, 3, 2.2, 2.0, 2.0, 2.0, 2.0])
     m = approach_metrics(t, force, 2.0)
@@ -52,6 +55,7 @@ def test_approach_metrics_count_bounces_and_settling():
 
 
 def test_summary_says_when_the_tip_would_slide():
+    """The summary says when the tip would slide (the force along the surface) and how the approach went."""
     phase = {
         "force_measured_n": 2.0,
         "force_predicted_n": 2.0,

@@ -82,6 +82,7 @@ def test_the_linear_plant_steps_as_mujoco_does(robot):
     ],
 )
 def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, capsys, predicted, measured, code, said):
+    """The command exits 1 when the onset misses the prediction or is not found, saying why; a match exits 0."""
     import dicontrol.experiments.delay_margin as dm
     from dicontrol.cli.main import main
 

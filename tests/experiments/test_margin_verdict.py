@@ -16,6 +16,7 @@ def margin(predicted, measured, dt=1e-3):
 
 
 def test_onsets_within_the_tolerance_pass_and_outside_fail():
+    """An onset within the tolerance of the prediction passes, and one outside it fails naming its links."""
     inside = round(50 * (1 + 0.9 * MARGIN_TOLERANCE))
     outside = round(50 * (1 + 1.5 * MARGIN_TOLERANCE))
     assert margin_verdict({"angle": margin(50, inside)}) == ([], [])
@@ -24,6 +25,7 @@ def test_onsets_within_the_tolerance_pass_and_outside_fail():
 
 
 def test_an_onset_found_on_one_side_only_fails_and_one_step_on_both_is_a_note():
+    """An onset found on one side only fails naming the side that lacks it; one step on both sides is only a note."""
     failures, _ = margin_verdict({"angle": margin(None, 40)})
     assert len(failures) == 1 and "no onset within the sweep (predicted)" in failures[0]
     failures, _ = margin_verdict({"local": margin(3, None)})

@@ -6,6 +6,7 @@ from tests.experiments.test_report import _results
 
 
 def test_every_measured_field_is_compared_and_the_clocks_and_processes_are_not():
+    """Every measured field is compared, to the last bit, while wall clocks, exit codes and command periods are not."""
     a = {
         "rms_error": {"x": 0.01},
         "fits": [{"K": [1.0, 2.0]}],
@@ -21,6 +22,7 @@ def test_every_measured_field_is_compared_and_the_clocks_and_processes_are_not()
 
 
 def test_the_draw_is_random_but_the_same_for_the_same_experiments():
+    """The draw is random yet the same for the same experiments in any order; other experiments give another seed."""
     candidates = [(arm, key) for arm in ("planar3r", "panda") for key in ("static", "step", "contact", "large")]
     first, seed = draw_steps(candidates, 3)
     assert len(set(first)) == 3 and set(first) <= set(candidates)
@@ -30,6 +32,7 @@ def test_the_draw_is_random_but_the_same_for_the_same_experiments():
 
 
 def test_the_report_says_what_was_verified_and_what_differed():
+    """The report's section says what was verified, over which seed, and names every field that differed."""
     v = ReportVerification(
         2,
         77,

@@ -7,6 +7,7 @@ from dicontrol.experiments.soak import FLAT_MB, memory_growth
 
 
 def test_a_part_that_settles_is_flat():
+    """Memory that grows at the start and then settles is flat: no rise in the second half and none over the run."""
     t = np.arange(0, 600, 5.0)
     rss = 130 + 3 * (1 - np.exp(-t / 20))  # grows at the start, then settles
     g = memory_growth(t, rss)
@@ -25,6 +26,7 @@ def test_a_leak_of_one_float_per_step_is_not_flat():
 
 
 def test_too_few_samples_are_refused():
+    """Fewer than 4 samples, or times and sizes of different lengths, are refused."""
     with pytest.raises(ValueError, match="at least 4 samples"):
         memory_growth(np.array([0.0, 1.0, 2.0]), np.array([1.0, 1.0, 1.0]))
     with pytest.raises(ValueError, match="at least 4 samples"):

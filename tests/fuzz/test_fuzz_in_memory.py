@@ -60,6 +60,7 @@ def _send(arm, messages):
 
 
 def test_every_forged_message_is_refused_counted_and_not_applied():
+    """Every forged message of every kind and flaw is refused and counted, and the arm goes on at rest as before."""
     arm = _Arm()
     arm.run(300)
     tip_before = arm.plant.sim.ee_pose()[0].copy()
@@ -82,6 +83,7 @@ def test_every_forged_message_is_refused_counted_and_not_applied():
 
 
 def test_the_campaign_is_reproducible_from_its_seed():
+    """The same seed forges the same campaign, byte for byte, and another seed another one."""
     a = [(m.key, m.payload, m.attachment) for m in Forger("arm", 7, seed=11).campaign(500)]
     b = [(m.key, m.payload, m.attachment) for m in Forger("arm", 7, seed=11).campaign(500)]
     c = [(m.key, m.payload, m.attachment) for m in Forger("arm", 7, seed=12).campaign(500)]
@@ -97,6 +99,7 @@ def test_the_campaign_is_reproducible_from_its_seed():
     ],
 )
 def test_a_malformed_stamp_is_never_read_as_no_stamp(attachment, reason):
+    """A stamp of the wrong size or beyond the largest step is an error, never read as no stamp."""
     msg = received("k", b"", attachment)
     assert msg.stamp is None and reason in msg.stamp_error
     assert received("k", b"", (41).to_bytes(8, "little")) == Message("k", b"", 41)

@@ -52,6 +52,7 @@ def run(tmp_path, source, **kw):
 
 
 def test_a_small_urdf_imports_with_its_limits_and_the_assumptions_listed(tmp_path):
+    """A small URDF imports with its limits and start posture, lists each assumed value, and agrees with Pinocchio."""
     result = run(tmp_path, urdf(tmp_path, *two_joints()))
     spec = read_arm_file(str(result.settings_path))
     assert spec.task == ("x", "z") and spec.q0 == (0.3, -0.6) and spec.ee_site == "ee"
@@ -81,18 +82,21 @@ def test_a_small_urdf_imports_with_its_limits_and_the_assumptions_listed(tmp_pat
     ],
 )
 def test_what_cannot_be_mapped_is_refused_naming_it(tmp_path, joints, kw, message):
+    """Whatever the importer cannot map is refused with a message naming it and, where there is one, the flag to use."""
     links = ("base", "l1", "l2", "tool", "l3") if len(joints) > 2 else ("base", "l1", "l2", "tool")
     with pytest.raises(ModelError, match=message):
         run(tmp_path, urdf(tmp_path, *joints, links=links), **kw)
 
 
 def test_a_missing_effort_is_assumed_when_given_and_listed(tmp_path):
+    """A missing effort is taken from --effort for that joint only, and listed among the assumptions."""
     result = run(tmp_path, urdf(tmp_path, *two_joints(effort="0")), effort=25.0)
     assert model_facts(result.spec).torque_limits == (25.0, 40.0)
     assert result.assumed["torque_limit_nm"] == {"j1": 25.0}
 
 
 def test_a_locked_slide_is_held_and_a_floating_base_refused(tmp_path):
+    """A locked slide joint is held out of the arm's joints, and a floating base is refused."""
     source = urdf(
         tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"), links=("base", "l1", "l2", "tool", "l3")
     )
@@ -131,6 +135,7 @@ MENAGERIE_STYLE = """<mujoco model="m">
 
 
 def test_an_mjcf_with_position_servos_set_by_classes_is_mapped_and_says_so(tmp_path):
+    """An MJCF whose position servos are set by classes gets torque actuators with its limits, and the notes say so."""
     (tmp_path / "acts.xml").write_text(
         '<mujoco><actuator><position class="arm" joint="j1"/>'
         '<position class="arm" joint="j2" forcerange="-12 12"/></actuator></mujoco>'
@@ -147,6 +152,7 @@ def test_an_mjcf_with_position_servos_set_by_classes_is_mapped_and_says_so(tmp_p
 
 
 def test_the_command_line_writes_both_files_and_prints_what_it_did(tmp_path):
+    """The command line writes both files and says what it assumed; a missing source fails saying so, no traceback."""
     source = urdf(tmp_path, *two_joints())
     res = subprocess.run(
         [
@@ -200,6 +206,7 @@ def test_the_command_line_writes_both_files_and_prints_what_it_did(tmp_path):
 
 
 def test_a_urdfs_joint_dynamics_are_read_and_only_the_missing_assumed(tmp_path):
+    """A URDF's own damping and friction are kept, and only the joints lacking them get assumed values."""
     source = urdf(
         tmp_path,
         joint("j1", "base", "l1", z=0.1),
@@ -215,6 +222,7 @@ def test_a_urdfs_joint_dynamics_are_read_and_only_the_missing_assumed(tmp_path):
 
 
 def test_keep_locks_every_other_joint(tmp_path):
+    """--keep locks every joint it does not name; an unknown joint, or --keep with --lock, is refused."""
     source = urdf(
         tmp_path, *two_joints(), joint("slide", "l2", "l3", kind="prismatic"), links=("base", "l1", "l2", "tool", "l3")
     )
@@ -226,6 +234,7 @@ def test_keep_locks_every_other_joint(tmp_path):
 
 
 def test_an_mjcf_with_an_unnamed_joint_is_refused_naming_it(tmp_path):
+    """An MJCF with an unnamed joint is refused naming the joint's index."""
     source = tmp_path / "m.xml"
     source.write_text(
         MENAGERIE_STYLE.replace('<joint name="j2"/>', "<joint/>").replace('<include file="acts.xml"/>', "")

@@ -38,6 +38,7 @@ def configuration(model, angles):
 
 @pytest.mark.parametrize("name", sorted(ARMS))
 def test_the_imported_arm_is_the_urdfs_arm(robots, tmp_path, name):
+    """A published URDF imports to a MuJoCo arm that agrees with Pinocchio on the URDF, at a usable start posture."""
     urdf, ee, locked, joints = ARMS[name]
     result = import_model(ImportOptions(source=robots / urdf, ee=ee, name=name, out=tmp_path, lock=locked))
     spec = read_arm_file(str(result.settings_path))

@@ -18,6 +18,7 @@ pytestmark = pytest.mark.integration
 
 
 def test_parts_without_the_arms_files_run_it_from_the_served_copy(tmp_path):
+    """Plant and agents on a host without the arm's files run it from the served copy, cached there, for every step."""
     here, elsewhere, cache = tmp_path / "orchestrator-host", tmp_path / "other-host", tmp_path / "cache"
     (here / "arms").mkdir(parents=True)
     elsewhere.mkdir()

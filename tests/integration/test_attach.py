@@ -51,6 +51,7 @@ def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it
 
 
 def test_an_experiment_without_robot_or_connect_says_what_it_needs(capsys):
+    """An experiment given neither --robot nor --connect exits 2 saying it needs one of them."""
     from dicontrol.cli.main import main
 
     assert main(["experiment", "static-stiffness", "--out", "unused"]) == 2

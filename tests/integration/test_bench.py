@@ -35,6 +35,7 @@ def test_bench_times_each_hop_of_a_step(tmp_path):
 
 
 def test_sweep_alternates_runs_and_writes_table_and_figure(tmp_path):
+    """A sweep alternates the systems' runs and writes a summary of each system, a table and a figure."""
     out = tmp_path / "sweep"
     res = _dic(
         "bench", "--sweep", "--systems", "chain2,planar2r", "--repeats", "2", "--steps", "200", "--out", str(out)
@@ -51,6 +52,7 @@ def test_sweep_alternates_runs_and_writes_table_and_figure(tmp_path):
 
 
 def test_sweep_refuses_flags_of_one_robot(tmp_path):
+    """A sweep refuses a flag that belongs to one robot, naming it."""
     res = subprocess.run(
         [sys.executable, "-m", "dicontrol.cli.main", "bench", "--sweep", "--stiffness", "1,2", "--out", str(tmp_path)],
         capture_output=True,

@@ -149,6 +149,7 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
 
 
 def test_with_every_link_through_the_router_a_lost_router_brakes_the_arm_until_it_is_back(tmp_path):
+    """With every link through the router, a killed router brakes the arm until it is back; the tip stays put."""
     proc, endpoint = _up(tmp_path, 10, "--via-router")
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:

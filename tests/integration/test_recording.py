@@ -50,6 +50,7 @@ def _messages(path, topics=None):
 
 
 def test_up_records_every_channel_at_simulation_time_and_the_states_are_the_runs(tmp_path):
+    """dic up --record writes every channel at simulation time, the in-process run's states; dic plot draws them."""
     run = tmp_path / "run.mcap"
     res = _dic("up", "--robot", "planar3r", "--duration", "1.5", "--listen", free_tcp_endpoint(), "--record", str(run))
     assert res.returncode == 0, res.stderr[-2000:]
@@ -170,6 +171,7 @@ def _raw(path, topic):
 
 
 def test_record_attaches_to_a_running_arm(running_system, tmp_path):
+    """dic record attaches to a running arm and records its joint states and every part's live counters."""
     cfg, system, client, endpoint = running_system
     out = tmp_path / "attached.mcap"
     res = _dic("record", "--out", str(out), "--connect", endpoint, "--duration", "2")
@@ -181,6 +183,7 @@ def test_record_attaches_to_a_running_arm(running_system, tmp_path):
 
 
 def test_bad_recording_requests_are_refused_with_a_reason(tmp_path):
+    """A recording of another format, a file that is no recording and a missing one exit 2 with a reason."""
     res = _dic("up", "--robot", "planar3r", "--duration", "0.1", "--record", str(tmp_path / "run.csv"))
     assert res.returncode == 2 and "chosen by the extension: .mcap" in res.stderr
     junk = tmp_path / "junk.mcap"

@@ -38,6 +38,7 @@ def _wrench(ts, force, frame="world"):
 
 
 def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_system):
+    """The bridge speaks rmw_zenoh (keys, attachment, tokens); a ROS wrench pushes the arm, bad ones are refused."""
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
@@ -125,6 +126,7 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
 
 
 def test_up_with_ros2_runs_the_bridge_beside_the_arm_and_stops_it(tmp_path):
+    """dic up --ros2 runs the bridge beside the arm, its joint states readable by ROS, and stops it with the run."""
     from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
 
     endpoint = free_tcp_endpoint()

@@ -77,6 +77,7 @@ def _attack_joint0(bus_opts, keys, seconds):
 
 
 def test_a_client_without_credentials_cannot_connect(secure_system):
+    """A client without credentials, or on plain TCP, cannot open a session with the secure router."""
     cfg, system, certs, _ = secure_system
     with pytest.raises(ConnectionError, match="cannot open a Zenoh client session"):
         ZenohBus.open(BusOptions(connect=(system.endpoint,)), "stranger")
@@ -101,6 +102,7 @@ def test_a_role_without_the_right_cannot_move_joint_0(secure_system, role):
 
 
 def test_only_the_operator_pushes_the_arm_and_changes_its_impedance(secure_system):
+    """A viewer's push, set request and forged gain row change nothing; the operator's push and set take effect."""
     cfg, system, certs, watcher = secure_system
     with SystemClient(_as(certs, "viewer", system.endpoint), cfg.arm, 3) as viewer:
         start = _tip_after(watcher, 10)
@@ -133,6 +135,7 @@ def test_the_wrench_estimate_flows_under_the_access_rules(secure_system):
 
 
 def test_the_insecure_default_says_so(tmp_path):
+    """A router started without the secure profile says, right after it listens, that it is insecure."""
     import subprocess
     import sys
 

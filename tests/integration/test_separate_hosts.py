@@ -148,6 +148,7 @@ def _check_across(hosts, tmp_path, secure=None):
 
 
 def test_a_static_stiffness_check_across_three_hosts(hosts, tmp_path):
+    """Across three hosts every part is alive and the tip moves K_x^-1 F within 5 %, nothing on loopback."""
     cfg, result, text = _check_across(hosts, tmp_path)
     assert result["alive"] == ["agent0", "agent1", "agent2", "orchestrator", "plant"]
     dx = result["displacement"][0]

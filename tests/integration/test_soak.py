@@ -12,6 +12,7 @@ pytestmark = pytest.mark.integration
 
 
 def test_a_short_soak_samples_every_part_and_passes_its_run_checks(tmp_path):
+    """A short soak samples every part's memory and passes every check but the memory one, which needs the long run."""
     from dataclasses import replace
 
     # On its drives (--pd-loop drive): with each joint's PD in its agent, two cores running six processes in

@@ -26,6 +26,7 @@ PARTS = {"plant", "orchestrator", "agent0", "agent1", "agent2"}
     ],
 )
 def test_up_stops_cleanly_on_every_signal_with_every_parts_statistics(tmp_path, how, args):
+    """Ctrl-C, SIGINT or SIGTERM ends dic up and every part within 2 s, exit 0, with every part's statistics written."""
     endpoint = free_tcp_endpoint()
     stats_path = tmp_path / "stats.json"
     log = open(tmp_path / "up.log", "w")

@@ -17,6 +17,7 @@ def _kill(endpoint, pattern, at_step, client):
 
 
 def test_restart_brings_back_an_agent_and_the_orchestrator(tmp_path):
+    """With --restart a killed agent and a killed orchestrator are named and started again; the run ends as due."""
     proc, endpoint = start_up(tmp_path, "--robot", "planar3r", "--duration", "6", "--restart")
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
@@ -36,6 +37,7 @@ def test_restart_brings_back_an_agent_and_the_orchestrator(tmp_path):
 
 
 def test_without_restart_a_dead_agent_stops_the_run_and_is_named(tmp_path):
+    """Without --restart a killed agent stops the run with exit 1, named, and the message suggests --restart."""
     proc, endpoint = start_up(tmp_path, "--robot", "planar3r", "--duration", "30")
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:

@@ -17,6 +17,7 @@ pytestmark = pytest.mark.integration
 
 
 def test_an_agent_refuses_an_orchestrator_with_another_model():
+    """An agent served another model's hash exits 2 naming the served hash and its own."""
     endpoint = free_tcp_endpoint()
     router = open_session(BusOptions(connect=(), listen=(endpoint,), mode="router"))
     served = {**resolve_config("planar3r").to_dict(), "protocol": PROTOCOL_VERSION, "model_sha256": "0" * 64}

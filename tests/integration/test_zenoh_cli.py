@@ -32,6 +32,7 @@ def router():
 
 
 def test_subscribe_shows_dic_messages_and_put_pushes_the_arm(router):
+    """zenoh subscribe shows a message as JSON, a forged one with its reason; zenoh put sends a wrench parts decode."""
     endpoint, session = router
     cli = [str(ZENOH if ZENOH.exists() else "zenoh"), "--mode", "client", "--connect", endpoint]
     sub = subprocess.Popen(

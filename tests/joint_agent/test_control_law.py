@@ -189,6 +189,7 @@ def test_a_peer_silent_beyond_the_timeout_is_dropped_and_taken_back_when_it_send
 
 
 def test_a_vanished_token_drops_a_peer_at_once_until_it_sends_a_newer_sample():
+    """A peer whose token vanishes is dropped at once, and taken back only on a sample sent after the drop."""
     cfg, core = _core()
     core.offer_row(_row(cfg, 1, 0))
     core.step(Sense(0, 0.0, cfg.q0[0], 0.0, 0.0))

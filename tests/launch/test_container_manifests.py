@@ -25,6 +25,7 @@ def _body(path: Path) -> str:
 
 
 def test_committed_files_are_what_dic_manifests_makes(tmp_path):
+    """The committed deploy files are, header aside, what dic manifests makes of deploy/system.yaml today."""
     assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "system.yaml").read_text() == (DEPLOY / "system.yaml").read_text()
     for name in ("compose.yaml", "kube/system.yaml", "kube/arm.yaml"):
@@ -41,6 +42,7 @@ def _panda(tmp_path: Path) -> Path:
 
 
 def test_compose_has_one_service_per_part_on_its_own_network(tmp_path):
+    """The compose file has one service per part, each with an address of its own, connecting to the router."""
     compose = yaml.safe_load((_panda(tmp_path) / "compose.yaml").read_text())["services"]
     assert list(compose) == ["router", "orchestrator", "plant"] + [f"agent{i}" for i in range(7)]
     assert compose["router"]["ports"] == ["127.0.0.1:17447:7447"]  # this host's tools only, by default
@@ -55,6 +57,7 @@ def test_compose_has_one_service_per_part_on_its_own_network(tmp_path):
 
 
 def test_kube_has_a_deployment_per_part_a_service_and_the_configmap(tmp_path):
+    """The Kubernetes files hold a deployment per part, a service for the router and the configuration map."""
     out = _panda(tmp_path)
     docs = list(yaml.safe_load_all((out / "kube" / "arm.yaml").read_text()))
     deployments = [d for d in docs if d["kind"] == "Deployment"]
@@ -77,6 +80,7 @@ def test_kube_has_a_deployment_per_part_a_service_and_the_configmap(tmp_path):
 
 
 def test_manifests_keep_a_different_options_file_and_check_the_port(tmp_path, capsys):
+    """dic manifests keeps an options file in --out that differs, exiting 2, and refuses a port that is no TCP port."""
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "system.yaml").write_text("robot: panda\n")
     (tmp_path / "arm.yaml").write_text("robot: planar3r\n")
@@ -89,6 +93,7 @@ def test_manifests_keep_a_different_options_file_and_check_the_port(tmp_path, ca
 
 
 def test_manifests_refuse_a_bad_options_file(tmp_path, capsys):
+    """dic manifests refuses an options file the orchestrator would refuse, with the reason, and writes nothing."""
     bad = tmp_path / "bad.yaml"
     bad.write_text("robot: planar3r\nstiffness: [1, 2]\n")
     assert main(["manifests", "--config", str(bad), "--out", str(tmp_path / "out")]) == 2
@@ -135,6 +140,7 @@ def _orchestrator(argv: list[str]) -> argparse.Namespace:
 
 
 def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
+    """An options file reads as the same flags would, relative paths beside it, and a flag on the command line wins."""
     system = tmp_path / "system.yaml"
     (tmp_path / "links.yaml").write_text("- link: sense\n  loss: 1%\n")
     system.write_text(
@@ -171,6 +177,7 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
     ],
 )
 def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
+    """Each error in an options file is refused with a message naming the file and the key."""
     path = tmp_path / "system.yaml"
     path.write_text(text)
     with pytest.raises(DicError, match=message) as err:
@@ -179,6 +186,7 @@ def test_options_file_errors_name_the_file_and_the_key(tmp_path, text, message):
 
 
 def test_orchestrator_refuses_both_config_forms_and_a_missing_file(tmp_path, capsys):
+    """The orchestrator exits 2 on an options file it cannot read, and on --config given with --config-json."""
     assert main(["orchestrator", "--config", str(tmp_path / "none.yaml")]) == 2
     assert "cannot read the options file" in capsys.readouterr().err
     (tmp_path / "s.yaml").write_text("robot: planar3r\n")
@@ -187,6 +195,7 @@ def test_orchestrator_refuses_both_config_forms_and_a_missing_file(tmp_path, cap
 
 
 def test_parts_take_their_endpoint_arm_and_zenoh_file_from_the_environment(monkeypatch, tmp_path):
+    """The parts take their endpoints, arm and Zenoh file from DIC_* variables; a flag given wins over a variable."""
     monkeypatch.setenv("DIC_CONNECT", "tcp/router:7447, tcp/backup:7447")
     monkeypatch.setenv("DIC_ARM", "left")
     monkeypatch.setenv("DIC_ZENOH_CONFIG", str(tmp_path / "agent.json5"))
@@ -223,6 +232,7 @@ def test_dic_up_does_not_hand_the_variables_to_the_parts_it_starts(monkeypatch):
 
 
 def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys):
+    """The secure compose file mounts each part's own role files only; an incomplete or misnamed profile is refused."""
     from dicontrol.security.profile import give_to, make_profile
 
     certs = tmp_path / "certs"

@@ -64,6 +64,7 @@ def _run(arm, steps, kill_at, restart_at, joint=1):
 
 
 def test_a_lost_agent_is_dropped_by_its_peers_braked_by_the_plant_and_taken_back_on_rejoin():
+    """A lost agent is dropped by its peers and braked by the plant, then taken back on rejoin; the arm stays put."""
     cfg = resolve_config("planar3r")
     arm = _Arm(cfg)
     kill, rejoin = 1500, 2500
@@ -116,6 +117,7 @@ def test_nothing_winds_up_while_braked():
 
 
 def test_a_plant_started_while_agents_run_resumes_at_their_step_and_posture_braked():
+    """A plant started while agents run resumes after their newest step at their posture, braked until they command."""
     cfg = resolve_config("planar3r")
     arm = _Arm(cfg)
     _run(arm, 700, kill_at=-1, restart_at=-1)
@@ -137,6 +139,7 @@ def test_a_plant_started_while_agents_run_resumes_at_their_step_and_posture_brak
 
 
 def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
+    """A plant with no agent running starts at step 0 unbraked, and rejects agents' bad answers instead of resuming."""
     cfg = resolve_config("planar3r")
     net = MemoryNetwork()
     plant = PlantPart(net.bus("plant"), cfg)

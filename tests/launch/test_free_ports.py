@@ -28,6 +28,7 @@ def test_ports_are_distinct_across_calls_and_outside_the_ephemeral_range():
 
 
 def test_the_draw_skips_the_ephemeral_range_wherever_it_lies(monkeypatch):
+    """Ports are drawn only outside the ephemeral range, wherever it lies; with no room outside, the kernel chooses."""
     monkeypatch.setattr(launcher, "_ephemeral_range", lambda: (10500, 60999))
     assert launcher._candidate_ports() == [range(10000, 10500), range(61000, 65536)]
     drawn = {launcher._draw_port() for _ in range(2000)}
@@ -50,6 +51,7 @@ def test_a_port_in_use_is_never_handed_out(monkeypatch):
 
 
 def test_ipv6_endpoints_are_bracketed():
+    """An IPv6 endpoint has its address in brackets and a port no lower than the launcher's lowest."""
     try:
         with socket.socket(socket.AF_INET6) as s:
             s.bind(("::1", 0))
@@ -60,6 +62,7 @@ def test_ipv6_endpoints_are_bracketed():
 
 
 def test_wait_fails_at_once_when_the_process_exits_first():
+    """A wait on a process that exits before listening fails at once, naming it and its exit code."""
     proc = subprocess.Popen([sys.executable, "-c", "import sys; sys.exit(3)"])
     start = time.monotonic()
     with pytest.raises(DicError, match=r"agent1 exited \(exit code 3\) instead of listening"):
@@ -124,5 +127,6 @@ def test_a_listener_in_a_child_of_the_process_counts():
 
 
 def test_wait_times_out_naming_what_it_waited_for():
+    """A wait that runs out of time fails naming what it waited for."""
     with pytest.raises(BusTimeout, match="the plant did not start listening"):
         wait_for_tcp(free_tcp_endpoint(), timeout_s=0.3, what="the plant")

@@ -18,6 +18,7 @@ def _system(**overrides):
 
 
 def test_the_wire_carries_the_step_and_refuses_what_is_not_one():
+    """Pushes, step limits and set requests carry their step on the wire, and one that is no step is refused."""
     w = wire.decode_wrench(wire.encode_wrench(wire.Wrench((1.0, 0.0, 0.0), (0.0, 0.0, 0.0), 42)), 10.0, 10.0)
     assert w.k == 42
     assert wire.decode_wrench(wire.encode_wrench(wire.Wrench((1.0, 0.0, 0.0), (0.0, 0.0, 0.0))), 10.0, 10.0).k is None
@@ -38,6 +39,7 @@ def test_the_wire_carries_the_step_and_refuses_what_is_not_one():
 
 
 def test_a_push_applies_at_the_step_it_names_and_a_late_one_at_the_next():
+    """A push applies at the step it names; one naming a step already past applies at the next, counted as late."""
     cfg, system = _system()
     pub = system.network.bus("tool").publisher(Keys(cfg.arm).plant_wrench)
     system.run(20)
@@ -56,6 +58,7 @@ def test_a_push_applies_at_the_step_it_names_and_a_late_one_at_the_next():
 
 
 def test_the_step_limit_holds_the_plant_until_its_push_is_in():
+    """The plant steps past the limit only once the push it names is in; a malformed limit is refused and counted."""
     cfg, system = _system()
     plant, tool = system.plant, system.network.bus("tool")
     limit = tool.publisher(Keys(cfg.arm).plant_step_limit)
@@ -81,6 +84,7 @@ def test_the_step_limit_holds_the_plant_until_its_push_is_in():
 
 
 def test_a_set_request_applies_from_the_first_basis_after_the_step_it_names():
+    """A set request applies from the first basis after the step it names; one naming a past step, from the next."""
     cfg, system = _system()
     system.run(5)
     orch = system.orchestrator
@@ -110,6 +114,7 @@ def test_a_set_request_applies_from_the_first_basis_after_the_step_it_names():
 
 
 def test_a_paced_client_sees_through_its_horizon_and_names_the_step_after_its_lead():
+    """A paced client sees every state up to its horizon at once, and names for its push the horizon plus its lead."""
     cfg, system = _system()
     with SystemClient(system.network.bus("client"), cfg.arm, 3, cfg=cfg, step=system.step, paced=True) as client:
         state, _ = client.wait_pair(100, 5.0)

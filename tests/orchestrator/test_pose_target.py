@@ -19,6 +19,7 @@ def _solve(robot, pose):
 
 
 def test_position_keeps_orientation_and_extra_coordinate():
+    """A position alone is reached keeping the tip's orientation and the extra coordinate as they were."""
     spec = get_robot("panda")
     arm = ArmModel(spec)
     q = _solve("panda", (0.5, 0.1, 0.35))
@@ -28,6 +29,7 @@ def test_position_keeps_orientation_and_extra_coordinate():
 
 
 def test_full_pose():
+    """A full pose, position and rotation vector, is reached with that orientation."""
     arm = ArmModel(get_robot("panda"))
     r = np.array([np.pi, 0.0, 0.0])
     q = _solve("panda", (0.45, 0.0, 0.4, *r))
@@ -46,6 +48,7 @@ def test_full_pose():
     ],
 )
 def test_refused_with_the_reason(robot, pose, reason):
+    """A pose out of reach, of a coordinate the arm does not set, or of the wrong length is refused with the reason."""
     with pytest.raises(DicError, match=reason):
         _solve(robot, pose)
 

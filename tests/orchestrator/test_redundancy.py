@@ -21,6 +21,7 @@ def _pose_jacobian(robot):
 
 
 def test_projector_is_symmetric_idempotent_and_kills_the_task():
+    """The nullspace projector is symmetric and idempotent, removes every task motion, and keeps the one self-motion."""
     _, _, J, keep = _pose_jacobian("panda")
     N = nullspace_projector(J[keep])
     np.testing.assert_allclose(N, N.T, atol=1e-12)
@@ -47,6 +48,7 @@ def test_both_ways_give_the_tip_exactly_K_x_but_different_diagonals(robot):
 
 
 def test_pd_only_stiffness_of_a_square_jacobian_is_the_papers_formula():
+    """The PD loops' tip stiffness for a square Jacobian is the paper's J^-T diag(K_theta) J^-1."""
     model, q0, J, _ = _pose_jacobian("planar3r")
     K_theta, _ = joint_impedance(J, np.diag(model.spec.stiffness), np.diag(model.spec.stiffness))
     J_inv = np.linalg.inv(J)

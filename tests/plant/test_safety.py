@@ -11,6 +11,7 @@ from plant.safe_stop import velocity_violation
 
 
 def test_rate_limited_moves_at_most_one_step():
+    """A command moves at most one step's limit from the last, either way; with no last one or no limit it passes."""
     assert rate_limited(10.0, 2.0, 1.0) == 3.0
     assert rate_limited(-10.0, 2.0, 1.0) == 1.0
     assert rate_limited(2.4, 2.0, 1.0) == 2.4
@@ -45,6 +46,7 @@ def test_rate_limit_bounds_every_command_step():
 
 
 def test_velocity_beyond_the_limit_stops_the_arm_and_keeps_it_stopped():
+    """A joint beyond its velocity limit stops the arm, and the brakes hold it where it stopped, not at equilibrium."""
     # The arm starts 0.3 rad from its equilibrium and is pulled back; a limit of 0.15 rad/s trips on the way.
     cfg = resolve_config("planar3r", q_start=(0.8, -1.2, 0.6), velocity_limit_scale=0.05)
     system = InProcessSystem(cfg)
@@ -60,6 +62,7 @@ def test_velocity_beyond_the_limit_stops_the_arm_and_keeps_it_stopped():
 
 
 def test_default_limits_leave_a_normal_run_alone():
+    """With the default limits a normal run comes to its equilibrium without a safe stop."""
     system = InProcessSystem(resolve_config("planar3r", q_start=(0.55, -1.2, 0.6)))
     system.run(1500)
     assert system.plant.snapshot()["safe_stop"] is None
@@ -67,6 +70,7 @@ def test_default_limits_leave_a_normal_run_alone():
 
 
 def test_violation_names_the_fastest_joint_relative_to_its_limit():
+    """A violation names the joint fastest relative to its own limit, at its step; none within the limits is none."""
     v = velocity_violation(7, np.array([1.0, -2.9, 0.5]), np.array([0.8, 3.0, 0.4]))
     assert v is not None and v.joint == 0 and v.k == 7  # 1.0/0.8 beats 0.5/0.4; joint 1 is within
     assert velocity_violation(0, np.array([0.1, 0.1]), np.array([1.0, 1.0])) is None
@@ -77,6 +81,7 @@ def test_violation_names_the_fastest_joint_relative_to_its_limit():
     ["torque_rate_limit_nm_per_s", "velocity_limit_scale", "peer_timeout_s", "cmd_timeout_s", "brake_release_s"],
 )
 def test_limits_must_be_positive(field):
+    """Each safety limit that is not positive is refused, naming the field."""
     with pytest.raises(ConfigError, match=field):
         resolve_config("planar3r", **{field: -1.0})
 
@@ -93,6 +98,7 @@ PANDA_LIMITS = (
 
 
 def test_panda_models_the_published_joint_limits():
+    """The panda's model has Franka's published joint limits, each joint limited; the planar arm has none."""
     import mujoco
 
     from dicontrol.common.mujoco_model import model_facts
@@ -133,6 +139,7 @@ def test_agents_keep_the_equilibrium_inside_the_limits():
 
 
 def test_optimize_posture_stays_inside_the_limits():
+    """The optimized panda posture stays within the joint limits, and a start that cannot is refused naming them."""
     from dicontrol.common.arm_model import ArmModel
     from dicontrol.common.robots import get_robot
     from orchestrator.posture import optimize_posture, within_limits
@@ -162,6 +169,7 @@ def _stiffness_in_use_after_set(alpha, steps=1500):
 
 
 def test_set_changes_are_reached_by_the_first_order_filter():
+    """A set change is reached through the first-order filter: 0.5 % of the way a step, about 63 % after 200 steps."""
     trace, agent = _stiffness_in_use_after_set(0.005)
     before, after = trace[299], agent.core.row.stiffness_row[0]
     assert after > 1.5 * before  # the change did arrive (the row in force has the new stiffness)
@@ -176,6 +184,7 @@ def test_set_changes_are_reached_by_the_first_order_filter():
 
 
 def test_set_filter_of_one_changes_at_once():
+    """With a set filter of one, a set change takes effect in a single step."""
     trace, agent = _stiffness_in_use_after_set(1.0)
     jumps = np.abs(np.diff(trace))
     big = jumps.max()

@@ -32,10 +32,12 @@ def _topics(node, out):
 
 
 def test_the_committed_layout_is_the_generated_one():
+    """The committed Foxglove layout is, byte for byte, the one the layout module generates."""
     assert LAYOUT.read_text() == layout_json(), "regenerate: python -m dicontrol.recording.layout > " + str(LAYOUT)
 
 
 def test_every_topic_of_the_layout_is_recorded(tmp_path):
+    """Every topic the layout shows is one the recorder writes, the scene, joints, contact, estimate and log too."""
     cfg = resolve_config("planar3r", environment=("wall:normal=-x,offset=1.2",))
     context = foxglove.Context()
     writer = foxglove.open_mcap(str(tmp_path / "r.mcap"), context=context)

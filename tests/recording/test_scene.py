@@ -28,6 +28,7 @@ def chain(transforms, child):
 
 @pytest.mark.parametrize("robot", ["planar3r", "grla", "panda"])
 def test_chained_frames_are_mujocos_forward_kinematics(robot):
+    """Chaining the scene's frames gives MuJoCo's body and end-effector poses at any posture."""
     spec = get_robot(robot)
     model = load_mujoco_model(spec)
     scene, data = ArmScene(model, spec.ee_site), mujoco.MjData(model)
@@ -46,6 +47,7 @@ def test_chained_frames_are_mujocos_forward_kinematics(robot):
 
 
 def test_a_capsule_is_a_cylinder_and_two_spheres():
+    """A capsule is drawn as a cylinder between two spheres, and a box as a cube of its full size."""
     model = mujoco.MjModel.from_xml_string(
         '<mujoco><worldbody><body name="b"><joint/><geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03"/>'
         '<geom type="box" size="0.1 0.2 0.3" pos="1 0 0"/><site name="ee"/></body></worldbody></mujoco>'
@@ -61,6 +63,7 @@ def test_a_capsule_is_a_cylinder_and_two_spheres():
 
 @pytest.mark.parametrize("force", [(3.0, 0, 0), (-3.0, 0, 0), (0, 0, -5.0), (1.0, 2.0, -2.0), (0, 0.001, 0)])
 def test_the_wrench_arrow_points_along_the_force(force):
+    """The wrench arrow points along the force with a length that grows with it up to a cap; no force, no arrow."""
     rotation, length = wrench_arrow(np.array(force))
     x = np.zeros(3)
     mujoco.mju_rotVecQuat(x, np.array([1.0, 0, 0]), np.array(rotation))
@@ -70,6 +73,7 @@ def test_the_wrench_arrow_points_along_the_force(force):
 
 
 def test_the_recorder_writes_the_frames_the_geometry_the_arrow_and_the_equilibrium(tmp_path):
+    """The recorder writes the body frames, the wrench arrow at the tip and the equilibrium frame of the gain row."""
     import foxglove
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory

@@ -21,6 +21,7 @@ STRING_HASH = "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f
 
 
 def test_keys_types_and_qos_as_rmw_zenoh_writes_them():
+    """Topic keys, type names, QoS strings and liveliness tokens are written as rmw_zenoh writes them."""
     assert dds_type("std_msgs/msg/String") == "std_msgs::msg::dds_::String_"
     assert (
         topic_key(0, "/chatter", "std_msgs/msg/String", STRING_HASH)
@@ -43,6 +44,7 @@ def test_keys_types_and_qos_as_rmw_zenoh_writes_them():
 
 
 def test_the_attachment_is_zenohs_serialization_of_two_int64_and_the_gid():
+    """The attachment is Zenoh's serialization of sequence, time and GID; a missing or wrong-sized one is refused."""
     import zenoh
 
     gid = bytes(range(16))
@@ -60,6 +62,7 @@ def test_the_attachment_is_zenohs_serialization_of_two_int64_and_the_gid():
 
 
 def test_outgoing_messages_decode_with_rosbags():
+    """The joint states, transforms and poses the bridge sends decode with rosbags to the values put in."""
     ts = ros.typestore()
     js = ts.deserialize_cdr(ros.joint_state(1.25, ["a", "b"], [0.1, 0.2], [0.0, -1.0], []), ros.JOINT_STATE)
     assert list(js.name) == ["a", "b"] and list(js.position) == [0.1, 0.2] and list(js.velocity) == [0.0, -1.0]
@@ -87,6 +90,7 @@ def test_outgoing_messages_decode_with_rosbags():
     ],
 )
 def test_an_incoming_wrench_is_refused_with_the_reason(frame, force, reason):
+    """An incoming wrench in another frame, not finite, beyond the bounds or not CDR is refused with the reason."""
     with pytest.raises(ValueError, match=reason):
         ros.parse_wrench(ros.wrench_stamped(0.0, frame, force, (0, 0, 0)), 500.0, 100.0)
     assert ros.parse_wrench(ros.wrench_stamped(0.0, "", (1, 2, 3), (0, 0, 1)), 500.0, 100.0) == (

@@ -21,10 +21,12 @@ def _served(**change):
 
 
 def test_the_served_configuration_of_the_same_version_and_model_is_taken():
+    """A served configuration of this protocol version and model is taken as the orchestrator resolved it."""
     assert check_served_config(_served(), "agent0") == resolve_config("planar3r")
 
 
 def test_the_orchestrator_serves_its_version_and_model_hash():
+    """The orchestrator serves its protocol version and its model file's SHA-256 with its configuration."""
     from dicontrol.bus.memory_bus import MemoryNetwork
     from dicontrol.common.keys import Keys
     from orchestrator.orchestrator_part import Orchestrator
@@ -45,6 +47,7 @@ def test_the_orchestrator_serves_its_version_and_model_hash():
     ],
 )
 def test_another_version_or_model_is_refused_naming_both(change, reason):
+    """Another protocol version or model hash is refused, naming the served one and this part's own."""
     with pytest.raises(ConfigError, match=reason) as exc:
         check_served_config(_served(**change), "agent0")
     if "model_sha256" in change:
@@ -53,6 +56,7 @@ def test_another_version_or_model_is_refused_naming_both(change, reason):
 
 
 def test_the_hash_is_of_the_file_and_of_what_it_includes(tmp_path):
+    """The model hash is of the file's bytes, wherever it lies, and changes when the file or a file it includes does."""
     import dataclasses
 
     spec = get_robot("planar3r")

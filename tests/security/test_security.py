@@ -24,6 +24,7 @@ def profile(tmp_path_factory):
 
 
 def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(profile):
+    """Every role's certificate is issued by the CA, named after the role, valid for every host, its key private."""
     ca = x509.load_pem_x509_certificate((profile / "ca.pem").read_bytes())
     for role in ("router", "orchestrator", "plant", "agent0", f"agent{MAX_JOINTS - 1}", "operator", "viewer"):
         cert = x509.load_pem_x509_certificate((profile / f"{role}.pem").read_bytes())
@@ -40,6 +41,7 @@ def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(pr
 
 
 def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
+    """Each role has a password of its own, kept private and written into that role's Zenoh configuration."""
     users = dict(line.split(":", 1) for line in (profile / "users.txt").read_text().splitlines())
     assert "router" not in users and len(set(users.values())) == len(users) >= MAX_JOINTS + 4
     assert stat.S_IMODE((profile / "users.txt").stat().st_mode) == 0o600
@@ -53,6 +55,7 @@ def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
 
 
 def test_each_key_has_its_writers_only():
+    """The access rules deny by default and let each key be put only by the roles that write it."""
     acl = access_control(3)
     rules = {r["id"]: r for r in acl["rules"]}
     policies = {p["id"]: p for p in acl["policies"]}
@@ -94,6 +97,7 @@ def test_each_key_has_its_writers_only():
 
 
 def test_dic_certs_makes_a_profile_and_refuses_to_overwrite_one(tmp_path):
+    """dic certs makes a profile, refuses with exit 2 to overwrite one, and makes a new one with --force."""
     out = tmp_path / "c"
     cmd = [sys.executable, "-m", "dicontrol.cli.main", "certs", "--out", str(out)]
     first = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
@@ -107,6 +111,7 @@ def test_dic_certs_makes_a_profile_and_refuses_to_overwrite_one(tmp_path):
 
 
 def test_the_secure_profile_speaks_tls_only():
+    """A secure endpoint is always TLS: a TCP one is turned into TLS, and any other protocol is refused."""
     assert tls_endpoint("tcp/127.0.0.1:7447") == "tls/127.0.0.1:7447" == tls_endpoint("tls/127.0.0.1:7447")
     with pytest.raises(DicError, match="tcp/HOST:PORT or tls/HOST:PORT"):
         tls_endpoint("udp/127.0.0.1:7447")
