@@ -19,6 +19,7 @@ def render_cli_doc() -> str:
 
         parser, commands = build_parser_and_commands()  # defaults from the environment ($DIC_ARM, ...): plain here
     from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
+    from dicontrol.common.exit_codes import MEANINGS
 
     out = [
         "# The `dic` command line",
@@ -31,6 +32,13 @@ def render_cli_doc() -> str:
         "arm's own task-space inertia at q0 (plus `--inertia`). `dic up` listens on "
         f"`{DEFAULT_ENDPOINT}` by default, so outside tools can connect as Zenoh clients and read "
         "`dic/arm/plant/state`, `dic/arm/plant/ee` or put `dic/arm/plant/wrench` ([wire.md](wire.md)).",
+        "",
+        "Every command exits with one code per outcome; a result that judges itself says `passed` (true or "
+        "false) in its results files:",
+        "",
+        "| exit code | meaning |",
+        "| --- | --- |",
+        *(f"| {code} | {text} |" for code, text in MEANINGS.items()),
         "",
     ]
     for name, p in [("", parser), *commands.items()]:

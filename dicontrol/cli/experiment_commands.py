@@ -12,6 +12,7 @@ from typing import Any
 
 from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
+from dicontrol.common.exit_codes import MISSED
 from dicontrol.options.system_options import config_from_args
 
 _OVERRIDDEN = {
@@ -57,7 +58,7 @@ def _run_experiment(args: argparse.Namespace) -> int:
         print(margins.summary())
         for line in margins["notes"] + margins["failures"]:
             print(f"delay-margin: {line}", file=sys.stderr)
-        return 0 if margins.passed else 1
+        return 0 if margins.passed else MISSED
     if args.experiment == "contact":
         from dicontrol.experiments.contact import run_contact
 
@@ -72,7 +73,7 @@ def _run_experiment(args: argparse.Namespace) -> int:
         )
         print(result.summary())
         print(f"contact: wrote {Path(args.out) / 'results.json'}, contact.png and margin_*.png", file=sys.stderr)
-        return 0 if result["passed"] else 3
+        return 0 if result["passed"] else MISSED
     if args.experiment == "splits":
         from dicontrol.experiments.splits import run_splits, table
 
@@ -94,7 +95,7 @@ def _run_experiment(args: argparse.Namespace) -> int:
             raise DicError("realtime-hold runs in real time: its parts are processes, never in one process")
         hold = run_realtime_hold(cfg, Path(args.out), duration_s=args.duration, pushes=args.pushes, axis=args.axis)
         print(hold.summary())
-        return 0 if hold.passed else 3
+        return 0 if hold.passed else MISSED
     if args.experiment == "decoupler-rate":
         from dicontrol.experiments.decoupler_rate import run_decoupler_rate
 
@@ -133,7 +134,7 @@ def _run_experiment(args: argparse.Namespace) -> int:
     else:
         result = run_beside_unimpaired(run, cfg, Path(args.out), **kwargs)
     print(result.summary())
-    return 0 if result.passed else 3
+    return 0 if result.passed else MISSED
 
 
 def _attach(args: argparse.Namespace) -> tuple[Any, Any]:
@@ -195,7 +196,7 @@ def _report(name: str, result: dict[str, Any], lines: list[str], wrote: str) -> 
     for line in lines:
         print(line)
     print(f"{name}: wrote {wrote}", file=sys.stderr)
-    return 0 if result["ok"] else 1
+    return 0 if result["passed"] else MISSED
 
 
 def cmd_fuzz(args: argparse.Namespace) -> int:
@@ -322,5 +323,5 @@ def cmd_report(args: argparse.Namespace) -> int:
     print(outcome.summary())
     if not outcome.passed:
         print("dic report: an experiment run over real processes did not give its in-process results", file=sys.stderr)
-        return 1
+        return MISSED
     return 0

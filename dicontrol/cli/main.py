@@ -455,6 +455,7 @@ def build_parser() -> CommandParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from dicontrol.common.exit_codes import REFUSED, STOPPED
     from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers
 
     parser = build_parser()
@@ -465,7 +466,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = with_options_file(parser, argv)
         except DicError as exc:
             print(f"dic {args.command}: error: {exc}", file=sys.stderr)
-            return 2
+            return REFUSED
     part = args.command if args.command != "agent" else f"agent{args.joint}"
     setup_logging(part, args.log_level)
     if args.command in ("experiment", "bench", "report"):
@@ -475,13 +476,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except Shutdown as exc:
         print(f"dic {args.command}: stopped by {exc}", file=sys.stderr)
-        return 130
+        return STOPPED
     except DicError as exc:
         print(f"dic {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return REFUSED
     except ConnectionError as exc:
         print(f"dic {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return REFUSED
 
 
 if __name__ == "__main__":

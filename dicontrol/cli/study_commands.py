@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.common.command_defaults import STUDY_VERIFIED as VERIFY_DISTRIBUTED
+from dicontrol.common.exit_codes import MISSED, STOPPED
 
 
 def add_study(sub: Any) -> None:
@@ -71,8 +72,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     print(outcome.summary())
     if outcome.interrupted:
         print("dic study: stopped by Ctrl-C", file=sys.stderr)
-        return 130
+        return STOPPED
     if not outcome.passed:
         print("dic study: a point ran over real processes did not give its in-process metrics", file=sys.stderr)
-        return 1
+        return MISSED
     return 0

@@ -144,7 +144,7 @@ def run_soak(
         "safe_stop": plant.get("safe_stop"),
         "memory": growth,
         "checks": checks,
-        "ok": all(checks.values()),
+        "passed": all(checks.values()),
         "plant_deadline_misses": loop.get("deadline_misses"),
         "plant_period_us": loop.get("period_us"),
         "rejected": {part: s.get("rejected", {}) for part, s in sorted(final.items())},

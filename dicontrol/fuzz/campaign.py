@@ -151,7 +151,7 @@ def run_fuzz(
         "steps_during": k1 - k0,
         "tip_moved_m": tip_moved,
         "checks": checks,
-        "ok": all(checks.values()),
+        "passed": all(checks.values()),
         "pd_loop": cfg.pd_loop,
         "sent": {
             kind: {flaw: sent[(kind, flaw)] for flaw in FLAWS if sent[(kind, flaw)]}

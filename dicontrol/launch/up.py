@@ -15,6 +15,7 @@ from dicontrol.bus.zenoh_bus import BusOptions
 from dicontrol.common.command_defaults import ROS_DOMAIN
 from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
+from dicontrol.common.exit_codes import FAILED
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.import_path import with_import_path
 from dicontrol.launch.launcher import describe_exit, launch
@@ -206,11 +207,11 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
         which = ", ".join(f"{n} ({describe_exit(c)})" for n, c in sorted(early.items()))
         hint = "" if opts.restart else "; `dic up --restart` starts a part that dies again"
         log.error("up: %s exited on its own; everything was stopped%s", which, hint)
-        return 1
+        return FAILED
     bad = {n: c for n, c in codes.items() if c != 0}
     if bad:
         log.error("parts failed: %s", bad)
-        return 1
+        return FAILED
     log.info("down: %s", "duration reached" if finished else "stopped")
     return 0
 

@@ -75,10 +75,10 @@ def test_the_linear_plant_steps_as_mujoco_does(robot):
     "predicted, measured, code, said",
     [
         (0.050, 0.052, 0, None),
-        (0.050, 0.060, 1, "+20.0 % from the prediction"),
-        (0.005, 0.001, 1, "-80.0 % from the prediction"),  # one step measured against five predicted: a miss
+        (0.050, 0.060, 3, "+20.0 % from the prediction"),
+        (0.005, 0.001, 3, "-80.0 % from the prediction"),  # one step measured against five predicted: a miss
         (0.001, 0.001, 0, "one control step in theory and measured alike"),
-        (0.050, None, 1, "no onset within the sweep (measured)"),
+        (0.050, None, 3, "no onset within the sweep (measured)"),
     ],
 )
 def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, capsys, predicted, measured, code, said):
