@@ -77,6 +77,14 @@ class ReportVerification:
                 lines.append(f"  DIFFERS {c.arm} {c.title}: " + (c.error or ", ".join(c.differs[:8])))
         return "\n".join(lines)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ReportVerification:
+        """As ``to_dict`` wrote it (a report's run.json, ``verification``)."""
+        checks = tuple(
+            StepCheck(c["arm"], c["key"], c["title"], tuple(c["differs"]), c["error"]) for c in data["checks"]
+        )
+        return cls(int(data["asked"]), int(data["seed"]), checks)
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "asked": self.asked,
