@@ -10,7 +10,14 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.mark.parametrize("tool", [["ruff", "check", "."], ["ruff", "format", "--check", "."], ["mypy"]])
+# mypy's cache outside the tree: a fresh clone on the same machine rechecks only what changed (its results are the
+# same; the cache is keyed by each file's contents).
+MYPY_CACHE = str(Path.home() / ".cache" / "dic" / "mypy")
+
+
+@pytest.mark.parametrize(
+    "tool", [["ruff", "check", "."], ["ruff", "format", "--check", "."], ["mypy", "--cache-dir", MYPY_CACHE]]
+)
 def test_tool_passes(tool):
     """ruff check, ruff format --check and mypy (packages listed in pyproject) report no problem."""
     exe = shutil.which(tool[0], path=str(Path(sys.executable).parent))

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from dicontrol.common.impairments import parse_rule
+from dicontrol.experiments.harness import in_process_runs
 from dicontrol.experiments.impaired import run_beside_unimpaired
 from dicontrol.experiments.step_response import run_step_response
 from orchestrator.resolve import resolve_config
@@ -16,7 +17,8 @@ def test_impaired_step_response_is_written_beside_the_unimpaired_one(tmp_path):
     cfg = resolve_config(
         "planar2r", pd_loop="drive", impairments=(parse_rule("angle:delay=30ms,loss=20%").to_dict(),), seed=3
     )
-    result = run_beside_unimpaired(run_step_response, cfg, tmp_path, window_s=1.0)
+    with in_process_runs():  # the impairment layer is the same in one process; its Zenoh path: test_cli.py
+        result = run_beside_unimpaired(run_step_response, cfg, tmp_path, window_s=1.0)
     comparison = json.loads((tmp_path / "comparison.json").read_text())
     assert comparison == result["beside_unimpaired"]
     clean, impaired = comparison["unimpaired"]["rms_error_relative"], comparison["impaired"]["rms_error_relative"]

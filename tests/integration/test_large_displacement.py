@@ -1,7 +1,9 @@
-"""Section 4 on the distributed system: the stiffness error of large loads, and eq. 41's fix."""
+"""Section 4: the stiffness error of large loads, and eq. 41's fix (in process: the same numbers as over processes,
+which `dic report --verify-distributed` checks)."""
 
 import pytest
 
+from dicontrol.experiments.harness import in_process_runs
 from dicontrol.experiments.large_displacement import run_large_displacement
 from orchestrator.resolve import resolve_config
 
@@ -9,11 +11,12 @@ from orchestrator.resolve import resolve_config
 @pytest.mark.integration
 def test_eq41_correction_removes_the_large_displacement_stiffness_error(tmp_path):
     """planar2r at 3 cm: uncorrected K_eff is off by > 2 % as eq. 39 predicts (1 %); corrected within 0.5 %."""
-    result = run_large_displacement(
-        resolve_config("planar2r", pd_loop="drive"),
-        tmp_path,  # the faster split
-        displacements=(0.003, 0.03),
-    )
+    with in_process_runs():
+        result = run_large_displacement(
+            resolve_config("planar2r", pd_loop="drive"),
+            tmp_path,  # the faster split
+            displacements=(0.003, 0.03),
+        )
     rows = {(r["correction"], r["displacement_target"]): r for r in result["rows"]}
     assert all(r["settled"] for r in rows.values())
     uncorrected, corrected = rows[(False, 0.03)], rows[(True, 0.03)]

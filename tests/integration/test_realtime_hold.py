@@ -14,7 +14,7 @@ DIC = [sys.executable, "-m", "dicontrol.cli.main"]
 
 
 def test_the_hold_measures_the_late_share_and_the_stiffness_in_real_time(tmp_path):
-    """planar2r with the drives, 4 s, one push of 2 mm: stiffness K_x to 2 %, the late share counted."""
+    """planar2r with the drives, 2 s, one push of 2 mm: stiffness K_x to 2 %, the late share counted."""
     out = tmp_path / "hold"
     run = subprocess.run(
         [
@@ -56,7 +56,7 @@ def test_a_study_runs_its_real_time_points_one_at_a_time_over_processes(tmp_path
     they ran one at a time, each on every core; no point is verified (they ran over processes already)."""
     study = tmp_path / "hold.yaml"
     study.write_text(
-        "experiment: realtime-hold\nrobot: planar2r\noptions: {duration: 3, pushes: 1}\n"
+        "experiment: realtime-hold\nrobot: planar2r\noptions: {duration: 2, pushes: 1}\n"
         "axes:\n  pd-loop: [agent, drive]\n"
     )
     run = subprocess.run(

@@ -37,10 +37,15 @@ def test_grla_static_stiffness_with_and_without_decoupler(tmp_path):
 @pytest.mark.integration
 def test_panda_pose_stiffness_holds_a_force_and_a_torque(tmp_path):
     """6-D pose impedance, decoupler on, probed along x and about z: K_x to 1 % on those two. With the PD in
-    the drives (--pd-loop drive: 7 agent processes at 100 Hz over Zenoh, the drives in the plant); the agent
-    split of the 3-D arms is the inertia-shaping test below and the report's."""
+    the drives (--pd-loop drive: 7 agents at 100 Hz, the drives in the plant), in process (seven agents over Zenoh:
+    the imported UR5's and the real-time tests); the agent split of the 3-D arms is the inertia-shaping test."""
     result = run_static_stiffness(
-        resolve_config("panda", pd_loop="drive"), tmp_path, modes=(True,), coordinates=("x", "rz"), magnitudes=QUICK
+        resolve_config("panda", pd_loop="drive"),
+        tmp_path,
+        modes=(True,),
+        coordinates=("x", "rz"),
+        magnitudes=QUICK,
+        in_process=True,
     )
     assert result["task"] == ["x", "rz"] and result["all_settled"]
     K = np.array(result["with_decoupler"]["K_eff"])
