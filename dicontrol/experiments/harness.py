@@ -224,7 +224,12 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
     keys = Keys(cfg.arm)
     parts = {keys.alive(p) for p in ["plant", "orchestrator", *[f"agent{i}" for i in range(len(cfg.q0))]]}
     progress(f"{title}: on the arm running at {list(opts.connect)}")
-    with SystemClient(opts, cfg.arm, len(cfg.q0), cfg=cfg, paced=cfg.mode == "lockstep") as client:
+    from dicontrol.launch.client import running_config
+
+    # The client paces the arm as it runs (its state rate, its impairments), not as the experiment would have
+    # launched it: a state period it does not publish would leave the client's limit short of the next state.
+    running = running_config(opts, cfg.arm, "experiment")
+    with SystemClient(opts, cfg.arm, len(cfg.q0), cfg=running, paced=running.mode == "lockstep") as client:
 
         def check() -> None:
             missing = parts - client.bus.alive(keys.alive("*"))
