@@ -347,7 +347,8 @@ class PlantPart:
         if limit is None:
             return False
         assert limit.through is not None
-        push_missing = limit.push_k is not None and (self.bus.passed(self.keys.plant_wrench) or -1) < limit.push_k
+        through_link = self.bus.passed(self.keys.plant_wrench)  # the newest push's stamp that came (None: none)
+        push_missing = limit.push_k is not None and (through_link is None or through_link < limit.push_k)
         if not (push_missing or k > limit.through):
             return False
         if time.monotonic() - self.step_limit_heard > STEP_LIMIT_LEASE_S:
