@@ -393,21 +393,8 @@ class SystemClient:
         )
         if self.pub_limit is None:  # in one process: the wait steps the arm
             self._wait_until(ready, timeout_s, check, what)
-        if self.granted < min_k + self.reach:  # else the plant may go far enough already: one limit per stretch
-            self._grant(min_k + self.lead - 1)
-        deadline = time.monotonic() + timeout_s
-        while self.pub_limit is not None:
-            try:
-                self._wait_until(ready, max(0.0, min(1.0, deadline - time.monotonic())), check, what)
-                break
-            except BusTimeout:
-                if time.monotonic() >= deadline:
-                    raise
-                # Over real processes, the state link lost or held every state up to the limit: let the
-                # plant go on (a push decided next may then come late: the plant counts it, late_pushes).
-                reached = self.raw_bus.passed(self.keys.plant_state)
-                if self.pub_limit is not None and reached is not None and reached >= self.granted:
-                    self._grant(self.granted + self.lead)
+        else:
+            self._wait_holding(ready, min_k, timeout_s, check, what)
         with self.cond:
             first = self.pairs[-1]
             for pair in reversed(self.pairs):  # the first to come of those at or after min_k
@@ -416,6 +403,27 @@ class SystemClient:
                 first = pair
             self.horizon = first[0].k
             return first
+
+    def _wait_holding(
+        self, ready: Callable[[], bool], min_k: int, timeout_s: float, check: Callable[[], None] | None, what: str
+    ) -> None:
+        """Over real processes: grant the plant the steps through min_k's lead, and wait for ``ready``."""
+        assert self.pub_limit is not None
+        if self.granted < min_k + self.reach:  # else the plant may go far enough already: one limit per stretch
+            self._grant(min_k + self.lead - 1)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self._wait_until(ready, max(0.0, min(1.0, deadline - time.monotonic())), check, what)
+                return
+            except BusTimeout:
+                if time.monotonic() >= deadline:
+                    raise
+                # The state link lost or held every state up to the limit: let the plant go on (a push decided
+                # next may then come late: the plant counts it, late_pushes).
+                reached = self.raw_bus.passed(self.keys.plant_state)
+                if reached is not None and reached >= self.granted:
+                    self._grant(self.granted + self.lead)
 
     def _grant(self, through: int) -> None:
         """Over real processes: let the plant run through step ``through`` (once it has the newest push)."""
