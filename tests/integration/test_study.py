@@ -237,11 +237,12 @@ def test_a_real_cluster_gives_the_local_table_and_refuses_a_worker_with_other_co
         assert [{c: r[c] for c in METRIC_COLUMNS} for r in remote] == [{c: r[c] for c in METRIC_COLUMNS} for r in local]
         assert len({r["worker"] for r in remote}) == 2  # both accepted workers ran points
     finally:
-        for p in procs:
+        # The workers first: a worker whose scheduler went before it may spend 15 s reconnecting before it ends.
+        for p in reversed(procs):
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGTERM)
-        for p in procs:
             try:
                 p.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+                p.wait(timeout=5)
