@@ -25,9 +25,19 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-import pinocchio as pin  # SO(3)'s exp and log: cheaper to import than scipy.spatial, in every part
+
+
+def _pin() -> Any:
+    """Pinocchio, for SO(3)'s exp and log (cheaper to import than scipy.spatial), imported on first use: a task's
+    names are checked where no rotation is computed (`dic`'s parser builds every arm's), and pinocchio's import
+    is a quarter of a process's start."""
+    import pinocchio
+
+    return pinocchio
+
 
 # Index of each loadable task coordinate in a 6-D wrench [fx, fy, fz, tx, ty, tz],
 # which is also its row in the world-aligned 6-D frame Jacobian [v; w].
@@ -58,12 +68,12 @@ def validate_task(names: tuple[str, ...], n_joints: int) -> None:
 def quat_to_matrix(quat_wxyz: np.ndarray) -> np.ndarray:
     """Rotation matrix, shape (3, 3), of a unit quaternion [w, x, y, z]."""
     w, x, y, z = (float(v) for v in quat_wxyz)
-    return np.asarray(pin.Quaternion(w, x, y, z).normalized().matrix())
+    return np.asarray(_pin().Quaternion(w, x, y, z).normalized().matrix())
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
     """Rotation vector [rad], shape (3,), of a rotation matrix, shape (3, 3); |angle| <= pi."""
-    return np.asarray(pin.log3(np.asarray(R, dtype=float)))
+    return np.asarray(_pin().log3(np.asarray(R, dtype=float)))
 
 
 def rotation_to_phi(R: np.ndarray) -> float:
@@ -151,7 +161,7 @@ class TaskSpace:
         d = self.difference(target, self.values(pos, R, q))
         rot = [self.names.index(c) for c in ("rx", "ry", "rz") if c in self.names]
         if len(rot) == 3:
-            R_t = pin.exp3(np.asarray(target, dtype=float)[rot]) @ self.R_ref
+            R_t = _pin().exp3(np.asarray(target, dtype=float)[rot]) @ self.R_ref
             d[rot] = rotation_vector(R_t @ np.asarray(R).T)
         return d
 

@@ -27,6 +27,7 @@ from coupler.redundancy import coupling_index
 from coupler.stiffness_fit import relative_error
 from coupler.task_space import rotation_to_phi, rotation_vector
 from dicontrol.common.arm_model import ArmModel
+from dicontrol.common.command_defaults import MAX_CONDITION
 from dicontrol.common.errors import ConfigError, DicError
 from dicontrol.common.mujoco_model import model_facts
 from joint_agent.drive import LIMIT_MARGIN
@@ -74,10 +75,6 @@ def solve_task_pose(
 def within_limits(q: np.ndarray, limits: tuple[tuple[float, float] | None, ...], margin: float = LIMIT_MARGIN) -> bool:
     """Whether every joint angle of q [rad] lies at least ``margin`` [rad] inside its position limits."""
     return all(lim is None or lim[0] + margin <= float(v) <= lim[1] - margin for v, lim in zip(q, limits, strict=True))
-
-
-MAX_CONDITION = 50.0  # the search stops where cond(J) exceeds this: near a singularity the joint
-# gains J^T K J grow without bound (a panda posture at cond 130 would not settle in the experiment)
 
 
 def optimize_posture(

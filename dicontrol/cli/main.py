@@ -39,6 +39,7 @@ from dicontrol.common.command_defaults import (
     CERTS_DIR,
     FUZZ_MESSAGES,
     LIVE_PORT,
+    MAX_CONDITION,
     REPORT_OUT,
     REPORT_VERIFIED,
     ROS_DOMAIN,
@@ -57,7 +58,6 @@ from dicontrol.options.experiment_options import add_experiment_parsers
 from dicontrol.options.options_file import with_options_file
 from dicontrol.options.system_options import add_arm, add_bus, add_scheduling, add_system, add_zenoh_config, floats
 from dicontrol.runtime.lifecycle import setup_logging
-from orchestrator.posture import MAX_CONDITION
 
 
 def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from dicontrol.common.command_defaults import LAG_S
 from dicontrol.options.system_options import floats
 
 
@@ -23,8 +24,6 @@ IMPORT_HELP = (
 
 def add_import_model(p: argparse.ArgumentParser) -> None:
     """The options of `dic import-model`."""
-    from dicontrol.importer.import_model import LAG_S
-
     p.add_argument("source", type=Path, metavar="SOURCE", help="the arm's .urdf or MJCF .xml file")
     p.add_argument(
         "--ee",

@@ -25,3 +25,7 @@ CONTACT_GAP_M = 0.005  # `dic experiment contact --gap`: the default wall's gap 
 CONTACT_APPROACH_S = 1.0  # `dic experiment contact --approach`: the equilibrium's move into the surface [s]
 HOLD_S = 10.0  # `dic experiment realtime-hold --duration`: wall seconds the arm is held [s]
 HOLD_PUSHES = 2  # `dic experiment realtime-hold --pushes`
+# `dic optimize-posture --max-condition`: the posture search stops where cond(J) exceeds this: near a singularity
+# the joint gains J^T K J grow without bound (a panda posture at cond 130 would not settle in the experiment)
+MAX_CONDITION = 50.0
+LAG_S = 0.002  # `dic import-model --lag`: the imported torque actuators' first-order time constant [s]

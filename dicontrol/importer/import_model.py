@@ -24,6 +24,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from dicontrol.common.command_defaults import LAG_S
 from dicontrol.common.errors import ModelError
 from dicontrol.common.robot_spec import RobotSpec
 from dicontrol.importer.arm_choices import choose_posture, default_stiffness
@@ -32,7 +33,6 @@ from dicontrol.importer.source import Source, read_source
 
 # The catalogue panda's joint 1-4 values per N m of its 87 N m torque limit.
 PER_NM = {"armature": 0.1 / 87.0, "damping": 0.5 / 87.0, "frictionloss": 0.3 / 87.0}
-LAG_S = 0.002  # [s]
 AGREEMENT = 1e-9  # MuJoCo against Pinocchio on the written file, relative: both read the same numbers
 
 

@@ -3,15 +3,8 @@
 import numpy as np
 import pytest
 
-from coupler import (
-    cartesian_inertia,
-    critical_damping,
-    fit_stiffness,
-    joint_impedance,
-    pd_only_cartesian_stiffness,
-    relative_error,
-    scaled_compliance_error,
-)
+from coupler.impedance import cartesian_inertia, critical_damping, joint_impedance, pd_only_cartesian_stiffness
+from coupler.stiffness_fit import fit_stiffness, relative_error, scaled_compliance_error
 from coupler.task_space import TaskSpace, quat_to_phi, task_to_wrench, wrench_to_task
 
 rng = np.random.default_rng(1)

@@ -19,7 +19,8 @@ def test_each_objective_finds_the_optimum_an_independent_search_finds(objective)
     """
     from scipy.optimize import minimize_scalar
 
-    from orchestrator.posture import MAX_CONDITION, posture_objectives
+    from dicontrol.common.command_defaults import MAX_CONDITION
+    from orchestrator.posture import posture_objectives
 
     model = ArmModel(get_robot("planar3r"))
     q0 = np.array([0.5, -1.2, 0.6])
