@@ -111,7 +111,7 @@ def run_fuzz(
                 got = _rejected(after, client) - before_refused
                 if all(got[pk] >= c for pk, c in expected.items()) or time.monotonic() > deadline:
                     break
-                time.sleep(1.0)
+                time.sleep(0.25)
             time.sleep(1.0)  # anything still arriving would count beyond what was expected
         finally:
             session.close()

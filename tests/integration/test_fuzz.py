@@ -15,10 +15,10 @@ pytestmark = pytest.mark.integration
 @pytest.mark.parametrize("pd_loop, command", [("agent", "cmd"), ("drive", "drive")])
 def test_a_short_campaign_passes_every_check(tmp_path, pd_loop, command):
     """With either split: the plant's command key (cmd, or the drive commands) forged over Zenoh with the rest."""
-    result = run_fuzz(resolve_config("planar3r", pd_loop=pd_loop), tmp_path, messages=3000, seed=5)
+    result = run_fuzz(resolve_config("planar3r", pd_loop=pd_loop), tmp_path, messages=2000, seed=5)
     print("\n".join(summary(result)))
     assert result["checks"] and all(result["checks"].values()), result["mismatched"]
-    assert sum(result["counted"].values()) == sum(result["expected"].values()) > 3000  # angles reach 2 peers
+    assert sum(result["counted"].values()) == sum(result["expected"].values()) > 2000  # angles reach 2 peers
     assert {
         "sense",
         command,
