@@ -1,5 +1,5 @@
 # Made by `dic manifests --config deploy/system.yaml --out deploy`; change deploy/system.yaml and run it again
-# (tests/test_container_manifests.py checks that the files here are current).
+# (tests/launch/test_container_manifests.py checks that the files here are current).
 services:
   router:
     image: localhost/dic:0.1.0

@@ -1,5 +1,5 @@
 # Made by `dic manifests --config deploy/system.yaml --out deploy`; change deploy/system.yaml and run it again
-# (tests/test_container_manifests.py checks that the files here are current).
+# (tests/launch/test_container_manifests.py checks that the files here are current).
 apiVersion: apps/v1
 kind: Deployment
 metadata:

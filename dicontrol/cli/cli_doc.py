@@ -25,7 +25,7 @@ def render_cli_doc() -> str:
         "# The `dic` command line",
         "",
         "Generated from the parser by `python -m dicontrol.cli.cli_doc > docs/cli.md`; "
-        "`tests/test_cli_doc.py` fails when this page is stale.",
+        "`tests/cli/test_cli_doc.py` fails when this page is stale.",
         "",
         "Lists are in task-coordinate order (`dic robots` prints each arm's: planar3r x, z, φ; panda x, y, z, "
         "rx, ry, rz, q2; …), in SI units (N/m, N m/rad, N s/m, rad, kg). Damping defaults to critical for the "

@@ -18,7 +18,7 @@ CONFIG_MOUNT = "/etc/dic"  # where the orchestrator finds system.yaml inside its
 SYSTEM_FILE = "system.yaml"
 GENERATED = (
     "# Made by `dic manifests --config {config} --out {out}`; change {config} and run it again\n"
-    "# (tests/test_container_manifests.py checks that the files here are current).\n"
+    "# (tests/launch/test_container_manifests.py checks that the files here are current).\n"
 )
 
 

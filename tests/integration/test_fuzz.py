@@ -1,7 +1,7 @@
 """`dic fuzz` on real processes over Zenoh: forged messages on every key, each refused, counted, none applied.
 
 The short version of the README's campaign (100,000 messages on panda); the same campaign on the
-in-memory bus is tests/test_fuzz_in_memory.py.
+in-memory bus is tests/fuzz/test_fuzz_in_memory.py.
 """
 
 import pytest
