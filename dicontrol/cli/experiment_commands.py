@@ -303,7 +303,7 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     from dicontrol.common.robots import get_robot
-    from dicontrol.experiments.report import run_report
+    from dicontrol.experiments.report import FULL, QUICK, run_report
 
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     for r in robots:
@@ -319,6 +319,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         cluster=args.cluster,
         verify_distributed=args.verify_distributed,
+        size=QUICK if args.quick else FULL,
     )
     print(outcome.summary())
     if not outcome.passed:

@@ -375,6 +375,12 @@ def build_parser_and_commands() -> tuple[CommandParser, dict[str, CommandParser]
         f"compare every result bit for bit; the report fails if one differs (default {REPORT_VERIFIED};"
         " 0: none)",
     )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="the same experiments with fewer probes and shorter runs (a few minutes for one arm): checks that "
+        "the report runs; its numbers are not the report's, and its page says so",
+    )
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser(

@@ -19,23 +19,69 @@ from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import ConfigError
 from dicontrol.common.robots import REPORT_ROBOTS, get_robot
 from dicontrol.experiments.arm_picture import render_arm
+from dicontrol.experiments.contact import APPROACH_S as CONTACT_APPROACH_S
+from dicontrol.experiments.contact import WINDOW_S as CONTACT_WINDOW_S
 from dicontrol.experiments.contact import run_contact
+from dicontrol.experiments.delay_margin import RUN_S as MARGIN_RUN_S
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.figures import unit_of
 from dicontrol.experiments.harness import in_process_runs, progress
-from dicontrol.experiments.large_displacement import run_large_displacement
+from dicontrol.experiments.large_displacement import DISPLACEMENTS, run_large_displacement
 from dicontrol.experiments.path_following import run_path
 from dicontrol.experiments.report_verify import VERIFIABLE, ReportVerification, StepCheck, differing, draw_steps
 from dicontrol.experiments.result import fields_of
 from dicontrol.experiments.splits import realtime_cost, split_lockstep, write_splits
 from dicontrol.experiments.splits import table as splits_table
-from dicontrol.experiments.static_stiffness import run_static_stiffness
+from dicontrol.experiments.static_stiffness import PROBE_MAGNITUDES, run_static_stiffness
+from dicontrol.experiments.step_response import WINDOW_S as STEP_WINDOW_S
 from dicontrol.experiments.step_response import run_step_response
 from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
 
 # The report's typical impairment of the peer links (issue: 10 ms +- 5 ms with 5 % loss).
 TYPICAL_IMPAIRMENT = "angle:delay=10ms,jitter=5ms,loss=5%"
+
+
+@dataclass(frozen=True)
+class ReportSize:
+    """How many points the report's experiments take and how long they run.
+
+    ``FULL`` is the report. ``QUICK`` runs the same experiments on the same path, smaller, so that the suite
+    can run `dic report` as a user does (`--quick`); its numbers are not the report's, and its page says so.
+
+    Attributes:
+        name: What run.json and the page call it.
+        probe_magnitudes: Each probed coordinate's static loads, in units of the probe force.
+        step_window_s: The step responses' window [s] (the RMS is taken over it).
+        large_displacements: The large-displacement experiment's targets [m] or [rad].
+        margin_run_s: Simulated seconds per delay of the delay-margin bisection [s].
+        contact_window_s: Simulated seconds recorded in each contact phase [s].
+        contact_approach_s: The contact's approach, inside its window [s].
+        realtime_s: Wall seconds of each split's real-time run [s].
+    """
+
+    name: str = "full"
+    probe_magnitudes: tuple[float, ...] = PROBE_MAGNITUDES
+    step_window_s: float = STEP_WINDOW_S
+    large_displacements: tuple[float, ...] = DISPLACEMENTS
+    margin_run_s: float = MARGIN_RUN_S
+    contact_window_s: float = CONTACT_WINDOW_S
+    contact_approach_s: float = CONTACT_APPROACH_S
+    realtime_s: float = REALTIME_S
+
+
+FULL = ReportSize()
+QUICK = ReportSize(
+    "quick",
+    probe_magnitudes=(1.0, -1.0),
+    step_window_s=1.0,
+    large_displacements=(0.003, 0.03),
+    margin_run_s=2.0,
+    contact_window_s=1.0,
+    contact_approach_s=0.5,
+    realtime_s=3.0,
+)
+SIZES = {size.name: size for size in (FULL, QUICK)}
 
 
 def shaping_inertia(robot: str, q0: tuple[float, ...]) -> tuple[float, ...]:
@@ -112,6 +158,7 @@ def run_report(
     jobs: int | None = None,
     cluster: str | None = None,
     verify_distributed: int = 0,
+    size: ReportSize = FULL,
 ) -> ReportOutcome:
     """Run every experiment for each robot with its defaults; write out_dir/report.md.
 
@@ -121,6 +168,7 @@ def run_report(
     (under out_dir/verify/) and are compared with their in-process run (dicontrol/experiments/report_verify.py);
     the real-time measurements run last, one at a time, here. With ``reuse``, an experiment whose results an
     earlier report left in out_dir for the same configuration is not run again (the code may have changed since).
+    ``size``: how many points and how long (QUICK: the suite's smaller run of the same path).
     """
     from dicontrol.cluster.code_version import code_version, commit
     from dicontrol.cluster.engine import run_on_cluster
@@ -138,7 +186,7 @@ def run_report(
     for name, robot in folders.items():
         progress(f"report {name}: the picture and the optimized postures")
         results[name].update(_here(robot, out_dir / name))
-        steps += report_steps(robot, name, results[name].get("posture"))
+        steps += report_steps(robot, name, results[name].get("posture"), size)
     lockstep = [s for s in steps if not s.realtime]
     total = len(steps)
     done = [0]
@@ -180,13 +228,14 @@ def run_report(
                 "wall_s": time.monotonic() - t0,
                 "jobs": jobs,
                 "cluster": cluster,
+                "size": size.name,
                 "verification": None if verification is None else verification.to_dict(),
             },
             indent=2,
         )
     )
     path = out_dir / "report.md"
-    path.write_text(render_report(results, verification))
+    path.write_text(render_report(results, verification, size))
     progress(f"report written to {path} ({time.monotonic() - t0:.0f} s)")
     return ReportOutcome(path, verification)
 
@@ -297,17 +346,32 @@ def _lockstep_split(cfg: SystemConfig, folder: Path, split: str) -> dict[str, An
     return split_lockstep(cfg, folder.parent, split)
 
 
-def _realtime_split(cfg: SystemConfig, folder: Path, split: str) -> dict[str, Any]:
-    """Its real-time part, in ``folder`` = the experiment's folder / split / realtime."""
-    return realtime_cost(replace(cfg, pd_loop=split, mode="lockstep"), folder, REALTIME_S)
+def _realtime_split(cfg: SystemConfig, folder: Path, split: str, realtime_s: float = REALTIME_S) -> dict[str, Any]:
+    """Its real-time part, ``realtime_s`` wall seconds, in ``folder`` = the experiment's folder / split / realtime."""
+    return realtime_cost(replace(cfg, pd_loop=split, mode="lockstep"), folder, realtime_s)
 
 
-def report_steps(robot: str, name: str, posture: dict[str, Any] | None) -> list[ReportStep]:
-    """Every experiment of the report on one robot (``posture``: its optimized postures, a redundant arm)."""
+def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: ReportSize = FULL) -> list[ReportStep]:
+    """Every experiment of the report on one robot (``posture``: its optimized postures, a redundant arm), of
+    ``size``."""
     from dicontrol.common.impairments import parse_rule
 
     cfg = resolve_config(robot)
     impaired = replace(cfg, impairments=(parse_rule(TYPICAL_IMPAIRMENT).to_dict(),), seed=1)
+    # What a size other than the full one changes, by experiment (the full report keeps each one's defaults,
+    # and with them the keys under which --reuse finds an earlier run's results).
+    sized: dict[Callable[..., Any], dict[str, Any]] = (
+        {}
+        if size == FULL
+        else {
+            run_static_stiffness: {"magnitudes": size.probe_magnitudes},
+            run_step_response: {"window_s": size.step_window_s},
+            run_large_displacement: {"displacements": size.large_displacements},
+            run_delay_margin: {"run_s": size.margin_run_s},
+            run_contact: {"window_s": size.contact_window_s, "approach_s": size.contact_approach_s},
+            _realtime_split: {"realtime_s": size.realtime_s},
+        }
+    )
 
     def step(
         key: str,
@@ -318,7 +382,7 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None) -> list[
         realtime: bool = False,
         **kwargs: Any,
     ) -> ReportStep:
-        return ReportStep(name, key, title, sub, run, run_cfg, kwargs, realtime)
+        return ReportStep(name, key, title, sub, run, run_cfg, {**kwargs, **sized.get(run, {})}, realtime)
 
     steps = [
         step("static", "static-stiffness", "static-stiffness", run_static_stiffness, cfg),
@@ -454,8 +518,10 @@ def _matrix(K: Any) -> str:
     return np.array2string(np.array(K), precision=2, suppress_small=True, max_line_width=140)
 
 
-def render_report(results: dict[str, dict[str, Any]], verification: ReportVerification | None = None) -> str:
-    """The Markdown report from the experiments' results (figures linked by relative path)."""
+def render_report(
+    results: dict[str, dict[str, Any]], verification: ReportVerification | None = None, size: ReportSize = FULL
+) -> str:
+    """The Markdown report from the experiments' results (figures linked by relative path), run at ``size``."""
     in_process = all(r.get("lockstep_runs") == "in process" for r in results.values())
     where = (
         "the lockstep experiments with the real parts (one per joint, the orchestrator, the MuJoCo plant) in "
@@ -472,6 +538,15 @@ def render_report(results: dict[str, dict[str, Any]], verification: ReportVerifi
         "below 3 % of the steady state; the static stiffness within 1 % with the decoupler, the compliance "
         "within 2 % of the PD-only prediction without.",
         "",
+        *(
+            []
+            if size == FULL
+            else [
+                f"**This is a {size.name} run** (`dic report --quick`): the same experiments with fewer probes and "
+                "shorter runs, to check that the report runs. Its numbers are not the report's.",
+                "",
+            ]
+        ),
         "## Summary",
         "",
         "| robot | K_eff vs K_x, with decoupler | without (vs K_x) | without vs PD-only prediction "

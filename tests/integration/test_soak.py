@@ -24,7 +24,8 @@ def test_a_short_soak_samples_every_part_and_passes_its_run_checks(tmp_path):
     assert result["samples"] >= 8 and result["steps"] > 5000
     assert set(result["memory"]) == {"router", "orchestrator", "plant", "agent0", "agent1", "agent2"}
     # 12 s is all start-up (the loop statistics' windows alone take 20 s to fill): the memory check is for
-    # the 10-minute run (README) and tested on its own in tests/experiments/test_soak.py; every other check must pass here.
+    # the 10-minute run (README) and tested on its own in tests/experiments/test_soak.py; every other check must
+    # pass here.
     assert all(ok for name, ok in result["checks"].items() if "memory" not in name), result["checks"]
     assert result["steps_per_s"] > 950 and result["safe_stop"] is None
     assert result["rejected"].keys() >= {"plant", "orchestrator", "agent0"}  # every part's refusals, as counted

@@ -1,0 +1,54 @@
+"""`dic report` as a user runs it, at the reduced size (`--quick`): every experiment of the report on its default
+path, the lockstep ones in process on a local Dask cluster, the real-time ones and one experiment's verification over
+real processes; a page whose every figure is there."""
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from dicontrol.experiments.report import QUICK, report_steps
+
+pytestmark = pytest.mark.integration
+
+
+def test_a_quick_report_runs_every_experiment_verifies_and_links_every_figure(tmp_path):
+    """Exit 0; each of the arm's experiments filed; one verified equal over real processes (the default is three); the
+    page says it is a quick run and each figure it links exists."""
+    out = tmp_path / "report"
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "report",
+            "--robots",
+            "planar2r",
+            "--quick",
+            "--out",
+            str(out),
+            "--verify-distributed",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-4000:]
+    results = json.loads((out / "report.json").read_text())["planar2r"]
+    keys = {s.key for s in report_steps("planar2r", "planar2r", None, QUICK)}
+    filed = set(results) | {f"splits_{split}" for split in ("agent", "drive")}
+    filed |= {f"splits_{split}_realtime" for split in ("agent", "drive")}
+    assert keys <= filed, keys - filed
+    assert set(results["splits"]["splits"]) == {"agent", "drive"}
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["size"] == "quick"
+    assert meta["verification"]["asked"] == 1 and meta["verification"]["passed"], meta["verification"]
+    page = (out / "report.md").read_text()
+    assert "This is a quick run" in page
+    figures = re.findall(r"\]\(([^)]+\.png)\)", page)
+    assert len(figures) >= 8, figures
+    missing = [f for f in figures if not (out / f).is_file()]
+    assert not missing, missing
