@@ -1,5 +1,6 @@
 """The pages' measured numbers are their committed result files rendered: a block that differs, a quoted file
-that is missing, or a measured figure typed outside the blocks of README.md or docs/results.md fails here."""
+that is missing, or a measured figure typed outside the blocks of README.md, docs/results.md,
+docs/performance.md or docs/robustness.md fails here."""
 
 import json
 import re
@@ -59,3 +60,18 @@ def test_the_results_page_states_no_measured_percentage_outside_its_rendered_blo
             noted = False
         if re.search(r"\d\s?%", line) and not noted:
             assert "target" in line, f"a measured figure typed into docs/results.md: {line!r}"
+
+
+# Figures that are the system's inputs, not measurements: the control period and the set filter's step.
+INPUTS = re.compile(r"\b1 ms\b|0\.5 % of the way")
+
+
+@pytest.mark.parametrize("page", ["docs/performance.md", "docs/robustness.md"])
+def test_a_page_states_no_measured_figure_outside_its_rendered_blocks(page):
+    """Outside its blocks and code, a percentage, a duration in ms or µs, or a rate in steps/s is a target or one
+    of the system's inputs (the 1 ms control period, the set filter's 0.5 % a step), or is not there."""
+    text = BLOCK.sub("", (ROOT / page).read_text())
+    text = re.sub(r"`[^`]*`", "", re.sub(r"```.*?```", "", text, flags=re.S))
+    for line in text.splitlines():
+        if re.search(r"\d\s?(%|ms\b|µs\b|steps/s)", INPUTS.sub("", line)):
+            assert "target" in line, f"a measured figure typed into {page}: {line!r}"

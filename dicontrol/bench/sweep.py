@@ -59,6 +59,9 @@ def run_sweep(
         mode: "lockstep" or "realtime".
     """
     from dicontrol.bench.bench import run_bench
+    from dicontrol.cluster.code_version import commit
+
+    code_commit = commit()
 
     if not systems or repeats < 1:
         raise DicError(f"a sweep needs at least one system and one repeat, got {systems} and {repeats}")
@@ -78,6 +81,7 @@ def run_sweep(
             result["repeat"] = rep
             runs.append(result)
             report = {
+                "commit": code_commit,
                 "mode": mode,
                 "pd_loop": cfg.pd_loop,
                 "steps": steps,

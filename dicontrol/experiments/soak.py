@@ -129,8 +129,11 @@ def run_soak(
         "no safe stop": plant.get("safe_stop") is None,
         "the plant kept stepping": all(b > a for a, b in zip(steps, steps[1:], strict=False)),
     }
+    from dicontrol.cluster.code_version import commit
+
     result = {
         "robot": cfg.robot,
+        "commit": commit(),
         "mode": cfg.mode,
         "minutes": minutes,
         "sample_s": sample_s,

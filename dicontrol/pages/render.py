@@ -22,46 +22,19 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.common.errors import DicError
+from dicontrol.pages import arm_blocks, performance_blocks
+from dicontrol.pages.formats import large as _large
+from dicontrol.pages.formats import load as _load
+from dicontrol.pages.formats import pct as _pct
+from dicontrol.pages.formats import rms as _rms
+from dicontrol.pages.formats import run_commit as _run_commit
+from dicontrol.pages.formats import step as _step
 
-BLOCK = re.compile(r"(<!-- dic:render (?P<name>[a-z0-9-]+) -->\n)(?P<body>.*?)(<!-- /dic:render -->)", re.S)
+BLOCK = re.compile(
+    r"(<!-- dic:render (?P<name>[a-z0-9-]+)(?: (?P<arg>[A-Za-z0-9_./-]+))? -->\n)(?P<body>.*?)(<!-- /dic:render -->)",
+    re.S,
+)
 ARMS = ("planar3r", "grla", "panda")
-
-
-def _load(root: Path, rel: str) -> Any:
-    path = root / rel
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise DicError(f"a page quotes {rel}, which cannot be read: {exc.strerror or exc}") from None
-
-
-def _run_commit(root: Path, folder: str) -> str:
-    """The commit a report folder's results ran on (its run.json), or "an unrecorded commit"."""
-    run = root / folder / "run.json"
-    return (
-        json.loads(run.read_text()).get("commit") or "an unrecorded commit" if run.is_file() else "an unrecorded commit"
-    )
-
-
-def _pct(x: float, digits: int = 2) -> str:
-    return f"{100 * x:.{digits}f} %".replace("-", "−")
-
-
-def _rms(st: dict[str, Any]) -> float:
-    """A step response's RMS error along its step's axis, relative to the steady-state displacement."""
-    return float(st["rms_error_relative"][st["axis"]])
-
-
-def _step(st: dict[str, Any]) -> str:
-    return _pct(_rms(st))
-
-
-def _large(lg: dict[str, Any]) -> str:
-    biggest = max(row["displacement_target"] for row in lg["rows"])
-    un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
-    co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
-    settled = un.get("settled", True) and co.get("settled", True)
-    return f"{_pct(un['error'])} / {_pct(co['error'])} at {100 * biggest:g} cm" + ("" if settled else " (not settled)")
 
 
 def report_summary(root: Path) -> str:
@@ -548,7 +521,9 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "static-stiffness-table": static_stiffness_table,
     "step-holds-table": step_holds_table,
     "study-summary": study_summary,
+    **performance_blocks.BLOCKS,
 }
+BLOCKS_WITH_ARGUMENT = {**performance_blocks.BLOCKS_WITH_ARGUMENT, **arm_blocks.BLOCKS_WITH_ARGUMENT}
 
 
 def pages(root: Path) -> list[Path]:
@@ -560,10 +535,19 @@ def render_text(text: str, root: Path, where: str = "page") -> str:
     """``text`` with every block rendered again (DicError naming an unknown block)."""
 
     def one(m: re.Match[str]) -> str:
-        name = m.group("name")
-        if name not in BLOCKS:
-            raise DicError(f"{where}: unknown rendered block {name!r}; known: {', '.join(BLOCKS)}")
-        return m.group(1) + BLOCKS[name](root).rstrip("\n") + "\n" + m.group(4)
+        name, arg = m.group("name"), m.group("arg")
+        if name in BLOCKS_WITH_ARGUMENT:
+            if arg is None:
+                raise DicError(f"{where}: the rendered block {name!r} needs its file's folder: dic:render {name} DIR")
+            body = BLOCKS_WITH_ARGUMENT[name](root, arg)
+        elif name in BLOCKS:
+            if arg is not None:
+                raise DicError(f"{where}: the rendered block {name!r} takes no argument, got {arg!r}")
+            body = BLOCKS[name](root)
+        else:
+            known = ", ".join(sorted([*BLOCKS, *BLOCKS_WITH_ARGUMENT]))
+            raise DicError(f"{where}: unknown rendered block {name!r}; known: {known}")
+        return m.group(1) + body.rstrip("\n") + "\n" + m.group(5)
 
     return BLOCK.sub(one, text)
 

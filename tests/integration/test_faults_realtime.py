@@ -66,7 +66,9 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
 
     On the drives (--pd-loop drive): with each joint's PD in its agent, six processes on two cores hold real
     time only while the machine is otherwise idle (a loaded full-suite run saw a 12.9 mm excursion); the
-    drive split holds it (docs/performance.md)."""
+    drive split holds it (docs/performance.md). The lost agent's drive holds its last command until the
+    command timeout, then the plant brakes; the restarted agent rejoins, the brakes come off, and the arm is
+    back where it was at its stiffness; the other joints' drive commands stayed on time but for a few."""
     proc, endpoint = _up(tmp_path, 26, "--pd-loop", "drive")
     try:
         with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
@@ -83,6 +85,7 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
             pushed = _tip(client.pairs_since(k_push + 1000)).mean(axis=0)
             client.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
             client.wait_pair(client.pairs[-1][0].k + 1500, 60.0)
+            plant_after_agent = client.stats("plant", timeout_s=2.0)  # the first plant's, before it is killed
             killed_plant = kill_part(endpoint, "plant")
             k_plant = client.pairs[-1][0].k
             client.wait_pair(k_plant + 2500, 60.0)
@@ -110,6 +113,11 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
     assert excursion < EXCURSION_BOUND_M
     assert back < 0.5e-3 and end < 0.5e-3
     assert stiffness == pytest.approx(400.0, rel=0.1)
+
+    # the lost joint's periods were late from its death to its rejoin; the others' stayed on time but for a few
+    assert plant_after_agent["pd_loop"] == "drive"
+    late = plant_after_agent["late_commands"]
+    assert late[1] > 10 and max(late[0], late[2]) <= 14, late
 
     # the agent's peers: its token vanished within milliseconds, terms dropped, then taken back
     for j in (0, 2):
@@ -180,41 +188,3 @@ def test_with_every_link_through_the_router_a_lost_router_brakes_the_arm_until_i
         f"{(brakes[1]['monotonic_s'] - killed) * 1e3:.0f} ms later; the tip {moved * 1e3:.3f} mm from where it was"
     )
     assert moved < 0.5e-3
-
-
-def test_with_the_pd_in_the_drives_a_lost_agent_leaves_its_drive_holding_and_comes_back(tmp_path):
-    """--pd-loop drive, real time: SIGKILL agent 1; its drive holds the last command until the command
-    timeout, then the plant brakes; the restarted agent rejoins, the brakes come off, and the arm is back
-    where it was at its stiffness; no drive command of the other joints was late."""
-    proc, endpoint = _up(tmp_path, 14, "--pd-loop", "drive")
-    try:
-        with SystemClient(BusOptions(connect=(endpoint,)), "arm", 3) as client:
-            client.wait_pair(1500, 60.0)
-            before = _tip(client.pairs_since(1000)).mean(axis=0)
-            kill_part(endpoint, "agent --joint 1")
-            k_agent = client.pairs[-1][0].k
-            rejoin = _rejoined(client, "agent1", k_agent)
-            client.wait_pair(rejoin + 1500, 60.0)
-            fault = client.pairs_since(k_agent)
-            client.set_wrench([5.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-            k_push = client.pairs[-1][0].k
-            client.wait_pair(k_push + 1500, 60.0)
-            pushed = _tip(client.pairs_since(k_push + 1000)).mean(axis=0)
-    finally:
-        out, stats = _finish(proc, tmp_path)
-    assert stats["up"]["restarts"] == {"agent1": 1}
-    excursion = float(np.max(np.linalg.norm(_tip(fault) - before, axis=1)))
-    back = float(np.linalg.norm(_tip(fault[-50:]).mean(axis=0) - before))
-    stiffness = 5.0 / (pushed - before)[0]
-    print(
-        f"\ndrive split: tip excursion {excursion * 1e3:.3f} mm, {back * 1e3:.3f} mm off after the rejoin, "
-        f"stiffness in x {stiffness:.0f} N/m (commanded 400)"
-    )
-    assert excursion < EXCURSION_BOUND_M and back < 0.5e-3
-    assert stiffness == pytest.approx(400.0, rel=0.1)
-    assert "the newest command of joint(s) [1] is more than" in out and "brakes released" in out
-    plant = stats["plant"]
-    assert plant["pd_loop"] == "drive" and plant["command_periods"] == [1400, 1400, 1400]
-    assert plant["lost_brake"] is None and plant["safe_stop"] is None
-    # the lost joint's periods were late from its death to its rejoin; the others' stayed on time but for a few
-    assert plant["late_commands"][1] > 10 and max(plant["late_commands"][0], plant["late_commands"][2]) <= 14

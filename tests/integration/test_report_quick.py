@@ -43,6 +43,16 @@ def test_a_quick_report_runs_every_experiment_verifies_and_links_every_figure(tm
     filed |= {f"splits_{split}_realtime" for split in ("agent", "drive")}
     assert keys <= filed, keys - filed
     assert set(results["splits"]["splits"]) == {"agent", "drive"}
+    # each split's real time, over real processes: simulated time keeps wall time, every part's CPU per
+    # simulated second is read from /proc, and the drive split's agents use less of it than the agent split's
+    # (they compute once a period instead of every step)
+    realtime = {split: r["realtime"] for split, r in results["splits"]["splits"].items()}
+    for rt in realtime.values():
+        assert rt["sim_over_wall"] == pytest.approx(1.0, abs=0.05)
+        assert set(rt["cpu_ms_per_sim_s"]) == {"router", "orchestrator", "plant", "agent0", "agent1"}
+        assert all(v is not None and v > 0 for v in rt["cpu_ms_per_sim_s"].values())
+        assert rt["late_share"] is not None and sum(rt["command_periods"]) > 0
+    assert realtime["drive"]["cpu_ms_per_sim_s_agent_mean"] < realtime["agent"]["cpu_ms_per_sim_s_agent_mean"]
     meta = json.loads((out / "run.json").read_text())
     assert meta["size"] == "quick"
     assert meta["verification"]["asked"] == 1 and meta["verification"]["passed"], meta["verification"]
