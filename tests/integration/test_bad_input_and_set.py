@@ -19,9 +19,9 @@ def _advance(client, steps=200):
     return client.wait_pair(k + steps, 60)[0].k
 
 
-def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
+def test_bad_messages_are_rejected_counted_and_not_applied(running_system_of_module):
     """Malformed wrench, gain row, command, and impossible steps are refused with a reason; the arm keeps running."""
-    cfg, system, client, _ = running_system
+    cfg, system, client, _ = running_system_of_module
     keys = Keys(cfg.arm)
     put = client.bus.session.put
     put(keys.plant_wrench, msgpack.packb({"force": [math.nan, 0, 0], "torque": [0, 0, 0]}))
@@ -67,9 +67,9 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system):
     assert client.stats("plant")["wrench"][:3] == [2.0, 0.0, 0.0]
 
 
-def test_set_switches_the_decoupler_and_refuses_bad_values(running_system):
+def test_set_switches_the_decoupler_and_refuses_bad_values(running_system_of_module):
     """`dic set --decoupler off` reaches every agent at the announced step; a bad list is refused."""
-    cfg, system, client, endpoint = running_system
+    cfg, system, client, endpoint = running_system_of_module
     reply = client.set(decoupler=False)
     client.wait_pair(reply["effective_k"] + 10, 60)
     for i in range(3):
@@ -85,9 +85,9 @@ def test_set_switches_the_decoupler_and_refuses_bad_values(running_system):
     assert client.stats("orchestrator")["rejected"][Keys(cfg.arm).set_request] == 1
 
 
-def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system):
+def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system_of_module):
     """SIGKILL agent 1, start it again by hand: it fetches its row and lockstep resumes."""
-    cfg, system, client, endpoint = running_system
+    cfg, system, client, endpoint = running_system_of_module
     _advance(client, 100)
     system.procs["agent1"].kill()
     system.procs["agent1"].wait()

@@ -67,9 +67,9 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
     assert "late commands per joint" in res.stderr
 
 
-def test_status_lists_every_part_alive_with_its_statistics(running_system):
+def test_status_lists_every_part_alive_with_its_statistics(running_system_of_module):
     """`dic status --json` from another process sees all five parts alive and each one's counters."""
-    cfg, system, client, endpoint = running_system
+    cfg, system, client, endpoint = running_system_of_module
     res = subprocess.run(
         [sys.executable, "-m", "dicontrol.cli.main", "status", "--connect", endpoint, "--json"],
         capture_output=True,
@@ -93,9 +93,9 @@ def test_status_lists_every_part_alive_with_its_statistics(running_system):
     assert "wrench felt: force [" in table
 
 
-def test_a_part_reaches_the_bus_through_a_zenoh_configuration_file(running_system, tmp_path):
+def test_a_part_reaches_the_bus_through_a_zenoh_configuration_file(running_system_of_module, tmp_path):
     """`--zenoh-config FILE` (standard Zenoh JSON5) instead of --connect: the client finds every part."""
-    cfg, system, client, endpoint = running_system
+    cfg, system, client, endpoint = running_system_of_module
     conf = tmp_path / "client.json5"
     conf.write_text(json.dumps({"mode": "client", "connect": {"endpoints": [endpoint]}}))  # JSON is JSON5
     res = subprocess.run(
