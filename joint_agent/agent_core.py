@@ -21,8 +21,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.wire import Angle, Command, DriveCommand, ExternalTorque, GainRow, Sense
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.protocol.wire import Angle, Command, DriveCommand, ExternalTorque, GainRow, Sense
 from joint_agent.control_law import (
     clamp_to_limits,
     decoupler_torque,

@@ -16,13 +16,13 @@ from typing import Any
 
 from dicontrol.bus.impaired_bus import delay_allowance_steps
 from dicontrol.bus.interface import Bus, Message
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError, WireError
-from dicontrol.common.keys import Keys
-from dicontrol.common.mujoco_model import model_facts
-from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import (
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import model_facts
+from dicontrol.model.robots import get_robot
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import (
     Command,
     DriveCommand,
     Sense,

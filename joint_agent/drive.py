@@ -3,7 +3,7 @@
 The paper (section 6) sets each joint's diagonal term of Z_theta with an analog
 PD controller and computes only the cross-coupling digitally, at 100 Hz; modern
 drives do the same (a set-point, its velocity, kp, kd and a feed-forward torque).
-A drive command (dicontrol.common.wire.DriveCommand) holds those five numbers and the
+A drive command (dicontrol.protocol.wire.DriveCommand) holds those five numbers and the
 control step it applies from; every drive step (the control period dt) the drive
 computes
 
@@ -23,8 +23,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.wire import DriveCommand
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.protocol.wire import DriveCommand
 from joint_agent.control_law import limit_torque, rate_limited, torque_loop
 
 LIMIT_MARGIN = 0.1  # [rad] kept between an equilibrium (a set-point) and its joint's position limit

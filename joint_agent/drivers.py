@@ -9,9 +9,9 @@ import logging
 import time
 from collections.abc import Callable
 
-from dicontrol.common.hop_trace import HopTrace
-from dicontrol.common.loop_stats import LoopStats
+from dicontrol.runtime.hop_trace import HopTrace
 from dicontrol.runtime.lifecycle import Watchdog, wait_for_tokens
+from dicontrol.runtime.loop_stats import LoopStats
 from joint_agent.agent_part import AgentPart
 from joint_agent.lockstep_step import AgentLockstepStep
 
@@ -61,7 +61,7 @@ class _IdleNote:
 def run_lockstep(agent: AgentPart, trace: HopTrace | None = None) -> None:
     """Answer every plant step once its needs are met (or PEER_WAIT_S has passed for a peer sample).
 
-    ``trace`` marks each hop of a step (dicontrol/common/hop_trace.py); off by default.
+    ``trace`` marks each hop of a step (dicontrol/runtime/hop_trace.py); off by default.
     """
     bus = agent.bus
     mark = (trace or HopTrace(agent.name, None)).mark
@@ -121,7 +121,7 @@ def run_realtime(agent: AgentPart, trace: HopTrace | None = None) -> None:
     With the PD in the drives (one sensing a decoupler period) the angle goes out first, then the
     peers' angles of the same step are waited for up to PEER_WAIT_SHARE of the drive lead (they were
     sensed at the same moment), whatever is held is used after that, and the drive command follows.
-    ``trace`` marks when the driver woke and when the command went out (dicontrol/common/hop_trace.py).
+    ``trace`` marks when the driver woke and when the command went out (dicontrol/runtime/hop_trace.py).
     """
     bus = agent.bus
     mark = (trace or HopTrace(agent.name, None)).mark

@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from dicontrol.common.arm_model import ArmModel
+from dicontrol.model.arm_model import ArmModel
 
 
 def make_gravity(model: ArmModel, joint: int) -> Callable[[Sequence[float]], float]:

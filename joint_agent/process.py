@@ -6,11 +6,11 @@ import logging
 
 from dicontrol.bus.impaired_bus import impaired_for
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
-from dicontrol.common.hop_trace import HopTrace
-from dicontrol.common.keys import Keys
-from dicontrol.common.scheduling import apply_scheduling
+from dicontrol.protocol.keys import Keys
 from dicontrol.runtime.bus_log import log_to_bus, stop_logging_to_bus
+from dicontrol.runtime.hop_trace import HopTrace
 from dicontrol.runtime.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
+from dicontrol.runtime.scheduling import apply_scheduling
 from joint_agent.agent_part import AgentPart
 from joint_agent.drivers import run_lockstep, run_realtime, wait_for_peers
 

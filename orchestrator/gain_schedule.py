@@ -10,9 +10,9 @@ from coupler.impedance import joint_impedance
 from coupler.linearization import incremental_equilibrium
 from coupler.path import PathSpec
 from coupler.redundancy import nullspace_impedance, nullspace_projector
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.wire import GainRow
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.protocol.wire import GainRow
 from orchestrator.posture import solve_task_pose
 
 

@@ -17,14 +17,14 @@ import numpy as np
 
 from coupler.wrench_estimate import estimate_wrench
 from dicontrol.bus.interface import Bus, Message
-from dicontrol.common.arm_file import served_files
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.keys import Keys
-from dicontrol.common.mujoco_model import model_facts, model_sha256
-from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import (
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.arm_file import served_files
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import model_facts, model_sha256
+from dicontrol.model.robots import get_robot
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import (
     PROTOCOL_VERSION,
     ExternalTorque,
     GainRow,

@@ -26,10 +26,10 @@ from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
 from coupler.redundancy import coupling_index
 from coupler.stiffness_fit import relative_error
 from coupler.task_space import rotation_to_phi, rotation_vector
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import MAX_CONDITION
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.mujoco_model import model_facts
+from dicontrol.config.command_defaults import MAX_CONDITION
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import model_facts
 from joint_agent.drive import LIMIT_MARGIN
 
 OBJECTIVES = ("pd-error", "coupling")
@@ -96,7 +96,7 @@ def optimize_posture(
         raise ConfigError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
     spec = model.spec
     if spec.extra is None:
-        from dicontrol.common.robots import ROBOTS
+        from dicontrol.model.robots import ROBOTS
 
         with_extra = ", ".join(sorted(r for r, sp in ROBOTS.items() if sp.extra is not None))
         raise ConfigError(

@@ -5,8 +5,8 @@ from __future__ import annotations
 import logging
 
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.keys import Keys
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.protocol.keys import Keys
 from dicontrol.runtime.bus_log import log_to_bus, stop_logging_to_bus
 from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers, write_stats
 from orchestrator.orchestrator_part import Orchestrator

@@ -8,10 +8,10 @@ from typing import Any
 import numpy as np
 
 from coupler.impedance import cartesian_inertia, critical_damping
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig, check_impedance
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig, check_impedance
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 
 DEFAULT_DAMPING_RATIO = 1.0
 

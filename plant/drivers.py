@@ -24,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from dicontrol.common.errors import WireError
-from dicontrol.common.hop_trace import HopTrace
-from dicontrol.common.loop_stats import LoopStats
-from dicontrol.common.wire import MAX_STEP, decode_map
+from dicontrol.protocol.wire import MAX_STEP, decode_map
+from dicontrol.runtime.hop_trace import HopTrace
 from dicontrol.runtime.lifecycle import Watchdog, wait_for_tokens
+from dicontrol.runtime.loop_stats import LoopStats
 from plant.lockstep_step import plant_lockstep_step
 from plant.plant_part import PlantPart
 
@@ -184,7 +184,7 @@ def _wait_first_commands(plant: PlantPart, timeout_s: float) -> None:
 def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
     """Step until the configured duration (or forever); return the run's statistics.
 
-    ``trace`` marks each hop of a step (dicontrol/common/hop_trace.py); off by default.
+    ``trace`` marks each hop of a step (dicontrol/runtime/hop_trace.py); off by default.
     """
     bus = plant.bus
     mark = (trace or HopTrace("plant", None)).mark
@@ -224,7 +224,7 @@ def run_lockstep(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, A
 def run_realtime(plant: PlantPart, trace: HopTrace | None = None) -> dict[str, Any]:
     """Step on the wall clock at the control rate until the duration (or forever).
 
-    ``trace`` marks each tick's wake, integration and publishing (dicontrol/common/hop_trace.py); off by default.
+    ``trace`` marks each tick's wake, integration and publishing (dicontrol/runtime/hop_trace.py); off by default.
     """
     bus = plant.bus
     mark = (trace or HopTrace("plant", None)).mark

@@ -35,7 +35,7 @@ def plant_lockstep_step(
             take in what has come meanwhile.
         await_commands: Called with k where commands apply at k; returns once ``plant.commands_through(k)``
             is empty, or raises.
-        mark: A hop trace's ``mark(name, k)`` (dicontrol/common/hop_trace.py).
+        mark: A hop trace's ``mark(name, k)`` (dicontrol/runtime/hop_trace.py).
     """
     k = plant.k
     if plant.senses_at(k):  # every step; in drive mode every command period

@@ -24,12 +24,12 @@ import numpy as np
 
 from dicontrol.bus.impaired_bus import delay_allowance_steps
 from dicontrol.bus.interface import Bus, Message
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.keys import Keys
-from dicontrol.common.mujoco_model import model_facts
-from dicontrol.common.robot_spec import velocity_limits
-from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import (
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.mujoco_model import model_facts
+from dicontrol.model.robot_spec import velocity_limits
+from dicontrol.model.robots import get_robot
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import (
     ContactState,
     DriveCommand,
     Sense,

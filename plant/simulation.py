@@ -19,10 +19,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.contact_model import SURFACE_GEOM, TIP_GEOM, contact_wrench
-from dicontrol.common.mujoco_model import check_model, load_mujoco_model
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.contact_model import SURFACE_GEOM, TIP_GEOM, contact_wrench
+from dicontrol.model.mujoco_model import check_model, load_mujoco_model
+from dicontrol.model.robots import get_robot
 
 FRICTION_DOF = int(mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)
 

@@ -151,7 +151,7 @@ def test_the_cycle_finder_finds_a_cycle_through_three_modules():
 def test_no_two_modules_import_each_other():
     """Module-level imports, those inside functions included, form no cycle; each edge of one is named with its line."""
     edges = _module_imports()
-    assert "dicontrol.common.robots" in edges.get("dicontrol.common.config", {})  # the walk sees real edges
+    assert "dicontrol.model.robots" in edges.get("dicontrol.config.system_config", {})  # the walk sees real edges
     report = []
     for component in _cycles(edges):
         members = set(component)

@@ -12,13 +12,13 @@ from typing import Any
 
 from dicontrol.bench.hops import breakdown, load, realtime_breakdown
 from dicontrol.bus.zenoh_bus import BusOptions
-from dicontrol.common.command_defaults import BENCH_STEPS
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.hop_trace import ENV
+from dicontrol.config.command_defaults import BENCH_STEPS
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import free_tcp_endpoint, launch
 from dicontrol.launch.run_summary import late_share
+from dicontrol.runtime.hop_trace import ENV
 
 
 def run_bench(

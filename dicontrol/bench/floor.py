@@ -30,7 +30,7 @@ KEY = "dic-floor"
 
 def _bus(name: str, connect: tuple[str, ...], listen: tuple[str, ...]) -> Any:
     from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
-    from dicontrol.common.scheduling import apply_scheduling
+    from dicontrol.runtime.scheduling import apply_scheduling
 
     apply_scheduling(name, None, None)
     use_one_worker_thread()

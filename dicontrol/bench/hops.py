@@ -1,4 +1,4 @@
-"""Where a lockstep step's time goes: the hop traces of a run (dicontrol/common/hop_trace.py) turned into a breakdown.
+"""Where a lockstep step's time goes: the hop traces of a run (dicontrol/runtime/hop_trace.py) turned into a breakdown.
 
 All times are medians over the traced steps, in microseconds, on the
 system-wide monotonic clock. For agent i, ``wake`` runs from the plant starting
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.common.hop_trace import CODE
+from dicontrol.runtime.hop_trace import CODE
 
 
 def _by_step(rows: np.ndarray, event: str, first: bool = True) -> dict[int, int]:

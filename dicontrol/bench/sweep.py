@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.common.command_defaults import SWEEP_CHAIN_SIZES
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.robots import ROBOTS, get_robot
+from dicontrol.config.command_defaults import SWEEP_CHAIN_SIZES
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.robots import ROBOTS, get_robot
 
 METRICS = ("steps_per_s", "step_p50_us", "step_p99_us", "local_steps_per_s", "late_fraction", "deadline_share")
 

@@ -25,7 +25,7 @@ from collections.abc import Callable
 from typing import Any
 
 from dicontrol.bus.interface import Bus, Handler, Message, QueryHandler
-from dicontrol.common.impairments import LinkImpairment, Rule, Stream, resolve
+from dicontrol.config.impairments import LinkImpairment, Rule, Stream, resolve
 
 LinkOf = Callable[[str], "tuple[str, int | None, int | None] | None"]
 """Names the link of a received key: (link, src, dst), or None for keys never impaired."""
@@ -169,7 +169,7 @@ class ImpairedBus:
 def delay_allowance_steps(rules: tuple[Rule, ...], link: str, dt: float, joints: int) -> int:
     """Largest delay the combined rules give any ``link`` of the arm [control steps] (how far a held
     sample may be carried forward)."""
-    from dicontrol.common.impairments import concrete_links
+    from dicontrol.config.impairments import concrete_links
 
     worst = max((resolve(rules, *c).max_delay_s for c in concrete_links(joints) if c[0] == link), default=0.0)
     return int(round(worst / dt))
@@ -177,7 +177,7 @@ def delay_allowance_steps(rules: tuple[Rule, ...], link: str, dt: float, joints:
 
 def impaired_for(inner: Any, cfg: Any, receiver: str) -> Any:
     """``inner`` with the configuration's impairments on the links ``receiver`` receives, or ``inner`` itself."""
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol.keys import Keys
 
     rules = cfg.impairment_rules
     if not rules:

@@ -18,7 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from dicontrol.common.wire import MAX_STEP
+from dicontrol.protocol.wire import MAX_STEP
 
 
 @dataclass(frozen=True, slots=True)

@@ -54,7 +54,7 @@ def _check_router_name(path: Path) -> None:
 def _arm_files(config: Path, robot: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """An imported arm's settings file and model (paths as the options file names them, relative to its
     folder, which the orchestrator's container runs in) and their texts; () for a catalogue arm."""
-    from dicontrol.common.arm_file import is_arm_file, served_files
+    from dicontrol.model.arm_file import is_arm_file, served_files
 
     if not is_arm_file(robot):
         return (), ()

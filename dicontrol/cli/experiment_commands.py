@@ -10,9 +10,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.config import default_of
 from dicontrol.common.errors import DicError
 from dicontrol.common.exit_codes import MISSED
+from dicontrol.config.system_config import default_of
 from dicontrol.options.system_options import config_from_args
 
 _OVERRIDDEN = {
@@ -244,8 +244,8 @@ def _bench_sweep(args: argparse.Namespace) -> int:
 def cmd_optimize_posture(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.robots import get_robot
     from orchestrator.posture import optimize_posture
 
     cfg = config_from_args(args)
@@ -302,8 +302,8 @@ def cmd_optimize_posture(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from dicontrol.common.robots import get_robot
     from dicontrol.experiments.report import FULL, QUICK, run_report
+    from dicontrol.model.robots import get_robot
 
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     for r in robots:

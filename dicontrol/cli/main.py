@@ -34,7 +34,8 @@ from dicontrol.cli.part_commands import (
     cmd_up,
 )
 from dicontrol.cli.study_commands import add_study
-from dicontrol.common.command_defaults import (
+from dicontrol.common.errors import DicError
+from dicontrol.config.command_defaults import (
     BENCH_STEPS,
     CERTS_DIR,
     FUZZ_MESSAGES,
@@ -50,9 +51,8 @@ from dicontrol.common.command_defaults import (
     SWEEP_CHAIN_SIZES,
     SWEEP_REPEATS,
 )
-from dicontrol.common.errors import DicError
-from dicontrol.common.robots import CHAINS, REPORT_ROBOTS, ROBOTS
 from dicontrol.launch.supervisor import MAX_RESTARTS
+from dicontrol.model.robots import CHAINS, REPORT_ROBOTS, ROBOTS
 from dicontrol.options.command_parser import CommandParser
 from dicontrol.options.experiment_options import add_experiment_parsers
 from dicontrol.options.options_file import with_options_file

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dicontrol.common.command_defaults import LAG_S
+from dicontrol.config.command_defaults import LAG_S
 from dicontrol.options.system_options import floats
 
 

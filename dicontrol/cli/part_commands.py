@@ -9,16 +9,16 @@ import os
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.robots import ROBOTS
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.robots import ROBOTS
 from dicontrol.options.system_options import bus_options, config_from_args
 
 log = logging.getLogger("dic")
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.robots import get_robot
 
     # A name is a catalogue arm (or a synthetic chain) or an arm's settings file, as --robot takes it.
     specs = [get_robot(f) for f in args.files] if args.files else [spec for _, spec in sorted(ROBOTS.items())]

@@ -7,7 +7,7 @@ import sys
 import time
 from typing import Any
 
-from dicontrol.common.command_defaults import STATUS_INTERVAL_S
+from dicontrol.config.command_defaults import STATUS_INTERVAL_S
 from dicontrol.launch.client import SystemClient
 
 

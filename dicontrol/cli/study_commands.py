@@ -7,8 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.command_defaults import STUDY_VERIFIED as VERIFY_DISTRIBUTED
 from dicontrol.common.exit_codes import MISSED, STOPPED
+from dicontrol.config.command_defaults import STUDY_VERIFIED as VERIFY_DISTRIBUTED
 
 
 def add_study(sub: Any) -> None:

@@ -7,9 +7,9 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from dicontrol.common import wire
 from dicontrol.common.errors import WireError
-from dicontrol.common.wire_view import kind_of, view
+from dicontrol.protocol import wire
+from dicontrol.protocol.wire_view import kind_of, view
 
 ENCODABLE = ("plant/wrench", "orchestrator/set")
 

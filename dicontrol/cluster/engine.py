@@ -33,8 +33,8 @@ def usable_cores() -> int:
 
 def worker_fingerprint(robot: str) -> dict[str, str]:
     """What a worker runs: its code version and the sha256 of the study's arm model as it reads it."""
-    from dicontrol.common.mujoco_model import model_sha256
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.mujoco_model import model_sha256
+    from dicontrol.model.robots import get_robot
 
     try:
         arm = model_sha256(get_robot(robot))

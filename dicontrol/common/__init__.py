@@ -1,2 +1,1 @@
-"""Pieces shared by every dic process: the wire protocol and keys, the configuration and its defaults, the arms
-(catalogue, arm files, models), the impairments and surfaces, errors, and loop statistics."""
+"""What every dic process shares and nothing else: the errors it raises and the exit codes the commands end with."""

@@ -63,8 +63,8 @@ def _render(robot: str, out: Path) -> None:
     import matplotlib.pyplot as plt
     import mujoco
 
-    from dicontrol.common.mujoco_model import load_mujoco_model
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.mujoco_model import load_mujoco_model
+    from dicontrol.model.robots import get_robot
     from orchestrator.resolve import resolve_config
 
     cfg = resolve_config(robot)

@@ -35,17 +35,17 @@ from coupler.contact import contact_force, contact_joint_impedance, normal_stiff
 from coupler.delay_margin import LinearArm
 from coupler.impedance import pd_only_cartesian_stiffness
 from coupler.loop_stability import growth_rate_per_s, spectral_radius
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import CONTACT_APPROACH_S, CONTACT_DEPTH_M, CONTACT_GAP_M, MAX_DELAY_S
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.contact_model import SURFACE_GEOM, TIP_GEOM
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.mujoco_model import load_mujoco_model, model_facts
-from dicontrol.common.robots import get_robot
-from dicontrol.common.surfaces import Surface, facing, parse_surface
+from dicontrol.config.command_defaults import CONTACT_APPROACH_S, CONTACT_DEPTH_M, CONTACT_GAP_M, MAX_DELAY_S
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.delay_margin import MARGIN_TOLERANCE, bisect_onset, linear_arm, loop_for, measure
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.experiments.result import ExperimentResult
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.contact_model import SURFACE_GEOM, TIP_GEOM
+from dicontrol.model.mujoco_model import load_mujoco_model, model_facts
+from dicontrol.model.robots import get_robot
+from dicontrol.model.surfaces import Surface, facing, parse_surface
 from orchestrator.gain_schedule import Desired, joint_gains
 from orchestrator.posture import solve_pose
 

@@ -12,8 +12,8 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from dicontrol.common.command_defaults import DECOUPLER_RATES_HZ
-from dicontrol.common.config import PEER_HOLDS, SystemConfig
+from dicontrol.config.command_defaults import DECOUPLER_RATES_HZ
+from dicontrol.config.system_config import PEER_HOLDS, SystemConfig
 from dicontrol.experiments.harness import progress
 from dicontrol.experiments.result import ExperimentResult
 from dicontrol.experiments.step_response import TOL_RMS, run_step_response

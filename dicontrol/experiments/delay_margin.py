@@ -26,15 +26,15 @@ import numpy as np
 
 from coupler.delay_margin import LinearArm, Loop
 from coupler.loop_stability import growth_rate_per_s, spectral_radius
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import MAX_DELAY_S
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.impairments import parse_rule
-from dicontrol.common.mujoco_model import load_mujoco_model
-from dicontrol.common.robots import get_robot
+from dicontrol.config.command_defaults import MAX_DELAY_S
+from dicontrol.config.impairments import parse_rule
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import progress
 from dicontrol.experiments.result import ExperimentResult
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import load_mujoco_model
+from dicontrol.model.robots import get_robot
 from orchestrator.gain_schedule import Desired, joint_gains
 
 LINKS = ("angle", "local")

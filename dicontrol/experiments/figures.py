@@ -134,7 +134,7 @@ def plot_large_displacement(result: dict[str, Any], path: Path) -> None:
 
 def result_axis(result: dict[str, Any]) -> int:
     """Index of the experiment's axis in the task coordinates."""
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.robots import get_robot
 
     return get_robot(result["robot"]).task.index(result["axis"])
 

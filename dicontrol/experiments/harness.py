@@ -14,14 +14,14 @@ import numpy as np
 
 from coupler.task_space import TaskSpace
 from dicontrol.bus.zenoh_bus import BusOptions
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.settle import is_settled
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import System, free_tcp_endpoint, launch
 from dicontrol.launch.run_summary import late_share
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 
 
 def progress(text: str) -> None:
@@ -219,7 +219,7 @@ def _in_process(cfg: SystemConfig, title: str) -> Iterator[Harness]:
 
 @contextmanager
 def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harness]:
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol.keys import Keys
 
     keys = Keys(cfg.arm)
     parts = {keys.alive(p) for p in ["plant", "orchestrator", *[f"agent{i}" for i in range(len(cfg.q0))]]}

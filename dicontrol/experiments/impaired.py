@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.config import SystemConfig
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import progress
 from dicontrol.experiments.result import ExperimentResult
 

@@ -19,12 +19,12 @@ from typing import Any
 import numpy as np
 
 from coupler.task_space import task_to_wrench
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.experiments.result import ExperimentResult
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 
 DISPLACEMENTS = (0.003, 0.01, 0.03, 0.06, 0.1)  # desired displacement along the axis [m] or [rad]
 TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay within this share of the limits
@@ -32,7 +32,7 @@ TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay withi
 
 def static_torque_use(model: ArmModel, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     """|J6^T w + G(q)| / torque limit per joint [-]: how much of each actuator a held wrench needs at q."""
-    from dicontrol.common.mujoco_model import joint_torque_limits
+    from dicontrol.model.mujoco_model import joint_torque_limits
 
     tau = model.jacobian6(q).T @ wrench + model.gravity(q)
     return np.abs(tau) / joint_torque_limits(model.spec)

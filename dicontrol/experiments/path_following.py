@@ -22,12 +22,12 @@ import numpy as np
 from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness
 from coupler.path import SHAPES, path_offset
 from coupler.task_space import task_to_wrench
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import launched, progress, run_task_space
 from dicontrol.experiments.result import ExperimentResult
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from orchestrator.resolve import check_path_reachable
 
 PROBE_DISPLACEMENT = 3e-3

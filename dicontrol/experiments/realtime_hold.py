@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from coupler.task_space import task_to_wrench
-from dicontrol.common.command_defaults import HOLD_PUSHES, HOLD_S
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
+from dicontrol.config.command_defaults import HOLD_PUSHES, HOLD_S
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.launch.run_summary import late_share
 
@@ -76,7 +76,7 @@ class RealtimeHoldResult:
 
 def check_hold(cfg: SystemConfig, duration_s: float, pushes: int, axis: str | None) -> tuple[tuple[str, ...], str]:
     """The arm's task coordinates and the pushed one; DicError saying why the hold cannot run as asked."""
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.robots import get_robot
 
     if pushes < 1:
         raise DicError(f"--pushes must be at least 1, got {pushes}")

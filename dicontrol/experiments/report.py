@@ -13,11 +13,9 @@ from typing import Any
 import numpy as np
 
 from coupler.impedance import cartesian_inertia
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.command_defaults import REALTIME_S, REPORT_OUT
-from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import REPORT_ROBOTS, get_robot
+from dicontrol.config.command_defaults import REALTIME_S, REPORT_OUT
+from dicontrol.config.system_config import PD_LOOPS, SystemConfig
 from dicontrol.experiments.arm_picture import render_arm
 from dicontrol.experiments.contact import APPROACH_S as CONTACT_APPROACH_S
 from dicontrol.experiments.contact import WINDOW_S as CONTACT_WINDOW_S
@@ -35,6 +33,8 @@ from dicontrol.experiments.splits import table as splits_table
 from dicontrol.experiments.static_stiffness import PROBE_MAGNITUDES, run_static_stiffness
 from dicontrol.experiments.step_response import WINDOW_S as STEP_WINDOW_S
 from dicontrol.experiments.step_response import run_step_response
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import REPORT_ROBOTS, get_robot
 from orchestrator.posture import optimize_posture
 from orchestrator.resolve import resolve_config
 
@@ -354,7 +354,7 @@ def _realtime_split(cfg: SystemConfig, folder: Path, split: str, realtime_s: flo
 def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: ReportSize = FULL) -> list[ReportStep]:
     """Every experiment of the report on one robot (``posture``: its optimized postures, a redundant arm), of
     ``size``."""
-    from dicontrol.common.impairments import parse_rule
+    from dicontrol.config.impairments import parse_rule
 
     cfg = resolve_config(robot)
     impaired = replace(cfg, impairments=(parse_rule(TYPICAL_IMPAIRMENT).to_dict(),), seed=1)

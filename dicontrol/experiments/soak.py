@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 
 from coupler.task_space import task_to_wrench
-from dicontrol.common.command_defaults import SOAK_MINUTES, SOAK_SAMPLE_S
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
+from dicontrol.config.command_defaults import SOAK_MINUTES, SOAK_SAMPLE_S
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.figures import _pyplot, _save
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.launch.process_memory import rss_mb

@@ -17,9 +17,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.command_defaults import MAX_DELAY_S, REALTIME_S
-from dicontrol.common.config import PD_LOOPS, SystemConfig
 from dicontrol.common.errors import DicError
+from dicontrol.config.command_defaults import MAX_DELAY_S, REALTIME_S
+from dicontrol.config.system_config import PD_LOOPS, SystemConfig
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.experiments.static_stiffness import run_static_stiffness

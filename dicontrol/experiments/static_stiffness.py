@@ -32,12 +32,12 @@ from coupler.impedance import pd_only_cartesian_stiffness
 from coupler.stiffness_fit import fit_stiffness, relative_error, scaled_compliance_error
 from coupler.task_space import task_to_wrench
 from dicontrol.bus.zenoh_bus import BusOptions
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.experiments.result import ExperimentResult
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from orchestrator.gain_schedule import Desired, joint_gains
 
 log = logging.getLogger("dic.experiment")

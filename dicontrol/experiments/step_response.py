@@ -21,13 +21,13 @@ from coupler.impedance import cartesian_inertia
 from coupler.step_response import model_step_response
 from coupler.task_space import task_to_wrench
 from dicontrol.bus.zenoh_bus import BusOptions
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.figures import unit_of
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.experiments.result import ExperimentResult
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 
 TOL_RMS = 0.03  # acceptance: RMS(x_measured - x_theory) over the window / |x_ss|
 WINDOW_S = 2.0

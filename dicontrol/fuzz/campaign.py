@@ -27,13 +27,13 @@ import numpy as np
 import zenoh
 
 from dicontrol.bus.zenoh_bus import BusOptions, open_session
-from dicontrol.common.command_defaults import FUZZ_MESSAGES
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
-from dicontrol.common.keys import Keys
+from dicontrol.config.command_defaults import FUZZ_MESSAGES
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.fuzz.forge import FLAWS, KINDS, Forged, Forger, expected_refusals, kinds_for
 from dicontrol.launch.process_memory import rss_mb
+from dicontrol.protocol.keys import Keys
 
 TIP_BOUND_M = 1e-4  # the tip may not move more than this while the forged messages arrive [m]
 SETTLE_S = 60.0  # how long the parts may take to count what was sent [s]

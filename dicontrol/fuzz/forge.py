@@ -33,8 +33,8 @@ from typing import Any
 import msgpack
 
 from dicontrol.common.errors import WireError
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import (
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import (
     MAX_STEP,
     PROTOCOL_VERSION,
     decode_angle,

@@ -19,9 +19,9 @@ from dataclasses import replace
 import numpy as np
 
 from coupler.task_space import joint_coordinate
-from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import ModelError
-from dicontrol.common.robot_spec import RobotSpec
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robot_spec import RobotSpec
 
 POSE = ("x", "y", "z", "rx", "ry", "rz")
 STIFFNESS = {"x": 800.0, "y": 800.0, "z": 800.0, "rx": 40.0, "ry": 40.0, "rz": 40.0, "phi": 15.0}

@@ -3,7 +3,7 @@
 N.xml is one MJCF that MuJoCo and Pinocchio both load: the source's kinematic tree and inertias (as
 MuJoCo compiled them, at full precision), one torque actuator per kept joint in joint order with a
 first-order lag and the source's torque limit, the joints' rotor inertia, damping and friction, and an
-end-effector site. N.yaml is the arm's settings (dicontrol.common.arm_file), with every value the
+end-effector site. N.yaml is the arm's settings (dicontrol.model.arm_file), with every value the
 import assumed rather than read listed under ``assumed``.
 
 Where the source gives a joint no armature, damping or friction (or gives 0), the import assumes the
@@ -24,12 +24,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from dicontrol.common.command_defaults import LAG_S
 from dicontrol.common.errors import ModelError
-from dicontrol.common.robot_spec import RobotSpec
+from dicontrol.config.command_defaults import LAG_S
 from dicontrol.importer.arm_choices import choose_posture, default_stiffness
 from dicontrol.importer.mjcf_writer import Actuator, JointDynamics, write_mjcf
 from dicontrol.importer.source import Source, read_source
+from dicontrol.model.robot_spec import RobotSpec
 
 # The catalogue panda's joint 1-4 values per N m of its 87 N m torque limit.
 PER_NM = {"armature": 0.1 / 87.0, "damping": 0.5 / 87.0, "frictionloss": 0.3 / 87.0}
@@ -252,7 +252,7 @@ def import_model(opts: ImportOptions) -> ImportResult:
         stiffness=(1.0,) * n,
         locked=tuple(opts.lock),
     )
-    from dicontrol.common.mujoco_model import model_facts
+    from dicontrol.model.mujoco_model import model_facts
 
     facts = model_facts(probe)
     task, extra, q0, _ = choose_posture(probe, facts.torque_limits, facts.joint_limits, opts.task, opts.q0)
@@ -279,7 +279,7 @@ def import_model(opts: ImportOptions) -> ImportResult:
         max_velocity=max_velocity,
         source=f"imported by dic import-model from {opts.source.name}",
     )
-    from dicontrol.common.arm_file import write_arm_file
+    from dicontrol.model.arm_file import write_arm_file
 
     settings_path = opts.out / f"{opts.name}.yaml"
     imported = {
@@ -290,7 +290,7 @@ def import_model(opts: ImportOptions) -> ImportResult:
         "notes": notes,
     }
     write_arm_file(settings_path, spec, assumed, imported)
-    from dicontrol.common.arm_file import read_arm_file
+    from dicontrol.model.arm_file import read_arm_file
 
     spec = read_arm_file(str(settings_path))
     agreement = engines_agree(spec)
@@ -300,7 +300,7 @@ def import_model(opts: ImportOptions) -> ImportResult:
             f"MuJoCo and Pinocchio disagree on the written {model_path.name} by {worst:.2g} "
             f"(relative; {agreement}): not an arm both engines read alike"
         )
-    from dicontrol.common.arm_model import ArmModel
+    from dicontrol.model.arm_model import ArmModel
 
     cond = float(np.linalg.cond(ArmModel(spec).task_jacobian(np.array(spec.q0))))
     return ImportResult(model_path, settings_path, spec, assumed, notes, agreement, cond)
@@ -309,8 +309,8 @@ def import_model(opts: ImportOptions) -> ImportResult:
 def engines_agree(spec: RobotSpec, samples: int = 5, seed: int = 1) -> dict[str, float]:
     """Largest relative difference, MuJoCo against Pinocchio on ``spec``'s model, of the gravity torque, the
     mass matrix (with armature) and the end-effector position, over q0 and seeded postures."""
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.mujoco_model import load_mujoco_model
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.mujoco_model import load_mujoco_model
 
     arm, m = ArmModel(spec), load_mujoco_model(spec)
     d = mujoco.MjData(m)

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from dicontrol.common.errors import ModelError
-from dicontrol.common.mujoco_model import LAGGED
+from dicontrol.model.mujoco_model import LAGGED
 
 
 @dataclass

@@ -14,8 +14,8 @@ import numpy as np
 from dicontrol.bus.interface import Bus, Message
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout, DicError, WireError
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import (
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import (
     ContactState,
     EePose,
     PlantState,

@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.command_defaults import ROUTER_PORT
+from dicontrol.config.command_defaults import ROUTER_PORT
 
 CONFIG_MOUNT = "/etc/dic"  # where the orchestrator finds system.yaml inside its container
 SYSTEM_FILE = "system.yaml"

@@ -15,8 +15,8 @@ from typing import Any
 
 from dicontrol.bus.impaired_bus import impaired_for
 from dicontrol.bus.memory_bus import InProcessStall, MemoryNetwork
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
+from dicontrol.config.system_config import SystemConfig
 from joint_agent.agent_part import AgentPart
 from joint_agent.lockstep_step import AgentLockstepStep
 from orchestrator.orchestrator_part import Orchestrator

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.environment import ENVIRONMENT
 from dicontrol.common.errors import BusTimeout, DicError
+from dicontrol.config.environment import ENVIRONMENT
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.import_path import with_import_path
 from dicontrol.runtime.lifecycle import SUPERVISED_ENV
 

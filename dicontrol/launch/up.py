@@ -12,10 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import BusOptions
-from dicontrol.common.command_defaults import ROS_DOMAIN
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
 from dicontrol.common.exit_codes import FAILED
+from dicontrol.config.command_defaults import ROS_DOMAIN
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.import_path import with_import_path
 from dicontrol.launch.launcher import describe_exit, launch

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from dicontrol.common.command_defaults import (
+from dicontrol.config.command_defaults import (
     CONTACT_APPROACH_S,
     CONTACT_DEPTH_M,
     CONTACT_GAP_M,
@@ -16,7 +16,7 @@ from dicontrol.common.command_defaults import (
     MAX_DELAY_S,
     REALTIME_S,
 )
-from dicontrol.common.config import default_of
+from dicontrol.config.system_config import default_of
 from dicontrol.options.command_parser import CommandParser
 from dicontrol.options.system_options import add_arm, add_system, add_zenoh_config, floats
 

@@ -8,10 +8,10 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
-from dicontrol.common.config import MODES, PD_LOOPS, PEER_HOLDS, REDUNDANCY, SystemConfig, default_of
-from dicontrol.common.environment import default_arm, environment_default
-from dicontrol.common.robots import CHAINS, ROBOTS
-from dicontrol.common.surfaces import DEFAULT_FRICTION
+from dicontrol.config.environment import default_arm, environment_default
+from dicontrol.config.system_config import MODES, PD_LOOPS, PEER_HOLDS, REDUNDANCY, SystemConfig, default_of
+from dicontrol.model.robots import CHAINS, ROBOTS
+from dicontrol.model.surfaces import DEFAULT_FRICTION
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -53,7 +53,7 @@ def add_arm(p: argparse.ArgumentParser) -> None:
 
 
 def add_scheduling(p: argparse.ArgumentParser, up: bool = False) -> None:
-    from dicontrol.common.scheduling import parse_cpus
+    from dicontrol.runtime.scheduling import parse_cpus
 
     p.add_argument(
         "--rt-priority",
@@ -339,7 +339,7 @@ def _limits(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def impairments_from_args(args: argparse.Namespace) -> tuple[dict[str, Any], ...]:
-    from dicontrol.common.impairments import parse_rule, parse_rules_file
+    from dicontrol.config.impairments import parse_rule, parse_rules_file
 
     rules = list(parse_rules_file(args.impair_file)) if args.impair_file is not None else []
     rules += [parse_rule(spec) for spec in args.impair]

@@ -59,9 +59,9 @@ from foxglove.messages import (
 )
 
 from dicontrol.bus.interface import Bus, Message
-from dicontrol.common.config import SystemConfig
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import (
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import (
     EePose,
     PlantState,
     decode_command,
@@ -98,8 +98,8 @@ SCENE_PERIOD_S = 1.0  # [s] of simulation time between two copies of the arm's g
 
 def arm_scene(cfg: SystemConfig) -> ArmScene:
     """The arm's frames and geometry, from the model the plant simulates."""
-    from dicontrol.common.mujoco_model import load_mujoco_model
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.mujoco_model import load_mujoco_model
+    from dicontrol.model.robots import get_robot
 
     spec = get_robot(cfg.robot)
     return ArmScene(load_mujoco_model(spec, cfg.surfaces, cfg.tip_radius_m), spec.ee_site)

@@ -7,8 +7,8 @@ import logging
 from pathlib import Path
 
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import DicError
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.recording.recorder import Recording
 
 log = logging.getLogger("dic")

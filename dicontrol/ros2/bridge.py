@@ -29,12 +29,12 @@ import zenoh
 from coupler.task_space import quat_to_matrix, rotation_vector
 from dicontrol.bus.interface import Message
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
-from dicontrol.common.command_defaults import ROS_DOMAIN
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import WireError
-from dicontrol.common.keys import Keys
-from dicontrol.common.ros2_topics import IN, OUT
-from dicontrol.common.wire import (
+from dicontrol.config.command_defaults import ROS_DOMAIN
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.ros2_topics import IN, OUT
+from dicontrol.protocol.wire import (
     Wrench,
     decode_ee,
     decode_map,

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.common.ros2_topics import JOINT_STATE, POSE_STAMPED, TF_MESSAGE, WRENCH_STAMPED
+from dicontrol.protocol.ros2_topics import JOINT_STATE, POSE_STAMPED, TF_MESSAGE, WRENCH_STAMPED
 from dicontrol.recording.scene import Transform
 
 WORLD_FRAMES = ("world", "")  # the frames an incoming wrench may be in (dic applies it in the world frame)

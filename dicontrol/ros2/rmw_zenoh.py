@@ -20,7 +20,7 @@ import hashlib
 import struct
 from dataclasses import dataclass
 
-from dicontrol.common.ros2_topics import dds_type
+from dicontrol.protocol.ros2_topics import dds_type
 
 GID_BYTES = 16
 ATTACHMENT_BYTES = 8 + 8 + 1 + GID_BYTES

@@ -1,2 +1,2 @@
 """What every part's process does around its loop: joining the arm and its lifecycle, refusing and counting bad
-input, and logging onto the bus."""
+input, logging onto the bus, its scheduling (priority, cores), its loop statistics and its hop-by-hop trace."""

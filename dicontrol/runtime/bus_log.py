@@ -12,8 +12,8 @@ import time
 from typing import Any
 
 from dicontrol.bus.interface import Bus
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import encode_map
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import encode_map
 
 MAX_PER_S = 20
 MAX_MESSAGE = 2000  # characters kept of one line

@@ -12,10 +12,10 @@ from types import FrameType
 from typing import Any
 
 from dicontrol.bus.interface import Bus
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import BusTimeout, ConfigError, WireError
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import decode_map, encode_map
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import decode_map, encode_map
 
 log = logging.getLogger("dic")
 
@@ -109,10 +109,10 @@ def check_served_config(served: dict[str, Any], part: str) -> SystemConfig:
     Raises ConfigError naming both versions, or both hashes and this host's model file: parts on
     separate hosts must run the same protocol on the same arm.
     """
-    from dicontrol.common.arm_file import local_robot
-    from dicontrol.common.mujoco_model import model_sha256
-    from dicontrol.common.robots import get_robot
-    from dicontrol.common.wire import PROTOCOL_VERSION
+    from dicontrol.model.arm_file import local_robot
+    from dicontrol.model.mujoco_model import model_sha256
+    from dicontrol.model.robots import get_robot
+    from dicontrol.protocol.wire import PROTOCOL_VERSION
 
     served = dict(served)
     protocol, theirs = served.pop("protocol", None), served.pop("model_sha256", None)

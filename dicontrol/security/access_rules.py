@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from dicontrol.common.ros2_topics import IN, LIVELINESS, OUT, sample_keys
+from dicontrol.protocol.ros2_topics import IN, LIVELINESS, OUT, sample_keys
 
 EVERYTHING = ["dic/**", "*/**", LIVELINESS]  # dic's keys, and the ROS 2 bridge's samples and tokens (read only)
 BRIDGE = "ros2-bridge"

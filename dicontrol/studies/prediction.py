@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.impairments import concrete_links, resolve
+from dicontrol.config.impairments import concrete_links, resolve
+from dicontrol.config.system_config import SystemConfig
 
 MODELLED = ("angle", "sense", "cmd")  # the link classes of the loop (gains, wrench, state: not in its dynamics)
 
@@ -57,9 +57,9 @@ def model_delays(cfg: SystemConfig) -> ModelDelays | None:
 
 @functools.lru_cache(maxsize=64)
 def _arm_and_gains(cfg: SystemConfig) -> tuple[object, np.ndarray, np.ndarray]:
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.robots import get_robot
     from dicontrol.experiments.delay_margin import linear_arm
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.robots import get_robot
     from orchestrator.gain_schedule import Desired, joint_gains
 
     K, B = joint_gains(ArmModel(get_robot(cfg.robot)), Desired.from_config(cfg), np.array(cfg.q0))
@@ -95,9 +95,9 @@ def predicted_rms_error(cfg: SystemConfig, step: Mapping[str, Any]) -> float | N
     """
     from coupler.loop_response import torque_step_response
     from coupler.step_response import model_step_response
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.robots import get_robot
     from dicontrol.experiments.delay_margin import check_linear_model, loop_with_delays
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.robots import get_robot
 
     delays = model_delays(cfg)
     if delays is None or not delays.nominal:

@@ -28,9 +28,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.impairments import FIELDS, LINKS
+from dicontrol.config.impairments import FIELDS, LINKS
+from dicontrol.config.system_config import SystemConfig
 from dicontrol.options.command_parser import CommandParser
 
 EXPERIMENTS = ("step-response", "static-stiffness", "delay-margin", "contact", "realtime-hold")
@@ -149,8 +149,8 @@ def check_point(experiment: str, args: argparse.Namespace, cfg: SystemConfig) ->
 def point_key(experiment: str, cfg: SystemConfig, params: dict[str, Any]) -> str:
     """sha256 of what decides a point's result (see StudyPoint.key)."""
     from dicontrol.cluster.code_version import code_version
-    from dicontrol.common.mujoco_model import model_sha256
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.mujoco_model import model_sha256
+    from dicontrol.model.robots import get_robot
 
     config = cfg.to_dict()
     config.pop("arm", None)  # a name on the bus, nothing the physics sees

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dicontrol.bench.hops import breakdown, table
-from dicontrol.common.hop_trace import CODE, HopTrace
+from dicontrol.runtime.hop_trace import CODE, HopTrace
 
 
 def _rows(events: list[tuple[str, int, int]]) -> np.ndarray:

@@ -3,8 +3,8 @@
 from dataclasses import replace
 
 from dicontrol.cli.main import build_parser_and_commands
-from dicontrol.common.config import default_of
-from dicontrol.common.robots import REPORT_ROBOTS
+from dicontrol.config.system_config import default_of
+from dicontrol.model.robots import REPORT_ROBOTS
 from dicontrol.options.system_options import config_from_args
 from orchestrator.resolve import resolve_config
 
@@ -40,7 +40,7 @@ def test_the_help_states_systemconfigs_defaults():
 
 def test_the_commands_own_defaults_are_command_defaults():
     """The commands' own parameters (not a system's) default to command_defaults' values, help included."""
-    from dicontrol.common import command_defaults as d
+    from dicontrol.config import command_defaults as d
 
     parser, commands = build_parser_and_commands()
     for argv, attribute, value in (

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from dicontrol.common import wire
+from dicontrol.protocol import wire
 
 zenoh_cli = pytest.importorskip("zenoh_cli", reason="zenoh-cli is in the dev extra (pip install -e '.[dev]')")
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from coupler.task_space import TaskSpace, validate_task
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.robots import ROBOTS, get_robot
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import ROBOTS, get_robot
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from coupler.wrench_estimate import estimate_wrench
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.robots import get_robot
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 
 
 @pytest.mark.parametrize("robot", ["planar3r", "panda", "grla"])

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.surfaces import facing, parse_surface
 from dicontrol.experiments.contact import approach_metrics, predictions, run_contact, summary
+from dicontrol.model.surfaces import facing, parse_surface
 from orchestrator.resolve import resolve_config
 
 

@@ -40,9 +40,9 @@ def test_the_linear_plant_steps_as_mujoco_does(robot):
     import mujoco
 
     from coupler.delay_margin import _plant_substeps
-    from dicontrol.common.mujoco_model import load_mujoco_model
-    from dicontrol.common.robots import get_robot
     from dicontrol.experiments.delay_margin import linear_arm
+    from dicontrol.model.mujoco_model import load_mujoco_model
+    from dicontrol.model.robots import get_robot
     from orchestrator.resolve import resolve_config
 
     cfg = resolve_config(robot)

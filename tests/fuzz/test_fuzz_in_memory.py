@@ -12,8 +12,8 @@ import pytest
 
 from dicontrol.bus.interface import Message, received
 from dicontrol.bus.memory_bus import MemoryNetwork
-from dicontrol.common.wire import MAX_STEP, decode_map
 from dicontrol.fuzz.forge import DRIVE_PART_KINDS, FLAWS, PART_KINDS, Forger, expected_refusals
+from dicontrol.protocol.wire import MAX_STEP, decode_map
 from joint_agent.agent_part import AgentPart
 from orchestrator.orchestrator_part import Orchestrator
 from orchestrator.resolve import resolve_config
@@ -122,7 +122,7 @@ def test_foreign_keys_share_one_counter():
 def test_a_lagging_agent_takes_its_peers_angles_in_real_time(mode, refused):
     """In real time an agent may lag the plant by tens of steps on a loaded machine (the soak saw 19); its
     peers' angles are then that far ahead of its newest sensing, and are real. In lockstep they cannot be."""
-    from dicontrol.common.wire import Angle, encode_angle
+    from dicontrol.protocol.wire import Angle, encode_angle
 
     arm = _Arm(mode=mode)
     arm.run(100)

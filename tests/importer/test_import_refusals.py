@@ -6,10 +6,10 @@ import sys
 
 import pytest
 
-from dicontrol.common.arm_file import read_arm_file
 from dicontrol.common.errors import ModelError
-from dicontrol.common.mujoco_model import model_facts
 from dicontrol.importer.import_model import ImportOptions, import_model
+from dicontrol.model.arm_file import read_arm_file
+from dicontrol.model.mujoco_model import model_facts
 
 
 def link(name, mass=1.0, z=0.25):
@@ -213,7 +213,7 @@ def test_a_urdfs_joint_dynamics_are_read_and_only_the_missing_assumed(tmp_path):
         joint("j2", "l1", "l2", extra='<dynamics damping="0.7" friction="0.2"/>'),
     )
     result = run(tmp_path, source)
-    from dicontrol.common.mujoco_model import load_mujoco_model
+    from dicontrol.model.mujoco_model import load_mujoco_model
 
     m = load_mujoco_model(result.spec)
     assert m.dof_damping[1] == 0.7 and m.dof_frictionloss[1] == 0.2

@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dicontrol.common.arm_file import read_arm_file
-from dicontrol.common.mujoco_model import load_mujoco_model, model_facts
 from dicontrol.importer.import_model import ImportOptions, import_model
+from dicontrol.model.arm_file import read_arm_file
+from dicontrol.model.mujoco_model import load_mujoco_model, model_facts
 
 # (URDF under robots/, end-effector link, joints locked, joints expected)
 ARMS = {
@@ -86,8 +86,8 @@ def test_our_panda_is_frankas_panda(robots, tmp_path):
     """The catalogue panda (Franka's DH table) against Franka's URDF: the same flange-to-TCP kinematics; its
     gravity within a few percent (the catalogue's link inertias are Gaz et al.'s identified ones, the URDF's
     others, and its hand's mass differs)."""
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.robots import get_robot
 
     ours = ArmModel(get_robot("panda"))
     theirs = urdf_model(robots / ARMS["panda"][0], ARMS["panda"][2])

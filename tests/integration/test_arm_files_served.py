@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from dicontrol.common.robots import get_robot
 from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
+from dicontrol.model.robots import get_robot
 
 pytestmark = pytest.mark.integration
 

@@ -8,8 +8,8 @@ import time
 import msgpack
 import pytest
 
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import PROTOCOL_VERSION as V
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import PROTOCOL_VERSION as V
 
 pytestmark = pytest.mark.integration
 

@@ -182,7 +182,7 @@ def test_impaired_lockstep_runs_are_reproducible_across_processes(tmp_path):
     links = final["agent0"]["links"]
     assert set(links) == {"angle/1/0", "angle/2/0"} and all(c["dropped"] > 0 for c in links.values())
     assert "link angle/1/0" in res.stderr  # the run summary names what the links did
-    from dicontrol.common.impairments import parse_rule
+    from dicontrol.config.impairments import parse_rule
     from dicontrol.launch.in_process import InProcessSystem
     from orchestrator.resolve import resolve_config
 

@@ -9,12 +9,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.impairments import parse_rule
-from dicontrol.common.mujoco_model import model_facts
-from dicontrol.common.robots import get_robot
+from dicontrol.config.impairments import parse_rule
 from dicontrol.experiments.contact import FORCE_TOLERANCE, default_surface, predictions, pressed_surface
 from dicontrol.experiments.harness import launched
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import model_facts
+from dicontrol.model.robots import get_robot
 from orchestrator.posture import solve_pose
 from orchestrator.resolve import resolve_config
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from dicontrol.common.impairments import parse_rule
+from dicontrol.config.impairments import parse_rule
 from dicontrol.experiments.harness import in_process_runs
 from dicontrol.experiments.impaired import run_beside_unimpaired
 from dicontrol.experiments.step_response import run_step_response

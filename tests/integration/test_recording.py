@@ -112,8 +112,8 @@ def test_the_whole_arm_is_in_the_recording_its_frames_mujocos_kinematics(tmp_pat
     the end effector at the equilibrium posture (the wrench's arrow: tests/recording/test_scene.py)."""
     import mujoco
 
-    from dicontrol.common.mujoco_model import load_mujoco_model
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.mujoco_model import load_mujoco_model
+    from dicontrol.model.robots import get_robot
 
     run = tmp_path / "run.mcap"
     q0 = [0.2, -0.3, 0.2, -2.2, 0.3, 2.0, 0.5]  # not the catalogue's

@@ -226,7 +226,7 @@ def test_the_bridge_has_its_own_role_in_the_secure_profile(tmp_path):
                 pub.put(_wrench(ts, (0.0, 0.0, fz)), attachment=struct.pack("<qqB", seq, time.time_ns(), 16) + gid)
                 time.sleep(0.2)
             pub.undeclare()
-        from dicontrol.common.wire import decode_state
+        from dicontrol.protocol.wire import decode_state
 
         seen = set()
         deadline = time.monotonic() + 10

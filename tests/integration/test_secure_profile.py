@@ -13,10 +13,10 @@ import pytest
 
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout
-from dicontrol.common.keys import Keys
-from dicontrol.common.wire import Command, decode_sense, encode_command
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import free_tcp_endpoint, launch
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import Command, decode_sense, encode_command
 from dicontrol.security.profile import make_profile
 from orchestrator.resolve import resolve_config
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from dicontrol.common.impairments import parse_rule
+from dicontrol.config.impairments import parse_rule
 from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration

@@ -10,11 +10,11 @@ import pytest
 
 from coupler.impedance import cartesian_inertia
 from coupler.step_response import model_step_response
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.robots import get_robot
 from dicontrol.experiments.report import shaping_inertia
 from dicontrol.experiments.static_stiffness import run_static_stiffness
 from dicontrol.experiments.step_response import run_step_response
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from orchestrator.resolve import resolve_config
 
 QUICK = (1.0, -1.0)  # probes per coordinate (the report also loads each at half the force)

@@ -6,11 +6,11 @@ import sys
 import pytest
 
 from dicontrol.bus.zenoh_bus import BusOptions, open_session
-from dicontrol.common.keys import Keys
-from dicontrol.common.mujoco_model import model_sha256
-from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import PROTOCOL_VERSION, encode_map
 from dicontrol.launch.launcher import free_tcp_endpoint
+from dicontrol.model.mujoco_model import model_sha256
+from dicontrol.model.robots import get_robot
+from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.wire import PROTOCOL_VERSION, encode_map
 from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from dicontrol.bus.zenoh_bus import BusOptions, open_session
-from dicontrol.common import wire
 from dicontrol.launch.launcher import free_tcp_endpoint
+from dicontrol.protocol import wire
 
 pytestmark = pytest.mark.integration
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dicontrol.common.wire import Angle, GainRow, Sense
+from dicontrol.protocol.wire import Angle, GainRow, Sense
 from joint_agent.agent_core import AgentCore, PeerEvent
 from joint_agent.control_law import filtered_acceleration, impedance_torque, inertia_torque, torque_loop
 from orchestrator.resolve import resolve_config

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from dicontrol.common.errors import WireError
-from dicontrol.common.wire import PROTOCOL_VERSION, DriveCommand, decode_drive, encode_drive
 from dicontrol.launch.in_process import InProcessSystem
+from dicontrol.protocol.wire import PROTOCOL_VERSION, DriveCommand, decode_drive, encode_drive
 from joint_agent.control_law import impedance_torque, limit_torque, torque_loop
 from joint_agent.drive import LIMIT_MARGIN, Drive, DriveParams, setpoint
 from orchestrator.resolve import resolve_config
@@ -111,7 +111,7 @@ def test_a_burst_of_drive_commands_after_the_plant_was_late_keeps_only_the_newes
     """Real time: a plant that woke late integrates several periods without hearing the agents, then receives
     their commands at once; of those already due only the newest is kept (nothing refused), the next waits."""
     from dicontrol.bus.interface import Message
-    from dicontrol.common.wire import encode_drive
+    from dicontrol.protocol.wire import encode_drive
 
     system = InProcessSystem(resolve_config("planar3r", pd_loop="drive"))
     system.run(100)
@@ -154,8 +154,8 @@ def test_a_drive_command_whose_own_step_is_not_its_stamps_is_refused_and_held_on
     an agent holding its last command (its sensing lost) sends it again moved to the step it now applies at,
     so that nothing it sends is refused; a plant back after one died makes it stamp the start again."""
     from dicontrol.bus.interface import Message
-    from dicontrol.common.impairments import parse_rule
-    from dicontrol.common.wire import encode_drive
+    from dicontrol.config.impairments import parse_rule
+    from dicontrol.protocol.wire import encode_drive
 
     system = InProcessSystem(
         resolve_config("planar3r", pd_loop="drive", seed=3, impairments=(parse_rule("sense:0:loss=30%").to_dict(),))
@@ -177,8 +177,8 @@ def _step_rms(**overrides):
     from coupler.impedance import cartesian_inertia
     from coupler.step_response import model_step_response
     from coupler.task_space import task_to_wrench
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.robots import get_robot
 
     cfg = resolve_config("planar3r", **overrides)
     spec = get_robot("planar3r")

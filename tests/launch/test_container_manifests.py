@@ -107,7 +107,7 @@ def test_an_imported_arm_goes_into_the_containers_with_its_files(tmp_path, capsy
     the ConfigMap for Kubernetes; an absolute path is refused."""
     import shutil
 
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.robots import get_robot
 
     (tmp_path / "arms").mkdir()
     shutil.copy(get_robot("planar2r").model_path, tmp_path / "arms" / "two.xml")

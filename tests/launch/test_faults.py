@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dicontrol.bus.memory_bus import MemoryNetwork
-from dicontrol.common.wire import Wrench, encode_map, encode_wrench
+from dicontrol.protocol.wire import Wrench, encode_map, encode_wrench
 from joint_agent.agent_part import AgentPart
 from orchestrator.orchestrator_part import Orchestrator
 from orchestrator.resolve import resolve_config
@@ -158,7 +158,7 @@ def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
 def test_commands_that_all_come_late_are_not_lost(rule):
     """Every command a step or two late (a delayed link): the plant does not brake. The timeout counts a
     command's age beyond the delay the impairments put on the links, not a run of late steps."""
-    from dicontrol.common.impairments import parse_rule
+    from dicontrol.config.impairments import parse_rule
     from dicontrol.launch.in_process import InProcessSystem
 
     cfg = resolve_config("planar3r", impairments=(parse_rule(rule).to_dict(),), seed=3)
@@ -172,7 +172,7 @@ def test_commands_that_all_come_late_are_not_lost(rule):
 def test_a_peer_whose_own_sensing_is_delayed_is_not_stale():
     """Angles sent on schedule carry an older sensing step when the sender's sensing link is delayed:
     freshness counts from the step they were sent at."""
-    from dicontrol.common.wire import Angle, Sense
+    from dicontrol.protocol.wire import Angle, Sense
     from joint_agent.agent_core import AgentCore
 
     cfg = resolve_config("planar3r")

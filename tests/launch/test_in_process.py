@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from dicontrol.common.impairments import parse_rule
+from dicontrol.config.impairments import parse_rule
 from dicontrol.launch.in_process import InProcessSystem
 from orchestrator.resolve import resolve_config
 
@@ -108,7 +108,7 @@ def test_agents_send_the_orchestrator_their_angle_of_basis_steps_only():
 
 def test_the_orchestrator_refuses_a_basis_angle_of_another_step():
     """An angle stamped with a step that is not a basis step is refused with the reason and counted."""
-    from dicontrol.common.wire import Angle, encode_angle
+    from dicontrol.protocol.wire import Angle, encode_angle
 
     system = InProcessSystem(resolve_config("planar3r"))
     key = system.orchestrator.keys.basis_angle(1)

@@ -4,11 +4,11 @@ the plant and the orchestrator apply them there, and a paced client sees the sta
 import numpy as np
 import pytest
 
-from dicontrol.common import wire
 from dicontrol.common.errors import WireError
-from dicontrol.common.keys import Keys
 from dicontrol.launch.client import SystemClient, pace_lead_steps
 from dicontrol.launch.in_process import InProcessSystem
+from dicontrol.protocol import wire
+from dicontrol.protocol.keys import Keys
 from orchestrator.resolve import resolve_config
 
 

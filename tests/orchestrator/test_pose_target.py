@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import DicError
-from dicontrol.common.mujoco_model import model_facts
-from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import decode_map, encode_map
 from dicontrol.launch.in_process import InProcessSystem
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import model_facts
+from dicontrol.model.robots import get_robot
+from dicontrol.protocol.wire import decode_map, encode_map
 from orchestrator.posture import solve_pose
 from orchestrator.resolve import resolve_config
 

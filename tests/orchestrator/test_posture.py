@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import ConfigError, DicError
-from dicontrol.common.robots import get_robot
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from orchestrator.posture import optimize_posture, solve_task_pose
 
 
@@ -19,7 +19,7 @@ def test_each_objective_finds_the_optimum_an_independent_search_finds(objective)
     """
     from scipy.optimize import minimize_scalar
 
-    from dicontrol.common.command_defaults import MAX_CONDITION
+    from dicontrol.config.command_defaults import MAX_CONDITION
     from orchestrator.posture import posture_objectives
 
     model = ArmModel(get_robot("planar3r"))

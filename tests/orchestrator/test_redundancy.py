@@ -5,10 +5,10 @@ import pytest
 
 from coupler.impedance import joint_impedance, pd_only_cartesian_stiffness, tip_stiffness
 from coupler.redundancy import nullspace_impedance, nullspace_projector
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.robots import get_robot
+from dicontrol.config.system_config import SystemConfig
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from orchestrator.gain_schedule import Desired, joint_gains
 from orchestrator.resolve import resolve_config
 

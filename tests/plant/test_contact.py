@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from coupler.contact import contact_force
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.robots import get_robot
 from dicontrol.launch.in_process import InProcessSystem
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from orchestrator.resolve import resolve_config
 
 DEPTH, K_WALL = 0.01, 20000.0
@@ -52,7 +52,7 @@ def test_estimate_of_an_applied_wrench():
 def test_press_a_rigid_wall_after_an_approach():
     """A rigid wall (no stiffness): the equilibrium moved 5 mm behind it from 5 mm in front, through the set
     filter; the force is K_x depth (the arm alone is the spring) and the tip barely enters the wall."""
-    from dicontrol.common.wire import decode_map, encode_map
+    from dicontrol.protocol.wire import decode_map, encode_map
 
     spec = get_robot("planar3r")
     tip = ArmModel(spec).ee_position(np.array(spec.q0))

@@ -101,8 +101,8 @@ def test_panda_models_the_published_joint_limits():
     """The panda's model has Franka's published joint limits, each joint limited; the planar arm has none."""
     import mujoco
 
-    from dicontrol.common.mujoco_model import model_facts
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.mujoco_model import model_facts
+    from dicontrol.model.robots import get_robot
 
     spec = get_robot("panda")
     assert model_facts(spec).joint_limits == PANDA_LIMITS
@@ -140,8 +140,8 @@ def test_agents_keep_the_equilibrium_inside_the_limits():
 
 def test_optimize_posture_stays_inside_the_limits():
     """The optimized panda posture stays within the joint limits, and a start that cannot is refused naming them."""
-    from dicontrol.common.arm_model import ArmModel
-    from dicontrol.common.robots import get_robot
+    from dicontrol.model.arm_model import ArmModel
+    from dicontrol.model.robots import get_robot
     from orchestrator.posture import optimize_posture, within_limits
 
     spec = get_robot("panda")

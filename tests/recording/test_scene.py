@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from dicontrol.common.mujoco_model import load_mujoco_model
-from dicontrol.common.robots import get_robot
+from dicontrol.model.mujoco_model import load_mujoco_model
+from dicontrol.model.robots import get_robot
 from dicontrol.recording.scene import ARROW_M_PER_N, ARROW_MAX_M, ArmScene, wrench_arrow
 
 
@@ -79,8 +79,8 @@ def test_the_recorder_writes_the_frames_the_geometry_the_arrow_and_the_equilibri
     from mcap_protobuf.decoder import DecoderFactory
 
     from dicontrol.bus.memory_bus import MemoryNetwork
-    from dicontrol.common import wire
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol import wire
+    from dicontrol.protocol.keys import Keys
     from dicontrol.recording.recorder import Recorder
     from orchestrator.resolve import resolve_config
 
@@ -137,8 +137,8 @@ def test_surfaces_contact_and_estimate_are_recorded(tmp_path):
     from mcap_protobuf.decoder import DecoderFactory
 
     from dicontrol.bus.memory_bus import MemoryNetwork
-    from dicontrol.common import wire
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol import wire
+    from dicontrol.protocol.keys import Keys
     from dicontrol.recording.recorder import Recorder
     from orchestrator.resolve import resolve_config
 

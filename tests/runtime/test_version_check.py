@@ -3,9 +3,9 @@
 import pytest
 
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.mujoco_model import model_sha256
-from dicontrol.common.robots import get_robot
-from dicontrol.common.wire import PROTOCOL_VERSION, decode_map
+from dicontrol.model.mujoco_model import model_sha256
+from dicontrol.model.robots import get_robot
+from dicontrol.protocol.wire import PROTOCOL_VERSION, decode_map
 from dicontrol.runtime.lifecycle import check_served_config
 from orchestrator.resolve import resolve_config
 
@@ -28,7 +28,7 @@ def test_the_served_configuration_of_the_same_version_and_model_is_taken():
 def test_the_orchestrator_serves_its_version_and_model_hash():
     """The orchestrator serves its protocol version and its model file's SHA-256 with its configuration."""
     from dicontrol.bus.memory_bus import MemoryNetwork
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol.keys import Keys
     from orchestrator.orchestrator_part import Orchestrator
 
     net = MemoryNetwork()

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from coupler.loop_stability import spectral_radius
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.impairments import parse_rule
-from dicontrol.common.robots import get_robot
+from dicontrol.config.impairments import parse_rule
 from dicontrol.experiments.delay_margin import linear_arm, loop_for
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.robots import get_robot
 from dicontrol.studies.prediction import model_delays, predicted_growth_per_s
 from orchestrator.gain_schedule import Desired, joint_gains
 from orchestrator.resolve import resolve_config

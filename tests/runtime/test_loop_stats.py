@@ -1,6 +1,6 @@
 """Loop statistics: percentiles over a window, the worst period and compute time over the whole run."""
 
-from dicontrol.common.loop_stats import WINDOW, LoopStats
+from dicontrol.runtime.loop_stats import WINDOW, LoopStats
 
 
 def test_the_run_max_remembers_what_the_window_forgot():

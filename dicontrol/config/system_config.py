@@ -13,9 +13,9 @@ from typing import Any
 
 from coupler.path import PathSpec
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.keys import DEFAULT_ARM
-from dicontrol.common.robots import get_robot
-from dicontrol.common.surfaces import DEFAULT_TIP_RADIUS, Surface, parse_surfaces
+from dicontrol.model.robots import get_robot
+from dicontrol.model.surfaces import DEFAULT_TIP_RADIUS, Surface, parse_surfaces
+from dicontrol.protocol.keys import DEFAULT_ARM
 
 MODES = ("lockstep", "realtime")
 PD_LOOPS = ("agent", "drive")
@@ -103,14 +103,14 @@ class SystemConfig:
             hold the brakes: in real time here a third of them may be late).
         max_force_n: Bound on each external force component accepted, [N].
         max_torque_nm: Bound on each external torque component accepted, [N m].
-        impairments: Link impairments, as dicontrol.common.impairments.Rule dicts, applied in order.
+        impairments: Link impairments, as dicontrol.config.impairments.Rule dicts, applied in order.
         estimate_rate_hz: Rate of the wrench estimate asked for [Hz]: each agent sends its external torque,
             and the orchestrator its estimate, at ``estimate_rate_fitted_hz``, the rate nearest this one
             that divides decoupler_rate_hz (``estimate_rate_note`` says when the two differ); None: no
             estimate.
             10 Hz by default: at the decoupler's 100 Hz the extra messages doubled the late share of
             panda's drives in real time on two cores (1.5 to 3.0 %, 6.8 to 14.2 %, side by side).
-        environment: Surfaces the arm can touch, as dicontrol.common.surfaces specifications
+        environment: Surfaces the arm can touch, as dicontrol.model.surfaces specifications
             (``wall:normal=-x,offset=0.52,stiffness=20000,damping=50,friction=0.3``), in order.
         tip_radius_m: Radius of the sphere at the end-effector site that touches them [m].
         seed: Seed of every impairment's random draws (one generator per link).
@@ -275,15 +275,15 @@ class SystemConfig:
                         f"have; valid: 0..{n - 1} or *"
                     )
         if rules:
-            from dicontrol.common.impairments import concrete_links, resolve
+            from dicontrol.config.impairments import concrete_links, resolve
 
             for link in concrete_links(n):
                 resolve(rules, *link)  # each link's combined rules must be possible
 
     @property
     def impairment_rules(self) -> tuple[Any, ...]:
-        """The impairments as dicontrol.common.impairments.Rule values (checked)."""
-        from dicontrol.common.impairments import Rule
+        """The impairments as dicontrol.config.impairments.Rule values (checked)."""
+        from dicontrol.config.impairments import Rule
 
         return tuple(Rule.from_dict(d) for d in self.impairments)
 

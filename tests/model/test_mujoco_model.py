@@ -6,8 +6,8 @@ import dataclasses
 import pytest
 
 from dicontrol.common.errors import ModelError
-from dicontrol.common.mujoco_model import model_facts, model_files
-from dicontrol.common.robots import get_robot
+from dicontrol.model.mujoco_model import model_facts, model_files
+from dicontrol.model.robots import get_robot
 
 LAGGED = 'dyntype="filter" dynprm="0.002" gainprm="1" biasprm="0 0 0"'
 
@@ -164,7 +164,7 @@ def test_the_plant_refuses_it_too(tmp_path, monkeypatch):
 
 def test_the_catalogue_arms_pass_every_rule():
     """Every catalogue arm, and a chain, passes every rule with a torque limit above zero for each joint."""
-    from dicontrol.common.robots import ROBOTS
+    from dicontrol.model.robots import ROBOTS
 
     for name in [*ROBOTS, "chain5"]:
         facts = model_facts(get_robot(name))
@@ -174,8 +174,8 @@ def test_the_catalogue_arms_pass_every_rule():
 def test_an_integrators_ctrlrange_is_no_torque_limit_its_actrange_is(tmp_path):
     """dyntype integrator: ctrl is the activation's rate, so only actrange bounds the torque (the plant also
     refuses such an actuator: no first-order lag)."""
-    from dicontrol.common.mujoco_model import load_mujoco_model
     from dicontrol.importer.source import _mjcf_limits
+    from dicontrol.model.mujoco_model import load_mujoco_model
 
     spec = arm(
         tmp_path,

@@ -4,7 +4,7 @@ import pytest
 
 from coupler.contact import contact_force
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.surfaces import WALL_THICKNESS, parse_surface, parse_surfaces
+from dicontrol.model.surfaces import WALL_THICKNESS, parse_surface, parse_surfaces
 
 
 def test_wall_as_in_the_documentation():

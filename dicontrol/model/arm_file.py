@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.common.errors import ConfigError, ModelError
-from dicontrol.common.robot_spec import RobotSpec
+from dicontrol.model.robot_spec import RobotSpec
 
 SUFFIXES = (".yaml", ".yml")
 REQUIRED = ("name", "model", "ee_site", "task", "q0", "stiffness")
@@ -142,7 +142,7 @@ def served_files(robot: str) -> dict[str, Any] | None:
     copied by hand), they are not UTF-8, or they are big."""
     if not is_arm_file(robot):
         return None
-    from dicontrol.common.mujoco_model import model_files
+    from dicontrol.model.mujoco_model import model_files
 
     path = Path(robot).expanduser().resolve()
     spec = read_arm_file(robot)
@@ -194,7 +194,7 @@ def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str
 
 def local_robot(robot: str, served: Any, part: str) -> str:
     """The ``--robot`` value this host uses for the served ``robot``: itself when this host has the file, else
-    the served copy written into the model cache (dicontrol.common.model_cache), else a ConfigError naming
+    the served copy written into the model cache (dicontrol.model.model_cache), else a ConfigError naming
     the files to copy. The caller checks the model hash afterwards."""
     if not is_arm_file(robot):
         return robot
@@ -211,8 +211,8 @@ def local_robot(robot: str, served: Any, part: str) -> str:
         )
     import hashlib
 
-    from dicontrol.common.model_cache import cache_folder, write_atomic
-    from dicontrol.common.mujoco_model import model_files
+    from dicontrol.model.model_cache import cache_folder, write_atomic
+    from dicontrol.model.mujoco_model import model_files
 
     settings, settings_text, model, model_text = _served_copy(served, robot, part)
     digest = hashlib.sha256(f"{settings}\0{settings_text}\0{model}\0{model_text}".encode()).hexdigest()[:16]

@@ -8,7 +8,7 @@ two joints and (x, z, phi, q3, …, q_{N-1}) beyond: the tip's position and
 angle, then each further joint's own angle, so the Jacobian stays square and
 well conditioned at the default posture.
 
-The model file is written, deterministically, into the model cache (dicontrol.common.model_cache) on first use;
+The model file is written, deterministically, into the model cache (dicontrol.model.model_cache) on first use;
 every process (and every host) that asks for the same N writes the same bytes.
 """
 
@@ -55,7 +55,7 @@ def chain_mjcf(n: int) -> str:
     length, mass = 1.1 / n, 6.0 / n
     inertia = mass * length * length / 12.0
     lines = [
-        f"<!-- chain{n}: synthetic planar chain for benchmarks (dicontrol/common/chain_model.py). -->",
+        f"<!-- chain{n}: synthetic planar chain for benchmarks (dicontrol/model/chain_model.py). -->",
         f'<mujoco model="chain{n}">',
         '  <compiler angle="radian" autolimits="true"/>',
         '  <option timestep="0.0005" gravity="0 0 -9.81" integrator="implicitfast"/>',
@@ -93,7 +93,7 @@ def chain_mjcf(n: int) -> str:
 
 def chain_model_path(n: int) -> Path:
     """Write the n-joint chain's MJCF into the cache folder (once) and return its path."""
-    from dicontrol.common.model_cache import cache_folder, write_atomic
+    from dicontrol.model.model_cache import cache_folder, write_atomic
 
     path = cache_folder() / f"chain{n}.xml"
     write_atomic(path, chain_mjcf(n).encode())

@@ -12,7 +12,7 @@ import pinocchio as pin
 
 from coupler.task_space import TaskSpace
 from dicontrol.common.errors import ModelError
-from dicontrol.common.robot_spec import RobotSpec
+from dicontrol.model.robot_spec import RobotSpec
 
 
 def build_pinocchio_model(spec: RobotSpec) -> pin.Model:

@@ -6,7 +6,7 @@ import msgpack
 import pytest
 
 from dicontrol.common.errors import WireError
-from dicontrol.common.wire import (
+from dicontrol.protocol.wire import (
     PROTOCOL_VERSION,
     Angle,
     Command,
@@ -134,7 +134,7 @@ def test_set_request_validation():
 
 def test_a_shutdown_signal_inside_a_decoder_is_not_taken_for_bad_input(monkeypatch):
     """SIGTERM landing inside msgpack must stop the process, not be logged as a rejected message."""
-    from dicontrol.common import wire
+    from dicontrol.protocol import wire
     from dicontrol.runtime.lifecycle import Shutdown
 
     def interrupted(*args, **kwargs):
@@ -147,7 +147,7 @@ def test_a_shutdown_signal_inside_a_decoder_is_not_taken_for_bad_input(monkeypat
 
 def test_contact_estimate_and_external_torque():
     """The contact, wrench-estimate and external-torque messages round-trip and refuse bad content."""
-    from dicontrol.common.wire import (
+    from dicontrol.protocol.wire import (
         ContactState,
         ExternalTorque,
         WrenchEstimate,

@@ -5,10 +5,10 @@ import shutil
 import pytest
 import yaml
 
-from dicontrol.common.arm_file import local_robot, read_arm_file, served_files, spec_from_dict
 from dicontrol.common.errors import ConfigError, ModelError
-from dicontrol.common.mujoco_model import model_sha256
-from dicontrol.common.robots import get_robot
+from dicontrol.model.arm_file import local_robot, read_arm_file, served_files, spec_from_dict
+from dicontrol.model.mujoco_model import model_sha256
+from dicontrol.model.robots import get_robot
 
 OUTSIDE = '<asset><mesh file="/etc/hostname"/></asset><worldbody>'  # a model naming a file outside the copy
 PLANAR2R = {
@@ -123,7 +123,7 @@ def test_the_copy_keeps_the_bytes_and_the_hash_covers_the_settings(tmp_path, mon
 
 def test_the_served_configuration_carries_the_copy_and_a_part_elsewhere_joins_with_it(tmp_path, monkeypatch):
     """What the orchestrator serves for a settings-file arm, checked as a part on another host checks it."""
-    from dicontrol.common.wire import PROTOCOL_VERSION
+    from dicontrol.protocol.wire import PROTOCOL_VERSION
     from dicontrol.runtime.lifecycle import check_served_config
     from orchestrator.resolve import resolve_config
 

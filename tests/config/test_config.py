@@ -2,8 +2,8 @@
 
 import pytest
 
-from dicontrol.common.config import SystemConfig
 from dicontrol.common.errors import ConfigError
+from dicontrol.config.system_config import SystemConfig
 from orchestrator.resolve import resolve_config
 
 
@@ -75,7 +75,7 @@ def test_a_path_out_of_reach_is_refused_before_anything_starts():
 )
 def test_the_estimate_takes_the_nearest_rate_that_divides_the_decoupler(decoupler_hz, asked_hz, fitted_hz):
     """fitted_estimate_rate_hz picks decoupler/m nearest the asked rate, ties to the lower one."""
-    from dicontrol.common.config import fitted_estimate_rate_hz
+    from dicontrol.config.system_config import fitted_estimate_rate_hz
 
     assert fitted_estimate_rate_hz(decoupler_hz, asked_hz) == pytest.approx(fitted_hz, rel=1e-12)
 

@@ -12,7 +12,7 @@ For d -> 0, A + R -> A~ / d, and
 
 so s0 = K A~ and s1 = B A~ give f = -(K r + B v): the surface's own law, in N, whatever the arm's posture.
 With d = 1e-4 (MuJoCo's smallest impedance) the rest is 1e-4 relative; measured on planar3r and panda at
-2 mm, with and without a penetration rate: within 0.005 % and 0.03 % (tests/common/test_contact_model.py).
+2 mm, with and without a penetration rate: within 0.005 % and 0.03 % (tests/model/test_contact_model.py).
 
 Friction. A small d would make friction as soft as the normal direction, so the model's ``impratio`` (the
 friction rows' impedance over the normal row's) is 1e6: friction is then nearly a hard constraint whose
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from dicontrol.common.surfaces import Surface
+from dicontrol.model.surfaces import Surface
 
 TIP_GEOM = "dic_tip"
 SURFACE_GEOM = "dic_surface{}"  # .format(index in the configuration)

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.chain_model import chain_mjcf, chain_model_path
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.mujoco_model import model_facts
-from dicontrol.common.robots import get_robot
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.chain_model import chain_mjcf, chain_model_path
+from dicontrol.model.mujoco_model import model_facts
+from dicontrol.model.robots import get_robot
 
 
 @pytest.mark.parametrize("n", [2, 3, 5, 14])

@@ -4,11 +4,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from dicontrol.common.arm_model import ArmModel
-from dicontrol.common.contact_model import TIP_GEOM, contact_wrench
-from dicontrol.common.mujoco_model import load_mujoco_model
-from dicontrol.common.robots import get_robot
-from dicontrol.common.surfaces import parse_surface
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.contact_model import TIP_GEOM, contact_wrench
+from dicontrol.model.mujoco_model import load_mujoco_model
+from dicontrol.model.robots import get_robot
+from dicontrol.model.surfaces import parse_surface
 
 K_WALL, B_WALL, RADIUS, DEPTH = 20000.0, 50.0, 0.005, 0.002
 

@@ -5,8 +5,8 @@ import base64
 
 import pytest
 
-from dicontrol.common import wire
-from dicontrol.common.wire_view import kind_of, view
+from dicontrol.protocol import wire
+from dicontrol.protocol.wire_view import kind_of, view
 
 ROW = wire.GainRow(
     version=3,

@@ -26,10 +26,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from dicontrol.common.contact_model import add_surfaces, tune_pairs
 from dicontrol.common.errors import ModelError
-from dicontrol.common.robot_spec import RobotSpec
-from dicontrol.common.surfaces import DEFAULT_TIP_RADIUS, Surface
+from dicontrol.model.contact_model import add_surfaces, tune_pairs
+from dicontrol.model.robot_spec import RobotSpec
+from dicontrol.model.surfaces import DEFAULT_TIP_RADIUS, Surface
 
 LAGGED = (int(mujoco.mjtDyn.mjDYN_FILTER), int(mujoco.mjtDyn.mjDYN_FILTEREXACT))  # first-order lag dynamics
 

@@ -6,7 +6,7 @@ import pytest
 
 from dicontrol.bus.impaired_bus import ImpairedBus
 from dicontrol.bus.memory_bus import MemoryNetwork
-from dicontrol.common.impairments import ImpairmentError, LinkImpairment, Stream, parse_rule, parse_rules_file, resolve
+from dicontrol.config.impairments import ImpairmentError, LinkImpairment, Stream, parse_rule, parse_rules_file, resolve
 
 
 def test_specs_parse_to_rules_and_later_rules_override_earlier_fields():
@@ -147,7 +147,7 @@ def test_held_messages_still_count_as_passed_and_resends_are_ignored():
 
 def test_every_key_maps_to_its_link_as_its_receiver_sees_it():
     """sense/cmd/gains name their joint; angles name sender and receiver (not impaired for the orchestrator)."""
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol.keys import Keys
 
     k = Keys("arm")
     assert k.link_of(k.sense(2), "agent2") == ("sense", 2, None)
@@ -162,7 +162,7 @@ def test_every_key_maps_to_its_link_as_its_receiver_sees_it():
 
 def test_the_state_link_delays_state_and_pose_apart_in_the_observers_steps():
     """state:delay=3ms on a client: plant/state and plant/ee of step k both arrive at step k + 3, counted apart."""
-    from dicontrol.common.keys import Keys
+    from dicontrol.protocol.keys import Keys
 
     keys = Keys("arm")
     net = MemoryNetwork()

@@ -4,10 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from dicontrol.common.arm_model import ArmModel
 from dicontrol.common.errors import ConfigError
-from dicontrol.common.mujoco_model import load_mujoco_model, model_facts
-from dicontrol.common.robots import ROBOTS, get_robot
+from dicontrol.model.arm_model import ArmModel
+from dicontrol.model.mujoco_model import load_mujoco_model, model_facts
+from dicontrol.model.robots import ROBOTS, get_robot
 
 
 @pytest.mark.parametrize("name", sorted(ROBOTS))
@@ -55,7 +55,7 @@ def test_an_unreadable_model_file_is_a_model_error_naming_the_file(tmp_path):
     from dataclasses import replace
 
     from dicontrol.common.errors import DicError, ModelError
-    from dicontrol.common.mujoco_model import load_mujoco_model
+    from dicontrol.model.mujoco_model import load_mujoco_model
 
     bad = tmp_path / "bad.xml"
     bad.write_text("<mujoco><worldbody><body><joint></body></worldbody></mujoco>")

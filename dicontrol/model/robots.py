@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from dicontrol.common.chain_model import (
+from dicontrol.common.errors import ConfigError
+from dicontrol.model.chain_model import (
     MAX_JOINTS,
     MIN_JOINTS,
     chain_joints,
@@ -14,8 +15,7 @@ from dicontrol.common.chain_model import (
     chain_task,
     is_chain,
 )
-from dicontrol.common.errors import ConfigError
-from dicontrol.common.robot_spec import RobotSpec
+from dicontrol.model.robot_spec import RobotSpec
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 
@@ -71,8 +71,8 @@ CHAINS = f"chainN (N = {MIN_JOINTS}..{MAX_JOINTS}, a synthetic planar chain for 
 
 def get_robot(name: str) -> RobotSpec:
     """Return the catalogue entry for ``name``, a synthetic chain, or the arm of a settings file (``FILE.yaml``,
-    dicontrol.common.arm_file); raise ConfigError naming the valid robots."""
-    from dicontrol.common.arm_file import is_arm_file, read_arm_file
+    dicontrol.model.arm_file); raise ConfigError naming the valid robots."""
+    from dicontrol.model.arm_file import is_arm_file, read_arm_file
 
     if is_arm_file(name):
         return read_arm_file(name)
@@ -88,7 +88,7 @@ def get_robot(name: str) -> RobotSpec:
             task=chain_task(n),
             q0=chain_q0(n),
             stiffness=chain_stiffness(n),
-            source="synthetic planar chain, dicontrol/common/chain_model.py",
+            source="synthetic planar chain, dicontrol/model/chain_model.py",
         )
     try:
         return ROBOTS[name]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from dicontrol.common.keys import DEFAULT_ARM
+from dicontrol.protocol.keys import DEFAULT_ARM
 
 ENVIRONMENT = {  # flag: the variable read when the flag is not given
     "connect": "DIC_CONNECT",  # comma-separated endpoints

@@ -12,7 +12,7 @@ A specification is ``KIND:FIELD=VALUE,...``:
 Every kind takes ``stiffness`` [N/m] (omitted: rigid, as stiff as the integrator allows), ``damping``
 [N s/m] (default 0) and ``friction`` (Coulomb coefficient [-], default 0.3; 0: frictionless). A soft
 surface pushes back with ``stiffness * penetration + damping * penetration rate`` along its normal
-(dicontrol/common/contact_model.py makes MuJoCo's contact do exactly that). Pure: no MuJoCo here.
+(dicontrol/model/contact_model.py makes MuJoCo's contact do exactly that). Pure: no MuJoCo here.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ import pytest
 
 PROBE = """
 import ctypes, json, os, sys, threading
-from dicontrol.common.scheduling import apply_scheduling
+from dicontrol.runtime.scheduling import apply_scheduling
 granted = apply_scheduling(sys.argv[1], None, None)
 def probe():
     return {"batch": os.sched_getscheduler(0) == os.SCHED_BATCH,

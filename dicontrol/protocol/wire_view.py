@@ -14,8 +14,8 @@ from typing import Any
 
 import msgpack
 
-from dicontrol.common import wire
 from dicontrol.common.errors import WireError
+from dicontrol.protocol import wire
 
 VIEW_BOUND = 1e12  # [N m], [N]: a viewer's bound on torques, forces and gains (the receivers apply their own)
 _KEY = re.compile(r"dic/(?P<arm>[^/]+)/(?P<rest>.+)")
