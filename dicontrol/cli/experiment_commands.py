@@ -6,13 +6,13 @@ import argparse
 import contextlib
 import json
 import sys
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from dicontrol.common.errors import DicError
-from dicontrol.common.exit_codes import MISSED
+from dicontrol.common.exit_codes import DONE, MISSED
 from dicontrol.config.system_config import default_of
+from dicontrol.experiments.catalogue import EXPERIMENTS
 from dicontrol.options.system_options import config_from_args
 
 _OVERRIDDEN = {
@@ -49,92 +49,13 @@ def _run_experiment(args: argparse.Namespace) -> int:
         raise DicError(f"dic experiment {args.experiment} needs --robot R (or --connect to a running arm)")
     else:
         cfg = config_from_args(args)
-    if args.experiment == "delay-margin":
-        from dicontrol.experiments.delay_margin import LINKS, run_delay_margins
-
-        margins = run_delay_margins(
-            cfg, Path(args.out), LINKS if args.link == "both" else (args.link,), max_delay_s=args.max_delay
-        )
-        print(margins.summary())
-        for line in margins["notes"] + margins["failures"]:
-            print(f"delay-margin: {line}", file=sys.stderr)
-        return 0 if margins.passed else MISSED
-    if args.experiment == "contact":
-        from dicontrol.experiments.contact import run_contact
-
-        result = run_contact(
-            cfg,
-            Path(args.out),
-            depth=args.depth,
-            gap=args.gap,
-            margins=not args.no_margin,
-            max_delay_s=args.max_delay,
-            approach_s=args.approach,
-        )
-        print(result.summary())
-        print(f"contact: wrote {Path(args.out) / 'results.json'}, contact.png and margin_*.png", file=sys.stderr)
-        return 0 if result["passed"] else MISSED
-    if args.experiment == "splits":
-        from dicontrol.experiments.splits import run_splits, table
-
-        if cfg.pd_loop != "agent" or cfg.mode != "lockstep":
-            raise DicError(
-                "dic experiment splits runs both --pd-loop values, in lockstep and in real time itself: "
-                "give neither --pd-loop nor --mode"
-            )
-        if not args.realtime_s > 0:
-            raise DicError(f"--realtime-s must be positive, got {args.realtime_s:g}")
-        splits = run_splits(cfg, Path(args.out), realtime_s=args.realtime_s)
-        print(table(splits))
-        print(f"splits: wrote {Path(args.out) / 'results.json'}, splits.md and splits.png", file=sys.stderr)
-        return 0
-    if args.experiment == "realtime-hold":
-        from dicontrol.experiments.realtime_hold import run_realtime_hold
-
-        if args.in_process:
-            raise DicError("realtime-hold runs in real time: its parts are processes, never in one process")
-        hold = run_realtime_hold(cfg, Path(args.out), duration_s=args.duration, pushes=args.pushes, axis=args.axis)
-        print(hold.summary())
-        return 0 if hold.passed else MISSED
-    if args.experiment == "decoupler-rate":
-        from dicontrol.experiments.decoupler_rate import run_decoupler_rate
-
-        print(run_decoupler_rate(cfg, Path(args.out), rates_hz=args.rates, axis=args.axis).summary())
-        return 0  # a sweep has no pass/fail: it reports
-    if args.experiment == "path":
-        from dicontrol.experiments.path_following import run_path
-
-        given = {
-            f: v for f, v in (("path_amplitude_m", args.amplitude), ("path_period_s", args.period)) if v is not None
-        }
-        print(
-            run_path(
-                replace(cfg, **given, path_feedforward=not args.no_feedforward), Path(args.out), shape=args.shape
-            ).summary()
-        )
-        return 0
-    if args.experiment == "large-displacement":
-        from dicontrol.experiments.large_displacement import run_large_displacement
-
-        print(run_large_displacement(cfg, Path(args.out), axis=args.axis).summary())
-        return 0
-    from dicontrol.experiments.impaired import run_beside_unimpaired
-
-    if args.experiment == "step-response":
-        from dicontrol.experiments.step_response import run_step_response
-
-        run: Any = run_step_response
-        kwargs: dict[str, Any] = {"axis": args.axis}
-    else:
-        from dicontrol.experiments.static_stiffness import run_static_stiffness
-
-        run, kwargs = run_static_stiffness, {"coordinates": args.coordinates}
-    if attach is not None:  # a running arm is as it is: no unimpaired run of it to set beside
-        result = run(cfg, Path(args.out), attach=attach, **kwargs)
-    else:
-        result = run_beside_unimpaired(run, cfg, Path(args.out), **kwargs)
+    experiment = EXPERIMENTS[args.experiment]
+    out = Path(args.out)
+    result = experiment.run(cfg, out, vars(args), attach)
     print(result.summary())
-    return 0 if result.passed else MISSED
+    for line in experiment.notes(result, out):
+        print(line, file=sys.stderr)
+    return DONE if result.passed else MISSED
 
 
 def _attach(args: argparse.Namespace) -> tuple[Any, Any]:
