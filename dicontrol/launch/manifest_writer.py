@@ -158,7 +158,7 @@ def write_manifests(req: ManifestRequest) -> ManifestsWritten:
         write(copy, system_text)
         for name, text in zip(arm_files, arm_texts, strict=True):  # beside it, as the options file names them
             write(out / name, text)
-    if secure is not None:
+    if secure is not None and req.secure is not None:
         write(
             out / "compose.yaml",
             header + dump(compose_file(req.joints, req.image, req.port, req.address, secure, arm_files)),
