@@ -150,25 +150,22 @@ def cmd_certs(args: argparse.Namespace) -> int:
 
 def cmd_set(args: argparse.Namespace) -> int:
     from dicontrol.launch.client import SystemClient
+    from dicontrol.launch.set_request import SetRequest, apply_set
 
-    request: dict[str, Any] = {}
-    for name in ("stiffness", "damping", "q0"):
-        if getattr(args, name) is not None:
-            request[name] = list(getattr(args, name))
-    if args.decoupler is not None:
-        request["decoupler"] = args.decoupler == "on"
-    poses = args.pose or []
-    if not request and not poses:
-        raise DicError("dic set needs at least one of --stiffness, --damping, --q0, --pose, --decoupler")
-    if poses and args.q0 is not None:
-        raise DicError("give --pose or --q0, not both: each says where the equilibrium goes")
-    for pose in poses:
-        if len(pose) not in (3, 6):
-            raise DicError(f"--pose takes 3 numbers (x, y, z, m) or 6 (and rx, ry, rz, rad), got {list(pose)}")
-    if len(poses) > 1 and not (args.every > 0):
-        raise DicError(f"--every must be positive, got {args.every}")
+    def given(name: str) -> tuple[float, ...] | None:
+        value = getattr(args, name)
+        return None if value is None else tuple(value)
 
-    def show(reply: dict[str, Any], pose: list[float] | None = None) -> None:
+    req = SetRequest(
+        stiffness=given("stiffness"),
+        damping=given("damping"),
+        q0=given("q0"),
+        decoupler=None if args.decoupler is None else args.decoupler == "on",
+        poses=tuple(tuple(p) for p in args.pose or ()),
+        every_s=args.every,
+    )
+
+    def show(reply: dict[str, Any], pose: list[float] | None) -> None:
         print(
             json.dumps(reply if pose is None else {"pose": pose, **reply})
             if args.json
@@ -176,18 +173,8 @@ def cmd_set(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    with SystemClient(bus_options(args), args.arm, watch_state=len(poses) > 1) as client:
-        if not poses:
-            show(client.set(**request))
-            return 0
-        t_next = None
-        for i, pose in enumerate(poses):
-            if t_next is not None:  # a path: the next pose once the simulation has run --every seconds more
-                client.wait_sim_time(t_next, timeout_s=60.0 + 10.0 * args.every)
-            reply = client.set(**request, pose=list(pose)) if i == 0 else client.set(pose=list(pose))
-            show(reply, list(pose))
-            if i + 1 < len(poses):
-                t_next = client.wait_pair(0, timeout_s=10.0)[0].t + args.every
+    with SystemClient(bus_options(args), args.arm, watch_state=len(req.poses) > 1) as client:
+        apply_set(client, req, show)
     return 0
 
 
