@@ -11,9 +11,27 @@ from typing import Any
 
 from dicontrol.common.errors import DicError
 from dicontrol.common.exit_codes import DONE, MISSED
+from dicontrol.config.command_defaults import (
+    BENCH_STEPS,
+    FUZZ_MESSAGES,
+    MAX_CONDITION,
+    REPORT_OUT,
+    REPORT_VERIFIED,
+    SOAK_MINUTES,
+    SOAK_SAMPLE_S,
+    SWEEP_CHAIN_SIZES,
+    SWEEP_REPEATS,
+)
 from dicontrol.config.system_config import default_of
 from dicontrol.experiments.catalogue import EXPERIMENTS
-from dicontrol.options.system_options import config_from_args
+from dicontrol.model.robots import REPORT_ROBOTS, ROBOTS
+from dicontrol.options.command_parser import CommandParser
+from dicontrol.options.experiment_options import add_experiment_parsers
+from dicontrol.options.system_options import (
+    add_arm,
+    add_system,
+    config_from_args,
+)
 
 _OVERRIDDEN = {
     "static-stiffness": {"no_decoupler": "it runs with and without the decoupler"},
@@ -247,3 +265,151 @@ def cmd_report(args: argparse.Namespace) -> int:
         print("dic report: an experiment run over real processes did not give its in-process results", file=sys.stderr)
         return MISSED
     return 0
+
+
+def add_experiment_parser(sub: Any, parser: CommandParser) -> Any:
+    """Declare `dic experiment` and its experiments."""
+    esub = add_experiment_parsers(sub)
+    for e in esub.choices.values():
+        e.set_defaults(func=cmd_experiment)
+    return esub
+
+
+def add_optimize_posture_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic optimize-posture`."""
+    p = sub.add_parser("optimize-posture", help="use redundancy to find the posture with the least coupling")
+    add_system(p, duration=False)
+    add_arm(p)
+    p.add_argument(
+        "--max-condition",
+        type=float,
+        default=MAX_CONDITION,
+        help=f"search only postures where cond(J) stays below this (default {MAX_CONDITION:g})",
+    )
+    p.add_argument(
+        "--objective",
+        default="pd-error",
+        choices=["pd-error", "coupling"],
+        help="pd-error: least stiffness error without decoupler (default); coupling: the paper's "
+        "least off-diagonal K_theta",
+    )
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_optimize_posture)
+
+
+def add_report_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic report`."""
+    p = sub.add_parser("report", help="run the paper's experiments and write a Markdown report")
+    p.add_argument(
+        "--robots", default=",".join(REPORT_ROBOTS), help=f"comma-separated (default {','.join(REPORT_ROBOTS)})"
+    )
+    p.add_argument("--out", default=REPORT_OUT, help=f"output directory (default {REPORT_OUT})")
+    p.add_argument(
+        "--reuse",
+        action="store_true",
+        help="keep the results an earlier report left in --out for the same configuration "
+        "(finishes an interrupted report; they were measured with the code of that run)",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="worker processes of the local Dask cluster for the lockstep experiments (default: the cores "
+        "this process may use)",
+    )
+    p.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        help="a running Dask scheduler, tcp://HOST:PORT, whose workers (sharing --out's folder) run the "
+        "lockstep experiments instead (docs/studies.md)",
+    )
+    p.add_argument(
+        "--verify-distributed",
+        type=int,
+        default=REPORT_VERIFIED,
+        metavar="K",
+        help="then run K of the lockstep experiments, drawn at random, again over real processes and "
+        f"compare every result bit for bit; the report fails if one differs (default {REPORT_VERIFIED};"
+        " 0: none)",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="the same experiments with fewer probes and shorter runs (a few minutes for one arm): checks that "
+        "the report runs; its numbers are not the report's, and its page says so",
+    )
+    p.set_defaults(func=cmd_report)
+
+
+def add_fuzz_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic fuzz`."""
+    p = sub.add_parser(
+        "fuzz",
+        help="send forged messages on every key of a launched arm and check that every part "
+        "refused and counted them, applied none and stayed alive",
+    )
+    add_system(p, duration=False, seed_help="seed of the forged messages and of any impairments' draws")
+    add_arm(p)
+    p.add_argument(
+        "--messages", type=int, default=FUZZ_MESSAGES, help=f"forged messages to send (default {FUZZ_MESSAGES:,})"
+    )
+    p.add_argument("--out", type=Path, default=Path("out/fuzz"), help="output folder (fuzz.json, system.log)")
+    p.set_defaults(func=cmd_fuzz)
+
+
+def add_soak_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic soak`."""
+    p = sub.add_parser(
+        "soak", help="run an arm for minutes (real time by default) and sample every part's memory: flat, or not"
+    )
+    add_system(p, duration=False, mode_default="realtime")  # a soak is about real time
+    add_arm(p)
+    p.add_argument("--minutes", type=float, default=SOAK_MINUTES, help=f"how long (default {SOAK_MINUTES:g})")
+    p.add_argument(
+        "--sample-s",
+        type=float,
+        default=SOAK_SAMPLE_S,
+        help=f"seconds between memory samples (default {SOAK_SAMPLE_S:g})",
+    )
+    p.add_argument("--out", type=Path, default=Path("out/soak"), help="output folder (soak.json, soak.png)")
+    p.set_defaults(func=cmd_soak)
+
+
+def add_bench_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic bench`."""
+    p = sub.add_parser("bench", help="measure the distributed loop rate (one system, or --sweep over many)")
+    add_system(p, duration=False, robot_required=False)
+    add_arm(p)
+    p.add_argument("--steps", type=int, default=BENCH_STEPS, help=f"lockstep steps timed (default {BENCH_STEPS})")
+    p.add_argument("--via-router", action="store_true", help="hot path through the router (as `dic up --via-router`)")
+    p.add_argument("--json", type=Path, help="also write the result to this file")
+    p.add_argument(
+        "--floor",
+        action="store_true",
+        help="also run the bare Zenoh loop of the arm's shape (one process putting to N that answer "
+        "at once: dicontrol/bench/floor.py) in the same run, and the ratio to it (--pd-loop agent)",
+    )
+    p.add_argument(
+        "--hops",
+        action="store_true",
+        help="also time each hop of a step (plant publish, agent wake and compute, return) and "
+        "print where a step's time goes",
+    )
+    p.add_argument(
+        "--sweep",
+        action="store_true",
+        help="instead of --robot: every system of --systems, --repeats times each, alternating; "
+        "writes sweep.json, sweep.md and sweep.png into --out",
+    )
+    p.add_argument(
+        "--systems",
+        default=None,
+        metavar="LIST",
+        help=f"with --sweep: comma-separated robots (default {','.join(ROBOTS)} and "
+        f"{','.join(f'chain{n}' for n in SWEEP_CHAIN_SIZES)})",
+    )
+    p.add_argument(
+        "--repeats", type=int, default=SWEEP_REPEATS, help=f"with --sweep: runs per system (default {SWEEP_REPEATS})"
+    )
+    p.add_argument("--out", type=Path, default=Path("bench-sweep"), help="with --sweep: output folder")
+    p.set_defaults(func=cmd_bench)

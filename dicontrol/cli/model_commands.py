@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
-from dicontrol.config.command_defaults import LAG_S
+from dicontrol.config.command_defaults import (
+    LAG_S,
+)
+from dicontrol.options.command_parser import CommandParser
 from dicontrol.options.system_options import floats
 
 
@@ -115,3 +119,8 @@ def cmd_import_model(args: argparse.Namespace) -> int:
     )
     print("\n".join(summary(import_model(opts))))
     return 0
+
+
+def add_import_model_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic import-model`."""
+    add_import_model(sub.add_parser("import-model", help=IMPORT_HELP))

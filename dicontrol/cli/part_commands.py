@@ -6,13 +6,31 @@ import argparse
 import json
 import logging
 import os
+from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
 from dicontrol.common.errors import DicError
+from dicontrol.config.command_defaults import (
+    CERTS_DIR,
+    LIVE_PORT,
+    ROS_DOMAIN,
+    STATUS_INTERVAL_S,
+)
 from dicontrol.config.system_config import SystemConfig
-from dicontrol.model.robots import ROBOTS
-from dicontrol.options.system_options import bus_options, config_from_args
+from dicontrol.launch.supervisor import MAX_RESTARTS
+from dicontrol.model.robots import CHAINS, ROBOTS
+from dicontrol.options.command_parser import CommandParser
+from dicontrol.options.system_options import (
+    add_arm,
+    add_bus,
+    add_scheduling,
+    add_system,
+    add_zenoh_config,
+    bus_options,
+    config_from_args,
+    floats,
+)
 
 log = logging.getLogger("dic")
 
@@ -203,3 +221,249 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 # Options an experiment sets itself, so a user's value would be ignored: refused instead.
+
+
+def add_robots_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic robots`."""
+
+    p = sub.add_parser("robots", help="list the robots (the catalogue, or the arms of settings files)")
+    p.add_argument(
+        "files",
+        nargs="*",
+        metavar="NAME",
+        help="arms to show instead of the whole catalogue: catalogue "
+        "names, chainN, or settings files FILE.yaml (dic "
+        "import-model)",
+    )
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_robots)
+
+
+def add_up_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic up`."""
+    p = sub.add_parser("up", help="start router, orchestrator, plant and one agent per joint")
+    add_system(p)
+    p.add_argument(
+        "--listen", action="append", metavar="ENDPOINT", help=f"router endpoint (default {DEFAULT_ENDPOINT})"
+    )
+    add_arm(p)
+    p.add_argument(
+        "--record",
+        type=Path,
+        metavar="FILE",
+        help="FILE.mcap: every channel (joint states, tip pose, wrench, commands, gain rows, statistics, "
+        "log lines) for Foxglove and `dic plot`; FILE.npy: the plant's k, q, dq, tau per step",
+    )
+    p.add_argument(
+        "--live",
+        type=int,
+        nargs="?",
+        const=LIVE_PORT,
+        metavar="PORT",
+        help=f"serve the same channels live on Foxglove's WebSocket at 127.0.0.1:PORT (default {LIVE_PORT})",
+    )
+    p.add_argument(
+        "--via-router",
+        action="store_true",
+        help="send the per-step plant-agent traffic through the router too (slower; by default "
+        "plant and agents are Zenoh peers with direct links)",
+    )
+    p.add_argument(
+        "--stats-json", type=Path, metavar="FILE", help="write every part's final statistics to FILE when the run ends"
+    )
+    p.add_argument(
+        "--restart",
+        action="store_true",
+        help="start an agent, the orchestrator, the plant or the router again when it dies, as a "
+        f"supervisor would (at most {MAX_RESTARTS} times each; a new plant resumes where the agents "
+        "are, "
+        "braked until their commands come); without it everything stops and the part that "
+        "died is named",
+    )
+    p.add_argument(
+        "--secure",
+        action="store_true",
+        help="the secure profile: TLS with mutual authentication, a user and password per part, "
+        "and the router's access rules (only agent i may command joint i...); every link goes "
+        "through the router. Uses --certs DIR, made there first if it is not",
+    )
+    p.add_argument(
+        "--certs",
+        type=Path,
+        default=Path(CERTS_DIR),
+        metavar="DIR",
+        help=f"the secure profile's folder (`dic certs --out DIR`; default ./{CERTS_DIR})",
+    )
+    add_scheduling(p, up=True)
+    p.add_argument(
+        "--ros2", action="store_true", help="also run the ROS 2 bridge on the arm (dic ros2-bridge; docs/ros2.md)"
+    )
+    p.add_argument(
+        "--ros2-domain",
+        type=int,
+        default=ROS_DOMAIN,
+        metavar="D",
+        help=f"with --ros2: the ROS domain id (default {ROS_DOMAIN})",
+    )
+    p.set_defaults(func=cmd_up)
+
+
+def add_record_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic record`."""
+    p = sub.add_parser(
+        "record", help="record a running arm into an MCAP file (until its plant finishes, --duration, or Ctrl-C)"
+    )
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.mcap")
+    p.add_argument("--duration", type=float, metavar="S", help="wall seconds to record at most")
+    p.add_argument(
+        "--live",
+        type=int,
+        nargs="?",
+        const=LIVE_PORT,
+        metavar="PORT",
+        help=f"also serve the channels live on Foxglove's WebSocket at 127.0.0.1:PORT (default {LIVE_PORT})",
+    )
+    add_bus(p)
+    p.set_defaults(func=cmd_record)
+
+
+def add_ros2_bridge_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic ros2-bridge`."""
+    p = sub.add_parser(
+        "ros2-bridge",
+        help="show a running arm to ROS 2 over rmw_zenoh: joint states, tf, the end "
+        "effector's pose; take wrenches (until --duration or Ctrl-C)",
+    )
+    p.add_argument(
+        "--domain", type=int, default=ROS_DOMAIN, help=f"ROS domain id (default {ROS_DOMAIN}, ROS_DOMAIN_ID's default)"
+    )
+    p.add_argument("--namespace", default="/", help="ROS namespace of the node and its topics (default /)")
+    p.add_argument("--duration", type=float, metavar="S", help="wall seconds to run at most")
+    add_bus(p)
+    p.set_defaults(func=cmd_ros2_bridge)
+
+
+def add_plot_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic plot`."""
+    p = sub.add_parser("plot", help="the standard figures of an MCAP recording")
+    p.add_argument("recording", type=Path, metavar="FILE.mcap")
+    p.add_argument("--out", type=Path, metavar="DIR", help="where the PNGs go (default: beside the recording)")
+    p.set_defaults(func=cmd_plot)
+
+
+def add_certs_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic certs`."""
+    p = sub.add_parser(
+        "certs",
+        help="make the secure profile: a CA, a certificate, password and Zenoh "
+        "configuration per role, and the router's access rules",
+    )
+    p.add_argument("--out", type=Path, required=True, metavar="DIR")
+    p.add_argument(
+        "--host",
+        action="append",
+        metavar="NAME_OR_IP",
+        help="a host name or address the parts are reached at (repeatable; default 127.0.0.1 and "
+        "localhost); every certificate is valid for all of them",
+    )
+    p.add_argument("--force", action="store_true", help="replace a profile already in DIR")
+    p.add_argument(
+        "--owner",
+        metavar="UID[:GID]",
+        help="hand the roles' files to this user (the image's parts run as 10001: "
+        "`--owner 10001` for `dic manifests --secure`); ca.key stays yours",
+    )
+    p.set_defaults(func=cmd_certs)
+
+
+def add_router_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic router`."""
+    p = sub.add_parser("router", help="run a Zenoh router")
+    p.add_argument("--listen", action="append", metavar="ENDPOINT")
+    add_zenoh_config(p)
+    p.set_defaults(func=cmd_router)
+
+
+def add_plant_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic plant`."""
+    p = sub.add_parser("plant", help="run the simulated arm")
+    add_bus(p, listen=True)
+    p.add_argument("--record", type=Path, help="write k, q, dq, tau per step to this .npy file")
+    add_scheduling(p)
+    p.set_defaults(func=cmd_plant)
+
+
+def add_agent_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic agent`."""
+    p = sub.add_parser("agent", help="run the agent of one joint")
+    add_bus(p, listen=True)
+    p.add_argument("--joint", type=int, required=True, help="joint index, from 0")
+    add_scheduling(p)
+    p.set_defaults(func=cmd_agent)
+
+
+def add_orchestrator_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic orchestrator`."""
+    p = sub.add_parser("orchestrator", help="serve the configuration and schedule the gains")
+    add_bus(p, listen=True)
+    p.add_argument(
+        "--robot", help=f"one of: {', '.join(sorted(ROBOTS))}, {CHAINS}; or an arm's settings file FILE.yaml"
+    )
+    p.add_argument("--config-json", help="a resolved configuration (as `dic up` passes it)")
+    p.add_argument(
+        "--config",
+        type=Path,
+        metavar="FILE",
+        help="the arm's options from a YAML or JSON file (a mounted file, a Kubernetes ConfigMap): "
+        "keys are this command's long options (robot: planar3r, stiffness: [400, 250, 15], "
+        "impair: [...]); a flag given as well wins, a repeatable one (--impair) adds to the "
+        "file's",
+    )
+    add_system(p, robot=False)
+    p.set_defaults(func=cmd_orchestrator)
+
+
+def add_set_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic set`."""
+    p = sub.add_parser("set", help="change stiffness, damping, equilibrium or decoupler of a running arm")
+    add_bus(p)
+    p.add_argument("--stiffness", type=floats)
+    p.add_argument("--damping", type=floats)
+    p.add_argument("--q0", type=floats, help="new equilibrium posture, rad")
+    p.add_argument(
+        "--pose",
+        type=floats,
+        action="append",
+        metavar="X,Y,Z[,RX,RY,RZ]",
+        help="new equilibrium of the end effector: position, m, world frame, and optionally orientation "
+        "as a world-frame rotation vector, rad (without it the orientation stays); the orchestrator "
+        "solves the posture (a redundant arm keeps its extra coordinate) or refuses with the reason. "
+        "Repeat for a path of poses, one every --every seconds of simulation time",
+    )
+    p.add_argument(
+        "--every",
+        type=float,
+        metavar="S",
+        default=2.0,
+        help="with several --pose: simulation seconds between them (default 2)",
+    )
+    p.add_argument("--decoupler", choices=["on", "off"])
+    p.add_argument("--json", action="store_true", help="print the orchestrator's reply as JSON, one line per pose")
+    p.set_defaults(func=cmd_set)
+
+
+def add_status_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic status`."""
+    p = sub.add_parser(
+        "status", help="a live table of every part on the bus (liveliness, step, rates, late commands, rejections)"
+    )
+    add_bus(p)
+    p.add_argument("--json", action="store_true", help="print every part's statistics once, as JSON")
+    p.add_argument(
+        "--interval",
+        type=float,
+        default=STATUS_INTERVAL_S,
+        help=f"seconds between refreshes (default {STATUS_INTERVAL_S:g})",
+    )
+    p.add_argument("--count", type=int, help="stop after this many tables (default: until Ctrl-C)")
+    p.set_defaults(func=cmd_status)

@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from dicontrol.common.errors import DicError
 from dicontrol.common.exit_codes import MISSED, STOPPED
 from dicontrol.config.command_defaults import STUDY_VERIFIED as VERIFY_DISTRIBUTED
+from dicontrol.options.command_parser import CommandParser
 
 
 def add_study(sub: Any) -> None:
@@ -51,7 +53,6 @@ def add_study(sub: Any) -> None:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    from dicontrol.common.errors import DicError
     from dicontrol.studies.run_study import run_study
 
     if args.jobs is not None and args.jobs < 1:
@@ -77,3 +78,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         print("dic study: a point ran over real processes did not give its in-process metrics", file=sys.stderr)
         return MISSED
     return 0
+
+
+def add_study_parser(sub: Any, parser: CommandParser) -> None:
+    """Declare `dic study`."""
+    add_study(sub)
