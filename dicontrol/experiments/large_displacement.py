@@ -39,9 +39,16 @@ def static_torque_use(model: ArmModel, q: np.ndarray, wrench: np.ndarray) -> np.
 
 
 def run_large_displacement(
-    cfg: SystemConfig, out_dir: Path, axis: str = "x", displacements: tuple[float, ...] = DISPLACEMENTS
+    cfg: SystemConfig,
+    out_dir: Path,
+    axis: str = "x",
+    displacements: tuple[float, ...] = DISPLACEMENTS,
+    corrections: tuple[bool, ...] = (False, True),
 ) -> ExperimentResult:
-    """Run both settings on freshly launched systems; write results.json and a PNG."""
+    """Run each setting of ``corrections`` (without eq. 41, with it) on a freshly launched system, loading
+    ``displacements`` in turn; write results.json and a PNG. A row made after the plant's safe stop (a joint
+    past its velocity limit: the brakes hold the arm from then on) records it in ``safe_stop`` and is no
+    stiffness; the progress and the summary say so."""
     spec = get_robot(cfg.robot)
     if axis not in spec.task:
         raise ConfigError(f"axis {axis!r} is not a task coordinate of {cfg.robot}; valid: {', '.join(spec.task)}")
@@ -72,7 +79,7 @@ def run_large_displacement(
     rows: list[dict[str, Any]] = []
     codes: dict[str, dict[str, int]] = {}
     wall0 = time.monotonic()
-    for correction in (False, True):
+    for correction in corrections:
         label = "with eq. 41 correction" if correction else "without correction"
         run_cfg = replace(cfg, stiffness_correction=correction)
         sub = out_dir / ("corrected" if correction else "uncorrected")
@@ -91,6 +98,7 @@ def run_large_displacement(
                 dx = pose - base
                 k_eff = f[i] / dx[i]
                 k_eq39 = k_des * (model.task_jacobian(q_now) @ dtheta)[i] / dx[i]
+                stop = h.client.stats("plant").get("safe_stop")  # latched: every later row of this run is braked
                 rows.append(
                     {
                         "correction": correction,
@@ -103,12 +111,13 @@ def run_large_displacement(
                         "error": k_eff / k_des - 1.0,
                         "settled": settled,
                         "settle_s": took,
+                        "safe_stop": stop,
                     }
                 )
                 progress(
                     f"  {label}: F={f[i]:.3g} along {axis} -> d{axis}={dx[i] * 1e3:.3f}e-3, "
                     f"K_eff={k_eff:.1f} ({100 * (k_eff / k_des - 1):+.2f} %), eq. 39 gives {k_eq39:.1f}"
-                    f"{'' if settled else ' (NOT settled)'}"
+                    f"{'' if settled else ' (NOT settled)'}{_stopped(stop)}"
                 )
                 h.client.set_wrench(zero, zero)
                 h.run.settle(base, d, 1e-2, min_s=0.2)
@@ -141,5 +150,16 @@ def run_large_displacement(
             lines.append(
                 f"  {d:9.3f} {un['K_eff']:12.1f} ({100 * un['error']:+5.1f} %) {un['K_eq39']:8.1f} "
                 f"{co['K_eff']:10.1f} ({100 * co['error']:+5.2f} %)"
+                + ("  after a safe stop: braked, no stiffness" if un["safe_stop"] or co["safe_stop"] else "")
             )
     return ExperimentResult("large-displacement", result, True, tuple(lines))  # a sweep: it reports
+
+
+def _stopped(stop: dict[str, Any] | None) -> str:
+    """The progress line's note of the plant's safe stop ("" without one)."""
+    if stop is None:
+        return ""
+    return (
+        f" (after the plant's SAFE STOP at step {stop['step']}: joint {stop['joint']} at "
+        f"{abs(stop['velocity_rad_s']):.2f} rad/s, beyond {stop['limit_rad_s']:g}; braked, no stiffness)"
+    )

@@ -53,4 +53,6 @@ def large(lg: dict[str, Any]) -> str:
     un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
     co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
     settled = un.get("settled", True) and co.get("settled", True)
-    return f"{pct(un['error'])} / {pct(co['error'])} at {100 * biggest:g} cm" + ("" if settled else " (not settled)")
+    stopped = un.get("safe_stop") or co.get("safe_stop")
+    note = " (after a safe stop)" if stopped else "" if settled else " (not settled)"
+    return f"{pct(un['error'])} / {pct(co['error'])} at {100 * biggest:g} cm{note}"
