@@ -37,14 +37,14 @@ def _wrench(ts, force, frame="world"):
     return bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/WrenchStamped"))
 
 
-def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_system):
+def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_system_of_module):
     """The bridge speaks rmw_zenoh (keys, attachment, tokens); a ROS wrench pushes the arm, bad ones are refused."""
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
     for ros_type, digest in HASH.items():  # the keys above carry the distribution's hashes
         assert ts.hash_rihs01(ros_type) == digest
-    cfg, system, client, endpoint = running_system
+    cfg, system, client, endpoint = running_system_of_module
     session = open_session(BusOptions(connect=(endpoint,)))
     samples: queue.Queue = queue.Queue()
     subs = [
@@ -116,6 +116,7 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
         assert "refused {'" + WRENCH + "': 3}" in err, err[-2000:]
         # the first refusal is logged with its reason (then at most one a second), the last in the summary
         assert "the wrench is not finite" in err and "(the last because: no attachment" in err
+        client.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])  # the arm as the module's next test expects it
     finally:
         if bridge.poll() is None:
             bridge.terminate()
@@ -263,7 +264,7 @@ def _pose(ts, position, quat_wxyz, frame="world"):
     return bytes(ts.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped"))
 
 
-def test_an_equilibrium_pose_from_ros_moves_the_arm_and_the_felt_wrench_goes_out(running_system):
+def test_an_equilibrium_pose_from_ros_moves_the_arm_and_the_felt_wrench_goes_out(running_system_of_module):
     """A PoseStamped on equilibrium_pose (franka_ros's name), built by rosbags, moves the equilibrium there (the
     orchestrator solves it); a non-unit quaternion and an unreachable pose are refused with their reasons; the
     torque sensors' wrench estimate comes out as a WrenchStamped rosbags decodes."""
@@ -273,7 +274,7 @@ def test_an_equilibrium_pose_from_ros_moves_the_arm_and_the_felt_wrench_goes_out
     pose_hash = ts.hash_rihs01("geometry_msgs/msg/PoseStamped")
     pose_key = f"0/equilibrium_pose/geometry_msgs::msg::dds_::PoseStamped_/{pose_hash}"
     felt_key = f"0/external_wrench/geometry_msgs::msg::dds_::WrenchStamped_/{HASH['geometry_msgs/msg/WrenchStamped']}"
-    cfg, system, client, endpoint = running_system
+    cfg, system, client, endpoint = running_system_of_module
     session = open_session(BusOptions(connect=(endpoint,)))
     felt: queue.Queue = queue.Queue()
     sub = session.declare_subscriber(felt_key, lambda s: felt.put(s.payload.to_bytes()))
