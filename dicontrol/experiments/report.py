@@ -73,7 +73,7 @@ class ReportSize:
 FULL = ReportSize()
 QUICK = ReportSize(
     "quick",
-    probe_magnitudes=(1.0, -1.0),
+    probe_magnitudes=(1.0,),
     step_window_s=1.0,
     large_displacements=(0.003, 0.03),
     margin_run_s=2.0,
@@ -341,9 +341,10 @@ def _here(robot: str, base: Path) -> dict[str, Any]:
     return r
 
 
-def _lockstep_split(cfg: SystemConfig, folder: Path, split: str) -> dict[str, Any]:
-    """The splits experiment's lockstep part for ``split``, in ``folder`` = the experiment's folder / split."""
-    return split_lockstep(cfg, folder.parent, split)
+def _lockstep_split(cfg: SystemConfig, folder: Path, split: str, **sized: Any) -> dict[str, Any]:
+    """The splits experiment's lockstep part for ``split``, in ``folder`` = the experiment's folder / split
+    (``sized``: split_lockstep's probes, window and run length, where the report is not the full one)."""
+    return split_lockstep(cfg, folder.parent, split, **sized)
 
 
 def _realtime_split(cfg: SystemConfig, folder: Path, split: str, realtime_s: float = REALTIME_S) -> dict[str, Any]:
@@ -370,6 +371,11 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: Re
             run_delay_margin: {"run_s": size.margin_run_s},
             run_contact: {"window_s": size.contact_window_s, "approach_s": size.contact_approach_s},
             _realtime_split: {"realtime_s": size.realtime_s},
+            _lockstep_split: {
+                "magnitudes": size.probe_magnitudes,
+                "window_s": size.step_window_s,
+                "run_s": size.margin_run_s,
+            },
         }
     )
 

@@ -20,9 +20,11 @@ from typing import Any
 from dicontrol.common.errors import DicError
 from dicontrol.config.command_defaults import MAX_DELAY_S, REALTIME_S
 from dicontrol.config.system_config import PD_LOOPS, SystemConfig
+from dicontrol.experiments.delay_margin import RUN_S as MARGIN_RUN_S
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.harness import launched, progress
-from dicontrol.experiments.static_stiffness import run_static_stiffness
+from dicontrol.experiments.static_stiffness import PROBE_MAGNITUDES, run_static_stiffness
+from dicontrol.experiments.step_response import WINDOW_S as STEP_WINDOW_S
 from dicontrol.experiments.step_response import run_step_response
 from dicontrol.launch.process_memory import cpu_s
 from dicontrol.launch.run_summary import late_share
@@ -78,16 +80,28 @@ def run_splits(
     return write_splits(cfg, out_dir, rows)
 
 
-def split_lockstep(cfg: SystemConfig, out_dir: Path, split: str, max_delay_s: float = MAX_DELAY_S) -> dict[str, Any]:
-    """The lockstep measurements of one split (stiffness, step responses, delay margins), in ``out_dir/split``."""
+def split_lockstep(
+    cfg: SystemConfig,
+    out_dir: Path,
+    split: str,
+    max_delay_s: float = MAX_DELAY_S,
+    magnitudes: tuple[float, ...] = PROBE_MAGNITUDES,
+    window_s: float = STEP_WINDOW_S,
+    run_s: float = MARGIN_RUN_S,
+) -> dict[str, Any]:
+    """The lockstep measurements of one split (stiffness, step responses, delay margins), in ``out_dir/split``;
+    ``magnitudes``, ``window_s`` [s] and ``run_s`` [s] are the static probes, the steps' window and the
+    simulated time per delay of the margins' bisection (each experiment's own default unless given)."""
     one = replace(cfg, pd_loop=split, mode="lockstep")
     sub = out_dir / split
     progress(f"splits on {cfg.robot}: --pd-loop {split}")
-    static = run_static_stiffness(one, sub / "static-stiffness", modes=(True,))
-    step = run_step_response(one, sub / "step-response")
-    second = run_step_response(replace(one, peer_hold="second"), sub / "step-response-second-order")
+    static = run_static_stiffness(one, sub / "static-stiffness", modes=(True,), magnitudes=magnitudes)
+    step = run_step_response(one, sub / "step-response", window_s=window_s)
+    second = run_step_response(replace(one, peer_hold="second"), sub / "step-response-second-order", window_s=window_s)
     margins = {
-        link: run_delay_margin(one, sub / f"delay-margin-{link}", link, max_delay_s=max_delay_s, map_rates_hz=(100.0,))
+        link: run_delay_margin(
+            one, sub / f"delay-margin-{link}", link, max_delay_s=max_delay_s, map_rates_hz=(100.0,), run_s=run_s
+        )
         for link in ("angle", "local")
     }
     return {

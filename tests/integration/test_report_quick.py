@@ -42,6 +42,16 @@ def test_a_quick_report_runs_every_experiment_verifies_and_links_every_figure(tm
     filed = set(results) | {f"splits_{split}" for split in ("agent", "drive")}
     filed |= {f"splits_{split}_realtime" for split in ("agent", "drive")}
     assert keys <= filed, keys - filed
+    # the paper's static experiment (figs. 4-5), planar2r on its agents: with the decoupler K_eff within 1 % of
+    # K_x; without, within 2 % of J^-T diag(Z) J^-1, and far from K_x; its files written
+    static = results["static"]
+    assert static["all_settled"] and static["passed"]
+    assert static["with_decoupler"]["error_vs_desired"] < 0.01
+    assert static["without_decoupler"]["error_vs_pd_only_prediction"] < 0.02
+    assert static["without_decoupler"]["error_vs_desired"] > 0.2
+    folder = out / "planar2r" / "static-stiffness"
+    assert (folder / "samples.csv").read_text().count("\n") == len(static["samples"]) + 1
+    assert (folder / "force_displacement.png").stat().st_size > 10_000
     assert set(results["splits"]["splits"]) == {"agent", "drive"}
     # each split's real time, over real processes: simulated time keeps wall time, every part's CPU per
     # simulated second is read from /proc, and the drive split's agents use less of it than the agent split's

@@ -12,8 +12,8 @@ from orchestrator.resolve import resolve_config
 
 @pytest.mark.integration
 @pytest.mark.parametrize(
-    "robot, coordinates, pd_loop", [("planar2r", None, "agent"), ("planar3r", ("x", "phi"), "drive")]
-)
+    "robot, coordinates, pd_loop", [("planar3r", ("x", "phi"), "drive")]
+)  # planar2r with its agents: the quick report's run of it (tests/integration/test_report_quick.py)
 def test_static_stiffness_with_and_without_decoupler(robot, coordinates, pd_loop, tmp_path):
     """With the decoupler K_eff is within 1 % of K_x; without, within 2 % of J^-T diag(Z) J^-1.
 
