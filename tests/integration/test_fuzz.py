@@ -12,7 +12,9 @@ from orchestrator.resolve import resolve_config
 pytestmark = pytest.mark.integration
 
 
-@pytest.mark.parametrize("pd_loop, command", [("agent", "cmd"), ("drive", "drive")])
+# Over Zenoh with the drives (their drive commands, and every key both splits share); the agent split's cmd key
+# is fuzzed on the in-memory bus (tests/fuzz/test_fuzz_in_memory.py), through the same validation.
+@pytest.mark.parametrize("pd_loop, command", [("drive", "drive")])
 def test_a_short_campaign_passes_every_check(tmp_path, pd_loop, command):
     """With either split: the plant's command key (cmd, or the drive commands) forged over Zenoh with the rest."""
     result = run_fuzz(resolve_config("planar3r", pd_loop=pd_loop), tmp_path, messages=2000, seed=5)

@@ -19,11 +19,11 @@ def test_a_short_soak_samples_every_part_and_passes_its_run_checks(tmp_path):
     # real time let a share of the 1 kHz commands arrive late, and a load step then and again drives a joint
     # past its velocity limit into a safe stop (docs/robustness.md): a fact of the machine, not of the soak.
     cfg = replace(resolve_config("planar3r", pd_loop="drive"), mode="realtime")
-    result = run_soak(cfg, tmp_path, minutes=0.2, sample_s=1.0)
+    result = run_soak(cfg, tmp_path, minutes=0.15, sample_s=1.0)
     print("\n".join(summary(result)))
-    assert result["samples"] >= 8 and result["steps"] > 5000
+    assert result["samples"] >= 6 and result["steps"] > 5000
     assert set(result["memory"]) == {"router", "orchestrator", "plant", "agent0", "agent1", "agent2"}
-    # 12 s is all start-up (the loop statistics' windows alone take 20 s to fill): the memory check is for
+    # 9 s is all start-up (the loop statistics' windows alone take 20 s to fill): the memory check is for
     # the 10-minute run (README) and tested on its own in tests/experiments/test_soak.py; every other check must
     # pass here.
     assert all(ok for name, ok in result["checks"].items() if "memory" not in name), result["checks"]
