@@ -106,7 +106,11 @@ class AgentPart:
         self.pub_angle = bus.publisher(self.keys.angle(joint))
         self.pub_basis_angle = bus.publisher(self.keys.basis_angle(joint))
         self.pub_external = bus.publisher(self.keys.external_torque(joint))
-        self.decls.append(bus.serve(self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.decls.append(
+            bus.serve(
+                self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))], reads_payload=False
+            )
+        )
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
         # What this agent saw of the other parts coming and going, with the monotonic time it saw it [s].
         self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)

@@ -98,11 +98,15 @@ class Orchestrator:
         self.estimates = 0
         self.pub_estimate = bus.publisher(self.keys.wrench_estimate)
         self.decls.append(bus.subscribe(self.keys.external_torque("*"), self.on_external_torque))
-        self.decls.append(bus.serve(self.keys.config, self._on_config))
-        self.decls += [bus.serve(self.keys.gains(i), self._on_gains_query) for i in range(self.n)]
+        self.decls.append(bus.serve(self.keys.config, self._on_config, reads_payload=False))
+        self.decls += [bus.serve(self.keys.gains(i), self._on_gains_query, reads_payload=False) for i in range(self.n)]
         self.decls.append(bus.serve(self.keys.set_request, self._on_set))
         self.decls.append(
-            bus.serve(self.keys.stats("orchestrator"), lambda key, _: [(key, encode_map(self.snapshot()))])
+            bus.serve(
+                self.keys.stats("orchestrator"),
+                lambda key, _: [(key, encode_map(self.snapshot()))],
+                reads_payload=False,
+            )
         )
         self.decls.append(bus.declare_token(self.keys.alive("orchestrator")))
         self._publish(self.rows, 0)

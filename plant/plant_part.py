@@ -128,7 +128,11 @@ class PlantPart:
         self.pub_state = bus.publisher(self.keys.plant_state)
         self.pub_ee = bus.publisher(self.keys.plant_ee)
         self.pub_contact = bus.publisher(self.keys.plant_contact) if cfg.environment else None
-        self.decls.append(bus.serve(self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))]))
+        self.decls.append(
+            bus.serve(
+                self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))], reads_payload=False
+            )
+        )
         self.decls.append(bus.declare_token(self.keys.alive("plant")))
         self.decls.append(bus.watch_alive(self.keys.alive("*"), self._on_alive))
         self.record = record

@@ -135,8 +135,8 @@ class ImpairedBus:
     def publisher(self, key: str) -> Any:
         return self.inner.publisher(key)
 
-    def serve(self, key: str, handler: QueryHandler) -> Any:
-        return self.inner.serve(key, handler)
+    def serve(self, key: str, handler: QueryHandler, reads_payload: bool = True) -> Any:
+        return self.inner.serve(key, handler, reads_payload)
 
     def query(self, key_expr: str, payload: bytes | None = None, timeout_s: float = 1.0) -> list[Message]:
         return self.inner.query(key_expr, payload, timeout_s)

@@ -89,8 +89,9 @@ class Bus(Protocol):
         """
         ...
 
-    def serve(self, key: str, handler: QueryHandler) -> Declaration:
-        """Answer queries on ``key``."""
+    def serve(self, key: str, handler: QueryHandler, reads_payload: bool = True) -> Declaration:
+        """Answer queries on ``key``; ``reads_payload=False``: the handler is given b"" and a query's payload is
+        never copied out of the transport (a queryable that ignores it cannot be made to hold a large one)."""
         ...
 
     def query(self, key_expr: str, payload: bytes | None = None, timeout_s: float = 1.0) -> list[Message]:

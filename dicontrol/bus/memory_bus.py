@@ -139,7 +139,9 @@ class MemoryBus(Watermarks):
         self.network._add(sub)
         return sub
 
-    def serve(self, key: str, handler: QueryHandler) -> _Decl:
+    def serve(self, key: str, handler: QueryHandler, reads_payload: bool = True) -> _Decl:
+        if not reads_payload:
+            handler = _ignoring_payload(handler)
         self.network.queryables[key] = handler
         return _Decl(lambda: self.network.queryables.pop(key, None))  # type: ignore[arg-type,return-value]
 
@@ -200,3 +202,8 @@ class MemoryBus(Watermarks):
 
     def close(self) -> None:
         self.queue.clear()
+
+
+def _ignoring_payload(handler: QueryHandler) -> QueryHandler:
+    """``handler`` given b"" for every query's payload (Bus.serve's ``reads_payload=False``)."""
+    return lambda key, payload: handler(key, b"")

@@ -164,9 +164,9 @@ class ZenohBus(Watermarks):
 
         return self.session.declare_subscriber(key_expr, on_sample)
 
-    def serve(self, key: str, handler: QueryHandler) -> Any:
+    def serve(self, key: str, handler: QueryHandler, reads_payload: bool = True) -> Any:
         def on_query(query: zenoh.Query) -> None:
-            payload = query.payload.to_bytes() if query.payload is not None else b""
+            payload = query.payload.to_bytes() if reads_payload and query.payload is not None else b""
             try:
                 replies = handler(key, payload)
             except Exception:  # a queryable must answer nothing rather than kill a Zenoh thread

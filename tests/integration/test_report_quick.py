@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from dicontrol.experiments.report import QUICK, report_steps
@@ -52,6 +53,16 @@ def test_a_quick_report_runs_every_experiment_verifies_and_links_every_figure(tm
     folder = out / "planar2r" / "static-stiffness"
     assert (folder / "samples.csv").read_text().count("\n") == len(static["samples"]) + 1
     assert (folder / "force_displacement.png").stat().st_size > 10_000
+    # the paper's dynamic experiment (figs. 6-7), planar2r: recorded from its exact onset, ends at K^-1 F (2 %: a
+    # 1 cm step ends beyond it by the arm's nonlinearity), tracks eq. 24 loosely
+    step = out / "planar2r" / "step-response"
+    rows = np.loadtxt(step / "response.csv", delimiter=",", skiprows=1)
+    t, x_meas = rows[:, 0], rows[:, 1]
+    assert t[0] == pytest.approx(0.0, abs=1e-9) and x_meas[0] == pytest.approx(0.0, abs=1e-5)
+    steady = results["step"]["steady_state_theory"][0]
+    assert np.mean(x_meas[t > t[-1] - 0.3]) == pytest.approx(steady, rel=0.02)
+    assert results["step"]["rms_error_relative"]["x"] < 0.10 and results["step"]["samples"] == len(t)
+    assert (step / "step_response.png").stat().st_size > 10_000
     assert set(results["splits"]["splits"]) == {"agent", "drive"}
     # each split's real time, over real processes: simulated time keeps wall time, every part's CPU per
     # simulated second is read from /proc, and the drive split's agents use less of it than the agent split's
