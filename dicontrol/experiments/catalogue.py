@@ -65,8 +65,7 @@ def _contact(cfg: SystemConfig, out: Path, p: Mapping[str, Any], attach: Any) ->
 
 
 def _splits(cfg: SystemConfig, out: Path, p: Mapping[str, Any], attach: Any) -> Outcome:
-    from dicontrol.experiments.result import ExperimentResult
-    from dicontrol.experiments.splits import run_splits, table
+    from dicontrol.experiments.splits import run_splits
 
     if cfg.pd_loop != "agent" or cfg.mode != "lockstep":
         raise ConfigError(
@@ -75,8 +74,7 @@ def _splits(cfg: SystemConfig, out: Path, p: Mapping[str, Any], attach: Any) -> 
         )
     if not p["realtime_s"] > 0:
         raise ConfigError(f"--realtime-s must be positive, got {p['realtime_s']:g}")
-    splits = run_splits(cfg, out, realtime_s=p["realtime_s"])
-    return ExperimentResult("splits", splits, True, (table(splits),))  # a comparison: it judges nothing
+    return run_splits(cfg, out, realtime_s=p["realtime_s"])
 
 
 def _realtime_hold(cfg: SystemConfig, out: Path, p: Mapping[str, Any], attach: Any) -> Outcome:

@@ -23,6 +23,7 @@ from dicontrol.config.system_config import PD_LOOPS, SystemConfig
 from dicontrol.experiments.delay_margin import RUN_S as MARGIN_RUN_S
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.harness import launched, progress
+from dicontrol.experiments.result import ExperimentResult
 from dicontrol.experiments.static_stiffness import PROBE_MAGNITUDES, run_static_stiffness
 from dicontrol.experiments.step_response import WINDOW_S as STEP_WINDOW_S
 from dicontrol.experiments.step_response import run_step_response
@@ -69,15 +70,17 @@ def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S)
 
 def run_splits(
     cfg: SystemConfig, out_dir: Path, realtime_s: float = REALTIME_S, max_delay_s: float = MAX_DELAY_S
-) -> dict[str, Any]:
-    """Every measurement above for both splits of ``cfg``'s arm; write results.json, splits.md, splits.png."""
+) -> ExperimentResult:
+    """Every measurement above for both splits of ``cfg``'s arm; write results.json, splits.md, splits.png.
+    A comparison: it judges nothing (passed), its summary is the table."""
     rows = {}
     for split in PD_LOOPS:
         rows[split] = split_lockstep(cfg, out_dir, split, max_delay_s)
         rows[split]["realtime"] = realtime_cost(
             replace(cfg, pd_loop=split, mode="lockstep"), out_dir / split / "realtime", realtime_s
         )
-    return write_splits(cfg, out_dir, rows)
+    result = write_splits(cfg, out_dir, rows)
+    return ExperimentResult("splits", result, True, (table(result),))
 
 
 def split_lockstep(
