@@ -163,3 +163,11 @@ def _stopped(stop: dict[str, Any] | None) -> str:
         f" (after the plant's SAFE STOP at step {stop['step']}: joint {stop['joint']} at "
         f"{abs(stop['velocity_rad_s']):.2f} rad/s, beyond {stop['limit_rad_s']:g}; braked, no stiffness)"
     )
+
+
+def row_note(row: dict[str, Any]) -> str:
+    """What a row's K_eff is not: " (after a safe stop)" (a braked arm's), " (not settled)", or "" (a stiffness).
+    Rows of results made before either was recorded count as settled, without a safe stop."""
+    if row.get("safe_stop"):
+        return " (after a safe stop)"
+    return "" if row.get("settled", True) else " (not settled)"

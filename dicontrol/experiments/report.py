@@ -24,7 +24,7 @@ from dicontrol.experiments.delay_margin import RUN_S as MARGIN_RUN_S
 from dicontrol.experiments.delay_margin import run_delay_margin
 from dicontrol.experiments.figures import unit_of
 from dicontrol.experiments.harness import in_process_runs, progress
-from dicontrol.experiments.large_displacement import DISPLACEMENTS, run_large_displacement
+from dicontrol.experiments.large_displacement import DISPLACEMENTS, row_note, run_large_displacement
 from dicontrol.experiments.path_following import run_path
 from dicontrol.experiments.report_verify import VERIFIABLE, ReportVerification, StepCheck, differing, draw_steps
 from dicontrol.experiments.result import fields_of
@@ -572,7 +572,7 @@ def render_report(
             f"| {_pct(s['without_decoupler']['error_vs_desired'])} "
             f"| {_pct(_pd_only(s))} "
             f"| {_step_cell(st)} / {_step_cell(sf)}{second} | {shaped} "
-            f"| {_pct(un['error'])}{_unsettled(un)} / {_pct(co['error'])}{_unsettled(co)} at {biggest:g} |"
+            f"| {_pct(un['error'])}{row_note(un)} / {_pct(co['error'])}{row_note(co)} at {biggest:g} |"
         )
     out.append("")
     if verification is not None:
@@ -702,8 +702,8 @@ def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
         un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == d)
         co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == d)
         out.append(
-            f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}){_unsettled(un)} | {un['K_eq39']:.1f} "
-            f"| {co['K_eff']:.1f} ({_pct(co['error'])}){_unsettled(co)} |"
+            f"| {d:g} | {un['K_eff']:.1f} ({_pct(un['error'])}){row_note(un)} | {un['K_eq39']:.1f} "
+            f"| {co['K_eff']:.1f} ({_pct(co['error'])}){row_note(co)} |"
         )
     for sk in lg.get("skipped", []):
         out.append(
@@ -905,10 +905,3 @@ def _redundancy_section(r: dict[str, Any]) -> list[str]:
             )
     out.append("")
     return out
-
-
-def _unsettled(row: dict[str, Any]) -> str:
-    """A large-displacement row's note: after the plant's safe stop (a braked arm), or not settled; "" else."""
-    if row.get("safe_stop"):
-        return " (after a safe stop)"
-    return "" if row.get("settled", True) else " (not settled)"

@@ -52,7 +52,8 @@ def large(lg: dict[str, Any]) -> str:
     biggest = max(row["displacement_target"] for row in lg["rows"])
     un = next(x for x in lg["rows"] if not x["correction"] and x["displacement_target"] == biggest)
     co = next(x for x in lg["rows"] if x["correction"] and x["displacement_target"] == biggest)
-    settled = un.get("settled", True) and co.get("settled", True)
-    stopped = un.get("safe_stop") or co.get("safe_stop")
-    note = " (after a safe stop)" if stopped else "" if settled else " (not settled)"
+    from dicontrol.experiments.large_displacement import row_note
+
+    notes = {row_note(un), row_note(co)} - {""}
+    note = " (after a safe stop)" if " (after a safe stop)" in notes else "".join(notes)
     return f"{pct(un['error'])} / {pct(co['error'])} at {100 * biggest:g} cm{note}"

@@ -10,14 +10,12 @@ from typing import Any
 from dicontrol.common.errors import DicError
 from dicontrol.pages.formats import load, ms, pct, run_commit
 
-ARMS = ("planar3r", "grla", "panda")
-
 
 def splits_table(root: Path) -> str:
     """Both splits on each report arm: real time (late share, CPU per part) and lockstep (stiffness, steps,
     delay margins), from the ``splits`` section of docs/report/report.json."""
     report = load(root, "docs/report/report.json")
-    arms = [a for a in ARMS if "splits" in report.get(a, {})]
+    arms = [a for a, r in report.items() if "splits" in r]  # in the report's order
     if not arms:
         raise DicError("docs/report/report.json has no splits section: run `dic report --out docs/report`")
     cols = [(a, s) for a in arms for s in ("agent", "drive")]

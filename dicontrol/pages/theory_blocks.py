@@ -9,14 +9,13 @@ from pathlib import Path
 from dicontrol.common.errors import DicError
 from dicontrol.pages.formats import load, ms, run_commit
 
-ARMS = ("planar3r", "grla", "panda")
 LINKS = {"angle": "angle (every peer link)", "local": "local (each joint's own sense and cmd)"}
 
 
 def split_margins_table(root: Path) -> str:
     """Per report arm and link class: the predicted and the measured onset with `agent` and with `drive`."""
     report = load(root, "docs/report/report.json")
-    arms = [a for a in ARMS if "splits" in report.get(a, {})]
+    arms = [a for a, r in report.items() if "splits" in r]  # in the report's order
     if not arms:
         raise DicError("docs/report/report.json has no splits section: run `dic report --out docs/report`")
     lines = [
