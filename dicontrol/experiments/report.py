@@ -28,7 +28,7 @@ from dicontrol.experiments.large_displacement import DISPLACEMENTS, row_note, ru
 from dicontrol.experiments.path_following import run_path
 from dicontrol.experiments.report_verify import VERIFIABLE, ReportVerification, StepCheck, differing, draw_steps
 from dicontrol.experiments.result import fields_of
-from dicontrol.experiments.splits import realtime_cost, split_lockstep, write_splits
+from dicontrol.experiments.splits import realtime_cost, split_lockstep, split_row, write_splits
 from dicontrol.experiments.splits import table as splits_table
 from dicontrol.experiments.static_stiffness import PROBE_MAGNITUDES, run_static_stiffness
 from dicontrol.experiments.step_response import WINDOW_S as STEP_WINDOW_S
@@ -189,31 +189,39 @@ def run_report(
         steps += report_steps(robot, name, results[name].get("posture"), size)
     lockstep = [s for s in steps if not s.realtime]
     total = len(steps)
-    done = [0]
+    timings: list[dict[str, Any]] = []  # each step's own wall time, for run.json
 
-    def filed(step: ReportStep, result: dict[str, Any]) -> None:
-        results[step.arm][step.key] = result
-        done[0] += 1
-        progress(f"report [{done[0]}/{total}] {step.arm}: {step.title} ({time.monotonic() - t0:.0f} s so far)")
+    def filed(step: ReportStep, timed: tuple[dict[str, Any], float]) -> None:
+        results[step.arm][step.key], wall_s = timed
+        timings.append({"arm": step.arm, "key": step.key, "wall_s": round(wall_s, 2)})
+        progress(
+            f"report [{len(timings)}/{total}] {step.arm}: {step.title} in {wall_s:.0f} s "
+            f"({time.monotonic() - t0:.0f} s so far)"
+        )
 
     run_on_cluster(
-        run_report_step,
+        timed_report_step,
         [(s, out_dir, reuse) for s in lockstep],
         list(folders.values()),
-        lambda item, result: filed(item[0], result),
+        lambda item, timed: filed(item[0], timed),
         jobs=jobs,
         cluster=cluster,
         priorities=[expected_cost(s) for s in lockstep],
     )
+    phases = {"lockstep_s": time.monotonic() - t0}
     verification = None
     if verify_distributed > 0:
         verification = _verify(lockstep, results, out_dir, verify_distributed, list(folders.values()), jobs, cluster)
         progress(verification.summary())
+    phases["verification_s"] = time.monotonic() - t0 - phases["lockstep_s"]
     for step in (s for s in steps if s.realtime):
-        filed(step, run_report_step((step, out_dir, reuse), in_process=False))
+        filed(step, timed_report_step((step, out_dir, reuse), in_process=False))
+    phases["realtime_s"] = time.monotonic() - t0 - phases["lockstep_s"] - phases["verification_s"]
     for name, robot in folders.items():
         r = results[name]
         r["lockstep_runs"] = "in process"
+        own = resolve_config(robot).pd_loop
+        r[f"splits_{own}"] = own_split_row(r)
         rows = {
             split: {**r.pop(f"splits_{split}"), "realtime": r.pop(f"splits_{split}_realtime")} for split in PD_LOOPS
         }
@@ -230,6 +238,8 @@ def run_report(
                 "cluster": cluster,
                 "size": size.name,
                 "verification": None if verification is None else verification.to_dict(),
+                "phases": {k: round(v, 1) for k, v in phases.items()},
+                "steps": timings,
             },
             indent=2,
         )
@@ -314,6 +324,13 @@ def expected_cost(step: ReportStep) -> int:
     return _COST.get(step.key, 1) * len(step.cfg.q0)
 
 
+def timed_report_step(item: tuple[ReportStep, Path, bool], in_process: bool = True) -> tuple[dict[str, Any], float]:
+    """run_report_step(item) and the wall seconds it took where it ran [s]."""
+    start = time.monotonic()
+    result = run_report_step(item, in_process)
+    return result, time.monotonic() - start
+
+
 def run_report_step(item: tuple[ReportStep, Path, bool], in_process: bool = True) -> dict[str, Any]:
     """One step of the report in its folder (in this process where it is lockstep), what it prints kept in
     the folder's ``output.log``; its results (or the saved ones, with ``reuse``, for the same inputs)."""
@@ -339,6 +356,13 @@ def _here(robot: str, base: Path) -> dict[str, Any]:
         cfg = resolve_config(robot)
         r["posture"] = _postures(robot, cfg.q0, cfg.stiffness)
     return r
+
+
+def own_split_row(r: Mapping[str, Any]) -> dict[str, Any]:
+    """The splits row of the split the report's experiments ran with (the arm's default), from their results:
+    split_lockstep on it would run the same static stiffness (its first, decoupled, half), step responses and
+    delay margins again, with the same configuration and sizes, and so measure the same numbers."""
+    return split_row(r["static"], r["step"], r["step_soh"], {"angle": r["margin_angle"], "local": r["margin_local"]})
 
 
 def _lockstep_split(cfg: SystemConfig, folder: Path, split: str, **sized: Any) -> dict[str, Any]:
@@ -454,6 +478,7 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: Re
                 split=split,
             )
             for split in PD_LOOPS
+            if split != cfg.pd_loop  # that split's row is the report's own experiments' (own_split_row)
         ),
         *(
             step(

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,6 @@ from dicontrol.experiments.static_stiffness import PROBE_MAGNITUDES, run_static_
 from dicontrol.experiments.step_response import WINDOW_S as STEP_WINDOW_S
 from dicontrol.experiments.step_response import run_step_response
 from dicontrol.launch.process_memory import cpu_s
-from dicontrol.launch.run_summary import late_share
 
 
 def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S) -> dict[str, Any]:
@@ -55,13 +55,15 @@ def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S)
         a, b = cpu0[name], cpu1[name]
         cpu[name] = None if a is None or b is None else 1e3 * (b - a) / sim_s
     agents = [v for name, v in cpu.items() if name.startswith("agent") and v is not None]
-    plant = h.part_stats.get("plant", {})
+    plant = h.plant_stats
+    if plant is None:
+        raise DicError(f"the plant gave no statistics after {seconds:g} s of real time")
     return {
-        "late_share": late_share(plant),
-        "late_commands": plant.get("late_commands"),
-        "command_periods": plant.get("command_periods"),
+        "late_share": plant.late_share,
+        "late_commands": list(plant.late_commands),
+        "command_periods": list(plant.command_periods),
         "sim_over_wall": sim_s / (t1 - t0),
-        "plant_ticks_missed": (plant.get("loop") or {}).get("deadline_misses"),
+        "plant_ticks_missed": (plant.extra.get("loop") or {}).get("deadline_misses"),
         "cpu_ms_per_sim_s": cpu,
         "cpu_ms_per_sim_s_total": sum(v for v in cpu.values() if v is not None),
         "cpu_ms_per_sim_s_agent_mean": sum(agents) / len(agents) if agents else None,
@@ -107,6 +109,14 @@ def split_lockstep(
         )
         for link in ("angle", "local")
     }
+    return split_row(static, step, second, margins)
+
+
+def split_row(
+    static: Mapping[str, Any], step: Mapping[str, Any], second: Mapping[str, Any], margins: Mapping[str, Any]
+) -> dict[str, Any]:
+    """One split's lockstep row from its experiments' results: the static stiffness (with the decoupler), the
+    step responses with the zero-order and second-order holds, and the delay margins by link ("angle", "local")."""
     return {
         "static_error_vs_desired": static["with_decoupler"]["error_vs_desired"],
         "step_rms_relative": step["rms_error_relative"][step["axis"]]

@@ -10,7 +10,10 @@ import sys
 import numpy as np
 import pytest
 
+from dicontrol.experiments.harness import in_process_runs
 from dicontrol.experiments.report import QUICK, report_steps
+from dicontrol.experiments.splits import split_lockstep
+from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
 
@@ -74,8 +77,27 @@ def test_a_quick_report_runs_every_experiment_verifies_and_links_every_figure(tm
         assert all(v is not None and v > 0 for v in rt["cpu_ms_per_sim_s"].values())
         assert rt["late_share"] is not None and sum(rt["command_periods"]) > 0
     assert realtime["drive"]["cpu_ms_per_sim_s_agent_mean"] < realtime["agent"]["cpu_ms_per_sim_s_agent_mean"]
+    # the default split's row comes from the report's own experiments: split_lockstep run on it here, at the same
+    # sizes, measures the same numbers, bit for bit
+    with in_process_runs():
+        again = split_lockstep(
+            resolve_config("planar2r"),
+            tmp_path / "splits-again",
+            "agent",
+            magnitudes=QUICK.probe_magnitudes,
+            window_s=QUICK.step_window_s,
+            run_s=QUICK.margin_run_s,
+        )
+    row = {k: v for k, v in results["splits"]["splits"]["agent"].items() if k != "realtime"}
+    assert json.loads(json.dumps(again, default=lambda v: v.item())) == row
     meta = json.loads((out / "run.json").read_text())
     assert meta["size"] == "quick"
+    assert {(s["arm"], s["key"]) for s in meta["steps"]} == {("planar2r", k) for k in keys}
+    assert all(s["wall_s"] > 0 for s in meta["steps"]) and set(meta["phases"]) == {
+        "lockstep_s",
+        "verification_s",
+        "realtime_s",
+    }
     assert meta["verification"]["asked"] == 1 and meta["verification"]["passed"], meta["verification"]
     page = (out / "report.md").read_text()
     assert "This is a quick run" in page
