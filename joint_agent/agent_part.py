@@ -22,6 +22,7 @@ from dicontrol.model.arm_model import ArmModel
 from dicontrol.model.mujoco_model import model_facts
 from dicontrol.model.robots import get_robot
 from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.part_stats import AgentStats, encode_stats, links_of, plain_extra, stats_to_map
 from dicontrol.protocol.wire import (
     Command,
     DriveCommand,
@@ -33,7 +34,6 @@ from dicontrol.protocol.wire import (
     encode_command,
     encode_drive,
     encode_external_torque,
-    encode_map,
 )
 from dicontrol.runtime.rejections import Rejections
 from joint_agent.agent_core import AgentCore, Need
@@ -108,7 +108,7 @@ class AgentPart:
         self.pub_external = bus.publisher(self.keys.external_torque(joint))
         self.decls.append(
             bus.serve(
-                self.keys.stats(self.name), lambda key, _: [(key, encode_map(self.snapshot()))], reads_payload=False
+                self.keys.stats(self.name), lambda key, _: [(key, encode_stats(self.stats()))], reads_payload=False
             )
         )
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
@@ -182,7 +182,12 @@ class AgentPart:
         self.core.peer_events.clear()
 
     def snapshot(self) -> dict[str, Any]:
-        snap = self.rejections.snapshot()
+        """The statistics' wire map (``stats()`` as `stats/agent<i>` answers it)."""
+        return stats_to_map(self.stats())
+
+    def stats(self) -> AgentStats:
+        """This agent's statistics now (a query runs this on a transport thread while the driver steps)."""
+        rejections = self.rejections.snapshot()
         row = self.core.row
         core = self.core
         newest = core.last_sense  # read once: the driver thread replaces it as this (a query) runs
@@ -192,7 +197,10 @@ class AgentPart:
         peer_age_ms = {
             str(j): None if core.held_k[j] < 0 else (now - core.held_k[j]) * self.cfg.dt * 1e3 for j in core.samples
         }
-        snap.update(
+        return AgentStats(
+            part=rejections["part"],
+            rejected=rejections["rejected"],
+            last_reason=rejections["last_reason"],
             steps=self.steps,
             held_commands=self.held_commands,
             peer_age_ms=peer_age_ms,
@@ -205,13 +213,12 @@ class AgentPart:
             braked_steps=core.braked_steps,
             newest_step=None if newest is None else newest.k,
             newest_q=None if newest is None else newest.q,
-            events=list(self.events),
+            events=tuple(self.events),
             gains_version=None if row is None else row.version,
             decoupler=None if row is None else row.decoupler,
-            links=self.bus.counters(),
-            **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()},
+            links=links_of(self.bus.counters()),
+            extra=plain_extra(self.extra_stats),
         )
-        return snap
 
     def close(self) -> None:
         for d in self.decls:

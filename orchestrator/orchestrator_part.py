@@ -24,6 +24,14 @@ from dicontrol.model.arm_model import ArmModel
 from dicontrol.model.mujoco_model import model_facts, model_sha256
 from dicontrol.model.robots import get_robot
 from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.part_stats import (
+    DesiredImpedance,
+    EstimatedWrench,
+    OrchestratorStats,
+    encode_stats,
+    links_of,
+    stats_to_map,
+)
 from dicontrol.protocol.wire import (
     PROTOCOL_VERSION,
     ExternalTorque,
@@ -104,7 +112,7 @@ class Orchestrator:
         self.decls.append(
             bus.serve(
                 self.keys.stats("orchestrator"),
-                lambda key, _: [(key, encode_map(self.snapshot()))],
+                lambda key, _: [(key, encode_stats(self.stats()))],
                 reads_payload=False,
             )
         )
@@ -112,8 +120,17 @@ class Orchestrator:
         self._publish(self.rows, 0)
 
     def snapshot(self) -> dict[str, Any]:
-        snap = self.rejections.snapshot()
-        snap.update(
+        """The statistics' wire map (``stats()`` as `stats/orchestrator` answers it)."""
+        return stats_to_map(self.stats())
+
+    def stats(self) -> OrchestratorStats:
+        """The orchestrator's statistics now."""
+        rejections = self.rejections.snapshot()
+        estimate = self.estimate
+        return OrchestratorStats(
+            part=rejections["part"],
+            rejected=rejections["rejected"],
+            last_reason=rejections["last_reason"],
             version=self.version,
             distributions=self.distributions,
             set_count=self.set_count,
@@ -123,21 +140,21 @@ class Orchestrator:
             evicted_bases=self.evicted_bases,
             estimates=self.estimates,
             wrench_estimate=None
-            if self.estimate is None
-            else {
-                "k": self.estimate.k,
-                "force": list(self.estimate.force),
-                "torque": list(self.estimate.torque),
-                "residual_nm": self.estimate_residual,
-            },
-            desired={
-                "stiffness": list(self.desired.stiffness),
-                "damping": list(self.desired.damping),
-                "q0": list(self.desired.q_d),
-                "decoupler": self.desired.decoupler,
-            },
+            if estimate is None
+            else EstimatedWrench(
+                estimate.k,
+                tuple(float(v) for v in estimate.force),
+                tuple(float(v) for v in estimate.torque),
+                tuple(float(v) for v in self.estimate_residual),
+            ),
+            links=links_of(self.bus.counters()),
+            desired=DesiredImpedance(
+                tuple(float(v) for v in self.desired.stiffness),
+                tuple(float(v) for v in self.desired.damping),
+                tuple(float(v) for v in self.desired.q_d),
+                bool(self.desired.decoupler),
+            ),
         )
-        return snap
 
     def close(self) -> None:
         for d in self.decls:

@@ -16,7 +16,6 @@ as deadline misses (the arm does not stop moving because its computer was slow).
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from typing import Any
@@ -24,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from dicontrol.common.errors import WireError
-from dicontrol.protocol.wire import MAX_STEP, decode_map
+from dicontrol.protocol.part_stats import AgentStats, decode_stats
+from dicontrol.protocol.wire import MAX_STEP
 from dicontrol.runtime.hop_trace import HopTrace
 from dicontrol.runtime.lifecycle import Watchdog, wait_for_tokens
 from dicontrol.runtime.loop_stats import LoopStats
@@ -142,15 +142,10 @@ def _ask_newest(plant: PlantPart, i: int, newest: dict[int, tuple[int, float]]) 
     replies = plant.bus.query(plant.keys.stats(f"agent{i}"), timeout_s=0.5)
     for reply in replies:
         try:
-            snap = decode_map(reply.payload, "agent statistics")
-            k, q = snap.get("newest_step"), snap.get("newest_q")
-            if (
-                isinstance(k, int)
-                and not isinstance(k, bool)
-                and 0 <= k < MAX_STEP
-                and isinstance(q, float)
-                and math.isfinite(q)
-            ):
+            stats = decode_stats(f"agent{i}", reply.payload)
+            assert isinstance(stats, AgentStats)  # decode_stats("agent<i>", ...) gives nothing else
+            k, q = stats.newest_step, stats.newest_q  # each checked as a whole number and a finite one, or None
+            if k is not None and q is not None and 0 <= k < MAX_STEP:
                 newest[i] = (k, q)
             elif k is not None:
                 plant.rejections.reject(

@@ -29,6 +29,15 @@ from dicontrol.model.mujoco_model import model_facts
 from dicontrol.model.robot_spec import velocity_limits
 from dicontrol.model.robots import get_robot
 from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.part_stats import (
+    LostBrake,
+    PlantStats,
+    SafeStop,
+    encode_stats,
+    links_of,
+    plain_extra,
+    stats_to_map,
+)
 from dicontrol.protocol.wire import (
     ContactState,
     DriveCommand,
@@ -40,7 +49,6 @@ from dicontrol.protocol.wire import (
     decode_wrench,
     encode_contact,
     encode_ee,
-    encode_map,
     encode_sense,
     encode_state,
 )
@@ -129,9 +137,7 @@ class PlantPart:
         self.pub_ee = bus.publisher(self.keys.plant_ee)
         self.pub_contact = bus.publisher(self.keys.plant_contact) if cfg.environment else None
         self.decls.append(
-            bus.serve(
-                self.keys.stats("plant"), lambda key, _: [(key, encode_map(self.snapshot()))], reads_payload=False
-            )
+            bus.serve(self.keys.stats("plant"), lambda key, _: [(key, encode_stats(self.stats()))], reads_payload=False)
         )
         self.decls.append(bus.declare_token(self.keys.alive("plant")))
         self.decls.append(bus.watch_alive(self.keys.alive("*"), self._on_alive))
@@ -168,34 +174,46 @@ class PlantPart:
             self._engage_lost_brake(self.sim.k, list(range(self.n)), "start")
 
     def snapshot(self) -> dict[str, Any]:
-        snap = self.rejections.snapshot()
+        """The statistics' wire map (``stats()`` as `stats/plant` answers it)."""
+        return stats_to_map(self.stats())
+
+    def stats(self) -> PlantStats:
+        """The plant's statistics now (a query runs this on a transport thread while the driver steps)."""
+        rejections = self.rejections.snapshot()
         with self.count_lock:
             recent = [list(r) for r in self.recent_on_time]
-            late = list(self.late_commands)
-            periods = list(self.command_periods)
-            longest = list(self.longest_late_streak)
-            events = list(self.events)
-        snap.update(
+            late = tuple(self.late_commands)
+            periods = tuple(self.command_periods)
+            longest = tuple(self.longest_late_streak)
+            events = tuple(self.events)
+        extra = plain_extra(self.extra_stats)
+        resumed_at = extra.pop("resumed_at", None)
+        lost = self.lost_brake
+        stop = self.safe_stop
+        return PlantStats(
+            part=rejections["part"],
+            rejected=rejections["rejected"],
+            last_reason=rejections["last_reason"],
             k=self.sim.k,
             steps=self.sim.k,
             late_commands=late,
             longest_late_streak=longest,
             command_periods=periods,
             pd_loop=self.cfg.pd_loop,
-            safe_stop=None if self.safe_stop is None else self.safe_stop.to_dict(),
-            lost_brake=self.lost_brake,
+            safe_stop=None if stop is None else SafeStop(stop.k, stop.joint, stop.velocity, stop.limit),
+            lost_brake=None if lost is None else LostBrake(lost["reason"], lost["step"], tuple(lost["joints"])),
             braked_steps=self.braked_steps,
             events=events,
             cmd_timeout_steps=self.cmd_timeout,
-            command_success_rate=[sum(r) / len(r) if r else None for r in recent],
-            wrench=self.sim.wrench.tolist(),
-            links=self.bus.counters(),
+            command_success_rate=tuple(sum(r) / len(r) if r else None for r in recent),
+            wrench=tuple(float(v) for v in self.sim.wrench),
+            links=links_of(self.bus.counters()),
             late_pushes=self.late_pushes,
             step_limit=None if self.step_limit is None else self.step_limit.through,
             step_limit_lapses=self.step_limit_lapses,
-            **{k: v.snapshot() if hasattr(v, "snapshot") else v for k, v in self.extra_stats.items()},
+            resumed_at=resumed_at,
+            extra=extra,
         )
-        return snap
 
     def close(self) -> None:
         for d in self.decls:

@@ -17,7 +17,7 @@ from dicontrol.config.command_defaults import BENCH_STEPS
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import free_tcp_endpoint, launch
-from dicontrol.launch.run_summary import late_share
+from dicontrol.protocol.part_stats import late_share_of
 from dicontrol.runtime.hop_trace import ENV
 
 
@@ -72,7 +72,7 @@ def run_bench(
         "pd_loop": cfg.pd_loop,
         "zenoh_runtime": status.get("zenoh_runtime"),
         # the fraction of (joint, command period) pairs integrated with a held command: real-time lateness
-        "late_fraction": late_share(status),
+        "late_fraction": late_share_of(status.get("late_commands"), status.get("command_periods")),
         # real time: the share of the plant's ticks it woke a whole period late for (then caught up)
         "deadline_share": (status.get("loop") or {}).get("deadline_misses", 0) / max(1, status["steps"])
         if cfg.mode == "realtime"

@@ -5,77 +5,97 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from dicontrol.config.command_defaults import STATUS_INTERVAL_S
 from dicontrol.launch.client import SystemClient
+from dicontrol.protocol.part_stats import AgentStats, OrchestratorStats, PartStats, PlantStats, stats_to_map
 
 
-def _row(part: str, alive: bool, s: dict[str, Any] | None, rate: float | None) -> list[str]:
+def _step(s: PartStats) -> int | None:
+    """What the status calls a part's step: the plant's newest, the commands an agent computed; none otherwise."""
+    if isinstance(s, PlantStats):
+        return s.k
+    return s.steps if isinstance(s, AgentStats) else None
+
+
+def _row(part: str, alive: bool, s: PartStats | None, rate: float | None) -> list[str]:
     if s is None:
         return [part, "yes" if alive else "NO", "-", "-", "-", "-", "no reply"]
-    step = s.get("k", s.get("steps"))
-    late = s.get("late_commands")
-    rejected = sum((s.get("rejected") or {}).values())
+    step = _step(s)
+    late = s.late_commands if isinstance(s, PlantStats) else None
     extra = []
-    if "held_commands" in s:
-        extra.append(f"held {s['held_commands']}, stale peer steps {s.get('stale_peer_steps')}")
-        ages = [a for a in (s.get("peer_age_ms") or {}).values() if a is not None]
+    if isinstance(s, AgentStats):
+        extra.append(f"held {s.held_commands}, stale peer steps {s.stale_peer_steps}")
+        ages = [a for a in s.peer_age_ms.values() if a is not None]
         if ages:
             extra.append(f"peer data up to {max(ages):.0f} ms old")
-    if "version" in s:
-        extra.append(f"rows v{s['version']}")
-    est = s.get("wrench_estimate")
-    if isinstance(est, dict) and isinstance(est.get("force"), list):
-        f = ", ".join(f"{v:.2f}" for v in est["force"])
-        t = ", ".join(f"{v:.2f}" for v in est.get("torque") or [])
-        extra.append(f"wrench felt: force [{f}] N, torque [{t}] N m")
+    if isinstance(s, OrchestratorStats):
+        extra.append(f"rows v{s.version}")
+        est = s.wrench_estimate
+        if est is not None:
+            f = ", ".join(f"{v:.2f}" for v in est.force)
+            t = ", ".join(f"{v:.2f}" for v in est.torque)
+            extra.append(f"wrench felt: force [{f}] N, torque [{t}] N m")
     return [
         part,
         "yes" if alive else "NO",
         "-" if step is None else str(step),
         "-" if rate is None else f"{rate:,.0f}",
         "-" if late is None else ",".join(map(str, late)),
-        str(rejected),
+        str(sum(s.rejected.values())),
         "; ".join(extra),
     ]
 
 
-def snapshot(client: SystemClient) -> dict[str, Any]:
+@dataclass(frozen=True)
+class StatusSnapshot:
+    """Which parts hold their liveliness token, and every part's statistics, once."""
+
+    alive: tuple[str, ...]
+    parts: Mapping[str, PartStats]
+
+    def to_dict(self) -> dict[str, Any]:
+        """What `dic status --json` prints: the parts' statistics as their wire maps."""
+        return {"alive": list(self.alive), "parts": {p: stats_to_map(s) for p, s in self.parts.items()}}
+
+
+def snapshot(client: SystemClient) -> StatusSnapshot:
     """Liveliness and statistics of every part, once."""
     alive = {k.split("/")[-1] for k in client.bus.alive(client.keys.alive("*"))}
-    stats = client.all_stats()
-    return {"alive": sorted(alive), "parts": stats}
+    return StatusSnapshot(tuple(sorted(alive)), client.all_stats())
 
 
 def run_status(
     client: SystemClient, as_json: bool, interval_s: float = STATUS_INTERVAL_S, count: int | None = None
 ) -> int:
     if as_json:
-        print(json.dumps(snapshot(client), indent=2, sort_keys=True))
+        print(json.dumps(snapshot(client).to_dict(), indent=2, sort_keys=True))
         return 0
     previous: dict[str, tuple[float, int]] = {}
     shown = 0
     while count is None or shown < count:
         snap = snapshot(client)
         now = time.monotonic()
-        names = sorted(set(snap["alive"]) | set(snap["parts"]))
+        names = sorted(set(snap.alive) | set(snap.parts))
         rows = [["part", "alive", "step", "steps/s", "late commands", "rejected", ""]]
         for name in names:
-            s = snap["parts"].get(name)
-            step = None if s is None else s.get("k", s.get("steps"))
+            s = snap.parts.get(name)
+            step = None if s is None else _step(s)
             rate = None
             if step is not None and name in previous:
                 t0, k0 = previous[name]
                 rate = (step - k0) / (now - t0) if now > t0 else None
             if step is not None:
                 previous[name] = (now, step)
-            rows.append(_row(name, name in snap["alive"], s, rate))
+            rows.append(_row(name, name in snap.alive, s, rate))
         widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
         out = "\n".join("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows)
         if sys.stdout.isatty():
             print("\033[H\033[J", end="")
-        print(f"dic status: arm {client.keys.arm}, {len(snap['alive'])} alive\n{out}\n", flush=True)
+        print(f"dic status: arm {client.keys.arm}, {len(snap.alive)} alive\n{out}\n", flush=True)
         shown += 1
         if not names:
             print("nothing on the bus: is `dic up` (or `dic router` and the parts) running?", file=sys.stderr)

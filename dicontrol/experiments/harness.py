@@ -19,9 +19,9 @@ from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.settle import is_settled
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import System, free_tcp_endpoint, launch
-from dicontrol.launch.run_summary import late_share
 from dicontrol.model.arm_model import ArmModel
 from dicontrol.model.robots import get_robot
+from dicontrol.protocol.part_stats import PartStats, PlantStats, plain
 
 
 def progress(text: str) -> None:
@@ -106,17 +106,23 @@ class Harness:
     run: Run
     log_path: Path
     exit_codes: dict[str, int] = field(default_factory=dict)
-    part_stats: dict[str, dict[str, Any]] = field(default_factory=dict)  # every part's, just before the stop
+    part_stats: dict[str, PartStats] = field(default_factory=dict)  # every part's, just before the stop
+
+    @property
+    def plant_stats(self) -> PlantStats | None:
+        """The plant's statistics just before the stop (None if it did not answer)."""
+        plant = self.part_stats.get("plant")
+        return plant if isinstance(plant, PlantStats) else None
 
     def stats_summary(self) -> dict[str, Any]:
-        """Late commands, and what each part's impaired links did, from ``part_stats``."""
-        plant = self.part_stats.get("plant", {})
+        """Late commands, and what each part's impaired links did, from ``part_stats`` (results.json's fields)."""
+        plant = self.plant_stats
         return {
-            "late_commands": plant.get("late_commands"),
-            "command_periods": plant.get("command_periods"),
-            "late_share": late_share(plant),
-            "safe_stop": plant.get("safe_stop"),
-            "part_stats_links": {p: s["links"] for p, s in self.part_stats.items() if s.get("links")},
+            "late_commands": None if plant is None else list(plant.late_commands),
+            "command_periods": None if plant is None else list(plant.command_periods),
+            "late_share": None if plant is None else plant.late_share,
+            "safe_stop": None if plant is None else plain(plant.safe_stop),
+            "part_stats_links": {p: plain(s.links) for p, s in self.part_stats.items() if s.links},
         }
 
 
@@ -240,7 +246,7 @@ def _attached(cfg: SystemConfig, opts: BusOptions, title: str) -> Iterator[Harne
         harness = Harness(cfg, None, client, Run(client, cfg, check), Path("-"))
         before = client.wait_pair(0, 30.0, check)[0]
         client.wait_pair(before.k + 50, 60.0, check)
-        decoupler = client.stats("agent0").get("decoupler")  # as the arm has it now (a dic set may have changed it)
+        decoupler = client.agent_stats(0).decoupler  # as the arm has it now (a dic set may have changed it)
         try:
             yield harness
             harness.part_stats = client.all_stats()

@@ -25,6 +25,7 @@ from dicontrol.experiments.harness import launched, progress
 from dicontrol.experiments.result import ExperimentResult
 from dicontrol.model.arm_model import ArmModel
 from dicontrol.model.robots import get_robot
+from dicontrol.protocol.part_stats import plain
 
 DISPLACEMENTS = (0.003, 0.01, 0.03, 0.06, 0.1)  # desired displacement along the axis [m] or [rad]
 TORQUE_MARGIN = 0.9  # a load is run only if its static joint torques stay within this share of the limits
@@ -98,7 +99,7 @@ def run_large_displacement(
                 dx = pose - base
                 k_eff = f[i] / dx[i]
                 k_eq39 = k_des * (model.task_jacobian(q_now) @ dtheta)[i] / dx[i]
-                stop = h.client.stats("plant").get("safe_stop")  # latched: every later row of this run is braked
+                stop = plain(h.client.plant_stats().safe_stop)  # latched: every later row of this run is braked
                 rows.append(
                     {
                         "correction": correction,

@@ -23,7 +23,7 @@ from dicontrol.common.errors import DicError
 from dicontrol.config.command_defaults import HOLD_PUSHES, HOLD_S
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.harness import launched, progress
-from dicontrol.launch.run_summary import late_share
+from dicontrol.protocol.part_stats import plain
 
 HOLD_DISPLACEMENT = 2e-3  # the push's displacement at the desired stiffness [m, or rad on a rotation]
 HOLD_MEAN_S = 0.5  # the window a rest's or a push's pose is averaged over, at its end [s]
@@ -128,12 +128,12 @@ def measure_realtime_hold(
             client.set_wrench(zero, zero)
             measured.append(force / (pushed - rest) if pushed != rest else float("inf"))
             progress(f"  push {n + 1}/{pushes}: {1e3 * (pushed - rest):.3f} (x1e-3) -> stiffness {measured[-1]:.1f}")
-    plant = h.part_stats.get("plant", {})
+    plant = h.plant_stats
     k_meas = float(np.mean(measured))
     k_des = float(cfg.stiffness[i])
     error = abs(k_meas - k_des) / k_des
-    share = late_share(plant)
-    safe_stop = plant.get("safe_stop")
+    share = None if plant is None else plant.late_share
+    safe_stop = None if plant is None else plain(plant.safe_stop)
     passed = bool(safe_stop is None and share is not None and share <= LATE_TARGET and error <= STIFFNESS_TARGET)
     return RealtimeHoldResult(
         cfg.robot, cfg.pd_loop, axis, duration_s, pushes, force, k_des, k_meas, error, share, safe_stop, passed

@@ -27,7 +27,7 @@ from dicontrol.config.system_config import SystemConfig
 from dicontrol.experiments.figures import _pyplot, _save
 from dicontrol.experiments.harness import launched, progress
 from dicontrol.launch.process_memory import rss_mb
-from dicontrol.launch.run_summary import late_share
+from dicontrol.protocol.part_stats import PlantStats, plain
 
 FLAT_MB = 2.0  # growth allowed, at the second half's rate, over the length of the whole run [MB]
 WRENCH_PERIOD_S = 5.0  # the wrench goes on or off this often [s]
@@ -101,7 +101,7 @@ def run_soak(
                 times.append(now - start)
                 for name, v in sample.items():
                     rss.setdefault(name, []).append(float(v or 0.0))
-                steps.append(int(stats["plant"].get("k", 0)))
+                steps.append(stats["plant"].k if isinstance(stats["plant"], PlantStats) else 0)
                 next_sample = now + sample_s
             if now >= next_report:
                 progress(f"  soak: {(now - start) / 60:.0f} of {minutes:g} min, plant at step {steps[-1]:,}")
@@ -113,12 +113,13 @@ def run_soak(
             raise DicError(f"no final statistics from {sorted(missing)}: the soak's checks need every part's")
     t = np.array(times)
     growth = {name: memory_growth(t, np.array(v)) for name, v in rss.items()}
-    plant = final.get("plant", {})
-    late = plant.get("late_commands")
+    plant = final["plant"]
+    assert isinstance(plant, PlantStats)  # the statistics of "plant" are decoded as the plant's
+    late = list(plant.late_commands)
     # The plant's rate between the first and the last sample [steps/s] (it started before the soak did); in
     # real time its driver catches up on missed ticks, so this follows the wall clock: reported, not checked.
     pace = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
-    loop = plant.get("loop") or {}
+    loop = plant.extra.get("loop") or {}
     checks = {
         # run.check() ended the soak with an error had a part exited; here: each also stopped cleanly
         "every part alive to the end and stopped cleanly": bool(h.exit_codes)
@@ -126,7 +127,7 @@ def run_soak(
         f"every part's memory flat (at most {FLAT_MB:g} MB over the run at the second half's rate)": all(
             g["growth_over_run_mb"] <= FLAT_MB for g in growth.values()
         ),
-        "no safe stop": plant.get("safe_stop") is None,
+        "no safe stop": plant.safe_stop is None,
         "the plant kept stepping": all(b > a for a, b in zip(steps, steps[1:], strict=False)),
     }
     from dicontrol.cluster.code_version import commit
@@ -141,16 +142,16 @@ def run_soak(
         "steps": steps[-1] if steps else 0,
         "steps_per_s": pace,
         "late_commands": late,
-        "command_periods": plant.get("command_periods"),
+        "command_periods": list(plant.command_periods),
         "pd_loop": cfg.pd_loop,
-        "late_fraction": late_share(plant),
-        "safe_stop": plant.get("safe_stop"),
+        "late_fraction": plant.late_share,
+        "safe_stop": plain(plant.safe_stop),
         "memory": growth,
         "checks": checks,
         "passed": all(checks.values()),
         "plant_deadline_misses": loop.get("deadline_misses"),
         "plant_period_us": loop.get("period_us"),
-        "rejected": {part: s.get("rejected", {}) for part, s in sorted(final.items())},
+        "rejected": {part: dict(s.rejected) for part, s in sorted(final.items())},
         "series": {"t_s": times, "rss_mb": rss, "plant_step": steps},
     }
     (out_dir / "soak.json").write_text(json.dumps(result, indent=2, sort_keys=True))

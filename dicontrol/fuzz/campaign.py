@@ -19,6 +19,7 @@ import json
 import logging
 import time
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -34,15 +35,21 @@ from dicontrol.experiments.harness import launched, progress
 from dicontrol.fuzz.forge import FLAWS, KINDS, Forged, Forger, expected_refusals, kinds_for
 from dicontrol.launch.process_memory import rss_mb
 from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.part_stats import PartStats
 
 TIP_BOUND_M = 1e-4  # the tip may not move more than this while the forged messages arrive [m]
 SETTLE_S = 60.0  # how long the parts may take to count what was sent [s]
 
 
-def _rejected(stats: dict[str, dict[str, Any]], client: Any) -> Counter[tuple[str, str]]:
+def _rejected(stats: Mapping[str, PartStats], client: Any) -> Counter[tuple[str, str]]:
     """Every part's refusals by (part, key), and the campaign's own client's (the plant's public keys)."""
-    parts = Counter({(part, key): n for part, s in stats.items() for key, n in (s.get("rejected") or {}).items()})
+    parts = Counter({(part, key): n for part, s in stats.items() for key, n in s.rejected.items()})
     return parts + Counter({("client", key): n for key, n in client.rejections.snapshot()["rejected"].items()})
+
+
+def _field(stats: Mapping[str, PartStats], part: str, name: str, missing: Any = None) -> Any:
+    """Field ``name`` of ``part``'s statistics, or ``missing`` when the part did not answer."""
+    return getattr(stats[part], name) if part in stats else missing
 
 
 def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -> float:
@@ -136,11 +143,12 @@ def run_fuzz(
         "every refusal counted, key by key": not mismatched,
         f"tip moved less than {TIP_BOUND_M * 1e3:g} mm": tip_moved < TIP_BOUND_M,
         "no wrench applied at any step": bool(wrenches) and not any(any(w) for w in wrenches),
-        "the orchestrator still distributes rows": after.get("orchestrator", {}).get("distributions", 0)
-        > before["orchestrator"]["distributions"],
-        "no dic set accepted": after.get("orchestrator", {}).get("set_count") == before["orchestrator"]["set_count"],
+        "the orchestrator still distributes rows": _field(after, "orchestrator", "distributions", 0)
+        > _field(before, "orchestrator", "distributions", 0),
+        "no dic set accepted": _field(after, "orchestrator", "set_count")
+        == _field(before, "orchestrator", "set_count"),
         "decoupler unchanged": all(
-            after.get(f"agent{i}", {}).get("decoupler") == before[f"agent{i}"]["decoupler"] for i in range(n)
+            _field(after, f"agent{i}", "decoupler") == _field(before, f"agent{i}", "decoupler") for i in range(n)
         ),
     }
     result = {
@@ -163,7 +171,7 @@ def run_fuzz(
         "mismatched": mismatched,
         "rss_mb": {name: {"before": rss_before.get(name), "after": rss_after.get(name)} for name in rss_before},
         "exited": exited,
-        "last_reasons": {p: s.get("last_reason", {}) for p, s in after.items()},
+        "last_reasons": {p: dict(s.last_reason) for p, s in after.items()},
     }
     (out_dir / "fuzz.json").write_text(json.dumps(result, indent=2, sort_keys=True))
     return result

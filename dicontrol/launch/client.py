@@ -15,6 +15,7 @@ from dicontrol.bus.interface import Bus, Message
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout, DicError, WireError
 from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.part_stats import AgentStats, PartStats, PlantStats, decode_stats
 from dicontrol.protocol.wire import (
     ContactState,
     EePose,
@@ -503,20 +504,35 @@ class SystemClient:
             raise DicError(f"the orchestrator refused the change: {reply.get('error')}")
         return reply
 
-    def stats(self, part: str, timeout_s: float = 2.0) -> dict[str, Any]:
+    def stats(self, part: str, timeout_s: float = 2.0) -> PartStats:
+        """The live statistics of ``part`` ("plant", "orchestrator", "agent<i>"), decoded and checked; BusTimeout
+        when it does not answer, WireError when its answer is malformed."""
         replies = self.bus.query(self.keys.stats(part), timeout_s=timeout_s)
         if not replies:
             raise BusTimeout(f"no reply on {self.keys.stats(part)} within {timeout_s:.0f} s")
-        return decode_map(replies[0].payload, "stats")
+        return decode_stats(part, replies[0].payload)
 
-    def all_stats(self, timeout_s: float = 2.0) -> dict[str, dict[str, Any]]:
-        """Every part's live statistics, by part name."""
-        out = {}
+    def plant_stats(self, timeout_s: float = 2.0) -> PlantStats:
+        """The plant's live statistics (``stats("plant")``, typed as the plant's)."""
+        stats = self.stats("plant", timeout_s)
+        assert isinstance(stats, PlantStats)  # decode_stats("plant", ...) gives nothing else
+        return stats
+
+    def agent_stats(self, joint: int, timeout_s: float = 2.0) -> AgentStats:
+        """Agent ``joint``'s live statistics (``stats("agent<joint>")``, typed as an agent's)."""
+        stats = self.stats(f"agent{joint}", timeout_s)
+        assert isinstance(stats, AgentStats)  # decode_stats("agent<i>", ...) gives nothing else
+        return stats
+
+    def all_stats(self, timeout_s: float = 2.0) -> dict[str, PartStats]:
+        """Every part's live statistics, by part name (a malformed answer is refused and counted)."""
+        out: dict[str, PartStats] = {}
         for reply in self.bus.query(self.keys.stats_all, timeout_s=timeout_s):
+            part = reply.key.split("/")[-1]
             try:
-                out[reply.key.split("/")[-1]] = decode_map(reply.payload, "stats")
+                out[part] = decode_stats(part, reply.payload)
             except WireError as exc:
-                self.rejections.reject_error(reply.key, exc)
+                self.rejections.reject(self.keys.stats("*"), f"{reply.key}: {exc}")
                 continue
         return out
 

@@ -31,7 +31,7 @@ def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it
     assert result["rms_error_relative"]["x"] < 0.10
     assert "on the arm running at" in res.stderr
     for i in range(3):
-        assert client.stats(f"agent{i}")["decoupler"] is True  # as it was
+        assert client.agent_stats(i).decoupler is True  # as it was
     assert client.pairs[-1][0].wrench == (0.0,) * 6
 
     res = _experiment(

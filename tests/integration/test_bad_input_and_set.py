@@ -51,20 +51,20 @@ def test_bad_messages_are_rejected_counted_and_not_applied(running_system_of_mod
     )  # complete, rows for 2 joints
     _advance(client)
     plant = client.stats("plant")
-    assert plant["rejected"][keys.plant_wrench] == 3
-    assert plant["rejected"][keys.cmd(0)] == 1
-    assert "finite" in plant["last_reason"][keys.plant_wrench] or "msgpack" in plant["last_reason"][keys.plant_wrench]
-    assert plant["wrench"] == [0.0] * 6
+    assert plant.rejected[keys.plant_wrench] == 3
+    assert plant.rejected[keys.cmd(0)] == 1
+    assert "finite" in plant.last_reason[keys.plant_wrench] or "msgpack" in plant.last_reason[keys.plant_wrench]
+    assert plant.wrench == (0.0,) * 6
     agent = client.stats("agent1")
-    assert agent["rejected"][keys.gains(1)] == 1 and "3 elements" in agent["last_reason"][keys.gains(1)]
-    assert agent["rejected"][keys.angle(0)] == 1 and "steps ahead of the plant" in agent["last_reason"][keys.angle(0)]
-    assert agent["gains_version"] != 99
+    assert agent.rejected[keys.gains(1)] == 1 and "3 elements" in agent.last_reason[keys.gains(1)]
+    assert agent.rejected[keys.angle(0)] == 1 and "steps ahead of the plant" in agent.last_reason[keys.angle(0)]
+    assert agent.gains_version != 99
     agent2 = client.stats("agent2")
-    assert agent2["rejected"][keys.sense(2)] == 1 and "jumps ahead" in agent2["last_reason"][keys.sense(2)]
+    assert agent2.rejected[keys.sense(2)] == 1 and "jumps ahead" in agent2.last_reason[keys.sense(2)]
     assert not system.failed()
     client.set_wrench([2.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     _advance(client, 50)
-    assert client.stats("plant")["wrench"][:3] == [2.0, 0.0, 0.0]
+    assert client.stats("plant").wrench[:3] == (2.0, 0.0, 0.0)
 
 
 def test_set_switches_the_decoupler_and_refuses_bad_values(running_system_of_module):
@@ -73,7 +73,7 @@ def test_set_switches_the_decoupler_and_refuses_bad_values(running_system_of_mod
     reply = client.set(decoupler=False)
     client.wait_pair(reply["effective_k"] + 10, 60)
     for i in range(3):
-        assert client.stats(f"agent{i}")["decoupler"] is False
+        assert client.agent_stats(i).decoupler is False
     res = subprocess.run(
         [sys.executable, "-m", "dicontrol.cli.main", "set", "--connect", endpoint, "--stiffness", "1,2"],
         capture_output=True,
@@ -82,7 +82,7 @@ def test_set_switches_the_decoupler_and_refuses_bad_values(running_system_of_mod
     )
     assert res.returncode == 2
     assert "stiffness needs 3 values (x, z, phi), got 2" in res.stderr
-    assert client.stats("orchestrator")["rejected"][Keys(cfg.arm).set_request] == 1
+    assert client.stats("orchestrator").rejected[Keys(cfg.arm).set_request] == 1
 
 
 def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system_of_module):
@@ -101,7 +101,7 @@ def test_a_restarted_agent_gets_its_row_and_the_arm_goes_on(running_system_of_mo
     )
     k = _advance(client, 500)
     assert k >= stalled + 500
-    assert client.stats("agent1")["gains_version"] is not None
+    assert client.agent_stats(1).gains_version is not None
 
 
 def test_set_without_an_orchestrator_says_so_at_once():

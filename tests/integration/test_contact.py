@@ -143,7 +143,7 @@ def test_unstable_contact_is_stopped_safely(tmp_path):
         stop = None
         for _ in range(40):
             k = h.run.wait_pair(k + 250)[0].k
-            stop = h.client.stats("plant")["safe_stop"]
+            stop = h.client.plant_stats().safe_stop
             if stop is not None:
                 break
         assert stop is not None, "the contact did not go unstable within 10 s"

@@ -2,7 +2,7 @@
 
 Each fault is detected (liveliness tokens, the command timeout), the arm stays put under gravity, and
 once the part is back the arm is where it was and at the commanded stiffness. The detection times
-measured here are printed (pytest -s) and quoted in docs/design.md, Faults.
+measured here are printed (pytest -s); docs/robustness.md states the targets asserted here.
 """
 
 import subprocess
@@ -52,7 +52,7 @@ def _rejoined(client, part, after_k):
     deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline:
         try:
-            joined = client.stats(part, timeout_s=0.5).get("joined_at")
+            joined = client.stats(part, timeout_s=0.5).joined_at
         except Exception:  # not back yet
             joined = None
         if joined is not None and joined > after_k:
@@ -93,7 +93,7 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
             k_orchestrator = client.pairs[-1][0].k
             client.wait_pair(k_orchestrator + 2500, 60.0)
             fault_others = client.pairs_since(k_plant)
-            rows_before = _stats_when_back(client, "orchestrator")["distributions"]
+            rows_before = _stats_when_back(client, "orchestrator").distributions
             k_router = client.pairs[-1][0].k
             subprocess.run(["pkill", "-9", "-f", f"router --listen {endpoint}"], check=True)
     finally:
@@ -115,8 +115,8 @@ def test_each_part_killed_in_real_time_comes_back_and_the_arm_stays_put_at_its_s
     assert stiffness == pytest.approx(400.0, rel=0.1)
 
     # the lost joint's periods were late from its death to its rejoin; the others' stayed on time but for a few
-    assert plant_after_agent["pd_loop"] == "drive"
-    late = plant_after_agent["late_commands"]
+    assert plant_after_agent.pd_loop == "drive"
+    late = plant_after_agent.late_commands
     assert late[1] > 10 and max(late[0], late[2]) <= 14, late
 
     # the agent's peers: its token vanished within milliseconds, terms dropped, then taken back

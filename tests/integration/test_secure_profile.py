@@ -98,7 +98,7 @@ def test_a_role_without_the_right_cannot_move_joint_0(secure_system, role):
     assert np.linalg.norm(after - before) < 0.5e-3, f"the tip moved {np.linalg.norm(after - before) * 1e3:.2f} mm"
     with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm) as operator:
         plant = operator.stats("plant")
-    assert keys.cmd(0) not in plant["rejected"]  # never reached the plant at all
+    assert keys.cmd(0) not in plant.rejected  # never reached the plant at all
 
 
 def test_only_the_operator_pushes_the_arm_and_changes_its_impedance(secure_system):
@@ -114,14 +114,14 @@ def test_only_the_operator_pushes_the_arm_and_changes_its_impedance(secure_syste
         bus.publisher(Keys(cfg.arm).gains(0)).put(b"\x93\x05\x01\x02", stamp=0)
         bus.close()
     with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm, 3) as operator:
-        assert "gains" not in str(operator.stats("agent0")["rejected"])  # the forged row never reached agent 0
-        assert operator.stats("orchestrator")["set_count"] == 0
+        assert "gains" not in str(operator.stats("agent0").rejected)  # the forged row never reached agent 0
+        assert operator.stats("orchestrator").set_count == 0
         operator.set_wrench([10.0, 0.0, 0.0], [0.0, 0.0, 0.0])
         pushed = _tip_after(watcher, 1500)
         assert (pushed - start)[0] == pytest.approx(10.0 / cfg.stiffness[0], rel=0.1)  # 25 mm at 400 N/m
         operator.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
         reply = operator.set(decoupler=True)
-        assert reply["ok"] and operator.stats("orchestrator")["set_count"] == 1
+        assert reply["ok"] and operator.stats("orchestrator").set_count == 1
 
 
 def test_the_wrench_estimate_flows_under_the_access_rules(secure_system):
@@ -131,7 +131,7 @@ def test_the_wrench_estimate_flows_under_the_access_rules(secure_system):
         k = viewer.wait_pair(0, 30.0)[0].k
         viewer.wait_pair(k + 300, 60.0)
         assert len(viewer.estimates_since(k)) >= 2  # 10 Hz by default
-        assert viewer.stats("orchestrator")["estimates"] > 2
+        assert viewer.stats("orchestrator").estimates > 2
 
 
 def test_the_insecure_default_says_so(tmp_path):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from dicontrol.bus.memory_bus import MemoryNetwork
+from dicontrol.protocol.part_stats import AgentStats, stats_to_map
 from dicontrol.protocol.wire import Wrench, encode_map, encode_wrench
 from joint_agent.agent_part import AgentPart
 from orchestrator.orchestrator_part import Orchestrator
@@ -147,9 +148,14 @@ def test_a_fresh_plant_does_not_resume_and_bad_agent_answers_are_rejected():
     fake = net.bus("fake")
     for i in range(3):
         fake.declare_token(plant.keys.alive(f"agent{i}"))  # only agents whose token is up are asked
-    fake.serve(plant.keys.stats("agent0"), lambda key, _: [(key, encode_map({"newest_step": -5, "newest_q": 0.1}))])
-    fake.serve(plant.keys.stats("agent1"), lambda key, _: [(key, encode_map({"newest_step": 9, "newest_q": math.nan}))])
-    fake.serve(plant.keys.stats("agent2"), lambda key, _: [(key, b"\xc1")])
+
+    def answer(joint: int, newest_step: int, newest_q: float) -> bytes:  # an agent's whole statistics, but these
+        stats = AgentStats(f"agent{joint}", 0, 0, 0, 0, 10, 0, newest_step=newest_step, newest_q=newest_q)
+        return encode_map(stats_to_map(stats))
+
+    fake.serve(plant.keys.stats("agent0"), lambda key, _: [(key, answer(0, -5, 0.1))])  # a step before the first
+    fake.serve(plant.keys.stats("agent1"), lambda key, _: [(key, answer(1, 9, math.nan))])  # an angle not finite
+    fake.serve(plant.keys.stats("agent2"), lambda key, _: [(key, b"\xc1")])  # not msgpack
     assert resume_if_running(plant) is None and plant.k == 0
     assert sum(plant.rejections.snapshot()["rejected"].values()) == 3
 
