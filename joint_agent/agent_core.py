@@ -116,6 +116,11 @@ class AgentCore:
         # the drive's spring of the actuator's whole torque over the margin pushes the own joint back.
         self.limits = list(joint_limits) if joint_limits is not None else [None] * self.n
         self.has_limits = any(lim is not None for lim in self.limits)
+        # Worked out once per row and per equilibrium in force, not every step (_row_shape, _clamped).
+        self._shape_of: GainRow | None = None
+        self._shape = (False, False)
+        self._clamp_of: Sequence[float] | None = None
+        self._clamp: Sequence[float] = ()
         # The joint's own loop (PD, limit spring, torque-rate limit, torque loop): run here every step with
         # --pd-loop agent; with drive, the plant runs the same Drive class and this one stays idle.
         self.drive = Drive(DriveParams.from_config(cfg, u_max, self.limits[joint]))
@@ -294,27 +299,40 @@ class AgentCore:
         k_row, b_row, q_d_row = self._in_use(row)
         self._refresh_peers(k)
         i = self.joint
-        for j in self.samples:
-            age = (min(k - self.held_k[j], self.max_age_steps) + self.horizon_steps) * self.cfg.dt
-            if self.hold == "second":
-                self.q[j] = extrapolate_peer(self.held_q[j], self.held_dq[j], age, self.ddq[j])
-                self.dq[j] = extrapolate_peer_velocity(self.held_dq[j], self.ddq[j], age)
-            elif self.hold == "first":
-                self.q[j] = extrapolate_peer(self.held_q[j], self.held_dq[j], age)
-                self.dq[j] = self.held_dq[j]
-            else:
-                self.q[j], self.dq[j] = self.held_q[j], self.held_dq[j]
+        hold, q, dq, held_q, held_dq = self.hold, self.q, self.dq, self.held_q, self.held_dq
+        if hold == "zero":
+            for j in self.samples:
+                q[j], dq[j] = held_q[j], held_dq[j]
+        else:
+            dt, max_age, horizon, held_k, ddq = (
+                self.cfg.dt,
+                self.max_age_steps,
+                self.horizon_steps,
+                self.held_k,
+                self.ddq,
+            )
+            for j in self.samples:
+                age = (min(k - held_k[j], max_age) + horizon) * dt
+                if hold == "second":
+                    q[j] = extrapolate_peer(held_q[j], held_dq[j], age, ddq[j])
+                    dq[j] = extrapolate_peer_velocity(held_dq[j], ddq[j], age)
+                else:
+                    q[j] = extrapolate_peer(held_q[j], held_dq[j], age)
+                    dq[j] = held_dq[j]
         if self.last_sense is None or sense.k > self.last_sense.k:
             self.observe(sense)
         self.q[i], self.dq[i] = sense.q, sense.dq
         q_d: Sequence[float] = q_d_row
         dq_d: Sequence[float] | None = None
-        if any(row.dq_d):
+        moving, inertia = self._row_shape(row)
+        if moving:
             age = (k - row.k_apply) * self.cfg.dt  # a moving equilibrium, carried forward until the next row
             q_d = moving_equilibrium(q_d_row, row.dq_d, age)
             dq_d = row.dq_d
-        if self.has_limits:
-            q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
+            if self.has_limits:
+                q_d = clamp_to_limits(q_d, self.limits, LIMIT_MARGIN)
+        elif self.has_limits:
+            q_d = self._clamped(q_d_row)
         joined = self._joined(k)
         for j in self.samples:
             # A lost peer (or one not heard from since this agent joined mid-run): its decoupler terms
@@ -338,7 +356,7 @@ class AgentCore:
         tau_ff = self.gravity(self.q)
         if row.decoupler:
             tau_ff += decoupler_torque(i, k_row, b_row, q_d, self.q, self.dq, dq_d)
-        if any(row.inertia_row):
+        if inertia:
             tau_ff += inertia_torque(i, row.inertia_row, self.ddq, row.decoupler)
         if sense.brake:
             self.braked_steps += self.command_period
@@ -351,6 +369,20 @@ class AgentCore:
             b_row[i],
             tau_ff,
         )
+
+    def _row_shape(self, row: GainRow) -> tuple[bool, bool]:
+        """Whether ``row``'s equilibrium moves (any dq_d) and whether it adds inertia (any inertia_row term),
+        worked out once per row."""
+        if self._shape_of is not row:
+            self._shape_of, self._shape = row, (any(row.dq_d), any(row.inertia_row))
+        return self._shape
+
+    def _clamped(self, q_d: Sequence[float]) -> Sequence[float]:
+        """clamp_to_limits(q_d, ...) of a fixed equilibrium, worked out once per equilibrium (the same sequence
+        object step after step, while a row is in force and no set is ramping)."""
+        if self._clamp_of is not q_d:
+            self._clamp_of, self._clamp = q_d, tuple(clamp_to_limits(q_d, self.limits, LIMIT_MARGIN))
+        return self._clamp
 
     def start_command(self, k: int) -> DriveCommand:
         """Drive mode, before any sensing has come (a delayed sensing link): hold the start posture.
