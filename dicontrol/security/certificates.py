@@ -2,7 +2,9 @@
 
 Each role's certificate carries the role as its common name (the router's access control matches
 it) and the hosts it may be reached at as subject alternative names (Zenoh checks the name a part
-connects to against them: an IP address and a DNS name are different names). Keys are EC P-256,
+connects to against them: an IP address and a DNS name are different names). Only the router's
+certificate is valid for a TLS server (extended key usage serverAuth); every other role's is valid for a
+TLS client only, so that no part's files can stand in for the router. Keys are EC P-256,
 PEM, PKCS#8, unencrypted (Zenoh's configuration has no passphrase), written readable by the owner only.
 """
 
@@ -72,9 +74,14 @@ def make_ca(cn: str = "dic certificate authority") -> tuple[ec.EllipticCurvePriv
 
 
 def make_leaf(
-    ca_key: ec.EllipticCurvePrivateKey, ca_cert: x509.Certificate, role: str, hosts: Sequence[str] = DEFAULT_HOSTS
+    ca_key: ec.EllipticCurvePrivateKey,
+    ca_cert: x509.Certificate,
+    role: str,
+    hosts: Sequence[str] = DEFAULT_HOSTS,
+    serves: bool = False,
 ) -> tuple[ec.EllipticCurvePrivateKey, x509.Certificate]:
-    """A certificate for ``role`` (its common name), valid as TLS server and client at ``hosts``."""
+    """A certificate for ``role`` (its common name) at ``hosts``: valid for a TLS client, and with ``serves``
+    (the router's) for a TLS server too."""
     if not hosts:
         raise ValueError("a certificate needs at least one host name or address")
     key = ec.generate_private_key(ec.SECP256R1())
@@ -89,7 +96,12 @@ def make_leaf(
         .not_valid_after(now + datetime.timedelta(days=LEAF_DAYS))
         .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
         .add_extension(
-            x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]), critical=False
+            x509.ExtendedKeyUsage(
+                [ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]
+                if serves
+                else [ExtendedKeyUsageOID.CLIENT_AUTH]
+            ),
+            critical=False,
         )
         .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(ca_key.public_key()), critical=False)
         .add_extension(_san(hosts), critical=False)

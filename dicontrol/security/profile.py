@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dicontrol.bus.zenoh_bus import RECONNECT
+from dicontrol.bus.zenoh_bus import MAX_MESSAGE_BYTES, RECONNECT
 from dicontrol.common.errors import DicError
 from dicontrol.security.access_rules import TOOL_ROLES, access_control, roles
 from dicontrol.security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
@@ -28,20 +28,22 @@ MAX_JOINTS = 14  # the longest catalogue arm (chain14): one folder serves every 
 
 
 def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
-    """The Zenoh configuration of ``role`` (paths absolute, so it may be used from any directory)."""
+    """The Zenoh configuration of ``role`` (paths absolute, so it may be used from any directory). Only the
+    router's has listening keys: every other role connects to it and serves nothing (its certificate could
+    not serve: it is valid for a TLS client only)."""
     d = out.resolve()
     tls = {
         "root_ca_certificate": str(d / "ca.pem"),
         "enable_mtls": True,
         "verify_name_on_connect": True,
-        "listen_private_key": str(d / f"{role}.key"),
-        "listen_certificate": str(d / f"{role}.pem"),
         "connect_private_key": str(d / f"{role}.key"),
         "connect_certificate": str(d / f"{role}.pem"),
     }
+    if role == "router":
+        tls.update(listen_private_key=str(d / f"{role}.key"), listen_certificate=str(d / f"{role}.pem"))
     # Reconnection as fast as without a configuration file (dicontrol.bus.zenoh_bus.RECONNECT).
     conf: dict[str, Any] = {
-        "transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}},
+        "transport": {"link": {"tls": tls, "rx": {"max_message_size": MAX_MESSAGE_BYTES}}, "auth": {"usrpwd": {}}},
         "connect": {"retry": dict(RECONNECT)},
     }
     if role == "router":
@@ -66,7 +68,7 @@ def make_profile(out: Path, hosts: Sequence[str] = DEFAULT_HOSTS, force: bool = 
     made = roles(MAX_JOINTS)
     passwords = {role: secrets.token_urlsafe(18) for role in made if role != "router"}
     for role in made:
-        key, cert = make_leaf(ca_key, ca_cert, role, hosts)
+        key, cert = make_leaf(ca_key, ca_cert, role, hosts, serves=role == "router")
         write_pem(out / f"{role}.key", key)
         write_pem(out / f"{role}.pem", cert)
     _write_private(out / "users.txt", "".join(f"{r}:{p}\n" for r, p in passwords.items()))

@@ -6,18 +6,20 @@ can. The attack is the one that moved the tip by 142 mm in 5 s on the insecure p
 sensing of joint 0 with 40 N m.
 """
 
+import json
 import time
 
 import numpy as np
 import pytest
+import zenoh
 
-from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
+from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, open_session, zenoh_config
 from dicontrol.common.errors import BusTimeout
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import free_tcp_endpoint, launch
 from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.wire import Command, decode_sense, encode_command
-from dicontrol.security.profile import make_profile
+from dicontrol.security.profile import make_profile, tls_endpoint
 from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
@@ -163,3 +165,60 @@ def test_the_attack_does_move_the_arm_with_joint_0s_own_credentials(secure_syste
     moved = np.linalg.norm(_tip_after(watcher, 10) - before)
     print(f"\nwith agent 0's credentials: {sent} commands of 40 N m, the tip moved {moved * 1e3:.1f} mm")
     assert moved > 5e-3
+
+
+@pytest.mark.parametrize("presented", ["router", "viewer", "operator", "agent0"])
+def test_only_the_routers_certificate_can_serve_tls(tmp_path, presented):
+    """A Zenoh router listening with ``presented``'s certificate and key: a plant connecting with its own files
+    completes the handshake only when they are the router's. Every other role's certificate is valid for a TLS
+    client only, so whoever holds the viewer's, the operator's or an agent's files cannot pose as the router; and
+    no role but the router's is given listening keys."""
+    certs = tmp_path / "certs"
+    make_profile(certs)
+    assert all("listen_certificate" not in (certs / f"{r}.json5").read_text() for r in ("plant", "viewer", "agent0"))
+    endpoint = tls_endpoint(free_tcp_endpoint())
+    fake = zenoh_config(BusOptions(mode="router", listen=(endpoint,), config_file=certs / f"{presented}.json5"))
+    fake.insert_json5("transport/link/tls/listen_private_key", json.dumps(str(certs / f"{presented}.key")))
+    fake.insert_json5("transport/link/tls/listen_certificate", json.dumps(str(certs / f"{presented}.pem")))
+    # it checks the passwords as the router does: only the certificate differs
+    fake.insert_json5("transport/auth/usrpwd", json.dumps({"dictionary_file": str(certs / "users.txt")}))
+    with zenoh.open(fake):
+        plant = BusOptions(connect=(endpoint,), config_file=certs / "plant.json5")
+        if presented == "router":
+            open_session(plant).close()
+        else:
+            with pytest.raises(ConnectionError, match="cannot open a Zenoh client session"):
+                open_session(plant).close()
+
+
+def test_the_viewers_oversized_query_changes_nothing(tmp_path):
+    """The viewer sends one `get` of every part's statistics carrying 100 MB to an arm held in real time (planar2r,
+    drives, the secure profile): it gets no answer, and no part is lost, no joint is braked again, and a small query is
+    answered as before. (Under Zenoh's low-latency transport, which every dic session uses, a message is never
+    fragmented: one larger than a batch never leaves its sender, and each link's receiver also caps a message at
+    MAX_MESSAGE_BYTES.)"""
+    certs = tmp_path / "certs"
+    make_profile(certs)
+    cfg = resolve_config("planar2r", mode="realtime", pd_loop="drive")
+    system = launch(cfg, free_tcp_endpoint(), log_path=tmp_path / "system.log", secure=certs)
+    keys = Keys(cfg.arm)
+    try:
+        with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm, 2) as operator:
+            operator.wait_pair(500, 60.0)
+            before = operator.plant_stats()  # braked at the start until every joint's commands flowed
+            viewer = ZenohBus.open(_as(certs, "viewer", system.endpoint), "viewer")
+            try:
+                assert viewer.query(keys.stats_all, payload=b"x" * 100_000_000, timeout_s=2.0) == []
+                time.sleep(1.0)
+                assert len(viewer.query(keys.stats_all, payload=b"small", timeout_s=2.0)) == 4
+            finally:
+                viewer.close()
+            alive = {k.split("/")[-1] for k in operator.bus.alive(keys.alive("*"))}
+            assert {"plant", "orchestrator", "agent0", "agent1"} <= alive
+            plant = operator.plant_stats()
+            assert plant.braked_steps == before.braked_steps and plant.k > before.k + 1000
+            assert plant.lost_brake is None and plant.safe_stop is None
+            assert not system.exited()
+    finally:
+        codes = system.stop()
+    assert all(c == 0 for c in codes.values()), (codes, (tmp_path / "system.log").read_text()[-3000:])

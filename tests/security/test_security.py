@@ -9,8 +9,9 @@ import sys
 import pytest
 import zenoh
 from cryptography import x509
-from cryptography.x509.oid import NameOID
+from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
+from dicontrol.bus.zenoh_bus import MAX_MESSAGE_BYTES
 from dicontrol.common.errors import DicError
 from dicontrol.security.access_rules import access_control
 from dicontrol.security.profile import MAX_JOINTS, make_profile, tls_endpoint
@@ -24,7 +25,8 @@ def profile(tmp_path_factory):
 
 
 def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(profile):
-    """Every role's certificate is issued by the CA, named after the role, valid for every host, its key private."""
+    """Every role's certificate is issued by the CA, named after the role, valid for every host, its key private;
+    the router's alone is valid for a TLS server."""
     ca = x509.load_pem_x509_certificate((profile / "ca.pem").read_bytes())
     for role in ("router", "orchestrator", "plant", "agent0", f"agent{MAX_JOINTS - 1}", "operator", "viewer"):
         cert = x509.load_pem_x509_certificate((profile / f"{role}.pem").read_bytes())
@@ -38,6 +40,10 @@ def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(pr
         ]
         assert san.get_values_for_type(x509.DNSName) == ["localhost", "arm-host"]
         assert stat.S_IMODE((profile / f"{role}.key").stat().st_mode) == 0o600
+        # only the router's serves TLS; every role's is a TLS client's
+        usage = set(cert.extensions.get_extension_for_class(x509.ExtendedKeyUsage).value)
+        serves = {ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH}
+        assert usage == (serves if role == "router" else {ExtendedKeyUsageOID.CLIENT_AUTH}), role
 
 
 def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
@@ -51,7 +57,8 @@ def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
     router = json.loads((profile / "router.json5").read_text())
     assert router["transport"]["auth"]["usrpwd"]["dictionary_file"].endswith("users.txt")
     for role in ("router", "agent3", "operator"):
-        zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
+        conf = zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
+        assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == MAX_MESSAGE_BYTES  # not 1 GiB
 
 
 def test_each_key_has_its_writers_only():
