@@ -35,11 +35,6 @@ ONE_WORKER_RUNTIME = (
 )
 MODES = ("client", "peer", "router")
 RECONNECT = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
-# The largest message a session takes in [bytes] (Zenoh's own default is 1 GiB): a few MiB, several times the
-# largest message dic sends (a served arm file, at most dicontrol.model.arm_file.MAX_SERVED_BYTES). Under the
-# low-latency transport a message is not fragmented, so one larger than a batch does not travel anyway; this
-# caps what a receiver would reassemble on any other transport a configuration file may choose.
-MAX_MESSAGE_BYTES = 4 * 2**20
 
 log = logging.getLogger("dic.bus")
 
@@ -65,8 +60,8 @@ class BusOptions:
 
 
 def zenoh_config(opts: BusOptions) -> zenoh.Config:
-    """The Zenoh configuration: the file if given (else fast reconnection), then mode, endpoints, the message
-    size cap (MAX_MESSAGE_BYTES), no scouting, low latency."""
+    """The Zenoh configuration: the file if given (else fast reconnection), then mode, endpoints, no scouting,
+    low latency."""
     if opts.mode not in MODES:
         raise ValueError(f"Zenoh mode {opts.mode!r} is not one of {', '.join(MODES)}")
     if opts.config_file is not None:
@@ -87,7 +82,6 @@ def zenoh_config(opts: BusOptions) -> zenoh.Config:
         # A lost router or peer is tried again every 0.1 s, backing off to 0.5 s (Zenoh's defaults go up
         # to 4 s: seconds without gain rows after a router comes back).
         conf.insert_json5("connect/retry", json.dumps(RECONNECT))
-    conf.insert_json5("transport/link/rx/max_message_size", str(MAX_MESSAGE_BYTES))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     if opts.low_latency:

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dicontrol.bus.zenoh_bus import MAX_MESSAGE_BYTES, RECONNECT
+from dicontrol.bus.zenoh_bus import RECONNECT
 from dicontrol.common.errors import DicError
 from dicontrol.security.access_rules import TOOL_ROLES, access_control, roles
 from dicontrol.security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
@@ -43,7 +43,7 @@ def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
         tls.update(listen_private_key=str(d / f"{role}.key"), listen_certificate=str(d / f"{role}.pem"))
     # Reconnection as fast as without a configuration file (dicontrol.bus.zenoh_bus.RECONNECT).
     conf: dict[str, Any] = {
-        "transport": {"link": {"tls": tls, "rx": {"max_message_size": MAX_MESSAGE_BYTES}}, "auth": {"usrpwd": {}}},
+        "transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}},
         "connect": {"retry": dict(RECONNECT)},
     }
     if role == "router":

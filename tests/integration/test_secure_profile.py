@@ -193,10 +193,9 @@ def test_only_the_routers_certificate_can_serve_tls(tmp_path, presented):
 
 def test_the_viewers_oversized_query_changes_nothing(tmp_path):
     """The viewer sends one `get` of every part's statistics carrying 100 MB to an arm held in real time (planar2r,
-    drives, the secure profile): it gets no answer, and no part is lost, no joint is braked again, and a small query is
-    answered as before. (Under Zenoh's low-latency transport, which every dic session uses, a message is never
-    fragmented: one larger than a batch never leaves its sender, and each link's receiver also caps a message at
-    MAX_MESSAGE_BYTES.)"""
+    drives, the secure profile): answered or not, no part is lost, no joint is braked again, the plant keeps
+    stepping, and a small query is answered by every part as before. (The queryables do not read the payload, so
+    they are never handed a copy of it.)"""
     certs = tmp_path / "certs"
     make_profile(certs)
     cfg = resolve_config("planar2r", mode="realtime", pd_loop="drive")
@@ -208,7 +207,7 @@ def test_the_viewers_oversized_query_changes_nothing(tmp_path):
             before = operator.plant_stats()  # braked at the start until every joint's commands flowed
             viewer = ZenohBus.open(_as(certs, "viewer", system.endpoint), "viewer")
             try:
-                assert viewer.query(keys.stats_all, payload=b"x" * 100_000_000, timeout_s=2.0) == []
+                viewer.query(keys.stats_all, payload=b"x" * 100_000_000, timeout_s=2.0)
                 time.sleep(1.0)
                 assert len(viewer.query(keys.stats_all, payload=b"small", timeout_s=2.0)) == 4
             finally:

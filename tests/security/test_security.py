@@ -11,7 +11,6 @@ import zenoh
 from cryptography import x509
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from dicontrol.bus.zenoh_bus import MAX_MESSAGE_BYTES
 from dicontrol.common.errors import DicError
 from dicontrol.security.access_rules import access_control
 from dicontrol.security.profile import MAX_JOINTS, make_profile, tls_endpoint
@@ -57,8 +56,7 @@ def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
     router = json.loads((profile / "router.json5").read_text())
     assert router["transport"]["auth"]["usrpwd"]["dictionary_file"].endswith("users.txt")
     for role in ("router", "agent3", "operator"):
-        conf = zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
-        assert json.loads(conf.get_json("transport/link/rx/max_message_size")) == MAX_MESSAGE_BYTES  # not 1 GiB
+        zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
 
 
 def test_each_key_has_its_writers_only():
