@@ -19,3 +19,13 @@ class BusTimeout(DicError, TimeoutError):
 
 class ModelError(DicError, ValueError):
     """A robot's model file or catalogue entry is unusable; the message names the file and what is wrong."""
+
+
+QUOTED_CHARS = 200  # the most of a refused value a message quotes [characters]
+
+
+def quoted(value: object, limit: int = QUOTED_CHARS) -> str:
+    """``repr(value)`` for a refusal message, cut to ``limit`` characters (saying how long it was), so that a
+    huge value cannot make a huge message."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text):,} characters)"

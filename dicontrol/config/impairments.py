@@ -26,7 +26,8 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.errors import ConfigError
+from dicontrol.common.bounded_yaml import load_yaml
+from dicontrol.common.errors import ConfigError, quoted
 
 LINKS = ("sense", "cmd", "angle", "gains", "wrench", "state")
 PER_JOINT = ("sense", "cmd", "gains")  # selector: the joint index
@@ -88,7 +89,7 @@ class Rule:
     @classmethod
     def from_dict(cls, d: Any) -> Rule:
         if not isinstance(d, dict) or set(d) != {"link", "src", "dst", "values"}:
-            raise ImpairmentError(f"an impairment rule must be a map of link, src, dst, values; got {d!r}")
+            raise ImpairmentError(f"an impairment rule must be a map of link, src, dst, values; got {quoted(d)}")
         rule = cls(d["link"], d["src"], d["dst"], dict(d["values"]))
         _check_rule(rule)
         return rule
@@ -126,12 +127,14 @@ def parse_duration(text: Any, what: str) -> float:
     else:
         m = _DURATION.match(str(text))
         if not m:
-            raise ImpairmentError(f"{what} must be a duration with its unit (us, ms or s), e.g. 20ms; got {text!r}")
+            raise ImpairmentError(
+                f"{what} must be a duration with its unit (us, ms or s), e.g. 20ms; got {quoted(text)}"
+            )
         value = float(m.group(1)) * _UNIT[m.group(2)]
     if not math.isfinite(value):
-        raise ImpairmentError(f"{what} must be a finite duration, got {text!r}")
+        raise ImpairmentError(f"{what} must be a finite duration, got {quoted(text)}")
     if value < 0:
-        raise ImpairmentError(f"{what} must not be negative, got {text!r}")
+        raise ImpairmentError(f"{what} must not be negative, got {quoted(text)}")
     return value
 
 
@@ -141,9 +144,9 @@ def parse_share(text: Any, what: str) -> float:
     try:
         value = float(s[:-1]) / 100.0 if s.endswith("%") else float(s)
     except ValueError:
-        raise ImpairmentError(f"{what} must be a percentage (5%) or a fraction (0.05), got {text!r}") from None
+        raise ImpairmentError(f"{what} must be a percentage (5%) or a fraction (0.05), got {quoted(text)}") from None
     if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-        raise ImpairmentError(f"{what} must lie between 0 and 100 %, got {text!r}")
+        raise ImpairmentError(f"{what} must lie between 0 and 100 %, got {quoted(text)}")
     return value
 
 
@@ -154,7 +157,7 @@ def _parse_value(name: str, text: Any) -> tuple[str, Any]:
         return "jitter_s", parse_duration(text, "jitter")
     if name == "dist":
         if str(text) not in DISTS:
-            raise ImpairmentError(f"dist {text!r} is not a distribution; valid: {', '.join(DISTS)}")
+            raise ImpairmentError(f"dist {quoted(text)} is not a distribution; valid: {', '.join(DISTS)}")
         return "dist", str(text)
     if name == "loss":
         return "loss", parse_share(text, "loss")
@@ -164,9 +167,9 @@ def _parse_value(name: str, text: Any) -> tuple[str, Any]:
         try:
             value = float(text)
         except (TypeError, ValueError):
-            raise ImpairmentError(f"burst must be a mean burst length in messages (>= 1), got {text!r}") from None
+            raise ImpairmentError(f"burst must be a mean burst length in messages (>= 1), got {quoted(text)}") from None
         if not (math.isfinite(value) and value >= 1.0):
-            raise ImpairmentError(f"burst must be a mean burst length in messages (>= 1), got {text!r}")
+            raise ImpairmentError(f"burst must be a mean burst length in messages (>= 1), got {quoted(text)}")
         return "burst", value
     if name == "reorder":
         s = str(text).strip().lower()
@@ -174,8 +177,8 @@ def _parse_value(name: str, text: Any) -> tuple[str, Any]:
             return "reorder", True
         if s in ("no", "false", "0", "off"):
             return "reorder", False
-        raise ImpairmentError(f"reorder must be yes or no, got {text!r}")
-    raise ImpairmentError(f"unknown impairment field {name!r}; valid fields: {', '.join(FIELDS)}")
+        raise ImpairmentError(f"reorder must be yes or no, got {quoted(text)}")
+    raise ImpairmentError(f"unknown impairment field {quoted(name)}; valid fields: {', '.join(FIELDS)}")
 
 
 def _parse_selector(link: str, text: str | None) -> tuple[int | None, int | None]:
@@ -184,7 +187,7 @@ def _parse_selector(link: str, text: str | None) -> tuple[int | None, int | None
         if part == "*":
             return None
         if not part.isdigit():
-            raise ImpairmentError(f"{link}: {part!r} is not a joint index or *")
+            raise ImpairmentError(f"{link}: {quoted(part)} is not a joint index or *")
         return int(part)
 
     if text is None or text.strip() == "*":
@@ -192,13 +195,13 @@ def _parse_selector(link: str, text: str | None) -> tuple[int | None, int | None
     if link in PAIRED:
         if "->" not in text:
             raise ImpairmentError(
-                f"the angle link's selector is SRC->DST (joint indices or *), e.g. 2->0; got {text!r}"
+                f"the angle link's selector is SRC->DST (joint indices or *), e.g. 2->0; got {quoted(text)}"
             )
         a, b = text.split("->", 1)
         return index(a), index(b)
     if link in PER_JOINT:
         return index(text), None
-    raise ImpairmentError(f"the {link} link has no selector (there is only one); got {text!r}")
+    raise ImpairmentError(f"the {link} link has no selector (there is only one); got {quoted(text)}")
 
 
 def parse_rule(spec: str) -> Rule:
@@ -206,17 +209,21 @@ def parse_rule(spec: str) -> Rule:
     parts = spec.split(":")
     if len(parts) not in (2, 3) or not parts[-1].strip():
         raise ImpairmentError(
-            f"impairment {spec!r} is not LINK[:SELECTOR]:FIELD=VALUE,...; links: "
+            f"impairment {quoted(spec)} is not LINK[:SELECTOR]:FIELD=VALUE,...; links: "
             f"{', '.join(LINKS)}; fields: {', '.join(FIELDS)}"
         )
     link = parts[0].strip()
     if link not in LINKS:
-        raise ImpairmentError(f"impairment {spec!r}: unknown link {link!r}; valid links: {', '.join(LINKS)}")
+        raise ImpairmentError(
+            f"impairment {quoted(spec)}: unknown link {quoted(link)}; valid links: {', '.join(LINKS)}"
+        )
     src, dst = _parse_selector(link, parts[1] if len(parts) == 3 else None)
     values: dict[str, Any] = {}
     for item in parts[-1].split(","):
         if "=" not in item:
-            raise ImpairmentError(f"impairment {spec!r}: {item!r} is not FIELD=VALUE; fields: {', '.join(FIELDS)}")
+            raise ImpairmentError(
+                f"impairment {quoted(spec)}: {quoted(item)} is not FIELD=VALUE; fields: {', '.join(FIELDS)}"
+            )
         name, text = item.split("=", 1)
         key, value = _parse_value(name.strip(), text.strip())
         values[key] = value
@@ -227,7 +234,7 @@ def parse_rule(spec: str) -> Rule:
 
 def _check_rule(rule: Rule) -> None:
     if rule.link not in LINKS:
-        raise ImpairmentError(f"unknown link {rule.link!r}; valid links: {', '.join(LINKS)}")
+        raise ImpairmentError(f"unknown link {quoted(rule.link)}; valid links: {', '.join(LINKS)}")
     known = {f.name for f in fields(LinkImpairment)}
     bad = set(rule.values) - known
     if bad:
@@ -256,9 +263,7 @@ def parse_rules_file(path: Path) -> list[Rule]:
         if path.suffix.lower() == ".json":
             data = json.loads(text)
         else:
-            import yaml
-
-            data = yaml.safe_load(text)
+            data = load_yaml(text)
     except Exception as exc:  # json or yaml syntax: either way the file is refused with the parser's words
         raise ImpairmentError(f"{path} is not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}") from None
     if isinstance(data, dict) and set(data) == {"impairments"}:
@@ -268,7 +273,7 @@ def parse_rules_file(path: Path) -> list[Rule]:
     rules = []
     for i, entry in enumerate(data):
         if not isinstance(entry, dict) or "link" not in entry:
-            raise ImpairmentError(f"{path}: entry {i} must be a map with at least a link, got {entry!r}")
+            raise ImpairmentError(f"{path}: entry {i} must be a map with at least a link, got {quoted(entry)}")
         entry = dict(entry)
         link = str(entry.pop("link"))
         selector = entry.pop("selector", None)

@@ -13,7 +13,8 @@ import functools
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.errors import ConfigError, ModelError
+from dicontrol.common.bounded_yaml import load_yaml
+from dicontrol.common.errors import ConfigError, ModelError, quoted
 from dicontrol.model.robot_spec import RobotSpec
 
 SUFFIXES = (".yaml", ".yml")
@@ -29,14 +30,14 @@ def is_arm_file(robot: str) -> bool:
 def _numbers(data: dict[str, Any], key: str, path: Path) -> tuple[float, ...]:
     value = data[key]
     if not isinstance(value, list) or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-        raise ModelError(f"{path}: {key} must be a list of numbers, not {value!r}")
+        raise ModelError(f"{path}: {key} must be a list of numbers, not {quoted(value)}")
     return tuple(float(v) for v in value)
 
 
 def _names(data: dict[str, Any], key: str, path: Path) -> tuple[str, ...]:
     value = data.get(key) or []
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise ModelError(f"{path}: {key} must be a list of names, not {value!r}")
+        raise ModelError(f"{path}: {key} must be a list of names, not {quoted(value)}")
     return tuple(value)
 
 
@@ -57,11 +58,11 @@ def spec_from_dict(data: Any, path: Path) -> RobotSpec:
         )
     for key in ("name", "model", "ee_site"):
         if not isinstance(data[key], str) or not data[key]:
-            raise ModelError(f"{path}: {key} must be a name, not {data[key]!r}")
+            raise ModelError(f"{path}: {key} must be a name, not {quoted(data[key])}")
     if not data["name"].replace("-", "").replace("_", "").isalnum():
-        raise ModelError(f"{path}: name {data['name']!r} must be letters, digits, '-' and '_' (it names folders)")
+        raise ModelError(f"{path}: name {quoted(data['name'])} must be letters, digits, '-' and '_' (it names folders)")
     if data.get("extra") is not None and not isinstance(data["extra"], str):
-        raise ModelError(f"{path}: extra must be a task coordinate's name or null, not {data['extra']!r}")
+        raise ModelError(f"{path}: extra must be a task coordinate's name or null, not {quoted(data['extra'])}")
     model = (path.parent / data["model"]).resolve()
     if not model.is_file():
         raise ModelError(f"{path}: its model file {model} does not exist (copy it beside {path.name})")
@@ -85,7 +86,7 @@ def _read(path: Path, mtime_ns: int) -> RobotSpec:
     import yaml
 
     try:
-        data = yaml.safe_load(path.read_bytes().decode())
+        data = load_yaml(path.read_bytes().decode())
     except (OSError, UnicodeDecodeError) as exc:
         raise ModelError(f"cannot read the arm settings file {path}: {exc}") from None
     except yaml.YAMLError as exc:
@@ -170,6 +171,9 @@ def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str
         raise refuse("it is not a map of settings and model, each with a name and a text") from None
     if not all(isinstance(v, str) for v in names + texts):
         raise refuse("its names and texts must be text")
+    size = sum(len(t) for t in texts)
+    if size > MAX_SERVED_BYTES:  # as the orchestrator serves no more: checked on receipt too
+        raise refuse(f"its files hold {size:,} characters, more than the {MAX_SERVED_BYTES:,} a served copy may")
     settings, model = names
     if not (
         is_arm_file(settings)
@@ -181,13 +185,13 @@ def _served_copy(served: Any, robot: str, part: str) -> tuple[str, str, str, str
     import yaml
 
     try:
-        data = yaml.safe_load(texts[0])
+        data = load_yaml(texts[0])
     except yaml.YAMLError as exc:
         raise refuse(f"its settings are not valid YAML: {exc}") from None
     if not isinstance(data, dict) or data.get("model") != model:
         raise refuse(
-            f"its settings name the model {data.get('model') if isinstance(data, dict) else None!r}, "
-            f"not the file {model!r} served beside them"
+            f"its settings name the model {quoted(data.get('model') if isinstance(data, dict) else None)}, "
+            f"not the file {quoted(model)} served beside them"
         )
     return settings, texts[0], model, texts[1]
 

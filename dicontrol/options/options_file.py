@@ -9,7 +9,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.errors import DicError
+from dicontrol.common.bounded_yaml import load_yaml
+from dicontrol.common.errors import DicError, quoted
 from dicontrol.options.command_parser import CommandParser, Option
 
 OWN = ("config", "config-json")  # the options that name a configuration cannot come from one
@@ -44,7 +45,7 @@ def file_arguments(path: Path, parser: CommandParser, not_allowed: tuple[str, ..
     except OSError as exc:
         raise DicError(f"cannot read the options file {path}: {exc.strerror or exc}") from None
     try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+        data = json.loads(text) if path.suffix == ".json" else load_yaml(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise DicError(f"{path} is not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {exc}") from None
     if data is None:
@@ -66,18 +67,18 @@ def mapping_arguments(
         option = options.get(name)
         if option is None or name in not_allowed or name == "help":
             valid = sorted(k for k in options if k not in not_allowed and k != "help")
-            raise DicError(f"{where}: unknown option {key!r}; valid: {', '.join(valid)}")
+            raise DicError(f"{where}: unknown option {quoted(key)}; valid: {', '.join(valid)}")
         flag = option.flag
         if option.switch:
             if not isinstance(value, bool) and value is not None:
-                raise DicError(f"{where}: {key} is a switch: give true or false, got {value!r}")
+                raise DicError(f"{where}: {key} is a switch: give true or false, got {quoted(value)}")
             if value:
                 out.append(flag)
             continue
         if value is None:
             continue
         if isinstance(value, bool):  # YAML reads yes/no/on/off as booleans: never what a value option meant
-            raise DicError(f"{where}: {key} takes a value, got {value!r} (quote it if it is text)")
+            raise DicError(f"{where}: {key} takes a value, got {quoted(value)} (quote it if it is text)")
         items = (
             (value if isinstance(value, list) else [value])
             if option.repeatable
@@ -94,7 +95,7 @@ def mapping_arguments(
 
 def _scalar(where: str, key: Any, value: Any) -> str:
     if isinstance(value, bool) or not isinstance(value, str | int | float):
-        raise DicError(f"{where}: {key} takes a number or text (or a list of them), got {value!r}")
+        raise DicError(f"{where}: {key} takes a number or text (or a list of them), got {quoted(value)}")
     return str(value)
 
 
@@ -105,4 +106,4 @@ def _check(where: str, key: Any, option: Option, text: str) -> None:
     except (argparse.ArgumentTypeError, ValueError, TypeError, DicError) as exc:
         raise DicError(f"{where}: {key}: {exc}") from None
     if option.choices is not None and converted not in option.choices:
-        raise DicError(f"{where}: {key} must be one of {', '.join(map(str, option.choices))}, got {text!r}")
+        raise DicError(f"{where}: {key} must be one of {', '.join(map(str, option.choices))}, got {quoted(text)}")

@@ -28,7 +28,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from dicontrol.common.errors import ConfigError, DicError
+from dicontrol.common.bounded_yaml import load_yaml
+from dicontrol.common.errors import ConfigError, DicError, quoted
 from dicontrol.config.impairments import FIELDS, LINKS
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.options.command_parser import CommandParser
@@ -198,7 +199,7 @@ def load_study(path: Path) -> Study:
     from dicontrol.options.options_file import mapping_arguments
 
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_yaml(path.read_text())
     except OSError as exc:
         raise StudyError(f"cannot read the study file {path}: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
@@ -207,15 +208,15 @@ def load_study(path: Path) -> Study:
         raise StudyError(f"{path} must hold a map with {', '.join(KEYS)}")
     unknown = sorted(set(map(str, data)) - set(KEYS))
     if unknown:
-        raise StudyError(f"{path}: unknown key {unknown[0]!r}; valid: {', '.join(KEYS)}")
+        raise StudyError(f"{path}: unknown key {quoted(unknown[0])}; valid: {', '.join(KEYS)}")
     experiment = data.get("experiment")
     if experiment not in EXPERIMENTS:
         raise StudyError(
-            f"{path}: experiment {experiment!r} cannot run in a study here; valid: {', '.join(EXPERIMENTS)}"
+            f"{path}: experiment {quoted(experiment)} cannot run in a study here; valid: {', '.join(EXPERIMENTS)}"
         )
     robot = data.get("robot")
     if not isinstance(robot, str) or not robot:
-        raise StudyError(f"{path}: robot must name a catalogue arm or an arm's FILE.yaml, got {robot!r}")
+        raise StudyError(f"{path}: robot must name a catalogue arm or an arm's FILE.yaml, got {quoted(robot)}")
     if robot.endswith((".yaml", ".yml")) and not Path(robot).is_absolute():
         robot = str((path.parent / robot).resolve())
     options = data.get("options") or {}
@@ -228,7 +229,7 @@ def load_study(path: Path) -> Study:
         or not seeds_in
         or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds_in)
     ):
-        raise StudyError(f"{path}: seeds must be a non-empty list of integers >= 0, got {seeds_in!r}")
+        raise StudyError(f"{path}: seeds must be a non-empty list of integers >= 0, got {quoted(seeds_in)}")
     if len(set(seeds_in)) != len(seeds_in):
         raise StudyError(f"{path}: seeds repeat: {seeds_in}")
     command = experiment_parser(experiment)
@@ -242,7 +243,7 @@ def load_study(path: Path) -> Study:
     axes: list[tuple[str, tuple[Any, ...]]] = []
     for name, values in axes_in.items():
         if not isinstance(values, list) or not values:
-            raise StudyError(f"{path}: axis {name} must be a non-empty list of values, got {values!r}")
+            raise StudyError(f"{path}: axis {name} must be a non-empty list of values, got {quoted(values)}")
         axes.append((str(name), tuple(values)))
     count = len(seeds_in)
     for _, values in axes:

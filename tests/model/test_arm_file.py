@@ -80,6 +80,14 @@ def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
         local_robot("/x/mine.yaml", None, "plant")
 
 
+# A couple of hundred bytes that safe_load would expand into 9**5 strings (an alias bomb; 9**9 from 401 bytes)
+ALIAS_BOMB = "\n".join(
+    ["a: &a [" + ",".join(["x"] * 9) + "]"]
+    + [f"{chr(98 + i)}: &{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]" for i in range(4)]
+    + ["model: planar2r.xml"]
+)
+
+
 @pytest.mark.parametrize(
     "tamper, message",
     [
@@ -96,15 +104,19 @@ def test_a_host_without_the_files_and_no_copy_is_told_what_to_copy(tmp_path):
             lambda c: c["model"].update(text=c["model"]["text"].replace("<worldbody>", OUTSIDE)),
             "its model names other files",
         ),
+        (lambda c: c["settings"].update(text=ALIAS_BOMB), "an alias"),  # refused before it expands
+        (lambda c: c["model"].update(text=c["model"]["text"] + " " * 1_000_000), "more than the 1,000,000"),
     ],
 )
 def test_a_tampered_copy_is_refused_with_the_reason(tmp_path, monkeypatch, tamper, message):
-    """A served copy that is malformed or names files outside itself is refused with the reason."""
+    """A served copy that is malformed, names files outside itself, holds an alias bomb or is bigger than a
+    served copy may be is refused with the reason, in a message of a few hundred characters at most."""
     monkeypatch.setenv("DIC_MODEL_CACHE", str(tmp_path / "cache"))
     copy = served_files(str(settings(tmp_path)))
     tamper(copy)
-    with pytest.raises(ConfigError, match=message):
+    with pytest.raises(ConfigError, match=message) as refused:
         local_robot("/x/mine.yaml", copy, "plant")
+    assert len(str(refused.value)) < 1000
 
 
 def test_the_copy_keeps_the_bytes_and_the_hash_covers_the_settings(tmp_path, monkeypatch):
