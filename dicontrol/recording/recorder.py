@@ -494,7 +494,10 @@ class Recording:
         self.server = None
         try:
             if live_port:
-                self.server = foxglove.start_server(name=f"dic {cfg.arm}", port=live_port, context=self.context)
+                # loopback only, whatever the SDK's default: the view has no authentication (docs/security.md)
+                self.server = foxglove.start_server(
+                    name=f"dic {cfg.arm}", host="127.0.0.1", port=live_port, context=self.context
+                )
             self.recorder = Recorder(bus, cfg, self.context)
         except BaseException:  # a port in use, a model that cannot be read: close what was opened
             if self.writer is not None:

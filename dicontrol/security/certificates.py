@@ -1,8 +1,9 @@
 """A certificate authority and one certificate per role, for Zenoh's TLS with mutual authentication.
 
 Each role's certificate carries the role as its common name (the router's access control matches
-it) and the hosts it may be reached at as subject alternative names (Zenoh checks the name a part
-connects to against them: an IP address and a DNS name are different names). Only the router's
+it). The router's also carries the hosts it may be reached at as subject alternative names (Zenoh checks
+the name a part connects to against them: an IP address and a DNS name are different names); a client's
+names no host. Only the router's
 certificate is valid for a TLS server (extended key usage serverAuth); every other role's is valid for a
 TLS client only, so that no part's files can stand in for the router. Keys are EC P-256,
 PEM, PKCS#8, unencrypted (Zenoh's configuration has no passphrase), written readable by the owner only.
@@ -80,8 +81,8 @@ def make_leaf(
     hosts: Sequence[str] = DEFAULT_HOSTS,
     serves: bool = False,
 ) -> tuple[ec.EllipticCurvePrivateKey, x509.Certificate]:
-    """A certificate for ``role`` (its common name) at ``hosts``: valid for a TLS client, and with ``serves``
-    (the router's) for a TLS server too."""
+    """A certificate for ``role`` (its common name): valid for a TLS client, and with ``serves`` (the router's)
+    for a TLS server too, at ``hosts`` (its subject alternative names: a client's certificate names no host)."""
     if not hosts:
         raise ValueError("a certificate needs at least one host name or address")
     key = ec.generate_private_key(ec.SECP256R1())
@@ -104,10 +105,10 @@ def make_leaf(
             critical=False,
         )
         .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(ca_key.public_key()), critical=False)
-        .add_extension(_san(hosts), critical=False)
-        .sign(ca_key, hashes.SHA256())
     )
-    return key, cert
+    if serves:
+        cert = cert.add_extension(_san(hosts), critical=False)
+    return key, cert.sign(ca_key, hashes.SHA256())
 
 
 def write_pem(path: Path, obj: ec.EllipticCurvePrivateKey | x509.Certificate) -> None:

@@ -21,13 +21,21 @@ from typing import Any
 
 from dicontrol.bus.zenoh_bus import RECONNECT
 from dicontrol.common.errors import DicError
+from dicontrol.config.command_defaults import ROUTER_PORT
 from dicontrol.security.access_rules import TOOL_ROLES, access_control, roles
 from dicontrol.security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
 
 MAX_JOINTS = 14  # the longest catalogue arm (chain14): one folder serves every robot
 
 
-def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
+def router_endpoint(hosts: Sequence[str]) -> str:
+    """Where the profile's router listens when `dic router` is given no --listen: TLS on the first of ``hosts``
+    (loopback by default), at Zenoh's port."""
+    host = hosts[0]
+    return f"tls/[{host}]:{ROUTER_PORT}" if ":" in host else f"tls/{host}:{ROUTER_PORT}"
+
+
+def role_config(out: Path, role: str, password: str | None, hosts: Sequence[str] = DEFAULT_HOSTS) -> dict[str, Any]:
     """The Zenoh configuration of ``role`` (paths absolute, so it may be used from any directory). Only the
     router's has listening keys: every other role connects to it and serves nothing (its certificate could
     not serve: it is valid for a TLS client only)."""
@@ -47,6 +55,7 @@ def role_config(out: Path, role: str, password: str | None) -> dict[str, Any]:
         "connect": {"retry": dict(RECONNECT)},
     }
     if role == "router":
+        conf["listen"] = {"endpoints": [router_endpoint(hosts)]}  # never Zenoh's default, every interface on TCP
         conf["transport"]["auth"]["usrpwd"] = {"dictionary_file": str(d / "users.txt")}
         conf["access_control"] = access_control(MAX_JOINTS)
     else:
@@ -73,7 +82,7 @@ def make_profile(out: Path, hosts: Sequence[str] = DEFAULT_HOSTS, force: bool = 
         write_pem(out / f"{role}.pem", cert)
     _write_private(out / "users.txt", "".join(f"{r}:{p}\n" for r, p in passwords.items()))
     for role in made:
-        _write_private(out / f"{role}.json5", json.dumps(role_config(out, role, passwords.get(role)), indent=2))
+        _write_private(out / f"{role}.json5", json.dumps(role_config(out, role, passwords.get(role), hosts), indent=2))
     return made
 
 

@@ -16,7 +16,7 @@ import zenoh
 from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, open_session, zenoh_config
 from dicontrol.common.errors import BusTimeout
 from dicontrol.launch.client import SystemClient
-from dicontrol.launch.launcher import free_tcp_endpoint, launch
+from dicontrol.launch.launcher import free_tcp_endpoint, launch, wait_for_tcp
 from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.wire import Command, decode_sense, encode_command
 from dicontrol.security.profile import make_profile, tls_endpoint
@@ -221,3 +221,29 @@ def test_the_viewers_oversized_query_changes_nothing(tmp_path):
     finally:
         codes = system.stop()
     assert all(c == 0 for c in codes.values()), (codes, (tmp_path / "system.log").read_text()[-3000:])
+
+
+def test_the_routers_file_alone_makes_it_listen_on_tls_on_loopback(tmp_path):
+    """`dic router --zenoh-config DIR/router.json5` without --listen listens where the file says, TLS on
+    127.0.0.1 at Zenoh's port, and a plant's files connect there (before, the file named no endpoint and Zenoh
+    bound every interface over plain TCP)."""
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as probe:
+        if probe.connect_ex(("127.0.0.1", 7447)) == 0:
+            pytest.skip("something already listens on 127.0.0.1:7447")
+    certs = tmp_path / "certs"
+    make_profile(certs)
+    router = subprocess.Popen(
+        [sys.executable, "-m", "dicontrol.cli.main", "router", "--zenoh-config", str(certs / "router.json5")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        wait_for_tcp("tls/127.0.0.1:7447", timeout_s=15.0, proc=router)
+        open_session(BusOptions(connect=("tls/127.0.0.1:7447",), config_file=certs / "plant.json5")).close()
+    finally:
+        router.terminate()
+        router.wait(timeout=10)

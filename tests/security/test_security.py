@@ -24,25 +24,29 @@ def profile(tmp_path_factory):
 
 
 def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(profile):
-    """Every role's certificate is issued by the CA, named after the role, valid for every host, its key private;
-    the router's alone is valid for a TLS server."""
+    """Every role's certificate is issued by the CA, named after the role, its key private; the router's alone is
+    valid for a TLS server, and for every host; a client's names no host."""
     ca = x509.load_pem_x509_certificate((profile / "ca.pem").read_bytes())
     for role in ("router", "orchestrator", "plant", "agent0", f"agent{MAX_JOINTS - 1}", "operator", "viewer"):
         cert = x509.load_pem_x509_certificate((profile / f"{role}.pem").read_bytes())
         assert cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)[0].value == role
         assert cert.issuer == ca.subject
         cert.verify_directly_issued_by(ca)
+        assert stat.S_IMODE((profile / f"{role}.key").stat().st_mode) == 0o600
+        # only the router's serves TLS; every role's is a TLS client's
+        usage = set(cert.extensions.get_extension_for_class(x509.ExtendedKeyUsage).value)
+        serves = {ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH}
+        assert usage == (serves if role == "router" else {ExtendedKeyUsageOID.CLIENT_AUTH}), role
+        if role != "router":  # a client's certificate names no host
+            with pytest.raises(x509.ExtensionNotFound):
+                cert.extensions.get_extension_for_class(x509.SubjectAlternativeName)
+            continue
         san = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
         assert san.get_values_for_type(x509.IPAddress) == [
             ipaddress.ip_address("127.0.0.1"),
             ipaddress.ip_address("10.0.0.5"),
         ]
         assert san.get_values_for_type(x509.DNSName) == ["localhost", "arm-host"]
-        assert stat.S_IMODE((profile / f"{role}.key").stat().st_mode) == 0o600
-        # only the router's serves TLS; every role's is a TLS client's
-        usage = set(cert.extensions.get_extension_for_class(x509.ExtendedKeyUsage).value)
-        serves = {ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH}
-        assert usage == (serves if role == "router" else {ExtendedKeyUsageOID.CLIENT_AUTH}), role
 
 
 def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
@@ -55,6 +59,8 @@ def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
     assert "access_control" not in agent3
     router = json.loads((profile / "router.json5").read_text())
     assert router["transport"]["auth"]["usrpwd"]["dictionary_file"].endswith("users.txt")
+    # the router listens where its file says, on TLS at the first host, not on Zenoh's every-interface TCP default
+    assert router["listen"]["endpoints"] == ["tls/127.0.0.1:7447"] and "listen" not in agent3
     for role in ("router", "agent3", "operator"):
         zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
 
