@@ -11,6 +11,7 @@ import math
 from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Any
 
+from coupler.path import SHAPES as PATH_SHAPES
 from coupler.path import PathSpec
 from dicontrol.common.errors import ConfigError
 from dicontrol.model.robots import get_robot
@@ -253,8 +254,8 @@ class SystemConfig:
                 f"inertia on {spec.extra} has no meaning under redundancy 'nullspace' (the coordinate "
                 "is not controlled); give it 0"
             )
-        if self.path is not None and self.path not in ("line", "circle"):
-            raise ConfigError(f"path {self.path!r} is not a shape; valid: line, circle")
+        if self.path is not None and self.path not in PATH_SHAPES:
+            raise ConfigError(f"path {self.path!r} is not a shape; valid: {', '.join(PATH_SHAPES)}")
         for name in ("path_amplitude_m", "path_period_s"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)!r}")

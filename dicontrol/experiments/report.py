@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from coupler.impedance import cartesian_inertia
+from coupler.path import SHAPES as PATH_SHAPES
 from dicontrol.common.errors import ConfigError
 from dicontrol.config.command_defaults import REALTIME_S, REPORT_OUT
 from dicontrol.config.system_config import PD_LOOPS, SystemConfig
@@ -441,7 +442,7 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: Re
         step("large", "large-displacement", "large-displacement", run_large_displacement, cfg),
         *(
             step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
-            for shape in ("line", "circle")
+            for shape in PATH_SHAPES
         ),
         *(
             step(
@@ -736,7 +737,7 @@ def _robot_section(robot: str, r: dict[str, Any]) -> list[str]:
             f"{100 * sk['torque_share']:.0f} % of its torque limit | | |"
         )
     out.append("")
-    paths = [(shape, r[f"path_{shape}"]) for shape in ("line", "circle") if f"path_{shape}" in r]
+    paths = [(shape, r[f"path_{shape}"]) for shape in PATH_SHAPES if f"path_{shape}" in r]
     if paths:
         out += [
             "### Gain scheduling along a motion",

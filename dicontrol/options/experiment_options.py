@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from coupler.path import SHAPES as PATH_SHAPES
 from dicontrol.config.command_defaults import (
     CONTACT_APPROACH_S,
     CONTACT_DEPTH_M,
@@ -70,7 +71,7 @@ def add_experiment_parsers(sub: Any) -> Any:
         f"{','.join(f'{r:g}' for r in DECOUPLER_RATES_HZ)})",
     )
     e = experiment("path", "move the equilibrium along a line or circle; tracking and stiffness")
-    e.add_argument("--shape", default="line", choices=["line", "circle"])
+    e.add_argument("--shape", default=PATH_SHAPES[0], choices=PATH_SHAPES)
     e.add_argument(
         "--amplitude", type=float, help=f"line length / circle radius, m (default {default_of('path_amplitude_m'):g})"
     )

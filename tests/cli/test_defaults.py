@@ -57,3 +57,44 @@ def test_the_commands_own_defaults_are_command_defaults():
         assert getattr(parser.parse_args(argv), attribute) == value, argv
     text = " ".join(commands["experiment delay-margin"].format_help().split())
     assert f"(default {d.MAX_DELAY_S:g})" in text
+
+
+def test_the_library_functions_default_to_the_same_values():
+    """The functions the commands call take their defaults from the same homes (command_defaults, coupler.path's
+    shapes), so that calling the library gives what the command gives."""
+    import inspect
+    from pathlib import Path
+
+    from coupler.path import SHAPES
+    from dicontrol.bench.bench import run_bench
+    from dicontrol.cli.status import run_status
+    from dicontrol.config import command_defaults as d
+    from dicontrol.experiments.delay_margin import run_delay_margin
+    from dicontrol.experiments.realtime_hold import run_realtime_hold
+    from dicontrol.experiments.report import run_report
+    from dicontrol.experiments.soak import run_soak
+    from dicontrol.experiments.splits import realtime_cost, split_lockstep
+    from dicontrol.fuzz.campaign import run_fuzz
+
+    def default(fn, name):
+        return inspect.signature(fn).parameters[name].default
+
+    for fn, name, value in (
+        (run_delay_margin, "max_delay_s", d.MAX_DELAY_S),
+        (split_lockstep, "max_delay_s", d.MAX_DELAY_S),
+        (realtime_cost, "seconds", d.REALTIME_S),
+        (run_status, "interval_s", d.STATUS_INTERVAL_S),
+        (run_report, "out_dir", Path(d.REPORT_OUT)),
+        (run_soak, "minutes", d.SOAK_MINUTES),
+        (run_soak, "sample_s", d.SOAK_SAMPLE_S),
+        (run_fuzz, "messages", d.FUZZ_MESSAGES),
+        (run_bench, "steps", d.BENCH_STEPS),
+        (run_realtime_hold, "duration_s", d.HOLD_S),
+        (run_realtime_hold, "pushes", d.HOLD_PUSHES),
+    ):
+        assert default(fn, name) == value, (fn.__name__, name)
+    parser, _ = build_parser_and_commands()
+    shape = next(
+        a for a in parser.parse_args(["experiment", "path", "--robot", "planar3r"]).__dict__.items() if a[0] == "shape"
+    )
+    assert shape[1] == SHAPES[0]
