@@ -8,7 +8,7 @@ from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.protocol.keys import Keys
 from dicontrol.runtime.bus_log import log_to_bus, stop_logging_to_bus
-from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers, write_stats
+from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers, refuse_a_second, write_stats
 from orchestrator.orchestrator_part import Orchestrator
 
 log = logging.getLogger("dic.orchestrator")
@@ -21,6 +21,7 @@ def main(opts: BusOptions, cfg: SystemConfig) -> int:
     bus_log = log_to_bus(bus, Keys(cfg.arm), "orchestrator")
     orch: Orchestrator | None = None
     try:
+        refuse_a_second(bus, Keys(cfg.arm), "orchestrator")
         orch = Orchestrator(bus, cfg)
         log.info(
             "orchestrator up: robot %s, arm %s, K_x %s, B_x %s, decoupler %s, scheduling at %g Hz",

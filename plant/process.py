@@ -12,7 +12,13 @@ from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.wire import encode_map
 from dicontrol.runtime.bus_log import log_to_bus, stop_logging_to_bus
 from dicontrol.runtime.hop_trace import HopTrace
-from dicontrol.runtime.lifecycle import Shutdown, fetch_config, install_signal_handlers, write_stats
+from dicontrol.runtime.lifecycle import (
+    Shutdown,
+    fetch_config,
+    install_signal_handlers,
+    refuse_a_second,
+    write_stats,
+)
 from dicontrol.runtime.scheduling import apply_scheduling
 from plant.drivers import resume_if_running, run_lockstep, run_realtime, wait_for_agents
 from plant.plant_part import PlantPart
@@ -40,6 +46,7 @@ def main(
     bus_log = log_to_bus(raw, keys, "plant")
     status_pub = raw.publisher(keys.plant_status)
     try:
+        refuse_a_second(raw, keys, "plant")
         cfg = fetch_config(raw, keys, config_timeout_s, "plant")
         plant = PlantPart(impaired_for(raw, cfg, "plant"), cfg, record)
         plant.extra_stats.update(scheduling=scheduling, zenoh_runtime=zenoh_runtime)

@@ -79,12 +79,30 @@ def _die_with(supervisor: str) -> None:
         os.kill(os.getpid(), signal.SIGTERM)  # the supervisor died before prctl took effect
 
 
+def refuse_a_second(bus: Bus, keys: Keys, role: str) -> None:
+    """Refuse to start a second ``role`` ("orchestrator" or "plant") on arm ``keys.arm``: ConfigError when that
+    role's liveliness token is already up. A second orchestrator would serve other gains beside the first's, a
+    second plant other sensing; a part that died has no token (it vanishes within milliseconds), so a restart
+    is not refused."""
+    if bus.alive(keys.alive(role), timeout_s=0.5):
+        raise ConfigError(
+            f"{role}: arm {keys.arm!r} already has one ({keys.alive(role)} is alive): an arm has one {role}; "
+            f"stop it first, or give this one another --arm"
+        )
+
+
 def fetch_config(bus: Bus, keys: Keys, timeout_s: float, part: str) -> SystemConfig:
-    """Ask the orchestrator for the resolved configuration, retrying until ``timeout_s``."""
+    """Ask the orchestrator for the resolved configuration, retrying until ``timeout_s``; ConfigError when more
+    than one orchestrator answers (a part joins one arm's orchestrator, never whichever answers first)."""
     deadline = time.monotonic() + timeout_s
     next_note = time.monotonic() + 2.0
     while True:
         replies = bus.query(keys.config, timeout_s=0.5)
+        if len(replies) > 1:
+            raise ConfigError(
+                f"{part}: {len(replies)} orchestrators answer on {keys.config}: an arm has one; stop the others "
+                f"(or give each its own --arm) before starting {part}"
+            )
         if replies:
             try:
                 served = decode_map(replies[0].payload, "config")

@@ -121,3 +121,23 @@ def test_set_without_an_orchestrator_says_so_at_once():
             assert time.monotonic() - start < 4.0
     finally:
         router.close()
+
+
+@pytest.mark.parametrize("role", ["orchestrator", "plant"])
+def test_a_second_orchestrator_or_plant_is_refused_and_the_arm_goes_on(running_system_of_module, role):
+    """`dic orchestrator` or `dic plant` started on an arm that has one exits 2 naming the one alive, and the arm
+    runs on as before (the same rows, the same plant)."""
+    cfg, system, client, endpoint = running_system_of_module
+    rows_before = client.stats("orchestrator").distributions
+    args = ["--robot", cfg.robot] if role == "orchestrator" else []
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", role, "--connect", endpoint, *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert res.returncode == 2, res.stderr[-2000:]
+    assert f"{role}: arm {cfg.arm!r} already has one" in res.stderr
+    k = _advance(client, 300)
+    assert not system.failed() and client.stats("plant").k >= k
+    assert client.stats("orchestrator").distributions > rows_before
