@@ -96,7 +96,8 @@ def cmd_up(args: argparse.Namespace) -> int:
     return run_up(
         config_from_args(args),
         UpOptions(
-            endpoint=(args.listen or [DEFAULT_ENDPOINT])[0],
+            endpoint=args.connect or (args.listen or [DEFAULT_ENDPOINT])[0],
+            join=args.connect is not None,
             record=args.record,
             live=args.live,
             direct=not args.via_router,
@@ -243,8 +244,15 @@ def add_up_parser(sub: Any, parser: CommandParser) -> None:
     """Declare `dic up`."""
     p = sub.add_parser("up", help="start router, orchestrator, plant and one agent per joint")
     add_system(p)
-    p.add_argument(
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
         "--listen", action="append", metavar="ENDPOINT", help=f"router endpoint (default {DEFAULT_ENDPOINT})"
+    )
+    where.add_argument(
+        "--connect",
+        metavar="ENDPOINT",
+        help="join the router already running there (another arm's, or `dic router`'s) instead of starting one: "
+        "several arms on one router, each with its own --arm",
     )
     add_arm(p)
     p.add_argument(

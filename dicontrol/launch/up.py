@@ -12,13 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import BusOptions
-from dicontrol.common.errors import DicError
+from dicontrol.common.errors import BusTimeout, DicError
 from dicontrol.common.exit_codes import FAILED
 from dicontrol.config.command_defaults import ROS_DOMAIN
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.import_path import with_import_path
-from dicontrol.launch.launcher import describe_exit, launch
+from dicontrol.launch.launcher import describe_exit, launch, wait_for_tcp
 from dicontrol.launch.run_summary import summarize
 from dicontrol.launch.supervisor import Supervision, supervise
 from dicontrol.recording.session import recording_path, start_recording, stop_recording
@@ -33,7 +33,10 @@ class UpOptions:
     """How `dic up` runs a system (everything but the system's own configuration).
 
     Attributes:
-        endpoint: The router's listen endpoint, e.g. ``tcp/127.0.0.1:7447``.
+        endpoint: The router's listen endpoint, e.g. ``tcp/127.0.0.1:7447``; with ``join``, where the router
+            already running listens.
+        join: Join the router already running at ``endpoint`` (another arm's, or `dic router`'s) instead of
+            starting one: several arms on one router, each with its own ``--arm``.
         record: ``--record``: FILE.mcap (every channel) or FILE.npy (the plant's trace), or None.
         live: Port of the live Foxglove WebSocket, or None.
         direct: The parts' hot path peer to peer (False: through the router, ``--via-router``).
@@ -46,6 +49,7 @@ class UpOptions:
     """
 
     endpoint: str
+    join: bool = False
     record: Path | None = None
     live: int | None = None
     direct: bool = True
@@ -121,6 +125,19 @@ def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:
         log.warning("up: the ROS 2 bridge exited with %s", describe_exit(code))
 
 
+def _check_router(endpoint: str, secure: bool) -> None:
+    """Before joining the router at ``endpoint``: BusTimeout naming it if nothing accepts connections there."""
+    from dicontrol.security.profile import tls_endpoint
+
+    try:
+        wait_for_tcp(tls_endpoint(endpoint) if secure else endpoint, timeout_s=5.0)
+    except BusTimeout:
+        raise BusTimeout(
+            f"up --connect {endpoint}: no router accepts connections there (start one with `dic router --listen "
+            f"{endpoint}`, or leave out --connect and dic up starts its own)"
+        ) from None
+
+
 def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     """Run system ``cfg`` until its duration ends, a part dies that is not started again, or a stop signal;
     return the exit status (0: the duration was reached or the run was stopped; 1: a part failed)."""
@@ -140,10 +157,13 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
             recordings.append(start_recording(BusOptions(connect=(at,), config_file=viewer), cfg, mcap, opts.live))
 
     install_signal_handlers()
+    if opts.join:
+        _check_router(opts.endpoint, secure is not None)
     try:
         system = launch(
             cfg,
             opts.endpoint,
+            start_router=not opts.join,
             record=None if mcap is not None else opts.record,
             direct=opts.direct,
             rt_priority=opts.rt_priority,
