@@ -151,5 +151,23 @@ def soak_memory(root: Path, rel: str) -> str:
     )
 
 
-BLOCKS: dict[str, Callable[[Path], str]] = {"splits-table": splits_table, "soak-table": soak_table}
+def suite_time(root: Path) -> str:
+    """README.md: the quick start's two commands in a fresh clone (docs/suite/fresh-clone.json, written by
+    `python -m dicontrol.bench.fresh_clone`): how long the suite took, what it counted, on which commit."""
+    r = load(root, "docs/suite/fresh-clone.json")
+    counts = ", ".join(f"{n} {word}" for word, n in r["counts"].items()) or "no summary"
+    minutes, seconds = divmod(round(r["tests_s"]), 60)
+    verdict = "both passed" if r["setup_exit"] == 0 and r["tests_exit"] == 0 else "NOT both passed"
+    return (
+        f"*In a fresh clone of {r['commit']} on {r['cores']} cores: `./setup.sh` (install and demo) took "
+        f"{round(r['setup_s'] / 60, 1):g} min, the suite {minutes} min {seconds} s ({counts}); {verdict} "
+        "(docs/suite/fresh-clone.json, `python -m dicontrol.bench.fresh_clone`).*"
+    )
+
+
+BLOCKS: dict[str, Callable[[Path], str]] = {
+    "splits-table": splits_table,
+    "soak-table": soak_table,
+    "suite-time": suite_time,
+}
 BLOCKS_WITH_ARGUMENT: dict[str, Callable[[Path, str], str]] = {"bench-sweep": bench_sweep, "soak-memory": soak_memory}
