@@ -30,9 +30,12 @@ class _NoAliases(yaml.SafeLoader):
 
 
 def load_yaml(text: str, max_bytes: int = MAX_YAML_BYTES) -> Any:
-    """The data of the YAML ``text`` (safe tags only); YamlRefused for an alias or a text over ``max_bytes``,
-    yaml.YAMLError for bad syntax."""
+    """The data of the YAML ``text`` (safe tags only); YamlRefused for an alias, a text over ``max_bytes`` or one
+    nested too deeply to read, yaml.YAMLError for bad syntax."""
     size = len(text.encode())
     if size > max_bytes:
         raise YamlRefused(f"{size:,} bytes, more than the {max_bytes:,} a YAML file may hold here")
-    return yaml.load(text, Loader=_NoAliases)  # noqa: S506 - _NoAliases is a SafeLoader
+    try:
+        return yaml.load(text, Loader=_NoAliases)  # noqa: S506 - _NoAliases is a SafeLoader
+    except RecursionError:  # a few kilobytes of nested brackets: refused like any other bad text
+        raise YamlRefused("nested too deeply to read") from None

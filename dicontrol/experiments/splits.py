@@ -55,15 +55,13 @@ def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S)
         a, b = cpu0[name], cpu1[name]
         cpu[name] = None if a is None or b is None else 1e3 * (b - a) / sim_s
     agents = [v for name, v in cpu.items() if name.startswith("agent") and v is not None]
-    plant = h.plant_stats
-    if plant is None:
-        raise DicError(f"the plant gave no statistics after {seconds:g} s of real time")
+    plant = h.plant_stats  # None if the plant did not answer at the end: its figures are then None
     return {
-        "late_share": plant.late_share,
-        "late_commands": list(plant.late_commands),
-        "command_periods": list(plant.command_periods),
+        "late_share": None if plant is None else plant.late_share,
+        "late_commands": None if plant is None else list(plant.late_commands),
+        "command_periods": None if plant is None else list(plant.command_periods),
         "sim_over_wall": sim_s / (t1 - t0),
-        "plant_ticks_missed": (plant.extra.get("loop") or {}).get("deadline_misses"),
+        "plant_ticks_missed": None if plant is None else (plant.extra.get("loop") or {}).get("deadline_misses"),
         "cpu_ms_per_sim_s": cpu,
         "cpu_ms_per_sim_s_total": sum(v for v in cpu.values() if v is not None),
         "cpu_ms_per_sim_s_agent_mean": sum(agents) / len(agents) if agents else None,

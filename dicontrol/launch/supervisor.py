@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from dicontrol.common.exit_codes import REFUSED
 from dicontrol.launch.launcher import describe_exit
 from dicontrol.runtime.lifecycle import Shutdown
 
@@ -42,8 +43,9 @@ def supervise(system: Any, restart: bool) -> Supervision:
             for name, code in sorted(exited.items()):
                 out.deaths.append({"part": name, "how": describe_exit(code), "wall_s": round(time.monotonic(), 3)})
                 log.error("up: %s died (%s)", name, describe_exit(code))
-            if not restart or not all(
-                n.startswith(RESTARTABLE) and out.restarts.get(n, 0) < MAX_RESTARTS for n in exited
+            if not restart or not all(  # a part that refused to start (exit 2) would only refuse again
+                n.startswith(RESTARTABLE) and out.restarts.get(n, 0) < MAX_RESTARTS and c != REFUSED
+                for n, c in exited.items()
             ):
                 return out
             for name in sorted(exited):

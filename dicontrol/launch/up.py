@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from dicontrol.bus.zenoh_bus import BusOptions
+from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout, DicError
 from dicontrol.common.exit_codes import FAILED
 from dicontrol.config.command_defaults import ROS_DOMAIN
@@ -21,6 +21,7 @@ from dicontrol.launch.import_path import with_import_path
 from dicontrol.launch.launcher import describe_exit, launch, wait_for_tcp
 from dicontrol.launch.run_summary import summarize
 from dicontrol.launch.supervisor import Supervision, supervise
+from dicontrol.protocol.keys import Keys
 from dicontrol.recording.session import recording_path, start_recording, stop_recording
 from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers
 from dicontrol.security.access_rules import BRIDGE
@@ -125,17 +126,31 @@ def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:
         log.warning("up: the ROS 2 bridge exited with %s", describe_exit(code))
 
 
-def _check_router(endpoint: str, secure: bool) -> None:
-    """Before joining the router at ``endpoint``: BusTimeout naming it if nothing accepts connections there."""
+def _check_router(endpoint: str, arm: str, viewer: Path | None) -> None:
+    """Before joining the router at ``endpoint`` (``viewer``: the secure profile's viewer configuration, or None):
+    BusTimeout naming it if nothing accepts connections there, DicError if arm ``arm`` already runs on it (its
+    orchestrator's or its plant's token is up: its agents would join that arm)."""
     from dicontrol.security.profile import tls_endpoint
 
+    at = tls_endpoint(endpoint) if viewer is not None else endpoint
     try:
-        wait_for_tcp(tls_endpoint(endpoint) if secure else endpoint, timeout_s=5.0)
+        wait_for_tcp(at, timeout_s=5.0)
     except BusTimeout:
         raise BusTimeout(
             f"up --connect {endpoint}: no router accepts connections there (start one with `dic router --listen "
             f"{endpoint}`, or leave out --connect and dic up starts its own)"
         ) from None
+    bus = ZenohBus.open(BusOptions(connect=(at,), config_file=viewer), "up")
+    try:
+        keys = Keys(arm)
+        running = [role for role in ("orchestrator", "plant") if bus.alive(keys.alive(role), timeout_s=0.5)]
+    finally:
+        bus.close()
+    if running:
+        raise DicError(
+            f"up --connect {endpoint}: arm {arm!r} already runs there (its {' and '.join(running)} answer): give "
+            "this one another --arm"
+        )
 
 
 def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
@@ -143,6 +158,11 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
     return the exit status (0: the duration was reached or the run was stopped; 1: a part failed)."""
     warn_if_cores_short(cfg)
     mcap = recording_path(opts.record)
+    if opts.join and opts.secure is not None and not (opts.secure / "ca.pem").exists():
+        raise DicError(
+            f"up --connect --secure: {opts.secure} holds no profile; joining a router needs the one it runs with "
+            "(a new one would not be trusted by it)"
+        )
     secure = None if opts.secure is None else secure_profile(opts.secure)
     if opts.ros2 and secure is not None and not (secure / f"{BRIDGE}.json5").exists():
         raise DicError(
@@ -158,7 +178,7 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
 
     install_signal_handlers()
     if opts.join:
-        _check_router(opts.endpoint, secure is not None)
+        _check_router(opts.endpoint, cfg.arm, viewer)
     try:
         system = launch(
             cfg,

@@ -54,8 +54,10 @@ def role_config(out: Path, role: str, password: str | None, hosts: Sequence[str]
         "transport": {"link": {"tls": tls}, "auth": {"usrpwd": {}}},
         "connect": {"retry": dict(RECONNECT)},
     }
+    # Never Zenoh's default listener (plain TCP on every interface): the router on TLS at its host; a part,
+    # even one started by hand as a peer, listens nowhere (its links would bypass the router's rules).
+    conf["listen"] = {"endpoints": [router_endpoint(hosts)] if role == "router" else []}
     if role == "router":
-        conf["listen"] = {"endpoints": [router_endpoint(hosts)]}  # never Zenoh's default, every interface on TCP
         conf["transport"]["auth"]["usrpwd"] = {"dictionary_file": str(d / "users.txt")}
         conf["access_control"] = access_control(MAX_JOINTS)
     else:

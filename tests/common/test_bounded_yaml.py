@@ -19,8 +19,8 @@ BOMB = "\n".join(
 
 
 def test_the_reader_refuses_an_alias_and_a_text_over_the_cap_and_reads_the_rest():
-    """An alias, at its line; a text one byte over MAX_YAML_BYTES; both YAMLErrors as a syntax error is; plain YAML
-    reads as safe_load reads it."""
+    """An alias, at its line; a text one byte over MAX_YAML_BYTES; nesting too deep to read; each a YAMLError as a
+    syntax error is; plain YAML reads as safe_load reads it."""
     assert len(BOMB) < 500 and len(str(yaml.safe_load(BOMB))) > 1_000_000  # what it would have been
     with pytest.raises(YamlRefused, match="an alias .* at line 2"):
         load_yaml(BOMB)
@@ -28,6 +28,8 @@ def test_the_reader_refuses_an_alias_and_a_text_over_the_cap_and_reads_the_rest(
         load_yaml("#" * (MAX_YAML_BYTES + 1))
     with pytest.raises(yaml.YAMLError):
         load_yaml("a: [1, 2")
+    with pytest.raises(YamlRefused, match="nested too deeply"):  # 10 kB of brackets, not a RecursionError
+        load_yaml("[" * 5000 + "]" * 5000)
     text = "robot: planar3r\nstiffness: [400, 250.5, 15]\nopts: {pd-loop: drive}\n"
     assert load_yaml(text) == yaml.safe_load(text)
     with pytest.raises(yaml.constructor.ConstructorError):  # safe tags only

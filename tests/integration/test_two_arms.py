@@ -2,12 +2,16 @@
 arm runs with its own parts, under its own keys, and neither reads or refuses anything of the other's."""
 
 import json
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
+from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
+from dicontrol.protocol.keys import Keys
 
 pytestmark = pytest.mark.integration
 
@@ -76,3 +80,48 @@ def test_joining_where_no_router_runs_is_refused_at_once(tmp_path):
         timeout=60,
     )
     assert res.returncode == 2 and "no router accepts connections there" in res.stderr, res.stderr[-2000:]
+
+
+def test_a_second_up_of_an_arm_already_on_the_router_is_refused_before_it_starts_anything(tmp_path):
+    """`dic up --connect --arm left` while arm left runs there: exit 2 naming the arm, and the running arm's parts are
+    the only ones (no second set of agents joins it); it runs on and stops cleanly."""
+    endpoint = free_tcp_endpoint()
+    router = subprocess.Popen(
+        [sys.executable, "-m", "dicontrol.cli.main", "router", "--listen", endpoint],
+        stdout=(tmp_path / "router.log").open("w"),
+        stderr=subprocess.STDOUT,
+    )
+    first = None
+    try:
+        wait_for_tcp(endpoint, 15.0, router)
+        first = subprocess.Popen(
+            [sys.executable, "-m", "dicontrol.cli.main", "up", "--connect", endpoint, "--arm", "left"]
+            + ["--robot", "planar2r", "--mode", "realtime", "--pd-loop", "drive", "--duration", "60"],
+            stdout=(tmp_path / "first.log").open("w"),
+            stderr=subprocess.STDOUT,
+        )
+        bus = ZenohBus.open(BusOptions(connect=(endpoint,)), "watcher")
+        try:
+            deadline = time.monotonic() + 60
+            while not bus.alive(Keys("left").alive("agent1"), timeout_s=0.5):
+                assert time.monotonic() < deadline and first.poll() is None, (tmp_path / "first.log").read_text()
+            again = subprocess.run(
+                [sys.executable, "-m", "dicontrol.cli.main", "up", "--connect", endpoint, "--arm", "left"]
+                + ["--robot", "planar2r"],
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
+            assert again.returncode == 2 and "arm 'left' already runs there" in again.stderr, again.stderr[-2000:]
+            alive = sorted(k.split("/")[-1] for k in bus.alive(Keys("left").alive("*"), timeout_s=1.0))
+            assert alive == ["agent0", "agent1", "orchestrator", "plant"]
+        finally:
+            bus.close()
+        assert first.poll() is None  # still running
+        first.send_signal(signal.SIGINT)
+        assert first.wait(timeout=60) == 0, (tmp_path / "first.log").read_text()[-3000:]
+    finally:
+        if first is not None and first.poll() is None:
+            first.kill()
+        router.terminate()
+        router.wait(timeout=10)

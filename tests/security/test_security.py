@@ -60,7 +60,7 @@ def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
     router = json.loads((profile / "router.json5").read_text())
     assert router["transport"]["auth"]["usrpwd"]["dictionary_file"].endswith("users.txt")
     # the router listens where its file says, on TLS at the first host, not on Zenoh's every-interface TCP default
-    assert router["listen"]["endpoints"] == ["tls/127.0.0.1:7447"] and "listen" not in agent3
+    assert router["listen"]["endpoints"] == ["tls/127.0.0.1:7447"] and agent3["listen"]["endpoints"] == []
     for role in ("router", "agent3", "operator"):
         zenoh.Config.from_file(str(profile / f"{role}.json5"))  # Zenoh itself accepts every file
 
