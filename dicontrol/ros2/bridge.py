@@ -16,6 +16,7 @@ refused with the reason and counted, never applied.
 
 from __future__ import annotations
 
+import collections
 import functools
 import logging
 import queue
@@ -61,6 +62,9 @@ from dicontrol.runtime.rejections import Rejections
 log = logging.getLogger("dic.ros2")
 
 EQUILIBRIUM_PERIOD_S = 0.1  # [s]: the bridge sends the orchestrator at most one pose this often (the newest)
+INBOX_MAX = 256  # ROS samples waiting for the bridge's loop at most (it may wait 2 s on a pose request); more: refused
+MAX_SAMPLE_AGE_S = 2.0  # [s]: a ROS sample whose source time is further from this host's clock is refused
+PUBLISHERS_KEPT = 1024  # publishers (GIDs) whose last sequence number is kept, the oldest forgotten first
 
 
 @dataclass
@@ -93,7 +97,9 @@ class Ros2Bridge:
         self.out: dict[str, _Out] = {}
         self.in_keys: dict[str, str] = {}  # short name -> Zenoh key of each ROS input
         self.ros_subs: list[Any] = []
-        self.inbox: queue.SimpleQueue[tuple[str, bytes, bytes | None]] = queue.SimpleQueue()
+        self.inbox: queue.Queue[tuple[str, bytes, bytes | None]] = queue.Queue(maxsize=INBOX_MAX)
+        # (input, GID) -> its last sequence number: a sample must come after it (no replay, no reordering)
+        self.last_sequence: collections.OrderedDict[tuple[str, bytes], int] = collections.OrderedDict()
         self.topics: dict[str, str] = {}  # short name -> full name
         entity = 1
         for short, ros_type in {**OUT, **IN}.items():
@@ -170,7 +176,10 @@ class Ros2Bridge:
 
     def _on_ros(self, short: str, sample: zenoh.Sample) -> None:  # Zenoh's thread: hand it to the bridge's loop
         extra = sample.attachment
-        self.inbox.put((short, sample.payload.to_bytes(), None if extra is None else extra.to_bytes()))
+        try:
+            self.inbox.put_nowait((short, sample.payload.to_bytes(), None if extra is None else extra.to_bytes()))
+        except queue.Full:  # the loop is behind (a pose request waits for the orchestrator): refused, counted
+            self.rejections.reject(self.in_keys[short], f"the bridge's inbox is full ({INBOX_MAX} waiting)")
 
     def _apply_inputs(self) -> None:
         while True:
@@ -179,7 +188,7 @@ class Ros2Bridge:
             except queue.Empty:
                 break
             try:
-                parse_attachment(extra)
+                self._check_order_and_age(short, *parse_attachment(extra))
                 if short == "wrench":
                     force, torque = ros.parse_wrench(payload, self.cfg.max_force_n, self.cfg.max_torque_nm)
                 else:
@@ -196,6 +205,23 @@ class Ros2Bridge:
                 self.pending_pose = (*position, *rotation_vector(quat_to_matrix(np.array(quat))).tolist())
         if self.pending_pose is not None and time.monotonic() >= self.next_pose_s:
             self._send_pose(self.pending_pose)
+
+    def _check_order_and_age(self, short: str, sequence: int, stamp_ns: int, gid: bytes) -> None:
+        """ValueError unless the sample comes after its publisher's last one (by GID) and its source time is within
+        MAX_SAMPLE_AGE_S of this host's clock; the sequence number is recorded either way."""
+        key = (short, gid)
+        last = self.last_sequence.pop(key, None)
+        self.last_sequence[key] = sequence if last is None else max(last, sequence)
+        while len(self.last_sequence) > PUBLISHERS_KEPT:
+            self.last_sequence.popitem(last=False)
+        if last is not None and sequence <= last:
+            raise ValueError(f"sequence number {sequence} is not after this publisher's {last}: replayed or reordered")
+        behind = time.time() - stamp_ns * 1e-9
+        if abs(behind) > MAX_SAMPLE_AGE_S:
+            raise ValueError(
+                f"its source time is {abs(behind):.1f} s {'behind' if behind > 0 else 'ahead of'} this host's clock, "
+                f"more than {MAX_SAMPLE_AGE_S:g} s: stale, or the hosts' clocks disagree"
+            )
 
     def _send_pose(self, pose: tuple[float, ...]) -> None:
         """A `dic set` pose request to the orchestrator; its refusal is counted on the ROS input, with its reason."""

@@ -38,7 +38,8 @@ def _wrench(ts, force, frame="world"):
 
 
 def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_system_of_module):
-    """The bridge speaks rmw_zenoh (keys, attachment, tokens); a ROS wrench pushes the arm, bad ones are refused."""
+    """The bridge speaks rmw_zenoh (keys, attachment, tokens); a ROS wrench pushes the arm, bad ones are refused: not
+    finite, another frame, no attachment, a replayed sequence number, a source time 10 s old."""
     from rosbags.typesys import Stores, get_typestore
 
     ts = get_typestore(Stores.ROS2_JAZZY)
@@ -96,12 +97,16 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
                 ((0.0, 0.0, float("nan")), "world", True),  # refused: not finite
                 ((0.0, 0.0, -5.0), "tool0", True),  # refused: another frame
                 ((0.0, 0.0, -5.0), "world", False),  # refused: no attachment
-                ((0.0, 0.0, -5.0), "world", True),
+                ((0.0, 0.0, -5.0), "world", True),  # applied
             ],
             start=1,
-        ):  # applied
+        ):
             att = struct.pack("<qqB", seq, time.time_ns(), 16) + gid
             publisher.put(_wrench(ts, force, frame), attachment=att if extra else None)
+        # refused: the applied sample again (its sequence number replayed), and a later one sent 10 s ago
+        publisher.put(_wrench(ts, (0.0, 0.0, -9.0)), attachment=struct.pack("<qqB", 4, time.time_ns(), 16) + gid)
+        old = time.time_ns() - 10 * 10**9
+        publisher.put(_wrench(ts, (0.0, 0.0, -9.0)), attachment=struct.pack("<qqB", 5, old, 16) + gid)
         applied = None
         deadline = time.monotonic() + 20
         while applied is None and time.monotonic() < deadline:
@@ -113,9 +118,10 @@ def test_the_bridge_speaks_rmw_zenoh_and_a_ros_wrench_pushes_the_arm(running_sys
         _, err = bridge.communicate(timeout=60)
         assert bridge.returncode == 0, err[-3000:]
         assert "applied 1 wrenches" in err, err[-2000:]
-        assert "refused {'" + WRENCH + "': 3}" in err, err[-2000:]
+        assert "refused {'" + WRENCH + "': 5}" in err, err[-2000:]
+        assert all(st.wrench[2] != -9.0 for st, _ in client.pairs_since(k0))  # neither the replay nor the stale one
         # the first refusal is logged with its reason (then at most one a second), the last in the summary
-        assert "the wrench is not finite" in err and "(the last because: no attachment" in err
+        assert "the wrench is not finite" in err and "(the last because: its source time is 10.0 s behind" in err
         client.set_wrench([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])  # the arm as the module's next test expects it
     finally:
         if bridge.poll() is None:
@@ -221,9 +227,11 @@ def test_the_bridge_has_its_own_role_in_the_secure_profile(tmp_path):
         states: queue.Queue = queue.Queue()
         watch = viewer.declare_subscriber("dic/arm/plant/state", lambda s: states.put(s.payload.to_bytes()))
         gid = bytes(range(16))
-        for seq, (session, fz) in enumerate([(viewer, -7.0), (operator, -3.0)], start=1):
+        seq = 0  # one more each sample, as rmw_zenoh numbers them (the bridge refuses a number it has seen)
+        for session, fz in [(viewer, -7.0), (operator, -3.0)]:
             pub = session.declare_publisher(WRENCH)
             for _ in range(3):
+                seq += 1
                 pub.put(_wrench(ts, (0.0, 0.0, fz)), attachment=struct.pack("<qqB", seq, time.time_ns(), 16) + gid)
                 time.sleep(0.2)
             pub.undeclare()
