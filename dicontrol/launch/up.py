@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import re
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -132,6 +133,8 @@ def _check_router(endpoint: str, arm: str, viewer: Path | None) -> None:
     orchestrator's or its plant's token is up: its agents would join that arm)."""
     from dicontrol.security.profile import tls_endpoint
 
+    if not re.fullmatch(r"[a-z]+/.+:\d+", endpoint):
+        raise DicError(f"up --connect {endpoint!r}: an endpoint is PROTOCOL/HOST:PORT, e.g. tcp/127.0.0.1:7447")
     at = tls_endpoint(endpoint) if viewer is not None else endpoint
     try:
         wait_for_tcp(at, timeout_s=5.0)

@@ -245,7 +245,8 @@ def links_of(counters: Mapping[str, Mapping[str, int]]) -> dict[str, LinkCounts]
 
 def plain_extra(extra: Mapping[str, Any]) -> dict[str, Any]:
     """What a driver put beside a part's statistics, as plain data (an object with ``snapshot()``: its snapshot)."""
-    return {str(k): plain(v.snapshot() if hasattr(v, "snapshot") else v) for k, v in extra.items()}
+    items = list(extra.items())  # copied at once: the driver adds keys while a query (another thread) reads
+    return {str(k): plain(v.snapshot() if hasattr(v, "snapshot") else v) for k, v in items}
 
 
 def stats_to_map(stats: PartStats) -> dict[str, Any]:

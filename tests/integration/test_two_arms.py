@@ -71,7 +71,8 @@ def test_two_arms_run_side_by_side_on_one_router_each_under_its_own_keys(tmp_pat
 
 
 def test_joining_where_no_router_runs_is_refused_at_once(tmp_path):
-    """`dic up --connect` an endpoint where nothing listens: exit 2 within seconds, saying how to start one."""
+    """`dic up --connect` an endpoint where nothing listens: exit 2 within seconds, saying how to start one; one
+    without its protocol: exit 2 saying the form."""
     endpoint = free_tcp_endpoint()
     res = subprocess.run(
         [sys.executable, "-m", "dicontrol.cli.main", "up", "--connect", endpoint, "--robot", "planar2r"],
@@ -80,6 +81,13 @@ def test_joining_where_no_router_runs_is_refused_at_once(tmp_path):
         timeout=60,
     )
     assert res.returncode == 2 and "no router accepts connections there" in res.stderr, res.stderr[-2000:]
+    bare = subprocess.run(  # no protocol: refused with the form, not a traceback
+        [sys.executable, "-m", "dicontrol.cli.main", "up", "--connect", "127.0.0.1:7447", "--robot", "planar2r"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert bare.returncode == 2 and "an endpoint is PROTOCOL/HOST:PORT" in bare.stderr, bare.stderr[-2000:]
 
 
 def test_a_second_up_of_an_arm_already_on_the_router_is_refused_before_it_starts_anything(tmp_path):
