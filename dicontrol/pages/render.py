@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from dicontrol.common.errors import DicError
-from dicontrol.pages import arm_blocks, performance_blocks, theory_blocks
+from dicontrol.pages import arm_blocks, performance_blocks, security_blocks, theory_blocks
 from dicontrol.pages.formats import large as _large
 from dicontrol.pages.formats import load as _load
 from dicontrol.pages.formats import pct as _pct
@@ -523,6 +523,7 @@ BLOCKS: dict[str, Callable[[Path], str]] = {
     "study-summary": study_summary,
     **performance_blocks.BLOCKS,
     **theory_blocks.BLOCKS,
+    **security_blocks.BLOCKS,
 }
 BLOCKS_WITH_ARGUMENT = {**performance_blocks.BLOCKS_WITH_ARGUMENT, **arm_blocks.BLOCKS_WITH_ARGUMENT}
 

@@ -40,7 +40,7 @@ def _rule(rule_id: str, flows: list[str], messages: list[str], keys: list[str]) 
     return {"id": rule_id, "permission": "allow", "flows": flows, "messages": messages, "key_exprs": keys}
 
 
-def _writes(role: str) -> tuple[list[str], list[str], list[str]]:
+def role_writes(role: str) -> tuple[list[str], list[str], list[str]]:
     """What ``role`` alone may (put, serve and reply on, query) beyond the common reads."""
     if role == "plant":
         return (
@@ -108,7 +108,7 @@ def access_control(joints: int) -> dict[str, Any]:
         {"id": "everyone", "rules": ["deliver", "read", "ask"], "subjects": ["authenticated"]}
     ]
     for role in parts:
-        puts, serves, queries = _writes(role)
+        puts, serves, queries = role_writes(role)
         own = []
         if puts:
             rules.append(_rule(f"{role}-put", ["ingress"], ["put"], puts))
