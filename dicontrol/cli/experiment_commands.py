@@ -66,7 +66,8 @@ def _run_experiment(args: argparse.Namespace) -> int:
     elif args.robot is None:
         raise DicError(f"dic experiment {args.experiment} needs --robot R (or --connect to a running arm)")
     else:
-        cfg = config_from_args(args)
+        fixed = EXPERIMENTS[args.experiment].mode
+        cfg = config_from_args(args, **({"mode": fixed} if fixed is not None and args.mode is None else {}))
     experiment = EXPERIMENTS[args.experiment]
     out = Path(args.out)
     result = experiment.run(cfg, out, vars(args), attach)

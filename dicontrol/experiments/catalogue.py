@@ -33,11 +33,14 @@ class Experiment:
         run: (configuration, output folder, parameters by the command line's names, the running arm to attach
             to or None) -> its outcome. Refuses what does not apply with a ConfigError naming it.
         notes: The lines to print after the summary (files written, the verdict's notes), from the outcome.
+        mode: The mode the experiment always runs in ("realtime" for realtime-hold), or None: the command's.
+            `--pd-loop auto` chooses for it.
     """
 
     name: str
     run: Callable[[SystemConfig, Path, Mapping[str, Any], Any], Outcome]
     notes: Callable[[Outcome, Path], list[str]] = lambda outcome, out: []
+    mode: str | None = None
 
 
 def _delay_margin(cfg: SystemConfig, out: Path, p: Mapping[str, Any], attach: Any) -> Outcome:
@@ -143,6 +146,6 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "splits", _splits, lambda outcome, out: [f"splits: wrote {out / 'results.json'}, splits.md and splits.png"]
         ),
-        Experiment("realtime-hold", _realtime_hold),
+        Experiment("realtime-hold", _realtime_hold, mode="realtime"),
     )
 }

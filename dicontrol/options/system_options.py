@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 from pathlib import Path
 from typing import Any
 
 from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT, BusOptions
 from dicontrol.config.environment import default_arm, environment_default
+from dicontrol.config.pd_loop_choice import AUTO, choose_pd_loop, usable_cores
 from dicontrol.config.system_config import MODES, PD_LOOPS, PEER_HOLDS, REDUNDANCY, SystemConfig, default_of
 from dicontrol.model.robots import CHAINS, ROBOTS
 from dicontrol.model.surfaces import DEFAULT_FRICTION
+
+log = logging.getLogger("dic")
 
 
 def floats(text: str) -> tuple[float, ...]:
@@ -164,10 +168,11 @@ def add_system(
     )
     p.add_argument(
         "--pd-loop",
-        choices=PD_LOOPS,
+        choices=(AUTO, *PD_LOOPS),
         help="where each joint's PD and torque loops run: agent (its agent's process, every control "
         "step) or drive (the joint's drive in the plant, as the paper's analog PD; the agent sends "
-        f"set-point, gains and feed-forward at the decoupler rate) (default {default_of('pd_loop')})",
+        "set-point, gains and feed-forward at the decoupler rate); auto (default): agent in lockstep, and in "
+        "real time agent only where the usable cores give one to every agent and the plant, else drive",
     )
     p.add_argument(
         "--drive-lead",
@@ -303,6 +308,17 @@ OFF_AT_ZERO = {  # likewise, 0 turning the limit off
 
 
 def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
+    """The system the command line asks for; ``--pd-loop auto`` (or none given) chosen here and logged."""
+    cfg = _config(args, **extra)
+    if getattr(args, "pd_loop", None) in (None, AUTO) and "pd_loop" not in extra:
+        split, why = choose_pd_loop(cfg.mode, len(cfg.q0), usable_cores())
+        log.info("--pd-loop auto: %s (%s)", split, why)
+        if split != cfg.pd_loop:
+            cfg = _config(args, **extra, pd_loop=split)
+    return cfg
+
+
+def _config(args: argparse.Namespace, **extra: Any) -> SystemConfig:
     from orchestrator.resolve import resolve_config
 
     return resolve_config(
@@ -325,8 +341,13 @@ def config_from_args(args: argparse.Namespace, **extra: Any) -> SystemConfig:
 
 
 def _given(args: argparse.Namespace) -> dict[str, Any]:
-    """The system options given on the command line, as SystemConfig fields."""
-    return {field: getattr(args, dest) for dest, field in GIVEN.items() if getattr(args, dest, None) is not None}
+    """The system options given on the command line, as SystemConfig fields (``--pd-loop auto`` is not one: it is
+    chosen in config_from_args)."""
+    return {
+        field: getattr(args, dest)
+        for dest, field in GIVEN.items()
+        if getattr(args, dest, None) is not None and not (dest == "pd_loop" and getattr(args, dest) == AUTO)
+    }
 
 
 def _limits(args: argparse.Namespace) -> dict[str, Any]:

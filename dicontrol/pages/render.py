@@ -268,7 +268,7 @@ def step_holds_table(root: Path) -> str:
         ""
         if worst is None
         else "Run again with the same settings by the report's splits section "
-        "(`--pd-loop agent`, the default), the held and the second-order steps measured "
+        "(`--pd-loop agent`, what `auto` takes in lockstep), the held and the second-order steps measured "
         + (
             "the same RMS to the last digit on every arm."
             if worst == 0

@@ -31,9 +31,11 @@ def test_the_help_states_systemconfigs_defaults():
         ("gain scheduling rate, Hz (default {:g})", "schedule_rate_hz"),
         ("physics rate, Hz (default {:g})", "physics_rate_hz"),
         ("(default {})", "peer_hold"),
-        ("(default {})", "pd_loop"),
     ):
         assert phrase.format(default_of(field)) in text, phrase
+    # the command line's --pd-loop default is auto, chosen per run (dicontrol/config/pd_loop_choice.py); a
+    # SystemConfig built in code keeps the agent split
+    assert "auto (default): agent in lockstep" in text and default_of("pd_loop") == "agent"
     soak = " ".join(commands["soak"].format_help().split())
     assert "never waits (default realtime)" in soak
 

@@ -12,9 +12,9 @@ pytestmark = pytest.mark.integration
 
 
 def test_realtime_run_reports_consistent_statistics(tmp_path):
-    """`dic up --mode realtime --stats-json`: the plant ran every step of the duration, no joint was on time
-    more often than its agent computed, success rates are shares, the loop timing is there for every part,
-    and each part says what scheduling the OS granted (SCHED_FIFO here, as root; or why not)."""
+    """`dic up --mode realtime --pd-loop agent --stats-json`: the plant ran every step of the duration, no joint
+    was on time more often than its agent computed, success rates are shares, the loop timing is there for every
+    part, and each part says what scheduling the OS granted (SCHED_FIFO here, as root; or why not)."""
     stats_path = tmp_path / "stats.json"
     res = subprocess.run(
         [
@@ -26,6 +26,8 @@ def test_realtime_run_reports_consistent_statistics(tmp_path):
             "planar3r",
             "--mode",
             "realtime",
+            "--pd-loop",
+            "agent",  # a command every step: the counts below are the agent split's (auto would take drive here)
             "--duration",
             "1",
             "--listen",

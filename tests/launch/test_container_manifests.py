@@ -172,7 +172,7 @@ def test_options_file_reads_as_the_flags_and_the_command_line_wins(tmp_path):
         ("robot: planar3r\nmode: off\n", "mode takes a value, got False"),
         ("robot: planar3r\nmode: bogus\n", "mode must be one of lockstep, realtime"),
         ("robot: planar3r\nseed: 1.5\n", "seed: invalid literal for int"),
-        ("robot: planar3r\npd-loop: fpga\n", "pd-loop must be one of agent, drive"),
+        ("robot: planar3r\npd-loop: fpga\n", "pd-loop must be one of auto, agent, drive"),
         ("robot: planar3r\nstiffness: abc\n", "stiffness: expected comma-separated numbers"),
     ],
 )
