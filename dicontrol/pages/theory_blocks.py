@@ -14,12 +14,18 @@ from dicontrol.pages.formats import load, ms, pct, run_commit, step
 LINKS = {"angle": "angle (every peer link)", "local": "local (each joint's own sense and cmd)"}
 
 
-def split_margins_table(root: Path) -> str:
-    """Per report arm and link class: the predicted and the measured onset with `agent` and with `drive`."""
+def _split_arms(root: Path) -> tuple[dict[str, Any], list[str]]:
+    """The committed report, and its arms that have a splits section in the report's order; DicError if none."""
     report = load(root, "docs/report/report.json")
-    arms = [a for a, r in report.items() if "splits" in r]  # in the report's order
+    arms = [a for a, r in report.items() if "splits" in r]
     if not arms:
         raise DicError("docs/report/report.json has no splits section: run `dic report --out docs/report`")
+    return report, arms
+
+
+def split_margins_table(root: Path) -> str:
+    """Per report arm and link class: the predicted and the measured onset with `agent` and with `drive`."""
+    report, arms = _split_arms(root)
     lines = [
         "| robot | links | `agent`: predicted / measured onset | `drive`: predicted / measured onset |",
         "| --- | --- | --- | --- |",
@@ -107,10 +113,7 @@ def inertia_step_table(root: Path) -> str:
 def split_steps_table(root: Path) -> str:
     """docs/theory.md, the drive split: per report arm, the step against eq. 24 with either split, held decoupler
     and second-order peer extrapolation (the splits section of docs/report/report.json)."""
-    report = load(root, "docs/report/report.json")
-    arms = [a for a, r in report.items() if "splits" in r]  # in the report's order
-    if not arms:
-        raise DicError("docs/report/report.json has no splits section: run `dic report --out docs/report`")
+    report, arms = _split_arms(root)
     lines = [
         "| robot | `agent`: held / second order | `drive`: held / second order |",
         "| --- | --- | --- |",
