@@ -16,6 +16,7 @@ as deadline misses (the arm does not stop moving because its computer was slow).
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from typing import Any
@@ -144,8 +145,8 @@ def _ask_newest(plant: PlantPart, i: int, newest: dict[int, tuple[int, float]]) 
         try:
             stats = decode_stats(f"agent{i}", reply.payload)
             assert isinstance(stats, AgentStats)  # decode_stats("agent<i>", ...) gives nothing else
-            k, q = stats.newest_step, stats.newest_q  # each checked as a whole number and a finite one, or None
-            if k is not None and q is not None and 0 <= k < MAX_STEP:
+            k, q = stats.newest_step, stats.newest_q  # a whole number and a number, or None
+            if k is not None and q is not None and 0 <= k < MAX_STEP and math.isfinite(q):
                 newest[i] = (k, q)
             elif k is not None:
                 plant.rejections.reject(

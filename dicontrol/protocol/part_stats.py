@@ -11,7 +11,6 @@ kept, unchecked, in ``extra``.
 from __future__ import annotations
 
 import dataclasses
-import math
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -337,9 +336,9 @@ def _check(hint: Any, value: Any, what: str) -> Any:
         if isinstance(value, bool) or not isinstance(value, int):
             raise WireError(f"{what} must be an integer, got {type(value).__name__}")
         return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise WireError(f"{what} must be a finite number, got {value!r}")
+    if hint is float:  # NaN and inf pass: statistics report what happened (a safe stop on a NaN velocity too)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise WireError(f"{what} must be a number, got {value!r}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):

@@ -1,6 +1,8 @@
 """A part's statistics on the wire: what each real part serves decodes to its typed statistics and back, and a
 malformed or foreign reply is refused with the field that is wrong."""
 
+import math
+
 import pytest
 
 from dicontrol.common.errors import WireError
@@ -56,7 +58,7 @@ def test_a_malformed_or_foreign_answer_is_refused_naming_the_field(system):
         stats_from_map("plant", {key: v for key, v in good.items() if key != "k"})
     with pytest.raises(WireError, match=r"stats.late_commands\[1\] must be an integer"):
         stats_from_map("plant", {**good, "late_commands": [0, "3"]})
-    with pytest.raises(WireError, match=r"stats.safe_stop.velocity_rad_s must be a finite number"):
+    with pytest.raises(WireError, match=r"stats.safe_stop.velocity_rad_s must be a number"):
         stats_from_map(
             "plant", {**good, "safe_stop": {"step": 1, "joint": 0, "velocity_rad_s": None, "limit_rad_s": 3}}
         )
@@ -67,6 +69,9 @@ def test_a_malformed_or_foreign_answer_is_refused_naming_the_field(system):
     with pytest.raises(WireError, match="not valid msgpack"):
         decode_stats("plant", b"\xc1")
     assert stats_from_map("plant", {**good, "loop": {"iterations": 3}}).extra["loop"] == {"iterations": 3}
+    # a safe stop on a NaN velocity (a diverged simulation) is still readable: statistics say what happened
+    nan_stop = {"step": 7, "joint": 1, "velocity_rad_s": float("nan"), "limit_rad_s": 3.0}
+    assert math.isnan(stats_from_map("plant", {**good, "safe_stop": nan_stop}).safe_stop.velocity_rad_s)
 
 
 def test_the_run_summary_reads_typed_statistics_and_names_a_malformed_part(system):
