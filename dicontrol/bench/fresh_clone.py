@@ -9,7 +9,6 @@ if both commands passed.
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -17,6 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from dicontrol.config.pd_loop_choice import usable_cores
 
 ROOT = Path(__file__).resolve().parents[2]
 SUMMARY = re.compile(r"^=*\s*(\d+ \w+(?:, \d+ \w+)*) in [0-9.]+s", re.M)
@@ -55,7 +56,7 @@ def run(out: Path) -> dict[str, Any]:
         "tests_exit": tests.returncode,
         "tests_s": round(t2 - t1, 1),
         "counts": pytest_counts(tests.stdout),
-        "cores": len(os.sched_getaffinity(0)),
+        "cores": usable_cores(),
     }
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(record, indent=2) + "\n")

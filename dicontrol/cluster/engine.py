@@ -13,7 +13,6 @@ arms of the work alike: a worker that differs is refused, with the reason, and g
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,14 +20,7 @@ from typing import Any
 
 from dicontrol.cluster.code_version import code_version
 from dicontrol.common.errors import DicError
-
-
-def usable_cores() -> int:
-    """The cores this process may run on (its affinity), at least 1."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
+from dicontrol.config.pd_loop_choice import usable_cores
 
 
 def worker_fingerprint(robot: str) -> dict[str, str]:

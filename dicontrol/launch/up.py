@@ -16,6 +16,7 @@ from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus
 from dicontrol.common.errors import BusTimeout, DicError
 from dicontrol.common.exit_codes import FAILED
 from dicontrol.config.command_defaults import ROS_DOMAIN
+from dicontrol.config.pd_loop_choice import choose_pd_loop, usable_cores
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.import_path import with_import_path
@@ -24,7 +25,7 @@ from dicontrol.launch.run_summary import summarize
 from dicontrol.launch.supervisor import Supervision, supervise
 from dicontrol.protocol.keys import Keys
 from dicontrol.recording.session import recording_path, start_recording, stop_recording
-from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers
+from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers, refuse_a_second
 from dicontrol.security.access_rules import BRIDGE
 
 log = logging.getLogger("dic")
@@ -66,14 +67,13 @@ class UpOptions:
 
 def warn_if_cores_short(cfg: SystemConfig) -> None:
     """Real time with every joint's loop in its agent needs a core per busy process; say so where there are fewer."""
-    cores = len(os.sched_getaffinity(0))
-    busy = len(cfg.q0) + 1  # the agents and the plant, each woken every control step
-    if cfg.mode == "realtime" and cfg.pd_loop == "agent" and cores < busy:
+    cores = usable_cores()
+    if cfg.pd_loop == "agent" and choose_pd_loop(cfg.mode, len(cfg.q0), cores)[0] == "drive":  # auto's one rule
         log.warning(
             "up: real time with --pd-loop agent wakes %d processes every %g ms on %d cores: expect late "
             "commands (each a delay on a joint's own loop); --pd-loop drive runs each joint's loop in "
             "its drive and the agents at the decoupler rate",
-            busy,
+            len(cfg.q0) + 1,
             1e3 * cfg.dt,
             cores,
         )
@@ -130,7 +130,7 @@ def _stop_bridge(bridge: subprocess.Popen[bytes]) -> None:
 def _check_router(endpoint: str, arm: str, viewer: Path | None) -> None:
     """Before joining the router at ``endpoint`` (``viewer``: the secure profile's viewer configuration, or None):
     BusTimeout naming it if nothing accepts connections there, DicError if arm ``arm`` already runs on it (its
-    orchestrator's or its plant's token is up: its agents would join that arm)."""
+    orchestrator's or its plant's token is up: its agents would join that arm), as refuse_a_second says."""
     from dicontrol.security.profile import tls_endpoint
 
     if not re.fullmatch(r"[a-z]+/.+:\d+", endpoint):
@@ -145,15 +145,10 @@ def _check_router(endpoint: str, arm: str, viewer: Path | None) -> None:
         ) from None
     bus = ZenohBus.open(BusOptions(connect=(at,), config_file=viewer), "up")
     try:
-        keys = Keys(arm)
-        running = [role for role in ("orchestrator", "plant") if bus.alive(keys.alive(role), timeout_s=0.5)]
+        for role in ("orchestrator", "plant"):  # the parts' own rule, before any part of this arm starts
+            refuse_a_second(bus, Keys(arm), role)
     finally:
         bus.close()
-    if running:
-        raise DicError(
-            f"up --connect {endpoint}: arm {arm!r} already runs there (its {' and '.join(running)} answer): give "
-            "this one another --arm"
-        )
 
 
 def run_up(cfg: SystemConfig, opts: UpOptions) -> int:

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dicontrol.cluster.code_version import code_version, commit
-from dicontrol.cluster.engine import usable_cores
+from dicontrol.config.pd_loop_choice import usable_cores
 from dicontrol.studies.point_run import PointResult, PointTask, run_point
 from dicontrol.studies.run_points import Progress, run_tasks
 from dicontrol.studies.store import PointStore

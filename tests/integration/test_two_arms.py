@@ -120,7 +120,7 @@ def test_a_second_up_of_an_arm_already_on_the_router_is_refused_before_it_starts
                 text=True,
                 timeout=60,
             )
-            assert again.returncode == 2 and "arm 'left' already runs there" in again.stderr, again.stderr[-2000:]
+            assert again.returncode == 2 and "arm 'left' already has one" in again.stderr, again.stderr[-2000:]
             alive = sorted(k.split("/")[-1] for k in bus.alive(Keys("left").alive("*"), timeout_s=1.0))
             assert alive == ["agent0", "agent1", "orchestrator", "plant"]
         finally:
