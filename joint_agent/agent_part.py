@@ -22,7 +22,17 @@ from dicontrol.model.arm_model import ArmModel
 from dicontrol.model.mujoco_model import model_facts
 from dicontrol.model.robots import get_robot
 from dicontrol.protocol.keys import Keys
-from dicontrol.protocol.part_stats import AgentStats, encode_stats, links_of, plain_extra, stats_to_map
+from dicontrol.protocol.part_stats import (
+    AgentEvent,
+    AgentStats,
+    PartTokenEvent,
+    PeerTermsEvent,
+    PeerTokenEvent,
+    encode_stats,
+    links_of,
+    plain_extra,
+    stats_to_map,
+)
 from dicontrol.protocol.wire import (
     Command,
     DriveCommand,
@@ -113,7 +123,7 @@ class AgentPart:
         )
         self.extra_stats: dict[str, Any] = {}  # filled by the driver (loop timing)
         # What this agent saw of the other parts coming and going, with the monotonic time it saw it [s].
-        self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
+        self.events: deque[AgentEvent] = deque(maxlen=EVENTS_KEPT)
         self.alive_keys = {self.keys.alive(f"agent{j}"): j for j in range(self.n) if j != joint}
         self.plant_alive: bool | None = None
 
@@ -133,7 +143,7 @@ class AgentPart:
             self.core.peer_token(peer, alive)
             if not alive:
                 log.warning("agent %d: peer agent %d lost (its liveliness token vanished)", self.joint, peer)
-            self.events.append({"event": "peer_token", "peer": peer, "alive": alive, "monotonic_s": now})
+            self.events.append(PeerTokenEvent(peer, alive, now))
         elif key == self.keys.alive("plant"):
             if not alive:
                 log.warning(
@@ -143,13 +153,13 @@ class AgentPart:
                 log.info("agent %d: a plant is back: following it", self.joint)
                 self.drive_stamp = None  # what this agent sent went to the plant that died
             self.plant_alive = alive
-            self.events.append({"event": "plant_token", "alive": alive, "monotonic_s": now})
+            self.events.append(PartTokenEvent("plant_token", alive, now))
         elif key == self.keys.alive("orchestrator"):
             if not alive:
                 log.warning(
                     "agent %d: the orchestrator is lost: the rows in force are kept until one is back", self.joint
                 )
-            self.events.append({"event": "orchestrator_token", "alive": alive, "monotonic_s": now})
+            self.events.append(PartTokenEvent("orchestrator_token", alive, now))
 
     def _report_peer_events(self) -> None:
         """Log and keep the peer transitions of the step just computed."""
@@ -170,15 +180,7 @@ class AgentPart:
                     ev.k,
                     ev.peer,
                 )
-            self.events.append(
-                {
-                    "event": "dropped" if ev.dropped else "restored",
-                    "peer": ev.peer,
-                    "step": ev.k,
-                    "reason": ev.reason,
-                    "monotonic_s": now,
-                }
-            )
+            self.events.append(PeerTermsEvent("dropped" if ev.dropped else "restored", ev.peer, ev.k, ev.reason, now))
         self.core.peer_events.clear()
 
     def snapshot(self) -> dict[str, Any]:

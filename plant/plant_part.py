@@ -30,8 +30,12 @@ from dicontrol.model.robot_spec import velocity_limits
 from dicontrol.model.robots import get_robot
 from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.part_stats import (
+    AgentTokenEvent,
+    BrakeEvent,
     LostBrake,
+    PlantEvent,
     PlantStats,
+    ReleaseEvent,
     SafeStop,
     encode_stats,
     links_of,
@@ -117,10 +121,10 @@ class PlantPart:
         self.steady_age = max(1, base // 2) + allowance
         self.release_steps = cfg.brake_release_steps
         self.steady_steps = 0  # consecutive steps with every joint's command at most steady_age old
-        self.lost_brake: dict[str, Any] | None = None  # why and since when the brakes hold a lost command
+        self.lost_brake: LostBrake | None = None  # why and since when the brakes hold a lost command
         self.braked_steps = 0
         # What the plant saw of the agents coming and going, and its brakes, with the monotonic time [s].
-        self.events: deque[dict[str, Any]] = deque(maxlen=EVENTS_KEPT)
+        self.events: deque[PlantEvent] = deque(maxlen=EVENTS_KEPT)
         self.agent_keys = {self.keys.alive(f"agent{i}"): i for i in range(self.n)}
         self.decls: list[Any] = [
             bus.subscribe(
@@ -201,7 +205,7 @@ class PlantPart:
             command_periods=periods,
             pd_loop=self.cfg.pd_loop,
             safe_stop=None if stop is None else SafeStop(stop.k, stop.joint, stop.velocity, stop.limit),
-            lost_brake=None if lost is None else LostBrake(lost["reason"], lost["step"], tuple(lost["joints"])),
+            lost_brake=lost,
             braked_steps=self.braked_steps,
             events=events,
             cmd_timeout_steps=self.cmd_timeout,
@@ -322,9 +326,7 @@ class PlantPart:
                 else f"until it is {self.cmd_timeout} steps old, then the brakes engage",
             )
         with self.count_lock:
-            self.events.append(
-                {"event": "agent_token", "joint": joint, "alive": alive, "step": self.sim.k, "monotonic_s": heard_at}
-            )
+            self.events.append(AgentTokenEvent(joint, alive, self.sim.k, heard_at))
 
     def _on_wrench(self, msg: Message) -> bool:
         if self.rejections.bad_stamp(msg):
@@ -462,7 +464,7 @@ class PlantPart:
             elif (
                 self.lost_brake is not None
                 and self.steady_steps >= self.release_steps
-                and min(self.u_step) >= self.lost_brake["step"]
+                and min(self.u_step) >= self.lost_brake.step
             ):  # every joint has sent one since
                 self._release_lost_brake(k)
         if self.pending_wrench is not None:
@@ -502,12 +504,10 @@ class PlantPart:
 
     def _engage_lost_brake(self, k: int, joints: list[int], reason: str) -> None:
         self.hold_u = self.sim.engage_brakes(BRAKE_DAMPING)
-        self.lost_brake = {"reason": reason, "step": k, "joints": joints}
+        self.lost_brake = LostBrake(reason, k, tuple(joints))
         self.steady_steps = 0
         with self.count_lock:
-            self.events.append(
-                {"event": "brake", "reason": reason, "step": k, "joints": joints, "monotonic_s": time.monotonic()}
-            )
+            self.events.append(BrakeEvent(reason, k, tuple(joints), time.monotonic()))
         if reason == "start":
             log.info(
                 "plant: starting with every brake on, until every joint's commands flow for %d steps",
@@ -532,9 +532,9 @@ class PlantPart:
     def _release_lost_brake(self, k: int) -> None:
         assert self.lost_brake is not None
         self.sim.release_brakes()
-        held = k - self.lost_brake["step"]
+        held = k - self.lost_brake.step
         with self.count_lock:
-            self.events.append({"event": "release", "step": k, "held_steps": held, "monotonic_s": time.monotonic()})
+            self.events.append(ReleaseEvent(k, held, time.monotonic()))
         log.warning(
             "plant: step %d: every joint's commands have flowed for %d steps: brakes released after %d steps",
             k,

@@ -6,7 +6,15 @@ from collections.abc import Mapping
 from typing import Any
 
 from dicontrol.common.errors import WireError
-from dicontrol.protocol.part_stats import AgentStats, PartStats, PlantStats, stats_from_map, stats_type
+from dicontrol.protocol.part_stats import (
+    AgentStats,
+    BrakeEvent,
+    PartStats,
+    PlantStats,
+    ReleaseEvent,
+    stats_from_map,
+    stats_type,
+)
 
 
 def summarize(stats: Mapping[str, Mapping[str, Any]]) -> list[str]:
@@ -30,11 +38,11 @@ def summarize(stats: Mapping[str, Mapping[str, Any]]) -> list[str]:
             f"{(plant.command_periods or ['?'])[0]} command periods each"
             + ("" if share is None else f" ({100 * share:.3g} %)")
         )
-        brakes = [e for e in plant.events if e.get("event") in ("brake", "release")]
+        brakes = [e for e in plant.events if isinstance(e, BrakeEvent | ReleaseEvent)]
         if brakes or plant.braked_steps:
             told = ", ".join(
-                f"{e['event']} at step {e.get('step')}"
-                + (f" ({e.get('reason')}, joints {e.get('joints')})" if e["event"] == "brake" else "")
+                f"{e.event} at step {e.step}"
+                + (f" ({e.reason}, joints {list(e.joints)})" if isinstance(e, BrakeEvent) else "")
                 for e in brakes
             )
             lines.append(

@@ -16,7 +16,7 @@ import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
-from typing import Any, TypeVar, Union, cast
+from typing import Any, ClassVar, TypeVar, Union, cast
 
 from dicontrol.common.errors import WireError
 from dicontrol.protocol.wire import _pack, _unpack
@@ -52,6 +52,104 @@ class LostBrake:
     joints: tuple[int, ...]
 
 
+# --- events: what a part kept of what happened to it, each a map on the wire tagged by ``event`` ----------------
+
+
+class _Event:
+    """What every event has: its tag, ``event``, one of its type's ``KINDS``."""
+
+    KINDS: ClassVar[tuple[str, ...]] = ()
+    event: str
+
+    def __post_init__(self) -> None:
+        if self.event not in self.KINDS:
+            raise ValueError(f"{type(self).__name__}.event must be one of {list(self.KINDS)}, not {self.event!r}")
+
+
+@dataclass(frozen=True)
+class PeerTokenEvent(_Event):
+    """An agent saw a peer agent's liveliness token vanish (``alive`` false) or appear, at ``monotonic_s`` [s]
+    (the time its process heard of it)."""
+
+    peer: int
+    alive: bool
+    monotonic_s: float
+    event: str = "peer_token"
+    KINDS: ClassVar[tuple[str, ...]] = ("peer_token",)
+
+
+@dataclass(frozen=True)
+class PartTokenEvent(_Event):
+    """An agent saw the plant's (``plant_token``) or the orchestrator's (``orchestrator_token``) liveliness token
+    vanish or appear, at ``monotonic_s`` [s]."""
+
+    event: str
+    alive: bool
+    monotonic_s: float
+    KINDS: ClassVar[tuple[str, ...]] = ("plant_token", "orchestrator_token")
+
+
+@dataclass(frozen=True)
+class PeerTermsEvent(_Event):
+    """An agent dropped (``dropped``) a peer's decoupler terms at ``step``, or took them back (``restored``);
+    ``reason`` is why they were dropped ("token", "stale", "unseen"), ``monotonic_s`` [s] when."""
+
+    event: str
+    peer: int
+    step: int
+    reason: str
+    monotonic_s: float
+    KINDS: ClassVar[tuple[str, ...]] = ("dropped", "restored")
+
+
+@dataclass(frozen=True)
+class AgentTokenEvent(_Event):
+    """The plant saw joint ``joint``'s agent token vanish or appear, at its step ``step`` and ``monotonic_s`` [s]."""
+
+    joint: int
+    alive: bool
+    step: int
+    monotonic_s: float
+    event: str = "agent_token"
+    KINDS: ClassVar[tuple[str, ...]] = ("agent_token",)
+
+
+@dataclass(frozen=True)
+class BrakeEvent(_Event):
+    """The plant put every brake on at ``step``: ``reason`` ("start", "resumed", "lost command"), for
+    ``joints``; ``monotonic_s`` [s] when."""
+
+    reason: str
+    step: int
+    joints: tuple[int, ...]
+    monotonic_s: float
+    event: str = "brake"
+    KINDS: ClassVar[tuple[str, ...]] = ("brake",)
+
+
+@dataclass(frozen=True)
+class ReleaseEvent(_Event):
+    """The plant released its brakes at ``step``, after holding them ``held_steps``; ``monotonic_s`` [s] when."""
+
+    step: int
+    held_steps: int
+    monotonic_s: float
+    event: str = "release"
+    KINDS: ClassVar[tuple[str, ...]] = ("release",)
+
+
+AgentEvent = PeerTokenEvent | PartTokenEvent | PeerTermsEvent
+PlantEvent = AgentTokenEvent | BrakeEvent | ReleaseEvent
+EVENT_TYPES: tuple[type, ...] = (
+    PeerTokenEvent,
+    PartTokenEvent,
+    PeerTermsEvent,
+    AgentTokenEvent,
+    BrakeEvent,
+    ReleaseEvent,
+)
+
+
 def late_share_of(late_commands: Sequence[int] | None, command_periods: Sequence[int] | None) -> float | None:
     """The share of command periods integrated with a held command, over every joint: sum(late) / sum(periods).
 
@@ -80,7 +178,7 @@ class PlantStats:
         safe_stop: The safe stop, if one was made.
         lost_brake: Why the brakes hold the arm now, if they do.
         braked_steps: Steps integrated with the brakes on.
-        events: Brakes and releases, each a map with at least ``event``.
+        events: The newest brakes, releases and agent tokens seen, oldest first.
         cmd_timeout_steps: The command timeout [steps].
         command_success_rate: Per joint, the share of recent command periods on time (None before any).
         wrench: The wrench applied at the tip, force [N] then torque [N m].
@@ -107,7 +205,7 @@ class PlantStats:
     last_reason: Mapping[str, str] = field(default_factory=dict)
     safe_stop: SafeStop | None = None
     lost_brake: LostBrake | None = None
-    events: tuple[Mapping[str, Any], ...] = ()
+    events: tuple[PlantEvent, ...] = ()
     links: Mapping[str, LinkCounts] = field(default_factory=dict)
     late_pushes: int = 0
     step_limit: int | None = None
@@ -143,7 +241,7 @@ class AgentStats:
         dropped_peer_steps: By peer, steps its decoupler terms were dropped.
         peer_timeout_steps: The peer timeout [steps]; braked_steps: steps the plant said it was braked.
         newest_step, newest_q: The newest sensing's step and own angle [rad].
-        events: Tokens seen vanishing or appearing, peers dropped and restored, each a map with ``event``.
+        events: The newest tokens seen vanishing or appearing and peers dropped and restored, oldest first.
         gains_version: The version of the row in force; decoupler: whether its decoupler is on.
         links: What each impaired link did, by link.
         extra: What the driver adds (loop timing, scheduling), unchecked.
@@ -164,7 +262,7 @@ class AgentStats:
     dropped_peer_steps: Mapping[str, int] = field(default_factory=dict)
     newest_step: int | None = None
     newest_q: float | None = None
-    events: tuple[Mapping[str, Any], ...] = ()
+    events: tuple[AgentEvent, ...] = ()
     gains_version: int | None = None
     decoupler: bool | None = None
     links: Mapping[str, LinkCounts] = field(default_factory=dict)
@@ -327,6 +425,8 @@ def _check(hint: Any, value: Any, what: str) -> Any:
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]
+        if len(inner) > 1 and all(a in EVENT_TYPES for a in inner):
+            return _event(inner, value, what)
         return _check(inner[0] if len(inner) == 1 else Any, value, what)
     if hint is bool:
         if not isinstance(value, bool):
@@ -360,3 +460,15 @@ def _check(hint: Any, value: Any, what: str) -> Any:
     if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return _build(hint, value, what)
     raise TypeError(f"no check for the type {hint!r} of {what}")  # a field this module cannot check: our bug
+
+
+def _event(types_: list[Any], value: Any, what: str) -> Any:
+    """One event of a part's ``events``: the type among ``types_`` whose kinds hold its ``event`` tag."""
+    if not isinstance(value, Mapping):
+        raise WireError(f"{what} must be a map, got {type(value).__name__}")
+    kind = value.get("event")
+    for cls in types_:
+        if kind in cls.KINDS:
+            return _build(cls, value, what)
+    kinds = [k for cls in types_ for k in cls.KINDS]
+    raise WireError(f"{what}.event must be one of {kinds}, got {kind!r}")

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dicontrol.bus.memory_bus import MemoryNetwork
-from dicontrol.protocol.part_stats import AgentStats, stats_to_map
+from dicontrol.protocol.part_stats import AgentStats, BrakeEvent, PeerTermsEvent, ReleaseEvent, stats_to_map
 from dicontrol.protocol.wire import Wrench, encode_map, encode_wrench
 from joint_agent.agent_part import AgentPart
 from orchestrator.orchestrator_part import Orchestrator
@@ -73,16 +73,12 @@ def test_a_lost_agent_is_dropped_by_its_peers_braked_by_the_plant_and_taken_back
     assert np.isfinite(tips).all()
     # peers: terms dropped at the first step after the token vanished, taken back once it sends again
     for j in (0, 2):
-        events = [
-            (e["event"], e.get("step"), e.get("reason"))
-            for e in arm.agents[j].events
-            if e["event"] in ("dropped", "restored")
-        ]
+        events = [(e.event, e.step, e.reason) for e in arm.agents[j].events if isinstance(e, PeerTermsEvent)]
         assert events == [("dropped", kill, "token"), ("restored", rejoin + 1, "token")]
         assert arm.agents[j].core.dropped_peer_steps[1] == rejoin + 1 - kill
     # plant: the dead joint's command held for the timeout, then every brake; released after the rejoin
     timeout, release = cfg.cmd_timeout_steps, cfg.brake_release_steps
-    brakes = [(e["event"], e["step"]) for e in arm.plant.events if e["event"] in ("brake", "release")]
+    brakes = [(e.event, e.step) for e in arm.plant.events if isinstance(e, BrakeEvent | ReleaseEvent)]
     assert brakes == [("brake", kill + timeout), ("release", rejoin + release - 1)]
     assert arm.plant.lost_brake is None and not arm.plant.braked
     # under gravity alone the arm hardly moves: the held command and then the brakes hold it
@@ -133,7 +129,7 @@ def test_a_plant_started_while_agents_run_resumes_at_their_step_and_posture_brak
     for _ in range(cfg.brake_release_steps + 10):
         arm.tick()
     assert not arm.plant.braked
-    assert [e["event"] for e in arm.plant.events if e["event"] in ("brake", "release")] == ["brake", "release"]
+    assert [e.event for e in arm.plant.events if isinstance(e, BrakeEvent | ReleaseEvent)] == ["brake", "release"]
     assert all(a.steps > 700 for a in arm.agents.values())  # the agents followed it without a restart
     tip_moved = np.linalg.norm(arm.tips[-1] - arm.tips[699])
     assert tip_moved < 1e-3

@@ -12,9 +12,12 @@ from dicontrol.launch.run_summary import summarize
 from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.part_stats import (
     AgentStats,
+    AgentTokenEvent,
+    BrakeEvent,
     LinkCounts,
     OrchestratorStats,
     PlantStats,
+    ReleaseEvent,
     decode_stats,
     encode_stats,
     late_share_of,
@@ -84,3 +87,27 @@ def test_the_run_summary_reads_typed_statistics_and_names_a_malformed_part(syste
     assert plant.late_share == share
     assert lines[0].startswith("orchestrator: its final statistics are malformed (stats has no 'version')")
     assert any(line.startswith(f"plant: {plant.steps} steps") for line in lines)
+
+
+def test_events_are_typed_by_their_tag_and_an_unknown_or_malformed_event_is_refused(system):
+    """The agents' token events the plant saw come back as AgentTokenEvent, and a brake and its release as
+    BrakeEvent and ReleaseEvent, tagged ``event`` on the wire and back; an unknown tag, or a brake without its
+    joints, refuses the statistics with the event named."""
+    good = system.plant.snapshot()
+    tokens = decode_stats("plant", encode_stats(system.plant.stats())).events
+    assert sorted(e.joint for e in tokens if isinstance(e, AgentTokenEvent) and e.alive) == [0, 1]
+    brake = {"event": "brake", "reason": "lost command", "step": 40, "joints": [1], "monotonic_s": 2.0}
+    release = {"event": "release", "step": 90, "held_steps": 50, "monotonic_s": 2.5}
+    plant = stats_from_map("plant", {**good, "events": [*good["events"], brake, release]})
+    assert plant.events[-2:] == (BrakeEvent("lost command", 40, (1,), 2.0), ReleaseEvent(90, 50, 2.5))
+    assert stats_to_map(plant)["events"][-2:] == [brake, release]
+    with pytest.raises(
+        WireError, match=r"stats.events\[0\].event must be one of \['agent_token', 'brake', 'release'\]"
+    ):
+        stats_from_map("plant", {**good, "events": [{"event": "explode", "step": 1}]})
+    with pytest.raises(WireError, match=r"stats.events\[0\] has no 'joints'"):
+        stats_from_map("plant", {**good, "events": [{k: v for k, v in brake.items() if k != "joints"}]})
+    with pytest.raises(ValueError, match="must be one of"):
+        BrakeEvent("start", 0, (0,), 1.0, event="release")
+    lines = summarize({"plant": stats_to_map(plant)})
+    assert any("brake at step 40 (lost command, joints [1]), release at step 90" in line for line in lines), lines
