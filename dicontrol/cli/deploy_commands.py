@@ -32,7 +32,9 @@ def cmd_manifests(args: argparse.Namespace, parser: CommandParser) -> int:
         parsed.robot = str(args.config.parent / robot)
     joints = len(config_from_args(parsed).q0)
     done = write_manifests(
-        ManifestRequest(args.config, robot, joints, args.out, args.image, args.port, args.address, args.secure)
+        ManifestRequest(
+            args.config, robot, joints, args.out, args.image, args.port, args.address, args.secure, parsed.arm
+        )
     )
     for path in done.files:
         print(f"wrote {path}")

@@ -17,6 +17,7 @@ from dicontrol.config.command_defaults import (
     ROS_DOMAIN,
     STATUS_INTERVAL_S,
 )
+from dicontrol.config.environment import default_arm
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.launch.supervisor import MAX_RESTARTS
 from dicontrol.model.robots import CHAINS, ROBOTS
@@ -152,17 +153,19 @@ def cmd_certs(args: argparse.Namespace) -> int:
                 f"--owner {args.owner}: handing files to another user needs root (with rootless "
                 "podman, `podman unshare chown` the files instead)"
             )
-    made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force)
+    arms = tuple(args.arm or (default_arm(),))
+    made = make_profile(args.out, tuple(args.host or DEFAULT_HOSTS), force=args.force, arms=arms)
     if owner is not None:
         from dicontrol.security.profile import give_to
 
         count = give_to(args.out, *owner)
         print(f"{count} files of the roles handed to {owner[0]}:{owner[1]} (ca.key kept)")
     print(
-        f"secure profile in {args.out}: a CA, and for each of {len(made)} roles ({', '.join(made)}) a "
-        f"certificate, a password and a Zenoh configuration; the router's (router.json5) has the access rules.\n"
-        f"Start each part with --zenoh-config {args.out}/<role>.json5 and tls/ endpoints, or `dic up --secure "
-        f"--certs {args.out}`. Keep ca.key and users.txt with the router."
+        f"secure profile in {args.out} for arm{'s' if len(arms) > 1 else ''} {', '.join(arms)}: a CA, and for each "
+        f"of {len(made)} roles a certificate, a password and a Zenoh configuration; the router's (router.json5) "
+        "has the access rules, and one arm's roles reach no other arm's keys.\n"
+        f"Start each part with --zenoh-config {args.out}/<arm>/<role>.json5 and tls/ endpoints, or `dic up "
+        f"--secure --certs {args.out} --arm ARM`. Keep ca.key and users.txt with the router."
     )
     return 0
 
@@ -373,6 +376,13 @@ def add_certs_parser(sub: Any, parser: CommandParser) -> None:
         metavar="NAME_OR_IP",
         help="a host name or address the parts are reached at (repeatable; default 127.0.0.1 and "
         "localhost); every certificate is valid for all of them",
+    )
+    p.add_argument(
+        "--arm",
+        action="append",
+        metavar="ARM",
+        help="an arm id the profile is for (repeatable: one router for several arms; default "
+        "$DIC_ARM, else arm): each role once per arm, in DIR/ARM/, whose rules name dic/ARM/ only",
     )
     p.add_argument("--force", action="store_true", help="replace a profile already in DIR")
     p.add_argument(

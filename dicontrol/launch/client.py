@@ -497,7 +497,7 @@ class SystemClient:
         if not replies:
             raise BusTimeout(
                 f"no reply on {self.keys.set_request} within 5 s: is `dic orchestrator` running? (Under "
-                "the secure profile only the operator role may ask: --zenoh-config DIR/operator.json5)"
+                "the secure profile only the operator role may ask: --zenoh-config DIR/<arm>/operator.json5)"
             )
         reply = decode_map(replies[0].payload, "set reply")
         if not reply.get("ok"):

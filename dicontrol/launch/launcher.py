@@ -300,7 +300,7 @@ def launch(
     """Start every part of the system for ``cfg``; the router listens on ``endpoint``.
 
     With ``secure`` (a folder made by `dic certs`) every part reaches the router over TLS with its
-    own certificate, user name and password (``--zenoh-config DIR/<role>.json5``), the router
+    own certificate, user name and password (``--zenoh-config DIR/<arm>/<role>.json5``), the router
     enforcing the access rules; every link then goes through the router (``direct`` is ignored:
     the rules are enforced there, not on direct links between peers).
 
@@ -324,7 +324,7 @@ def launch(
             return []
         from dicontrol.security.profile import config_file
 
-        return ["--zenoh-config", str(config_file(secure, role).resolve())]
+        return ["--zenoh-config", str(config_file(secure, cfg.arm, role).resolve())]
 
     if secure is not None:
         from dicontrol.security.profile import tls_endpoint

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dicontrol.common.errors import DicError
+from dicontrol.protocol.keys import DEFAULT_ARM
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,7 @@ class ManifestRequest:
         port: The router's TCP port (1..65535).
         address: The address the router's port is published on.
         secure: A secure profile's folder (`dic certs`), or None for the plain profile.
+        arm: The arm id the options file runs (the profile's files of that arm are mounted).
     """
 
     config: Path
@@ -32,6 +34,7 @@ class ManifestRequest:
     port: int
     address: str
     secure: Path | None = None
+    arm: str = DEFAULT_ARM
 
 
 @dataclass(frozen=True)
@@ -127,7 +130,7 @@ def write_manifests(req: ManifestRequest) -> ManifestsWritten:
     if req.secure is not None:
         from dicontrol.security.profile import role_files
 
-        secure = {name: role_files(req.secure, name) for name, _ in part_commands(req.joints)}
+        secure = {name: role_files(req.secure, req.arm, name) for name, _ in part_commands(req.joints)}
         colon = [str(f) for files in secure.values() for f in files if ":" in str(f)]
         if colon:
             raise DicError(f"{colon[0]}: a compose volume cannot name a path with ':'; move the profile")
@@ -135,7 +138,7 @@ def write_manifests(req: ManifestRequest) -> ManifestsWritten:
         if missing:
             raise DicError(
                 f"{req.secure} is not a whole secure profile: no {missing[0]} "
-                f"(`dic certs --out {req.secure} --host router --host 127.0.0.1 --owner 10001`)"
+                f"(`dic certs --out {req.secure} --arm {req.arm} --host router --host 127.0.0.1 --owner 10001`)"
             )
         check_router_name(req.secure / "router.pem")
     out = req.out
@@ -167,7 +170,7 @@ def write_manifests(req: ManifestRequest) -> ManifestsWritten:
         return ManifestsWritten(
             tuple(written),
             f"{req.robot}: {req.joints} agents on TLS; tools connect with --connect tls/{at}:{req.port} "
-            f"--zenoh-config {req.secure.resolve()}/operator.json5 (Kubernetes files not written: mount each "
+            f"--zenoh-config {req.secure.resolve() / req.arm}/operator.json5 (Kubernetes files not written: mount each "
             f"role's files from a Secret, deploy/README.md)",
         )
     write(

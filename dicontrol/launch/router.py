@@ -20,7 +20,7 @@ def main(listen: tuple[str, ...], config_file: Path | None = None) -> int:
         log.warning(
             "router: INSECURE: no access control, authentication or encryption; any program that "
             "reaches %s can move a joint (fine on a laptop). The secure profile: `dic certs --out DIR`, "
-            "then `dic up --secure --certs DIR`, or each part with --zenoh-config DIR/<role>.json5",
+            "then `dic up --secure --certs DIR`, or each part with --zenoh-config DIR/<arm>/<role>.json5",
             ", ".join(listen),
         )
     try:

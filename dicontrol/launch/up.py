@@ -27,6 +27,7 @@ from dicontrol.protocol.keys import Keys
 from dicontrol.recording.session import recording_path, start_recording, stop_recording
 from dicontrol.runtime.lifecycle import Shutdown, install_signal_handlers, refuse_a_second
 from dicontrol.security.access_rules import BRIDGE
+from dicontrol.security.profile import config_file
 
 log = logging.getLogger("dic")
 
@@ -79,13 +80,15 @@ def warn_if_cores_short(cfg: SystemConfig) -> None:
         )
 
 
-def secure_profile(folder: Path) -> Path:
-    """The secure profile in ``folder``, made there first if it holds none."""
-    if not (folder / "ca.pem").exists():
-        from dicontrol.security.profile import make_profile
+def secure_profile(folder: Path, arm: str) -> Path:
+    """The secure profile in ``folder``, made there first for ``arm`` if it holds none; DicError if it has no
+    credentials for ``arm``."""
+    from dicontrol.security.profile import make_profile
 
-        make_profile(folder)
-        log.info("up: made the secure profile in %s (`dic certs`)", folder)
+    if not (folder / "ca.pem").exists():
+        make_profile(folder, arms=(arm,))
+        log.info("up: made the secure profile for arm %s in %s (`dic certs`)", arm, folder)
+    config_file(folder, arm, "orchestrator")  # the profile has this arm's roles
     return folder
 
 
@@ -95,7 +98,7 @@ def _start_bridge(endpoint: str, arm: str, domain: int, secure: Path | None) -> 
     import sys
 
     log.info("up: the ROS 2 bridge on ROS domain %d (docs/ros2.md)", domain)
-    config = [] if secure is None else ["--zenoh-config", str(secure / f"{BRIDGE}.json5")]
+    config = [] if secure is None else ["--zenoh-config", str(config_file(secure, arm, BRIDGE))]
     return subprocess.Popen(
         [
             sys.executable,
@@ -161,13 +164,11 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
             f"up --connect --secure: {opts.secure} holds no profile; joining a router needs the one it runs with "
             "(a new one would not be trusted by it)"
         )
-    secure = None if opts.secure is None else secure_profile(opts.secure)
-    if opts.ros2 and secure is not None and not (secure / f"{BRIDGE}.json5").exists():
-        raise DicError(
-            f"--ros2 with --secure: the profile in {secure} has no {BRIDGE} role (it was made before "
-            "the bridge had one): make a new one with `dic certs --out DIR --force`"
-        )
-    viewer = None if secure is None else secure / "viewer.json5"  # the recorder and the watcher only read
+    secure = None if opts.secure is None else secure_profile(opts.secure, cfg.arm)
+    if opts.ros2 and secure is not None:
+        config_file(secure, cfg.arm, BRIDGE)  # a profile made before the bridge had a role: refused, with the way out
+    # the recorder and the watcher only read
+    viewer = None if secure is None else config_file(secure, cfg.arm, "viewer")
     recordings: list[Any] = []
 
     def start(at: str) -> None:  # once the router listens, before the other parts start
@@ -214,7 +215,7 @@ def run_up(cfg: SystemConfig, opts: UpOptions) -> int:
             "up: secure profile from %s; tools connect with --connect %s --zenoh-config %s",
             secure,
             endpoint,
-            (secure / "operator.json5").resolve(),
+            config_file(secure, cfg.arm, "operator").resolve(),
         )
     client: SystemClient | None = None
     try:

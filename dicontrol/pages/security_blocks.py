@@ -8,11 +8,14 @@ from pathlib import Path
 
 from dicontrol.security.access_rules import BRIDGE, TOOL_ROLES, role_writes
 
+ARM = "ARM"  # the arm the table's role is of
+
 
 def _keys(exprs: list[str]) -> str:
-    """Key expressions without the ``dic/*/`` every one of them starts with, as code; the ROS 2 topics summed up."""
-    dic = [f"`{e.removeprefix('dic/*/')}`" for e in exprs if e.startswith("dic/*/")]
-    ros = [e for e in exprs if not e.startswith("dic/*/")]
+    """Key expressions without the ``dic/ARM/`` every one of them starts with, as code; the ROS 2 topics summed
+    up."""
+    dic = [f"`{e.removeprefix(f'dic/{ARM}/')}`" for e in exprs if e.startswith(f"dic/{ARM}/")]
+    ros = [e for e in exprs if not e.startswith(f"dic/{ARM}/")]
     return ", ".join(dic + ([f"{len(ros)} ROS 2 topic(s)"] if ros else [])) or "-"
 
 
@@ -24,7 +27,7 @@ def role_rights_table(root: Path) -> str:
         "| --- | --- | --- | --- | --- |",
     ]
     for role in ("plant", "agent0", "orchestrator", "operator", BRIDGE, "viewer"):
-        puts, serves, queries = role_writes(role)
+        puts, serves, queries = role_writes(role, ARM)
         name = "agent i (here 0)" if role == "agent0" else role
         token = "-" if role in TOOL_ROLES else f"`alive/{role}`"
         if role in ("operator", BRIDGE):
@@ -34,8 +37,9 @@ def role_rights_table(root: Path) -> str:
         [
             *lines,
             "",
-            "*Rendered from `dicontrol/security/access_rules.py`, the rules the router enforces; every key is "
-            "under `dic/*/` (any arm). Anything not listed is denied.*",
+            "*Rendered from `dicontrol/security/access_rules.py`, the rules the router enforces, for the role "
+            "`<role>@ARM`: every key is under `dic/ARM/`, its own arm's, and the same role of another arm of the "
+            "profile has the same rights on its own arm only. Anything not listed is denied.*",
         ]
     )
 

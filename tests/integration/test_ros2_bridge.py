@@ -185,7 +185,8 @@ def test_the_bridge_has_its_own_role_in_the_secure_profile(tmp_path):
     from rosbags.typesys import Stores, get_typestore
 
     from dicontrol.launch.launcher import free_tcp_endpoint, wait_for_tcp
-    from dicontrol.security.profile import make_profile, tls_endpoint
+    from dicontrol.protocol.keys import DEFAULT_ARM
+    from dicontrol.security.profile import config_file, make_profile, tls_endpoint
 
     certs = tmp_path / "certs"
     make_profile(certs)
@@ -219,8 +220,8 @@ def test_the_bridge_has_its_own_role_in_the_secure_profile(tmp_path):
     tls = tls_endpoint(endpoint)
     try:
         wait_for_tcp(endpoint, 60.0, up)
-        viewer = open_session(BusOptions(connect=(tls,), config_file=certs / "viewer.json5"))
-        operator = open_session(BusOptions(connect=(tls,), config_file=certs / "operator.json5"))
+        viewer = open_session(BusOptions(connect=(tls,), config_file=config_file(certs, DEFAULT_ARM, "viewer")))
+        operator = open_session(BusOptions(connect=(tls,), config_file=config_file(certs, DEFAULT_ARM, "operator")))
         got: queue.Queue = queue.Queue()
         sub = viewer.declare_subscriber(JOINT_STATES, lambda s: got.put(s.payload.to_bytes()))
         assert list(ts.deserialize_cdr(got.get(timeout=40), "sensor_msgs/msg/JointState").name) == ["j1", "j2"]

@@ -17,9 +17,9 @@ from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, open_session, zenoh_co
 from dicontrol.common.errors import BusTimeout
 from dicontrol.launch.client import SystemClient
 from dicontrol.launch.launcher import free_tcp_endpoint, launch, wait_for_tcp
-from dicontrol.protocol.keys import Keys
+from dicontrol.protocol.keys import DEFAULT_ARM, Keys
 from dicontrol.protocol.wire import Command, decode_sense, encode_command
-from dicontrol.security.profile import make_profile, tls_endpoint
+from dicontrol.security.profile import config_file, make_profile, role_dir, tls_endpoint
 from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
@@ -34,7 +34,7 @@ def secure_system(tmp_path_factory):
     system = launch(cfg, free_tcp_endpoint(), log_path=tmp / "system.log", secure=certs)
     try:
         with SystemClient(
-            BusOptions(connect=(system.endpoint,), config_file=certs / "viewer.json5"), cfg.arm, 3
+            BusOptions(connect=(system.endpoint,), config_file=config_file(certs, cfg.arm, "viewer")), cfg.arm, 3
         ) as watcher:
 
             def check():
@@ -49,7 +49,7 @@ def secure_system(tmp_path_factory):
 
 
 def _as(certs, role, endpoint):
-    return BusOptions(connect=(endpoint,), config_file=certs / f"{role}.json5")
+    return BusOptions(connect=(endpoint,), config_file=config_file(certs, DEFAULT_ARM, role))
 
 
 def _tip_after(watcher, steps):
@@ -85,7 +85,7 @@ def test_a_client_without_credentials_cannot_connect(secure_system):
         ZenohBus.open(BusOptions(connect=(system.endpoint,)), "stranger")
     plain = system.endpoint.replace("tls/", "tcp/")  # the router listens on TLS only
     with pytest.raises(ConnectionError):
-        ZenohBus.open(BusOptions(connect=(plain,), config_file=certs / "operator.json5"), "plain")
+        ZenohBus.open(BusOptions(connect=(plain,), config_file=config_file(certs, DEFAULT_ARM, "operator")), "plain")
 
 
 @pytest.mark.parametrize("role", ["viewer", "agent1"])
@@ -175,15 +175,26 @@ def test_only_the_routers_certificate_can_serve_tls(tmp_path, presented):
     no role but the router's is given listening keys."""
     certs = tmp_path / "certs"
     make_profile(certs)
-    assert all("listen_certificate" not in (certs / f"{r}.json5").read_text() for r in ("plant", "viewer", "agent0"))
+    assert all(
+        "listen_certificate" not in config_file(certs, DEFAULT_ARM, r).read_text()
+        for r in ("plant", "viewer", "agent0")
+    )
     endpoint = tls_endpoint(free_tcp_endpoint())
-    fake = zenoh_config(BusOptions(mode="router", listen=(endpoint,), config_file=certs / f"{presented}.json5"))
-    fake.insert_json5("transport/link/tls/listen_private_key", json.dumps(str(certs / f"{presented}.key")))
-    fake.insert_json5("transport/link/tls/listen_certificate", json.dumps(str(certs / f"{presented}.pem")))
+    fake = zenoh_config(
+        BusOptions(mode="router", listen=(endpoint,), config_file=config_file(certs, DEFAULT_ARM, presented))
+    )
+    fake.insert_json5(
+        "transport/link/tls/listen_private_key",
+        json.dumps(str(role_dir(certs, DEFAULT_ARM, presented) / f"{presented}.key")),
+    )
+    fake.insert_json5(
+        "transport/link/tls/listen_certificate",
+        json.dumps(str(role_dir(certs, DEFAULT_ARM, presented) / f"{presented}.pem")),
+    )
     # it checks the passwords as the router does: only the certificate differs
     fake.insert_json5("transport/auth/usrpwd", json.dumps({"dictionary_file": str(certs / "users.txt")}))
     with zenoh.open(fake):
-        plant = BusOptions(connect=(endpoint,), config_file=certs / "plant.json5")
+        plant = BusOptions(connect=(endpoint,), config_file=config_file(certs, DEFAULT_ARM, "plant"))
         if presented == "router":
             open_session(plant).close()
         else:
@@ -243,7 +254,9 @@ def test_the_routers_file_alone_makes_it_listen_on_tls_on_loopback(tmp_path):
     )
     try:
         wait_for_tcp("tls/127.0.0.1:7447", timeout_s=15.0, proc=router)
-        open_session(BusOptions(connect=("tls/127.0.0.1:7447",), config_file=certs / "plant.json5")).close()
+        open_session(
+            BusOptions(connect=("tls/127.0.0.1:7447",), config_file=config_file(certs, DEFAULT_ARM, "plant"))
+        ).close()
     finally:
         router.terminate()
         router.wait(timeout=10)

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from dicontrol.config.impairments import parse_rule
+from dicontrol.security.profile import config_file
 from orchestrator.resolve import resolve_config
 
 pytestmark = pytest.mark.integration
@@ -89,7 +90,7 @@ def _check_across(hosts, tmp_path, secure=None):
     cfg = resolve_config("planar3r", impairments=(parse_rule("angle:delay=5ms").to_dict(),))
 
     def role(name):
-        return [] if secure is None else ["--zenoh-config", str(secure / f"{name}.json5")]
+        return [] if secure is None else ["--zenoh-config", str(config_file(secure, cfg.arm, name))]
 
     log = open(tmp_path / "parts.log", "w")
     dic = ["-m", "dicontrol.cli.main"]
@@ -126,7 +127,7 @@ def _check_across(hosts, tmp_path, secure=None):
                 str(ROOT / "tests/integration/measure_tip.py"),
                 endpoint,
                 "5.0",
-                *([] if secure is None else [str(secure / "operator.json5")]),
+                *([] if secure is None else [str(config_file(secure, cfg.arm, "operator"))]),
             ],
             capture_output=True,
             text=True,

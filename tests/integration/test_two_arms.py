@@ -133,3 +133,88 @@ def test_a_second_up_of_an_arm_already_on_the_router_is_refused_before_it_starts
             first.kill()
         router.terminate()
         router.wait(timeout=10)
+
+
+def test_with_per_arm_credentials_one_arms_roles_move_no_other_arm(tmp_path):
+    """Two arms (left, right; planar2r, lockstep) on one router with a profile made for both (`dic certs --arm
+    left --arm right`): left's operator pushes and asks `dic set` of right, left's agent 0 answers right's joint 0
+    with 40 N m (reading right's sensing through right's viewer), and left's viewer subscribes to right's keys.
+    Right's tip stays within 0.5 mm, its orchestrator applies no set and its plant sees no command of the forger,
+    and left's viewer hears nothing of right; right's own operator's push moves it as programmed, so the test can
+    tell."""
+    import numpy as np
+
+    from dicontrol.common.errors import DicError
+    from dicontrol.launch.client import SystemClient
+    from dicontrol.launch.launcher import launch
+    from dicontrol.protocol.wire import Command, decode_sense, encode_command
+    from dicontrol.security.profile import config_file, make_profile
+    from orchestrator.resolve import resolve_config
+
+    certs = tmp_path / "certs"
+    make_profile(certs, arms=("left", "right"))
+    left_cfg = resolve_config("planar2r", arm="left")
+    right_cfg = resolve_config("planar2r", arm="right")
+    left = launch(left_cfg, free_tcp_endpoint(), log_path=tmp_path / "left.log", secure=certs)
+    right = None
+
+    def as_(arm, role):
+        return BusOptions(connect=(left.endpoint,), config_file=config_file(certs, arm, role))
+
+    try:
+        right = launch(right_cfg, left.endpoint, log_path=tmp_path / "right.log", start_router=False, secure=certs)
+        with SystemClient(as_("right", "viewer"), "right", 2) as watcher:
+
+            def tip_after(steps):
+                k = watcher.wait_pair(0, 60.0)[0].k
+                return np.array(watcher.wait_pair(k + steps, 60.0)[1].pos)
+
+            start = tip_after(50)
+            # left's operator: a push and a set request on right
+            with SystemClient(as_("left", "operator"), "right", 2) as stranger:
+                stranger.set_wrench([10.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+                with pytest.raises(DicError, match="no liveliness token dic/right/alive/orchestrator"):
+                    stranger.set(decoupler=False)  # it cannot even see right's orchestrator
+            # left's agent 0 answers right's joint 0, from right's sensing read by right's viewer
+            reader = ZenohBus.open(as_("right", "viewer"), "reader")
+            forger = ZenohBus.open(as_("left", "agent0"), "forger")
+            pub = forger.publisher(Keys("right").cmd(0))
+            sent = 0
+
+            def forge(msg):
+                nonlocal sent
+                s = decode_sense(msg.payload)
+                pub.put(encode_command(Command(s.k, s.t, 40.0)), stamp=s.k)
+                sent += 1
+
+            reader.subscribe(Keys("right").sense(0), forge)
+            # left's viewer listens to everything of right's
+            heard = []
+            spy = ZenohBus.open(as_("left", "viewer"), "spy")
+            spy.subscribe("dic/right/**", lambda msg: heard.append(msg.key))
+            deadline = time.monotonic() + 2.0
+            while time.monotonic() < deadline:  # the sessions' callbacks run in their wait
+                reader.wait(0.05)
+                spy.wait(0.0)
+            moved = tip_after(10)
+            reader.close()
+            forger.close()
+            spy.close()
+            assert sent > 100  # the forger did answer
+            assert np.linalg.norm(moved - start) < 0.5e-3, (
+                f"right's tip moved {np.linalg.norm(moved - start) * 1e3:.2f} mm"
+            )
+            assert heard == []
+            with SystemClient(as_("right", "operator"), "right", 2) as owner:
+                assert owner.stats("orchestrator").set_count == 0
+                assert Keys("right").cmd(0) not in owner.stats("plant").rejected  # never reached right's plant
+                owner.set_wrench([10.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+                pushed = tip_after(1500)
+                assert (pushed - start)[0] == pytest.approx(10.0 / right_cfg.stiffness[0], rel=0.1)
+            assert not left.exited() and not right.exited()
+    finally:
+        codes = {**(right.stop() if right is not None else {}), **left.stop()}
+        print(
+            (tmp_path / "left.log").read_text()[-2000:], (tmp_path / "right.log").read_text()[-2000:] if right else ""
+        )
+    assert all(c == 0 for c in codes.values()), codes

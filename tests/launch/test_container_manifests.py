@@ -247,12 +247,14 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     agent = services["agent1"]
     assert agent["environment"] == {
         "DIC_CONNECT": "tls/router:7447",
-        "DIC_ZENOH_CONFIG": str(certs.resolve() / "agent1.json5"),
+        "DIC_ZENOH_CONFIG": str(certs.resolve() / "arm" / "agent1.json5"),
     }
     mounted = {v.split(":")[0] for v in agent["volumes"]}
-    assert mounted == {str(certs.resolve() / f) for f in ("ca.pem", "agent1.pem", "agent1.key", "agent1.json5")}
+    assert mounted == {
+        str(certs.resolve() / f) for f in ("ca.pem", "arm/agent1.pem", "arm/agent1.key", "arm/agent1.json5")
+    }
     assert "--zenoh-config" in capsys.readouterr().out  # how the host's tools connect
-    (certs / "plant.key").unlink()
+    (certs / "arm" / "plant.key").unlink()
     assert main(["manifests", "--config", str(DEPLOY / "system.yaml"), "--out", str(out), "--secure", str(certs)]) == 2
     assert "not a whole secure profile" in capsys.readouterr().err
     make_profile(certs, hosts=("127.0.0.1",), force=True)
@@ -261,6 +263,6 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     uid = 12345 if os.geteuid() == 0 else os.getuid()  # another user where allowed (root), else oneself
     count = give_to(certs, uid, uid)
     assert count == 2 * 17 + 1  # key and json5 of router, orchestrator, plant, agent0..13, and users.txt
-    assert (certs / "agent3.key").stat().st_uid == uid and (certs / "users.txt").stat().st_uid == uid
-    for kept in ("ca.pem", "ca.key", "agent3.pem", "operator.key", "viewer.json5"):
+    assert (certs / "arm" / "agent3.key").stat().st_uid == uid and (certs / "users.txt").stat().st_uid == uid
+    for kept in ("ca.pem", "ca.key", "arm/agent3.pem", "arm/operator.key", "arm/viewer.json5"):
         assert (certs / kept).stat().st_uid == os.getuid(), kept
