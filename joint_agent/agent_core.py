@@ -83,19 +83,20 @@ class AgentCore:
         self.n = len(cfg.q0)
         self.gravity = gravity
         self.u_max = u_max
-        self.R = cfg.decoupler_period_steps
+        self.decoupler_period = cfg.decoupler_period_steps  # R [steps]: a peer's angle comes every R steps
         self.schedule_period = cfg.schedule_period_steps
         # Steps k below are those a command applies at. With the PD in the drive a command computed from
         # the sensing of step s applies from s + D (D = cfg.drive_lead, R by default), and uses the peers'
         # angles of step s: a latency of D.
         self.drive_mode = cfg.pd_loop == "drive"
         self.command_period = cfg.command_period_steps  # steps between two commands: 1, or R in drive mode
-        self.L = cfg.drive_lead if self.drive_mode else cfg.peer_latency_steps
-        self.first_step = self.L if self.drive_mode else 0  # the first step a command of a run applies at
+        # [steps] from the sensing a peer sample is of to the first command step that may use it
+        self.sample_latency = cfg.drive_lead if self.drive_mode else cfg.peer_latency_steps
+        self.first_step = self.sample_latency if self.drive_mode else 0  # the first step a command of a run applies at
         self.lead = cfg.schedule_lead_steps
         # Extrapolation stops at the age a sample has just before its successor is due.
-        self.max_age_steps = self.R + self.L + peer_delay_allowance_steps
-        # Drive mode: a command's feed-forward is held over the P steps it applies to, so peers are carried
+        self.max_age_steps = self.decoupler_period + self.sample_latency + peer_delay_allowance_steps
+        # Drive mode: a command's feed-forward is held over the command period it applies to, so peers are carried
         # forward to the middle of them (the time that makes a linear extrapolation's error least on average).
         self.horizon_steps = (self.command_period - 1) / 2
         self.q = list(cfg.start_posture)
@@ -132,7 +133,7 @@ class AgentCore:
         self.in_use: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
         self.stale_peer_steps = 0  # (step, peer) pairs whose decoupler used a sample older than scheduled
         # A peer is lost when its angle is older than this [steps]: never before a sample on schedule can be.
-        self.peer_timeout_steps = max(round(cfg.peer_timeout_s / cfg.dt), self.max_age_steps + self.R)
+        self.peer_timeout_steps = max(round(cfg.peer_timeout_s / cfg.dt), self.max_age_steps + self.decoupler_period)
         self.token_lost: dict[int, int] = {}  # peer -> this agent's newest step when its token vanished
         self.dropped: dict[int, str] = {}  # peers whose decoupler terms are dropped now -> why
         self.dropped_peer_steps = {j: 0 for j in self.samples}  # steps computed without each peer's terms
@@ -190,8 +191,8 @@ class AgentCore:
 
     def scheduled_sample_step(self, k: int) -> int | None:
         """Step of the newest peer sample that step k should use, or None before the first."""
-        s = k - self.L
-        return None if s < 0 else (s // self.R) * self.R
+        s = k - self.sample_latency
+        return None if s < 0 else (s // self.decoupler_period) * self.decoupler_period
 
     def has_sample(self, peer: int, step: int) -> bool:
         return self.held_sent[peer] >= step or any(s >= step for s in self.samples[peer])
@@ -235,7 +236,7 @@ class AgentCore:
     def _refresh_peers(self, k: int) -> None:
         expected = self.scheduled_sample_step(k)
         for j, buf in self.samples.items():
-            usable = [s for s in buf if s + self.L <= k]
+            usable = [s for s in buf if s + self.sample_latency <= k]
             if usable:
                 s = max(usable)
                 sample = buf[s]

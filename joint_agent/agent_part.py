@@ -30,6 +30,7 @@ from dicontrol.protocol.part_stats import (
     PeerTokenEvent,
     encode_stats,
     links_of,
+    loop_timing,
     plain_extra,
     stats_to_map,
 )
@@ -190,6 +191,7 @@ class AgentPart:
     def stats(self) -> AgentStats:
         """This agent's statistics now (a query runs this on a transport thread while the driver steps)."""
         rejections = self.rejections.snapshot()
+        extra = plain_extra(self.extra_stats)
         row = self.core.row
         core = self.core
         newest = core.last_sense  # read once: the driver thread replaces it as this (a query) runs
@@ -219,7 +221,8 @@ class AgentPart:
             gains_version=None if row is None else row.version,
             decoupler=None if row is None else row.decoupler,
             links=links_of(self.bus.counters()),
-            extra=plain_extra(self.extra_stats),
+            loop=loop_timing(extra),
+            extra=extra,
         )
 
     def close(self) -> None:
@@ -334,7 +337,7 @@ class AgentPart:
         else:
             cmd = Command(k, k * self.cfg.dt, 0.0)  # no sensing ever delivered: no torque
             self.held_commands += 1
-        if k % self.core.R == 0:
+        if k % self.core.decoupler_period == 0:
             self.publish_angle(k)
         self.pub_cmd.put(encode_command(cmd), stamp=k)
         self.last_cmd = cmd
@@ -406,7 +409,7 @@ class AgentPart:
         payload = encode_drive(cmd)
         # The newest command sent is in force for a period from its stamp; if that does not reach step k
         # (nothing sent yet, or long ago), the plant's step k has no command of ours either.
-        covered = self.drive_stamp is not None and self.drive_stamp + self.core.R > k
+        covered = self.drive_stamp is not None and self.drive_stamp + self.core.decoupler_period > k
         stamps = [apply] if covered else [k, apply]
         for stamp in stamps:
             self.pub_cmd.put(payload, stamp=stamp)
@@ -432,7 +435,7 @@ class AgentPart:
         self.steps += 1
         if self.core.peer_events:
             self._report_peer_events()
-        if sense.k % self.core.R == 0:
+        if sense.k % self.core.decoupler_period == 0:
             self.publish_angle(sense.k)
         self.pub_cmd.put(encode_command(cmd), stamp=sense.k)
         self.last_cmd = cmd

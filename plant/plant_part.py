@@ -39,6 +39,7 @@ from dicontrol.protocol.part_stats import (
     SafeStop,
     encode_stats,
     links_of,
+    loop_timing,
     plain_extra,
     stats_to_map,
 )
@@ -192,6 +193,7 @@ class PlantPart:
             events = tuple(self.events)
         extra = plain_extra(self.extra_stats)
         resumed_at = extra.pop("resumed_at", None)
+        loop = loop_timing(extra)
         lost = self.lost_brake
         stop = self.safe_stop
         return PlantStats(
@@ -216,6 +218,7 @@ class PlantPart:
             step_limit=None if self.step_limit is None else self.step_limit.through,
             step_limit_lapses=self.step_limit_lapses,
             resumed_at=resumed_at,
+            loop=loop,
             extra=extra,
         )
 

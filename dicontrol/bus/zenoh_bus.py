@@ -23,8 +23,9 @@ import zenoh
 
 from dicontrol.bus.interface import AliveHandler, Handler, Message, QueryHandler, received
 from dicontrol.bus.watermark import Watermarks
+from dicontrol.config.command_defaults import ROUTER_PORT
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{ROUTER_PORT}"
 # One Tokio worker thread for all of Zenoh's runtimes (rx, tx, acceptor, net, app) in a hot-path part.
 # Zenoh's default is two workers per runtime; with a plant and seven agents on two cores every extra
 # thread that wakes costs a context switch. One worker measured 1.10x (planar3r) and 1.06x (panda) the

@@ -20,6 +20,7 @@ def render_cli_doc() -> str:
         parser, commands = build_parser_and_commands()  # defaults from the environment ($DIC_ARM, ...): plain here
     from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
     from dicontrol.common.exit_codes import MEANINGS
+    from dicontrol.protocol.keys import DEFAULT_ARM, Keys
 
     out = [
         "# The `dic` command line",
@@ -31,7 +32,8 @@ def render_cli_doc() -> str:
         "rx, ry, rz, q2; …), in SI units (N/m, N m/rad, N s/m, rad, kg). Damping defaults to critical for the "
         "arm's own task-space inertia at q0 (plus `--inertia`). `dic up` listens on "
         f"`{DEFAULT_ENDPOINT}` by default, so outside tools can connect as Zenoh clients and read "
-        "`dic/arm/plant/state`, `dic/arm/plant/ee` or put `dic/arm/plant/wrench` ([wire.md](wire.md)).",
+        f"`{Keys(DEFAULT_ARM).plant_state}`, `{Keys(DEFAULT_ARM).plant_ee}` or put `{Keys(DEFAULT_ARM).plant_wrench}` "
+        "([wire.md](wire.md)).",
         "",
         "Every command exits with one code per outcome; a result that judges itself says `passed` (true or "
         "false) in its results files:",

@@ -215,13 +215,25 @@ def set_reply_text(reply: dict[str, Any], pose: list[float] | None = None) -> st
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    from dicontrol.cli.status import run_status
+    import json
+    import sys
+
     from dicontrol.launch.client import SystemClient
+    from dicontrol.launch.status_watch import snapshot, status_frames
 
     if args.count is not None and args.count < 1:
         raise DicError(f"--count must be at least 1, got {args.count}")
     with SystemClient(bus_options(args), args.arm) as client:
-        return run_status(client, args.json, args.interval, args.count)
+        if args.json:
+            print(json.dumps(snapshot(client).to_dict(), indent=2, sort_keys=True))
+            return 0
+        for snap, text in status_frames(client, args.interval, args.count):
+            if sys.stdout.isatty():
+                print("\033[H\033[J", end="")
+            print(text, flush=True)
+            if not snap.alive and not snap.parts:
+                print("nothing on the bus: is `dic up` (or `dic router` and the parts) running?", file=sys.stderr)
+    return 0
 
 
 # Options an experiment sets itself, so a user's value would be ignored: refused instead.

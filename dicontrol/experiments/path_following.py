@@ -50,7 +50,7 @@ def _record(cfg: SystemConfig, out_dir: Path, label: str, force: np.ndarray | No
     return pairs
 
 
-def run_path(cfg: SystemConfig, out_dir: Path, shape: str = "line") -> ExperimentResult:
+def run_path(cfg: SystemConfig, out_dir: Path, shape: str = SHAPES[0]) -> ExperimentResult:
     """Run the four runs; write results.json and path.png; return the results."""
     if shape not in SHAPES:
         raise ConfigError(f"unknown path shape {shape!r}; valid: {', '.join(SHAPES)}")

@@ -119,7 +119,7 @@ def run_soak(
     # The plant's rate between the first and the last sample [steps/s] (it started before the soak did); in
     # real time its driver catches up on missed ticks, so this follows the wall clock: reported, not checked.
     pace = (steps[-1] - steps[0]) / (times[-1] - times[0]) if len(times) > 1 and times[-1] > times[0] else 0.0
-    loop = plant.extra.get("loop") or {}
+    loop = plant.loop
     checks = {
         # run.check() ended the soak with an error had a part exited; here: each also stopped cleanly
         "every part alive to the end and stopped cleanly": bool(h.exit_codes)
@@ -149,8 +149,8 @@ def run_soak(
         "memory": growth,
         "checks": checks,
         "passed": all(checks.values()),
-        "plant_deadline_misses": loop.get("deadline_misses"),
-        "plant_period_us": loop.get("period_us"),
+        "plant_deadline_misses": None if loop is None else loop.deadline_misses,
+        "plant_period_us": None if loop is None else plain(loop.period_us),
         "rejected": {part: dict(s.rejected) for part, s in sorted(final.items())},
         "series": {"t_s": times, "rss_mb": rss, "plant_step": steps},
     }

@@ -61,7 +61,7 @@ def realtime_cost(cfg: SystemConfig, out_dir: Path, seconds: float = REALTIME_S)
         "late_commands": None if plant is None else list(plant.late_commands),
         "command_periods": None if plant is None else list(plant.command_periods),
         "sim_over_wall": sim_s / (t1 - t0),
-        "plant_ticks_missed": None if plant is None else (plant.extra.get("loop") or {}).get("deadline_misses"),
+        "plant_ticks_missed": None if plant is None or plant.loop is None else plant.loop.deadline_misses,
         "cpu_ms_per_sim_s": cpu,
         "cpu_ms_per_sim_s_total": sum(v for v in cpu.values() if v is not None),
         "cpu_ms_per_sim_s_agent_mean": sum(agents) / len(agents) if agents else None,

@@ -10,7 +10,7 @@ A specification is ``KIND:FIELD=VALUE,...``:
   sz [m] along the world axes.
 
 Every kind takes ``stiffness`` [N/m] (omitted: rigid, as stiff as the integrator allows), ``damping``
-[N s/m] (default 0) and ``friction`` (Coulomb coefficient [-], default 0.3; 0: frictionless). A soft
+[N s/m] (default 0) and ``friction`` (Coulomb coefficient [-], default DEFAULT_FRICTION; 0: frictionless). A soft
 surface pushes back with ``stiffness * penetration + damping * penetration rate`` along its normal
 (dicontrol/model/contact_model.py makes MuJoCo's contact do exactly that). Pure: no MuJoCo here.
 """

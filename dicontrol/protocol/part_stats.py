@@ -4,7 +4,7 @@ Each part's statistics are one frozen dataclass: ``PlantStats``, ``AgentStats``,
 part builds it and sends ``encode_stats(stats)``, a msgpack map whose keys are the field names; a reader
 decodes with ``decode_stats(part, payload)`` (or ``stats_from_map`` for a map already read, as a
 ``--stats-json`` file holds it), which checks every field against its type and raises WireError naming
-the first field that is wrong. What a driver adds beside the fields (its loop timing, its scheduling) is
+the first field that is wrong. What a driver adds beside the fields (its scheduling, its resends) is
 kept, unchecked, in ``extra``.
 """
 
@@ -50,6 +50,39 @@ class LostBrake:
     reason: str
     step: int
     joints: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Percentiles:
+    """The median, the 99th percentile and the largest of a loop's recent iterations [us] (None before any)."""
+
+    p50: float | None
+    p99: float | None
+    max: float | None
+
+
+@dataclass(frozen=True)
+class LoopTiming:
+    """A part's loop timing as ros2_control and libfranka report it (dicontrol/runtime/loop_stats.py).
+
+    Attributes:
+        iterations: Loop iterations so far; deadline_misses: those that started more than 1.5 periods after the
+            one before.
+        period_us, jitter_us, compute_us: Over the last ``window`` iterations: the period, its distance from the
+            nominal period, and the compute time of each [us].
+        max_period_us_run, max_compute_us_run: The largest period and compute time over the whole run [us].
+        nominal_period_us: The nominal period [us] (None: an event-driven loop).
+    """
+
+    iterations: int
+    period_us: Percentiles
+    jitter_us: Percentiles
+    compute_us: Percentiles
+    deadline_misses: int
+    window: int
+    max_period_us_run: float | None
+    max_compute_us_run: float | None
+    nominal_period_us: float | None
 
 
 # --- events: what a part kept of what happened to it, each a map on the wire tagged by ``event`` ----------------
@@ -187,7 +220,8 @@ class PlantStats:
         step_limit: The step the plant may not integrate beyond (lockstep, paced), if one holds.
         step_limit_lapses: Step limits that lapsed unrenewed.
         resumed_at: The step a restarted plant resumed at, if it did.
-        extra: What the driver adds (loop timing, scheduling, resends), unchecked.
+        loop: Its driver's loop timing (None where the driver keeps none).
+        extra: What the driver adds beside (scheduling, resends, its Zenoh runtime), unchecked.
     """
 
     part: str
@@ -211,6 +245,7 @@ class PlantStats:
     step_limit: int | None = None
     step_limit_lapses: int = 0
     resumed_at: int | None = None
+    loop: LoopTiming | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     @property
@@ -244,7 +279,8 @@ class AgentStats:
         events: The newest tokens seen vanishing or appearing and peers dropped and restored, oldest first.
         gains_version: The version of the row in force; decoupler: whether its decoupler is on.
         links: What each impaired link did, by link.
-        extra: What the driver adds (loop timing, scheduling), unchecked.
+        loop: Its driver's loop timing (None where the driver keeps none).
+        extra: What the driver adds beside (scheduling), unchecked.
     """
 
     part: str
@@ -266,6 +302,7 @@ class AgentStats:
     gains_version: int | None = None
     decoupler: bool | None = None
     links: Mapping[str, LinkCounts] = field(default_factory=dict)
+    loop: LoopTiming | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
 
@@ -338,6 +375,12 @@ def stats_type(part: str) -> type[PlantStats] | type[AgentStats] | type[Orchestr
 def links_of(counters: Mapping[str, Mapping[str, int]]) -> dict[str, LinkCounts]:
     """The impairment layer's counters (``Bus.counters()``) by link, typed."""
     return {link: LinkCounts(**c) for link, c in counters.items()}
+
+
+def loop_timing(extra: dict[str, Any]) -> LoopTiming | None:
+    """Take the driver's loop timing out of ``extra`` (a ``plain_extra``), typed; None where it put none."""
+    loop = extra.pop("loop", None)
+    return None if loop is None else _build(LoopTiming, loop, "loop")
 
 
 def plain_extra(extra: Mapping[str, Any]) -> dict[str, Any]:

@@ -69,14 +69,15 @@ def test_the_library_functions_default_to_the_same_values():
 
     from coupler.path import SHAPES
     from dicontrol.bench.bench import run_bench
-    from dicontrol.cli.status import run_status
     from dicontrol.config import command_defaults as d
     from dicontrol.experiments.delay_margin import run_delay_margin
+    from dicontrol.experiments.path_following import run_path
     from dicontrol.experiments.realtime_hold import run_realtime_hold
     from dicontrol.experiments.report import run_report
     from dicontrol.experiments.soak import run_soak
     from dicontrol.experiments.splits import realtime_cost, split_lockstep
     from dicontrol.fuzz.campaign import run_fuzz
+    from dicontrol.launch.status_watch import status_frames
 
     def default(fn, name):
         return inspect.signature(fn).parameters[name].default
@@ -85,7 +86,7 @@ def test_the_library_functions_default_to_the_same_values():
         (run_delay_margin, "max_delay_s", d.MAX_DELAY_S),
         (split_lockstep, "max_delay_s", d.MAX_DELAY_S),
         (realtime_cost, "seconds", d.REALTIME_S),
-        (run_status, "interval_s", d.STATUS_INTERVAL_S),
+        (status_frames, "interval_s", d.STATUS_INTERVAL_S),
         (run_report, "out_dir", Path(d.REPORT_OUT)),
         (run_soak, "minutes", d.SOAK_MINUTES),
         (run_soak, "sample_s", d.SOAK_SAMPLE_S),
@@ -93,6 +94,7 @@ def test_the_library_functions_default_to_the_same_values():
         (run_bench, "steps", d.BENCH_STEPS),
         (run_realtime_hold, "duration_s", d.HOLD_S),
         (run_realtime_hold, "pushes", d.HOLD_PUSHES),
+        (run_path, "shape", SHAPES[0]),
     ):
         assert default(fn, name) == value, (fn.__name__, name)
     parser, _ = build_parser_and_commands()

@@ -71,7 +71,10 @@ def test_a_malformed_or_foreign_answer_is_refused_naming_the_field(system):
         stats_from_map("router", good)
     with pytest.raises(WireError, match="not valid msgpack"):
         decode_stats("plant", b"\xc1")
-    assert stats_from_map("plant", {**good, "loop": {"iterations": 3}}).extra["loop"] == {"iterations": 3}
+    assert stats_from_map("plant", {**good, "zenoh_runtime": {"threads": 3}}).extra["zenoh_runtime"] == {"threads": 3}
+    # the driver's loop timing is typed: a malformed one refuses the statistics, naming its field
+    with pytest.raises(WireError, match=r"stats.loop has no 'period_us'"):
+        stats_from_map("plant", {**good, "loop": {"iterations": 3}})
     # a safe stop on a NaN velocity (a diverged simulation) is still readable: statistics say what happened
     nan_stop = {"step": 7, "joint": 1, "velocity_rad_s": float("nan"), "limit_rad_s": 3.0}
     assert math.isnan(stats_from_map("plant", {**good, "safe_stop": nan_stop}).safe_stop.velocity_rad_s)

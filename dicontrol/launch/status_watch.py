@@ -1,11 +1,13 @@
-"""`dic status`: every part on the bus, from any host: alive, step, rate, late commands, rejections."""
+"""What `dic status` shows: every part on the bus, from any host: alive, step, rate, late commands, rejections.
+
+``snapshot`` reads it once; ``status_frames`` reads it again every interval and yields each table as text (the
+command prints them).
+"""
 
 from __future__ import annotations
 
-import json
-import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,12 +70,11 @@ def snapshot(client: SystemClient) -> StatusSnapshot:
     return StatusSnapshot(tuple(sorted(alive)), client.all_stats())
 
 
-def run_status(
-    client: SystemClient, as_json: bool, interval_s: float = STATUS_INTERVAL_S, count: int | None = None
-) -> int:
-    if as_json:
-        print(json.dumps(snapshot(client).to_dict(), indent=2, sort_keys=True))
-        return 0
+def status_frames(
+    client: SystemClient, interval_s: float = STATUS_INTERVAL_S, count: int | None = None
+) -> Iterator[tuple[StatusSnapshot, str]]:
+    """Every ``interval_s`` [s] (``count`` times, or until the caller stops), the snapshot and its table: one row
+    per part, with its step rate from the snapshot before."""
     previous: dict[str, tuple[float, int]] = {}
     shown = 0
     while count is None or shown < count:
@@ -92,13 +93,8 @@ def run_status(
                 previous[name] = (now, step)
             rows.append(_row(name, name in snap.alive, s, rate))
         widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
-        out = "\n".join("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows)
-        if sys.stdout.isatty():
-            print("\033[H\033[J", end="")
-        print(f"dic status: arm {client.keys.arm}, {len(snap.alive)} alive\n{out}\n", flush=True)
+        table = "\n".join("  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)).rstrip() for r in rows)
+        yield snap, f"dic status: arm {client.keys.arm}, {len(snap.alive)} alive\n{table}\n"
         shown += 1
-        if not names:
-            print("nothing on the bus: is `dic up` (or `dic router` and the parts) running?", file=sys.stderr)
         if count is None or shown < count:
             time.sleep(interval_s)
-    return 0
