@@ -143,7 +143,7 @@ def cmd_fuzz(args: argparse.Namespace) -> int:
     from dicontrol.fuzz.campaign import run_fuzz, summary
 
     cfg = config_from_args(args)
-    result = run_fuzz(cfg, args.out, args.messages, cfg.seed)
+    result = run_fuzz(cfg, args.out, args.messages, cfg.seed, secure=args.secure)
     return _report("fuzz", result, summary(result), str(args.out / "fuzz.json"))
 
 
@@ -353,6 +353,12 @@ def add_fuzz_parser(sub: Any, parser: CommandParser) -> None:
     add_arm(p)
     p.add_argument(
         "--messages", type=int, default=FUZZ_MESSAGES, help=f"forged messages to send (default {FUZZ_MESSAGES:,})"
+    )
+    p.add_argument(
+        "--secure",
+        action="store_true",
+        help="under the secure profile (made in OUT/certs): every message sent under each role's credentials, only "
+        "the owner's reaching a part; then the viewer's 100 MB query and a second orchestrator and plant",
     )
     p.add_argument("--out", type=Path, default=Path("out/fuzz"), help="output folder (fuzz.json, system.log)")
     p.set_defaults(func=cmd_fuzz)

@@ -149,6 +149,7 @@ def launched(
     attach: BusOptions | None = None,
     in_process: bool | None = None,
     paced: bool = True,
+    secure: Path | None = None,
 ) -> Iterator[Harness]:
     """Launch the distributed system for ``cfg`` on a free port, wait until every agent answers.
 
@@ -170,9 +171,12 @@ def launched(
     processes, holds the plant at the step it last waited for (dicontrol/launch/client.py): the arm then moves
     only as the experiment waits. ``paced=False`` for a harness whose arm others drive meanwhile (`dic set` from
     another process): its waits see the newest state, and its pushes apply when they arrive.
+
+    ``secure``: the system launched with that secure profile (``dic certs``), the experiment's client connecting
+    as the arm's operator (it pushes, asks `dic set` and holds the lockstep plant). Real processes only.
     """
     if in_process is None:
-        in_process = _IN_PROCESS.get() and attach is None and cfg.mode == "lockstep"
+        in_process = _IN_PROCESS.get() and attach is None and secure is None and cfg.mode == "lockstep"
     if in_process:
         with _in_process(cfg, title) as in_process_run:
             yield in_process_run
@@ -186,11 +190,20 @@ def launched(
     log_path = out_dir / "system.log"
     log_path.write_bytes(b"")
     progress(f"{title}: launching router, orchestrator, plant and {len(cfg.q0)} agents on {endpoint} (log: {log_path})")
-    system = launch(cfg, endpoint, log_path=log_path)
+    system = launch(cfg, endpoint, log_path=log_path, secure=secure)
     harness: Harness | None = None
+    client_config = None
+    if secure is not None:
+        from dicontrol.security.profile import config_file
+
+        client_config = config_file(secure, cfg.arm, "operator")
     try:
         with SystemClient(
-            BusOptions(connect=(endpoint,)), cfg.arm, len(cfg.q0), cfg=cfg, paced=paced and cfg.mode == "lockstep"
+            BusOptions(connect=(system.endpoint,), config_file=client_config),
+            cfg.arm,
+            len(cfg.q0),
+            cfg=cfg,
+            paced=paced and cfg.mode == "lockstep",
         ) as client:
 
             def check() -> None:

@@ -11,6 +11,15 @@ the forged messages (dicontrol/fuzz/forge.py) on every key a part listens on, an
   accepted no ``dic set`` (its ``set_count``) and the decoupler is as it was.
 
 Each part's resident memory before and after is reported beside it (from /proc).
+
+With ``secure`` the arm runs under the secure profile (one made for it in ``out/certs``) and every forged
+message is sent once under each of the arm's roles' credentials (every part's, the operator's, the viewer's,
+the ROS 2 bridge's). The router lets through only the messages of the role that owns their key (its access
+rules, dicontrol/security/access_rules.py), so the parts must count exactly the refusals of the owners' sends:
+one more would be a stranger's message that reached a part. A `dic set` asked by a role that may not ask it
+must go unanswered. Then the viewer sends one query of every part's statistics carrying OVERSIZED_QUERY_BYTES,
+and a second orchestrator and a second plant are started with their roles' own files: both must be refused
+(exit 2), and the arm must go on as before.
 """
 
 from __future__ import annotations
@@ -36,7 +45,10 @@ from dicontrol.fuzz.forge import FLAWS, KINDS, Forged, Forger, expected_refusals
 from dicontrol.launch.process_memory import rss_mb
 from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.part_stats import PartStats
+from dicontrol.security.access_rules import BRIDGE, role_writes
+from dicontrol.security.profile import config_file
 
+OVERSIZED_QUERY_BYTES = 100_000_000  # the viewer's query of every part's statistics, with --secure [bytes]
 TIP_BOUND_M = 1e-4  # the tip may not move more than this while the forged messages arrive [m]
 SETTLE_S = 60.0  # how long the parts may take to count what was sent [s]
 
@@ -52,15 +64,32 @@ def _field(stats: Mapping[str, PartStats], part: str, name: str, missing: Any = 
     return getattr(stats[part], name) if part in stats else missing
 
 
-def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -> float:
-    """Put (or query) every message; return the seconds it took."""
+def _send(
+    session: zenoh.Session, messages: list[Forged], progress_every: int, may_ask: bool = True
+) -> tuple[float, int]:
+    """Put (or query) every message; return the seconds it took and how many ``set`` queries were answered.
+
+    ``may_ask``: the session's role may ask `dic set`, so every forged request must be answered (refused); a role
+    that may not ask sends its queries without waiting, and their answers, which must not come, are counted
+    after a grace period.
+    """
     pubs: dict[str, Any] = {}
     start = time.monotonic()
+    answered = 0
+
+    def count(reply: Any) -> None:
+        nonlocal answered
+        answered += reply.ok is not None
+
     for i, m in enumerate(messages, 1):
         if m.kind == "set":
-            replies = list(session.get(m.key, payload=m.payload, timeout=5.0))
-            if not any(r.ok is not None for r in replies):
-                raise DicError(f"the orchestrator did not answer forged set request {i}")
+            if may_ask:
+                replies = list(session.get(m.key, payload=m.payload, timeout=5.0))
+                if not any(r.ok is not None for r in replies):
+                    raise DicError(f"the orchestrator did not answer forged set request {i}")
+                answered += 1
+            else:
+                session.get(m.key, count, payload=m.payload, timeout=1.0)
         else:
             pub = pubs.get(m.key)
             if pub is None:
@@ -71,27 +100,65 @@ def _send(session: zenoh.Session, messages: list[Forged], progress_every: int) -
                 pub.put(m.payload, attachment=m.attachment)
         if i % progress_every == 0:
             progress(f"  fuzz: {i:,} of {len(messages):,} sent ({time.monotonic() - start:.0f} s)")
+    if not may_ask and any(m.kind == "set" for m in messages):
+        time.sleep(1.5)  # past the queries' timeout: an answer would have come by now
     for pub in pubs.values():
         pub.undeclare()
-    return time.monotonic() - start
+    return time.monotonic() - start, answered
+
+
+def fuzz_roles(joints: int) -> list[str]:
+    """The roles a secure campaign sends under: every part's of an arm of ``joints`` joints, and the tools'."""
+    return ["orchestrator", "plant", *[f"agent{i}" for i in range(joints)], "operator", "viewer", BRIDGE]
+
+
+def owners(message: Forged, arm: str, roles: list[str]) -> tuple[str, ...]:
+    """The roles among ``roles`` whose access rules let ``message`` through the router: those that may put its key,
+    or, for a ``set`` request, ask it."""
+    key = zenoh.KeyExpr(message.key)
+    allowed = []
+    for role in roles:
+        puts, _, queries = role_writes(role, arm)
+        if any(zenoh.KeyExpr(e).includes(key) for e in (queries if message.kind == "set" else puts)):
+            allowed.append(role)
+    return tuple(allowed)
 
 
 def run_fuzz(
-    cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, seed: int | None = None
+    cfg: SystemConfig, out_dir: Path, messages: int = FUZZ_MESSAGES, seed: int | None = None, secure: bool = False
 ) -> dict[str, Any]:
     """Launch ``cfg``'s arm, send ``messages`` forged messages drawn from ``seed`` (default: the system's);
-    the checks and the counts."""
+    the checks and the counts. ``secure``: under the secure profile, the messages sent once per role (see the
+    module's docstring)."""
     seed = cfg.seed if seed is None else seed
     if messages < 1:
         raise DicError(f"--messages must be at least 1, got {messages}")
     cfg = replace(cfg, duration_s=None)
     n = len(cfg.q0)
     forged = list(Forger(cfg.arm, n, seed).campaign(messages, kinds_for(cfg.pd_loop)))
-    expected = expected_refusals(forged)
-    sent = Counter((m.kind, m.flaw) for m in forged)
     keys = Keys(cfg.arm)
     parts = ["plant", "orchestrator", *[f"agent{i}" for i in range(n)]]
-    with launched(cfg, out_dir, f"fuzz on {cfg.robot}, {messages:,} messages, seed {seed}") as h:
+    certs = None
+    roles: list[str | None] = [None]  # None: the insecure profile's one anonymous client
+    if secure:
+        from dicontrol.security.profile import make_profile
+
+        certs = out_dir / "certs"
+        make_profile(certs, force=True, arms=(cfg.arm,))
+        roles = list(fuzz_roles(n))
+    role_names = [r for r in roles if r is not None]
+    owned = {r: forged if r is None else [m for m in forged if r in owners(m, cfg.arm, role_names)] for r in roles}
+    expected: Counter[tuple[str, str]] = Counter()
+    for r in roles:
+        expected += expected_refusals(owned[r])
+    sent = Counter((m.kind, m.flaw) for m in forged)
+    title = f"fuzz on {cfg.robot}, {messages:,} messages, seed {seed}" + (
+        f", under each of {len(roles)} roles" if secure else ""
+    )
+    by_role: dict[str, dict[str, int]] = {}
+    dup_codes: dict[str, int] = {}
+    oversized_answers: int | None = None
+    with launched(cfg, out_dir, title, secure=certs) as h:
         assert h.system is not None
         client, run = h.client, h.run
         run.settle(np.zeros(len(run.task)), 1e-3, 1e-3, min_s=1.0)
@@ -104,12 +171,23 @@ def run_fuzz(
         k0 = run.wait_pair(0)[0].k
         tip0 = np.array(client.pairs[-1][1].pos)
         progress(f"  fuzz: sending {messages:,} forged messages on {len({m.key for m in forged})} keys")
-        session = open_session(BusOptions(connect=(h.system.endpoint,)))
         quiet = logging.getLogger("dic.rejections")  # this client refusing the forged state and ee is expected
         level = quiet.level
         quiet.setLevel(logging.ERROR)
+        send_s = 0.0
         try:
-            send_s = _send(session, forged, max(1, messages // 10))
+            for role in roles:
+                config = None if role is None or certs is None else config_file(certs, cfg.arm, role)
+                session = open_session(BusOptions(connect=(h.system.endpoint,), config_file=config))
+                may_ask = role is None or any(m.kind == "set" for m in owned[role])
+                try:
+                    took, answered = _send(session, forged, max(1, messages // 10), may_ask)
+                finally:
+                    session.close()
+                send_s += took
+                if role is not None:
+                    by_role[role] = {"owned": len(owned[role]), "may_ask": may_ask, "set_answered": answered}
+                    progress(f"  fuzz: as {role}: {len(owned[role]):,} of its messages on keys it owns ({took:.1f} s)")
             progress(f"  fuzz: sent in {send_s:.1f} s; waiting for the parts to count them")
             deadline = time.monotonic() + SETTLE_S
             while True:
@@ -120,8 +198,9 @@ def run_fuzz(
                     break
                 time.sleep(0.25)
             time.sleep(1.0)  # anything still arriving would count beyond what was expected
+            if certs is not None:
+                oversized_answers, dup_codes = _secure_extras(cfg, h.system.endpoint, certs)
         finally:
-            session.close()
             quiet.setLevel(level)
         after = client.all_stats()
         got = _rejected(after, client) - before_refused
@@ -151,8 +230,20 @@ def run_fuzz(
             _field(after, f"agent{i}", "decoupler") == _field(before, f"agent{i}", "decoupler") for i in range(n)
         ),
     }
+    if secure:
+        checks["no dic set asked by a role that may not ask it was answered"] = not any(
+            v["set_answered"] for v in by_role.values() if not v["may_ask"]
+        )
+        checks[f"the viewer's {OVERSIZED_QUERY_BYTES / 1e6:g} MB query lost no part"] = oversized_answers is not None
+        checks["a second orchestrator and a second plant refused (exit 2)"] = dup_codes == {
+            "orchestrator": 2,
+            "plant": 2,
+        }
+    from dicontrol.cluster.code_version import commit
+
     result = {
         "robot": cfg.robot,
+        "commit": commit(),
         "messages": messages,
         "seed": seed,
         "send_s": round(send_s, 2),
@@ -161,6 +252,10 @@ def run_fuzz(
         "checks": checks,
         "passed": all(checks.values()),
         "pd_loop": cfg.pd_loop,
+        "secure": secure,
+        "roles": by_role,
+        "oversized_query_answers": oversized_answers,
+        "duplicate_exit_codes": dup_codes,
         "sent": {
             kind: {flaw: sent[(kind, flaw)] for flaw in FLAWS if sent[(kind, flaw)]}
             for kind in KINDS
@@ -175,6 +270,36 @@ def run_fuzz(
     }
     (out_dir / "fuzz.json").write_text(json.dumps(result, indent=2, sort_keys=True))
     return result
+
+
+def _secure_extras(cfg: SystemConfig, endpoint: str, certs: Path) -> tuple[int | None, dict[str, int]]:
+    """The viewer's oversized query (how many parts answered it, or None where a part was lost after it), and
+    the exit codes of a second orchestrator and a second plant started with their roles' own files."""
+    import os
+    import subprocess
+    import sys
+
+    from dicontrol.launch.import_path import with_import_path
+
+    keys = Keys(cfg.arm)
+    viewer = open_session(BusOptions(connect=(endpoint,), config_file=config_file(certs, cfg.arm, "viewer")))
+    try:
+        progress(f"  fuzz: the viewer asks every part's statistics with {OVERSIZED_QUERY_BYTES / 1e6:g} MB")
+        list(viewer.get(keys.stats_all, payload=b"x" * OVERSIZED_QUERY_BYTES, timeout=2.0))
+        time.sleep(1.0)
+        answers = len([r for r in viewer.get(keys.stats_all, payload=b"small", timeout=2.0) if r.ok is not None])
+    finally:
+        viewer.close()
+    codes = {}
+    for role in ("orchestrator", "plant"):
+        argv = [sys.executable, "-m", "dicontrol.cli.main", role, "--connect", endpoint, "--arm", cfg.arm]
+        argv += ["--zenoh-config", str(config_file(certs, cfg.arm, role))]
+        if role == "orchestrator":
+            argv += ["--robot", cfg.robot]
+        progress(f"  fuzz: a second {role}, with its role's own files")
+        res = subprocess.run(argv, capture_output=True, text=True, timeout=60, env=with_import_path(dict(os.environ)))
+        codes[role] = res.returncode
+    return (answers if answers == 2 + len(cfg.q0) else None), codes
 
 
 def summary(result: dict[str, Any]) -> list[str]:
@@ -200,4 +325,6 @@ def summary(result: dict[str, Any]) -> list[str]:
         if v["before"] is not None and v["after"] is not None
     ]
     lines.append("  resident memory [MB]: " + ", ".join(mem))
+    for role, v in (result.get("roles") or {}).items():
+        lines.append(f"  as {role}: {v['owned']:,} on its own keys; set requests answered {v['set_answered']}")
     return lines

@@ -201,15 +201,42 @@ def fuzz_table(root: Path) -> str:
         )
         return f"each part {min(rise):.0f} to {max(rise):.0f} MB more than before ({shown})"
 
+    def roles(r: dict[str, Any]) -> str:
+        by_role = r.get("roles") or {}
+        if not by_role:
+            return "– (one client, no credentials: the insecure profile)"
+        owners = sum(1 for v in by_role.values() if v["owned"])
+        asked = sorted(role for role, v in by_role.items() if v["set_answered"])
+        return (
+            f"each message sent under each of {len(by_role)} roles; {owners} own keys of theirs, and only their "
+            f"messages were counted; `dic set` answered to {', '.join(asked) or 'none'} only"
+        )
+
+    def extras(r: dict[str, Any]) -> str:
+        if not r.get("secure"):
+            return "–"
+        size = next((name for name in r["checks"] if "MB query" in name), "the oversized query")
+        dup = r.get("duplicate_exit_codes") or {}
+        return (
+            f"{size.removesuffix(' lost no part')}: {r['oversized_query_answers'] or 'not every'} parts answered "
+            f"after it; second orchestrator exit {dup.get('orchestrator')}, second plant exit {dup.get('plant')}"
+        )
+
     rows: list[tuple[str, Callable[[dict[str, Any]], str]]] = [
         ("sent", sent),
+        ("under", roles),
         ("refusals counted", counted),
         ("parts alive", alive),
         ("tip moved", tip),
         ("resident memory", memory),
-        ("passed", lambda r: "yes" if r.get("passed", r.get("ok")) else "no"),
+        ("oversized query, duplicates", extras),
+        ("passed", lambda r: "yes" if r["passed"] else "no"),
     ]
-    head = [f"{r['robot']}, {r['messages']:,} messages, seed {r['seed']}" for _, r in runs]
+    head = [
+        f"{r['robot']} ({r.get('pd_loop', 'agent')}), {r['messages']:,} messages, seed {r['seed']}"
+        + (", secure" if r.get("secure") else "")
+        for _, r in runs
+    ]
     lines = [
         "| measure | " + " | ".join(head) + " |",
         "| --- |" + " --- |" * len(runs),
