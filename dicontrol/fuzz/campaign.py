@@ -158,7 +158,8 @@ def run_fuzz(
     by_role: dict[str, dict[str, int]] = {}
     dup_codes: dict[str, int] = {}
     oversized_answers: int | None = None
-    with launched(cfg, out_dir, title, secure=certs) as h:
+    # not paced: the arm runs free while the forged messages arrive, as an arm in use would
+    with launched(cfg, out_dir, title, paced=False, secure=certs) as h:
         assert h.system is not None
         client, run = h.client, h.run
         run.settle(np.zeros(len(run.task)), 1e-3, 1e-3, min_s=1.0)
@@ -219,6 +220,7 @@ def run_fuzz(
     wrenches = [p[0].wrench for p in pairs]
     checks = {
         "every part alive": not exited and all(keys.alive(p) in alive for p in parts),
+        "the arm kept stepping while the messages arrived": k1 > k0,
         "every refusal counted, key by key": not mismatched,
         f"tip moved less than {TIP_BOUND_M * 1e3:g} mm": tip_moved < TIP_BOUND_M,
         "no wrench applied at any step": bool(wrenches) and not any(any(w) for w in wrenches),
