@@ -47,6 +47,7 @@ from dicontrol.protocol.wire import (
     encode_external_torque,
 )
 from dicontrol.runtime.rejections import Rejections
+from dicontrol.runtime.sender_lock import SenderLock
 from joint_agent.agent_core import AgentCore, Need
 from joint_agent.drive import setpoint
 from joint_agent.gravity import make_gravity
@@ -84,6 +85,8 @@ class AgentPart:
             model_facts(spec).joint_limits,
         )
         self.rejections = Rejections(self.name)
+        # The one plant this agent takes sensing from, and the one orchestrator it takes rows from.
+        self.plant_lock, self.orchestrator_lock = SenderLock("plant"), SenderLock("orchestrator")
         # How far ahead of this agent's newest sensing a peer's angle may be: a decoupler period and the
         # latency, plus what delays this agent's own sensing: its sense link's impairments and, in real
         # time, its own lag behind the plant (a loaded machine: up to the command timeout, beyond which
@@ -154,12 +157,16 @@ class AgentPart:
                 log.info("agent %d: a plant is back: following it", self.joint)
                 self.drive_stamp = None  # what this agent sent went to the plant that died
             self.plant_alive = alive
+            if not alive:
+                self.plant_lock.release()  # the plant started in its place is followed
             self.events.append(PartTokenEvent("plant_token", alive, now))
         elif key == self.keys.alive("orchestrator"):
             if not alive:
                 log.warning(
                     "agent %d: the orchestrator is lost: the rows in force are kept until one is back", self.joint
                 )
+            if not alive:
+                self.orchestrator_lock.release()
             self.events.append(PartTokenEvent("orchestrator_token", alive, now))
 
     def _report_peer_events(self) -> None:
@@ -221,6 +228,9 @@ class AgentPart:
             gains_version=None if row is None else row.version,
             decoupler=None if row is None else row.decoupler,
             links=links_of(self.bus.counters()),
+            plant_source=self.plant_lock.source,
+            orchestrator_source=self.orchestrator_lock.source,
+            second_senders={"plant": self.plant_lock.refused, "orchestrator": self.orchestrator_lock.refused},
             loop=loop_timing(extra),
             extra=extra,
         )
@@ -250,9 +260,23 @@ class AgentPart:
         if msg.stamp is None and through is not None and sense.k > through:
             self.rejections.reject(msg.key, f"sense for step {sense.k} jumps ahead of the plant's step {through}")
             return False
+        if not self._from_followed(msg, self.plant_lock):
+            return False
         if self.newest_sense is None or sense.k > self.newest_sense.k:
             self.newest_sense = sense
         return True
+
+    def _from_followed(self, msg: Message, lock: SenderLock) -> bool:
+        """Whether a valid ``msg`` comes from the session ``lock`` follows; if not it is refused and counted, and a
+        session not seen before is logged."""
+        seen = len(lock.others)
+        why = lock.check(msg.source)
+        if why is None:
+            return True
+        if len(lock.others) > seen:
+            log.warning("agent %d: %s refused: %s", self.joint, msg.key, why)
+        self.rejections.reject(msg.key, why)
+        return False
 
     def _on_gains(self, msg: Message) -> bool:
         if self.rejections.bad_stamp(msg):
@@ -268,6 +292,8 @@ class AgentPart:
                 )
             if len(self.core.pending) >= MAX_PENDING_ROWS:
                 raise WireError(f"gain row for step {row.k_apply}: {MAX_PENDING_ROWS} rows are waiting already")
+            if not self._from_followed(msg, self.orchestrator_lock):
+                return False
             self.core.offer_row(row)
         except Exception as exc:
             self.rejections.reject_error(msg.key, exc)

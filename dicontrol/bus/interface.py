@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from dicontrol.protocol.wire import MAX_STEP
 
@@ -28,27 +28,42 @@ class Message:
     ``stamp_error``: why the sender's stamp could not be read (an attachment that is not 8 bytes,
     or beyond the largest step); ``stamp`` is then None and the part refuses the message
     (``Rejections.bad_stamp``), never taking it for an unstamped one.
+
+    ``source``: the sending session's id as the transport gives it (Zenoh's session id, which every bus of
+    ours sets on its puts and Zenoh on its replies), or None for a sender that names none. It tells two
+    sessions apart (a second plant from the first); it is not proof of who sent: a sender may name any id.
+    The transport hands over what it has (``sender``: a session id, or Zenoh's source info), read into a
+    string only by a handler that asks (it costs a microsecond a message, on the hot path).
     """
 
     key: str
     payload: bytes
     stamp: int | None = None
     stamp_error: str | None = None
+    sender: Any = None
+
+    @property
+    def source(self) -> str | None:
+        """The sending session's id, or None where the sender names none."""
+        s = self.sender
+        if s is None or isinstance(s, str):
+            return s
+        return str(getattr(getattr(s, "source_id", s), "zid", s))  # Zenoh's SourceInfo, or a replier's id
 
 
-def received(key: str, payload: bytes, attachment: bytes | None) -> Message:
+def received(key: str, payload: bytes, attachment: bytes | None, source: Any = None) -> Message:
     """A received message from its transport's attachment: the sender's step stamp, or why it is not one.
 
     A stamp is 8 bytes, little-endian, below MAX_STEP (docs/wire.md, Stamps).
     """
     if attachment is None:
-        return Message(key, payload)
+        return Message(key, payload, sender=source)
     if len(attachment) != 8:
-        return Message(key, payload, None, f"a step stamp must be 8 bytes, got {len(attachment)}")
+        return Message(key, payload, None, f"a step stamp must be 8 bytes, got {len(attachment)}", source)
     stamp = int.from_bytes(attachment, "little")
     if stamp >= MAX_STEP:
-        return Message(key, payload, None, f"step stamp {stamp} is beyond the largest step {MAX_STEP - 1}")
-    return Message(key, payload, stamp)
+        return Message(key, payload, None, f"step stamp {stamp} is beyond the largest step {MAX_STEP - 1}", source)
+    return Message(key, payload, stamp, sender=source)
 
 
 Handler = Callable[[Message], "bool | None"]

@@ -65,9 +65,10 @@ class _Watch:
 class _Pub:
     network: MemoryNetwork
     key: str
+    source: str | None = None  # the publishing bus's session id (Message.source)
 
     def put(self, payload: bytes, stamp: int | None = None) -> None:
-        self.network.publish(self.key, payload, stamp)
+        self.network.deliver(Message(self.key, payload, stamp, sender=self.source))
 
     def undeclare(self) -> None:
         pass
@@ -78,7 +79,7 @@ class MemoryNetwork:
     """The shared medium of the buses of one process."""
 
     subs: list[_Sub] = field(default_factory=list)
-    queryables: dict[str, QueryHandler] = field(default_factory=dict)
+    queryables: dict[str, tuple[QueryHandler, str]] = field(default_factory=dict)  # key: (handler, its source)
     tokens: Counter[str] = field(default_factory=Counter)
     watchers: list[_Watch] = field(default_factory=list)
     buses: list[MemoryBus] = field(default_factory=list)
@@ -90,6 +91,7 @@ class MemoryNetwork:
         return b
 
     def publish(self, key: str, payload: bytes, stamp: int | None) -> None:
+        """Publish as a sender that names no session (Message.source None)."""
         self.deliver(Message(key, payload, stamp))
 
     def publish_attachment(self, key: str, payload: bytes, attachment: bytes | None) -> None:
@@ -129,10 +131,11 @@ class MemoryBus(Watermarks):
     def __init__(self, network: MemoryNetwork, name: str) -> None:
         super().__init__()
         self.network, self.name = network, name
+        self.source = f"memory:{name}:{len(network.buses)}"  # a session id of its own, as Zenoh gives each session
         self.queue: deque[tuple[Handler, Message]] = deque()
 
     def publisher(self, key: str) -> _Pub:
-        return _Pub(self.network, key)
+        return _Pub(self.network, key, self.source)
 
     def subscribe(self, key_expr: str, handler: Handler, hot: bool = False) -> _Sub:
         sub = _Sub(self, key_expr, handler)
@@ -142,14 +145,14 @@ class MemoryBus(Watermarks):
     def serve(self, key: str, handler: QueryHandler, reads_payload: bool = True) -> _Decl:
         if not reads_payload:
             handler = _ignoring_payload(handler)
-        self.network.queryables[key] = handler
+        self.network.queryables[key] = (handler, self.source)
         return _Decl(lambda: self.network.queryables.pop(key, None))  # type: ignore[arg-type,return-value]
 
     def query(self, key_expr: str, payload: bytes | None = None, timeout_s: float = 1.0) -> list[Message]:
         replies: list[Message] = []
-        for key, handler in list(self.network.queryables.items()):
+        for key, (handler, source) in list(self.network.queryables.items()):
             if key_matches(key_expr, key) or key_matches(key, key_expr):
-                replies.extend(Message(k, p) for k, p in handler(key, payload or b""))
+                replies.extend(Message(k, p, sender=source) for k, p in handler(key, payload or b""))
         return replies
 
     def declare_token(self, key: str) -> _Decl:

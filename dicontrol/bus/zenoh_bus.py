@@ -115,19 +115,25 @@ def open_session(opts: BusOptions) -> zenoh.Session:
 
 def _message(sample: zenoh.Sample) -> Message:
     att = sample.attachment
-    return received(str(sample.key_expr), sample.payload.to_bytes(), None if att is None else att.to_bytes())
+    return received(
+        str(sample.key_expr), sample.payload.to_bytes(), None if att is None else att.to_bytes(), sample.source_info
+    )
 
 
 class _Pub:
+    """A publisher whose every sample names its session (Zenoh's source info: the session id, receivers' Message
+    ``source``)."""
+
     def __init__(self, session: zenoh.Session, key: str) -> None:
         self._pub = session.declare_publisher(key, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self._put = self._pub.put
+        self._source = zenoh.SourceInfo(self._pub.id, 0)
 
     def put(self, payload: bytes, stamp: int | None = None) -> None:
         if stamp is None:
-            self._put(payload)
+            self._put(payload, source_info=self._source)
         else:
-            self._put(payload, attachment=stamp.to_bytes(8, "little"))
+            self._put(payload, attachment=stamp.to_bytes(8, "little"), source_info=self._source)
 
     def undeclare(self) -> None:
         self._pub.undeclare()
@@ -183,7 +189,15 @@ class ZenohBus(Watermarks):
         replies = self.session.get(
             key_expr, payload=payload, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE
         )
-        return [Message(str(r.ok.key_expr), r.ok.payload.to_bytes()) for r in replies if r.ok is not None]
+        return [
+            Message(
+                str(r.ok.key_expr),
+                r.ok.payload.to_bytes(),
+                sender=r.replier_id,  # the replying session's id
+            )
+            for r in replies
+            if r.ok is not None
+        ]
 
     def declare_token(self, key: str) -> Any:
         return self.session.liveliness().declare_token(key)

@@ -34,6 +34,9 @@ def _row(part: str, alive: bool, s: PartStats | None, rate: float | None) -> lis
         ages = [a for a in s.peer_age_ms.values() if a is not None]
         if ages:
             extra.append(f"peer data up to {max(ages):.0f} ms old")
+        for role, n in s.second_senders.items():
+            if n:
+                extra.append(f"REFUSED {n} from a second {role}")
     if isinstance(s, OrchestratorStats):
         extra.append(f"rows v{s.version}")
         est = s.wrench_estimate

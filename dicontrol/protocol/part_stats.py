@@ -279,6 +279,9 @@ class AgentStats:
         events: The newest tokens seen vanishing or appearing and peers dropped and restored, oldest first.
         gains_version: The version of the row in force; decoupler: whether its decoupler is on.
         links: What each impaired link did, by link.
+        plant_source, orchestrator_source: The sessions it takes sensing and gain rows from (None: none yet).
+        second_senders: By role ("plant", "orchestrator"), the valid messages refused for coming from another
+            session than the one followed: a second plant or orchestrator on the arm.
         loop: Its driver's loop timing (None where the driver keeps none).
         extra: What the driver adds beside (scheduling), unchecked.
     """
@@ -302,6 +305,9 @@ class AgentStats:
     gains_version: int | None = None
     decoupler: bool | None = None
     links: Mapping[str, LinkCounts] = field(default_factory=dict)
+    plant_source: str | None = None
+    orchestrator_source: str | None = None
+    second_senders: Mapping[str, int] = field(default_factory=dict)
     loop: LoopTiming | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 

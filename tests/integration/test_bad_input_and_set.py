@@ -141,3 +141,32 @@ def test_a_second_orchestrator_or_plant_is_refused_and_the_arm_goes_on(running_s
     k = _advance(client, 300)
     assert not system.failed() and client.stats("plant").k >= k
     assert client.stats("orchestrator").distributions > rows_before
+
+
+def test_a_second_plants_sensing_and_a_second_orchestrators_rows_are_refused_and_shown(running_system_of_module):
+    """Over real processes, without the secure profile: another session echoes joint 0's sensing and rows, valid
+    and in time, for 3 s. Agent 0 refuses every echo it gets as a second plant's or orchestrator's, counts them,
+    and goes on following its own plant and orchestrator; `dic status` shows the refusals; the arm runs on."""
+    from dicontrol.bus.zenoh_bus import BusOptions
+    from tests.integration.second_sender import echo_from_a_second_session
+
+    cfg, system, client, endpoint = running_system_of_module
+    before = client.stats("agent0")
+    echoed = echo_from_a_second_session(BusOptions(connect=(endpoint,)), cfg.arm, 0, 3.0)
+    k = _advance(client, 300)
+    after = client.stats("agent0")
+    assert echoed["sense"] > 100 and echoed["gains"] >= 1, echoed
+    refused = {role: after.second_senders[role] - before.second_senders.get(role, 0) for role in after.second_senders}
+    # every echo that reached agent 0 was refused (a few may still be in flight when the session closes)
+    assert echoed["sense"] * 0.9 <= refused["plant"] <= echoed["sense"], (refused, echoed)
+    assert 1 <= refused["orchestrator"] <= echoed["gains"]
+    assert after.plant_source == before.plant_source is not None
+    assert "from a second plant" in after.last_reason[Keys(cfg.arm).sense(0)]
+    assert not system.failed() and client.stats("plant").k >= k
+    res = subprocess.run(
+        [sys.executable, "-m", "dicontrol.cli.main", "status", "--connect", endpoint, "--count", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert res.returncode == 0 and "REFUSED" in res.stdout and "from a second plant" in res.stdout, res.stdout

@@ -260,3 +260,23 @@ def test_the_routers_file_alone_makes_it_listen_on_tls_on_loopback(tmp_path):
     finally:
         router.terminate()
         router.wait(timeout=10)
+
+
+def test_a_second_plant_and_orchestrator_with_their_own_credentials_are_refused(secure_system):
+    """Under the secure profile the router lets the plant's and the orchestrator's credentials put sensing and
+    rows, so a second plant or orchestrator with those files gets its messages to the agents: there the sender
+    lock refuses every one (another session than the one followed) and counts it; the arm runs on."""
+    from tests.integration.second_sender import echo_from_a_second_session
+
+    cfg, system, certs, watcher = secure_system
+    with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm, 3) as operator:
+        before = operator.stats("agent0")
+        sense = echo_from_a_second_session(_as(certs, "plant", system.endpoint), cfg.arm, 0, 2.0)
+        rows = echo_from_a_second_session(_as(certs, "orchestrator", system.endpoint), cfg.arm, 0, 2.0)
+        k = watcher.wait_pair(0, 30.0)[0].k
+        watcher.wait_pair(k + 300, 60.0)
+        after = operator.stats("agent0")
+    assert sense["sense"] > 100 and rows["gains"] >= 1, (sense, rows)
+    assert after.second_senders["plant"] - before.second_senders["plant"] >= 0.9 * sense["sense"]
+    assert after.second_senders["orchestrator"] - before.second_senders["orchestrator"] >= 1
+    assert after.plant_source == before.plant_source and not system.exited()

@@ -211,3 +211,30 @@ def test_the_schedule_goes_on_after_an_outage_longer_than_the_partial_bases_kept
         arm.tick()
     assert o.distributions >= distributed + 5, (o.distributions, distributed)
     assert o.rows[0].k_apply > rejoin
+
+
+def test_a_second_plant_and_a_second_orchestrator_are_refused_and_counted():
+    """In one process: another session (a bus of its own) echoes the plant's sensing of joint 0 and the
+    orchestrator's rows for it, valid and in time. Agent 0 refuses every echo as a second plant's or a second
+    orchestrator's, counts them in its statistics, and follows its own; the trajectory is the one without the
+    echoes, bit for bit. When the plant's token vanishes, the lock is released."""
+    from dicontrol.launch.in_process import InProcessSystem
+    from dicontrol.protocol.keys import Keys
+
+    cfg = resolve_config("planar2r")
+    clean, echoed = InProcessSystem(cfg), InProcessSystem(cfg)
+    keys = Keys(cfg.arm)
+    second = echoed.network.bus("second")
+    pub_sense, pub_gains = second.publisher(keys.sense(0)), second.publisher(keys.gains(0))
+    second.subscribe(keys.sense(0), lambda m: pub_sense.put(m.payload, m.stamp) if m.source != second.source else None)
+    second.subscribe(keys.gains(0), lambda m: pub_gains.put(m.payload, m.stamp) if m.source != second.source else None)
+    clean.run(400)
+    echoed.run(400)
+    assert clean.sim.data.qpos.tolist() == echoed.sim.data.qpos.tolist()
+    stats = echoed.agents[0].stats()
+    assert stats.second_senders["plant"] >= 399 and stats.second_senders["orchestrator"] >= 4, stats.second_senders
+    assert stats.plant_source == echoed.plant.bus.source and stats.plant_source != second.source
+    assert "from a second plant" in stats.last_reason[keys.sense(0)]
+    assert stats_to_map(stats)["second_senders"] == dict(stats.second_senders)
+    echoed.agents[0].plant_lock.release()  # as the plant's token vanishing does
+    assert echoed.agents[0].plant_lock.check(second.source) is None
