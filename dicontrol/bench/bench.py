@@ -71,6 +71,9 @@ def run_bench(
         "command_periods": status.get("command_periods"),
         "pd_loop": cfg.pd_loop,
         "zenoh_runtime": status.get("zenoh_runtime"),
+        # a safe stop (an arm that went unstable): every step after it integrated a braked arm, commands unapplied,
+        # so the rates measure that arm, not the loop's
+        "safe_stop": status.get("safe_stop"),
         # the fraction of (joint, command period) pairs integrated with a held command: real-time lateness
         "late_fraction": late_share_of(status.get("late_commands"), status.get("command_periods")),
         # real time: the share of the plant's ticks it woke a whole period late for (then caught up)

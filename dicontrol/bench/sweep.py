@@ -36,6 +36,9 @@ def summarize(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for robot in dict.fromkeys(r["robot"] for r in runs):
         mine = [r for r in runs if r["robot"] == robot]
         row: dict[str, Any] = {"robot": robot, "joints": mine[0]["joints"], "runs": len(mine)}
+        stops = [r["safe_stop"]["step"] for r in mine if r.get("safe_stop")]
+        if stops:  # the arm went unstable in these runs: braked from that step on
+            row["safe_stops"] = {"runs": len(stops), "first_step": min(stops)}
         for m in METRICS:
             vals = [r[m] for r in mine if r.get(m) is not None]
             if vals:
@@ -109,8 +112,14 @@ def table(report: dict[str, Any]) -> str:
         return f"{fmt.format(v['median'] * scale)} ({fmt.format(v['min'] * scale)}..{fmt.format(v['max'] * scale)})"
 
     for row in report["summary"]:
+        stop = row.get("safe_stops")
+        name = row["robot"] + (
+            f" (SAFE STOP in {stop['runs']} of {row['runs']} runs, from step {stop['first_step']:,}: a braked arm)"
+            if stop
+            else ""
+        )
         line = (
-            f"| {row['robot']} | {row['joints']} | {cell(row, 'steps_per_s')} | {cell(row, 'step_p50_us')} | "
+            f"| {name} | {row['joints']} | {cell(row, 'steps_per_s')} | {cell(row, 'step_p50_us')} | "
             f"{cell(row, 'step_p99_us')} | {cell(row, 'local_steps_per_s')} |"
         )
         if rt:
