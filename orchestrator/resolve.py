@@ -20,11 +20,14 @@ def default_damping(
     robot: str,
     stiffness: tuple[float, ...],
     q0: tuple[float, ...],
-    ratio: float = DEFAULT_DAMPING_RATIO,
+    ratio: float | None = None,
     inertia: tuple[float, ...] | None = None,
 ) -> tuple[float, ...]:
-    """Damping per task axis for damping ratio ``ratio`` given the task inertia at q0 (the arm's plus M_x)."""
+    """Damping per task axis for damping ratio ``ratio`` (default: the arm's, RobotSpec.damping_ratio) given the
+    task inertia at q0 (the arm's plus M_x)."""
     spec = get_robot(robot)
+    if ratio is None:
+        ratio = spec.damping_ratio
     model = ArmModel(spec)
     q = np.array(q0, dtype=float)
     J = model.task_jacobian(q)

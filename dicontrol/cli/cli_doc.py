@@ -20,6 +20,7 @@ def render_cli_doc() -> str:
         parser, commands = build_parser_and_commands()  # defaults from the environment ($DIC_ARM, ...): plain here
     from dicontrol.bus.zenoh_bus import DEFAULT_ENDPOINT
     from dicontrol.common.exit_codes import MEANINGS
+    from dicontrol.model.chain_model import CHAIN_DAMPING_RATIO
     from dicontrol.protocol.keys import DEFAULT_ARM, Keys
 
     out = [
@@ -30,7 +31,8 @@ def render_cli_doc() -> str:
         "",
         "Lists are in task-coordinate order (`dic robots` prints each arm's: planar3r x, z, φ; panda x, y, z, "
         "rx, ry, rz, q2; …), in SI units (N/m, N m/rad, N s/m, rad, kg). Damping defaults to critical for the "
-        "arm's own task-space inertia at q0 (plus `--inertia`). `dic up` listens on "
+        "arm's own task-space inertia at q0 (plus `--inertia`); the synthetic chains' to a ratio of "
+        f"{CHAIN_DAMPING_RATIO:g} of it (their light distal links cannot carry more at 1 kHz). `dic up` listens on "
         f"`{DEFAULT_ENDPOINT}` by default, so outside tools can connect as Zenoh clients and read "
         f"`{Keys(DEFAULT_ARM).plant_state}`, `{Keys(DEFAULT_ARM).plant_ee}` or put `{Keys(DEFAULT_ARM).plant_wrench}` "
         "([wire.md](wire.md)).",

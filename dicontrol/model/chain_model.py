@@ -1,4 +1,4 @@
-"""Synthetic planar chains of N joints (``chain2`` … ``chain14``), for measuring how a step's cost grows with N.
+"""Synthetic planar chains of N joints (``chain2`` … ``chain28``), for measuring how a step's cost grows with N.
 
 A chain is made like planar3r: revolute joints about the world y axis in the
 vertical x-z plane under gravity, links of equal length 1.1/N m and mass
@@ -17,7 +17,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-MIN_JOINTS, MAX_JOINTS = 2, 14
+MIN_JOINTS, MAX_JOINTS = 2, 28
+# The default damping's ratio: critical damping of the task at the tip asks the light distal links of a long
+# chain for more damping than a 1 kHz loop with a step's latency can carry (in lockstep, chains of nine joints and
+# more went unstable within 3 s with the drives, twelve and more with the agent split); this ratio keeps
+# every chain of MIN_JOINTS..MAX_JOINTS stable (tests/model/test_chain_model.py).
+CHAIN_DAMPING_RATIO = 0.02
 NAME = re.compile(r"chain(\d+)")
 
 
@@ -72,7 +77,8 @@ def chain_mjcf(n: int) -> str:
             f'{indent}<body name="link{i + 1}" pos="{pos}">',
             f'{indent}  <joint name="j{i + 1}"/>',
             f'{indent}  <inertial pos="{length / 2:.6g} 0 0" mass="{mass:.6g}" '
-            f'diaginertia="{0.0005 * mass:.6g} {inertia:.6g} {inertia:.6g}"/>',
+            # about the link's own axis: small, but within the triangle inequality for the shortest links
+            f'diaginertia="{min(0.0005 * mass, inertia):.6g} {inertia:.6g} {inertia:.6g}"/>',
             f'{indent}  <geom fromto="0 0 0 {length:.6g} 0 0"/>',
         ]
         indent += "  "

@@ -27,6 +27,8 @@ class RobotSpec:
         max_velocity: Each joint's velocity limit [rad/s], shape (n,); beyond it the plant
             stops the arm (SystemConfig.velocity_limit_scale). None: DEFAULT_MAX_VELOCITY.
         reported: Whether `dic report` runs it when not told which arms (REPORT_ROBOTS).
+        damping_ratio: The damping ratio of its default task damping (1: critical for its task-space inertia
+            at q0; the synthetic chains' is lower, dicontrol/model/chain_model.py).
     """
 
     name: str
@@ -40,6 +42,7 @@ class RobotSpec:
     source: str = ""
     max_velocity: tuple[float, ...] | None = None
     reported: bool = True
+    damping_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         from coupler.task_space import validate_task
@@ -52,6 +55,8 @@ class RobotSpec:
             raise ModelError(f"{self.name}: task, q0 and stiffness must have one entry per joint")
         if self.max_velocity is not None and (len(self.max_velocity) != len(self.q0) or min(self.max_velocity) <= 0):
             raise ModelError(f"{self.name}: max_velocity needs one positive entry per joint")
+        if not self.damping_ratio > 0:
+            raise ModelError(f"{self.name}: damping_ratio must be positive, not {self.damping_ratio}")
         if self.extra is not None and self.extra not in self.task:
             raise ModelError(f"{self.name}: extra coordinate {self.extra!r} is not in the task {self.task}")
 
@@ -72,6 +77,7 @@ class RobotSpec:
             "locked_joints": list(self.locked),
             "q0": list(self.q0),
             "stiffness": list(self.stiffness),
+            "damping_ratio": self.damping_ratio,
             "source": self.source,
         }
 

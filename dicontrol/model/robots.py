@@ -6,6 +6,7 @@ from pathlib import Path
 
 from dicontrol.common.errors import ConfigError
 from dicontrol.model.chain_model import (
+    CHAIN_DAMPING_RATIO,
     MAX_JOINTS,
     MIN_JOINTS,
     chain_joints,
@@ -89,6 +90,7 @@ def get_robot(name: str) -> RobotSpec:
             q0=chain_q0(n),
             stiffness=chain_stiffness(n),
             source="synthetic planar chain, dicontrol/model/chain_model.py",
+            damping_ratio=CHAIN_DAMPING_RATIO,
         )
     try:
         return ROBOTS[name]

@@ -129,7 +129,11 @@ def add_system(
             f"(dic import-model)",
         )
     p.add_argument("--stiffness", type=floats, help="diagonal K_x in task order, SI (N/m, N m/rad)")
-    p.add_argument("--damping", type=floats, help="diagonal B_x in task order (default: critical)")
+    p.add_argument(
+        "--damping",
+        type=floats,
+        help="diagonal B_x in task order (default: critical; the synthetic chains' lower ratio)",
+    )
     p.add_argument("--q0", type=floats, help="start posture and equilibrium, rad")
     p.add_argument(
         "--inertia",

@@ -26,11 +26,11 @@ from typing import Any
 from dicontrol.bus.zenoh_bus import RECONNECT
 from dicontrol.common.errors import DicError
 from dicontrol.config.command_defaults import ROUTER_PORT
+from dicontrol.model.chain_model import MAX_JOINTS  # the longest arm, a chain: one folder serves every robot
 from dicontrol.protocol.keys import DEFAULT_ARM
 from dicontrol.security.access_rules import TOOL_ROLES, access_control, identity, roles
 from dicontrol.security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
 
-MAX_JOINTS = 14  # the longest catalogue arm (chain14): one folder serves every robot
 ARM_ID = re.compile(r"[A-Za-z0-9_-]+")  # an arm id a profile takes: a key chunk, a user name and a folder name
 
 

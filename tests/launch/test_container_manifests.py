@@ -233,7 +233,7 @@ def test_dic_up_does_not_hand_the_variables_to_the_parts_it_starts(monkeypatch):
 
 def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys):
     """The secure compose file mounts each part's own role files only; an incomplete or misnamed profile is refused."""
-    from dicontrol.security.profile import give_to, make_profile
+    from dicontrol.security.profile import MAX_JOINTS, give_to, make_profile
 
     certs = tmp_path / "certs"
     make_profile(certs, hosts=("router", "127.0.0.1"))
@@ -262,7 +262,7 @@ def test_secure_compose_gives_each_part_its_own_role_files_only(tmp_path, capsys
     assert "not valid for the name router" in capsys.readouterr().err
     uid = 12345 if os.geteuid() == 0 else os.getuid()  # another user where allowed (root), else oneself
     count = give_to(certs, uid, uid)
-    assert count == 2 * 17 + 1  # key and json5 of router, orchestrator, plant, agent0..13, and users.txt
+    assert count == 2 * (MAX_JOINTS + 3) + 1  # key and json5 of router, orchestrator, plant, every agent; users.txt
     assert (certs / "arm" / "agent3.key").stat().st_uid == uid and (certs / "users.txt").stat().st_uid == uid
     for kept in ("ca.pem", "ca.key", "arm/agent3.pem", "arm/operator.key", "arm/viewer.json5"):
         assert (certs / kept).stat().st_uid == os.getuid(), kept

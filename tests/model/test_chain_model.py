@@ -10,7 +10,7 @@ from dicontrol.model.mujoco_model import model_facts
 from dicontrol.model.robots import get_robot
 
 
-@pytest.mark.parametrize("n", [2, 3, 5, 14])
+@pytest.mark.parametrize("n", [2, 3, 5, 14, 21, 28])
 def test_chain_loads_in_mujoco_and_pinocchio_alike(n):
     """A chain of N joints loads in MuJoCo and Pinocchio with N joints and actuators and the same gravity torques."""
     import mujoco
@@ -35,10 +35,10 @@ def test_model_file_is_deterministic(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize(
-    "name,reason", [("chain1", "2..14 joints"), ("chain15", "2..14 joints"), ("chainx", "unknown robot")]
+    "name,reason", [("chain1", "2..28 joints"), ("chain29", "2..28 joints"), ("chainx", "unknown robot")]
 )
 def test_bad_chain_names_are_refused(name, reason):
-    """A chain of fewer than 2 or more than 14 joints, or an unknown name, is refused with the reason."""
+    """A chain of fewer than 2 or more than 28 joints, or an unknown name, is refused with the reason."""
     with pytest.raises(ConfigError, match=reason):
         get_robot(name)
 
@@ -53,3 +53,20 @@ def test_chain_holds_its_posture_in_process():
     q = system.sim.sense()[0]
     assert np.all(np.isfinite(q))
     assert np.max(np.abs(q - np.array(get_robot("chain6").q0))) < 0.02  # rad, gravity compensated at rest
+
+
+@pytest.mark.parametrize("n, pd_loop", [(9, "drive"), (12, "agent"), (28, "drive")])
+def test_long_chains_stay_stable_with_their_default_damping(n, pd_loop):
+    """Run 2 s in process in lockstep, the chains that went unstable with critical damping (nine joints with the
+    drives, twelve with the agent split, at 1.7 and 0.8 s) and the longest make no safe stop at the chains' own
+    damping ratio, and hold their posture within 0.02 rad."""
+    from dicontrol.launch.in_process import InProcessSystem
+    from dicontrol.model.chain_model import CHAIN_DAMPING_RATIO
+    from orchestrator.resolve import resolve_config
+
+    assert get_robot(f"chain{n}").damping_ratio == CHAIN_DAMPING_RATIO < 1.0
+    system = InProcessSystem(resolve_config(f"chain{n}", pd_loop=pd_loop))
+    system.run(2000)
+    assert system.plant.safe_stop is None, system.plant.safe_stop
+    q = system.sim.sense()[0]
+    assert np.max(np.abs(q - np.array(get_robot(f"chain{n}").q0))) < 0.02
