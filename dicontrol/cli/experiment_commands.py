@@ -13,6 +13,8 @@ from dicontrol.common.errors import DicError
 from dicontrol.common.exit_codes import DONE, MISSED
 from dicontrol.config.command_defaults import (
     BENCH_STEPS,
+    COST_CURVE_JOINTS,
+    COST_CURVE_S,
     FUZZ_MESSAGES,
     MAX_CONDITION,
     REPORT_OUT,
@@ -106,8 +108,12 @@ def _attach(args: argparse.Namespace) -> tuple[Any, Any]:
 def cmd_bench(args: argparse.Namespace) -> int:
     from dicontrol.bench.bench import run_bench
 
+    if args.sweep and args.cost_curve:
+        raise DicError("--sweep and --cost-curve are two runs: choose one")
     if args.sweep:
         return _bench_sweep(args)
+    if args.cost_curve:
+        return _bench_cost_curve(args)
     if args.robot is None:
         raise DicError("dic bench needs --robot R (or --sweep)")
     cfg = config_from_args(args)
@@ -178,6 +184,35 @@ def _bench_sweep(args: argparse.Namespace) -> int:
     report = run_sweep(make_cfg, systems, args.steps, args.repeats, args.out, mode=args.mode or default_of("mode"))
     print(table(report))
     print(f"sweep: wrote {args.out / 'sweep.json'}, sweep.md and sweep.png", file=sys.stderr)
+    return 0
+
+
+def _bench_cost_curve(args: argparse.Namespace) -> int:
+    import copy
+
+    from dicontrol.bench.cost_curve import run_cost_curve, table
+
+    per_robot = [f for f in ("robot", "stiffness", "damping", "q0", "inertia", "q_start", "mode") if getattr(args, f)]
+    if per_robot:
+        raise DicError(
+            f"--cost-curve runs chains of --joints joints in real time and lockstep; "
+            f"--{per_robot[0].replace('_', '-')} is not its to take"
+        )
+    try:
+        joints = [int(v) for v in args.joints.split(",") if v.strip()]
+    except ValueError:
+        raise DicError(f"--joints takes numbers of joints, comma-separated, got {args.joints!r}") from None
+    if args.seconds <= 0:
+        raise DicError(f"--seconds must be positive, got {args.seconds:g}")
+
+    def make_cfg(robot: str) -> Any:
+        one = copy.copy(args)
+        one.robot = robot
+        return config_from_args(one)
+
+    report = run_cost_curve(make_cfg, joints, args.seconds, args.steps, args.out)
+    print(table(report))
+    print(f"cost curve: wrote {args.out / 'cost.json'}, cost.md and cost.png", file=sys.stderr)
     return 0
 
 
@@ -418,5 +453,25 @@ def add_bench_parser(sub: Any, parser: CommandParser) -> None:
     p.add_argument(
         "--repeats", type=int, default=SWEEP_REPEATS, help=f"with --sweep: runs per system (default {SWEEP_REPEATS})"
     )
-    p.add_argument("--out", type=Path, default=Path("bench-sweep"), help="with --sweep: output folder")
+    p.add_argument(
+        "--cost-curve",
+        action="store_true",
+        help="instead of --robot: the chains of --joints joints with the drives, each in real time for --seconds "
+        "(CPU per agent per decoupler period, late share), beside the bare floor of the same all-to-all pattern, "
+        "and in lockstep for --steps; the cost model fitted and checked on the points left out; writes cost.json, "
+        "cost.md and cost.png into --out",
+    )
+    p.add_argument(
+        "--joints",
+        default=",".join(map(str, COST_CURVE_JOINTS)),
+        metavar="LIST",
+        help=f"with --cost-curve: numbers of joints (default {','.join(map(str, COST_CURVE_JOINTS))})",
+    )
+    p.add_argument(
+        "--seconds",
+        type=float,
+        default=COST_CURVE_S,
+        help=f"with --cost-curve: real time per point [s] (default {COST_CURVE_S:g})",
+    )
+    p.add_argument("--out", type=Path, default=Path("bench-sweep"), help="with --sweep or --cost-curve: output folder")
     p.set_defaults(func=cmd_bench)

@@ -79,3 +79,36 @@ def test_bench_floor_runs_the_bare_loop_of_the_same_shape_beside_it(tmp_path):
         timeout=60,
     )
     assert bad.returncode != 0 and "--floor compares" in bad.stderr
+
+
+def test_the_cost_curve_runs_its_default_path_at_a_reduced_size(tmp_path):
+    """`dic bench --cost-curve` on chains of 2 and 3 joints, 1 s each in real time and 300 lockstep steps: exit 0,
+    a table with both points, their CPU per period and the floor's, the fits, and the files."""
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "bench",
+            "--cost-curve",
+            "--joints",
+            "2,3",
+            "--seconds",
+            "1",
+            "--steps",
+            "300",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert res.returncode == 0, res.stderr[-3000:]
+    report = json.loads((tmp_path / "cost.json").read_text())
+    assert [p["joints"] for p in report["points"]] == [2, 3]
+    for p in report["points"]:
+        assert p["agent_cpu_ms_per_period"] > 0 and p["floor_cpu_ms_per_period"] > 0 and p["lockstep_steps_per_s"] > 0
+        assert p["floor_angles_per_period"] == pytest.approx(p["joints"] - 1, rel=0.05)
+    assert set(report["fits"]) == {"agent", "floor"} and "| 3 | 3 |" in res.stdout
+    assert (tmp_path / "cost.png").stat().st_size > 0 and (tmp_path / "cost.md").exists()
