@@ -205,9 +205,12 @@ def _bench_cost_curve(args: argparse.Namespace) -> int:
     if args.seconds <= 0:
         raise DicError(f"--seconds must be positive, got {args.seconds:g}")
 
+    if args.pd_loop not in (None, "auto", "drive"):
+        raise DicError(f"--cost-curve measures the drive split; --pd-loop {args.pd_loop} is not its to take")
+
     def make_cfg(robot: str) -> Any:
         one = copy.copy(args)
-        one.robot = robot
+        one.robot, one.pd_loop = robot, "drive"
         return config_from_args(one)
 
     report = run_cost_curve(make_cfg, joints, args.seconds, args.steps, args.out)

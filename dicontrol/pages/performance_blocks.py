@@ -165,9 +165,35 @@ def suite_time(root: Path) -> str:
     )
 
 
+def cost_curve(root: Path, folder: str) -> str:
+    """The table and fits of a committed `dic bench --cost-curve` (``folder``/cost.json, relative to ``root``),
+    its figure, and the command that made it with its commit."""
+    from dicontrol.bench.cost_curve import table
+
+    report = load(root, f"{folder}/cost.json")
+    if not report.get("points"):
+        raise DicError(f"{folder}/cost.json holds no point")
+    joints = ",".join(str(p["joints"]) for p in report["points"])
+    on = f"on {report['commit']}" if report.get("commit") else "its file records no commit"
+    return "\n".join(
+        [
+            table(report),
+            "",
+            f"![CPU per agent per period and late share against N]({folder.removeprefix('docs/')}/cost.png)",
+            "",
+            f"*`dic bench --cost-curve --joints {joints} --seconds {report['seconds']:g} --steps "
+            f"{report['lockstep_steps']}` ({folder}/cost.json, {on}; one run per point).*",
+        ]
+    )
+
+
 BLOCKS: dict[str, Callable[[Path], str]] = {
     "splits-table": splits_table,
     "soak-table": soak_table,
     "suite-time": suite_time,
 }
-BLOCKS_WITH_ARGUMENT: dict[str, Callable[[Path, str], str]] = {"bench-sweep": bench_sweep, "soak-memory": soak_memory}
+BLOCKS_WITH_ARGUMENT: dict[str, Callable[[Path, str], str]] = {
+    "bench-sweep": bench_sweep,
+    "soak-memory": soak_memory,
+    "cost-curve": cost_curve,
+}

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from dicontrol.protocol.ros2_topics import bridge_node_name
 from dicontrol.security.access_rules import BRIDGE, TOOL_ROLES, role_writes
 
 ARM = "ARM"  # the arm the table's role is of
@@ -30,8 +31,10 @@ def role_rights_table(root: Path) -> str:
         puts, serves, queries = role_writes(role, ARM)
         name = "agent i (here 0)" if role == "agent0" else role
         token = "-" if role in TOOL_ROLES else f"`alive/{role}`"
-        if role in ("operator", BRIDGE):
-            token = "ROS 2 nodes' tokens"
+        if role == BRIDGE:
+            token = f"its own ROS 2 node's tokens (`{bridge_node_name(ARM)}`)"
+        if role == "operator":
+            token = "ROS 2 nodes' tokens, of any node but a bridge's"
         lines.append(f"| {name} | {_keys(puts)} | {_keys(serves)} | {_keys(queries)} | {token} |")
     return "\n".join(
         [

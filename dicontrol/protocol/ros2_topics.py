@@ -14,6 +14,18 @@ IN = {"wrench": WRENCH_STAMPED, "equilibrium_pose": POSE_STAMPED}
 LIVELINESS = "@ros2_lv/**"  # rmw_zenoh's node and endpoint tokens
 
 
+def bridge_node_name(arm: str) -> str:
+    """The ROS 2 node name of arm ``arm``'s bridge: ``dic_<arm>``, with '-' as '_' (ROS names allow no '-')."""
+    return f"dic_{arm}".replace("-", "_")
+
+
+def node_tokens(node: str) -> list[str]:
+    """Key expressions of rmw_zenoh's liveliness tokens of the node named ``node`` and of its topics, in any
+    domain, session, enclave and namespace: ``@ros2_lv/<domain>/<zid>/<nid>/<eid>/<kind>/<enclave>/<namespace>/
+    <node>[/<topic>/<type>/<hash>/<qos>]`` (each of those one key chunk, rmw_zenoh mangling '/' as '%')."""
+    return [f"@ros2_lv/*/*/*/*/*/*/*/{node}", f"@ros2_lv/*/*/*/*/*/*/*/{node}/**"]
+
+
 def dds_type(ros_type: str) -> str:
     """``sensor_msgs/msg/JointState`` -> ``sensor_msgs::msg::dds_::JointState_`` (as rmw_zenoh's keys carry it)."""
     parts = ros_type.split("/")

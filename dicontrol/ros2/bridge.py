@@ -34,7 +34,7 @@ from dicontrol.common.errors import WireError
 from dicontrol.config.command_defaults import ROS_DOMAIN
 from dicontrol.config.system_config import SystemConfig
 from dicontrol.protocol.keys import Keys
-from dicontrol.protocol.ros2_topics import IN, OUT
+from dicontrol.protocol.ros2_topics import IN, OUT, bridge_node_name
 from dicontrol.protocol.wire import (
     Wrench,
     decode_ee,
@@ -92,7 +92,7 @@ class Ros2Bridge:
         self.names = self.scene.joint_names
         self.rejections = Rejections("ros2-bridge")
         session: zenoh.Session = bus.session
-        node = Node(domain, str(session.info.zid()), 0, namespace, node_name or f"dic_{cfg.arm}".replace("-", "_"))
+        node = Node(domain, str(session.info.zid()), 0, namespace, node_name or bridge_node_name(cfg.arm))
         self.tokens = [session.liveliness().declare_token(node.token())]
         self.out: dict[str, _Out] = {}
         self.in_keys: dict[str, str] = {}  # short name -> Zenoh key of each ROS input

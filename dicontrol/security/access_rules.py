@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from dicontrol.protocol.ros2_topics import IN, LIVELINESS, OUT, sample_keys
+from dicontrol.protocol.ros2_topics import IN, LIVELINESS, OUT, bridge_node_name, node_tokens, sample_keys
 
 BRIDGE = "ros2-bridge"
 TOOL_ROLES = ("operator", "viewer", BRIDGE)  # roles of programs beside the arm's parts (not in its containers)
@@ -165,9 +165,25 @@ def access_control(arms: tuple[str, ...], joints: int) -> dict[str, Any]:
             if role not in TOOL_ROLES:
                 rules.append(_rule(f"{name}-alive", ["ingress"], ["liveliness_token"], [f"dic/{arm}/alive/{role}"]))
                 own.append(f"{name}-alive")
-            if role in ("operator", BRIDGE):  # rmw_zenoh's tokens: how ROS 2 tools find a node and its topics
-                rules.append(_rule(f"{name}-ros-alive", ["ingress"], ["liveliness_token"], [LIVELINESS]))
+            if role == BRIDGE:  # rmw_zenoh's tokens of its own node only: how ROS 2 tools find it and its topics
+                rules.append(
+                    _rule(f"{name}-ros-alive", ["ingress"], ["liveliness_token"], node_tokens(bridge_node_name(arm)))
+                )
                 own.append(f"{name}-ros-alive")
+            if role == "operator":  # a person's ROS 2 nodes, of any name but a bridge's
+                rules.append(_rule(f"{name}-ros-alive", ["ingress"], ["liveliness_token"], [LIVELINESS]))
+                rules.append(
+                    {
+                        **_rule(
+                            f"{name}-not-a-bridge",
+                            ["ingress"],
+                            ["liveliness_token"],
+                            [k for a in arms for k in node_tokens(bridge_node_name(a))],
+                        ),
+                        "permission": "deny",
+                    }
+                )
+                own += [f"{name}-ros-alive", f"{name}-not-a-bridge"]
             if own:
                 subjects.append({"id": name, "usernames": [name], "cert_common_names": [name]})
                 policies.append({"id": name, "rules": own, "subjects": [name]})

@@ -280,3 +280,58 @@ def test_a_second_plant_and_orchestrator_with_their_own_credentials_are_refused(
     assert after.second_senders["plant"] - before.second_senders["plant"] >= 0.9 * sense["sense"]
     assert after.second_senders["orchestrator"] - before.second_senders["orchestrator"] >= 1
     assert after.plant_source == before.plant_source and not system.exited()
+
+
+def test_ros_node_tokens_are_limited_to_their_owners_node_names(tmp_path):
+    """rmw_zenoh's liveliness tokens through a secure router: the bridge's credentials declare only its own node's
+    (dic_<arm>) and its topics'; the operator's declare any node's but a bridge's; a viewer sees exactly the
+    allowed ones (before, both roles could declare any @ros2_lv token and so pose as any ROS node)."""
+    import subprocess
+    import sys
+
+    certs = tmp_path / "certs"
+    make_profile(certs)
+    endpoint = tls_endpoint(free_tcp_endpoint())
+    router = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dicontrol.cli.main",
+            "router",
+            "--listen",
+            endpoint,
+            "--zenoh-config",
+            str(certs / "router.json5"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.STDOUT,
+    )
+
+    def token(node, topic=""):
+        return f"@ros2_lv/0/aa11/0/{1 if topic else 0}/{'MP' if topic else 'NN'}/%/%/{node}" + (
+            f"/{topic}/sensor_msgs::msg::dds_::JointState_/RIHS01_0/::,10:,:,:,," if topic else ""
+        )
+
+    try:
+        wait_for_tcp(endpoint, timeout_s=15.0, proc=router)
+        sessions = {r: open_session(_as(certs, r, endpoint)) for r in ("ros2-bridge", "operator", "viewer")}
+        cases = [
+            ("ros2-bridge", token("dic_arm"), True),
+            ("ros2-bridge", token("dic_arm", "joint_states"), True),
+            ("ros2-bridge", token("teleop"), False),  # the bridge posing as another node
+            ("operator", token("teleop"), True),
+            ("operator", token("teleop", "joint_states"), True),
+            ("operator", token("dic_arm"), False),  # the operator posing as the bridge
+        ]
+        for role, key, allowed in cases:
+            t = sessions[role].liveliness().declare_token(key)
+            time.sleep(0.5)
+            got = {str(r.ok.key_expr) for r in sessions["viewer"].liveliness().get("@ros2_lv/**", timeout=2.0) if r.ok}
+            assert (key in got) == allowed, (role, key, got)
+            t.undeclare()
+            time.sleep(0.3)
+        for session in sessions.values():
+            session.close()
+    finally:
+        router.terminate()
+        router.wait(timeout=10)
