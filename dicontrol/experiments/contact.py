@@ -192,8 +192,10 @@ def contact_margin(
     penetration: float,
     link: str,
     max_delay_s: float,
+    run_s: float = MARGIN_RUN_S,
 ) -> dict[str, Any]:
-    """The pressed arm's delay margin on ``link``: predicted (linearized with the surface) and measured."""
+    """The pressed arm's delay margin on ``link``: predicted (linearized with the surface) and measured, each
+    delay's run lasting ``run_s`` of simulation [s]."""
     if surface.stiffness is None:
         raise ConfigError(
             "the contact delay margin needs a soft surface (a stiffness): a rigid one has no "
@@ -226,7 +228,7 @@ def contact_margin(
 
     def unstable(d: int) -> bool:
         if d not in runs:
-            runs[d] = measure(at, link, d, MARGIN_RUN_S, rest=q_pressed, start=start)
+            runs[d] = measure(at, link, d, run_s, rest=q_pressed, start=start)
             progress(
                 f"    {link} delay {d * cfg.dt * 1e3:g} ms: growth {runs[d]['growth_per_s']:+.3g}/s -> "
                 f"{'unstable' if runs[d]['unstable'] else 'stable'}"
@@ -284,6 +286,7 @@ def run_contact(
     max_delay_s: float = MAX_DELAY_S,
     window_s: float = WINDOW_S,
     approach_s: float = APPROACH_S,
+    margin_run_s: float = MARGIN_RUN_S,
 ) -> ExperimentResult:
     """Run the experiment (module docstring); write results.json, contact.png and margin_<link>.png. The
     equilibrium moves along the line to its target in ``approach_s`` [s]; each phase (the approach, then
@@ -386,7 +389,9 @@ def run_contact(
         )
     result["margins_impaired"] = False  # the sweep's runs carry only their own delays
     result["margins"] = [
-        contact_margin(cfg, surface, q_target, q_pressed, max(on["penetration_measured_m"], 1e-5), link, max_delay_s)
+        contact_margin(
+            cfg, surface, q_target, q_pressed, max(on["penetration_measured_m"], 1e-5), link, max_delay_s, margin_run_s
+        )
         for link in margin_links
     ]
     angle = next((m for m in result["margins"] if m["link"] == "angle"), None)

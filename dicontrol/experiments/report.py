@@ -394,7 +394,11 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: Re
             run_step_response: {"window_s": size.step_window_s},
             run_large_displacement: {"displacements": size.large_displacements},
             run_delay_margin: {"run_s": size.margin_run_s},
-            run_contact: {"window_s": size.contact_window_s, "approach_s": size.contact_approach_s},
+            run_contact: {
+                "window_s": size.contact_window_s,
+                "approach_s": size.contact_approach_s,
+                "margin_run_s": size.margin_run_s,
+            },
             _realtime_split: {"realtime_s": size.realtime_s},
             _lockstep_split: {
                 "magnitudes": size.probe_magnitudes,

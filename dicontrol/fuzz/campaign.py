@@ -49,6 +49,7 @@ from dicontrol.security.access_rules import BRIDGE, role_writes
 from dicontrol.security.profile import config_file
 
 OVERSIZED_QUERY_BYTES = 100_000_000  # the viewer's query of every part's statistics, with --secure [bytes]
+ASK_GRACE_S = 1.5  # how long a stranger's `dic set` request is given to be answered, which it must not be [s]
 TIP_BOUND_M = 1e-4  # the tip may not move more than this while the forged messages arrive [m]
 SETTLE_S = 60.0  # how long the parts may take to count what was sent [s]
 
@@ -66,20 +67,20 @@ def _field(stats: Mapping[str, PartStats], part: str, name: str, missing: Any = 
 
 def _send(
     session: zenoh.Session, messages: list[Forged], progress_every: int, may_ask: bool = True
-) -> tuple[float, int]:
-    """Put (or query) every message; return the seconds it took and how many ``set`` queries were answered.
+) -> tuple[float, list[int]]:
+    """Put (or query) every message; return the seconds it took and the count of ``set`` queries answered (a
+    one-element list that late answers still add to while the session is open).
 
     ``may_ask``: the session's role may ask `dic set`, so every forged request must be answered (refused); a role
-    that may not ask sends its queries without waiting, and their answers, which must not come, are counted
-    after a grace period.
+    that may not ask sends its queries without waiting, and their answers, which must not come, are counted as
+    they come: the caller keeps the session open past the queries' timeout (ASK_GRACE_S) before reading.
     """
     pubs: dict[str, Any] = {}
     start = time.monotonic()
-    answered = 0
+    answered = [0]
 
     def count(reply: Any) -> None:
-        nonlocal answered
-        answered += reply.ok is not None
+        answered[0] += reply.ok is not None
 
     for i, m in enumerate(messages, 1):
         if m.kind == "set":
@@ -87,9 +88,9 @@ def _send(
                 replies = list(session.get(m.key, payload=m.payload, timeout=5.0))
                 if not any(r.ok is not None for r in replies):
                     raise DicError(f"the orchestrator did not answer forged set request {i}")
-                answered += 1
+                answered[0] += 1
             else:
-                session.get(m.key, count, payload=m.payload, timeout=1.0)
+                session.get(m.key, count, payload=m.payload, timeout=ASK_GRACE_S / 2)
         else:
             pub = pubs.get(m.key)
             if pub is None:
@@ -100,8 +101,6 @@ def _send(
                 pub.put(m.payload, attachment=m.attachment)
         if i % progress_every == 0:
             progress(f"  fuzz: {i:,} of {len(messages):,} sent ({time.monotonic() - start:.0f} s)")
-    if not may_ask and any(m.kind == "set" for m in messages):
-        time.sleep(1.5)  # past the queries' timeout: an answer would have come by now
     for pub in pubs.values():
         pub.undeclare()
     return time.monotonic() - start, answered
@@ -176,19 +175,26 @@ def run_fuzz(
         level = quiet.level
         quiet.setLevel(logging.ERROR)
         send_s = 0.0
+        sessions: list[zenoh.Session] = []
+        answers: dict[str, list[int]] = {}
         try:
             for role in roles:
                 config = None if role is None or certs is None else config_file(certs, cfg.arm, role)
                 session = open_session(BusOptions(connect=(h.system.endpoint,), config_file=config))
+                sessions.append(session)  # open until the strangers' queries have had their time to be answered
                 may_ask = role is None or any(m.kind == "set" for m in owned[role])
-                try:
-                    took, answered = _send(session, forged, max(1, messages // 10), may_ask)
-                finally:
-                    session.close()
+                took, answers[str(role)] = _send(session, forged, max(1, messages // 10), may_ask)
                 send_s += took
                 if role is not None:
-                    by_role[role] = {"owned": len(owned[role]), "may_ask": may_ask, "set_answered": answered}
+                    by_role[role] = {"owned": len(owned[role]), "may_ask": may_ask, "set_answered": 0}
                     progress(f"  fuzz: as {role}: {len(owned[role]):,} of its messages on keys it owns ({took:.1f} s)")
+            if any(not v["may_ask"] for v in by_role.values()):
+                time.sleep(ASK_GRACE_S)  # past the strangers' queries' timeout: an answer would have come by now
+            for role in by_role:
+                by_role[role]["set_answered"] = answers[role][0]
+            for session in sessions:
+                session.close()
+            sessions.clear()
             progress(f"  fuzz: sent in {send_s:.1f} s; waiting for the parts to count them")
             deadline = time.monotonic() + SETTLE_S
             while True:
@@ -202,6 +208,8 @@ def run_fuzz(
             if certs is not None:
                 oversized_answers, dup_codes = _secure_extras(cfg, h.system.endpoint, certs)
         finally:
+            for session in sessions:
+                session.close()
             quiet.setLevel(level)
         after = client.all_stats()
         got = _rejected(after, client) - before_refused

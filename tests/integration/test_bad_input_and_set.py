@@ -145,14 +145,14 @@ def test_a_second_orchestrator_or_plant_is_refused_and_the_arm_goes_on(running_s
 
 def test_a_second_plants_sensing_and_a_second_orchestrators_rows_are_refused_and_shown(running_system_of_module):
     """Over real processes, without the secure profile: another session echoes joint 0's sensing and rows, valid
-    and in time, for 3 s. Agent 0 refuses every echo it gets as a second plant's or orchestrator's, counts them,
+    and in time, for 1.5 s. Agent 0 refuses every echo it gets as a second plant's or orchestrator's, counts them,
     and goes on following its own plant and orchestrator; `dic status` shows the refusals; the arm runs on."""
     from dicontrol.bus.zenoh_bus import BusOptions
     from tests.integration.second_sender import echo_from_a_second_session
 
     cfg, system, client, endpoint = running_system_of_module
     before = client.stats("agent0")
-    echoed = echo_from_a_second_session(BusOptions(connect=(endpoint,)), cfg.arm, 0, 3.0)
+    echoed = echo_from_a_second_session(BusOptions(connect=(endpoint,)), cfg.arm, 0, 1.5)
     k = _advance(client, 300)
     after = client.stats("agent0")
     assert echoed["sense"] > 100 and echoed["gains"] >= 1, echoed

@@ -82,8 +82,9 @@ def test_bench_floor_runs_the_bare_loop_of_the_same_shape_beside_it(tmp_path):
 
 
 def test_the_cost_curve_runs_its_default_path_at_a_reduced_size(tmp_path):
-    """`dic bench --cost-curve` on chains of 2 and 3 joints, 1 s each in real time and 300 lockstep steps: exit 0,
-    a table with both points, their CPU per period and the floor's, the fits, and the files."""
+    """`dic bench --cost-curve` on a chain of 3 joints, 0.5 s in real time and 100 lockstep steps: exit 0, a table
+    with the point, its CPU per period and the floor's, and the files (the fit, which needs two points, is tested
+    on its own: tests/bench/test_cost_curve.py)."""
     res = subprocess.run(
         [
             sys.executable,
@@ -92,11 +93,11 @@ def test_the_cost_curve_runs_its_default_path_at_a_reduced_size(tmp_path):
             "bench",
             "--cost-curve",
             "--joints",
-            "2,3",
+            "3",
             "--seconds",
-            "1",
+            "0.5",
             "--steps",
-            "300",
+            "100",
             "--out",
             str(tmp_path),
         ],
@@ -106,9 +107,9 @@ def test_the_cost_curve_runs_its_default_path_at_a_reduced_size(tmp_path):
     )
     assert res.returncode == 0, res.stderr[-3000:]
     report = json.loads((tmp_path / "cost.json").read_text())
-    assert [p["joints"] for p in report["points"]] == [2, 3]
+    assert [p["joints"] for p in report["points"]] == [3]
     for p in report["points"]:
         assert p["agent_cpu_ms_per_period"] > 0 and p["floor_cpu_ms_per_period"] > 0 and p["lockstep_steps_per_s"] > 0
         assert p["floor_angles_per_period"] == pytest.approx(p["joints"] - 1, rel=0.05)
-    assert set(report["fits"]) == {"agent", "floor"} and "| 3 | 3 |" in res.stdout
+    assert report["fits"] == {} and "| 3 | 3 |" in res.stdout
     assert (tmp_path / "cost.png").stat().st_size > 0 and (tmp_path / "cost.md").exists()

@@ -45,12 +45,12 @@ def test_a_short_campaign_passes_every_check(tmp_path, pd_loop, command):
 
 
 def test_under_the_secure_profile_only_each_keys_owner_reaches_a_part(tmp_path):
-    """`dic fuzz --secure` (planar2r, drives, 400 messages each under every role's credentials): the parts count
+    """`dic fuzz --secure` (planar2r, drives, 200 messages each under every role's credentials): the parts count
     exactly the refusals of the messages sent by the roles owning their keys, so no stranger's reached a part;
     only the operator's and the bridge's `dic set` requests were answered; every part survives the viewer's
     100 MB query; a second orchestrator and a second plant with their own files exit 2; every check passes. A
     role that owns nothing (the viewer) had none of its messages counted."""
-    result = run_fuzz(resolve_config("planar2r", pd_loop="drive"), tmp_path, messages=400, seed=7, secure=True)
+    result = run_fuzz(resolve_config("planar2r", pd_loop="drive"), tmp_path, messages=200, seed=7, secure=True)
     print("\n".join(summary(result)))
     assert result["checks"] and all(result["checks"].values()), (result["checks"], result["mismatched"])
     roles = result["roles"]

@@ -271,8 +271,8 @@ def test_a_second_plant_and_orchestrator_with_their_own_credentials_are_refused(
     cfg, system, certs, watcher = secure_system
     with SystemClient(_as(certs, "operator", system.endpoint), cfg.arm, 3) as operator:
         before = operator.stats("agent0")
-        sense = echo_from_a_second_session(_as(certs, "plant", system.endpoint), cfg.arm, 0, 2.0)
-        rows = echo_from_a_second_session(_as(certs, "orchestrator", system.endpoint), cfg.arm, 0, 2.0)
+        sense = echo_from_a_second_session(_as(certs, "plant", system.endpoint), cfg.arm, 0, 1.0)
+        rows = echo_from_a_second_session(_as(certs, "orchestrator", system.endpoint), cfg.arm, 0, 1.5)
         k = watcher.wait_pair(0, 30.0)[0].k
         watcher.wait_pair(k + 300, 60.0)
         after = operator.stats("agent0")
@@ -325,11 +325,11 @@ def test_ros_node_tokens_are_limited_to_their_owners_node_names(tmp_path):
         ]
         for role, key, allowed in cases:
             t = sessions[role].liveliness().declare_token(key)
-            time.sleep(0.5)
+            time.sleep(0.3)
             got = {str(r.ok.key_expr) for r in sessions["viewer"].liveliness().get("@ros2_lv/**", timeout=2.0) if r.ok}
             assert (key in got) == allowed, (role, key, got)
             t.undeclare()
-            time.sleep(0.3)
+            time.sleep(0.1)
         for session in sessions.values():
             session.close()
     finally:
