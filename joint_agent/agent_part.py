@@ -47,7 +47,7 @@ from dicontrol.protocol.wire import (
     encode_external_torque,
 )
 from dicontrol.runtime.rejections import Rejections
-from dicontrol.runtime.sender_lock import SenderLock
+from dicontrol.runtime.sender_lock import SWITCH_AFTER_S, SenderLock
 from joint_agent.agent_core import AgentCore, Need
 from joint_agent.drive import setpoint
 from joint_agent.gravity import make_gravity
@@ -86,7 +86,11 @@ class AgentPart:
         )
         self.rejections = Rejections(self.name)
         # The one plant this agent takes sensing from, and the one orchestrator it takes rows from.
-        self.plant_lock, self.orchestrator_lock = SenderLock("plant"), SenderLock("orchestrator")
+        # (another session's SWITCH_AFTER_S of valid messages in a row, with none from the one followed, is followed)
+        self.plant_lock = SenderLock("plant", max(3, round(SWITCH_AFTER_S / (cfg.dt * cfg.command_period_steps))))
+        self.orchestrator_lock = SenderLock(
+            "orchestrator", max(3, round(SWITCH_AFTER_S / (cfg.dt * cfg.schedule_period_steps)))
+        )
         # How far ahead of this agent's newest sensing a peer's angle may be: a decoupler period and the
         # latency, plus what delays this agent's own sensing: its sense link's impairments and, in real
         # time, its own lag behind the plant (a loaded machine: up to the command timeout, beyond which
@@ -157,16 +161,20 @@ class AgentPart:
                 log.info("agent %d: a plant is back: following it", self.joint)
                 self.drive_stamp = None  # what this agent sent went to the plant that died
             self.plant_alive = alive
-            if not alive:
-                self.plant_lock.release()  # the plant started in its place is followed
+            if alive:
+                self.plant_lock.appeared()
+            else:
+                self.plant_lock.vanished()  # the plant started in its place is followed, not its late samples
             self.events.append(PartTokenEvent("plant_token", alive, now))
         elif key == self.keys.alive("orchestrator"):
             if not alive:
                 log.warning(
                     "agent %d: the orchestrator is lost: the rows in force are kept until one is back", self.joint
                 )
-            if not alive:
-                self.orchestrator_lock.release()
+            if alive:
+                self.orchestrator_lock.appeared()
+            else:
+                self.orchestrator_lock.vanished()
             self.events.append(PartTokenEvent("orchestrator_token", alive, now))
 
     def _report_peer_events(self) -> None:
@@ -269,8 +277,17 @@ class AgentPart:
     def _from_followed(self, msg: Message, lock: SenderLock) -> bool:
         """Whether a valid ``msg`` comes from the session ``lock`` follows; if not it is refused and counted, and a
         session not seen before is logged."""
-        seen = len(lock.others)
+        seen, switches = len(lock.others), lock.switches
         why = lock.check(msg.source)
+        if lock.switches > switches:
+            log.warning(
+                "agent %d: %s: now following the %s of session %s (its messages alone came, %d in a row)",
+                self.joint,
+                msg.key,
+                lock.role,
+                lock.source,
+                lock.switch_after,
+            )
         if why is None:
             return True
         if len(lock.others) > seen:

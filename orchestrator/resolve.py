@@ -13,8 +13,6 @@ from dicontrol.config.system_config import SystemConfig, check_impedance
 from dicontrol.model.arm_model import ArmModel
 from dicontrol.model.robots import get_robot
 
-DEFAULT_DAMPING_RATIO = 1.0
-
 
 def default_damping(
     robot: str,

@@ -65,11 +65,12 @@ def peer(joint: int, joints: int, periods: int, listen: str, connect: tuple[str,
     bus.subscribe(f"{KEY}/{joint}/sense", on_sense, hot=True)
     payload = b"\x00" * 40
     cpu0 = angles0 = None
+    first = None  # the period the count began at
     while True:
         bus.wait_hot()  # the sensing, and every angle queued before it
         k = sensed[0]
-        if k == WARM_PERIODS:
-            cpu0, angles0 = _cpu_s(), angles[0]
+        if k >= WARM_PERIODS and cpu0 is None:
+            cpu0, angles0, first = _cpu_s(), angles[0], k
         pub_cmd.put(payload, stamp=k)
         pub_angle.put(payload, stamp=k)
         if k >= periods:
@@ -77,13 +78,9 @@ def peer(joint: int, joints: int, periods: int, listen: str, connect: tuple[str,
     cpu1 = _cpu_s()
     time.sleep(0.2)  # the last angles reach the peers before this session closes
     bus.close()
-    counted = periods - WARM_PERIODS
-    return {
-        "joint": joint,
-        "periods": counted,
-        "cpu_s": cpu1 - (cpu0 if cpu0 is not None else cpu1),
-        "angles": angles[0] - (angles0 if angles0 is not None else angles[0]),
-    }
+    if cpu0 is None or angles0 is None or first is None or first >= periods:
+        raise DicError(f"floor peer {joint}: no period past the warm-up ({WARM_PERIODS}) was counted")
+    return {"joint": joint, "periods": periods - first, "cpu_s": cpu1 - cpu0, "angles": angles[0] - angles0}
 
 
 def drive(joints: int, periods: int, rate_hz: float, listen: str) -> dict[str, Any]:

@@ -43,7 +43,7 @@ class ImpairedBus:
         # Everything per received key: one publisher each, so one stream of fates each.
         self.streams: dict[str, Stream | None] = {}
         self.labels: dict[str, str] = {}
-        self.last_stamp: dict[str, int] = {}
+        self.last_stamp: dict[tuple[str, str | None], int] = {}  # by (key, sender session)
         self.last_due: dict[str, float] = {}
         self.held: list[tuple[float, int, Handler, Message]] = []
         self._seq = itertools.count()
@@ -66,35 +66,40 @@ class ImpairedBus:
                 self.streams[key] = Stream(imp, self.seed, f"{label}@{key.split('/', 2)[-1]}")
         return self.streams[key]
 
-    def _arrive(self, msg: Message, handler: Handler) -> None:
+    def _arrive(self, msg: Message, handler: Handler) -> bool | None:
+        """Take ``msg`` through its link's impairment; what the handler said of it when it was delivered at once
+        and alone (False: refused, so its stamp does not count as passed), else None (held or dropped: passed)."""
         stream = self._stream(msg.key)
         if stream is None:
-            handler(msg)
-            return
+            return handler(msg)
         key = msg.key
         if msg.stamp is not None:
-            last = self.last_stamp.get(key)
+            sender = (key, msg.source)  # one sender's resends: another sender's stamps are not this one's
+            last = self.last_stamp.get(sender)
             if last is not None and msg.stamp <= last:
                 # A lockstep resend of a step already through this link: the original is in flight or was
                 # dropped, and letting the copy through early would make the run depend on wall-clock stalls.
-                return
-            self.last_stamp[key] = msg.stamp
+                return None
+            self.last_stamp[sender] = msg.stamp
         if self.unit_s is not None:
             sent = float(msg.stamp) if msg.stamp is not None else self.now
         else:
             sent = time.monotonic()
-        for delay in stream.fate():
+        fates = stream.fate()
+        said: list[bool | None] = []
+        for delay in fates:
             due = sent + (round(delay / self.unit_s) if self.unit_s is not None else delay)
             if not stream.imp.reorder:
                 due = max(due, self.last_due.get(key, due))
                 self.last_due[key] = due
             now = self.now if self.unit_s is not None else time.monotonic()
             if due <= now:
-                self._deliver(handler, msg, stream)
+                said.append(self._deliver(handler, msg, stream))
             else:
                 heapq.heappush(self.held, (due, next(self._seq), handler, msg))
+        return said[0] if len(fates) == 1 and said else None
 
-    def _deliver(self, handler: Handler, msg: Message, stream: Stream) -> None:
+    def _deliver(self, handler: Handler, msg: Message, stream: Stream) -> bool | None:
         stream.delivered += 1
         if msg.stamp is not None:
             newest = self.newest_delivered.get(msg.key, -1)
@@ -102,7 +107,7 @@ class ImpairedBus:
                 stream.late += 1  # overtaken by a newer one: the receiver will ignore it
             else:
                 self.newest_delivered[msg.key] = msg.stamp
-        handler(msg)
+        return handler(msg)
 
     # --- the Bus interface --------------------------------------------------------------------
 

@@ -33,7 +33,7 @@ class Message:
     ours sets on its puts and Zenoh on its replies), or None for a sender that names none. It tells two
     sessions apart (a second plant from the first); it is not proof of who sent: a sender may name any id.
     The transport hands over what it has (``sender``: a session id, or Zenoh's source info), read into a
-    string only by a handler that asks (it costs a microsecond a message, on the hot path).
+    string only by a handler that asks (a cost on the hot path).
     """
 
     key: str

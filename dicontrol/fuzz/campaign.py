@@ -45,7 +45,7 @@ from dicontrol.fuzz.forge import FLAWS, KINDS, Forged, Forger, expected_refusals
 from dicontrol.launch.process_memory import rss_mb
 from dicontrol.protocol.keys import Keys
 from dicontrol.protocol.part_stats import PartStats
-from dicontrol.security.access_rules import BRIDGE, role_writes
+from dicontrol.security.access_rules import role_writes, roles
 from dicontrol.security.profile import config_file
 
 OVERSIZED_QUERY_BYTES = 100_000_000  # the viewer's query of every part's statistics, with --secure [bytes]
@@ -108,7 +108,7 @@ def _send(
 
 def fuzz_roles(joints: int) -> list[str]:
     """The roles a secure campaign sends under: every part's of an arm of ``joints`` joints, and the tools'."""
-    return ["orchestrator", "plant", *[f"agent{i}" for i in range(joints)], "operator", "viewer", BRIDGE]
+    return [r for r in roles(joints) if r != "router"]
 
 
 def owners(message: Forged, arm: str, roles: list[str]) -> tuple[str, ...]:
@@ -309,7 +309,8 @@ def _secure_extras(cfg: SystemConfig, endpoint: str, certs: Path) -> tuple[int |
         progress(f"  fuzz: a second {role}, with its role's own files")
         res = subprocess.run(argv, capture_output=True, text=True, timeout=60, env=with_import_path(dict(os.environ)))
         codes[role] = res.returncode
-    return (answers if answers == 2 + len(cfg.q0) else None), codes
+    parts = 2 + len(cfg.q0)  # the plant, the orchestrator and an agent per joint: every part serving its statistics
+    return (answers if answers == parts else None), codes
 
 
 def summary(result: dict[str, Any]) -> list[str]:

@@ -128,7 +128,7 @@ def write_manifests(req: ManifestRequest) -> ManifestsWritten:
     arm_files, arm_texts = arm_files_of(req.config, req.robot)
     secure = None
     if req.secure is not None:
-        from dicontrol.security.profile import role_files
+        from dicontrol.security.profile import config_file, role_files
 
         secure = {name: role_files(req.secure, req.arm, name) for name, _ in part_commands(req.joints)}
         colon = [str(f) for files in secure.values() for f in files if ":" in str(f)]
@@ -170,7 +170,8 @@ def write_manifests(req: ManifestRequest) -> ManifestsWritten:
         return ManifestsWritten(
             tuple(written),
             f"{req.robot}: {req.joints} agents on TLS; tools connect with --connect tls/{at}:{req.port} "
-            f"--zenoh-config {req.secure.resolve() / req.arm}/operator.json5 (Kubernetes files not written: mount each "
+            f"--zenoh-config {config_file(req.secure, req.arm, 'operator').resolve()} (Kubernetes files not written: "
+            "mount each "
             f"role's files from a Secret, deploy/README.md)",
         )
     write(

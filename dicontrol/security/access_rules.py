@@ -55,9 +55,8 @@ def _rule(rule_id: str, flows: list[str], messages: list[str], keys: list[str]) 
     return {"id": rule_id, "permission": "allow", "flows": flows, "messages": messages, "key_exprs": keys}
 
 
-def role_writes(role: str, arm: str = "*") -> tuple[list[str], list[str], list[str]]:
-    """What ``role`` of ``arm`` alone may (put, serve and reply on, query) beyond the common reads (``arm``
-    ``*`` gives the pattern of every arm's, as docs/security.md shows it)."""
+def role_writes(role: str, arm: str) -> tuple[list[str], list[str], list[str]]:
+    """What ``role`` of ``arm`` alone may (put, serve and reply on, query) beyond the common reads."""
     if role == "plant":
         return (
             [
@@ -184,6 +183,11 @@ def access_control(arms: tuple[str, ...], joints: int) -> dict[str, Any]:
                     }
                 )
                 own += [f"{name}-ros-alive", f"{name}-not-a-bridge"]
+            others = [f"dic/{b}/**" for b in arms if b != arm]
+            if role in ("operator", BRIDGE) and others:  # the ROS topics' patterns (*/**/topic/type/*) match
+                # dic/<b>/.../topic/type/x too: never another arm's keys
+                rules.append({**_rule(f"{name}-no-other-arm", ["ingress"], ["put"], others), "permission": "deny"})
+                own.append(f"{name}-no-other-arm")
             if own:
                 subjects.append({"id": name, "usernames": [name], "cert_common_names": [name]})
                 policies.append({"id": name, "rules": own, "subjects": [name]})

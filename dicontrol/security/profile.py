@@ -28,6 +28,7 @@ from dicontrol.common.errors import DicError
 from dicontrol.config.command_defaults import ROUTER_PORT
 from dicontrol.model.chain_model import MAX_JOINTS  # the longest arm, a chain: one folder serves every robot
 from dicontrol.protocol.keys import DEFAULT_ARM
+from dicontrol.protocol.ros2_topics import bridge_node_name
 from dicontrol.security.access_rules import TOOL_ROLES, access_control, identity, roles
 from dicontrol.security.certificates import DEFAULT_HOSTS, make_ca, make_leaf, write_pem
 
@@ -99,6 +100,13 @@ def make_profile(
             if bad
             else "dic certs: a profile needs at least one arm"
         )
+    nodes: dict[str, str] = {}
+    for a in arms:  # the bridges' ROS node names (their token rules) must differ too
+        other = nodes.setdefault(bridge_node_name(a), a)
+        if other != a:
+            raise DicError(
+                f"dic certs: arms {other!r} and {a!r} would have the same ROS 2 bridge node, {bridge_node_name(a)}"
+            )
     if (out / "ca.pem").exists() and not force:
         raise DicError(
             f"{out} already holds a secure profile (ca.pem); --force makes a new one, and every "

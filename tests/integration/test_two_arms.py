@@ -175,6 +175,10 @@ def test_with_per_arm_credentials_one_arms_roles_move_no_other_arm(tmp_path):
                 stranger.set_wrench([10.0, 0.0, 0.0], [0.0, 0.0, 0.0])
                 with pytest.raises(DicError, match="no liveliness token dic/right/alive/orchestrator"):
                     stranger.set(decoupler=False)  # it cannot even see right's orchestrator
+                # and asked straight, past the client's own check, the router passes no request to right's
+                replies = stranger.bus.query(Keys("right").set_request, b"\x80", timeout_s=1.0)
+                assert replies == []
+
             # left's agent 0 answers right's joint 0, from right's sensing read by right's viewer
             reader = ZenohBus.open(as_("right", "viewer"), "reader")
             forger = ZenohBus.open(as_("left", "agent0"), "forger")
@@ -192,6 +196,17 @@ def test_with_per_arm_credentials_one_arms_roles_move_no_other_arm(tmp_path):
             heard = []
             spy = ZenohBus.open(as_("left", "viewer"), "spy")
             spy.subscribe("dic/right/**", lambda msg: heard.append(msg.key))
+            # a put shaped as a ROS topic's sample (an operator may put those on any ROS domain) but under right's
+            # keys: left's operator's is refused by the router, right's own is not (so the check can tell)
+            owners_view: list[str] = []
+            reader.subscribe("dic/right/x/**", lambda msg: owners_view.append(msg.key))
+            ros_shaped = "dic/right/x/wrench/geometry_msgs::msg::dds_::WrenchStamped_/y"
+            for arm in ("left", "right"):
+                intruder = ZenohBus.open(as_(arm, "operator"), f"{arm}-ros")
+                time.sleep(0.3)
+                intruder.publisher(ros_shaped).put(arm.encode())
+                time.sleep(0.3)
+                intruder.close()
             deadline = time.monotonic() + 2.0
             while time.monotonic() < deadline:  # the sessions' callbacks run in their wait
                 reader.wait(0.05)
@@ -204,7 +219,7 @@ def test_with_per_arm_credentials_one_arms_roles_move_no_other_arm(tmp_path):
             assert np.linalg.norm(moved - start) < 0.5e-3, (
                 f"right's tip moved {np.linalg.norm(moved - start) * 1e3:.2f} mm"
             )
-            assert heard == []
+            assert heard == [] and owners_view == [ros_shaped]
             with SystemClient(as_("right", "operator"), "right", 2) as owner:
                 assert owner.stats("orchestrator").set_count == 0
                 assert Keys("right").cmd(0) not in owner.stats("plant").rejected  # never reached right's plant

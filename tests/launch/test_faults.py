@@ -236,5 +236,10 @@ def test_a_second_plant_and_a_second_orchestrator_are_refused_and_counted():
     assert stats.plant_source == echoed.plant.bus.source and stats.plant_source != second.source
     assert "from a second plant" in stats.last_reason[keys.sense(0)]
     assert stats_to_map(stats)["second_senders"] == dict(stats.second_senders)
-    echoed.agents[0].plant_lock.release()  # as the plant's token vanishing does
-    assert echoed.agents[0].plant_lock.check(second.source) is None
+    # the plant's token vanishing, heard through the agent's own watch: a late sensing of the plant that left is
+    # refused, the next plant's is followed
+    agent = echoed.agents[0]
+    plant_source = agent.plant_lock.source
+    agent._on_alive(keys.alive("plant"), False, 0.0)
+    assert agent.plant_lock.check(plant_source) == f"from the plant that left (session {plant_source})"
+    assert agent.plant_lock.check(second.source) is None and agent.plant_lock.source == second.source

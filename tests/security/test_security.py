@@ -5,6 +5,7 @@ import json
 import stat
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import zenoh
@@ -86,7 +87,7 @@ def test_each_key_has_its_writers_only_and_each_arm_its_own_roles():
             k
             for rid in policies.get(policy, {"rules": []})["rules"]
             for k in rules[rid]["key_exprs"]
-            if message in rules[rid]["messages"]
+            if message in rules[rid]["messages"] and rules[rid]["permission"] == "allow"
         )
 
     assert keys("agent1@left") == [
@@ -125,7 +126,8 @@ def test_each_key_has_its_writers_only_and_each_arm_its_own_roles():
         assert all(n.endswith(f"@{arm}") for n in subject["usernames"] + subject["cert_common_names"])
     for policy in acl["policies"]:
         arm = policy["id"].rsplit("@", 1)[1]
-        dic_keys = [k for rid in policy["rules"] for k in rules[rid]["key_exprs"] if k.startswith("dic/")]
+        allowed = [rid for rid in policy["rules"] if rules[rid]["permission"] == "allow"]
+        dic_keys = [k for rid in allowed for k in rules[rid]["key_exprs"] if k.startswith("dic/")]
         assert dic_keys and all(k.startswith(f"dic/{arm}/") for k in dic_keys), policy["id"]
 
 
@@ -164,3 +166,21 @@ def test_the_secure_profile_speaks_tls_only():
     assert tls_endpoint("tcp/127.0.0.1:7447") == "tls/127.0.0.1:7447" == tls_endpoint("tls/127.0.0.1:7447")
     with pytest.raises(DicError, match="tcp/HOST:PORT or tls/HOST:PORT"):
         tls_endpoint("udp/127.0.0.1:7447")
+
+
+def test_ros_shaped_puts_into_another_arm_and_bridge_node_collisions_are_refused():
+    """The operator's and the bridge's ROS topic patterns would match keys under dic/<other arm>/, so each has a deny
+    rule for every other arm of the profile (none with one arm); two arm ids that give one bridge node name are
+    refused before anything is written."""
+    acl = access_control(("left", "right"), 3)
+    rules = {r["id"]: r for r in acl["rules"]}
+    for name in ("operator@left", "ros2-bridge@left"):
+        deny = rules[f"{name}-no-other-arm"]
+        assert deny["permission"] == "deny" and deny["messages"] == ["put"] and deny["key_exprs"] == ["dic/right/**"]
+    assert rules["ros2-bridge@right-ros-alive"]["key_exprs"] == [
+        "@ros2_lv/*/*/*/*/*/*/*/dic_right",
+        "@ros2_lv/*/*/*/*/*/*/*/dic_right/**",
+    ]
+    assert not any(r["id"].endswith("-no-other-arm") for r in access_control(("arm",), 3)["rules"])
+    with pytest.raises(DicError, match="same ROS 2 bridge node, dic_a_b"):
+        make_profile(Path("/nonexistent-never-written"), arms=("a-b", "a_b"))
