@@ -22,24 +22,16 @@ from typing import Any
 
 import numpy as np
 
+from dicontrol.bench.floor_bus import first_round, floor_bus, missing
 from dicontrol.common.errors import DicError
 from dicontrol.launch.import_path import with_import_path
 
 KEY = "dic-floor"
 
 
-def _bus(name: str, connect: tuple[str, ...], listen: tuple[str, ...]) -> Any:
-    from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
-    from dicontrol.runtime.scheduling import apply_scheduling
-
-    apply_scheduling(name, None, None)
-    use_one_worker_thread()
-    return ZenohBus.open(BusOptions(connect=connect, listen=listen, mode="peer"), name)
-
-
 def echo(joint: int, endpoint: str) -> None:
     """Answer every message on dic-floor/<joint>/out with its stamp on dic-floor/<joint>/in, until killed."""
-    bus = _bus(f"echo{joint}", (endpoint,), ())
+    bus = floor_bus(f"echo{joint}", (endpoint,), ())
     pub = bus.publisher(f"{KEY}/{joint}/in")
     last = [-1]
 
@@ -55,22 +47,11 @@ def echo(joint: int, endpoint: str) -> None:
 
 def drive(joints: int, steps: int, endpoint: str) -> dict[str, Any]:
     """Run ``steps`` round trips to ``joints`` echo processes; return the rate and the step times."""
-    bus = _bus("floor", (), (endpoint,))
+    bus = floor_bus("floor", (), (endpoint,))
     pubs = [bus.publisher(f"{KEY}/{i}/out") for i in range(joints)]
     bus.subscribe(f"{KEY}/*/in", lambda msg: True, hot=True)
     keys = [f"{KEY}/{i}/in" for i in range(joints)]
-
-    def missing(k: int) -> list[int]:
-        return [i for i, key in enumerate(keys) if (p := bus.passed(key)) is None or p < k]
-
-    deadline = time.monotonic() + 60.0
-    while missing(0):  # step 0, again every 0.1 s, until every echo process has answered it
-        if time.monotonic() > deadline:
-            raise DicError(f"floor: echo processes {missing(0)} did not answer within 60 s")
-        for pub in pubs:
-            pub.put(b"", stamp=0)
-        time.sleep(0.1)
-        bus.poll()
+    first_round(bus, pubs, keys, "floor: echo processes")
     times = []
     warm = min(200, steps // 10)
     for k in range(1, steps + warm + 1):
@@ -78,7 +59,7 @@ def drive(joints: int, steps: int, endpoint: str) -> dict[str, Any]:
         payload = b"\x00" * 48
         for pub in pubs:
             pub.put(payload, stamp=k)
-        while missing(k):
+        while missing(bus, keys, k):
             bus.wait_hot()
         if k >= warm:
             times.append(time.perf_counter() - start)

@@ -22,20 +22,12 @@ import sys
 import time
 from typing import Any
 
+from dicontrol.bench.floor_bus import first_round, floor_bus, missing
 from dicontrol.common.errors import DicError
 from dicontrol.launch.import_path import with_import_path
 
 KEY = "dic-peer-floor"
 WARM_PERIODS = 50  # periods left out of the CPU count: connections settling, first allocations
-
-
-def _bus(name: str, connect: tuple[str, ...], listen: tuple[str, ...]) -> Any:
-    from dicontrol.bus.zenoh_bus import BusOptions, ZenohBus, use_one_worker_thread
-    from dicontrol.runtime.scheduling import apply_scheduling
-
-    apply_scheduling(name, None, None)
-    use_one_worker_thread()
-    return ZenohBus.open(BusOptions(connect=connect, listen=listen, mode="peer"), name)
 
 
 def _cpu_s() -> float:
@@ -45,7 +37,7 @@ def _cpu_s() -> float:
 
 def peer(joint: int, joints: int, periods: int, listen: str, connect: tuple[str, ...]) -> dict[str, Any]:
     """Agent ``joint``'s place for ``periods`` periods; its CPU [s] and the angles it took after the warm-up."""
-    bus = _bus(f"peer{joint}", connect, (listen,))
+    bus = floor_bus(f"peer{joint}", connect, (listen,))
     pub_cmd = bus.publisher(f"{KEY}/{joint}/cmd")
     pub_angle = bus.publisher(f"{KEY}/{joint}/angle")
     angles = [0]
@@ -85,22 +77,11 @@ def peer(joint: int, joints: int, periods: int, listen: str, connect: tuple[str,
 
 def drive(joints: int, periods: int, rate_hz: float, listen: str) -> dict[str, Any]:
     """Put a sensing to every peer each period at ``rate_hz`` [Hz]; the periods whose commands came late."""
-    bus = _bus("floor-driver", (), (listen,))
+    bus = floor_bus("floor-driver", (), (listen,))
     pubs = [bus.publisher(f"{KEY}/{i}/sense") for i in range(joints)]
     bus.subscribe(f"{KEY}/*/cmd", lambda msg: True, hot=True)
     keys = [f"{KEY}/{i}/cmd" for i in range(joints)]
-
-    def missing(k: int) -> list[int]:
-        return [i for i, key in enumerate(keys) if (p := bus.passed(key)) is None or p < k]
-
-    deadline = time.monotonic() + 60.0
-    while missing(0):  # period 0, again every 0.1 s, until every peer has answered it
-        if time.monotonic() > deadline:
-            raise DicError(f"peer floor: peers {missing(0)} did not answer within 60 s")
-        for pub in pubs:
-            pub.put(b"", stamp=0)
-        time.sleep(0.1)
-        bus.poll()
+    first_round(bus, pubs, keys, "peer floor: peers")
     period = 1.0 / rate_hz
     late = 0
     start = time.monotonic()
@@ -109,12 +90,12 @@ def drive(joints: int, periods: int, rate_hz: float, listen: str) -> dict[str, A
         due = start + k * period
         time.sleep(max(0.0, due - time.monotonic()))
         bus.poll()
-        if missing(k - 1):  # a peer's command of the period before has not come by this period's start
+        if missing(bus, keys, k - 1):  # a peer's command of the period before has not come by this period's start
             late += 1
         for pub in pubs:
             pub.put(payload, stamp=k)
     end = time.monotonic() + 5.0
-    while missing(periods) and time.monotonic() < end:
+    while missing(bus, keys, periods) and time.monotonic() < end:
         bus.wait_hot()
     bus.close()
     return {"joints": joints, "periods": periods, "late_periods": late}
