@@ -59,6 +59,8 @@ class ReportSize:
         contact_window_s: Simulated seconds recorded in each contact phase [s].
         contact_approach_s: The contact's approach, inside its window [s].
         realtime_s: Wall seconds of each split's real-time run [s].
+        path_start_s: When the paths start moving [s] (None: the arm's configured ``path_start_s``).
+        path_period_s: How long each path takes [s] (None: the arm's configured ``path_period_s``).
     """
 
     name: str = "full"
@@ -69,6 +71,8 @@ class ReportSize:
     contact_window_s: float = CONTACT_WINDOW_S
     contact_approach_s: float = CONTACT_APPROACH_S
     realtime_s: float = REALTIME_S
+    path_start_s: float | None = None
+    path_period_s: float | None = None
 
 
 FULL = ReportSize()
@@ -81,6 +85,8 @@ QUICK = ReportSize(
     contact_window_s=1.0,
     contact_approach_s=0.5,
     realtime_s=3.0,
+    path_start_s=1.0,
+    path_period_s=2.0,
 )
 SIZES = {size.name: size for size in (FULL, QUICK)}
 
@@ -419,6 +425,11 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: Re
     ) -> ReportStep:
         return ReportStep(name, key, title, sub, run, run_cfg, {**kwargs, **sized.get(run, {})}, realtime)
 
+    path_cfg = replace(
+        cfg,
+        path_start_s=cfg.path_start_s if size.path_start_s is None else size.path_start_s,
+        path_period_s=cfg.path_period_s if size.path_period_s is None else size.path_period_s,
+    )
     steps = [
         step("static", "static-stiffness", "static-stiffness", run_static_stiffness, cfg),
         step("step", "step-response", "step-response", run_step_response, cfg),
@@ -445,7 +456,7 @@ def report_steps(robot: str, name: str, posture: dict[str, Any] | None, size: Re
         ),
         step("large", "large-displacement", "large-displacement", run_large_displacement, cfg),
         *(
-            step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, cfg, shape=shape)
+            step(f"path_{shape}", f"path ({shape})", f"path-{shape}", run_path, path_cfg, shape=shape)
             for shape in PATH_SHAPES
         ),
         *(

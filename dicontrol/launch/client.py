@@ -423,8 +423,21 @@ class SystemClient:
                 # The state link lost or held every state up to the limit: let the plant go on (a push decided
                 # next may then come late: the plant counts it, late_pushes).
                 reached = self.raw_bus.passed(self.keys.plant_state)
-                if reached is not None and reached >= self.granted:
+                if reached is None:
+                    self._grant_past_the_plant()
+                elif reached >= self.granted:
                     self._grant(self.granted + self.lead)
+
+    def _grant_past_the_plant(self) -> None:
+        """No state came yet: on an arm that was already running, the first limit may have reached the plant
+        before this client's subscription did, so the plant holds beyond it and sends nothing more. Ask where
+        it is, and grant the lead past that (the plant stays held, a state comes)."""
+        try:
+            plant = self.stats("plant", timeout_s=0.5)
+        except (BusTimeout, WireError):
+            return  # no plant answers yet: the wait goes on, and its timeout names what is missing
+        if isinstance(plant, PlantStats):
+            self._grant(plant.k + self.lead)
 
     def _grant(self, through: int) -> None:
         """Over real processes: let the plant run through step ``through`` (once it has the newest push)."""

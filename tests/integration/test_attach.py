@@ -16,9 +16,13 @@ def _experiment(*args):
     )
 
 
-def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it_as_it_was(running_system, tmp_path):
+def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it_as_it_was(
+    running_system, tmp_path, capsys
+):
     """Without --robot (the running arm says which); then flags that the running arm would silently ignore, or
-    another robot, are refused."""
+    another robot, are refused (asked in this process: the refusals need the running arm, not a launch)."""
+    from dicontrol.cli.main import main
+
     cfg, system, client, endpoint = running_system
     res = _experiment("step-response", "--connect", endpoint, "--out", str(tmp_path))
     assert res.returncode in (0, 3), res.stderr[-2000:]  # 3: ran, and the 3 % bound was not met
@@ -33,21 +37,18 @@ def test_a_step_response_on_the_running_arm_settles_at_k_inverse_f_and_leaves_it
     for i in range(3):
         assert client.agent_stats(i).decoupler is True  # as it was
     assert client.pairs[-1][0].wrench == (0.0,) * 6
+    # the experiment's client held the running plant only while it waited: no limit of its was left to lapse
+    # (its first limit can reach the plant before its state subscription does; it then asks where the plant is)
+    assert client.plant_stats().step_limit_lapses == 0
 
-    res = _experiment(
-        "static-stiffness",
-        "--robot",
-        "planar3r",
-        "--connect",
-        endpoint,
-        "--stiffness",
-        "100,100,10",
-        "--out",
-        str(tmp_path / "refused"),
-    )
-    assert res.returncode == 2 and "these settings would be ignored: stiffness" in res.stderr
-    res = _experiment("step-response", "--robot", "panda", "--connect", endpoint, "--out", str(tmp_path / "panda"))
-    assert res.returncode == 2 and "the arm running at" in res.stderr and "is a planar3r" in res.stderr
+    capsys.readouterr()
+    refused = ["static-stiffness", "--robot", "planar3r", "--connect", endpoint, "--stiffness", "100,100,10"]
+    assert main(["experiment", *refused, "--out", str(tmp_path / "refused")]) == 2
+    assert "these settings would be ignored: stiffness" in capsys.readouterr().err
+    other = ["step-response", "--robot", "panda", "--connect", endpoint, "--out", str(tmp_path / "panda")]
+    assert main(["experiment", *other]) == 2
+    err = capsys.readouterr().err
+    assert "the arm running at" in err and "is a planar3r" in err
 
 
 def test_an_experiment_without_robot_or_connect_says_what_it_needs(capsys):

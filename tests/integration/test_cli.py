@@ -152,31 +152,29 @@ def _in_process_trace(cfg, steps):
 
 @pytest.mark.integration
 def test_impaired_lockstep_runs_are_reproducible_across_processes(tmp_path):
-    """With delay, jitter and loss on the peer links and a delayed command link, two distributed runs
-    and the in-process run agree bit for bit, differ from the unimpaired run, and the stats show the losses."""
+    """With delay, jitter and loss on the peer links and a delayed command link, the distributed run and the
+    in-process run agree bit for bit (so the seeded impairments are the same in every process; two unimpaired
+    distributed runs agree in the test above), differ from the unimpaired run, and the stats show the losses."""
     impair = ["--impair", "angle:delay=10ms,jitter=5ms,loss=5%", "--impair", "cmd:1:delay=2ms", "--seed", "4"]
-    traces = []
-    for i in range(2):
-        rec, stats = tmp_path / f"run{i}.npy", tmp_path / f"stats{i}.json"
-        res = dic(
-            "up",
-            "--robot",
-            "planar3r",
-            "--duration",
-            "0.4",
-            "--q-start",
-            "0.6,-1.3,0.5",
-            "--listen",
-            free_tcp_endpoint(),
-            "--record",
-            str(rec),
-            "--stats-json",
-            str(stats),
-            *impair,
-        )
-        assert res.returncode == 0, res.stderr[-2000:]
-        traces.append(np.load(rec))
-    assert np.array_equal(traces[0], traces[1])
+    rec, stats = tmp_path / "run0.npy", tmp_path / "stats0.json"
+    res = dic(
+        "up",
+        "--robot",
+        "planar3r",
+        "--duration",
+        "0.4",
+        "--q-start",
+        "0.6,-1.3,0.5",
+        "--listen",
+        free_tcp_endpoint(),
+        "--record",
+        str(rec),
+        "--stats-json",
+        str(stats),
+        *impair,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    traces = [np.load(rec)]
     final = json.loads((tmp_path / "stats0.json").read_text())
     assert final["plant"]["steps"] == 400 and final["plant"]["late_commands"] == [0, 400, 0]
     links = final["agent0"]["links"]
