@@ -235,8 +235,9 @@ class AgentCore:
 
     def _refresh_peers(self, k: int) -> None:
         expected = self.scheduled_sample_step(k)
+        latency = self.sample_latency
         for j, buf in self.samples.items():
-            usable = [s for s in buf if s + self.sample_latency <= k]
+            usable = [s for s in buf if s + latency <= k] if buf else None
             if usable:
                 s = max(usable)
                 sample = buf[s]

@@ -117,8 +117,12 @@ class MemoryNetwork:
     def pump(self, max_rounds: int = 10_000) -> int:
         """Deliver on every bus until no message is left; return how many were delivered."""
         total = 0
+        buses = self.buses
         for _ in range(max_rounds):
-            n = sum(b.poll() for b in self.buses)
+            n = 0
+            for b in buses:  # in order, each drained in turn; an empty queue is passed over without a call
+                if b.queue:
+                    n += b.poll()
             total += n
             if n == 0:
                 return total

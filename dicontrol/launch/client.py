@@ -6,6 +6,7 @@ import logging
 import math
 import threading
 import time
+from bisect import bisect_left, bisect_right
 from collections.abc import Callable
 from typing import Any
 
@@ -121,6 +122,8 @@ class SystemClient:
         self.ee: EePose | None = None
         self.status: dict[str, Any] | None = None
         self.pairs: list[tuple[PlantState, EePose]] = []
+        self._pair_steps: list[int] = []  # each pair's step, for pairs_since's search while they come in order
+        self._pairs_in_order = True
         self._pending_state: dict[int, PlantState] = {}
         self._pending_ee: dict[int, EePose] = {}
         self.final_stats: dict[str, dict[str, Any]] = {}
@@ -283,9 +286,13 @@ class SystemClient:
 
     def _pair(self, st: PlantState, ee: EePose) -> None:
         """File a matched state/ee pair (state and ee of one step may arrive in either order)."""
+        if self.pairs and st.k < self.pairs[-1][0].k:
+            self._pairs_in_order = False  # a state link with jitter: pairs_since filters them all from now on
         self.pairs.append((st, ee))
+        self._pair_steps.append(st.k)
         if len(self.pairs) > 200_000:
             del self.pairs[:100_000]
+            del self._pair_steps[:100_000]
         for pending in (self._pending_state, self._pending_ee):
             for k in [k for k in pending if k < st.k - 1000]:
                 del pending[k]
@@ -467,7 +474,10 @@ class SystemClient:
         """The (state, ee) pairs of steps >= k received so far (paced: through the horizon only)."""
         last = self._last_seen()
         with self.cond:
-            return [p for p in self.pairs if k <= p[0].k <= last]
+            if not self._pairs_in_order:
+                return [p for p in self.pairs if k <= p[0].k <= last]
+            steps = self._pair_steps  # in order: the same pairs, found by bisection instead of a scan of all
+            return self.pairs[bisect_left(steps, k) : len(steps) if last == math.inf else bisect_right(steps, last)]
 
     def _last_seen(self) -> float:
         return math.inf if not self.paced or self.horizon is None else self.horizon
