@@ -1,9 +1,9 @@
 """The pages' measured numbers are their committed result files rendered: a block that differs, a quoted file
 that is missing, or a measured figure typed outside the blocks of README.md, docs/results.md,
 docs/performance.md, docs/robustness.md, docs/theory.md, docs/arms.md, docs/security.md, docs/wire.md,
-docs/studies.md or docs/design.md fails here, unless it is a target, one of the system's inputs, or stands
-under a note that it is not yet rendered from a committed file, a note that names the command that would
-produce one."""
+docs/studies.md, docs/design.md or docs/tutorial.md fails here, unless it is a target, one of the system's
+inputs, or stands under a note that it is not yet rendered from a committed file, a note that names the command
+that would produce one."""
 
 import json
 import re
@@ -64,6 +64,7 @@ PAGES = [
     "docs/wire.md",
     "docs/studies.md",
     "docs/design.md",
+    "docs/tutorial.md",
 ]
 
 

@@ -220,62 +220,10 @@ def _bench_cost_curve(args: argparse.Namespace) -> int:
 
 
 def cmd_optimize_posture(args: argparse.Namespace) -> int:
-    import numpy as np
+    from dicontrol.experiments.posture_search import search_posture
 
-    from dicontrol.model.arm_model import ArmModel
-    from dicontrol.model.robots import get_robot
-    from orchestrator.posture import optimize_posture
-
-    cfg = config_from_args(args)
-    spec = get_robot(cfg.robot)
-    if not args.max_condition > 1.0:
-        raise DicError(f"--max-condition must be > 1, got {args.max_condition:g}")
-    for flag, given in (
-        ("--redundancy nullspace", cfg.redundancy != "augmented"),
-        ("--inertia", cfg.inertia),
-        ("--peer-hold", cfg.peer_hold != "zero"),
-        ("--no-decoupler", not cfg.decoupler),
-    ):
-        if given:
-            raise DicError(f"{flag} does not apply to optimize-posture: it searches postures of the augmented task")
-    choice = optimize_posture(
-        ArmModel(spec), np.array(cfg.q0), cfg.stiffness, objective=args.objective, max_condition=args.max_condition
-    )
-    extra = spec.extra or "extra"
-    out = {
-        "robot": cfg.robot,
-        "stiffness": list(cfg.stiffness),
-        "free_coordinate": extra,
-        "objective": args.objective,
-        "before": {
-            "q": choice.q_before.tolist(),
-            extra: choice.extra_before,
-            "coupling_index": choice.coupling_before,
-            "pd_only_error": choice.pd_error_before,
-        },
-        "after": {
-            "q": choice.q_after.tolist(),
-            extra: choice.extra_after,
-            "coupling_index": choice.coupling_after,
-            "pd_only_error": choice.pd_error_after,
-        },
-    }
-    if args.json:
-        print(json.dumps(out, indent=2))
-    else:
-        print(f"{cfg.robot}: end effector held, {extra} free, minimizing {args.objective}")
-        for name, q, x, c, e in (
-            ("before", choice.q_before, choice.extra_before, choice.coupling_before, choice.pd_error_before),
-            ("after", choice.q_after, choice.extra_after, choice.coupling_after, choice.pd_error_after),
-        ):
-            print(
-                f"  {name:6s} q = {np.round(q, 4).tolist()} ({extra} = {x:.4f}): coupling index {c:.3f}, "
-                f"PD-only stiffness error {100 * e:.1f} %"
-            )
-        print(
-            f"  measure it: dic experiment static-stiffness --robot {cfg.robot} --q0 "
-            f"{','.join(f'{v:.4f}' for v in choice.q_after)}"
-        )
+    found = search_posture(config_from_args(args), args.objective, args.max_condition)
+    print(json.dumps(found.to_dict(), indent=2) if args.json else found.summary())
     return 0
 
 

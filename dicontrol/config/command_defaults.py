@@ -5,6 +5,7 @@ from __future__ import annotations
 
 DECOUPLER_RATES_HZ = (50.0, 100.0, 200.0, 500.0, 1000.0)  # `dic experiment decoupler-rate --rates` [Hz]
 MAX_DELAY_S = 0.3  # `dic experiment delay-margin --max-delay`: the largest link delay swept [s]
+MARGIN_RUN_S = 6.0  # `dic experiment delay-margin --run-s`: simulated seconds each delay runs [s]
 REALTIME_S = 20.0  # `dic experiment splits --realtime-s`: wall seconds of each real-time run [s]
 FUZZ_MESSAGES = 100_000  # `dic fuzz --messages`
 SOAK_MINUTES = 10.0  # `dic soak --minutes` [min]

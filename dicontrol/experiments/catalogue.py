@@ -46,7 +46,10 @@ class Experiment:
 def _delay_margin(cfg: SystemConfig, out: Path, p: Mapping[str, Any], attach: Any) -> Outcome:
     from dicontrol.experiments.delay_margin import LINKS, run_delay_margins
 
-    return run_delay_margins(cfg, out, LINKS if p["link"] == "both" else (p["link"],), max_delay_s=p["max_delay"])
+    if not p["run_s"] > 0:
+        raise ConfigError(f"--run-s must be positive, got {p['run_s']:g}")
+    links = LINKS if p["link"] == "both" else (p["link"],)
+    return run_delay_margins(cfg, out, links, max_delay_s=p["max_delay"], run_s=p["run_s"])
 
 
 def _margin_notes(outcome: Any, out: Path) -> list[str]:

@@ -16,7 +16,7 @@ smallest delay whose monodromy spectral radius reaches 1.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ import numpy as np
 from coupler.delay_margin import LinearArm, Loop
 from coupler.loop_stability import growth_rate_per_s, spectral_radius
 from dicontrol.common.errors import ConfigError
+from dicontrol.config.command_defaults import MARGIN_RUN_S as RUN_S
 from dicontrol.config.command_defaults import MAX_DELAY_S
 from dicontrol.config.impairments import parse_rule
 from dicontrol.config.system_config import SystemConfig
@@ -39,7 +40,6 @@ from orchestrator.gain_schedule import Desired, joint_gains
 
 LINKS = ("angle", "local")
 OFFSET_RAD = 0.02  # start offset of every joint from q0: torques well above friction, small for linearity
-RUN_S = 6.0  # simulated seconds per delay
 WINDOW_S = 0.1  # envelope window
 SKIP_S = 0.5  # transient of the impedance itself, not fitted
 DIVERGED_RAD = 0.3  # |q - q0| beyond which the run is stopped: unstable
@@ -361,14 +361,32 @@ def margin_verdict(
     return failures, notes
 
 
+def _margin_line(link: str, result: Mapping[str, Any]) -> str:
+    """One link class's margins in words (results.json keeps the numbers)."""
+    which = "peer (angle)" if link == "angle" else "own (local)"
+    measured, predicted, d = (result[k] for k in ("measured_margin_s", "predicted_margin_s", "relative_difference"))
+
+    def ms(v: float | None) -> str:
+        return "none found" if v is None else f"{1e3 * v:.0f} ms"
+
+    off = "" if d is None else f" ({100 * d:+.1f} %)"
+    return f"delay margin of the {which} links: measured {ms(measured)}, predicted {ms(predicted)}{off}"
+
+
 def run_delay_margins(
-    cfg: SystemConfig, out_dir: Path, links: tuple[str, ...] = LINKS, max_delay_s: float = MAX_DELAY_S
+    cfg: SystemConfig,
+    out_dir: Path,
+    links: tuple[str, ...] = LINKS,
+    max_delay_s: float = MAX_DELAY_S,
+    run_s: float = RUN_S,
 ) -> ExperimentResult:
     """Run the sweep for each link class of ``links`` (each in its own folder of ``out_dir`` when there are
     several); its fields: ``results`` by link, their ``summary`` (margins and, for both, angle over local),
     and margin_verdict's ``failures`` and ``notes``; passed without a failure."""
     results = {
-        link: run_delay_margin(cfg, out_dir / link if len(links) > 1 else out_dir, link, max_delay_s=max_delay_s)
+        link: run_delay_margin(
+            cfg, out_dir / link if len(links) > 1 else out_dir, link, max_delay_s=max_delay_s, run_s=run_s
+        )
         for link in links
     }
     summary: dict[str, Any] = {
@@ -378,7 +396,9 @@ def run_delay_margins(
     if len(links) > 1 and results["angle"]["measured_margin_s"] and results["local"]["measured_margin_s"]:
         summary["angle_over_local"] = results["angle"]["measured_margin_s"] / results["local"]["measured_margin_s"]
     failures, notes = margin_verdict(results)
-    lines = (json.dumps(summary, indent=2),)  # the notes and failures: the command says them on stderr
+    lines = tuple(_margin_line(link, results[link]) for link in links)  # notes and failures: on stderr
+    if "angle_over_local" in summary:
+        lines += (f"  the peer links' margin is {summary['angle_over_local']:.1f} times the own links'",)
     return ExperimentResult(
         "delay-margin",
         {"results": results, "summary": summary, "failures": failures, "notes": notes},

@@ -14,6 +14,7 @@ from dicontrol.config.command_defaults import (
     DECOUPLER_RATES_HZ,
     HOLD_PUSHES,
     HOLD_S,
+    MARGIN_RUN_S,
     MAX_DELAY_S,
     REALTIME_S,
 )
@@ -91,6 +92,12 @@ def add_experiment_parsers(sub: Any) -> Any:
     )
     e.add_argument(
         "--max-delay", type=float, default=MAX_DELAY_S, help=f"largest delay swept, s (default {MAX_DELAY_S:g})"
+    )
+    e.add_argument(
+        "--run-s",
+        type=float,
+        default=MARGIN_RUN_S,
+        help=f"simulated seconds each delay runs, s (default {MARGIN_RUN_S:g}; a slow growth needs them)",
     )
 
     e = experiment(

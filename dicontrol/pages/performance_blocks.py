@@ -110,7 +110,7 @@ def soak_table(root: Path) -> str:
         flat = next(ok for name, ok in r["checks"].items() if "memory flat" in name)
         lines.append(
             f"| {path.name} | {r['robot']} | {r.get('pd_loop', '–')} | {r['minutes']:g} | "
-            f"{'yes' if r.get('passed', r.get('ok')) else 'no'} | "
+            f"{'yes' if r['passed'] else 'no'} | "
             f"{'–' if r['late_fraction'] is None else pct(r['late_fraction'], 2)} | {where} | "
             f"{'yes' if flat else 'no'} | {r.get('commit') or '–'} |"
         )

@@ -47,6 +47,7 @@ def test_the_commands_own_defaults_are_command_defaults():
     parser, commands = build_parser_and_commands()
     for argv, attribute, value in (
         (["experiment", "delay-margin", "--robot", "planar3r"], "max_delay", d.MAX_DELAY_S),
+        (["experiment", "delay-margin", "--robot", "planar3r"], "run_s", d.MARGIN_RUN_S),
         (["experiment", "splits", "--robot", "planar3r"], "realtime_s", d.REALTIME_S),
         (["experiment", "decoupler-rate", "--robot", "planar3r"], "rates", d.DECOUPLER_RATES_HZ),
         (["report"], "robots", ",".join(REPORT_ROBOTS)),

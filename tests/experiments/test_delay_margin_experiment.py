@@ -86,7 +86,7 @@ def test_the_command_fails_when_the_onset_misses_the_prediction(monkeypatch, cap
     import dicontrol.experiments.delay_margin as dm
     from dicontrol.cli.main import main
 
-    def fake(cfg, out_dir, link, max_delay_s=None):
+    def fake(cfg, out_dir, link, max_delay_s=None, run_s=None):
         p, m = (None if v is None else round(v / cfg.dt) for v in (predicted, measured))
         resolved = not (p is not None and m is not None and max(p, m) <= 1)
         diff = (m - p) / p if p and m and max(p, m) > 1 else None
