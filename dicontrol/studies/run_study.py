@@ -162,7 +162,10 @@ def _verify(
     finished = [results[key] for key in dict.fromkeys(p.key for p in study.points) if key in results]
 
     def run(tasks: list[PointTask], keep: object) -> None:
-        print(f"study: {len(tasks)} points again over real processes, to compare", file=sys.stderr)
+        print(
+            f"study: {len(tasks)} point{'' if len(tasks) == 1 else 's'} again over real processes, to compare",
+            file=sys.stderr,
+        )
         progress = Progress(len(tasks), 0, label="verify")
         run_tasks(tasks, study.robot, keep, jobs=jobs, cluster=cluster, progress=progress)  # type: ignore[arg-type]
         progress.show(final=True)
