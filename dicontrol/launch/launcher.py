@@ -365,11 +365,14 @@ def launch(
         for args in agent_args:
             args += sched
         spawn("plant", _dic(*plant_args))
-        if direct:
-            wait_for_tcp(plant_endpoint, timeout_s=30.0, proc=system.procs["plant"], what="the plant")
         for i in range(n):
             spawn(f"agent{i}", _dic("agent", "--joint", str(i), *agent_args[i]))
-            if direct:
+        if direct:
+            # Started together (each starts in about a second, most of it its imports): a peer that is not
+            # listening yet is connected to when it is (Zenoh tries again: RECONNECT), and no agent steps
+            # before every peer's token is up (joint_agent/drivers.py wait_for_peers).
+            wait_for_tcp(plant_endpoint, timeout_s=30.0, proc=system.procs["plant"], what="the plant")
+            for i in range(n):
                 wait_for_tcp(agent_endpoints[i], timeout_s=30.0, proc=system.procs[f"agent{i}"], what=f"agent{i}")
     except DicError as exc:  # a part exited or did not listen: its own words are in the log
         system.stop()
