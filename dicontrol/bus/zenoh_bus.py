@@ -36,11 +36,12 @@ ONE_WORKER_RUNTIME = (
 )
 MODES = ("client", "peer", "router")
 RECONNECT = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
-# A router drops a message larger than this while it receives it (Zenoh's transport/link/rx/max_message_size),
-# holding no more of it than this [bytes]: four times the largest message a part sends (an arm's files served with
-# its configuration, dicontrol.model.arm_file.MAX_SERVED_BYTES).
+# Every session of ours, the router first, drops a message larger than this while it receives it (Zenoh's
+# transport/link/rx/max_message_size), holding no more of it than this [bytes]: four times the largest message a
+# part sends (an arm's files served with its configuration, dicontrol.model.arm_file.MAX_SERVED_BYTES). It acts
+# where a message is received; on a sender it does nothing.
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
-ROUTER_CAP = {"transport/link/rx/max_message_size": MAX_MESSAGE_BYTES}
+MESSAGE_CAP = {"transport/link/rx/max_message_size": MAX_MESSAGE_BYTES}
 
 log = logging.getLogger("dic.bus")
 
@@ -67,7 +68,7 @@ class BusOptions:
 
 def zenoh_config(opts: BusOptions) -> zenoh.Config:
     """The Zenoh configuration: the file if given (else fast reconnection), then mode, endpoints, no scouting,
-    low latency, and a router's message size cap (MAX_MESSAGE_BYTES)."""
+    low latency, and the message size cap (MAX_MESSAGE_BYTES)."""
     if opts.mode not in MODES:
         raise ValueError(f"Zenoh mode {opts.mode!r} is not one of {', '.join(MODES)}")
     if opts.config_file is not None:
@@ -88,9 +89,8 @@ def zenoh_config(opts: BusOptions) -> zenoh.Config:
         # A lost router or peer is tried again every 0.1 s, backing off to 0.5 s (Zenoh's defaults go up
         # to 4 s: seconds without gain rows after a router comes back).
         conf.insert_json5("connect/retry", json.dumps(RECONNECT))
-    if opts.mode == "router":  # on top of a configuration file too: a router of ours always caps
-        for key, value in ROUTER_CAP.items():
-            conf.insert_json5(key, json.dumps(value))
+    for key, value in MESSAGE_CAP.items():  # on top of a configuration file too: every session of ours caps
+        conf.insert_json5(key, json.dumps(value))
     conf.insert_json5("scouting/multicast/enabled", "false")
     conf.insert_json5("scouting/gossip/enabled", "false")
     if opts.low_latency:

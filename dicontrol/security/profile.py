@@ -23,7 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from dicontrol.bus.zenoh_bus import RECONNECT, ROUTER_CAP
+from dicontrol.bus.zenoh_bus import MESSAGE_CAP, RECONNECT
 from dicontrol.common.errors import DicError
 from dicontrol.config.command_defaults import ROUTER_PORT
 from dicontrol.model.chain_model import MAX_JOINTS  # the longest arm, a chain: one folder serves every robot
@@ -81,14 +81,14 @@ def role_config(
     if role == "router":
         conf["transport"]["auth"]["usrpwd"] = {"dictionary_file": str(d / "users.txt")}
         conf["access_control"] = access_control(tuple(arms), MAX_JOINTS)
-        for key, value in ROUTER_CAP.items():  # the message size cap, for a zenohd started with this file too
-            *path, leaf = key.split("/")
-            node = conf
-            for part in path:
-                node = node.setdefault(part, {})
-            node[leaf] = value
     else:
         conf["transport"]["auth"]["usrpwd"] = {"user": identity(role, arm), "password": password}
+    for key, value in MESSAGE_CAP.items():  # the message size cap, for a zenohd started with this file too
+        *path, leaf = key.split("/")
+        node = conf
+        for part in path:
+            node = node.setdefault(part, {})
+        node[leaf] = value
     return conf
 
 

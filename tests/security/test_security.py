@@ -56,7 +56,7 @@ def test_every_role_has_a_certificate_of_the_ca_named_after_it_for_every_host(pr
 
 def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
     """Each role of each arm has a password of its own, kept private and written into that role's Zenoh
-    configuration under its user name ``<role>@<arm>``; the router's caps the size of a message."""
+    configuration under its user name ``<role>@<arm>``; every role's caps the size of a message it receives."""
     users = dict(line.split(":", 1) for line in (profile / "users.txt").read_text().splitlines())
     assert "router" not in users and len(set(users.values())) == len(users) == 2 * (MAX_JOINTS + 5)
     assert stat.S_IMODE((profile / "users.txt").stat().st_mode) == 0o600
@@ -70,9 +70,9 @@ def test_passwords_are_per_role_private_and_in_each_roles_config(profile):
     assert router["transport"]["auth"]["usrpwd"]["dictionary_file"].endswith("users.txt")
     # the router listens where its file says, on TLS at the first host, not on Zenoh's every-interface TCP default
     assert router["listen"]["endpoints"] == ["tls/127.0.0.1:7447"] and agent3["listen"]["endpoints"] == []
-    # the router drops a message over the cap while receiving it (tests/integration/test_message_cap.py)
-    assert router["transport"]["link"]["rx"]["max_message_size"] == MAX_MESSAGE_BYTES
-    assert "rx" not in agent3["transport"]["link"]
+    # the router, and every role, drops a message over the cap while receiving it (test_message_cap.py)
+    for conf in (router, agent3):
+        assert conf["transport"]["link"]["rx"]["max_message_size"] == MAX_MESSAGE_BYTES
     for path in ("router.json5", "left/agent3.json5", "right/operator.json5"):
         zenoh.Config.from_file(str(profile / path))  # Zenoh itself accepts every file
 
