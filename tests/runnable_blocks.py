@@ -9,8 +9,8 @@ A command block is a fenced block one of whose lines starts with a command (``di
   lists the exit codes that count as a run (default 0).
 - ``<!-- dic:not-run REASON -->``: not run, for the reason given.
 
-tests/test_runnable_blocks_marked.py checks that every block is marked. A test that runs the run-marked blocks is
-not yet in the suite (it would add about a minute to it).
+tests/test_runnable_blocks_marked.py checks that every block is marked; ``python -m tests.run_runnable_blocks`` runs
+the run-marked ones and checks what they show (about a minute: not yet part of the suite, which is at its target).
 """
 
 from __future__ import annotations
